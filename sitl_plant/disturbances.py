@@ -163,8 +163,10 @@ def disturbance_torque(torque, t, out):
         out[2] = 0.0
         return
     for j in range(3):
-        out[j] = torque[TORQUE_CONST + j] + torque[TORQUE_AMP + j] * math.sin(
-            torque[TORQUE_OMEGA + j] * t + torque[TORQUE_PHASE + j])
+        amp = torque[TORQUE_AMP + j]
+        out[j] = torque[TORQUE_CONST + j]
+        if amp != 0.0:
+            out[j] += amp * math.sin(torque[TORQUE_OMEGA + j] * t + torque[TORQUE_PHASE + j])
 
 
 # --------------------------------------------------------------------------- model error

@@ -51,7 +51,12 @@ def rotor_target(rotor_cmd, params, out):
 @numba.njit(cache=True)
 def rotor_speed_after(rotor_w0, target, params, s, out):
     """Exact solution of eq. 4 after s seconds with a constant target: out (rad/s)."""
-    decay = math.exp(-s / params[P_TAU])
+    rotor_speed_decayed(rotor_w0, target, params, math.exp(-s / params[P_TAU]), out)
+
+
+@numba.njit(cache=True)
+def rotor_speed_decayed(rotor_w0, target, params, decay, out):
+    """out = target + (rotor_w0 - target) * decay, clipped (decay = exp(-s / tau))."""
     w_min = params[P_WMIN]
     w_max = params[P_WMAX]
     for i in range(4):

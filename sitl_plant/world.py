@@ -41,12 +41,12 @@ import math
 import numba
 import numpy as np
 
-from .airframe import Airframe, P_G, P_M
+from .airframe import Airframe, P_TAU
 from .disturbances import (N_TORQUE, N_WIND, TURB_SIGMA_X, TURB_TAU_X, disturbance_torque, draw_model_error,
                            paper_failure_torque_params, paper_wind_params, torque_params,
                            turbulence_active, turbulence_step, wind_force, wind_params)
 from .dynamics import N_STATE, S_P, S_PHI, S_THETA, S_VX, S_VY, S_VZ, S_Z, body_derivative, rotor_wrench
-from .rotors import rotor_derivative, rotor_speed_after, rotor_target
+from .rotors import rotor_derivative, rotor_speed_decayed, rotor_target
 from .sensors import DEFAULT_SENSOR_SIGMA, N_MEAS, NormalBlock, measure_into
 
 N_CONTACT = 8
@@ -72,10 +72,11 @@ def contact_array(crash_speed: float = DEFAULT_CRASH_SPEED,
 
 
 @numba.njit(cache=True)
-def _stage(y, t, s, rotor_w0, target, eff, params, wind, torque, turb_force,
+def _stage(y, t, s, decay, rotor_w0, target, eff, params, wind, torque, turb_force,
            w_stage, wrench, force, dtorque, out):
-    """Body derivative at time t + s with the exact rotor speeds at that time."""
-    rotor_speed_after(rotor_w0, target, params, s, w_stage)
+    """Body derivative at time t + s with the exact rotor speeds at that time
+    (decay = exp(-s / tau))."""
+    rotor_speed_decayed(rotor_w0, target, params, decay, w_stage)
     rotor_wrench(w_stage, eff, params, wrench)
     wind_force(wind, t + s, force)
     force[0] += turb_force[0]
@@ -107,11 +108,11 @@ def world_advance(state, rotor_w, rotor_cmd, eff, params, wind, torque, turb_for
     dtorque = np.empty(3)
     w_end = np.empty(4)
     turb_on = turbulence_active(wind)
-    m = params[P_M]
-    weight = m * params[P_G]
     rotor_target(rotor_cmd, params, target)
     h = dt
     half = 0.5 * h
+    decay_half = math.exp(-half / params[P_TAU])
+    decay_full = math.exp(-h / params[P_TAU])
 
     for n in range(n_steps):
         t = (step_index + n) * dt
@@ -119,26 +120,26 @@ def world_advance(state, rotor_w, rotor_cmd, eff, params, wind, torque, turb_for
             turbulence_step(turb_force, wind, turb_normals[turb_index], dt)
             turb_index += 1
 
-        rotor_speed_after(rotor_w, target, params, h, w_end)
+        rotor_speed_decayed(rotor_w, target, params, decay_full, w_end)
         if contact[C_CRASHED] != 0.0:
             for i in range(4):
                 rotor_w[i] = w_end[i]
             continue
 
         # --- RK4 on the body ---------------------------------------------------
-        _stage(state, t, 0.0, rotor_w, target, eff, params, wind, torque, turb_force,
+        _stage(state, t, 0.0, 1.0, rotor_w, target, eff, params, wind, torque, turb_force,
                w_stage, wrench, force, dtorque, k[0])
         for i in range(N_STATE):
             y[i] = state[i] + half * k[0, i]
-        _stage(y, t, half, rotor_w, target, eff, params, wind, torque, turb_force,
+        _stage(y, t, half, decay_half, rotor_w, target, eff, params, wind, torque, turb_force,
                w_stage, wrench, force, dtorque, k[1])
         for i in range(N_STATE):
             y[i] = state[i] + half * k[1, i]
-        _stage(y, t, half, rotor_w, target, eff, params, wind, torque, turb_force,
+        _stage(y, t, half, decay_half, rotor_w, target, eff, params, wind, torque, turb_force,
                w_stage, wrench, force, dtorque, k[2])
         for i in range(N_STATE):
             y[i] = state[i] + h * k[2, i]
-        _stage(y, t, h, rotor_w, target, eff, params, wind, torque, turb_force,
+        _stage(y, t, h, decay_full, rotor_w, target, eff, params, wind, torque, turb_force,
                w_stage, wrench, force, dtorque, k[3])
         for i in range(N_STATE):
             new_state[i] = state[i] + (h / 6.0) * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
@@ -364,8 +365,12 @@ class World:
     def measure(self) -> np.ndarray:
         """Noisy 16-vector [x..r (12), w1..w4] (paper frame, phi/psi wrapped), new array."""
         out = np.empty(N_MEAS)
+        normals = self._sensor_normals
+        if normals.index >= normals.buffer.shape[0]:
+            normals.ensure(1)
         measure_into(self._state, self._rotor_w, self.sensor_sigma, self.noise_scale,
-                     self._sensor_normals.take(), out)
+                     normals.buffer[normals.index], out)
+        normals.index += 1
         return out
 
     def truth(self) -> np.ndarray:
