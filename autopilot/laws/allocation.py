@@ -1,0 +1,92 @@
+"""Allocation from (uf, tp, tq, tr) to rotor speed commands (eq. 2-3 inverted).
+
+Four rotors: f = M^-1 u.  When a rotor would leave [f_min, f_max], what is
+given up first is the yaw torque (scaled toward zero), then the roll/pitch
+torques (scaled together, keeping their direction), and last the collective
+thrust (each rotor clipped).
+
+Three rotors (one judged lost, the reduced-attitude fault-tolerant law): the
+two rotors of the two-sided pair share the collective thrust and set the one
+torque about their axis; the rotor opposite the lost one idles at its
+minimum.  The collective (vertical force) has priority: the differential is
+clipped so both pair rotors stay inside [f_min, f_max].
+"""
+import math
+
+from numba import njit
+
+from ..model import TP_SIGN, TQ_SIGN, TR_SIGN
+
+
+@njit(cache=True)
+def _mix4(uf, tp, tq, tr, l, d, out):
+    # inverse of eq. 2
+    out[0] = uf / 4.0 - tq / (2.0 * l) + tr / (4.0 * d)
+    out[1] = uf / 4.0 - tp / (2.0 * l) - tr / (4.0 * d)
+    out[2] = uf / 4.0 + tq / (2.0 * l) + tr / (4.0 * d)
+    out[3] = uf / 4.0 + tp / (2.0 * l) - tr / (4.0 * d)
+
+
+@njit(cache=True)
+def _scale_limit(base, delta, fmin, fmax):
+    """Largest s in [0, 1] with fmin <= base + s delta <= fmax for all rotors."""
+    s = 1.0
+    for i in range(4):
+        v = base[i] + delta[i]
+        if v > fmax and delta[i] > 0.0:
+            s = min(s, max(0.0, (fmax - base[i]) / delta[i]))
+        elif v < fmin and delta[i] < 0.0:
+            s = min(s, max(0.0, (fmin - base[i]) / delta[i]))
+    return s
+
+
+@njit(cache=True)
+def allocate4(uf, tp, tq, tr, l, d, fmin, fmax, f_out, tmp):
+    """Rotor thrusts f_out (4) [N] for the wrench (uf [N], tp, tq, tr [N m])."""
+    base = tmp[0:4]; att = tmp[4:8]; yaw = tmp[8:12]
+    _mix4(uf, 0.0, 0.0, 0.0, l, d, base)
+    _mix4(0.0, tp, tq, 0.0, l, d, att)
+    _mix4(0.0, 0.0, 0.0, tr, l, d, yaw)
+    for i in range(4):
+        base[i] = min(max(base[i], fmin), fmax)
+    s_att = _scale_limit(base, att, fmin, fmax)
+    for i in range(4):
+        base[i] += s_att * att[i]
+    s_yaw = _scale_limit(base, yaw, fmin, fmax)
+    for i in range(4):
+        f_out[i] = min(max(base[i] + s_yaw * yaw[i], fmin), fmax)
+
+
+@njit(cache=True)
+def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out):
+    """Three-rotor allocation: tau_axis = l (f_b - f_a), f_a + f_b = uf - f_idle.
+
+    Returns the torque actually allocated [N m] (after clipping).
+    """
+    f_idle = fmin
+    total = uf - f_idle
+    if total < 2.0 * fmin:
+        total = 2.0 * fmin
+    if total > 2.0 * fmax:
+        total = 2.0 * fmax
+    half = 0.5 * total
+    diff = tau_axis / (2.0 * l)
+    lim = min(half - fmin, fmax - half)
+    if diff > lim:
+        diff = lim
+    if diff < -lim:
+        diff = -lim
+    for i in range(4):
+        f_out[i] = 0.0
+    f_out[pair_a] = half - diff
+    f_out[pair_b] = half + diff
+    f_out[idle] = f_idle
+    return 2.0 * l * diff
+
+
+@njit(cache=True)
+def thrust_to_speed(f, b, wmin, wmax, w_out):
+    """Rotor speed commands [rad/s] for thrusts f [N], f = b w^2 (eq. 3)."""
+    for i in range(4):
+        w = math.sqrt(max(f[i], 0.0) / b)
+        w_out[i] = min(max(w, wmin), wmax)

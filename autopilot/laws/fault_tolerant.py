@@ -1,0 +1,286 @@
+"""Fault-tolerant control after the loss of one rotor.
+
+Default law (CTL_FT_LAW = 0): reduced-attitude sliding mode control on the
+thrust direction.  Yaw is given up; the vehicle spins at r ~ d u_f / kr.
+Only the two-sided rotor pair is used (rotors 1 and 3 when 2 or 4 is lost,
+2 and 4 when 1 or 3 is lost); the rotor opposite the lost one idles at its
+minimum.  The pair sets the collective thrust and ONE body torque tau_a
+(tq = l (f3 - f1) or tp = l (f4 - f2)).
+
+Let n be the desired thrust direction (world) and n_B = R^T n in body axes.
+Linearised about the spinning level hover omega = (0, 0, r) the states
+xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
+
+    n_Bx' =  r n_By - q            n_By' = p - r n_Bx
+    I_xx p' = -kr p - (Izz - Iyy) r q + [tau_act if the pair acts on roll]
+    I_yy q' = -kr q - (Ixx - Izz) r p + [tau_act if the pair acts on pitch]
+    tau_act' = (tau_cmd - tau_act) / tau_rotor
+
+which is controllable for any r != 0: the spin couples the two tilt axes and
+sweeps the single torque through every horizontal direction.  The sliding
+variable is S = K(r) xi with K(r) the LQR gain of this model (weights FT_Q_N,
+FT_Q_W, FT_R_U), tabulated over r at start-up and interpolated on the
+measured r (|r| >= FT_R_MIN).  The law is
+    tau_cmd = -K xi - I_a g_hat_a                         (FT_REACH_K = 0)
+or, with a reaching law (FT_REACH_K > 0), the sliding mode form
+    tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)].
+The outer loop is a PID on position with the wind estimate, the position
+integrator held for FT_I_HOLD s after the switch, vertical force first:
+    u_f = m t_z / (n_B . e_z),   t = a_cmd + g e_z + (kt v - F_hat)/m.
+
+Paper law (CTL_FT_LAW = 1): eq. 9-18 inner loop on (z, phi, theta) with the
+three inputs (u_f, tau_other, tau_r) and eq. 30-31 outer loop, implemented
+with the fixes listed in docs/control.md (odd powers keep their sign, Euler
+rates rather than body rates, filtered desired-angle derivatives).  Kept for
+comparison: it cannot hold position (see docs/control.md).
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .odd import opow, sgmf, clip
+from .. import params as pp
+from .. import model as md
+
+R_GRID_MAX = 30.0
+R_GRID_N = 241
+NX = 5
+
+
+def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
+    """(A, B, E) of the reduced-attitude model above; axis 0: pair acts on roll, 1: on pitch."""
+    A = np.zeros((NX, NX))
+    A[0, 1] = r; A[0, 3] = -1.0
+    A[1, 0] = -r; A[1, 2] = 1.0
+    A[2, 2] = -kr / ixx; A[2, 3] = -(izz - iyy) * r / ixx
+    A[3, 2] = -(ixx - izz) * r / iyy; A[3, 3] = -kr / iyy
+    if axis == 0:
+        A[2, 4] = 1.0 / ixx
+    else:
+        A[3, 4] = 1.0 / iyy
+    A[4, 4] = -1.0 / tau_rotor
+    B = np.zeros((NX, 1)); B[4, 0] = 1.0 / tau_rotor
+    E = np.zeros((NX, 2)); E[2, 0] = 1.0; E[3, 1] = 1.0
+    return A, B, E
+
+
+def ft_gain_table(prm):
+    """LQR gains K(r) (2, R_GRID_N, NX) for the two pair axes over r in [-30, 30] rad/s.
+
+    Pure function of the packed parameters (nominal model and FT weights).
+    Grid points with |r| < 0.5 rad/s (uncontrollable at r = 0) copy the
+    nearest valid gain; the kernel never uses |r| < FT_R_MIN anyway.
+    """
+    from scipy.linalg import solve_continuous_are
+
+    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]
+    kr = prm[md.I_KR]; tau = prm[md.I_TAU]
+    Q = np.diag([prm[pp.I_FT_Q_N], prm[pp.I_FT_Q_N], prm[pp.I_FT_Q_W], prm[pp.I_FT_Q_W], 0.0])
+    R = np.array([[prm[pp.I_FT_R_U]]])
+    rs = np.linspace(-R_GRID_MAX, R_GRID_MAX, R_GRID_N)
+    K = np.zeros((2, R_GRID_N, NX))
+    for axis in range(2):
+        valid = []
+        for i, r in enumerate(rs):
+            if abs(r) < 0.5:
+                continue
+            A, B, _ = ft_linear_model(r, axis, ixx, iyy, izz, kr, tau)
+            P = solve_continuous_are(A, B, Q, R)
+            K[axis, i] = (np.linalg.solve(R, B.T @ P))[0]
+            valid.append(i)
+        valid = np.array(valid)
+        for i in range(R_GRID_N):
+            if abs(rs[i]) < 0.5:
+                j = valid[np.argmin(np.abs(valid - i))]
+                K[axis, i] = K[axis, j]
+    return K
+
+
+@njit(cache=True)
+def _interp_gain(table, axis, r, out):
+    x = (r + R_GRID_MAX) / (2.0 * R_GRID_MAX) * (R_GRID_N - 1)
+    if x < 0.0:
+        x = 0.0
+    if x > R_GRID_N - 1.000001:
+        x = R_GRID_N - 1.000001
+    i = int(x)
+    w = x - i
+    for k in range(NX):
+        out[k] = (1.0 - w) * table[axis, i, k] + w * table[axis, i + 1, k]
+
+
+@njit(cache=True)
+def pair_layout(lost):
+    """For a lost rotor 1..4: (axis, pair_a, pair_b, idle) as 0-based rotor indices.
+
+    axis 0: the pair (2, 4) sets tp = l (f4 - f2); axis 1: the pair (1, 3) sets tq = l (f3 - f1).
+    """
+    if lost == 2:
+        return 1, 0, 2, 3
+    if lost == 4:
+        return 1, 0, 2, 1
+    if lost == 1:
+        return 0, 1, 3, 2
+    return 0, 1, 3, 0
+
+
+@njit(cache=True)
+def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
+    """FT position loop -> required thrust per unit mass t (world) in out[0:3]."""
+    m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
+    kp = prm[pp.I_FT_KP]; kd = prm[pp.I_FT_KD]; ki = prm[pp.I_FT_KI]
+    ax_ = ref[6] - kp * (pos[0] - ref[0]) - kd * (vel[0] - ref[3]) - ki * int_e[0]
+    ay_ = ref[7] - kp * (pos[1] - ref[1]) - kd * (vel[1] - ref[4]) - ki * int_e[1]
+    az_ = (ref[8] - prm[pp.I_FT_KP_Z] * (pos[2] - ref[2]) - prm[pp.I_FT_KD_Z] * (vel[2] - ref[5])
+           - prm[pp.I_FT_KI_Z] * int_e[2])
+    h = math.sqrt(ax_ * ax_ + ay_ * ay_)
+    hmax = prm[pp.I_FT_ACC_MAX]
+    if h > hmax:
+        ax_ *= hmax / h; ay_ *= hmax / h
+    tx = ax_ + (kt * vel[0] - f_hat[0]) / m
+    ty = ay_ + (kt * vel[1] - f_hat[1]) / m
+    tz = az_ + g + (kt * vel[2] - f_hat[2]) / m
+    if tz < 0.3 * g:
+        tz = 0.3 * g
+    h = math.sqrt(tx * tx + ty * ty)
+    hmax = tz * math.tan(prm[pp.I_FT_TILT_MAX])
+    if h > hmax:
+        tx *= hmax / h; ty *= hmax / h
+    out[0] = tx; out[1] = ty; out[2] = tz
+
+
+@njit(cache=True)
+def ft_inner(t_vec, eul, omega, tau_act, g_hat, lost, table, prm, scratch):
+    """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
+
+    t_vec: required thrust per unit mass (world) from ft_outer; eul, omega
+    measured; tau_act: internal-model estimate of the pair torque now;
+    g_hat: inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC).
+    scratch: float array >= 16.
+    """
+    axis, pa, pb, idle = pair_layout(lost)
+    m = prm[md.I_M]
+    nb = scratch[0:3]
+    md.world_to_body(eul[0], eul[1], eul[2], t_vec, nb)
+    tn = math.sqrt(nb[0] * nb[0] + nb[1] * nb[1] + nb[2] * nb[2])
+    nbx = nb[0] / tn; nby = nb[1] / tn; nbz = nb[2] / tn
+    # vertical force first: the world-vertical part of the thrust meets t_z
+    b3z = math.cos(eul[0]) * math.cos(eul[1])
+    uf = m * t_vec[2] / max(b3z, 0.5)
+    # gain schedule on the measured spin, kept away from r = 0
+    r = omega[2]
+    rmin = prm[pp.I_FT_R_MIN]
+    if abs(r) < rmin:
+        # before the spin has built up: schedule as if spinning the way it will
+        r = rmin if axis == 1 else -rmin
+    K = scratch[3:8]
+    _interp_gain(table, axis, r, K)
+    xi = scratch[8:13]
+    # error: body z should point along n, i.e. n_B -> (0, 0, 1)
+    xi[0] = nbx; xi[1] = nby; xi[2] = omega[0]; xi[3] = omega[1]; xi[4] = tau_act
+    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]; kr = prm[md.I_KR]
+    tau_r = prm[md.I_TAU]
+    s = 0.0
+    for k in range(NX):
+        s += K[k] * xi[k]
+    kreach = prm[pp.I_FT_REACH_K]
+    ia = ixx if axis == 0 else iyy
+    ga = g_hat[0] if axis == 0 else g_hat[1]
+    if kreach <= 0.0:
+        tau_cmd = -s - ia * ga
+    else:
+        # sliding-mode form: S' = K A xi + K B u + K E g_hat = -k S - M |S|^gam sgmf(S)
+        rr = omega[2]
+        d0 = rr * xi[1] - xi[3]
+        d1 = xi[2] - rr * xi[0]
+        d2 = (-kr * xi[2] - (izz - iyy) * rr * xi[3]) / ixx + g_hat[0]
+        d3 = (-kr * xi[3] - (ixx - izz) * rr * xi[2]) / iyy + g_hat[1]
+        if axis == 0:
+            d2 += xi[4] / ixx
+        else:
+            d3 += xi[4] / iyy
+        d4 = -xi[4] / tau_r
+        kax = K[0] * d0 + K[1] * d1 + K[2] * d2 + K[3] * d3 + K[4] * d4
+        kb = K[4] / tau_r
+        reach = kreach * s + prm[pp.I_FT_REACH_M] * abs(s) ** prm[pp.I_FT_REACH_GAM] * sgmf(
+            s, prm[pp.I_NT_SGM_ALPHA], prm[pp.I_NT_SGM_EPS])
+        tau_cmd = -(kax + reach) / kb
+    return uf, tau_cmd
+
+
+@njit(cache=True)
+def paper_ft_inner(pos, vel, eul, omega, z_ref, eul_d, eul_d_dot, eul_d_acc, g_hat, lost, prm, out):
+    """The paper's eq. 9-18 for a lost rotor (any of the four, NOTES.md couplings).
+
+    Inputs u = (u_f, tau_free, tau_r), tau_free the torque of the two-sided
+    pair (tq for rotors 2/4 lost, tp for 1/3); the torque about the other
+    axis is coupled: +-(l/2)(u_f -+ tau_r/d).  Outputs the full body wrench
+    (u_f, tp, tq, tr) in out[0:4].  eta'' = a0 + H u is affine in u; H and a0
+    are evaluated from the model and H u = eta''_cmd is solved (eq. 18).
+    """
+    l = prm[md.I_L]; d = prm[md.I_D]; m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
+    alpha = prm[pp.I_NT_SGM_ALPHA]; eps = prm[pp.I_NT_SGM_EPS]
+    beta = prm[pp.I_PFT_BETA]
+    ratio = prm[pp.I_NT_ATT_P] / prm[pp.I_NT_ATT_Q]
+    msw = prm[pp.I_PFT_M]
+    phi = eul[0]; th = eul[1]
+    p = omega[0]; q = omega[1]; r = omega[2]
+    ed = np.empty(3); drift = np.empty(3); acc = np.empty(3); tmp = np.empty(3)
+    md.euler_rates(phi, th, p, q, r, ed)
+    md.euler_accel_drift(phi, th, p, q, r, ed, drift)
+    # desired (z'', phi'', theta'') by the NTSMC surfaces of eq. 17
+    zr = z_ref
+    ez = pos[2] - zr[0]; ezd = vel[2] - zr[1]
+    cmd = np.empty(3)
+    gmag = max(abs(g_hat[0]), abs(g_hat[1]))
+    cmd[0], _s = _ntsmc(ez, ezd, zr[2], beta * 0.25, ratio, msw * 0.1, alpha, eps)
+    for k in range(2):
+        c, _s = _ntsmc(eul[k] - eul_d[k], ed[k] - eul_d_dot[k], eul_d_acc[k], beta, ratio,
+                       msw + prm[pp.I_PFT_MBAR] * gmag, alpha, eps)
+        cmd[1 + k] = c
+    # affine map u -> (z'', phi'', theta'')
+    H = np.zeros((3, 3)); a0 = np.zeros(3)
+    wr = np.empty(4)
+    for col in range(4):
+        u0 = 1.0 if col == 1 else 0.0
+        u1 = 1.0 if col == 2 else 0.0
+        u2 = 1.0 if col == 3 else 0.0
+        _paper_wrench(u0, u1, u2, lost, l, d, wr)
+        md.body_rate_accel(p, q, r, wr[1], wr[2], wr[3], prm, acc)
+        for k in range(3):
+            acc[k] += g_hat[k]
+        zacc = (math.cos(phi) * math.cos(th) * wr[0] - m * g - kt * vel[2]) / m
+        phacc = acc[0] + math.sin(phi) * math.tan(th) * acc[1] + math.cos(phi) * math.tan(th) * acc[2] + drift[0]
+        thacc = math.cos(phi) * acc[1] - math.sin(phi) * acc[2] + drift[1]
+        if col == 0:
+            a0[0] = zacc; a0[1] = phacc; a0[2] = thacc
+        else:
+            H[0, col - 1] = zacc - a0[0]
+            H[1, col - 1] = phacc - a0[1]
+            H[2, col - 1] = thacc - a0[2]
+    rhs = cmd - a0
+    u = np.linalg.solve(H, rhs)
+    _paper_wrench(u[0], u[1], u[2], lost, l, d, wr)
+    for k in range(4):
+        out[k] = wr[k]
+
+
+@njit(cache=True)
+def _ntsmc(e, ev, acc_d, beta, ratio, m_sw, alpha, eps):
+    s = e + opow(ev, ratio) / beta
+    return acc_d - beta / ratio * opow(ev, 2.0 - ratio) - m_sw * sgmf(s, alpha, eps), s
+
+
+@njit(cache=True)
+def _paper_wrench(uf, tau_free, tr, lost, l, d, out):
+    """(u_f, tp, tq, tr) from the paper's three inputs for the lost rotor (NOTES.md)."""
+    out[0] = uf; out[3] = tr
+    if lost == 2:
+        out[1] = 0.5 * l * (uf - tr / d); out[2] = tau_free
+    elif lost == 4:
+        out[1] = -0.5 * l * (uf - tr / d); out[2] = tau_free
+    elif lost == 1:
+        out[2] = 0.5 * l * (uf + tr / d); out[1] = tau_free
+    else:
+        out[2] = -0.5 * l * (uf + tr / d); out[1] = tau_free

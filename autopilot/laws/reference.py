@@ -1,0 +1,36 @@
+"""Reference generation between waypoints (pure, one call per control step).
+
+The reference point moves toward the target with a speed set by the gap
+(v_des = k gap, limited horizontally to v_xy_max and vertically to v_z_max)
+and an acceleration limited to a_max.  It gives the position, velocity and
+acceleration references the NTSMC surfaces need (eq. 30 x_Od, its
+derivatives; eq. 54 z_d).  World frame of the paper (z up), SI units.
+"""
+import math
+
+from numba import njit
+
+# layout: ref state (9) = pos(3), vel(3), acc(3)
+
+
+@njit(cache=True)
+def ref_step(ref, target, v_xy_max, v_z_max, a_max, k_gap, dt):
+    vd0 = k_gap * (target[0] - ref[0])
+    vd1 = k_gap * (target[1] - ref[1])
+    vd2 = k_gap * (target[2] - ref[2])
+    h = math.sqrt(vd0 * vd0 + vd1 * vd1)
+    if h > v_xy_max:
+        vd0 *= v_xy_max / h
+        vd1 *= v_xy_max / h
+    if vd2 > v_z_max:
+        vd2 = v_z_max
+    if vd2 < -v_z_max:
+        vd2 = -v_z_max
+    kv = 3.0 * k_gap
+    a0 = kv * (vd0 - ref[3]); a1 = kv * (vd1 - ref[4]); a2 = kv * (vd2 - ref[5])
+    an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    if an > a_max:
+        a0 *= a_max / an; a1 *= a_max / an; a2 *= a_max / an
+    ref[6] = a0; ref[7] = a1; ref[8] = a2
+    ref[3] += a0 * dt; ref[4] += a1 * dt; ref[5] += a2 * dt
+    ref[0] += ref[3] * dt; ref[1] += ref[4] * dt; ref[2] += ref[5] * dt

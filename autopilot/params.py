@@ -1,0 +1,264 @@
+"""Every tunable of the autopilot, declared once.
+
+Like PX4's parameter definitions, each parameter has a name (at most 16
+characters, the MAVLink limit), a type, a default, bounds, a unit and a
+meaning.  Laws never read this module: the node (or the in-process runner)
+packs the values in force into a float64 array with :meth:`ParamStore.pack`,
+and the numba kernels read that array by the index constants generated here
+(``P["NAME"]`` or the module attribute ``I_NAME``).
+
+Values can be set at run time (the MAVLink parameter protocol uses
+:meth:`ParamStore.set`), are validated (type, finiteness, bounds) and can be
+saved atomically to a JSON file and loaded back.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+INT = "INT32"
+FLOAT = "REAL32"
+
+
+class ParamError(ValueError):
+    """A parameter name is unknown or a value is refused (NaN, bounds, type)."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One tunable: name, MAVLink type, default, bounds, unit and meaning."""
+
+    name: str
+    type: str
+    default: float
+    min: float
+    max: float
+    unit: str
+    description: str
+
+    def check(self, value: float) -> float:
+        """Return ``value`` as stored, or raise :class:`ParamError`."""
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ParamError(f"{self.name}: {value!r} is not a number") from None
+        if not math.isfinite(v):
+            raise ParamError(f"{self.name}: {value!r} is not finite")
+        if self.type == INT:
+            if v != round(v):
+                raise ParamError(f"{self.name}: {value!r} is not an integer")
+            v = float(int(round(v)))
+        if v < self.min or v > self.max:
+            raise ParamError(
+                f"{self.name}: {v:g} is outside [{self.min:g}, {self.max:g}] {self.unit}".rstrip())
+        return v
+
+
+def _p(name, typ, default, lo, hi, unit, text):
+    return ParamSpec(name, typ, float(default), float(lo), float(hi), unit, text)
+
+
+# --------------------------------------------------------------------------
+# The declarations.  Order matters only for the packed array and the
+# MAVLink param_index; append new parameters at the end of a group.
+# --------------------------------------------------------------------------
+SPECS: tuple[ParamSpec, ...] = (
+    # Nominal vehicle model (the autopilot's belief; the airframe file's values).
+    _p("MDL_MASS", FLOAT, 0.5, 0.01, 100.0, "kg", "Nominal mass m (paper sec. 4)"),
+    _p("MDL_ARM", FLOAT, 0.255, 0.01, 5.0, "m", "Nominal arm length l (eq. 2)"),
+    _p("MDL_IXX", FLOAT, 5.9e-3, 1e-6, 10.0, "kg m^2", "Nominal inertia Ixx (eq. 1)"),
+    _p("MDL_IYY", FLOAT, 5.9e-3, 1e-6, 10.0, "kg m^2", "Nominal inertia Iyy (eq. 1)"),
+    _p("MDL_IZZ", FLOAT, 1.16e-2, 1e-6, 10.0, "kg m^2", "Nominal inertia Izz (eq. 1)"),
+    _p("MDL_KT", FLOAT, 6e-3, 0.0, 10.0, "N s/m", "Nominal translational drag kt (eq. 1)"),
+    _p("MDL_KR", FLOAT, 6e-3, 0.0, 10.0, "N m s", "Nominal rotational drag kr (eq. 1)"),
+    _p("MDL_B", FLOAT, 3.13e-5, 1e-9, 1.0, "N s^2", "Nominal thrust coefficient b, f = b w^2 (eq. 3)"),
+    _p("MDL_D", FLOAT, 4.8e-3, 1e-6, 1.0, "m", "Nominal yaw-torque-to-thrust ratio d (eq. 2)"),
+    _p("MDL_G", FLOAT, 9.81, 9.0, 10.5, "m/s^2", "Gravity g"),
+    _p("MDL_W_MIN", FLOAT, 0.0, 0.0, 5000.0, "rad/s", "Lowest rotor speed command"),
+    _p("MDL_W_MAX", FLOAT, 400.0, 1.0, 5000.0, "rad/s", "Highest rotor speed; HIL_ACTUATOR_CONTROLS 1.0"),
+    _p("MDL_TAU", FLOAT, 0.02, 0.001, 1.0, "s", "Rotor time constant tau (eq. 4)"),
+    # Controller selection
+    _p("CTL_EST", INT, 2, 0, 2, "", "Estimator used: 0 ntsmc (none), 1 ntsmc-smd, 2 ntsmc-nde"),
+    _p("CTL_FT_LAW", INT, 0, 0, 1, "", "Fault-tolerant law: 0 reduced-attitude NTSMC (default), 1 the paper's eq. 9-31"),
+    # Fault-free NTSMC: position outer loop (eq. 30-31)
+    _p("NT_XY_BETA", FLOAT, 1.2, 0.01, 100.0, "1/s", "Outer-loop surface beta~ (eq. 30)"),
+    _p("NT_XY_P", INT, 7, 1, 99, "", "Outer-loop odd p~ (eq. 30), 1 < p/q < 2"),
+    _p("NT_XY_Q", INT, 5, 1, 99, "", "Outer-loop odd q~ (eq. 30)"),
+    _p("NT_XY_M", FLOAT, 0.1, 0.0, 50.0, "m/s^2", "Outer-loop switching gain M_O (eq. 31)"),
+    _p("NT_XY_MBAR", FLOAT, 0.3, 0.0, 50.0, "1/kg", "Outer-loop gain on |F_hat| (eq. 31)"),
+    _p("NT_XY_KS", FLOAT, 1.5, 0.0, 100.0, "1/s^2", "Outer-loop linear reaching gain on S_O"),
+    _p("NT_XY_KI", FLOAT, 0.3, 0.0, 100.0, "1/s^3", "Outer-loop integral gain on position error"),
+    _p("NT_TILT_MAX", FLOAT, 0.6, 0.05, 1.4, "rad", "Largest tilt the outer loop asks for"),
+    # Height (eq. 54-55)
+    _p("NT_Z_BETA", FLOAT, 2.0, 0.01, 100.0, "1/s", "Height surface beta_z (eq. 54)"),
+    _p("NT_Z_P", INT, 5, 1, 99, "", "Height odd p_z (eq. 54)"),
+    _p("NT_Z_Q", INT, 3, 1, 99, "", "Height odd q_z (eq. 54)"),
+    _p("NT_Z_M", FLOAT, 0.8, 0.0, 50.0, "m/s^2", "Height switching gain M_z (eq. 55)"),
+    _p("NT_Z_KS", FLOAT, 3.0, 0.0, 100.0, "1/s^2", "Height linear reaching gain on S_z"),
+    _p("NT_Z_KI", FLOAT, 1.0, 0.0, 100.0, "1/s^3", "Height integral gain"),
+    # Attitude (eq. 46-48)
+    _p("NT_ATT_BETA", FLOAT, 30.0, 0.1, 500.0, "1/s", "Attitude surface beta_H (eq. 47)"),
+    _p("NT_ATT_P", INT, 11, 1, 99, "", "Attitude odd p_H (eq. 47)"),
+    _p("NT_ATT_Q", INT, 9, 1, 99, "", "Attitude odd q_H (eq. 47)"),
+    _p("NT_ATT_M", FLOAT, 1.0, 0.0, 5000.0, "rad/s^2", "Attitude switching gain M_IH (eq. 48)"),
+    _p("NT_ATT_KS", FLOAT, 300.0, 0.0, 5000.0, "1/s^2", "Attitude linear reaching gain on S_IH"),
+    _p("NT_YAW_BETA", FLOAT, 3.0, 0.1, 500.0, "1/s", "Yaw surface beta (eq. 47, third row)"),
+    _p("NT_YAW_M", FLOAT, 2.0, 0.0, 5000.0, "rad/s^2", "Yaw switching gain"),
+    _p("NT_YAW_KS", FLOAT, 6.0, 0.0, 5000.0, "1/s^2", "Yaw linear reaching gain"),
+    _p("NT_CMD_WN", FLOAT, 40.0, 1.0, 500.0, "rad/s", "Command filter natural frequency for the desired angles and their derivatives"),
+    # Chattering reduction (eq. 68)
+    _p("NT_SGM_ALPHA", FLOAT, 20.0, 0.1, 1e4, "", "Sigmoid slope alpha (eq. 68)"),
+    _p("NT_SGM_EPS", FLOAT, 0.2, 0.0, 100.0, "", "Boundary |S| < eps where the sigmoid replaces sign (eq. 68)"),
+    # Fault-tolerant reduced-attitude law
+    _p("FT_Q_N", FLOAT, 400.0, 0.0, 1e8, "", "FT LQR surface weight on thrust-direction error"),
+    _p("FT_Q_W", FLOAT, 1.0, 0.0, 1e8, "", "FT LQR surface weight on body rates"),
+    _p("FT_R_U", FLOAT, 2.0e2, 1e-9, 1e12, "", "FT LQR surface weight on torque command"),
+    _p("FT_REACH_K", FLOAT, 0.0, 0.0, 1e4, "1/s", "FT linear reaching gain on S (0: plain LQR feedback)"),
+    _p("FT_REACH_M", FLOAT, 0.0, 0.0, 1e4, "", "FT terminal reaching gain (|S|^gamma sgmf(S))"),
+    _p("FT_REACH_GAM", FLOAT, 0.5, 0.05, 1.0, "", "FT terminal reaching exponent gamma"),
+    _p("FT_R_MIN", FLOAT, 2.0, 0.1, 50.0, "rad/s", "Smallest |yaw rate| the FT gain schedule uses"),
+    _p("FT_KP", FLOAT, 2.0, 0.0, 100.0, "1/s^2", "FT position proportional gain"),
+    _p("FT_KD", FLOAT, 2.2, 0.0, 100.0, "1/s", "FT position derivative gain"),
+    _p("FT_KI", FLOAT, 0.4, 0.0, 100.0, "1/s^3", "FT position integral gain"),
+    _p("FT_KP_Z", FLOAT, 4.0, 0.0, 100.0, "1/s^2", "FT height proportional gain"),
+    _p("FT_KD_Z", FLOAT, 3.0, 0.0, 100.0, "1/s", "FT height derivative gain"),
+    _p("FT_KI_Z", FLOAT, 1.0, 0.0, 100.0, "1/s^3", "FT height integral gain"),
+    _p("FT_I_HOLD", FLOAT, 3.0, 0.0, 60.0, "s", "FT position integrator held off this long after the switch"),
+    _p("FT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for"),
+    _p("FT_ACC_MAX", FLOAT, 3.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for"),
+    # Paper's printed FT law (eq. 9-31), for comparison only
+    _p("PFT_BETA", FLOAT, 8.0, 0.01, 500.0, "1/s", "Paper FT inner surface beta (eq. 17)"),
+    _p("PFT_M", FLOAT, 10.0, 0.0, 5000.0, "", "Paper FT inner gain M_I (eq. 18)"),
+    _p("PFT_MBAR", FLOAT, 0.5, 0.0, 5000.0, "", "Paper FT inner gain M_I bar (eq. 18)"),
+    # Estimators: NDE (eq. 62-63, 65-66)
+    _p("NDE_W1", FLOAT, 5.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 63) for wind"),
+    _p("NDE_W2", FLOAT, 5.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 63) for wind"),
+    _p("NDE_ZETA", FLOAT, 0.8, 0.05, 5.0, "", "NDE damping zeta (eq. 63)"),
+    _p("NDE_IW1", FLOAT, 60.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 66), inner loop"),
+    _p("NDE_IW2", FLOAT, 60.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 66), inner loop"),
+    # SMD (eq. 64, 67)
+    _p("SMD_MU0", FLOAT, 1.5, 0.0, 1e4, "", "SMD mu_0 (eq. 64), wind, per sqrt(m/s)"),
+    _p("SMD_MU1", FLOAT, 1.1, 0.0, 1e4, "m/s^3", "SMD mu_1 (eq. 64), wind"),
+    _p("SMD_IMU0", FLOAT, 6.0, 0.0, 1e4, "", "SMD mu_0 (eq. 67), inner loop"),
+    _p("SMD_IMU1", FLOAT, 20.0, 0.0, 1e5, "rad/s^3", "SMD mu_1 (eq. 67), inner loop"),
+    # FDD (eq. 60-61)
+    _p("FDD_THRESH", FLOAT, 0.6, 0.05, 1.5, "", "Loss-of-effectiveness level that counts as a total loss"),
+    _p("FDD_PERSIST", INT, 2, 1, 100, "samples", "Consecutive samples above threshold before the switch"),
+    _p("FDD_F_MIN", FLOAT, 0.25, 0.0, 100.0, "N", "Rotor thrust below which its LOE is not judged"),
+    _p("FDD_ISO", FLOAT, 0.5, 0.0, 10.0, "", "Largest cross-axis residual, as a fraction of the fault axis, for isolation"),
+    _p("FDD_BASE_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the slow torque-residual baseline"),
+    _p("FDD_QD", FLOAT, 0.05, 1e-6, 10.0, "N m", "Kalman process noise of the torque residual per sample (1 sigma)"),
+    _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma)"),
+    # Navigation and reference generation
+    _p("MPC_XY_VEL_MAX", FLOAT, 2.0, 0.1, 20.0, "m/s", "Horizontal cruise speed limit"),
+    _p("MPC_Z_VEL_MAX", FLOAT, 1.0, 0.1, 10.0, "m/s", "Vertical speed limit"),
+    _p("MPC_ACC_MAX", FLOAT, 2.0, 0.1, 20.0, "m/s^2", "Reference acceleration limit"),
+    _p("MPC_REF_K", FLOAT, 1.2, 0.1, 50.0, "1/s", "Reference shaper gain from position gap to speed"),
+    _p("FT_VEL_SCALE", FLOAT, 0.5, 0.05, 1.0, "", "Speed limits are multiplied by this after a rotor loss"),
+    _p("MIS_TAKEOFF_ALT", FLOAT, 2.5, 0.5, 100.0, "m", "Default takeoff altitude"),
+    _p("MIS_ACC_RAD", FLOAT, 0.3, 0.05, 50.0, "m", "Waypoint acceptance radius"),
+    _p("LND_SPEED", FLOAT, 0.5, 0.1, 3.0, "m/s", "Landing descent speed"),
+    _p("COM_FT_ACT", INT, 0, 0, 2, "", "After a rotor loss: 0 continue the mission, 1 hold, 2 land"),
+)
+
+P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}
+SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
+N_PARAMS = len(SPECS)
+
+for _s in SPECS:
+    assert len(_s.name) <= 16, _s.name
+    assert _s.min <= _s.default <= _s.max, _s.name
+# Index constants for numba kernels: I_MDL_MASS, I_NT_XY_BETA, ...
+globals().update({"I_" + s.name: i for i, s in enumerate(SPECS)})
+
+
+class ParamStore:
+    """The values in force, with validation and atomic persistence.
+
+    ``specs`` defaults to :data:`SPECS`; ``path`` (optional) is the JSON
+    file that :meth:`set` saves to and the constructor loads from.
+    """
+
+    def __init__(self, specs: Iterable[ParamSpec] = SPECS, path: str | os.PathLike | None = None):
+        self.specs = tuple(specs)
+        self.index = {s.name: i for i, s in enumerate(self.specs)}
+        self._values = np.array([s.default for s in self.specs], dtype=np.float64)
+        self.path = Path(path) if path is not None else None
+        if self.path is not None and self.path.exists():
+            self.load(self.path)
+
+    def __len__(self) -> int:
+        return len(self.specs)
+
+    def spec(self, name: str) -> ParamSpec:
+        try:
+            return self.specs[self.index[name]]
+        except KeyError:
+            raise ParamError(f"unknown parameter {name!r}") from None
+
+    def get(self, name: str) -> float:
+        self.spec(name)
+        return float(self._values[self.index[name]])
+
+    def set(self, name: str, value: float, *, save: bool = True) -> float:
+        """Validate and set; returns the value now in force. Raises ParamError."""
+        v = self.spec(name).check(value)
+        self._values[self.index[name]] = v
+        if save and self.path is not None:
+            self.save(self.path)
+        return v
+
+    def update(self, values: dict[str, float]) -> None:
+        """Set several values at once; all are checked before any is set."""
+        checked = {k: self.spec(k).check(v) for k, v in values.items()}
+        for k, v in checked.items():
+            self._values[self.index[k]] = v
+        if self.path is not None:
+            self.save(self.path)
+
+    def pack(self) -> np.ndarray:
+        """A copy of the values as float64, in declaration order (for kernels)."""
+        return self._values.copy()
+
+    def items(self):
+        for s, v in zip(self.specs, self._values):
+            yield s, float(v)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the non-default values atomically (temp file + rename)."""
+        path = Path(path)
+        data = {s.name: v for s, v in self.items() if v != s.default}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as f:
+                json.dump(data, f, indent=1, sort_keys=True)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+
+    def load(self, path: str | os.PathLike) -> None:
+        """Load saved values; unknown names or bad values raise ParamError."""
+        with open(path) as f:
+            try:
+                data = json.load(f)
+            except json.JSONDecodeError as e:
+                raise ParamError(f"{path}: not valid JSON: {e}") from None
+        if not isinstance(data, dict):
+            raise ParamError(f"{path}: expected an object of name: value")
+        checked = {k: self.spec(k).check(v) for k, v in data.items()}
+        for k, v in checked.items():
+            self._values[self.index[k]] = v
