@@ -167,6 +167,8 @@ def item_from_message(msg) -> StoredItem:
     """StoredItem from a MISSION_ITEM_INT, or a legacy MISSION_ITEM (float degrees in
     global frames, converted to degE7). Raises TypeError for other messages."""
     mtype = msg.get_type()
+    if mtype not in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+        raise TypeError(f"expected MISSION_ITEM_INT or MISSION_ITEM, got {mtype}")
     frame = msg.frame
     if mtype == "MISSION_ITEM_INT":
         if frame in LOCAL_FRAMES:
@@ -179,8 +181,6 @@ def item_from_message(msg) -> StoredItem:
             y = int(round(msg.y * 1e7)) if math.isfinite(msg.y) else float(msg.y)
         else:
             x, y = float(msg.x), float(msg.y)
-    else:
-        raise TypeError(f"expected MISSION_ITEM_INT or MISSION_ITEM, got {mtype}")
     return StoredItem(
         seq=msg.seq,
         frame=frame,
