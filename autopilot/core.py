@@ -24,8 +24,7 @@ from .estimation import nde, smd
 from .estimation import fdd as fddm
 from .laws.allocation import allocate4, allocate_pair, thrust_to_speed
 from .laws.fault_free import outer_loop, attitude_loop
-from .laws.fault_tolerant import (ft_outer, ft_inner, ft_gain_table, pair_layout,
-                                  paper_ft_inner)
+from .laws.fault_tolerant import ft_outer, ft_inner, pair_layout, paper_ft_inner
 from .laws.reference import ref_step
 from .laws.odd import clip
 
@@ -46,6 +45,8 @@ S_T_SWITCH = 29   # time of the switch to the FT controller [s]
 S_TAU_ACT = 30    # FT internal model of the pair torque [N m]
 S_VXY = 31        # horizontal speed limit in force [m/s]
 S_INIT = 32       # 1 once the estimators were started
+S_VZ = 33         # vertical speed limit in force [m/s] (<= 0: parameter)
+S_KR = 34         # on-line estimate of the rotational drag kr [N m s]
 S_N = 40
 
 # --- telemetry vector `tel` ---
@@ -62,6 +63,7 @@ T_UF = 23         # collective thrust command [N]
 T_TAU = 24        # 3 torque command [N m]
 T_REF = 27        # 9 reference pos/vel/acc
 T_RES = 36        # 3 FDD torque residual [N m]
+T_KR = 39         # rotational drag estimate [N m s]
 T_N = 40
 
 # rows of the NDE filter bank (6 wind + 6 inner)
@@ -86,7 +88,7 @@ def _start_estimators(meas, thr_world, tau_app, ndeb, smdb):
 
 
 @njit(cache=True)
-def control_step(meas, prm, st, ndeb, smdb, fst, kal, table, scratch, w_cmd, tel):
+def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     """One inner-loop tick (dt = 1 / CONTROL_RATE_HZ).  See the module docstring."""
     dt = 1.0 / CONTROL_RATE_HZ
     st[S_T] += dt
@@ -119,6 +121,8 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, table, scratch, w_cmd, tel
     vxy = prm[pp.I_MPC_XY_VEL_MAX]; vz = prm[pp.I_MPC_Z_VEL_MAX]
     if st[S_VXY] > 0.0 and st[S_VXY] < vxy:
         vxy = st[S_VXY]
+    if st[S_VZ] > 0.0:
+        vz = st[S_VZ]
     amax = prm[pp.I_MPC_ACC_MAX]
     if lost != 0:
         sc = prm[pp.I_FT_VEL_SCALE]
@@ -210,6 +214,14 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, table, scratch, w_cmd, tel
         for k in range(3):
             st[S_FTINT + k] = 0.0
         st[S_FTINT + 2] = st[S_INT + 2]
+        st[S_KR] = kr
+    # ---- rotational drag from the yaw balance Izz r' = -kr r + tau_r (observable while spinning) ----
+    if lost != 0 and inair:
+        rf = ndeb[NDE_OM + 2, 0]
+        if abs(rf) > 1.0:
+            kr_inst = (ndeb[NDE_TAU + 2, 0] - izz * ndeb[NDE_OM + 2, 1]) / rf
+            kr_inst = clip(kr_inst, 0.2 * kr, 5.0 * kr)
+            st[S_KR] += min(1.0, dt / prm[pp.I_FT_KR_TC]) * (kr_inst - st[S_KR])
     for i in range(4):
         tel[T_LOE + i] = fst[fddm.F_LOE + i]
     for k in range(3):
@@ -262,7 +274,7 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, table, scratch, w_cmd, tel
             st[S_FTINT + 0] = 0.0; st[S_FTINT + 1] = 0.0
         tvec = tmp[0:3]
         ft_outer(pos, vel, ref, st[S_FTINT:S_FTINT + 3], fhat, prm, tvec)
-        uf, tau_cmd = ft_inner(tvec, eul, om, st[S_TAU_ACT], ghat, lost, table, prm, scratch[70:86])
+        uf, tau_cmd = ft_inner(tvec, eul, om, st[S_TAU_ACT], ghat, lost, st[S_KR], prm, scratch[70:86])
         axis, pa, pb, idle = pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])
@@ -285,6 +297,7 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, table, scratch, w_cmd, tel
             st[S_INT + k] = 0.0; st[S_FTINT + k] = 0.0
     for k in range(9):
         tel[T_REF + k] = ref[k]
+    tel[T_KR] = st[S_KR] if lost != 0 else kr
 
 
 @njit(cache=True)
@@ -318,7 +331,7 @@ class ControlCore:
 
     ``params`` is a :class:`autopilot.params.ParamStore`.  Call
     :meth:`refresh_params` after changing parameters (it recomputes the
-    Kalman gains of the FDD and the FT gain table).
+    Kalman gains of the FDD).
     """
 
     def __init__(self, params: pp.ParamStore):
@@ -337,7 +350,6 @@ class ControlCore:
         dt = 1.0 / CONTROL_RATE_HZ
         inertia = (self.prm[md.I_IXX], self.prm[md.I_IYY], self.prm[md.I_IZZ])
         self.kal = fddm.kalman_gains(dt, self.prm[pp.I_FDD_RW], self.prm[pp.I_FDD_QD], inertia)
-        self.table = ft_gain_table(self.prm)
 
     # --- commands from the flight layer ---
     def arm(self, armed: bool) -> None:
@@ -356,6 +368,10 @@ class ControlCore:
         """Horizontal speed limit [m/s] (DO_CHANGE_SPEED); <= 0 restores MPC_XY_VEL_MAX."""
         self.st[S_VXY] = v_xy
 
+    def set_vertical_speed_limit(self, v_z: float) -> None:
+        """Vertical speed limit [m/s] (landing); <= 0 restores MPC_Z_VEL_MAX."""
+        self.st[S_VZ] = v_z
+
     @property
     def lost_rotor(self) -> int:
         return int(self.st[S_LOST])
@@ -367,5 +383,5 @@ class ControlCore:
     def step(self, meas: np.ndarray) -> np.ndarray:
         """One tick; returns the rotor speed commands [rad/s] (a view, copy to keep)."""
         control_step(meas, self.prm, self.st, self.nde, self.smd, self.fdd, self.kal,
-                     self.table, self.scratch, self.w_cmd, self.tel)
+                     self.scratch, self.w_cmd, self.tel)
         return self.w_cmd

@@ -18,9 +18,11 @@ xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
 
 which is controllable for any r != 0: the spin couples the two tilt axes and
 sweeps the single torque through every horizontal direction.  The sliding
-variable is S = K(r) xi with K(r) the LQR gain of this model (weights FT_Q_N,
-FT_Q_W, FT_R_U), tabulated over r at start-up and interpolated on the
-measured r (|r| >= FT_R_MIN).  The law is
+variable is S = K(r, kr) xi with K the pole-placement gain of this model
+(see ft_gains), computed on line from the measured spin r (|r| >= FT_R_MIN)
+and the on-line estimate of the rotational drag kr (from the yaw balance
+Izz r' = -kr r + tau_r, which the spin makes observable).
+The law is
     tau_cmd = -K xi - I_a g_hat_a                         (FT_REACH_K = 0)
 or, with a reaching law (FT_REACH_K > 0), the sliding mode form
     tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)].
@@ -43,8 +45,6 @@ from .odd import opow, sgmf, clip
 from .. import params as pp
 from .. import model as md
 
-R_GRID_MAX = 30.0
-R_GRID_N = 241
 NX = 5
 
 
@@ -65,49 +65,68 @@ def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
     return A, B, E
 
 
-def ft_gain_table(prm):
-    """LQR gains K(r) (2, R_GRID_N, NX) for the two pair axes over r in [-30, 30] rad/s.
-
-    Pure function of the packed parameters (nominal model and FT weights).
-    Grid points with |r| < 0.5 rad/s (uncontrollable at r = 0) copy the
-    nearest valid gain; the kernel never uses |r| < FT_R_MIN anyway.
-    """
-    from scipy.linalg import solve_continuous_are
-
-    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]
-    kr = prm[md.I_KR]; tau = prm[md.I_TAU]
-    Q = np.diag([prm[pp.I_FT_Q_N], prm[pp.I_FT_Q_N], prm[pp.I_FT_Q_W], prm[pp.I_FT_Q_W], 0.0])
-    R = np.array([[prm[pp.I_FT_R_U]]])
-    rs = np.linspace(-R_GRID_MAX, R_GRID_MAX, R_GRID_N)
-    K = np.zeros((2, R_GRID_N, NX))
-    for axis in range(2):
-        valid = []
-        for i, r in enumerate(rs):
-            if abs(r) < 0.5:
-                continue
-            A, B, _ = ft_linear_model(r, axis, ixx, iyy, izz, kr, tau)
-            P = solve_continuous_are(A, B, Q, R)
-            K[axis, i] = (np.linalg.solve(R, B.T @ P))[0]
-            valid.append(i)
-        valid = np.array(valid)
-        for i in range(R_GRID_N):
-            if abs(rs[i]) < 0.5:
-                j = valid[np.argmin(np.abs(valid - i))]
-                K[axis, i] = K[axis, j]
-    return K
+@njit(cache=True)
+def ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A):
+    """A (5x5) of the reduced-attitude model (same as ft_linear_model), in place."""
+    for i in range(NX):
+        for j in range(NX):
+            A[i, j] = 0.0
+    A[0, 1] = r; A[0, 3] = -1.0
+    A[1, 0] = -r; A[1, 2] = 1.0
+    A[2, 2] = -kr / ixx; A[2, 3] = -(izz - iyy) * r / ixx
+    A[3, 2] = -(ixx - izz) * r / iyy; A[3, 3] = -kr / iyy
+    if axis == 0:
+        A[2, 4] = 1.0 / ixx
+    else:
+        A[3, 4] = 1.0 / iyy
+    A[4, 4] = -1.0 / tau_rotor
 
 
 @njit(cache=True)
-def _interp_gain(table, axis, r, out):
-    x = (r + R_GRID_MAX) / (2.0 * R_GRID_MAX) * (R_GRID_N - 1)
-    if x < 0.0:
-        x = 0.0
-    if x > R_GRID_N - 1.000001:
-        x = R_GRID_N - 1.000001
-    i = int(x)
-    w = x - i
+def ft_gains(r, axis, ixx, iyy, izz, kr, tau_rotor, a, b, c, act, K):
+    """Gain K (5) placing the poles of A - B K at -a +- j|r|, -b +- j c, -act (Ackermann).
+
+    The tilt mode keeps its rotation with the spin and gets damping a
+    (FT_P_TILT); the body-rate pair goes to -b +- j c (FT_P_RATE, FT_P_RATE_I);
+    the actuator pole to -act (FT_P_ACT).  Computed on line from the measured
+    spin r and the estimated rotational drag kr, so that the design follows
+    the vehicle (an LQR design leaves the tilt mode near -0.7 +- j r whatever
+    the weights, too slow for position keeping; gains on the nominal kr alone
+    do not survive the 70 % drag error).
+    """
+    A = np.empty((NX, NX))
+    ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)
+    C = np.empty((NX, NX))
+    v = np.zeros(NX)
+    v[4] = 1.0 / tau_rotor
     for k in range(NX):
-        out[k] = (1.0 - w) * table[axis, i, k] + w * table[axis, i + 1, k]
+        for i in range(NX):
+            C[i, k] = v[i]
+        v = A @ v
+    rr = abs(r)
+    p2t = np.array([1.0, 2.0 * a, a * a + rr * rr])
+    p2r = np.array([1.0, 2.0 * b, b * b + c * c])
+    p4 = np.zeros(5)
+    for i in range(3):
+        for j in range(3):
+            p4[i + j] += p2t[i] * p2r[j]
+    coef = np.zeros(6)
+    for i in range(5):
+        coef[i] += p4[i]
+        coef[i + 1] += p4[i] * act
+    phi = np.eye(NX) * coef[0]
+    for k in range(1, 6):
+        phi = phi @ A
+        for i in range(NX):
+            phi[i, i] += coef[k]
+    e = np.zeros(NX)
+    e[NX - 1] = 1.0
+    y = np.linalg.solve(C.T, e)
+    for j in range(NX):
+        sacc = 0.0
+        for i in range(NX):
+            sacc += y[i] * phi[i, j]
+        K[j] = sacc
 
 
 @njit(cache=True)
@@ -151,7 +170,7 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
 
 
 @njit(cache=True)
-def ft_inner(t_vec, eul, omega, tau_act, g_hat, lost, table, prm, scratch):
+def ft_inner(t_vec, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratch):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
     t_vec: required thrust per unit mass (world) from ft_outer; eul, omega
@@ -174,19 +193,21 @@ def ft_inner(t_vec, eul, omega, tau_act, g_hat, lost, table, prm, scratch):
     if abs(r) < rmin:
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
+    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]
+    tau_r = prm[md.I_TAU]
     K = scratch[3:8]
-    _interp_gain(table, axis, r, K)
+    ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
+             prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
     xi = scratch[8:13]
     # error: body z should point along n, i.e. n_B -> (0, 0, 1)
     xi[0] = nbx; xi[1] = nby; xi[2] = omega[0]; xi[3] = omega[1]; xi[4] = tau_act
-    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]; kr = prm[md.I_KR]
-    tau_r = prm[md.I_TAU]
+    kr = kr_est
     s = 0.0
     for k in range(NX):
         s += K[k] * xi[k]
     kreach = prm[pp.I_FT_REACH_K]
     ia = ixx if axis == 0 else iyy
-    ga = g_hat[0] if axis == 0 else g_hat[1]
+    ga = (g_hat[0] if axis == 0 else g_hat[1]) * prm[pp.I_FT_G_COMP]
     if kreach <= 0.0:
         tau_cmd = -s - ia * ga
     else:

@@ -1,0 +1,151 @@
+"""The autopilot as one object: control core (inner loop) + navigator (modes).
+
+This is the single code path that both transports drive: the in-process
+scenario runner calls :meth:`Autopilot.step` with each sensor sample, and the
+MAVLink node calls it with each decoded HIL sensor message.  Nothing here
+reads a clock or a socket: time is the count of control ticks.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import params as pp
+from .core import CONTROL_RATE_HZ, ControlCore, T_LOE, T_LOST, T_T_SWITCH
+from .flight.navigator import NAV_RATE_HZ, CommandDenied, NavConfig, Navigator, NavItem, Mode
+
+NAV_DIVIDER = int(round(CONTROL_RATE_HZ / NAV_RATE_HZ))
+
+
+class Autopilot:
+    """One vehicle's flight software, transport-free.
+
+    ``params``: a :class:`autopilot.params.ParamStore` (its values are read at
+    construction and by :meth:`refresh_params`).
+    """
+
+    def __init__(self, params: pp.ParamStore | None = None):
+        self.params = params or pp.ParamStore()
+        self.core = ControlCore(self.params)
+        self.nav = Navigator(self._nav_config())
+        self.tick = 0
+        self.events: list = []
+        self._last_meas = np.zeros(16)
+        self._fdd_reported = False
+
+    def _nav_config(self) -> NavConfig:
+        g = self.params.get
+        return NavConfig(takeoff_alt=g("MIS_TAKEOFF_ALT"), acceptance_radius=g("MIS_ACC_RAD"),
+                         land_speed=g("LND_SPEED"), ft_action=int(g("COM_FT_ACT")))
+
+    def refresh_params(self) -> None:
+        """Re-read parameters after a PARAM_SET (recomputes gain tables)."""
+        self.core.refresh_params()
+        self.nav.cfg = self._nav_config()
+
+    # ------------------------------------------------------------ time
+    @property
+    def time(self) -> float:
+        """Autopilot time [s] = control ticks / CONTROL_RATE_HZ."""
+        return self.tick / CONTROL_RATE_HZ
+
+    # ------------------------------------------------------------ the loop
+    def step(self, meas: np.ndarray) -> np.ndarray:
+        """One control tick with the measurement (16, paper frame); returns w_cmd [rad/s]."""
+        self._last_meas = meas
+        if self.tick % NAV_DIVIDER == 0:
+            self._navigate(meas)
+        self.tick += 1
+        return self.core.step(meas)
+
+    def _navigate(self, meas):
+        out = self.nav.update(self.time, meas[0:3], meas[3:6], self.core.lost_rotor)
+        self.core.set_target(*out.target, yaw=out.yaw)
+        self.core.set_speed_limit(out.speed_xy)
+        self.core.set_vertical_speed_limit(out.speed_z)
+        if out.armed != self.core.armed:
+            self.core.arm(out.armed)
+        lost = self.core.lost_rotor
+        if lost and not self._fdd_reported:
+            self._fdd_reported = True
+            self.events.append(("fdd", lost, float(self.core.tel[T_T_SWITCH])))
+        self.events.extend(out.events)
+
+    def pop_events(self) -> list:
+        ev, self.events = self.events, []
+        return ev
+
+    # ------------------------------------------------------------ state for telemetry
+    @property
+    def lost_rotor(self) -> int:
+        return self.core.lost_rotor
+
+    @property
+    def fdd_switch_time(self) -> float | None:
+        return float(self.core.tel[T_T_SWITCH]) if self.core.lost_rotor else None
+
+    @property
+    def loss_of_effectiveness(self) -> np.ndarray:
+        return self.core.tel[T_LOE:T_LOE + 4].copy()
+
+    @property
+    def mode(self) -> Mode:
+        return self.nav.mode
+
+    @property
+    def armed(self) -> bool:
+        return self.nav.armed
+
+    # ------------------------------------------------------------ commands
+    def prearm_check(self) -> tuple[bool, str]:
+        m = self._last_meas
+        if not np.all(np.isfinite(m)):
+            return False, "sensor data not finite"
+        if self.tick == 0:
+            return False, "no sensor data yet"
+        if m[2] > 0.5:
+            return False, "not on the ground"
+        tilt = math.acos(max(-1.0, min(1.0, math.cos(m[6]) * math.cos(m[7]))))
+        if tilt > math.radians(30):
+            return False, f"tilted {math.degrees(tilt):.0f} deg"
+        if self.core.lost_rotor:
+            return False, f"rotor {self.core.lost_rotor} lost"
+        return True, ""
+
+    def arm(self) -> None:
+        ok, why = self.prearm_check()
+        self.nav.pos = tuple(float(v) for v in self._last_meas[0:3])
+        self.nav.arm(ok, why)
+        self.core.arm(True)
+
+    def disarm(self, force: bool = False) -> None:
+        self.nav.disarm(force)
+        self.core.arm(False)
+
+    def takeoff(self, alt: float | None = None) -> None:
+        self.nav.takeoff(alt)
+
+    def land(self) -> None:
+        self.nav.land()
+
+    def rtl(self) -> None:
+        self.nav.rtl()
+
+    def hold(self) -> None:
+        self.nav.hold()
+
+    def goto(self, x: float, y: float, z: float) -> None:
+        self.nav.goto(x, y, z)
+
+    def set_speed(self, v: float) -> None:
+        self.nav.set_speed(v)
+
+    def set_mission(self, items: list[NavItem]) -> None:
+        self.nav.set_mission(items)
+
+    def start_mission(self) -> None:
+        self.nav.start_mission()
+
+
+__all__ = ["Autopilot", "CommandDenied", "NavItem", "Mode"]
