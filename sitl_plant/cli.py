@@ -31,6 +31,32 @@ def _selftest(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _run(args: argparse.Namespace) -> int:
+    import signal
+
+    from .airframe import default_airframe, load_airframe
+    from .events import EventError, load_events
+    from .node import PlantNode
+    from .world import World
+
+    airframe = load_airframe(args.airframe) if args.airframe else default_airframe()
+    try:
+        events = load_events(args.events) if args.events else []
+    except EventError as e:
+        print(f"sitl-plant: {e}", file=sys.stderr)
+        return 2
+    world = World(airframe, seed=args.seed, model_error=args.model_error, noise_scale=args.noise_scale)
+    node = PlantNode(world, instance=args.instance, port=args.port, autopilot_port=args.autopilot_port,
+                     host=args.host, lockstep=not args.realtime, speed=args.speed, events=events,
+                     hold_tick=args.hold_tick, state_log=args.state_log,
+                     state_log_every=args.state_log_every, state_rate=args.state_rate,
+                     ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us)
+    signal.signal(signal.SIGINT, node.stop)
+    signal.signal(signal.SIGTERM, node.stop)
+    node.run()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="sitl-plant",
@@ -43,6 +69,38 @@ def main(argv: list[str] | None = None) -> int:
     p_self.add_argument("--altitude", type=float, default=5.0, help="start height, m (default 5)")
     p_self.add_argument("--seed", type=int, default=0)
     p_self.set_defaults(func=_selftest)
+
+    p_run = sub.add_parser(
+        "run", help="serve the plant as a MAVLink component on UDP (lockstep or real time)",
+        description="The plant as MAVLink component (sysid instance+1, compid 25) on udp "
+                    "127.0.0.1:14560+instance, sending ODOMETRY + RAW_RPM to the autopilot's "
+                    "simulator port 4560+instance and stepping on its HIL_ACTUATOR_CONTROLS. "
+                    "See sitl_plant/node.py for the protocol and sitl_plant/sim_params.py for "
+                    "the SIM_* parameters.")
+    p_run.add_argument("--airframe", help="airframe TOML (default: the paper's vehicle)")
+    p_run.add_argument("--seed", type=int, default=0, help="one seed for model error, noise, turbulence")
+    p_run.add_argument("--model-error", type=float, default=0.0, help="e of the model-error draw (0.7 = 70%%)")
+    p_run.add_argument("--noise-scale", type=float, default=1.0, help="sensor noise factor (0 = exact)")
+    p_run.add_argument("--instance", type=int, default=0, help="vehicle instance i: sysid i+1, ports +i")
+    p_run.add_argument("--host", default="127.0.0.1", help="address to bind and to reach the autopilot")
+    p_run.add_argument("--port", type=int, help="UDP port to bind (default 14560+instance; 0 = any)")
+    p_run.add_argument("--autopilot-port", type=int, help="autopilot's simulator port (default 4560+instance)")
+    mode = p_run.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", action="store_true", help="step only on the answer to each sample (default)")
+    mode.add_argument("--realtime", action="store_true", help="pace to the wall clock, do not wait")
+    p_run.add_argument("--speed", type=float,
+                       help="wall-clock speed factor (default 1 in real time; lockstep: unpaced unless > 0)")
+    p_run.add_argument("--events", help="JSON list of timed events {t, kind: fail|restore|wind|torque, ...}")
+    p_run.add_argument("--hold-tick", type=int, default=-1, help="start held before this control tick (-1: no)")
+    p_run.add_argument("--duration", type=float, help="stop after this much simulation time, s")
+    p_run.add_argument("--state-log", help="write the true state (float64 rows, see node.py) to this file")
+    p_run.add_argument("--state-log-every", type=int, default=1, help="one state-log row every N ticks")
+    p_run.add_argument("--state-rate", type=float, default=0.0,
+                       help="HIL_STATE_QUATERNION ground truth to peers, Hz of sim time (0 = off)")
+    p_run.add_argument("--ap-timeout", type=float, default=0.5, help="wall s without answers = autopilot silent")
+    p_run.add_argument("--spin-us", type=float, default=300.0,
+                       help="lockstep: poll this long for the answer before sleeping in select")
+    p_run.set_defaults(func=_run)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

@@ -1,0 +1,164 @@
+"""The autopilot's side of the MAVLink boundary: the ONLY place where the autopilot converts
+between its paper frame (z up, body z along thrust) and MAVLink's NED / FRD.
+
+Frame mapping (both directions): N = x, E = -y, D = -z; body FRD = (x_b, -y_b, -z_b).
+So roll_ned = phi, pitch_ned = -theta, yaw_ned = -psi; rates FRD = (p, -q, -r);
+velocities NED = (vx, -vy, -vz).
+
+Sensor wire vector (float32, length :data:`N_WIRE_SENSORS`): exactly the MAVLink field
+values of one sensor datagram from the simulator (ODOMETRY + 4 x RAW_RPM)::
+
+    index  field                                   message
+    0-2    x, y, z            (m, NED)             ODOMETRY  frame_id = MAV_FRAME_LOCAL_NED
+    3-6    q = w, x, y, z     (FRD -> NED)         ODOMETRY
+    7-9    vx, vy, vz         (m/s, NED)           ODOMETRY  child_frame_id = MAV_FRAME_LOCAL_NED
+    10-12  rollspeed, pitchspeed, yawspeed (rad/s, body FRD)   ODOMETRY
+    13-16  frequency of rotor 1..4 (rpm)           RAW_RPM, index 0..3
+
+Actuator wire vector (float32, 4): HIL_ACTUATOR_CONTROLS ``controls[0..3]`` = rotor speed
+command / MDL_W_MAX, clipped to [0, 1]; the other 12 controls are 0.
+
+The in-process transport calls the same functions as the UDP node (the plant's
+``encode_sensors`` then :func:`decode_sensors`; :func:`encode_actuators` then the plant's
+``decode_actuators``), so both give bit-identical trajectories.
+
+Also here, because they are frame conversions too: telemetry (paper state -> NED, local ->
+global with a fixed home) and ground-station targets (NED / global -> paper).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+N_WIRE_SENSORS = 17
+(WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
+ WS_ROLLSPEED, WS_PITCHSPEED, WS_YAWSPEED, WS_RPM1, WS_RPM2, WS_RPM3, WS_RPM4) = range(17)
+N_WIRE_ACTUATORS = 4
+N_MEAS = 16
+
+RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+
+#: Home of the local frame for global coordinates (PX4 SITL's default location, Zurich).
+HOME_LAT_DEG = 47.397742
+HOME_LON_DEG = 8.545594
+HOME_ALT_M = 488.0
+EARTH_RADIUS_M = 6371000.0
+
+
+# --------------------------------------------------------------------------- sensors
+@njit(cache=True)
+def decode_sensors_into(wire, out):
+    """Sensor wire vector (float32, 17) -> paper-frame measurement (16) in place."""
+    qw = float(wire[WS_QW]); qx = float(wire[WS_QX]); qy = float(wire[WS_QY]); qz = float(wire[WS_QZ])
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    if n > 0.0:
+        qw /= n; qx /= n; qy /= n; qz /= n
+    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    s = 2.0 * (qw * qy - qz * qx)
+    if s > 1.0:
+        s = 1.0
+    elif s < -1.0:
+        s = -1.0
+    pitch = math.asin(s)
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    out[0] = wire[WS_X]
+    out[1] = -float(wire[WS_Y])
+    out[2] = -float(wire[WS_Z])
+    out[3] = wire[WS_VX]
+    out[4] = -float(wire[WS_VY])
+    out[5] = -float(wire[WS_VZ])
+    out[6] = roll
+    out[7] = -pitch
+    out[8] = -yaw
+    out[9] = wire[WS_ROLLSPEED]
+    out[10] = -float(wire[WS_PITCHSPEED])
+    out[11] = -float(wire[WS_YAWSPEED])
+    for i in range(4):
+        out[12 + i] = float(wire[WS_RPM1 + i]) * RPM_TO_RAD_S
+
+
+def decode_sensors(wire_f32) -> np.ndarray:
+    """Sensor wire vector (float32, 17) -> new paper-frame measurement (16, float64):
+    [x, y, z, vx, vy, vz, phi, theta, psi, p, q, r, w1..w4 (rad/s)]."""
+    out = np.empty(N_MEAS)
+    decode_sensors_into(np.asarray(wire_f32, dtype=np.float32), out)
+    return out
+
+
+def sensors_from_messages(odom, rpms, out=None) -> np.ndarray | None:
+    """Fill the sensor wire vector (float32, 17) from a decoded ODOMETRY and the four
+    RAW_RPM messages (index 0..3, any order) of one datagram. Returns None if the set is
+    not usable (frames other than LOCAL_NED, a missing or repeated rotor index)."""
+    if odom.frame_id != 1 or odom.child_frame_id != 1:   # MAV_FRAME_LOCAL_NED
+        return None
+    if out is None:
+        out = np.empty(N_WIRE_SENSORS, dtype=np.float32)
+    q = odom.q
+    out[0:13] = (odom.x, odom.y, odom.z, q[0], q[1], q[2], q[3], odom.vx, odom.vy, odom.vz,
+                 odom.rollspeed, odom.pitchspeed, odom.yawspeed)
+    seen = 0
+    for r in rpms:
+        i = r.index
+        if i > 3 or seen & (1 << i):
+            return None
+        seen |= 1 << i
+        out[WS_RPM1 + i] = r.frequency
+    return out if seen == 0b1111 else None
+
+
+# --------------------------------------------------------------------------- actuators
+@njit(cache=True)
+def encode_actuators_into(w_cmd, w_max, out):
+    """Rotor speed commands (4, rad/s) -> normalised controls (float32, 4) in place."""
+    for i in range(4):
+        c = w_cmd[i] / w_max
+        if not c > 0.0:   # also NaN
+            c = 0.0
+        elif c > 1.0:
+            c = 1.0
+        out[i] = c
+
+
+def encode_actuators(w_cmd, w_max: float) -> np.ndarray:
+    """Rotor speed commands (4, rad/s) -> HIL_ACTUATOR_CONTROLS controls[0..3] (float32),
+    w / w_max clipped to [0, 1] (w_max = MDL_W_MAX)."""
+    out = np.empty(N_WIRE_ACTUATORS, dtype=np.float32)
+    encode_actuators_into(np.asarray(w_cmd, dtype=np.float64), float(w_max), out)
+    return out
+
+
+# --------------------------------------------------------------------------- telemetry
+def ned_state(meas) -> dict:
+    """Paper-frame state (the 16-vector) -> NED position/velocity, roll/pitch/yaw, FRD rates."""
+    m = meas
+    return dict(pos=(float(m[0]), -float(m[1]), -float(m[2])),
+                vel=(float(m[3]), -float(m[4]), -float(m[5])),
+                att=(float(m[6]), -float(m[7]), -float(m[8])),
+                rates=(float(m[9]), -float(m[10]), -float(m[11])))
+
+
+def local_to_global(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """Paper-frame position (m) -> (lat deg, lon deg, alt AMSL m) about the fixed home."""
+    north, east = x, -y
+    lat = HOME_LAT_DEG + math.degrees(north / EARTH_RADIUS_M)
+    lon = HOME_LON_DEG + math.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))))
+    return lat, lon, HOME_ALT_M + z
+
+
+def global_to_local(lat: float, lon: float, alt_rel: float) -> tuple[float, float, float]:
+    """(lat deg, lon deg, altitude above home m) -> paper-frame position (m)."""
+    north = math.radians(lat - HOME_LAT_DEG) * EARTH_RADIUS_M
+    east = math.radians(lon - HOME_LON_DEG) * EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))
+    return north, -east, alt_rel
+
+
+def ned_to_local(n: float, e: float, d: float) -> tuple[float, float, float]:
+    """A local NED point (m) -> paper frame."""
+    return float(n), -float(e), -float(d)
+
+
+def yaw_ned_to_psi(yaw: float) -> float:
+    return -float(yaw)

@@ -1,0 +1,558 @@
+"""The plant as its own MAVLink 2 component on UDP: ``sitl-plant run``.
+
+Identity and ports (instance i = ``--instance``, default 0):
+
+* sysid = i + 1 (the vehicle's system), compid = 25 (MAV_COMP_ID_USER1: there is no
+  simulator component id in common.xml). HEARTBEAT at 1 Hz (wall clock): MAV_TYPE_GENERIC,
+  MAV_AUTOPILOT_INVALID, so ground stations do not take it for a second vehicle.
+* One UDP socket bound to 127.0.0.1:(14560 + i) (``--port``). Sensor datagrams go from it
+  to the autopilot's simulator port 127.0.0.1:(4560 + i) (``--autopilot-port``; PX4's
+  simulator port number), whose HIL_ACTUATOR_CONTROLS come back to it. Ground stations may
+  talk to the same socket directly (injection, parameters); so may the autopilot, which
+  routes messages addressed to (i + 1, 25) here. Replies go to the address a request came
+  from; HEARTBEAT, HIL_STATE_QUATERNION and hold notices go to every peer heard from in the
+  last 10 s (at most 8).
+
+Sensor link (see ``wire.py`` for the fields): one datagram per control tick (500 Hz sim
+time, two 1 kHz physics steps per tick) with ODOMETRY + 4 x RAW_RPM; ``time_usec`` =
+tick * 2000 is the simulation clock.
+
+* Lockstep (``--lockstep``, the default): after sending tick k the plant waits for the
+  HIL_ACTUATOR_CONTROLS whose ``time_usec`` is tick k's, then steps; other actuator
+  messages are ignored. Unpaced by default; ``--speed F`` > 0 also paces it to F x real time.
+* Real time (``--realtime``): ticks are paced to the wall clock times ``--speed`` (like
+  PX4_SIM_SPEED_FACTOR, default 1); the latest actuator message in force is used.
+* Controls are applied only with the armed bit (128) of ``mode`` set, else the rotors get 0.
+* A silent autopilot: when no answer comes for ``--ap-timeout`` s of wall time (default
+  0.5) the plant logs it on stderr, keeps serving its socket and (lockstep) re-sends the
+  same sensor datagram every 0.1 s; it logs again and goes on when answers return. In real
+  time it keeps stepping with the last command.
+
+Commands (COMMAND_LONG or COMMAND_INT, addressed to (i + 1, 25), or component 0):
+MAV_CMD_INJECT_FAILURE (420): param1 = FAILURE_UNIT_SYSTEM_MOTOR (101); param2 =
+FAILURE_TYPE_OK (0, effectiveness 1), FAILURE_TYPE_OFF (1, effectiveness 0: the propeller is
+lost) or FAILURE_TYPE_WRONG (4: partial, effectiveness = param4 in [0, 1]); param3 = rotor
+1..4, 0 = all. Answered with COMMAND_ACK (ACCEPTED, DENIED for bad values, UNSUPPORTED for
+other units/types/commands). Applied at once; to apply it at an exact tick, hold the plant
+there first (SIM_HOLD_TICK). Parameters: PARAM_REQUEST_LIST / READ / SET -> PARAM_VALUE, the
+SIM_* set of ``sim_params.py`` (all REAL32).
+
+Hold: with SIM_HOLD_TICK = N (or ``--hold-tick N``) the plant stops before the sensor sample
+of tick N, sends NAMED_VALUE_INT "SIM_HELD" = N to its ground-station peers (again every
+0.5 s while held) and keeps serving; it goes on when SIM_HOLD_TICK changes. A scenario
+runner uses this to apply commands and injections at exact ticks.
+
+Timed events (``--events FILE``, see ``events.py``) are applied at exact ticks before the
+sample. The ground truth can be logged (``--state-log FILE``): raw little-endian float64
+rows of :data:`STATE_LOG_COLUMNS` = [t, x, y, z, vx, vy, vz, phi, theta, psi, p, q, r,
+w1..w4] (paper frame, true rotor speeds), one per ``--state-log-every`` ticks, taken at the
+tick's time before its sample; :func:`read_state_log` reads it back.
+
+Bad input (random bytes, truncated frames, bad CRC, unknown ids, actuator messages from
+anyone but the autopilot, messages for other components) is counted and dropped. On
+SIGINT/SIGTERM the node stops, flushes the log and prints one JSON line of counters on stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import select
+import socket
+import sys
+import time
+
+import numpy as np
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from .events import apply_event, event_tick  # noqa: E402
+from .sim_params import SimParams  # noqa: E402
+from .wire import (N_WIRE_SENSORS, SENSOR_DATAGRAM_MAX, decode_actuators_into, encode_sensors_into,  # noqa: E402
+                   pack_sensor_datagram, truth_ned)
+
+PLANT_COMPID = mavlink2.MAV_COMP_ID_USER1
+PLANT_PORT_BASE = 14560
+AUTOPILOT_SIM_PORT_BASE = 4560
+CONTROL_RATE_HZ = 500.0
+TICK_US = 2000
+STATE_LOG_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
+                     "w1", "w2", "w3", "w4")
+RESEND_S = 0.1
+HOLD_NOTICE_S = 0.5
+PEER_TTL_S = 10.0
+MAX_PEERS = 8
+MAX_WAIT_S = 0.05          # longest blocking wait, so signals and timers are seen promptly
+FAILURE_TYPE_WRONG = 4
+HOME_LAT_E7 = 473977420    # HIL_STATE_QUATERNION's lat/lon origin (PX4 SITL's default home)
+HOME_LON_E7 = 85455940
+HOME_ALT_MM = 488000
+_M_PER_DEG_LAT = 111194.93
+
+
+def read_state_log(path) -> np.ndarray:
+    """The state log as an (n, 17) float64 array (a partly written last row is dropped)."""
+    raw = np.fromfile(path, dtype="<f8")
+    n = raw.size // len(STATE_LOG_COLUMNS)
+    return raw[: n * len(STATE_LOG_COLUMNS)].reshape(n, len(STATE_LOG_COLUMNS))
+
+
+def parse_datagram(parser, data: bytes, stats: dict):
+    """Decode one whole datagram with pymavlink; bad frames are counted and dropped.
+
+    Returns the list of good messages. A partial frame left at the end is discarded so it
+    cannot join the next datagram (UDP datagrams are self-contained)."""
+    try:
+        msgs = parser.parse_buffer(data) or []
+    except Exception:   # pymavlink raises MAVError, struct.error, IndexError on garbage
+        msgs = []
+        stats["bad_datagrams"] += 1
+    if parser.buf_len():
+        stats["truncated"] += 1
+        parser.buf = bytearray()
+        parser.buf_index = 0
+        parser.expected_length = mavlink2.HEADER_LEN_V1 + 2
+    good = []
+    for m in msgs:
+        if m.get_type() == "BAD_DATA":
+            stats["bad_frames"] += 1
+        else:
+            good.append(m)
+    return good
+
+
+class PlantNode:
+    """One plant process: a :class:`sitl_plant.world.World` behind a MAVLink UDP socket."""
+
+    def __init__(self, world, *, instance: int = 0, port: int | None = None,
+                 autopilot_port: int | None = None, host: str = "127.0.0.1", lockstep: bool = True,
+                 speed: float | None = None, events=(), hold_tick: int = -1, state_log=None,
+                 state_log_every: int = 1, state_rate: float = 0.0, ap_timeout: float = 0.5,
+                 duration: float | None = None, spin_us: float = 300.0, log=None):
+        ratio = world.physics_rate_hz / CONTROL_RATE_HZ
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError("the physics rate must be a whole multiple of the 500 Hz control rate")
+        self.world = world
+        self.steps_per_tick = int(round(ratio))
+        self.instance = int(instance)
+        self.sysid = self.instance + 1
+        self.compid = PLANT_COMPID
+        self.host = host
+        self.port = PLANT_PORT_BASE + self.instance if port is None else int(port)
+        ap_port = AUTOPILOT_SIM_PORT_BASE + self.instance if autopilot_port is None else int(autopilot_port)
+        self.ap_addr = (host, ap_port)
+        self.lockstep = bool(lockstep)
+        self.speed = float((0.0 if lockstep else 1.0) if speed is None else speed)
+        if not self.lockstep and not self.speed > 0:
+            raise ValueError("real time needs --speed > 0")
+        self.events = sorted(events, key=lambda e: e.t)
+        self._event_ticks = [event_tick(e.t, 1.0 / CONTROL_RATE_HZ) for e in self.events]
+        self._next_event = 0
+        self.hold_tick = int(hold_tick)
+        self.state_rate = float(state_rate)
+        self.ap_timeout = float(ap_timeout)
+        self.max_tick = None if duration is None else int(round(duration * CONTROL_RATE_HZ))
+        self.spin_s = max(0.0, float(spin_us)) * 1e-6
+        self.log = log or sys.stderr
+        self.tick = 0
+        self.params = SimParams(world, self)
+        self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, foreign_actuators=0,
+                          stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
+                          sensor_sends=0, resends=0, ticks=0, oversize=0)
+        self._state_log_path = state_log
+        self._state_log_every = max(1, int(state_log_every))
+        self._stop = False
+        # buffers of the hot path
+        self._meas_wire = np.empty(N_WIRE_SENSORS, dtype=np.float32)
+        self._dgram = np.zeros(SENSOR_DATAGRAM_MAX, dtype=np.uint8)
+        self._dgram_view = memoryview(self._dgram)
+        self._dgram_len = 0
+        self._controls = np.zeros(4, dtype=np.float32)
+        self._cmd = np.zeros(4)
+        self._zero = np.zeros(4)
+        self._armed = False
+        self._w_max = float(world.params[11])   # P_WMAX of the true airframe (= nominal)
+        self._row = np.empty(len(STATE_LOG_COLUMNS))
+        self._peers: dict = {}
+        self._want_usec = -1
+        self._got = True          # nothing is awaited outside _await_actuator
+
+    # ------------------------------------------------------------------ running
+    def stop(self, *_):
+        self._stop = True
+
+    def run(self) -> dict:
+        """Serve until stopped (SIGINT/SIGTERM via :meth:`stop`) or ``duration`` is reached."""
+        self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        self.parser = mavlink2.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.sock.bind((self.host, self.port))
+        self.port = self.sock.getsockname()[1]
+        self.sock.setblocking(False)
+        self._log_file = open(self._state_log_path, "wb") if self._state_log_path else None
+        mode = "lockstep" if self.lockstep else "real time"
+        self._say(f"sysid {self.sysid} compid {self.compid} on udp {self.host}:{self.port}, "
+                  f"autopilot at {self.ap_addr[0]}:{self.ap_addr[1]}, {mode}, speed {self.speed:g}")
+        t_start = time.monotonic()
+        try:
+            self._loop()
+        finally:
+            if self._log_file:
+                self._log_file.close()
+            self.sock.close()
+            self.stats["ticks"] = self.tick
+            self.stats["wall_s"] = round(time.monotonic() - t_start, 3)
+            print(json.dumps({"plant_stats": self.stats}), file=self.log, flush=True)
+        return self.stats
+
+    def _loop(self):
+        now = time.monotonic()
+        self._next_hb = now
+        self._ap_last = None          # wall time of the last message from the autopilot
+        self._ap_silent = False
+        self._anchor = (now, 0)       # (wall, tick) of the pacing reference
+        self._last_state_tick = None
+        self._held_notice = None
+        tick_dt = 1.0 / CONTROL_RATE_HZ
+        while not self._stop:
+            if self.max_tick is not None and self.tick >= self.max_tick:
+                self._say(f"duration reached at t = {self.tick * tick_dt:.3f} s")
+                return
+            self._apply_due_events()
+            if 0 <= self.hold_tick <= self.tick:
+                self._hold()
+                continue
+            self._held_notice = None
+            if self._log_file and self.tick % self._state_log_every == 0:
+                self._write_state()
+            self._sample_and_send()
+            if self.lockstep and not self._await_actuator():
+                return   # stopped
+            cmd = self._cmd if self._armed else self._zero
+            self.world.advance(cmd, self.steps_per_tick)
+            self.tick += 1
+            if self.state_rate > 0 and self._peers:
+                self._maybe_send_state()
+            if self.speed > 0:
+                self._pace()
+            else:
+                self._periodic(time.monotonic())
+
+    # ------------------------------------------------------------------ steps
+    def _apply_due_events(self):
+        while self._next_event < len(self.events) and self._event_ticks[self._next_event] <= self.tick:
+            ev = self.events[self._next_event]
+            self._next_event += 1
+            try:
+                what = apply_event(self.world, ev)
+            except ValueError as e:
+                what = f"refused: {e}"
+            self._say(f"event at t = {self.tick / CONTROL_RATE_HZ:.3f} s: {ev.kind}: {what}")
+
+    def _sample_and_send(self):
+        meas = self.world.measure()
+        encode_sensors_into(meas, self._meas_wire)
+        self._dgram_len = pack_sensor_datagram(self._meas_wire, self.tick * TICK_US, self.mav.seq,
+                                               self.sysid, self.compid, self._dgram)
+        self.mav.seq = (self.mav.seq + 5) & 0xFF
+        self._send_sensors()
+
+    def _send_sensors(self):
+        try:
+            self.sock.sendto(self._dgram_view[: self._dgram_len], self.ap_addr)
+        except OSError:
+            pass
+        self.stats["sensor_sends"] += 1
+        self._sent_at = time.monotonic()
+
+    def _await_actuator(self) -> bool:
+        """Lockstep: serve the socket until the answer to the current tick arrives."""
+        want = self.tick * TICK_US
+        self._want_usec = want
+        self._got = False
+        try:
+            return self._wait_answer()
+        finally:
+            self._got = True
+
+    def _wait_answer(self) -> bool:
+        sent = self._sent_at
+        next_resend = sent + RESEND_S
+        spin_end = sent + self.spin_s
+        sock = self.sock
+        while not self._stop:
+            try:
+                data, addr = sock.recvfrom(4096)
+            except BlockingIOError:
+                now = time.monotonic()
+                if now < spin_end:
+                    continue
+                self._periodic(now)   # a hold set now applies from the next tick on
+                if not self._ap_silent and now - sent > self.ap_timeout:
+                    self._ap_silent = True
+                    if self._ap_last is None:
+                        self._say("waiting for the autopilot (no answer yet); re-sending every "
+                                  f"{RESEND_S:g} s")
+                    else:
+                        self._say(f"autopilot silent for {now - self._ap_last:.2f} s wall at "
+                                  f"t = {self.tick / CONTROL_RATE_HZ:.3f} s; holding, re-sending")
+                if now >= next_resend:
+                    self._send_sensors()
+                    self.stats["resends"] += 1
+                    self._sent_at = sent   # keep measuring silence from the first send
+                    next_resend = now + RESEND_S
+                timeout = min(next_resend, self._next_hb) - now
+                select.select([sock], [], [], max(0.0, min(timeout, MAX_WAIT_S)))
+                continue
+            except OSError:
+                continue   # ICMP port unreachable from an earlier send: the peer is gone
+            self._on_datagram(data, addr)
+            if self._got:
+                return True
+        return False
+
+    def _pace(self):
+        """Wait (serving the socket) until the wall time of the next tick."""
+        speed = self.speed
+        w0, k0 = self._anchor
+        if getattr(self, "_anchor_speed", None) != speed:
+            self._anchor_speed = speed
+            self._anchor = (time.monotonic(), self.tick)
+            return
+        due = w0 + (self.tick - k0) / (CONTROL_RATE_HZ * speed)
+        now = time.monotonic()
+        if now - due > 0.2:   # far behind (stalled or too slow): re-anchor instead of racing
+            self._anchor = (now, self.tick)
+            due = now
+        while not self._stop:
+            self._periodic(now)
+            if not self.lockstep:
+                self._check_realtime_silence(now)
+            if now >= due:
+                return
+            self._serve(min(due - now, MAX_WAIT_S))
+            now = time.monotonic()
+
+    def _check_realtime_silence(self, now):
+        last = self._ap_last if self._ap_last is not None else self._anchor[0]
+        if not self._ap_silent and now - last > self.ap_timeout:
+            self._ap_silent = True
+            self._say(f"autopilot silent for {now - last:.2f} s wall at t = "
+                      f"{self.tick / CONTROL_RATE_HZ:.3f} s; keeping the last command")
+
+    def _hold(self):
+        now = time.monotonic()
+        if self._held_notice is None or now - self._held_notice >= HOLD_NOTICE_S:
+            if self._held_notice is None:
+                self._say(f"holding at tick {self.tick} (t = {self.tick / CONTROL_RATE_HZ:.3f} s)")
+            self._held_notice = now
+            msg = self.mav.named_value_int_encode(self._time_boot_ms(), b"SIM_HELD", self.tick)
+            for addr in list(self._peers):
+                self._send(msg, addr)
+        self._periodic(now)
+        self._serve(MAX_WAIT_S)
+        self._anchor = (time.monotonic(), self.tick)
+
+    def _serve(self, timeout: float):
+        """Handle whatever arrives within timeout (s), then everything already queued."""
+        sock = self.sock
+        try:
+            ready, _, _ = select.select([sock], [], [], max(0.0, timeout))
+        except InterruptedError:
+            return
+        if not ready:
+            return
+        for _ in range(256):
+            try:
+                data, addr = sock.recvfrom(4096)
+            except BlockingIOError:
+                return
+            except OSError:
+                continue
+            self._on_datagram(data, addr)
+
+    def set_speed(self, speed: float) -> None:
+        """Change the pacing factor (SIM_SPEEDUP); 0 = unpaced, allowed in lockstep only."""
+        if not self.lockstep and not speed > 0:
+            raise ValueError("real time needs SIM_SPEEDUP > 0")
+        self.speed = float(speed)
+
+    def _periodic(self, now) -> None:
+        """Heartbeats to the autopilot and the peers, 1 Hz wall clock."""
+        if now >= self._next_hb:
+            self._next_hb = now + 1.0
+            self._expire_peers(now)
+            hb = self.mav.heartbeat_encode(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                           mavlink2.MAV_STATE_ACTIVE)
+            self._send(hb, self.ap_addr)
+            for addr in list(self._peers):
+                self._send(hb, addr)
+
+    # ------------------------------------------------------------------ input
+    def _on_datagram(self, data, addr):
+        stats = self.stats
+        stats["datagrams"] += 1
+        msgs = parse_datagram(self.parser, data, stats)
+        if not msgs:
+            return
+        from_ap = addr == self.ap_addr
+        if from_ap:
+            self._ap_last = time.monotonic()
+            if self._ap_silent:
+                self._ap_silent = False
+                self._say(f"autopilot is back at t = {self.tick / CONTROL_RATE_HZ:.3f} s")
+        for m in msgs:
+            mid = m.id
+            if mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
+                if not from_ap:
+                    stats["foreign_actuators"] += 1
+                    continue
+                if self.lockstep:
+                    if self._got or m.time_usec != self._want_usec:
+                        stats["stale_actuators"] += 1
+                        continue
+                    self._got = True
+                c = m.controls
+                self._controls[0] = c[0]; self._controls[1] = c[1]
+                self._controls[2] = c[2]; self._controls[3] = c[3]
+                decode_actuators_into(self._controls, self._w_max, self._cmd)
+                self._armed = bool(m.mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+            else:
+                self._on_message(m, addr, from_ap)
+
+    def _on_message(self, m, addr, from_ap):
+        if not from_ap:
+            self._peers[addr] = time.monotonic()
+            if len(self._peers) > MAX_PEERS:
+                del self._peers[min(self._peers, key=self._peers.get)]
+        mtype = m.get_type()
+        if mtype == "HEARTBEAT":
+            return
+        ts = getattr(m, "target_system", None)
+        tc = getattr(m, "target_component", None)
+        if ts is not None and ts not in (0, self.sysid) or tc is not None and tc not in (0, self.compid):
+            self.stats["not_for_us"] += 1
+            return
+        if mtype in ("COMMAND_LONG", "COMMAND_INT"):
+            self.stats["commands"] += 1
+            self._on_command(m, addr, tc == 0)
+        elif mtype == "PARAM_REQUEST_LIST":
+            for i in range(len(self.params)):
+                self._send_param(i, addr)
+        elif mtype == "PARAM_REQUEST_READ":
+            name = _param_name(m.param_id)
+            i = m.param_index if m.param_index >= 0 else self.params.index.get(name)
+            if i is not None and 0 <= i < len(self.params):
+                self._send_param(i, addr)
+        elif mtype == "PARAM_SET":
+            name = _param_name(m.param_id)
+            if name not in self.params.index:
+                self.stats["unhandled"] += 1
+                return
+            self.stats["param_sets"] += 1
+            try:
+                v = self.params.set(name, m.param_value)
+                self._say(f"{name} = {v:g} (from {addr[0]}:{addr[1]})")
+            except ValueError as e:
+                self._send(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING,
+                                                      f"plant: {e}"[:50].encode()), addr)
+            self._send_param(self.params.index[name], addr)
+        else:
+            self.stats["unhandled"] += 1
+
+    def _on_command(self, m, addr, broadcast):
+        cmd = m.command
+        if cmd != mavlink2.MAV_CMD_INJECT_FAILURE:
+            if not broadcast:
+                self._ack(m, addr, mavlink2.MAV_RESULT_UNSUPPORTED)
+            return
+        unit, ftype, inst, p4 = m.param1, m.param2, m.param3, m.param4
+        if unit != mavlink2.FAILURE_UNIT_SYSTEM_MOTOR or ftype not in (
+                mavlink2.FAILURE_TYPE_OK, mavlink2.FAILURE_TYPE_OFF, FAILURE_TYPE_WRONG):
+            self._ack(m, addr, mavlink2.MAV_RESULT_UNSUPPORTED)
+            return
+        if inst not in (0, 1, 2, 3, 4):
+            self._ack(m, addr, mavlink2.MAV_RESULT_DENIED)
+            return
+        if ftype == mavlink2.FAILURE_TYPE_OK:
+            eff = 1.0
+        elif ftype == mavlink2.FAILURE_TYPE_OFF:
+            eff = 0.0
+        else:
+            eff = p4
+            if not (0.0 <= eff <= 1.0):
+                self._ack(m, addr, mavlink2.MAV_RESULT_DENIED)
+                return
+        rotors = (1, 2, 3, 4) if inst == 0 else (int(inst),)
+        for r in rotors:
+            self.world.set_rotor_effectiveness(r, eff)
+        self._say(f"injected: rotor(s) {','.join(map(str, rotors))} effectiveness {eff:g} at "
+                  f"t = {self.tick / CONTROL_RATE_HZ:.3f} s (from {addr[0]}:{addr[1]})")
+        self._ack(m, addr, mavlink2.MAV_RESULT_ACCEPTED)
+
+    # ------------------------------------------------------------------ output
+    def _send(self, msg, addr):
+        try:
+            buf = msg.pack(self.mav)
+            self.mav.seq = (self.mav.seq + 1) & 0xFF
+            self.sock.sendto(buf, addr)
+        except OSError:
+            pass
+
+    def _ack(self, m, addr, result):
+        self._send(self.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),
+                                               m.get_srcComponent()), addr)
+
+    def _send_param(self, i, addr):
+        s = self.params.specs[i]
+        self._send(self.mav.param_value_encode(s.name.encode(), self.params.get(s.name),
+                                               mavlink2.MAV_PARAM_TYPE_REAL32, len(self.params), i), addr)
+
+    def _time_boot_ms(self) -> int:
+        return (self.tick * TICK_US // 1000) & 0xFFFFFFFF
+
+    def _write_state(self):
+        r = self._row
+        w = self.world
+        arr = w.kernel_arrays()
+        r[0] = w.t
+        r[1:13] = arr["state"]
+        r[13:17] = arr["rotor_w"]
+        self._log_file.write(r.tobytes())
+
+    def _maybe_send_state(self):
+        every = max(1, int(round(CONTROL_RATE_HZ / self.state_rate)))
+        if self.tick % every:
+            return
+        n = truth_ned(self.world.truth())
+        north, east, down = n["pos"]
+        lat = HOME_LAT_E7 + int(round(north / _M_PER_DEG_LAT * 1e7))
+        lon = HOME_LON_E7 + int(round(east / (_M_PER_DEG_LAT * math.cos(math.radians(47.397742))) * 1e7))
+        vx, vy, vz = (max(-32767, min(32767, int(round(v * 100)))) for v in n["vel"])
+        msg = self.mav.hil_state_quaternion_encode(self.tick * TICK_US, n["q"], *n["rates"], lat, lon,
+                                                   HOME_ALT_MM - int(round(down * 1000)), vx, vy, vz,
+                                                   0, 0, 0, 0, 0)
+        for addr in list(self._peers):
+            self._send(msg, addr)
+
+    def _expire_peers(self, now):
+        for addr, seen in list(self._peers.items()):
+            if now - seen > PEER_TTL_S:
+                del self._peers[addr]
+
+    def _say(self, text: str):
+        print(f"sitl-plant[{self.instance}]: {text}", file=self.log, flush=True)
+
+
+def _param_name(raw) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.split("\x00", 1)[0]
+
+
+__all__ = ["PlantNode", "read_state_log", "parse_datagram", "PLANT_COMPID", "PLANT_PORT_BASE",
+           "AUTOPILOT_SIM_PORT_BASE", "STATE_LOG_COLUMNS"]

@@ -1,0 +1,210 @@
+"""The plant's side of the MAVLink boundary: the ONLY place where the plant converts
+between its paper frame (z up, body z along thrust) and MAVLink's NED / FRD.
+
+Frame mapping (both directions): N = x, E = -y, D = -z; body FRD = (x_b, -y_b, -z_b).
+So roll_ned = phi, pitch_ned = -theta, yaw_ned = -psi; rates FRD = (p, -q, -r);
+velocities NED = (vx, -vy, -vz). Forces and positions map like positions.
+
+Sensor wire vector (float32, length :data:`N_WIRE_SENSORS`): exactly the MAVLink field
+values the plant sends each control tick, in one UDP datagram holding five frames::
+
+    index  field                                   message
+    0-2    x, y, z            (m, NED)             ODOMETRY  frame_id = MAV_FRAME_LOCAL_NED
+    3-6    q = w, x, y, z     (FRD -> NED)         ODOMETRY
+    7-9    vx, vy, vz         (m/s, NED)           ODOMETRY  child_frame_id = MAV_FRAME_LOCAL_NED
+    10-12  rollspeed, pitchspeed, yawspeed (rad/s, body FRD)   ODOMETRY
+    13-16  frequency of rotor 1..4 (rpm)           RAW_RPM, index 0..3 (one frame each)
+
+ODOMETRY's ``time_usec`` is the simulation clock (control tick * 2000 us); both covariances
+are "unknown" (first element NaN); reset_counter, estimator_type, quality are 0.
+Rotor speeds travel as RAW_RPM because ESC_STATUS (291) is not in the common dialect of
+the pymavlink this project uses; RAW_RPM is common's "RPM sensor data" (float rpm).
+
+Actuator wire vector (float32, 4): HIL_ACTUATOR_CONTROLS ``controls[0..3]`` = rotor speed
+command of rotor 1..4 divided by the airframe's w_max, in [0, 1] (the autopilot divides by
+its MDL_W_MAX parameter; both are 400 rad/s by default).
+
+The in-process transport calls the same functions as the UDP nodes
+(:func:`encode_sensors`, then the autopilot's ``decode_sensors``; the autopilot's
+``encode_actuators``, then :func:`decode_actuators`), so both round at the same boundary and
+give bit-identical trajectories. The UDP node packs the float32 values unchanged.
+
+:func:`pack_sensor_datagram` writes the five MAVLink 2 frames (unsigned) itself, byte for
+byte what pymavlink's ``pack`` gives (tests check it), in about 1 us instead of pymavlink's
+30 us; everything else the plant sends goes through pymavlink.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+N_WIRE_SENSORS = 17
+(WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
+ WS_ROLLSPEED, WS_PITCHSPEED, WS_YAWSPEED, WS_RPM1, WS_RPM2, WS_RPM3, WS_RPM4) = range(17)
+N_WIRE_ACTUATORS = 4
+
+RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
+
+# MAVLink constants used by the packer (common.xml; checked against pymavlink in the tests)
+MAVLINK_STX_V2 = 0xFD
+MSG_ID_ODOMETRY = 331
+CRC_EXTRA_ODOMETRY = 91
+MSG_ID_RAW_RPM = 339
+CRC_EXTRA_RAW_RPM = 199
+MAV_FRAME_LOCAL_NED = 1
+ODOMETRY_PAYLOAD_LEN = 233   # u64 + 55 floats + 5 bytes
+N_SENSOR_FRAMES = 5          # ODOMETRY + 4 x RAW_RPM
+SENSOR_DATAGRAM_MAX = 12 + ODOMETRY_PAYLOAD_LEN + 4 * (12 + 5)
+
+
+# --------------------------------------------------------------------------- sensors
+@numba.njit(cache=True)
+def encode_sensors_into(meas, out):
+    """Paper-frame measurement (16) -> sensor wire vector (float32, 17) in place."""
+    roll = meas[6]
+    pitch = -meas[7]
+    yaw = -meas[8]
+    cr = math.cos(0.5 * roll)
+    sr = math.sin(0.5 * roll)
+    cp = math.cos(0.5 * pitch)
+    sp = math.sin(0.5 * pitch)
+    cy = math.cos(0.5 * yaw)
+    sy = math.sin(0.5 * yaw)
+    out[WS_X] = meas[0]
+    out[WS_Y] = -meas[1]
+    out[WS_Z] = -meas[2]
+    out[WS_QW] = cr * cp * cy + sr * sp * sy
+    out[WS_QX] = sr * cp * cy - cr * sp * sy
+    out[WS_QY] = cr * sp * cy + sr * cp * sy
+    out[WS_QZ] = cr * cp * sy - sr * sp * cy
+    out[WS_VX] = meas[3]
+    out[WS_VY] = -meas[4]
+    out[WS_VZ] = -meas[5]
+    out[WS_ROLLSPEED] = meas[9]
+    out[WS_PITCHSPEED] = -meas[10]
+    out[WS_YAWSPEED] = -meas[11]
+    for i in range(4):
+        out[WS_RPM1 + i] = meas[12 + i] * RAD_S_TO_RPM
+
+
+def encode_sensors(meas) -> np.ndarray:
+    """Paper-frame measurement (16: x..r, w1..w4 rad/s) -> new float32 sensor wire vector (17)."""
+    out = np.empty(N_WIRE_SENSORS, dtype=np.float32)
+    encode_sensors_into(np.asarray(meas, dtype=np.float64), out)
+    return out
+
+
+# --------------------------------------------------------------------------- actuators
+@numba.njit(cache=True)
+def decode_actuators_into(controls, w_max, out):
+    """controls (>= 4, normalised) -> rotor speed commands (rad/s) in out (4).
+
+    Each control is clipped to [0, 1] (NaN counts as 0: a broken command stops the rotor)."""
+    for i in range(4):
+        c = float(controls[i])
+        if not c > 0.0:   # also NaN
+            c = 0.0
+        elif c > 1.0:
+            c = 1.0
+        out[i] = c * w_max
+
+
+def decode_actuators(controls_f32, w_max: float) -> np.ndarray:
+    """HIL_ACTUATOR_CONTROLS controls[0..3] (float32) -> rotor speed commands (4, rad/s)."""
+    out = np.empty(4)
+    decode_actuators_into(np.asarray(controls_f32, dtype=np.float32), float(w_max), out)
+    return out
+
+
+def actuators_from_message(msg) -> np.ndarray:
+    """The actuator wire vector (float32, 4) of a decoded HIL_ACTUATOR_CONTROLS message."""
+    return np.array(msg.controls[:N_WIRE_ACTUATORS], dtype=np.float32)
+
+
+# --------------------------------------------------------------------------- framing
+@numba.njit(cache=True)
+def _x25(buf, start, stop, crc):
+    for i in range(start, stop):
+        tmp = (buf[i] ^ (crc & 0xFF)) & 0xFF
+        tmp = (tmp ^ (tmp << 4)) & 0xFF
+        crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+    return crc
+
+
+@numba.njit(cache=True)
+def _frame(out, pos, payload, plen, seq, sysid, compid, msgid, crc_extra):
+    """Write one unsigned MAVLink 2 frame at out[pos:]; MAVLink 2 trailing-zero truncation
+    of the payload (at least one byte kept), as pymavlink does. Returns the end position."""
+    while plen > 1 and payload[plen - 1] == 0:
+        plen -= 1
+    out[pos] = MAVLINK_STX_V2
+    out[pos + 1] = plen
+    out[pos + 2] = 0
+    out[pos + 3] = 0
+    out[pos + 4] = seq & 0xFF
+    out[pos + 5] = sysid
+    out[pos + 6] = compid
+    out[pos + 7] = msgid & 0xFF
+    out[pos + 8] = (msgid >> 8) & 0xFF
+    out[pos + 9] = (msgid >> 16) & 0xFF
+    for i in range(plen):
+        out[pos + 10 + i] = payload[i]
+    end = pos + 10 + plen
+    crc = _x25(out, pos + 1, end, 0xFFFF)
+    tmp = (crc_extra ^ (crc & 0xFF)) & 0xFF
+    tmp = (tmp ^ (tmp << 4)) & 0xFF
+    crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+    out[end] = crc & 0xFF
+    out[end + 1] = crc >> 8
+    return end + 2
+
+
+@numba.njit(cache=True)
+def pack_sensor_datagram(wire, time_usec, seq, sysid, compid, out):
+    """The sensor datagram of one control tick into out (uint8, >= SENSOR_DATAGRAM_MAX):
+    ODOMETRY then RAW_RPM index 0..3, sequence numbers seq .. seq+4. Returns its length."""
+    payload = np.zeros(ODOMETRY_PAYLOAD_LEN, dtype=np.uint8)
+    head = np.empty(1, dtype=np.uint64)
+    head[0] = time_usec
+    payload[0:8] = head.view(np.uint8)
+    floats = np.zeros(55, dtype=np.float32)
+    floats[0:13] = wire[0:13]          # x y z, q[4], vx vy vz, rates: ODOMETRY's field order
+    floats[13] = np.nan                # pose_covariance[0]: unknown
+    floats[34] = np.nan                # velocity_covariance[0]: unknown
+    payload[8:228] = floats.view(np.uint8)
+    payload[228] = MAV_FRAME_LOCAL_NED   # frame_id
+    payload[229] = MAV_FRAME_LOCAL_NED   # child_frame_id (velocity frame)
+    pos = _frame(out, 0, payload, ODOMETRY_PAYLOAD_LEN, seq, sysid, compid,
+                 MSG_ID_ODOMETRY, CRC_EXTRA_ODOMETRY)
+    rpm = np.empty(1, dtype=np.float32)
+    small = np.zeros(5, dtype=np.uint8)
+    for i in range(4):
+        rpm[0] = wire[WS_RPM1 + i]
+        small[0:4] = rpm.view(np.uint8)
+        small[4] = i
+        pos = _frame(out, pos, small, 5, seq + 1 + i, sysid, compid, MSG_ID_RAW_RPM, CRC_EXTRA_RAW_RPM)
+    return pos
+
+
+# --------------------------------------------------------------------------- ground truth, forces
+def truth_ned(truth) -> dict:
+    """Noiseless 16-vector (paper frame) -> NED/FRD quantities for HIL_STATE_QUATERNION and
+    the state stream: position (m), velocity (m/s), quaternion (w, x, y, z), FRD rates."""
+    t = np.asarray(truth, dtype=np.float64)
+    q = np.empty(N_WIRE_SENSORS, dtype=np.float32)
+    encode_sensors_into(t, q)
+    return dict(pos=(t[0], -t[1], -t[2]), vel=(t[3], -t[4], -t[5]),
+                q=tuple(float(v) for v in q[WS_QW:WS_QZ + 1]),
+                rates=(t[9], -t[10], -t[11]))
+
+
+def force_ned_to_paper(fn: float, fe: float, fd: float) -> tuple[float, float, float]:
+    """A world force given north/east/down (MAVLink convention) -> paper frame (x, y, z up)."""
+    return (float(fn), -float(fe), -float(fd))
+
+
+def force_paper_to_ned(fx: float, fy: float, fz: float) -> tuple[float, float, float]:
+    return (float(fx), -float(fy), -float(fz))
