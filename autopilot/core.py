@@ -47,7 +47,9 @@ S_VXY = 31        # horizontal speed limit in force [m/s]
 S_INIT = 32       # 1 once the estimators were started
 S_VZ = 33         # vertical speed limit in force [m/s] (<= 0: parameter)
 S_KR = 34         # on-line estimate of the rotational drag kr [N m s]
-S_N = 40
+S_NPREV = 35      # 3 previous desired thrust direction (world), FT
+S_NDOT = 41       # 3 filtered rate of the desired thrust direction (world) [1/s]
+S_N = 48
 
 # --- telemetry vector `tel` ---
 T_LOE = 0         # 4 FDD loss of effectiveness l_1..l_4
@@ -274,7 +276,18 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[S_FTINT + 0] = 0.0; st[S_FTINT + 1] = 0.0
         tvec = tmp[0:3]
         ft_outer(pos, vel, ref, st[S_FTINT:S_FTINT + 3], fhat, prm, tvec)
-        uf, tau_cmd = ft_inner(tvec, eul, om, st[S_TAU_ACT], ghat, lost, st[S_KR], prm, scratch[70:86])
+        tn = math.sqrt(tvec[0] ** 2 + tvec[1] ** 2 + tvec[2] ** 2)
+        if st[S_T] - st[S_T_SWITCH] < 1.5 * dt:
+            for k in range(3):
+                st[S_NPREV + k] = tvec[k] / tn
+                st[S_NDOT + k] = 0.0
+        kf = min(1.0, dt / prm[pp.I_FT_NDOT_TC])
+        for k in range(3):
+            nk = tvec[k] / tn
+            st[S_NDOT + k] += kf * ((nk - st[S_NPREV + k]) / dt - st[S_NDOT + k])
+            st[S_NPREV + k] = nk
+        uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, st[S_KR],
+                               prm, scratch[70:90])
         axis, pa, pb, idle = pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])
@@ -340,7 +353,7 @@ class ControlCore:
         self.nde = np.zeros((NDE_ROWS, 3))
         self.smd = np.zeros((6, 2))
         self.fdd = np.zeros(fddm.F_N)
-        self.scratch = np.zeros(128)
+        self.scratch = np.zeros(128)  # kernel scratch; regions are named where used
         self.w_cmd = np.zeros(4)
         self.tel = np.zeros(T_N)
         self.refresh_params()

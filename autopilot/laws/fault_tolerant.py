@@ -170,13 +170,15 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
 
 
 @njit(cache=True)
-def ft_inner(t_vec, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratch):
+def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratch):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
-    t_vec: required thrust per unit mass (world) from ft_outer; eul, omega
+    t_vec: required thrust per unit mass (world) from ft_outer; n_dot: rate
+    of its direction (world, 1/s; the body rates that follow it are fed
+    forward: p_d = -m_y, q_d = m_x with m = R^T n_dot); eul, omega
     measured; tau_act: internal-model estimate of the pair torque now;
     g_hat: inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC).
-    scratch: float array >= 16.
+    scratch: float array >= 20.
     """
     axis, pa, pb, idle = pair_layout(lost)
     m = prm[md.I_M]
@@ -198,9 +200,22 @@ def ft_inner(t_vec, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratch):
     K = scratch[3:8]
     ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
              prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
+    # before the spin has built up, the gyroscopic coupling through which the
+    # actuated torque reaches the other axis is missing: the cross-axis gains
+    # (other-axis tilt and rate) fade in with |r| / FT_R_BLEND, so the law does
+    # not pour torque into the actuated axis to fight a rate it cannot reach
+    wspin = min(1.0, abs(omega[2]) / prm[pp.I_FT_R_BLEND])
+    if axis == 1:
+        K[1] *= wspin; K[2] *= wspin
+    else:
+        K[0] *= wspin; K[3] *= wspin
     xi = scratch[8:13]
     # error: body z should point along n, i.e. n_B -> (0, 0, 1)
-    xi[0] = nbx; xi[1] = nby; xi[2] = omega[0]; xi[3] = omega[1]; xi[4] = tau_act
+    mb = scratch[16:19]
+    md.world_to_body(eul[0], eul[1], eul[2], n_dot, mb)
+    kff = prm[pp.I_FT_NDOT_K]
+    xi[0] = nbx; xi[1] = nby; xi[2] = omega[0] + kff * mb[1]; xi[3] = omega[1] - kff * mb[0]
+    xi[4] = tau_act
     kr = kr_est
     s = 0.0
     for k in range(NX):
