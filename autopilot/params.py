@@ -172,6 +172,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("MIS_ACC_RAD", FLOAT, 0.3, 0.05, 50.0, "m", "Waypoint acceptance radius"),
     _p("LND_SPEED", FLOAT, 0.5, 0.1, 3.0, "m/s", "Landing descent speed"),
     _p("COM_FT_ACT", INT, 0, 0, 2, "", "After a rotor loss: 0 continue the mission, 1 hold, 2 land"),
+    # Ground-station interface
+    _p("SYS_FAILURE_EN", INT, 0, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (forwarded to the simulated plant): 1 yes, 0 denied"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}
