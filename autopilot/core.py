@@ -91,9 +91,19 @@ def _start_estimators(meas, thr_world, tau_app, ndeb, smdb):
 
 @njit(cache=True)
 def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
-    """One inner-loop tick (dt = 1 / CONTROL_RATE_HZ).  See the module docstring."""
+    """One inner-loop tick (dt = 1 / CONTROL_RATE_HZ).  See the module docstring.
+
+    ``st[S_T]`` is the time of this tick's measurement [s] during the call
+    (so a switch is stamped with the time its command starts to act) and
+    advances by dt on return.
+    """
+    _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel)
+    st[S_T] += 1.0 / CONTROL_RATE_HZ
+
+
+@njit(cache=True)
+def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     dt = 1.0 / CONTROL_RATE_HZ
-    st[S_T] += dt
     m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]; b = prm[md.I_B]; l = prm[md.I_L]
     ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]; kr = prm[md.I_KR]
     wmin = prm[md.I_WMIN]; wmax = prm[md.I_WMAX]
@@ -152,6 +162,9 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         for k in range(3):
             fhat_nde[k] = 0.0; fhat_smd[k] = 0.0; ghat_nde[k] = 0.0; ghat_smd[k] = 0.0
     else:
+        if st[S_INIT] == 0.0:
+            _start_estimators(meas, thr, wr, ndeb, smdb)
+            st[S_INIT] = 1.0
         w1 = prm[pp.I_NDE_W1]; w2 = prm[pp.I_NDE_W2]; ze = prm[pp.I_NDE_ZETA]
         iw1 = prm[pp.I_NDE_IW1]; iw2 = prm[pp.I_NDE_IW2]
         for k in range(3):
@@ -371,6 +384,14 @@ class ControlCore:
     @property
     def armed(self) -> bool:
         return self.st[S_ARMED] != 0.0
+
+    def start_airborne(self, x: float, y: float, z: float) -> None:
+        """Armed, in the air, reference and target at (x, y, z) [m]."""
+        self.st[S_ARMED] = 1.0
+        self.st[S_INAIR] = 1.0
+        self.st[S_REF:S_REF + 9] = 0.0
+        self.st[S_REF:S_REF + 3] = (x, y, z)
+        self.st[S_TGT:S_TGT + 3] = (x, y, z)
 
     def set_target(self, x: float, y: float, z: float, yaw: float | None = None) -> None:
         self.st[S_TGT:S_TGT + 3] = (x, y, z)

@@ -113,6 +113,16 @@ class Autopilot:
             return False, f"rotor {self.core.lost_rotor} lost"
         return True, ""
 
+    def start_airborne(self, x: float, y: float, z: float) -> None:
+        """Begin armed and hovering at a local point (scenarios that start in flight)."""
+        self.nav.pos = (float(x), float(y), float(z))
+        self.nav.armed = True
+        self.nav.landed = False
+        self.nav.mode = Mode.HOLD
+        self.nav.target = (float(x), float(y), float(z))
+        self.core.arm(True)
+        self.core.start_airborne(x, y, z)
+
     def arm(self) -> None:
         ok, why = self.prearm_check()
         self.nav.pos = tuple(float(v) for v in self._last_meas[0:3])

@@ -1,0 +1,189 @@
+"""In-process scenario runner: the plant and the autopilot stepped in one loop.
+
+The same :class:`autopilot.vehicle.Autopilot` object that the MAVLink node
+drives is stepped here, and every sample crosses the same float32 wire
+boundary as over UDP (``sitl_plant.wire`` encodes, ``autopilot.wire``
+decodes), so the in-process and lockstep-UDP runs of a scenario give the
+same trajectory.  Rates: physics PHYSICS_RATE_HZ (RK4), sensors and the
+inner loop CONTROL_RATE_HZ; one sensor sample per control tick.
+
+This module imports both packages only to run them side by side; it does
+not reach into their internals beyond their public objects.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot import params as ap_params
+from autopilot.core import CONTROL_RATE_HZ, T_LOST, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_LOE, T_REF, T_ATT_D, T_KR
+from autopilot.flight.navigator import ItemKind, NavItem
+from autopilot.vehicle import Autopilot
+from autopilot import wire as ap_wire
+from sitl_plant import wire as plant_wire
+from sitl_plant.airframe import load_airframe
+from sitl_plant.world import World
+from sitl_plant.disturbances import (disturbance_torque, paper_failure_torque_params, torque_params,
+                                      wind_force)
+
+from .spec import CONTROLLERS, FT_LAWS, Scenario
+from .metrics import score
+
+PHYSICS_RATE_HZ = 1000.0
+STEPS_PER_TICK = int(round(PHYSICS_RATE_HZ / CONTROL_RATE_HZ))
+
+# columns of the recorded log (one row per control tick)
+COLUMNS = (["t"] + [f"true_{k}" for k in ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")]
+           + [f"w{i}" for i in range(1, 5)]
+           + [f"ref_{k}" for k in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")]
+           + [f"loe{i}" for i in range(1, 5)] + ["lost"]
+           + [f"fnde_{k}" for k in "xyz"] + [f"fsmd_{k}" for k in "xyz"]
+           + [f"gnde_{k}" for k in "pqr"] + [f"gsmd_{k}" for k in "pqr"]
+           + ["phi_d", "theta_d", "kr_est"]
+           + [f"wind_{k}" for k in "xyz"] + [f"dist_{k}" for k in "pqr"])
+COL = {c: i for i, c in enumerate(COLUMNS)}
+
+
+@dataclass
+class RunResult:
+    report: dict
+    log: np.ndarray          # (n_ticks, len(COLUMNS))
+
+    def column(self, name: str) -> np.ndarray:
+        return self.log[:, COL[name]]
+
+
+def build_params(sc: Scenario, nominal) -> ap_params.ParamStore:
+    """The autopilot's parameters for a scenario: nominal model from the airframe file."""
+    ps = ap_params.ParamStore()
+    ps.update({"MDL_MASS": nominal.m, "MDL_ARM": nominal.l, "MDL_IXX": nominal.Ixx,
+               "MDL_IYY": nominal.Iyy, "MDL_IZZ": nominal.Izz, "MDL_KT": nominal.kt,
+               "MDL_KR": nominal.kr, "MDL_B": nominal.b, "MDL_D": nominal.d, "MDL_G": nominal.g,
+               "MDL_W_MIN": nominal.w_min, "MDL_W_MAX": nominal.w_max, "MDL_TAU": nominal.tau,
+               "CTL_EST": CONTROLLERS[sc.controller], "CTL_FT_LAW": FT_LAWS[sc.ft_law]})
+    ps.update(dict(sc.params))
+    return ps
+
+
+def mission_items(sc: Scenario) -> list[NavItem]:
+    items = []
+    seq = 0
+    for wp in sc.waypoints:
+        if wp.speed > 0:
+            items.append(NavItem(seq, ItemKind.SPEED, value=wp.speed)); seq += 1
+        kind = ItemKind.LOITER_TIME if wp.hold > 0 else ItemKind.WAYPOINT
+        items.append(NavItem(seq, kind, *wp.position, value=wp.hold)); seq += 1
+    return items
+
+
+def make_world(sc: Scenario) -> World:
+    nominal = load_airframe(sc.airframe)
+    state = np.zeros(12)
+    state[0:3] = sc.initial_position
+    w0 = None
+    if sc.airborne:
+        w0 = [nominal.hover_rotor_speed] * 4
+    else:
+        state[2] = 0.0
+    return World(nominal, seed=sc.seed, model_error=sc.model_error, noise_scale=sc.noise_scale,
+                 physics_rate_hz=PHYSICS_RATE_HZ, initial_state=state, initial_rotor_speed=w0)
+
+
+def apply_event(world: World, ev) -> None:
+    """Apply one scenario event to the plant (the plant's own API; no autopilot involved)."""
+    if ev.kind == "fail":
+        world.set_rotor_effectiveness(ev.rotor, ev.effectiveness)
+    elif ev.kind == "restore":
+        world.set_rotor_effectiveness(ev.rotor, ev.effectiveness)
+    elif ev.kind == "wind":
+        if ev.form == "off":
+            world.set_wind_off()
+        elif ev.form == "constant":
+            world.set_wind_constant(ev.force, t_on=ev.t_on, t_off=ev.t_off)
+        else:
+            world.set_paper_wind(ev.amplitude, t_on=ev.t_on, t_off=ev.t_off)
+        if ev.turbulence > 0:
+            world.set_turbulence([ev.turbulence] * 3, ev.turbulence_tau)
+    elif ev.kind == "torque":
+        if ev.form == "paper":
+            arr = paper_failure_torque_params(t_on=ev.t_on, t_off=ev.t_off, amplitude=ev.amplitude)
+        else:
+            arr = torque_params(amplitude=(ev.amplitude,) * 3, omega=(1.0, 1.0, 1.0),
+                                t_on=ev.t_on, t_off=ev.t_off)
+        world.set_disturbance_torque(arr)
+
+
+def run_inproc(sc: Scenario) -> RunResult:
+    """Fly a scenario in one process; returns the report (see metrics.score) and the log."""
+    world = make_world(sc)
+    ap = Autopilot(build_params(sc, world.nominal_airframe))
+    wmax_ap = ap.params.get("MDL_W_MAX")
+    wmax_plant = world.nominal_airframe.w_max
+    n_ticks = int(round(sc.duration * CONTROL_RATE_HZ))
+    log = np.zeros((n_ticks, len(COLUMNS)))
+    if sc.airborne:
+        ap.start_airborne(*sc.initial_position)
+    events = list(sc.events)
+    ev_i = 0
+    ev_ticks = [int(math.ceil(e.t * CONTROL_RATE_HZ - 1e-9)) for e in events]
+    mission = mission_items(sc)
+    mission_tick = int(math.ceil(sc.mission_start * CONTROL_RATE_HZ - 1e-9)) if mission else -1
+    wire_s = np.zeros(plant_wire.N_WIRE_SENSORS, dtype=np.float32)
+    meas_ap = np.zeros(16)
+    ctl = np.zeros(plant_wire.N_WIRE_ACTUATORS, dtype=np.float32)
+    w_plant = np.zeros(4)
+    live = world.kernel_arrays()
+    state, rotor_w, wind_arr, torque_arr = live["state"], live["rotor_w"], live["wind"], live["torque"]
+    tel = ap.core.tel
+    injected_at = {}
+    wind_buf = np.zeros(3); dist_buf = np.zeros(3)
+    t0 = time.perf_counter()
+    k = 0
+    for k in range(n_ticks):
+        while ev_i < len(events) and ev_ticks[ev_i] <= k:
+            ev = events[ev_i]
+            apply_event(world, ev)
+            if ev.kind == "fail" and ev.rotor not in injected_at:
+                injected_at[ev.rotor] = k / CONTROL_RATE_HZ
+            ev_i += 1
+        if k == mission_tick:
+            ap.set_mission(mission)
+            ap.start_mission()
+        meas = world.measure()
+        plant_wire.encode_sensors_into(meas, wire_s)
+        ap_wire.decode_sensors_into(wire_s, meas_ap)
+        w_cmd = ap.step(meas_ap)
+        ap_wire.encode_actuators_into(w_cmd, wmax_ap, ctl)
+        plant_wire.decode_actuators_into(ctl, wmax_plant, w_plant)
+        row = log[k]
+        t = k / CONTROL_RATE_HZ
+        row[0] = t
+        row[1:13] = state
+        row[13:17] = rotor_w
+        row[17:26] = tel[T_REF:T_REF + 9]
+        row[26:30] = tel[T_LOE:T_LOE + 4]
+        row[30] = tel[T_LOST]
+        row[31:34] = tel[T_FNDE:T_FNDE + 3]
+        row[34:37] = tel[T_FSMD:T_FSMD + 3]
+        row[37:40] = tel[T_GNDE:T_GNDE + 3]
+        row[40:43] = tel[T_GSMD:T_GSMD + 3]
+        row[43:45] = tel[T_ATT_D:T_ATT_D + 2]
+        row[45] = tel[T_KR]
+        wind_force(wind_arr, t, wind_buf)
+        row[46:49] = wind_buf
+        disturbance_torque(torque_arr, t, dist_buf)
+        row[49:52] = dist_buf
+        world.advance(w_plant, STEPS_PER_TICK)
+        if world.crashed:
+            break
+    wall = time.perf_counter() - t0
+    n_done = k + 1
+    log = log[:n_done]
+    report = score(sc, log, COL, crashed=world.crashed, crash_reason=world.crash_reason if world.crashed else None,
+                   injected_at=injected_at, fdd_motor=ap.lost_rotor or None,
+                   fdd_switch_time=ap.fdd_switch_time, sim_time=world.t, wall_time=wall,
+                   transport="inproc")
+    return RunResult(report, log)
