@@ -1,13 +1,120 @@
-"""Placeholder `groundstation` command (the groundstation engineers will replace this file)."""
+"""`groundstation`: the command line of the ftsitl flight stack.
+
+Thin subcommands over the modules of this package.  Each subcommand lives in
+its own function; errors reach the user as one clear line and exit code 2.
+"""
+from __future__ import annotations
 
 import argparse
+import json
+import sys
+from pathlib import Path
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="groundstation", description="ftsitl groundstation (placeholder, not implemented yet)")
-    parser.parse_args(argv)
-    parser.print_help()
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+# ------------------------------------------------------------------ scenario
+def _cmd_scenario_run(args) -> int:
+    from .scenario.spec import ScenarioError, load_scenario
+
+    try:
+        sc = load_scenario(args.file)
+        sc = sc.with_overrides(controller=args.controller, ft_law=args.ft_law, seed=args.seed,
+                               duration=args.duration, fail_motor=args.fail_motor,
+                               fail_at=args.fail_at)
+    except ScenarioError as e:
+        raise CliError(str(e)) from None
+    if args.transport == "udp":
+        try:
+            from .scenario.udp import run_udp
+        except ImportError as e:  # pragma: no cover - present once the link lands
+            raise CliError(f"--transport udp is not available: {e}") from None
+        report = run_udp(sc)
+        log = None
+    else:
+        from .scenario.inproc import run_inproc
+        res = run_inproc(sc)
+        report, log = res.report, res
+    _print_report(report)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
+    if args.plot:
+        if log is None:
+            raise CliError("--plot needs the in-process transport (the UDP run returns the report only)")
+        from .scenario.plot import plot_run
+        plot_run(log, args.plot, title=f"{sc.name} ({sc.controller}, seed {sc.seed})")
+        print(f"plot: {args.plot}")
     return 0
+
+
+def _fmt(v, unit="", nd=3):
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}{unit}"
+    return f"{v}{unit}"
+
+
+def _print_report(r: dict) -> None:
+    print(f"scenario {r['scenario']}  controller {r['controller']}  ft_law {r['ft_law']}  "
+          f"seed {r['seed']}  transport {r['transport']}")
+    print(f"  crashed {r['crashed']}" + (f" ({r['crash_reason']})" if r.get("crash_reason") else ""))
+    print(f"  failed motor {_fmt(r['failed_motor'])}  FDD motor {_fmt(r['fdd_motor'])}  "
+          f"latency {_fmt(r['fdd_latency_ms'], ' ms', 1)}  false alarms {r['false_alarms']}")
+    print(f"  pos RMSE {_fmt(r['pos_rmse_m'], ' m')}  max err {_fmt(r['max_pos_err_m'], ' m')} "
+          f"(window {r['score_window_s'][0]:g}-{r['score_window_s'][1]:g} s)  "
+          f"alt loss {_fmt(r['alt_loss_m'], ' m')}")
+    if r.get("max_pos_err_after_fail_m") is not None:
+        print(f"  after the failure: max err {_fmt(r['max_pos_err_after_fail_m'], ' m')}  "
+              f"RMSE 5-20 s {_fmt(r['pos_rmse_5_20_m'], ' m')}  "
+              f"mean yaw rate {_fmt(r['yaw_rate_mean_rad_s'], ' rad/s', 2)}")
+    print(f"  sim {r['sim_time_s']:.2f} s in {r['wall_time_s']:.2f} s wall "
+          f"({_fmt(r['realtime_factor'], 'x', 0)} real time)")
+
+
+def _add_scenario(sub) -> None:
+    p = sub.add_parser("scenario", help="run scenario files (in process or over the UDP link)")
+    ssub = p.add_subparsers(dest="scenario_cmd", required=True)
+    r = ssub.add_parser("run", help="fly one scenario file and print (and write) its report")
+    r.add_argument("file", help="scenario TOML (see scenarios/)")
+    r.add_argument("--controller", choices=["ntsmc", "ntsmc-smd", "ntsmc-nde"])
+    r.add_argument("--ft-law", choices=["default", "paper"], help="fault-tolerant law")
+    r.add_argument("--fail-motor", type=int, metavar="N", help="rotor 1..4 to fail (replaces the file's)")
+    r.add_argument("--fail-at", type=float, metavar="SECONDS", help="failure time (replaces the file's)")
+    r.add_argument("--seed", type=int)
+    r.add_argument("--duration", type=float, metavar="SECONDS")
+    r.add_argument("--transport", choices=["inproc", "udp"], default="inproc")
+    r.add_argument("--json", metavar="PATH", help="write the report as JSON")
+    r.add_argument("--plot", metavar="PATH.png", help="write a PNG of the flight")
+    r.set_defaults(func=_cmd_scenario_run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="groundstation",
+        description="Ground station and scenario runner of the ftsitl MAVLink SITL stack: fly, "
+                    "break and record a quadrotor that survives the loss of a rotor.")
+    sub = parser.add_subparsers(dest="command")
+    _add_scenario(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return args.func(args)
+    except CliError as e:
+        print(f"groundstation: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
 
 
 if __name__ == "__main__":
