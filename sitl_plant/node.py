@@ -183,8 +183,19 @@ class PlantNode:
     def stop(self, *_):
         self._stop = True
 
+    def warm_up(self) -> None:
+        """Compile the numba kernels on a throwaway world before the socket opens."""
+        from .world import World
+
+        w = World(self.world.nominal_airframe, seed=0)
+        w.advance(self._zero, self.steps_per_tick)
+        encode_sensors_into(w.measure(), self._meas_wire)
+        pack_sensor_datagram(self._meas_wire, 0, 0, self.sysid, self.compid, self._dgram)
+        decode_actuators_into(self._controls, self._w_max, self._cmd)
+
     def run(self) -> dict:
         """Serve until stopped (SIGINT/SIGTERM via :meth:`stop`) or ``duration`` is reached."""
+        self.warm_up()
         self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self.parser = mavlink2.MAVLink(None)
         self.parser.robust_parsing = True

@@ -151,7 +151,7 @@ def event_texts(events) -> list[tuple[int, str]]:
         kind = ev[0]
         if kind == "fdd":
             out.append((mavlink2.MAV_SEVERITY_CRITICAL,
-                        f"FDD: rotor {ev[1]} lost, fault-tolerant control at t={ev[2]:.3f}s"))
+                        f"FDD: rotor {ev[1]} lost, FT control from t={ev[2]:.3f}s"))
         elif kind == "mode":
             mode = ev[1]
             out.append((mavlink2.MAV_SEVERITY_INFO, f"Mode: {getattr(mode, 'value', mode)}"))

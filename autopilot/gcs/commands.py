@@ -1,0 +1,231 @@
+"""Ground-station commands (COMMAND_LONG / COMMAND_INT) and setpoints: a state machine
+without sockets or clock (``now`` is passed in, wall seconds).
+
+:meth:`CommandHandler.handle` returns ``Outgoing(msg, dest)`` items for the node to send:
+``dest`` is ``REPLY`` (the address the command came from), ``PLANT`` (the simulated plant
+component) or a requester token kept from an earlier call.
+
+Commands (accepted with target_component 0 or 1; others are not ours):
+
+    400 COMPONENT_ARM_DISARM   p1 1 arm / 0 disarm, p2 21196 = force disarm in the air
+    22  NAV_TAKEOFF            p7 altitude above home, m (NaN: MIS_TAKEOFF_ALT)
+    21  NAV_LAND               land here
+    20  NAV_RETURN_TO_LAUNCH   return home and land
+    176 DO_SET_MODE            p1 base mode with CUSTOM_MODE_ENABLED, p2 PX4 main, p3 sub:
+                               AUTO (4) with TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6;
+                               OFFBOARD (6) = hold the current point until setpoints come
+    192 DO_REPOSITION          p5/p6 lat/lon (deg; COMMAND_INT x/y degE7), p7 altitude (AMSL in
+                               COMMAND_LONG and frame GLOBAL, above home in *_RELATIVE_ALT);
+                               NaN keeps that coordinate. Flies there (OFFBOARD)
+    420 INJECT_FAILURE         only with SYS_FAILURE_EN = 1: forwarded to the plant component;
+                               its COMMAND_ACK is relayed (FAILED after 1 s without one);
+                               SYS_FAILURE_EN = 0: DENIED
+    anything else              UNSUPPORTED
+
+Results: ACCEPTED, DENIED (refused in this state; a STATUSTEXT says why), UNSUPPORTED.
+Retries are idempotent: a command equal to the previous one from the same sender (same
+command and parameters; ``confirmation`` ignored) within 3 s is answered again with the
+same result without running it again.
+
+SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, position bits used) flies to that point
+(OFFBOARD); a repeated identical setpoint is not re-applied.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Callable, NamedTuple
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from .. import wire  # noqa: E402
+from ..flight.navigator import CommandDenied, Mode  # noqa: E402
+
+REPLY = "reply"
+PLANT = "plant"
+DUPLICATE_WINDOW_S = 3.0
+FORWARD_TIMEOUT_S = 1.0
+FORCE_DISARM_MAGIC = 21196
+_POSITION_IGNORE = 0b111   # POSITION_TARGET_TYPEMASK X/Y/Z_IGNORE
+
+
+class Outgoing(NamedTuple):
+    msg: object
+    dest: object
+
+
+class CommandHandler:
+    """``ap``: the :class:`autopilot.vehicle.Autopilot`; ``params``: its ParamStore;
+    ``position``: callable giving the current local position (paper frame);
+    ``sysid`` / ``plant``: (sysid, compid) of this autopilot and of the plant component."""
+
+    def __init__(self, mav, ap, params, position: Callable[[], tuple], *, sysid: int,
+                 compid: int = 1, plant: tuple[int, int] = (1, 25)):
+        self.mav = mav
+        self.ap = ap
+        self.params = params
+        self.position = position
+        self.sysid = sysid
+        self.compid = compid
+        self.plant = plant
+        self._last: dict = {}        # (srcsys, srccomp) -> (key, result, time)
+        self._pending: list = []     # forwarded injections: [requester, msg, time]
+        self._setpoint = None
+        self.counts = dict(accepted=0, denied=0, unsupported=0, duplicates=0, forwarded=0)
+
+    # ------------------------------------------------------------------ commands
+    def is_ours(self, msg) -> bool:
+        return msg.target_system in (0, self.sysid) and msg.target_component in (0, self.compid)
+
+    def handle(self, msg, requester, now: float) -> list[Outgoing]:
+        """A COMMAND_LONG or COMMAND_INT addressed to us; ``requester`` is an opaque token for
+        where it came from (used for relayed answers)."""
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        key = _key(msg)
+        last = self._last.get(src)
+        if last is not None and last[0] == key and now - last[2] < DUPLICATE_WINDOW_S:
+            self.counts["duplicates"] += 1
+            if last[1] is None:
+                return []   # forwarded, the plant's answer is still to come
+            return [self._ack(msg, last[1])]
+        out: list[Outgoing] = []
+        result = self._run(msg, requester, now, out)
+        self._last[src] = (key, result, now)
+        if result is not None:
+            out.insert(0, self._ack(msg, result))
+            name = {mavlink2.MAV_RESULT_ACCEPTED: "accepted", mavlink2.MAV_RESULT_DENIED: "denied",
+                    mavlink2.MAV_RESULT_UNSUPPORTED: "unsupported"}.get(result)
+            if name:
+                self.counts[name] += 1
+        return out
+
+    def _run(self, msg, requester, now, out) -> int | None:
+        c = msg.command
+        p1, p2, p3, p4 = msg.param1, msg.param2, msg.param3, msg.param4
+        is_int = msg.get_type() == "COMMAND_INT"
+        try:
+            if c == mavlink2.MAV_CMD_COMPONENT_ARM_DISARM:
+                if p1 == 1:
+                    self.ap.arm()
+                elif p1 == 0:
+                    self.ap.disarm(force=(p2 == FORCE_DISARM_MAGIC))
+                else:
+                    raise CommandDenied(f"arm: param1 must be 0 or 1, got {p1:g}")
+            elif c == mavlink2.MAV_CMD_NAV_TAKEOFF:
+                alt = msg.z if is_int else msg.param7
+                self.ap.takeoff(alt if math.isfinite(alt) else None)
+            elif c == mavlink2.MAV_CMD_NAV_LAND:
+                self.ap.land()
+            elif c == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+                self.ap.rtl()
+            elif c == mavlink2.MAV_CMD_DO_SET_MODE:
+                self._set_mode(p1, p2, p3)
+            elif c == mavlink2.MAV_CMD_DO_REPOSITION:
+                self._reposition(msg, is_int)
+            elif c == mavlink2.MAV_CMD_INJECT_FAILURE:
+                if self.params.get("SYS_FAILURE_EN") != 1:
+                    raise CommandDenied("failure injection off (SYS_FAILURE_EN = 0)")
+                fwd = self.mav.command_long_encode(self.plant[0], self.plant[1], c, 0, p1, p2, p3, p4,
+                                                   0.0, 0.0, 0.0)
+                self._pending.append([requester, msg, now])
+                self.counts["forwarded"] += 1
+                out.append(Outgoing(fwd, PLANT))
+                return None
+            else:
+                return mavlink2.MAV_RESULT_UNSUPPORTED
+        except CommandDenied as e:
+            out.append(Outgoing(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING,
+                                                           f"Command {c} denied: {e}"[:50].encode()), REPLY))
+            return mavlink2.MAV_RESULT_DENIED
+        return mavlink2.MAV_RESULT_ACCEPTED
+
+    def _set_mode(self, base, main, sub):
+        if not int(base) & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            raise CommandDenied("set mode: only PX4 custom modes")
+        main, sub = int(main), int(sub)
+        ap = self.ap
+        if main == 4 and sub == 2:
+            ap.takeoff(None)
+        elif main == 4 and sub == 3:
+            ap.hold()
+        elif main == 4 and sub == 4:
+            ap.start_mission()
+        elif main == 4 and sub == 5:
+            ap.rtl()
+        elif main == 4 and sub == 6:
+            ap.land()
+        elif main == 6:
+            ap.goto(*self.position())
+        else:
+            raise CommandDenied(f"mode {main}/{sub} not supported")
+
+    def _reposition(self, msg, is_int):
+        x, y, z = self.position()
+        if is_int:
+            lat = msg.x * 1e-7 if msg.x != 0 else math.nan
+            lon = msg.y * 1e-7 if msg.y != 0 else math.nan
+            alt = msg.z
+            relative = msg.frame in (mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                                     mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+        else:
+            lat, lon, alt, relative = msg.param5, msg.param6, msg.param7, False
+        if math.isfinite(lat) and math.isfinite(lon):
+            x, y, _ = wire.global_to_local(lat, lon, 0.0)
+        if math.isfinite(alt):
+            z = alt if relative else alt - wire.HOME_ALT_M
+        self.ap.goto(x, y, z)
+
+    def _ack(self, msg, result) -> Outgoing:
+        return Outgoing(self.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(),
+                                                    msg.get_srcComponent()), REPLY)
+
+    # ------------------------------------------------------------------ the plant's answers
+    def on_plant_ack(self, ack) -> list[Outgoing]:
+        """A COMMAND_ACK from the plant: relay it to the requester of the oldest matching
+        forwarded command."""
+        for i, (requester, msg, _) in enumerate(self._pending):
+            if msg.command == ack.command:
+                del self._pending[i]
+                src = (msg.get_srcSystem(), msg.get_srcComponent())
+                last = self._last.get(src)
+                if last is not None and last[0] == _key(msg):
+                    self._last[src] = (last[0], ack.result, last[2])
+                return [Outgoing(self._ack(msg, ack.result).msg, requester)]
+        return []
+
+    def tick(self, now: float) -> list[Outgoing]:
+        """Answer forwarded commands the plant did not acknowledge in time (FAILED)."""
+        out = []
+        while self._pending and now - self._pending[0][2] > FORWARD_TIMEOUT_S:
+            requester, msg, _ = self._pending.pop(0)
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            self._last.pop(src, None)
+            out.append(Outgoing(self._ack(msg, mavlink2.MAV_RESULT_FAILED).msg, requester))
+        return out
+
+    # ------------------------------------------------------------------ setpoints
+    def handle_setpoint(self, msg) -> list[Outgoing]:
+        """SET_POSITION_TARGET_LOCAL_NED: fly to the point (only position setpoints)."""
+        if msg.coordinate_frame != mavlink2.MAV_FRAME_LOCAL_NED or msg.type_mask & _POSITION_IGNORE:
+            return []
+        target = wire.ned_to_local(msg.x, msg.y, msg.z)
+        if target == self._setpoint and self.ap.mode == Mode.OFFBOARD:
+            return []
+        try:
+            self.ap.goto(*target)
+        except CommandDenied as e:
+            return [Outgoing(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING,
+                                                        f"Setpoint refused: {e}"[:50].encode()), REPLY)]
+        self._setpoint = target
+        return []
+
+
+def _key(msg):
+    """What makes two commands the same (NaN equals NaN here; confirmation is ignored)."""
+    if msg.get_type() == "COMMAND_INT":
+        vals = (msg.frame, msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)
+    else:
+        vals = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+    return (msg.get_type(), msg.command) + tuple("nan" if v != v else v for v in vals)

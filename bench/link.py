@@ -1,0 +1,224 @@
+"""SITL link benchmark: lockstep speed over UDP against a bare pymavlink ping-pong.
+
+Runs, in one go on this machine:
+
+1. floor: two processes ping-pong the link's two messages over loopback UDP with plain
+   pymavlink -- the sensor datagram (ODOMETRY + 4 x RAW_RPM, built with pymavlink's
+   ``pack``) one way, HIL_ACTUATOR_CONTROLS the other, each decoded with ``parse_buffer`` --
+   waiting for datagrams the same way the nodes do (poll ``--spin-us``, then select).
+   floor_us = wall us per round trip.
+2. lockstep: ``sitl-plant run`` (lockstep, unpaced) and ``autopilot run`` on free ports;
+   this script arms, takes off to hover, then reads the plant's SIM_TICK twice
+   ``--seconds`` apart. step_us = wall us per control step, lockstep_rtf = sim s per wall s.
+
+Prints (last line): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import select
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+BIN = Path(sys.executable).parent
+NAN = float("nan")
+COV = [NAN] + [0.0] * 20
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def recv(sock, spin_s, timeout=2.0):
+    """Poll for spin_s, then block in select (the nodes' wait)."""
+    end = time.monotonic() + spin_s
+    while True:
+        try:
+            return sock.recvfrom(4096)
+        except BlockingIOError:
+            if time.monotonic() >= end:
+                break
+    r, _, _ = select.select([sock], [], [], timeout)
+    if not r:
+        raise TimeoutError("no answer")
+    return sock.recvfrom(4096)
+
+
+def sensor_datagram(mav, i):
+    b = mav.odometry_encode(i * 2000, 1, 1, 1.0, 2.0, -3.0, [0.99, 0.01, 0.02, 0.1], 0.1, 0.2, 0.3,
+                            0.01, 0.02, 0.03, COV, COV, 0, 0, 0).pack(mav)
+    for k in range(4):
+        b += mav.raw_rpm_encode(k, 1890.0 + k).pack(mav)
+    return b
+
+
+def echo(port: int, spin_s: float):
+    """The floor's far end: answer each sensor datagram with one HIL_ACTUATOR_CONTROLS."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", port))
+    s.setblocking(False)
+    mav = mavlink2.MAVLink(None, 1, 1)
+    p = mavlink2.MAVLink(None)
+    p.robust_parsing = True
+    while True:
+        data, addr = recv(s, spin_s, timeout=10.0)
+        msgs = p.parse_buffer(data)
+        if not msgs or msgs[0].get_type() != "ODOMETRY":
+            return
+        s.sendto(mav.hil_actuator_controls_encode(msgs[0].time_usec, [0.5, 0.5, 0.5, 0.5] + [0.0] * 12,
+                                                  128, 1).pack(mav), addr)
+
+
+def floor(n: int, spin_s: float) -> float:
+    port = free_port()
+    child = subprocess.Popen([sys.executable, __file__, "--echo", str(port), "--spin-us", str(spin_s * 1e6)])
+    try:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.setblocking(False)
+        mav = mavlink2.MAVLink(None, 1, 25)
+        p = mavlink2.MAVLink(None)
+        p.robust_parsing = True
+        dest = ("127.0.0.1", port)
+        for i in range(200):   # until the child is up
+            s.sendto(sensor_datagram(mav, i), dest)
+            try:
+                recv(s, 0.0, timeout=0.1)
+                break
+            except TimeoutError:
+                continue
+        best = math.inf
+        for rep in range(3):
+            t0 = time.perf_counter()
+            for i in range(n):
+                s.sendto(sensor_datagram(mav, i), dest)
+                data, _ = recv(s, spin_s)
+                msgs = p.parse_buffer(data)
+                assert msgs and msgs[0].get_type() == "HIL_ACTUATOR_CONTROLS"
+            best = min(best, (time.perf_counter() - t0) / n * 1e6)
+        s.sendto(b"\x00", dest)
+        return best
+    finally:
+        try:
+            child.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            child.kill()
+
+
+class Gcs:
+    def __init__(self, port):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", port))
+        self.sock.settimeout(0.05)
+        self.mav = mavlink2.MAVLink(None, 255, 190)
+        self.parser = mavlink2.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.ap = None
+
+    def pump(self, until, deadline):
+        while time.monotonic() < deadline:
+            try:
+                data, addr = self.sock.recvfrom(4096)
+            except socket.timeout:
+                continue
+            for m in self.parser.parse_buffer(data) or []:
+                if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1:
+                    self.ap = addr
+                if until(m):
+                    return m
+        raise TimeoutError("no expected message")
+
+    def drain(self, seconds):
+        try:
+            self.pump(lambda m: False, time.monotonic() + seconds)
+        except TimeoutError:
+            pass
+
+    def send(self, msg, addr):
+        self.sock.sendto(msg.pack(self.mav), addr)
+
+    def command(self, cmd, *params, timeout=5.0):
+        ps = list(params) + [NAN] * (7 - len(params))
+        end = time.monotonic() + timeout
+        while True:
+            self.send(self.mav.command_long_encode(1, 1, cmd, 0, *ps), self.ap)
+            try:
+                ack = self.pump(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd,
+                                min(end, time.monotonic() + 0.5))
+                return ack.result
+            except TimeoutError:
+                if time.monotonic() > end:
+                    raise
+
+
+def read_tick(gcs, plant):
+    gcs.send(gcs.mav.param_request_read_encode(1, 25, b"SIM_TICK", -1), plant)
+    m = gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_TICK", time.monotonic() + 2)
+    return int(m.param_value), time.monotonic()
+
+
+def lockstep(seconds: float, spin_us: float):
+    pp, ap, gp = free_port(), free_port(), free_port()
+    gcs = Gcs(gp)
+    env = dict(os.environ)
+    plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
+                              "--seed", "1", "--spin-us", str(spin_us)], stderr=subprocess.PIPE, text=True, env=env)
+    pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port", str(pp),
+                              "--gcs-port", str(gp), "--spin-us", str(spin_us)],
+                             stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
+                 time.monotonic() + 60)
+        assert gcs.command(400, 1) == 0, "arm refused"
+        assert gcs.command(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0) == 0, "takeoff refused"
+        gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
+                 time.monotonic() + 30)
+        plant_addr = ("127.0.0.1", pp)
+        k1, w1 = read_tick(gcs, plant_addr)
+        gcs.drain(seconds)   # keep reading telemetry so the socket buffer never overflows
+        k2, w2 = read_tick(gcs, plant_addr)
+        pos = gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2)
+        step_us = (w2 - w1) / (k2 - k1) * 1e6
+        return (k2 - k1) * 0.002 / (w2 - w1), step_us, -pos.z
+    finally:
+        for p in (plant, pilot):
+            p.send_signal(2)
+        for p in (plant, pilot):
+            try:
+                p.communicate(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=5.0, help="wall seconds of lockstep measurement")
+    ap.add_argument("--round-trips", type=int, default=5000, help="floor round trips per repetition")
+    ap.add_argument("--spin-us", type=float, default=300.0, help="poll window of both measurements")
+    ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.echo:
+        echo(args.echo, args.spin_us * 1e-6)
+        return 0
+    floor_us = floor(args.round_trips, args.spin_us * 1e-6)
+    blocking_us = floor(args.round_trips // 2, 0.0)
+    rtf, step_us, alt = lockstep(args.seconds, args.spin_us)
+    print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
+    print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus")
+    print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} ratio={step_us / floor_us:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
