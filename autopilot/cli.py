@@ -17,6 +17,16 @@ def _gcs_port(text: str) -> tuple[int, int]:
     return r, loc
 
 
+def _vec3(text: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not all(abs(x) < float("inf") for x in v):
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three numbers), got {text!r}")
+    return v
+
+
 def _run(args: argparse.Namespace) -> int:
     import signal
 
@@ -34,9 +44,12 @@ def _run(args: argparse.Namespace) -> int:
     except (ParamError, ValueError) as e:
         print(f"autopilot: {e}", file=sys.stderr)
         return 2
-    node = AutopilotNode(Autopilot(store), instance=args.instance, host=args.host, sim_port=args.sim_port,
+    ap = Autopilot(store)
+    if args.start_airborne:
+        ap.start_airborne(*args.start_airborne)
+    node = AutopilotNode(ap, instance=args.instance, host=args.host, sim_port=args.sim_port,
                          plant_port=args.plant_port, gcs=args.gcs_port or None, speed=args.speed,
-                         lockstep=not args.realtime, spin_us=args.spin_us)
+                         lockstep=not args.realtime, spin_us=args.spin_us, flight_log=args.log)
     signal.signal(signal.SIGINT, node.stop)
     signal.signal(signal.SIGTERM, node.stop)
     node.run()
@@ -67,6 +80,10 @@ def main(argv=None) -> int:
     p_run.add_argument("--params", help="JSON file of parameter values (loaded, and saved on PARAM_SET)")
     p_run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                        help="set a parameter at start (repeatable; not saved)")
+    p_run.add_argument("--start-airborne", type=_vec3, metavar="X,Y,Z",
+                       help="begin armed and hovering at this local point (paper frame, z up, m), "
+                            "for simulations that start in flight")
+    p_run.add_argument("--log", metavar="FILE", help="flight log: sample time + core telemetry per step")
     p_run.add_argument("--spin-us", type=float, default=300.0,
                        help="poll the simulator link this long after each answer before sleeping")
     p_run.set_defaults(func=_run)

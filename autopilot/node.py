@@ -31,7 +31,14 @@ simulation component reachable only by its address, and injection through the au
 must pass the SYS_FAILURE_EN check (``gcs/commands.py``).
 
 Handled here: COMMAND_LONG / COMMAND_INT (``gcs/commands.py``), PARAM_REQUEST_LIST / READ /
-SET (``gcs/param_server.py``), SET_POSITION_TARGET_LOCAL_NED. Telemetry: ``gcs/telemetry.py``.
+SET (``gcs/param_server.py``), the mission protocol (``gcs/mission_server.py``; an accepted
+upload becomes the navigator's mission through ``gcs/mission_bridge.py``; MISSION_CURRENT
+and MISSION_ITEM_REACHED follow its progress), SET_POSITION_TARGET_LOCAL_NED. Telemetry:
+``gcs/telemetry.py``.
+
+Flight log (``--log FILE``): one raw little-endian float64 row per control step, written
+before the answer is sent: [sample time s, the control core's telemetry vector
+``core.tel`` (T_N values, layout ``core.T_*``)]; :func:`read_flight_log` reads it.
 
 Sensor loss: with no sensor datagram for 100 ms of simulation time -- wall time times
 ``--speed`` (default 1; in lockstep the wall clock scaled by the same factor) -- the node
@@ -57,7 +64,10 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from .gcs import telemetry as tm  # noqa: E402
+from .core import T_N  # noqa: E402
 from .gcs.commands import PLANT, REPLY, CommandHandler  # noqa: E402
+from .gcs.mission_bridge import nav_items  # noqa: E402
+from .gcs.mission_server import BROADCAST, MissionServer  # noqa: E402
 from .gcs.param_server import ParamServer  # noqa: E402
 from .wire import (N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into,  # noqa: E402
                    sensors_from_messages)
@@ -75,6 +85,13 @@ GCS_BATCH = 64
 _ZEROS12 = [0.0] * 12
 _ODOMETRY = mavlink2.MAVLINK_MSG_ID_ODOMETRY
 _RAW_RPM = mavlink2.MAVLINK_MSG_ID_RAW_RPM
+
+
+def read_flight_log(path) -> np.ndarray:
+    """The flight log as an (n, 1 + T_N) float64 array (a partly written last row is dropped)."""
+    raw = np.fromfile(path, dtype="<f8")
+    n = raw.size // (1 + T_N)
+    return raw[: n * (1 + T_N)].reshape(n, 1 + T_N)
 
 
 def parse_datagram(parser, data: bytes, stats: dict):
@@ -140,7 +157,7 @@ class AutopilotNode:
 
     def __init__(self, ap, *, instance: int = 0, host: str = "127.0.0.1", sim_port: int | None = None,
                  plant_port: int | None = None, gcs=None, speed: float = 1.0, lockstep: bool = True,
-                 spin_us: float = 300.0, log=None):
+                 spin_us: float = 300.0, log=None, flight_log=None):
         if not speed > 0:
             raise ValueError("--speed must be > 0")
         self.ap = ap
@@ -174,6 +191,9 @@ class AutopilotNode:
         self._sensors_lost = False
         self._last_sensor_wall = 0.0
         self._routes: dict = {}    # (sysid, compid) -> (link, addr)
+        self._flight_log_path = flight_log
+        self._flight_log = None
+        self._log_row = np.empty(1 + T_N)
 
     def stop(self, *_):
         self._stop = True
@@ -201,6 +221,10 @@ class AutopilotNode:
         self.commands = CommandHandler(self.mav, self.ap, self.params, self._position, sysid=self.sysid,
                                        compid=self.compid, plant=(self.sysid, PLANT_COMPID))
         self.param_server = ParamServer(self.mav, self.params, self._param_changed)
+        self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
+                                      on_set_current=self._mission_set_current)
+        if self._flight_log_path:
+            self._flight_log = open(self._flight_log_path, "wb")
         gcs_txt = ", ".join(f"{ln.local[1]}->{ln.remote[1] if ln.remote else '?'}" for ln in self.links)
         self._say(f"sysid {self.sysid} compid {self.compid}; simulator link udp {self.host}:{self.sim_port} "
                   f"(plant expected at {self.plant_addr[1]}); ground-station links {gcs_txt}; "
@@ -209,6 +233,8 @@ class AutopilotNode:
         try:
             self._loop()
         finally:
+            if self._flight_log:
+                self._flight_log.close()
             self.sim.close()
             for ln in self.links:
                 ln.sock.close()
@@ -273,6 +299,8 @@ class AutopilotNode:
                 item[2]()
         for out in self.commands.tick(now):
             self._deliver(out, None)
+        for out in self.missions.tick(now):
+            self._send_mission(out)
 
     # ------------------------------------------------------------------ simulator link
     def _on_sim(self, data, addr):
@@ -312,6 +340,11 @@ class AutopilotNode:
         ap = self.ap
         w = ap.step(meas)
         self._last_meas = meas
+        if self._flight_log is not None:
+            row = self._log_row
+            row[0] = t_usec * 1e-6
+            row[1:] = ap.core.tel
+            self._flight_log.write(row.tobytes())
         encode_actuators_into(w, self._w_max, self._controls)
         mode = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if ap.core.armed else 0
         buf = self.mav.hil_actuator_controls_encode(t_usec, self._controls.tolist() + _ZEROS12, mode,
@@ -323,9 +356,15 @@ class AutopilotNode:
         if not self._have_sensors or self._sensors_lost:
             self._sensors_back(now)
         if ap.events:
-            for sev, text in tm.event_texts(ap.pop_events()):
+            events = ap.pop_events()
+            for sev, text in tm.event_texts(events):
                 self._say(text)
                 self._broadcast(tm.statustext(self.mav, sev, text))
+            for ev in events:
+                if ev[0] == "item_reached":
+                    self._broadcast(self.mav.mission_item_reached_encode(ev[1]))
+                elif ev[0] == "current":
+                    self._broadcast(self.mav.mission_current_encode(ev[1]))
 
     def _sensors_back(self, now):
         first = not self._have_sensors
@@ -400,6 +439,9 @@ class AutopilotNode:
         elif t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             for msg in self.param_server.handle(m):
                 self._send_to(msg, requester)
+        elif t.startswith("MISSION_"):
+            for out in self.missions.handle(m, now):
+                self._send_mission(out)
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
             for out in self.commands.handle_setpoint(m):
                 self._deliver(out, requester)
@@ -416,6 +458,28 @@ class AutopilotNode:
                 self._send_to(out.msg, requester)
         else:
             self._send_to(out.msg, out.dest)
+
+    def _send_mission(self, out):
+        if out.dest == BROADCAST:
+            self._broadcast(out.msg)
+            return
+        route = self._routes.get(out.dest)
+        if route is not None:
+            self._send_to(out.msg, route)
+
+    def _mission_changed(self, items):
+        try:
+            self.ap.set_mission(nav_items(items))
+            self._say(f"mission of {len(items)} items accepted")
+        except ValueError as e:
+            self._say(f"mission not usable: {e}")
+            self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}"))
+
+    def _mission_set_current(self, seq):
+        try:
+            self.ap.nav.set_current(seq)
+        except Exception as e:   # CommandDenied: out of range
+            self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}"))
 
     def _send_to(self, msg, requester):
         buf = msg.pack(self.mav)

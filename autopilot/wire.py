@@ -156,8 +156,26 @@ def global_to_local(lat: float, lon: float, alt_rel: float) -> tuple[float, floa
 
 
 def ned_to_local(n: float, e: float, d: float) -> tuple[float, float, float]:
-    """A local NED point (m) -> paper frame."""
-    return float(n), -float(e), -float(d)
+    """A local NED point (m) -> paper frame (0.0 - v, so a zero stays +0.0)."""
+    return float(n) + 0.0, 0.0 - float(e), 0.0 - float(d)
+
+
+def mission_position(frame: int, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """A mission item's position -> paper frame (m); NaN where the item gives none.
+
+    ``frame``: MAV_FRAME_LOCAL_NED (1): x, y, z metres NED; MAV_FRAME_GLOBAL (0) /
+    GLOBAL_INT (5): x, y degrees, z metres AMSL; GLOBAL_RELATIVE_ALT (3) / _INT (6): z above
+    home; anything else (MAV_FRAME_MISSION): no position."""
+    nan = math.nan
+    if frame == 1:
+        return ned_to_local(x, y, z)
+    if frame in (0, 3, 5, 6):
+        rel = z if frame in (3, 6) else z - HOME_ALT_M
+        if math.isfinite(x) and math.isfinite(y):
+            px, py, _ = global_to_local(x, y, 0.0)
+            return px, py, rel
+        return nan, nan, rel
+    return nan, nan, nan
 
 
 def yaw_ned_to_psi(yaw: float) -> float:

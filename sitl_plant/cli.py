@@ -31,6 +31,16 @@ def _selftest(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _vec3(text: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not all(np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three numbers), got {text!r}")
+    return v
+
+
 def _run(args: argparse.Namespace) -> int:
     import signal
 
@@ -45,7 +55,16 @@ def _run(args: argparse.Namespace) -> int:
     except EventError as e:
         print(f"sitl-plant: {e}", file=sys.stderr)
         return 2
-    world = World(airframe, seed=args.seed, model_error=args.model_error, noise_scale=args.noise_scale)
+    state = np.zeros(12)
+    if args.initial_position:
+        state[0:3] = args.initial_position
+    rotor_w = None
+    if args.airborne:
+        rotor_w = [airframe.hover_rotor_speed] * 4
+    else:
+        state[2] = 0.0
+    world = World(airframe, seed=args.seed, model_error=args.model_error, noise_scale=args.noise_scale,
+                  initial_state=state, initial_rotor_speed=rotor_w)
     node = PlantNode(world, instance=args.instance, port=args.port, autopilot_port=args.autopilot_port,
                      host=args.host, lockstep=not args.realtime, speed=args.speed, events=events,
                      hold_tick=args.hold_tick, state_log=args.state_log,
@@ -81,6 +100,11 @@ def main(argv: list[str] | None = None) -> int:
     p_run.add_argument("--seed", type=int, default=0, help="one seed for model error, noise, turbulence")
     p_run.add_argument("--model-error", type=float, default=0.0, help="e of the model-error draw (0.7 = 70%%)")
     p_run.add_argument("--noise-scale", type=float, default=1.0, help="sensor noise factor (0 = exact)")
+    p_run.add_argument("--initial-position", type=_vec3, metavar="X,Y,Z",
+                       help="start position, m, paper frame (z up); default the origin")
+    p_run.add_argument("--airborne", action="store_true",
+                       help="start in the air at --initial-position with the rotors at hover speed "
+                            "(default: resting on the ground below it)")
     p_run.add_argument("--instance", type=int, default=0, help="vehicle instance i: sysid i+1, ports +i")
     p_run.add_argument("--host", default="127.0.0.1", help="address to bind and to reach the autopilot")
     p_run.add_argument("--port", type=int, help="UDP port to bind (default 14560+instance; 0 = any)")

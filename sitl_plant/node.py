@@ -45,8 +45,10 @@ runner uses this to apply commands and injections at exact ticks.
 Timed events (``--events FILE``, see ``events.py``) are applied at exact ticks before the
 sample. The ground truth can be logged (``--state-log FILE``): raw little-endian float64
 rows of :data:`STATE_LOG_COLUMNS` = [t, x, y, z, vx, vy, vz, phi, theta, psi, p, q, r,
-w1..w4] (paper frame, true rotor speeds), one per ``--state-log-every`` ticks, taken at the
-tick's time before its sample; :func:`read_state_log` reads it back.
+w1..w4 (true rotor speeds), wind force (deterministic form, N), disturbance torque (N m),
+crashed (0/1)], paper frame, one per ``--state-log-every`` ticks, taken at the tick's time
+before its sample; :func:`read_state_log` reads it back. A crash is logged on stderr and in
+the final counters (``crashed``, ``crash_reason``).
 
 Bad input (random bytes, truncated frames, bad CRC, unknown ids, actuator messages from
 anyone but the autopilot, messages for other components) is counted and dropped. On
@@ -68,6 +70,7 @@ import numpy as np
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
+from .disturbances import disturbance_torque, wind_force  # noqa: E402
 from .events import apply_event, event_tick  # noqa: E402
 from .sim_params import SimParams  # noqa: E402
 from .wire import (N_WIRE_SENSORS, SENSOR_DATAGRAM_MAX, decode_actuators_into, encode_sensors_into,  # noqa: E402
@@ -79,7 +82,8 @@ AUTOPILOT_SIM_PORT_BASE = 4560
 CONTROL_RATE_HZ = 500.0
 TICK_US = 2000
 STATE_LOG_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
-                     "w1", "w2", "w3", "w4")
+                     "w1", "w2", "w3", "w4", "wind_x", "wind_y", "wind_z", "dist_p", "dist_q", "dist_r",
+                     "crashed")
 RESEND_S = 0.1
 HOLD_NOTICE_S = 0.5
 PEER_TTL_S = 10.0
@@ -148,7 +152,7 @@ class PlantNode:
         if not self.lockstep and not self.speed > 0:
             raise ValueError("real time needs --speed > 0")
         self.events = sorted(events, key=lambda e: e.t)
-        self._event_ticks = [event_tick(e.t, 1.0 / CONTROL_RATE_HZ) for e in self.events]
+        self._event_ticks = [event_tick(e.t) for e in self.events]
         self._next_event = 0
         self.hold_tick = int(hold_tick)
         self.state_rate = float(state_rate)
@@ -173,8 +177,11 @@ class PlantNode:
         self._cmd = np.zeros(4)
         self._zero = np.zeros(4)
         self._armed = False
-        self._w_max = float(world.params[11])   # P_WMAX of the true airframe (= nominal)
+        self._w_max = float(world.nominal_airframe.w_max)
         self._row = np.empty(len(STATE_LOG_COLUMNS))
+        self._wind_buf = np.zeros(3)
+        self._dist_buf = np.zeros(3)
+        self._crash_logged = False
         self._peers: dict = {}
         self._want_usec = -1
         self._got = True          # nothing is awaited outside _await_actuator
@@ -216,6 +223,8 @@ class PlantNode:
                 self._log_file.close()
             self.sock.close()
             self.stats["ticks"] = self.tick
+            self.stats["crashed"] = self.world.crashed
+            self.stats["crash_reason"] = self.world.crash_reason or None
             self.stats["wall_s"] = round(time.monotonic() - t_start, 3)
             print(json.dumps({"plant_stats": self.stats}), file=self.log, flush=True)
         return self.stats
@@ -246,6 +255,9 @@ class PlantNode:
             cmd = self._cmd if self._armed else self._zero
             self.world.advance(cmd, self.steps_per_tick)
             self.tick += 1
+            if self.world.crashed and not self._crash_logged:
+                self._crash_logged = True
+                self._say(f"crashed: {self.world.crash_reason}")
             if self.state_rate > 0 and self._peers:
                 self._maybe_send_state()
             if self.speed > 0:
@@ -533,6 +545,11 @@ class PlantNode:
         r[0] = w.t
         r[1:13] = arr["state"]
         r[13:17] = arr["rotor_w"]
+        wind_force(arr["wind"], r[0], self._wind_buf)
+        disturbance_torque(arr["torque"], r[0], self._dist_buf)
+        r[17:20] = self._wind_buf
+        r[20:23] = self._dist_buf
+        r[23] = 1.0 if w.crashed else 0.0
         self._log_file.write(r.tobytes())
 
     def _maybe_send_state(self):

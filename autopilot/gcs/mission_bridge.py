@@ -1,0 +1,46 @@
+"""Mission items as the mission protocol stores them -> the navigator's NavItems.
+
+``nav_items(stored)`` maps each :class:`autopilot.gcs.mission_server.StoredItem` (in
+upload order; NavItem.seq = the MAVLink seq) to a :class:`NavItem` in the paper frame
+(positions through :func:`autopilot.wire.mission_position`):
+
+    NAV_WAYPOINT (16)       WAYPOINT, or LOITER_TIME when param1 (hold, s) > 0
+    NAV_LOITER_TIME (19)    LOITER_TIME, value = param1 (s)
+    NAV_TAKEOFF (22)        TAKEOFF to the item's altitude
+    NAV_LAND (21)           LAND
+    NAV_RETURN_TO_LAUNCH    RTL
+    DO_CHANGE_SPEED (178)   SPEED, value = param2 (m/s)
+
+Other commands raise ValueError (the server's validation refuses them before this).
+"""
+from __future__ import annotations
+
+import os
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from .. import wire  # noqa: E402
+from ..flight.navigator import ItemKind, NavItem  # noqa: E402
+
+
+def nav_item(it) -> NavItem:
+    c = it.command
+    if c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
+        return NavItem(it.seq, ItemKind.SPEED, value=float(it.param2))
+    if c == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+        return NavItem(it.seq, ItemKind.RTL)
+    x, y, z = wire.mission_position(it.frame, float(it.x), float(it.y), float(it.z))
+    if c == mavlink2.MAV_CMD_NAV_LAND:
+        return NavItem(it.seq, ItemKind.LAND, x, y, z)
+    if c == mavlink2.MAV_CMD_NAV_TAKEOFF:
+        return NavItem(it.seq, ItemKind.TAKEOFF, x, y, z)
+    if c == mavlink2.MAV_CMD_NAV_LOITER_TIME or (c == mavlink2.MAV_CMD_NAV_WAYPOINT and it.param1 > 0):
+        return NavItem(it.seq, ItemKind.LOITER_TIME, x, y, z, value=float(it.param1))
+    if c == mavlink2.MAV_CMD_NAV_WAYPOINT:
+        return NavItem(it.seq, ItemKind.WAYPOINT, x, y, z, value=0.0)
+    raise ValueError(f"mission command {c} is not supported")
+
+
+def nav_items(stored) -> list[NavItem]:
+    return [nav_item(it) for it in stored]

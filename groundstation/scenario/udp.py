@@ -1,0 +1,403 @@
+"""UDP scenario runner: the plant and the autopilot as two real processes over MAVLink.
+
+``run_udp(scenario)`` spawns ``sitl_plant.cli run`` (lockstep) and ``autopilot.cli run`` on
+free loopback ports, flies the scenario over the real link and returns the same report as
+:func:`groundstation.scenario.inproc.run_inproc` (``transport`` = "udp"). The run is
+deterministic and gives the in-process trajectory:
+
+* initial condition and seed on the command lines (``--initial-position``, ``--airborne``,
+  ``--seed``, ``--model-error``, ``--noise-scale``; the autopilot ``--start-airborne``);
+  the autopilot's parameters (nominal model, controller, scenario overrides) as
+  ``--param NAME=VALUE`` in full double precision, not through PARAM_SET's float32;
+* the plant starts held before tick 0 (``--hold-tick 0``); this runner, a ground station
+  on its own UDP socket, uploads the mission (MISSION_ITEM_INT in MAV_FRAME_LOCAL_NED, so
+  waypoint x, y round to 0.1 mm and altitudes / speeds / hold times to float32: exact for
+  values such as 2.5 or 1.0) and then moves the plant's hold (PARAM_SET SIM_HOLD_TICK) from
+  one control point to the next: at the mission-start tick it sends DO_SET_MODE AUTO.MISSION
+  (176: 1, 4, 4); at the end tick it stops both processes (SIGINT, then SIGTERM, then kill,
+  bounded waits);
+* events: ``inject="events"`` (default) writes all scenario events to the plant's
+  ``--events`` file (applied at their exact ticks); ``inject="mavlink"`` sends fail /
+  restore events as MAV_CMD_INJECT_FAILURE to the autopilot (after PARAM_SET
+  SYS_FAILURE_EN = 1), which forwards them to the plant, at their ticks while the plant is
+  held (FAILURE_TYPE_OFF, OK, or WRONG with the effectiveness in param4 as float32); wind
+  and torque events still go in the events file.
+
+The report is scored by :func:`groundstation.scenario.metrics.score` from the plant's
+state log (true state, rotor speeds, wind and torque, crash flag) and the autopilot's flight
+log (reference, FDD, estimates), both float64, joined per control tick in the in-process
+runner's column layout.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from autopilot.core import (CONTROL_RATE_HZ, T_ATT_D, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_KR,  # noqa: E402
+                            T_LOE, T_LOST, T_REF, T_T_SWITCH)
+from autopilot.node import read_flight_log  # noqa: E402
+from sitl_plant.airframe import load_airframe  # noqa: E402
+from sitl_plant.events import event_tick, event_to_json  # noqa: E402
+from sitl_plant.node import PLANT_COMPID, STATE_LOG_COLUMNS, read_state_log  # noqa: E402
+
+from ..mission.client import MissionClient  # noqa: E402
+from ..mission.items import MissionItem  # noqa: E402
+from .inproc import COL, COLUMNS, PHYSICS_RATE_HZ, STEPS_PER_TICK, RunResult, build_params  # noqa: E402
+from .metrics import score  # noqa: E402
+
+GCS_SYSID, GCS_COMPID = 255, 190
+STOP_WAIT_S = 5.0
+_S = {c: i for i, c in enumerate(STATE_LOG_COLUMNS)}
+
+
+class LinkError(RuntimeError):
+    """The UDP run could not be completed (a process died, a step timed out)."""
+
+
+def free_udp_port() -> int:
+    """A loopback UDP port nobody uses right now (bind to 0, read it, release it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class _Gcs:
+    """The runner's ground-station socket: send, and pump until a message matches."""
+
+    def __init__(self, procs):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.02)
+        self.port = self.sock.getsockname()[1]
+        self.mav = mavlink2.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
+        self.parser = mavlink2.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.procs = procs
+        self.autopilot = None    # address of the autopilot's link socket, learned
+        self.held = None         # last SIM_HELD tick seen
+        self.texts: list[str] = []
+
+    def send(self, msg, addr):
+        try:
+            self.sock.sendto(msg.pack(self.mav), addr)
+        except OSError:
+            pass
+
+    def pump(self, pred, timeout: float, what: str):
+        deadline = time.monotonic() + timeout
+        while True:
+            for name, p in self.procs.items():
+                if p.poll() is not None:
+                    raise LinkError(f"{name} exited (code {p.returncode}) while waiting for {what}")
+            if time.monotonic() > deadline:
+                raise LinkError(f"timed out after {timeout:g} s waiting for {what}")
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except (socket.timeout, BlockingIOError):
+                continue
+            except OSError:
+                continue
+            try:
+                msgs = self.parser.parse_buffer(data) or []
+            except Exception:
+                msgs = []
+            if self.parser.buf_len():
+                self.parser.buf = bytearray()
+                self.parser.buf_index = 0
+            for m in msgs:
+                t = m.get_type()
+                if t == "HEARTBEAT" and m.get_srcComponent() == 1:
+                    self.autopilot = addr
+                elif t == "NAMED_VALUE_INT" and m.name == "SIM_HELD":
+                    self.held = m.value
+                elif t == "STATUSTEXT":
+                    self.texts.append(m.text)
+                if pred(m):
+                    return m
+
+
+def _start(cmd, err_path, env=None):
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(err_path, "w"),
+                            env=env, start_new_session=True)
+
+
+def _stop(procs: dict) -> None:
+    """SIGINT, then SIGTERM, then SIGKILL, each with a bounded wait."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        alive = [p for p in procs.values() if p.poll() is None]
+        if not alive:
+            return
+        for p in alive:
+            try:
+                p.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        end = time.monotonic() + STOP_WAIT_S
+        for p in alive:
+            try:
+                p.wait(timeout=max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+
+
+def _last_json(path: Path, key: str) -> dict:
+    try:
+        lines = path.read_text().splitlines()
+    except OSError:
+        return {}
+    for line in reversed(lines):
+        if line.startswith("{") and key in line:
+            try:
+                return json.loads(line).get(key, {})
+            except json.JSONDecodeError:
+                return {}
+    return {}
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def mission_upload_items(sc) -> list[MissionItem]:
+    """The scenario's waypoints as MAVLink mission items (MAV_FRAME_LOCAL_NED), in the order
+    of the in-process runner's NavItems: DO_CHANGE_SPEED before a leg with a speed, then
+    NAV_WAYPOINT or NAV_LOITER_TIME (hold > 0)."""
+    items = []
+    for wp in sc.waypoints:
+        if wp.speed > 0:
+            items.append(MissionItem(seq=len(items), frame=mavlink2.MAV_FRAME_MISSION,
+                                     command=mavlink2.MAV_CMD_DO_CHANGE_SPEED, param1=1.0,
+                                     param2=wp.speed, param3=-1.0))
+        x, y, z = wp.position
+        cmd = mavlink2.MAV_CMD_NAV_LOITER_TIME if wp.hold > 0 else mavlink2.MAV_CMD_NAV_WAYPOINT
+        items.append(MissionItem(seq=len(items), frame=mavlink2.MAV_FRAME_LOCAL_NED, command=cmd,
+                                 param1=wp.hold, x=x, y=0.0 - y, z=0.0 - z))
+    return items
+
+
+def run_udp(sc, *, out_dir=None, inject: str = "events", on_started=None, timeout_s: float | None = None) -> dict:
+    """Fly scenario ``sc`` over UDP; returns the report dict (see metrics.score)."""
+    return run_udp_full(sc, out_dir=out_dir, inject=inject, on_started=on_started, timeout_s=timeout_s).report
+
+
+def run_udp_full(sc, *, out_dir=None, inject: str = "events", on_started=None,
+                 timeout_s: float | None = None) -> RunResult:
+    """As :func:`run_udp`, also returning the joined log (columns of inproc.COLUMNS).
+
+    ``out_dir``: keep the files there (events.json, state.bin, flight.bin, plant.err,
+    autopilot.err); default a temporary directory, removed afterwards. ``on_started``:
+    called with a dict of the ports (plant, autopilot_sim, autopilot_gcs, gcs) once both
+    processes answer. ``timeout_s``: wall limit of each wait (default 60 s + the duration).
+    """
+    if inject not in ("events", "mavlink"):
+        raise ValueError("inject must be 'events' or 'mavlink'")
+    tmp = None
+    if out_dir is None:
+        tmp = tempfile.mkdtemp(prefix="ftsitl-udp-")
+        out = Path(tmp)
+    else:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+    try:
+        return _run(sc, out, inject, on_started, timeout_s or 60.0 + sc.duration)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
+    nominal = load_airframe(sc.airframe)
+    n_ticks = int(round(sc.duration * CONTROL_RATE_HZ))
+    by_mavlink = [e for e in sc.events if inject == "mavlink" and e.kind in ("fail", "restore")]
+    file_events = [e for e in sc.events if e not in by_mavlink]
+    (out / "events.json").write_text(json.dumps([event_to_json(e) for e in file_events], indent=1))
+    for f in ("state.bin", "flight.bin"):
+        (out / f).unlink(missing_ok=True)
+    pp, ap_port = free_udp_port(), free_udp_port()
+    procs: dict = {}
+    gcs = _Gcs(procs)
+    x, y, z = sc.initial_position
+    plant_cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--port", str(pp), "--autopilot-port", str(ap_port),
+                 "--airframe", str(sc.airframe), "--seed", str(sc.seed), "--model-error", _fmt(sc.model_error),
+                 "--noise-scale", _fmt(sc.noise_scale), "--initial-position", f"{_fmt(x)},{_fmt(y)},{_fmt(z)}",
+                 "--events", str(out / "events.json"), "--hold-tick", "0", "--state-log", str(out / "state.bin")]
+    if sc.airborne:
+        plant_cmd.append("--airborne")
+    params = build_params(sc, nominal)
+    ap_cmd = [sys.executable, "-m", "autopilot.cli", "run", "--sim-port", str(ap_port), "--plant-port", str(pp),
+              "--gcs-port", f"{gcs.port}:0", "--log", str(out / "flight.bin")]
+    for spec, value in params.items():
+        if value != spec.default:
+            ap_cmd += ["--param", f"{spec.name}={_fmt(value)}"]
+    if sc.airborne:
+        ap_cmd += ["--start-airborne", f"{_fmt(x)},{_fmt(y)},{_fmt(z)}"]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2])]
+                                        + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    t_wall0 = time.perf_counter()
+    try:
+        procs["plant"] = _start(plant_cmd, out / "plant.err", env)
+        procs["autopilot"] = _start(ap_cmd, out / "autopilot.err", env)
+        plant = ("127.0.0.1", pp)
+        gcs.pump(lambda m: gcs.autopilot is not None, timeout, "the autopilot's HEARTBEAT")
+
+        def hold_at(tick):
+            gcs.send(gcs.mav.param_set_encode(1, PLANT_COMPID, b"SIM_HOLD_TICK", float(tick),
+                                              mavlink2.MAV_PARAM_TYPE_REAL32), plant)
+            gcs.held = None
+            deadline = time.monotonic() + timeout
+            while gcs.held != tick:
+                try:
+                    gcs.pump(lambda m: gcs.held == tick, 0.5, f"the plant to hold at tick {tick}")
+                except LinkError:
+                    if time.monotonic() > deadline or any(p.poll() is not None for p in procs.values()):
+                        raise
+                    gcs.send(gcs.mav.param_set_encode(1, PLANT_COMPID, b"SIM_HOLD_TICK", float(tick),
+                                                      mavlink2.MAV_PARAM_TYPE_REAL32), plant)
+
+        def command(cmd, *p, what):
+            ps = list(p) + [0.0] * (7 - len(p))
+            for _ in range(20):
+                gcs.send(gcs.mav.command_long_encode(1, 1, cmd, 0, *ps), gcs.autopilot)
+                try:
+                    ack = gcs.pump(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 1.0, what)
+                except LinkError:
+                    if any(q.poll() is not None for q in procs.values()):
+                        raise
+                    continue
+                if ack.result != mavlink2.MAV_RESULT_ACCEPTED:
+                    raise LinkError(f"{what}: refused (MAV_RESULT {ack.result}); "
+                                    f"status: {' | '.join(gcs.texts[-3:])}")
+                return
+            raise LinkError(f"{what}: no COMMAND_ACK")
+
+        hold_at(0)
+        if on_started is not None:
+            on_started(dict(plant=pp, autopilot_sim=ap_port, autopilot_gcs=gcs.autopilot[1], gcs=gcs.port))
+        if by_mavlink:
+            gcs.send(gcs.mav.param_set_encode(1, 1, b"SYS_FAILURE_EN", _int_bytes(1),
+                                              mavlink2.MAV_PARAM_TYPE_INT32), gcs.autopilot)
+            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SYS_FAILURE_EN"
+                     and m.param_value == _int_bytes(1), timeout, "SYS_FAILURE_EN = 1")
+        mission_tick = -1
+        if sc.waypoints:
+            _upload(gcs, mission_upload_items(sc), timeout)
+            mission_tick = int(math.ceil(sc.mission_start * CONTROL_RATE_HZ - 1e-9))
+        points: dict[int, list] = {}
+        for ev in by_mavlink:
+            points.setdefault(event_tick(ev.t), []).append(ev)
+        if 0 <= mission_tick < n_ticks:
+            points.setdefault(mission_tick, []).append("mission")
+        for tick in sorted(k for k in points if k < n_ticks):
+            if tick > 0:
+                hold_at(tick)
+            for action in points[tick]:
+                if action == "mission":
+                    command(mavlink2.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0, what="start mission")
+                else:
+                    _inject(command, action)
+        hold_at(n_ticks)
+        wall = time.perf_counter() - t_wall0
+    finally:
+        _stop(procs)
+        gcs.sock.close()
+    return _assemble(sc, out, n_ticks, wall)
+
+
+def _int_bytes(v: int) -> float:
+    """An INT32 parameter value as PX4's bytewise PARAM_SET float."""
+    import struct
+    return struct.unpack("<f", struct.pack("<i", v))[0]
+
+
+def _inject(command, ev):
+    if ev.kind == "restore" and ev.effectiveness == 1.0:
+        ftype, p4 = mavlink2.FAILURE_TYPE_OK, 0.0
+    elif ev.effectiveness == 0.0:
+        ftype, p4 = mavlink2.FAILURE_TYPE_OFF, 0.0
+    else:
+        ftype, p4 = mavlink2.FAILURE_TYPE_WRONG, ev.effectiveness
+    command(mavlink2.MAV_CMD_INJECT_FAILURE, float(mavlink2.FAILURE_UNIT_SYSTEM_MOTOR), float(ftype),
+            float(ev.rotor), p4, what=f"inject {ev.kind} of rotor {ev.rotor} at t = {ev.t:g} s")
+
+
+def _upload(gcs, items, timeout):
+    client = MissionClient(1, 1, own_system=GCS_SYSID, own_component=GCS_COMPID)
+    for o in client.start_upload(items, time.monotonic()):
+        gcs.send(o.msg, gcs.autopilot)
+    deadline = time.monotonic() + timeout
+    while client.busy:
+        if time.monotonic() > deadline:
+            raise LinkError("mission upload timed out")
+        try:
+            m = gcs.pump(lambda m: m.get_type().startswith("MISSION_"), 0.1, "mission upload")
+            outs = client.handle(m, time.monotonic())
+        except LinkError:
+            if any(p.poll() is not None for p in gcs.procs.values()):
+                raise
+            outs = client.tick(time.monotonic())
+        for o in outs:
+            gcs.send(o.msg, gcs.autopilot)
+    if not client.outcome.ok:
+        raise LinkError(f"mission upload failed: {client.outcome}")
+
+
+def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
+    state = read_state_log(out / "state.bin")
+    flight = read_flight_log(out / "flight.bin")
+    if len(state) < n_ticks:
+        raise LinkError(f"the plant logged {len(state)} of {n_ticks} ticks")
+    ticks = np.rint(flight[:, 0] * CONTROL_RATE_HZ).astype(np.int64)
+    rows = {int(k): i for i, k in enumerate(ticks)}   # the last answer of a tick wins
+    missing = [k for k in range(n_ticks) if k not in rows]
+    if missing:
+        raise LinkError(f"the autopilot logged no step for {len(missing)} ticks (first {missing[0]})")
+    crashed_rows = np.nonzero(state[:n_ticks, _S["crashed"]] > 0)[0]
+    n_done = int(crashed_rows[0]) if len(crashed_rows) else n_ticks
+    st = state[:n_done]
+    tel = flight[[rows[k] for k in range(n_done)], 1:]
+    log = np.zeros((n_done, len(COLUMNS)))
+    log[:, COL["t"]] = np.arange(n_done) / CONTROL_RATE_HZ
+    log[:, 1:13] = st[:, _S["x"]:_S["r"] + 1]
+    log[:, 13:17] = st[:, _S["w1"]:_S["w4"] + 1]
+    log[:, 17:26] = tel[:, T_REF:T_REF + 9]
+    log[:, 26:30] = tel[:, T_LOE:T_LOE + 4]
+    log[:, 30] = tel[:, T_LOST]
+    log[:, 31:34] = tel[:, T_FNDE:T_FNDE + 3]
+    log[:, 34:37] = tel[:, T_FSMD:T_FSMD + 3]
+    log[:, 37:40] = tel[:, T_GNDE:T_GNDE + 3]
+    log[:, 40:43] = tel[:, T_GSMD:T_GSMD + 3]
+    log[:, 43:45] = tel[:, T_ATT_D:T_ATT_D + 2]
+    log[:, 45] = tel[:, T_KR]
+    log[:, 46:49] = st[:, _S["wind_x"]:_S["wind_z"] + 1]
+    log[:, 49:52] = st[:, _S["dist_p"]:_S["dist_r"] + 1]
+    injected_at = {}
+    for ev in sc.events:
+        k = event_tick(ev.t)
+        if ev.kind == "fail" and k < n_done and ev.rotor not in injected_at:
+            injected_at[ev.rotor] = k / CONTROL_RATE_HZ
+    lost = int(tel[-1, T_LOST]) if n_done else 0
+    plant_stats = _last_json(out / "plant.err", "plant_stats")
+    crashed = n_done < n_ticks
+    report = score(sc, log, COL, crashed=crashed,
+                   crash_reason=(plant_stats.get("crash_reason") or "crashed") if crashed else None,
+                   injected_at=injected_at, fdd_motor=lost or None,
+                   fdd_switch_time=float(tel[-1, T_T_SWITCH]) if lost else None,
+                   sim_time=(n_done * STEPS_PER_TICK) * (1.0 / PHYSICS_RATE_HZ), wall_time=wall,
+                   transport="udp")
+    return RunResult(report, log)
