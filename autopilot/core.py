@@ -22,6 +22,7 @@ from . import params as pp
 from . import model as md
 from .estimation import nde, smd
 from .estimation import fdd as fddm
+from .estimation import effectiveness as effm
 from .laws.allocation import allocate4, allocate_pair, thrust_to_speed
 from .laws.fault_free import outer_loop, attitude_loop
 from .laws.fault_tolerant import ft_outer, ft_inner, pair_layout, paper_ft_inner
@@ -49,7 +50,10 @@ S_VZ = 33         # vertical speed limit in force [m/s] (<= 0: parameter)
 S_KR = 34         # on-line estimate of the rotational drag kr [N m s]
 S_NPREV = 35      # 3 previous desired thrust direction (world), FT
 S_NDOT = 41       # 3 filtered rate of the desired thrust direction (world) [1/s]
-S_N = 48
+S_EFF = 48        # 12 RLS state of the roll/pitch effectiveness (estimation/effectiveness.py)
+S_ISCALE = 60     # inertia scale in use by the FT design (capped at FT_EFF_SMAX)
+S_ISCALE_EST = 61 # inertia scale estimate frozen at the switch (I_true ~ s I_nom)
+S_N = 64
 
 # --- telemetry vector `tel` ---
 T_LOE = 0         # 4 FDD loss of effectiveness l_1..l_4
@@ -66,7 +70,8 @@ T_TAU = 24        # 3 torque command [N m]
 T_REF = 27        # 9 reference pos/vel/acc
 T_RES = 36        # 3 FDD torque residual [N m]
 T_KR = 39         # rotational drag estimate [N m s]
-T_N = 40
+T_ISCALE = 40     # inertia scale estimate (FT law)
+T_N = 44
 
 # rows of the NDE filter bank (6 wind + 6 inner)
 NDE_POS = 0       # 3 rows: x, y, z
@@ -157,7 +162,11 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     # ---- estimators (NDE eq. 62-63, 65-66; SMD eq. 64, 67) ----
     fhat_nde = tel[T_FNDE:T_FNDE + 3]; fhat_smd = tel[T_FSMD:T_FSMD + 3]
     ghat_nde = tel[T_GNDE:T_GNDE + 3]; ghat_smd = tel[T_GSMD:T_GSMD + 3]
+    inertia = scratch[33:36]
+    inertia[0] = ixx; inertia[1] = iyy; inertia[2] = izz
+    eff = st[S_EFF:S_EFF + effm.E_N]
     if not inair:
+        effm.eff_reset(eff, inertia, kr, 1e3)
         _start_estimators(meas, thr, wr, ndeb, smdb)
         for k in range(3):
             fhat_nde[k] = 0.0; fhat_smd[k] = 0.0; ghat_nde[k] = 0.0; ghat_smd[k] = 0.0
@@ -181,6 +190,11 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
                            ndeb[NDE_TAU, 0], ndeb[NDE_TAU + 1, 0], ndeb[NDE_TAU + 2, 0], prm, acc)
         for k in range(3):
             ghat_nde[k] = ndeb[NDE_OM + k, 1] - acc[k]
+        if lost == 0 and prm[pp.I_FT_EFF_TC] > 0.0:
+            lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
+            for ax in range(2):
+                effm.eff_update(eff, ax, ndeb[NDE_TAU + ax, 0], ndeb[NDE_OM + ax, 0],
+                                ndeb[NDE_OM + ax, 1], lam)
         mu0 = prm[pp.I_SMD_MU0]; mu1 = prm[pp.I_SMD_MU1]
         for k in range(3):
             a_model = (thr[k] - kt * vel[k]) / m - (g if k == 2 else 0.0)
@@ -211,9 +225,12 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     fr = scratch[29:33]
     for i in range(4):
         fr[i] = b * wm[i] * wm[i]
-    inertia = scratch[33:36]
-    inertia[0] = ixx; inertia[1] = iyy; inertia[2] = izz
-    found = fddm.fdd_step(fst, om, acc_h, kal, inertia, fr, l, dt, inair,
+    # the FDD converts its rate residual to torque with the estimated inertia
+    s_est = effm.eff_scale(eff, inertia, 0.4, 4.0) if prm[pp.I_FT_EFF_TC] > 0.0 else 1.0
+    inertia_fdd = scratch[96:99]
+    for k in range(3):
+        inertia_fdd[k] = inertia[k] * s_est
+    found = fddm.fdd_step(fst, om, acc_h, kal, inertia_fdd, fr, l, dt, inair,
                           prm[pp.I_FDD_THRESH], prm[pp.I_FDD_PERSIST], prm[pp.I_FDD_F_MIN],
                           prm[pp.I_FDD_ISO], prm[pp.I_FDD_BASE_TC])
     if lost == 0 and found != 0:
@@ -230,11 +247,13 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[S_FTINT + k] = 0.0
         st[S_FTINT + 2] = st[S_INT + 2]
         st[S_KR] = kr
+        st[S_ISCALE_EST] = s_est
+        st[S_ISCALE] = min(s_est, prm[pp.I_FT_EFF_SMAX])
     # ---- rotational drag from the yaw balance Izz r' = -kr r + tau_r (observable while spinning) ----
     if lost != 0 and inair:
         rf = ndeb[NDE_OM + 2, 0]
         if abs(rf) > 1.0:
-            kr_inst = (ndeb[NDE_TAU + 2, 0] - izz * ndeb[NDE_OM + 2, 1]) / rf
+            kr_inst = (ndeb[NDE_TAU + 2, 0] - st[S_ISCALE_EST] * izz * ndeb[NDE_OM + 2, 1]) / rf
             kr_inst = clip(kr_inst, 0.2 * kr, 5.0 * kr)
             st[S_KR] += min(1.0, dt / prm[pp.I_FT_KR_TC]) * (kr_inst - st[S_KR])
     for i in range(4):
@@ -299,8 +318,17 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             nk = tvec[k] / tn
             st[S_NDOT + k] += kf * ((nk - st[S_NPREV + k]) / dt - st[S_NDOT + k])
             st[S_NPREV + k] = nk
-        uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, st[S_KR],
-                               prm, scratch[70:90])
+        # design model: inertia s_d I_nom (s_d = S_ISCALE, capped) with the drag scaled
+        # along (kr_d / I_d = kr / I_true), so that only the input gain is detuned
+        mode = int(prm[pp.I_FT_EFF_MODE])
+        if mode == 0:
+            sd = 1.0; kr_design = st[S_KR]
+        elif mode == 1:
+            sd = 1.0; kr_design = st[S_KR] / st[S_ISCALE_EST]
+        else:
+            sd = st[S_ISCALE]; kr_design = st[S_KR] * st[S_ISCALE] / st[S_ISCALE_EST]
+        uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, kr_design,
+                               sd, prm, scratch[70:90])
         axis, pa, pb, idle = pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])
@@ -324,6 +352,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     for k in range(9):
         tel[T_REF + k] = ref[k]
     tel[T_KR] = st[S_KR] if lost != 0 else kr
+    tel[T_ISCALE] = st[S_ISCALE_EST] if lost != 0 else s_est
 
 
 @njit(cache=True)

@@ -170,7 +170,7 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
 
 
 @njit(cache=True)
-def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratch):
+def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
     t_vec: required thrust per unit mass (world) from ft_outer; n_dot: rate
@@ -195,7 +195,8 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratc
     if abs(r) < rmin:
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
-    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]
+    # inertia as estimated in fault-free flight (iscale = 1: nominal)
+    ixx = prm[md.I_IXX] * iscale; iyy = prm[md.I_IYY] * iscale; izz = prm[md.I_IZZ] * iscale
     tau_r = prm[md.I_TAU]
     K = scratch[3:8]
     ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
@@ -242,6 +243,14 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, prm, scratc
         reach = kreach * s + prm[pp.I_FT_REACH_M] * abs(s) ** prm[pp.I_FT_REACH_GAM] * sgmf(
             s, prm[pp.I_NT_SGM_ALPHA], prm[pp.I_NT_SGM_EPS])
         tau_cmd = -(kax + reach) / kb
+    # rate guard on the actuated axis: the law may not spin the vehicle up about
+    # its own tilt axis beyond FT_W_MAX (it would trade a bounded drift for a flip)
+    wa = omega[0] if axis == 0 else omega[1]
+    wmax = prm[pp.I_FT_W_MAX]
+    if wa > wmax:
+        tau_cmd -= ia * prm[pp.I_FT_W_GUARD] * (wa - wmax)
+    elif wa < -wmax:
+        tau_cmd -= ia * prm[pp.I_FT_W_GUARD] * (wa + wmax)
     return uf, tau_cmd
 
 

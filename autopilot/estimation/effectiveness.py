@@ -1,0 +1,73 @@
+"""On-line estimate of the roll/pitch control effectiveness (1 / inertia).
+
+The 70 % model error of the paper scales the true inertia by up to
+1/(1 -+ 0.7): the fault-tolerant law, which has one torque axis for two
+tilt axes, is sensitive to that gain.  In fault-free flight every roll and
+pitch torque the attitude loop applies is seen in the angular acceleration,
+so a recursive least-squares fit per axis of
+
+    omega'_hat = a tau_hat + c omega_hat          (a = 1 / I, c = -kr / I)
+
+on the NDE-filtered signals (same filter, same lag on both sides) gives
+a = 1 / I.  The estimate runs while airborne with all rotors healthy and is
+frozen when a rotor is declared lost; the FT law then uses
+I_est = I_nom * s with s the mean of I_nom * a_hat over the two axes
+(clamped), for all three axes (the paper's error draw scales them together).
+Exponential forgetting with time constant EFF_TC.
+"""
+from numba import njit
+
+# per axis: theta (2), P (4, row-major)
+E_TH = 0
+E_P = 2
+E_AX = 6
+E_N = 2 * E_AX
+
+
+@njit(cache=True)
+def eff_reset(st, inertia_nom, kr_nom, p0):
+    for ax in range(2):
+        o = ax * E_AX
+        st[o + E_TH] = 1.0 / inertia_nom[ax]
+        st[o + E_TH + 1] = -kr_nom / inertia_nom[ax]
+        st[o + E_P] = p0
+        st[o + E_P + 1] = 0.0
+        st[o + E_P + 2] = 0.0
+        st[o + E_P + 3] = p0 * 1e-4
+
+
+@njit(cache=True)
+def eff_update(st, ax, tau, omega, omega_dot, lam):
+    """One RLS step for axis ax (0 roll, 1 pitch) with forgetting factor lam."""
+    o = ax * E_AX
+    p00 = st[o + E_P]; p01 = st[o + E_P + 1]; p10 = st[o + E_P + 2]; p11 = st[o + E_P + 3]
+    f0 = tau; f1 = omega
+    pf0 = p00 * f0 + p01 * f1
+    pf1 = p10 * f0 + p11 * f1
+    den = lam + f0 * pf0 + f1 * pf1
+    k0 = pf0 / den; k1 = pf1 / den
+    err = omega_dot - (st[o + E_TH] * f0 + st[o + E_TH + 1] * f1)
+    st[o + E_TH] += k0 * err
+    st[o + E_TH + 1] += k1 * err
+    # P = (P - k f^T P) / lam
+    fp0 = f0 * p00 + f1 * p10
+    fp1 = f0 * p01 + f1 * p11
+    st[o + E_P] = (p00 - k0 * fp0) / lam
+    st[o + E_P + 1] = (p01 - k0 * fp1) / lam
+    st[o + E_P + 2] = (p10 - k1 * fp0) / lam
+    st[o + E_P + 3] = (p11 - k1 * fp1) / lam
+
+
+@njit(cache=True)
+def eff_scale(st, inertia_nom, lo, hi):
+    """s = mean over roll/pitch of I_nom * a_hat, clamped to [lo, hi] (I_true ~ s I_nom)."""
+    s = 0.0
+    for ax in range(2):
+        a = st[ax * E_AX + E_TH]
+        s += (1.0 / a) / inertia_nom[ax] if a > 1e-9 else hi
+    s *= 0.5
+    if s < lo:
+        s = lo
+    if s > hi:
+        s = hi
+    return s
