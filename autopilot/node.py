@@ -13,8 +13,9 @@ Links (instance i, all UDP on 127.0.0.1 by default):
   lockstep bit set unless ``--realtime``) to the address it came from. A repeated sample
   (same time_usec) is answered again with the same message, not stepped again; a sample
   older than the last one means the simulator restarted (logged, STATUSTEXT) and is used.
-  The plant component is at (i + 1, 25), 127.0.0.1:(14560 + i) until its datagrams say
-  otherwise (``--plant-port``).
+  The plant component is (i + 1, 25) at 127.0.0.1:(14560 + i) (``--plant-port``); datagrams
+  on this link from any other address, and sensor sets from another sysid/compid, are
+  counted and dropped.
 * Ground-station links, like PX4 SITL: telemetry to 127.0.0.1:14550 from local port
   18570 + i, and to 127.0.0.1:(14540 + i) from local port 14580 + i; ``--gcs-port
   REMOTE[:LOCAL]`` (repeatable) replaces them (LOCAL 0 or left out = any free port). Every
@@ -177,7 +178,7 @@ class AutopilotNode:
         self.log = log or sys.stderr
         self.sensor_timeout = SENSOR_TIMEOUT_SIM_S / self.speed
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, sensor_steps=0,
-                          sensor_repeats=0, bad_sensor_sets=0, not_for_us=0, unhandled=0,
+                          sensor_repeats=0, bad_sensor_sets=0, foreign=0, not_for_us=0, unhandled=0,
                           forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0)
         self._stop = False
         self._meas_wire = np.empty(N_WIRE_SENSORS, dtype=np.float32)
@@ -306,6 +307,9 @@ class AutopilotNode:
     def _on_sim(self, data, addr):
         stats = self.stats
         stats["datagrams"] += 1
+        if addr != self.plant_addr:
+            stats["foreign"] += 1     # only the plant talks on the simulator link
+            return
         msgs = parse_datagram(self.sim_parser, data, stats)
         if not msgs:
             return
@@ -313,10 +317,10 @@ class AutopilotNode:
         if first.id == _ODOMETRY:
             rpms = msgs[1:5]
             if len(rpms) != 4 or any(r.id != _RAW_RPM for r in rpms) \
+                    or first.get_srcSystem() != self.sysid or first.get_srcComponent() != PLANT_COMPID \
                     or sensors_from_messages(first, rpms, self._meas_wire) is None:
                 stats["bad_sensor_sets"] += 1
                 return
-            self.plant_addr = addr
             self._on_sample(first.time_usec, addr)
             msgs = msgs[5:]
         for m in msgs:

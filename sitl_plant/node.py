@@ -51,7 +51,8 @@ before its sample; :func:`read_state_log` reads it back. A crash is logged on st
 the final counters (``crashed``, ``crash_reason``).
 
 Bad input (random bytes, truncated frames, bad CRC, unknown ids, actuator messages from
-anyone but the autopilot, messages for other components) is counted and dropped. On
+anyone but the autopilot's address and sysid, messages for other components) is counted and
+dropped. On
 SIGINT/SIGTERM the node stops, flushes the log and prints one JSON line of counters on stderr.
 """
 
@@ -431,7 +432,7 @@ class PlantNode:
         for m in msgs:
             mid = m.id
             if mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
-                if not from_ap:
+                if not from_ap or m.get_srcSystem() != self.sysid:
                     stats["foreign_actuators"] += 1
                     continue
                 if self.lockstep:

@@ -2,7 +2,8 @@
 
 ``nav_items(stored)`` maps each :class:`autopilot.gcs.mission_server.StoredItem` (in
 upload order; NavItem.seq = the MAVLink seq) to a :class:`NavItem` in the paper frame
-(positions through :func:`autopilot.wire.mission_position`):
+(positions through :func:`autopilot.wire.mission_position`; global frames carry degE7, and
+latitude = longitude = 0 means "no horizontal position"):
 
     NAV_WAYPOINT (16)       WAYPOINT, or LOITER_TIME when param1 (hold, s) > 0
     NAV_LOITER_TIME (19)    LOITER_TIME, value = param1 (s)
@@ -15,6 +16,7 @@ Other commands raise ValueError (the server's validation refuses them before thi
 """
 from __future__ import annotations
 
+import math
 import os
 
 os.environ["MAVLINK20"] = "1"
@@ -22,6 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from .. import wire  # noqa: E402
 from ..flight.navigator import ItemKind, NavItem  # noqa: E402
+from .mission_server import GLOBAL_FRAMES  # noqa: E402
 
 
 def nav_item(it) -> NavItem:
@@ -30,7 +33,11 @@ def nav_item(it) -> NavItem:
         return NavItem(it.seq, ItemKind.SPEED, value=float(it.param2))
     if c == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
         return NavItem(it.seq, ItemKind.RTL)
-    x, y, z = wire.mission_position(it.frame, float(it.x), float(it.y), float(it.z))
+    if it.frame in GLOBAL_FRAMES:   # stored as degE7; 0, 0 = no horizontal position
+        lat, lon = (math.nan, math.nan) if it.x == 0 and it.y == 0 else (it.x * 1e-7, it.y * 1e-7)
+        x, y, z = wire.mission_position(it.frame, lat, lon, float(it.z))
+    else:
+        x, y, z = wire.mission_position(it.frame, float(it.x), float(it.y), float(it.z))
     if c == mavlink2.MAV_CMD_NAV_LAND:
         return NavItem(it.seq, ItemKind.LAND, x, y, z)
     if c == mavlink2.MAV_CMD_NAV_TAKEOFF:

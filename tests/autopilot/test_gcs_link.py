@@ -1,0 +1,167 @@
+"""Ground-station side of the autopilot node, without sockets: commands, parameters,
+telemetry encodings, mission items -> navigator items."""
+import math
+import os
+import struct
+
+import numpy as np
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from autopilot.flight.navigator import ItemKind, Mode  # noqa: E402
+from autopilot.gcs import telemetry as tm  # noqa: E402
+from autopilot.gcs.commands import PLANT, REPLY, CommandHandler  # noqa: E402
+from autopilot.gcs.mission_bridge import nav_items  # noqa: E402
+from autopilot.gcs.mission_server import StoredItem  # noqa: E402
+from autopilot.gcs.param_server import ParamServer  # noqa: E402
+from autopilot.params import ParamStore  # noqa: E402
+from autopilot.vehicle import Autopilot  # noqa: E402
+
+NAN = float("nan")
+R = mavlink2
+
+
+def vehicle():
+    ap = Autopilot(ParamStore())
+    for _ in range(20):
+        ap.step(np.zeros(16))
+    mav = R.MAVLink(None, 1, 1)
+    return ap, mav, CommandHandler(mav, ap, ap.params, lambda: (0.0, 0.0, 0.0), sysid=1, plant=(1, 25))
+
+
+def cmd(c, *p, src=(255, 190), target=(1, 1)):
+    ps = list(p) + [NAN] * (7 - len(p))
+    m = R.MAVLink_command_long_message(target[0], target[1], c, 0, *ps)
+    m._header = R.MAVLink_header(m.id, srcSystem=src[0], srcComponent=src[1])
+    return m
+
+
+def acks(out):
+    return [o.msg.result for o in out if o.msg.get_type() == "COMMAND_ACK"]
+
+
+def test_arm_takeoff_and_retries_are_idempotent():
+    ap, mav, h = vehicle()
+    assert acks(h.handle(cmd(400, 1), "gcs", 0.0)) == [R.MAV_RESULT_ACCEPTED]
+    assert ap.armed
+    assert acks(h.handle(cmd(22), "gcs", 0.1)) == [R.MAV_RESULT_ACCEPTED]   # all-NaN: default altitude
+    assert ap.mode == Mode.TAKEOFF
+    events_before = len(ap.nav._events)
+    assert acks(h.handle(cmd(22), "gcs", 0.6)) == [R.MAV_RESULT_ACCEPTED]   # MAVSDK retry
+    assert h.counts["duplicates"] == 1 and len(ap.nav._events) == events_before
+    assert acks(h.handle(cmd(176, 1, 4, 3), "gcs", 1.0)) == [R.MAV_RESULT_ACCEPTED]
+    assert ap.mode == Mode.HOLD
+    assert acks(h.handle(cmd(176, 1, 4, 5), "gcs", 1.1)) == [R.MAV_RESULT_ACCEPTED]
+    assert ap.mode == Mode.RTL
+    assert acks(h.handle(cmd(176, 1, 2, 0), "gcs", 1.2)) == [R.MAV_RESULT_DENIED]   # ALTCTL: not flown
+    assert acks(h.handle(cmd(176, 0, 4, 3), "gcs", 1.3)) == [R.MAV_RESULT_DENIED]   # no custom mode bit
+    assert acks(h.handle(cmd(21), "gcs", 1.4)) == [R.MAV_RESULT_ACCEPTED]
+    assert ap.mode == Mode.LAND
+
+
+def test_denied_unsupported_and_not_ours():
+    ap, mav, h = vehicle()
+    out = h.handle(cmd(22), "gcs", 0.0)                  # not armed
+    assert acks(out) == [R.MAV_RESULT_DENIED]
+    assert any(o.msg.get_type() == "STATUSTEXT" and o.dest == REPLY for o in out)
+    assert acks(h.handle(cmd(31337), "gcs", 0.1)) == [R.MAV_RESULT_UNSUPPORTED]
+    assert h.is_ours(cmd(400, 1, target=(1, 0))) and h.is_ours(cmd(400, 1, target=(0, 0)))
+    assert not h.is_ours(cmd(400, 1, target=(2, 1))) and not h.is_ours(cmd(400, 1, target=(1, 25)))
+
+
+def test_failure_injection_needs_sys_failure_en_and_is_forwarded():
+    ap, mav, h = vehicle()
+    inj = cmd(420, 101, 1, 2)
+    assert acks(h.handle(inj, "gcs", 0.0)) == [R.MAV_RESULT_DENIED]
+    ap.params.set("SYS_FAILURE_EN", 1, save=False)
+    inj2 = cmd(420, 101, 1, 3)
+    out = h.handle(inj2, "gcs", 1.0)
+    assert acks(out) == []                                # the plant answers
+    (fwd,) = [o for o in out if o.dest == PLANT]
+    assert (fwd.msg.target_system, fwd.msg.target_component, fwd.msg.param3) == (1, 25, 3.0)
+    assert h.handle(inj2, "gcs", 1.2) == []               # retry while pending: not forwarded again
+    plant_ack = R.MAVLink_command_ack_message(420, R.MAV_RESULT_ACCEPTED, 0, 0, 1, 1)
+    (relay,) = h.on_plant_ack(plant_ack)
+    assert relay.dest == "gcs" and relay.msg.result == R.MAV_RESULT_ACCEPTED and relay.msg.target_system == 255
+    assert acks(h.handle(inj2, "gcs", 1.5)) == [R.MAV_RESULT_ACCEPTED]   # a late retry: same answer
+    out = h.handle(cmd(420, 101, 1, 4), "gcs", 2.0)
+    assert h.tick(2.5) == []
+    (late,) = h.tick(3.1)                                 # no answer from the plant in 1 s
+    assert late.msg.result == R.MAV_RESULT_FAILED and late.dest == "gcs"
+    assert not ap.lost_rotor                              # the controller never saw any of it
+
+
+def test_setpoint_and_reposition():
+    ap, mav, h = vehicle()
+    h.handle(cmd(400, 1), "gcs", 0.0)
+    sp = R.MAVLink_set_position_target_local_ned_message(0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                                         1.0, 2.0, -3.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    h.handle_setpoint(sp)
+    assert ap.mode == Mode.OFFBOARD and ap.nav.target == (1.0, -2.0, 3.0)
+    rep = cmd(192, -1, 0, 0, NAN, NAN, NAN, 488.0 + 4.0)
+    assert acks(h.handle(rep, "gcs", 1.0)) == [R.MAV_RESULT_ACCEPTED]
+    assert ap.nav.target == (0.0, 0.0, 4.0)
+
+
+def test_param_server_bytewise_ints():
+    store = ParamStore()
+    changed = []
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda n, v: changed.append((n, v)))
+    lst = srv.handle(R.MAVLink_param_request_list_message(1, 1))
+    assert len(lst) == len(store) and lst[-1].param_index == len(store) - 1
+    assert lst[-1].param_id == "SYS_FAILURE_EN" and lst[-1].param_type == R.MAV_PARAM_TYPE_INT32
+    one = struct.unpack("<f", struct.pack("<i", 1))[0]
+    (v,) = srv.handle(R.MAVLink_param_set_message(1, 1, b"SYS_FAILURE_EN", one, R.MAV_PARAM_TYPE_INT32))
+    assert store.get("SYS_FAILURE_EN") == 1 and changed == [("SYS_FAILURE_EN", 1.0)]
+    assert struct.unpack("<i", struct.pack("<f", v.param_value))[0] == 1
+    out = srv.handle(R.MAVLink_param_set_message(1, 1, b"MPC_XY_VEL_MAX", 1e6, R.MAV_PARAM_TYPE_REAL32))
+    assert out[0].param_value == store.get("MPC_XY_VEL_MAX") and out[1].get_type() == "STATUSTEXT"
+    assert srv.handle(R.MAVLink_param_set_message(1, 1, b"NOPE", 1.0, R.MAV_PARAM_TYPE_REAL32)) == []
+    (r,) = srv.handle(R.MAVLink_param_request_read_message(1, 1, b"MDL_W_MAX", -1))
+    assert r.param_value == 400.0
+
+
+def test_heartbeat_modes_and_status():
+    ap, mav, h = vehicle()
+    hb = tm.heartbeat(mav, ap, True, False)
+    assert hb.autopilot == R.MAV_AUTOPILOT_PX4 and hb.type == R.MAV_TYPE_QUADROTOR
+    assert hb.custom_mode == (4 << 16) | (3 << 24) and hb.system_status == R.MAV_STATE_STANDBY
+    assert not hb.base_mode & R.MAV_MODE_FLAG_SAFETY_ARMED and hb.base_mode & 1
+    ap.arm()
+    ap.takeoff(2.0)
+    hb = tm.heartbeat(mav, ap, True, False)
+    assert hb.custom_mode == (4 << 16) | (2 << 24) and hb.base_mode & R.MAV_MODE_FLAG_SAFETY_ARMED
+    assert tm.heartbeat(mav, ap, True, True).system_status == R.MAV_STATE_EMERGENCY
+    assert tm.heartbeat(mav, ap, False, False).system_status == R.MAV_STATE_BOOT
+    assert tm.custom_mode(Mode.OFFBOARD) == 6 << 16
+    s_ok = tm.sys_status(mav, ap, True)
+    s_lost = tm.sys_status(mav, ap, False)
+    assert s_ok.onboard_control_sensors_health & tm.SENSOR_BITS == tm.SENSOR_BITS
+    assert s_lost.onboard_control_sensors_health & tm.SENSOR_BITS == 0
+    assert s_ok.onboard_control_sensors_present == tm.PRESENT_BITS
+    texts = tm.event_texts([("fdd", 2, 8.006), ("mode", Mode.LAND), ("unknown",)])
+    assert texts[0] == (R.MAV_SEVERITY_CRITICAL, "FDD: rotor 2 lost, FT control from t=8.006s")
+    assert texts[1][1] == "Mode: AUTO.LAND" and len(texts) == 2
+    assert all(len(t.encode()) <= 50 for _, t in tm.event_texts([("fdd", 4, 12345.678)]))
+    names = [m.name for m in tm.fdd_state(mav, 0, ap)]
+    assert names == ["FDD_L1", "FDD_L2", "FDD_L3", "FDD_L4", "FDD_LOST"]
+
+
+def test_mission_items_to_nav_items():
+    items = [StoredItem(0, R.MAV_FRAME_MISSION, R.MAV_CMD_DO_CHANGE_SPEED, param1=1, param2=1.5),
+             StoredItem(1, R.MAV_FRAME_LOCAL_NED, R.MAV_CMD_NAV_WAYPOINT, x=5.0, y=-0.0, z=-2.5),
+             StoredItem(2, R.MAV_FRAME_LOCAL_NED, R.MAV_CMD_NAV_WAYPOINT, param1=3.0, x=5.0, y=-5.0, z=-2.5),
+             StoredItem(3, R.MAV_FRAME_LOCAL_NED, R.MAV_CMD_NAV_LOITER_TIME, param1=2.0, x=0.0, y=0.0, z=-3.0),
+             StoredItem(4, R.MAV_FRAME_MISSION, R.MAV_CMD_NAV_RETURN_TO_LAUNCH),
+             StoredItem(5, R.MAV_FRAME_GLOBAL_RELATIVE_ALT, R.MAV_CMD_NAV_LAND, x=0, y=0, z=0.0),
+             StoredItem(6, R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, R.MAV_CMD_NAV_WAYPOINT,
+                        x=int(round(47.397742e7)), y=int(round(8.545594e7)), z=2.0)]
+    nav = nav_items(items)
+    assert [n.kind for n in nav] == [ItemKind.SPEED, ItemKind.WAYPOINT, ItemKind.LOITER_TIME,
+                                     ItemKind.LOITER_TIME, ItemKind.RTL, ItemKind.LAND, ItemKind.WAYPOINT]
+    assert nav[0].value == 1.5 and (nav[1].x, nav[1].y, nav[1].z) == (5.0, 0.0, 2.5)
+    assert math.copysign(1.0, nav[1].y) == 1.0
+    assert (nav[2].y, nav[2].value) == (5.0, 3.0) and [n.seq for n in nav] == list(range(7))
+    assert math.isnan(nav[5].x) and math.isnan(nav[5].y)
+    np.testing.assert_allclose((nav[6].x, nav[6].y, nav[6].z), (0.0, 0.0, 2.0), atol=0.02)
