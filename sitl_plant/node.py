@@ -23,8 +23,8 @@ tick * 2000 is the simulation clock.
 * Real time (``--realtime``): ticks are paced to the wall clock times ``--speed`` (like
   PX4_SIM_SPEED_FACTOR, default 1); the latest actuator message in force is used.
 * Controls are applied only with the armed bit (128) of ``mode`` set, else the rotors get 0.
-* A silent autopilot: when no answer comes for ``--ap-timeout`` s of wall time (default
-  0.5) the plant logs it on stderr, keeps serving its socket and (lockstep) re-sends the
+* A silent autopilot: when no actuator answer comes for ``--ap-timeout`` s of wall time
+  (default 0.5) the plant logs it on stderr, keeps serving its socket and (lockstep) re-sends the
   same sensor datagram every 0.1 s; it logs again and goes on when answers return. In real
   time it keeps stepping with the last command.
 
@@ -233,7 +233,7 @@ class PlantNode:
     def _loop(self):
         now = time.monotonic()
         self._next_hb = now
-        self._ap_last = None          # wall time of the last message from the autopilot
+        self._ap_last = None          # wall time of the last actuator message from the autopilot
         self._ap_silent = False
         self._anchor = (now, 0)       # (wall, tick) of the pacing reference
         self._last_state_tick = None
@@ -322,8 +322,8 @@ class PlantNode:
                         self._say("waiting for the autopilot (no answer yet); re-sending every "
                                   f"{RESEND_S:g} s")
                     else:
-                        self._say(f"autopilot silent for {now - self._ap_last:.2f} s wall at "
-                                  f"t = {self.tick / CONTROL_RATE_HZ:.3f} s; holding, re-sending")
+                        self._say(f"autopilot silent: no answer for {now - max(sent, self._ap_last):.2f} s "
+                                  f"wall at t = {self.tick / CONTROL_RATE_HZ:.3f} s; holding, re-sending")
                 if now >= next_resend:
                     self._send_sensors()
                     self.stats["resends"] += 1
@@ -424,11 +424,6 @@ class PlantNode:
         if not msgs:
             return
         from_ap = addr == self.ap_addr
-        if from_ap:
-            self._ap_last = time.monotonic()
-            if self._ap_silent:
-                self._ap_silent = False
-                self._say(f"autopilot is back at t = {self.tick / CONTROL_RATE_HZ:.3f} s")
         for m in msgs:
             mid = m.id
             if mid == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
@@ -445,6 +440,10 @@ class PlantNode:
                 self._controls[2] = c[2]; self._controls[3] = c[3]
                 decode_actuators_into(self._controls, self._w_max, self._cmd)
                 self._armed = bool(m.mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+                self._ap_last = time.monotonic()
+                if self._ap_silent:
+                    self._ap_silent = False
+                    self._say(f"autopilot is back at t = {self.tick / CONTROL_RATE_HZ:.3f} s")
             else:
                 self._on_message(m, addr, from_ap)
 

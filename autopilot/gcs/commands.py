@@ -23,9 +23,10 @@ Commands (accepted with target_component 0 or 1; others are not ours):
     anything else              UNSUPPORTED
 
 Results: ACCEPTED, DENIED (refused in this state; a STATUSTEXT says why), UNSUPPORTED.
-Retries are idempotent: a command equal to the previous one from the same sender (same
-command and parameters; ``confirmation`` ignored) within 3 s is answered again with the
-same result without running it again.
+Retries are idempotent: a command equal to the previous accepted (or forwarded) one from
+the same sender (same command and parameters; ``confirmation`` ignored) within 3 s is
+answered again with the same result without running it again. Refused commands had no
+effect and are judged afresh when repeated (e.g. after SYS_FAILURE_EN was set).
 
 SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, position bits used) flies to that point
 (OFFBOARD); a repeated identical setpoint is not re-applied.
@@ -92,7 +93,10 @@ class CommandHandler:
             return [self._ack(msg, last[1])]
         out: list[Outgoing] = []
         result = self._run(msg, requester, now, out)
-        self._last[src] = (key, result, now)
+        if result is None or result == mavlink2.MAV_RESULT_ACCEPTED:
+            self._last[src] = (key, result, now)
+        else:
+            self._last.pop(src, None)   # refused: nothing happened, a retry is judged afresh
         if result is not None:
             out.insert(0, self._ack(msg, result))
             name = {mavlink2.MAV_RESULT_ACCEPTED: "accepted", mavlink2.MAV_RESULT_DENIED: "denied",
