@@ -165,7 +165,7 @@ class PlantNode:
         self.params = SimParams(world, self)
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, foreign_actuators=0,
                           stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
-                          sensor_sends=0, resends=0, ticks=0, oversize=0)
+                          sensor_sends=0, resends=0, ticks=0)
         self._state_log_path = state_log
         self._state_log_every = max(1, int(state_log_every))
         self._stop = False
