@@ -21,7 +21,8 @@ tick * 2000 is the simulation clock.
   HIL_ACTUATOR_CONTROLS whose ``time_usec`` is tick k's, then steps; other actuator
   messages are ignored. Unpaced by default; ``--speed F`` > 0 also paces it to F x real time.
 * Real time (``--realtime``): ticks are paced to the wall clock times ``--speed`` (like
-  PX4_SIM_SPEED_FACTOR, default 1); the latest actuator message in force is used.
+  PX4_SIM_SPEED_FACTOR, default 1); the latest actuator message in force is used. The
+  clock starts with the first answer from the autopilot (tick 0 waits for it, as in lockstep).
 * Controls are applied only with the armed bit (128) of ``mode`` set, else the rotors get 0.
 * A silent autopilot: when no actuator answer comes for ``--ap-timeout`` s of wall time
   (default 0.5) the plant logs it on stderr, keeps serving its socket and (lockstep) re-sends the
@@ -251,7 +252,7 @@ class PlantNode:
             if self._log_file and self.tick % self._state_log_every == 0:
                 self._write_state()
             self._sample_and_send()
-            if self.lockstep and not self._await_actuator():
+            if (self.lockstep or self._ap_last is None) and not self._await_actuator():
                 return   # stopped
             cmd = self._cmd if self._armed else self._zero
             self.world.advance(cmd, self.steps_per_tick)
@@ -430,11 +431,10 @@ class PlantNode:
                 if not from_ap or m.get_srcSystem() != self.sysid:
                     stats["foreign_actuators"] += 1
                     continue
-                if self.lockstep:
-                    if self._got or m.time_usec != self._want_usec:
-                        stats["stale_actuators"] += 1
-                        continue
-                    self._got = True
+                if self.lockstep and (self._got or m.time_usec != self._want_usec):
+                    stats["stale_actuators"] += 1
+                    continue
+                self._got = True
                 c = m.controls
                 self._controls[0] = c[0]; self._controls[1] = c[1]
                 self._controls[2] = c[2]; self._controls[3] = c[3]
