@@ -53,6 +53,7 @@ S_NDOT = 41       # 3 filtered rate of the desired thrust direction (world) [1/s
 S_EFF = 48        # 12 RLS state of the roll/pitch effectiveness (estimation/effectiveness.py)
 S_ISCALE = 60     # inertia scale in use by the FT design (capped at FT_EFF_SMAX)
 S_ISCALE_EST = 61 # inertia scale estimate frozen at the switch (I_true ~ s I_nom)
+S_EFF_T = 62      # time the effectiveness estimate has run [s]
 S_N = 64
 
 # --- telemetry vector `tel` ---
@@ -167,12 +168,15 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     eff = st[S_EFF:S_EFF + effm.E_N]
     if not inair:
         effm.eff_reset(eff, inertia, kr, 1e3)
+        st[S_EFF_T] = 0.0
         _start_estimators(meas, thr, wr, ndeb, smdb)
         for k in range(3):
             fhat_nde[k] = 0.0; fhat_smd[k] = 0.0; ghat_nde[k] = 0.0; ghat_smd[k] = 0.0
     else:
         if st[S_INIT] == 0.0:
             _start_estimators(meas, thr, wr, ndeb, smdb)
+            effm.eff_reset(eff, inertia, kr, 1e3)
+            st[S_EFF_T] = 0.0
             st[S_INIT] = 1.0
         w1 = prm[pp.I_NDE_W1]; w2 = prm[pp.I_NDE_W2]; ze = prm[pp.I_NDE_ZETA]
         iw1 = prm[pp.I_NDE_IW1]; iw2 = prm[pp.I_NDE_IW2]
@@ -191,6 +195,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         for k in range(3):
             ghat_nde[k] = ndeb[NDE_OM + k, 1] - acc[k]
         if lost == 0 and prm[pp.I_FT_EFF_TC] > 0.0:
+            st[S_EFF_T] += dt
             lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
             for ax in range(2):
                 effm.eff_update(eff, ax, ndeb[NDE_TAU + ax, 0], ndeb[NDE_OM + ax, 0],
@@ -226,7 +231,10 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     for i in range(4):
         fr[i] = b * wm[i] * wm[i]
     # the FDD converts its rate residual to torque with the estimated inertia
-    s_est = effm.eff_scale(eff, inertia, 0.4, 4.0) if prm[pp.I_FT_EFF_TC] > 0.0 else 1.0
+    # (used once it has run FT_EFF_TC s in the air; before that, the nominal inertia)
+    s_est = 1.0
+    if prm[pp.I_FT_EFF_TC] > 0.0 and st[S_EFF_T] >= prm[pp.I_FT_EFF_TC]:
+        s_est = effm.eff_scale(eff, inertia, 0.5, 2.0)
     inertia_fdd = scratch[96:99]
     for k in range(3):
         inertia_fdd[k] = inertia[k] * s_est

@@ -199,7 +199,10 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     ixx = prm[md.I_IXX] * iscale; iyy = prm[md.I_IYY] * iscale; izz = prm[md.I_IZZ] * iscale
     tau_r = prm[md.I_TAU]
     K = scratch[3:8]
-    ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
+    # the tilt mode's damping grows with the spin that makes it controllable:
+    # a = FT_P_TILT min(1, |r| / FT_R_FULL) (weak coupling means weak, not violent, control)
+    a_tilt = prm[pp.I_FT_P_TILT] * min(1.0, abs(r) / prm[pp.I_FT_R_FULL])
+    ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, a_tilt, prm[pp.I_FT_P_RATE],
              prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
     # before the spin has built up, the gyroscopic coupling through which the
     # actuated torque reaches the other axis is missing: the cross-axis gains
