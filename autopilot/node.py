@@ -259,6 +259,7 @@ class AutopilotNode:
             except BlockingIOError:
                 now = time.monotonic()
                 if now < spin_end:
+                    os.sched_yield()   # let the other side run if it shares this core
                     continue
                 self._housekeeping(now)
                 timeout = self._next_due(now) - now

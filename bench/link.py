@@ -42,7 +42,7 @@ def free_port() -> int:
 
 
 def recv(sock, spin_s, timeout=2.0):
-    """Poll for spin_s, then block in select (the nodes' wait)."""
+    """Poll for spin_s (yielding the CPU between polls), then block in select: the nodes' wait."""
     end = time.monotonic() + spin_s
     while True:
         try:
@@ -50,6 +50,7 @@ def recv(sock, spin_s, timeout=2.0):
         except BlockingIOError:
             if time.monotonic() >= end:
                 break
+            os.sched_yield()
     r, _, _ = select.select([sock], [], [], timeout)
     if not r:
         raise TimeoutError("no answer")

@@ -315,6 +315,7 @@ class PlantNode:
             except BlockingIOError:
                 now = time.monotonic()
                 if now < spin_end:
+                    os.sched_yield()   # let the other side run if it shares this core
                     continue
                 self._periodic(now)   # a hold set now applies from the next tick on
                 if not self._ap_silent and now - sent > self.ap_timeout:

@@ -23,6 +23,10 @@ deterministic and gives the in-process trajectory:
   held (FAILURE_TYPE_OFF, OK, or WRONG with the effectiveness in param4 as float32); wind
   and torque events still go in the events file.
 
+``wall_time_s`` / ``realtime_factor`` time the flight from the release of the first hold to
+the last one (process start-up, about two seconds, is not counted, as the in-process
+runner does not count its set-up).
+
 The report is scored by :func:`groundstation.scenario.metrics.score` from the plant's
 state log (true state, rotor speeds, wind and torque, crash flag) and the autopilot's flight
 log (reference, FDD, estimates), both float64, joined per control tick in the in-process
@@ -249,7 +253,6 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2])]
                                         + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
-    t_wall0 = time.perf_counter()
     try:
         procs["plant"] = _start(plant_cmd, out / "plant.err", env)
         procs["autopilot"] = _start(ap_cmd, out / "autopilot.err", env)
@@ -303,6 +306,7 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
             points.setdefault(event_tick(ev.t), []).append(ev)
         if 0 <= mission_tick < n_ticks:
             points.setdefault(mission_tick, []).append("mission")
+        t_wall0 = time.perf_counter()   # the flight itself, as the in-process runner times it
         for tick in sorted(k for k in points if k < n_ticks):
             if tick > 0:
                 hold_at(tick)
