@@ -92,6 +92,20 @@ def _add_scenario(sub) -> None:
     r.set_defaults(func=_cmd_scenario_run)
 
 
+def _add_reproduce(sub) -> None:
+    p = sub.add_parser("reproduce", help="fly the paper's section 4 and write report.md, results.json, figures")
+    p.add_argument("--out", default="reproduce", metavar="DIR", help="output directory (default ./reproduce)")
+    p.add_argument("--seed", type=int, default=1, help="seed of every run (default 1)")
+    p.add_argument("--transport", choices=["inproc", "udp"], default="inproc")
+    p.add_argument("--workers", type=int, default=2, help="processes flying the runs (default 2)")
+    p.add_argument("--quick", action="store_true", help="shortened runs (a smoke test, not the paper's numbers)")
+
+    def _run(args):
+        from .reproduce import cli_main
+        return cli_main(args)
+    p.set_defaults(func=_run)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groundstation",
@@ -99,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "break and record a quadrotor that survives the loss of a rotor.")
     sub = parser.add_subparsers(dest="command")
     _add_scenario(sub)
+    _add_reproduce(sub)
     return parser
 
 
