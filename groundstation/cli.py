@@ -106,13 +106,44 @@ def _add_reproduce(sub) -> None:
     p.set_defaults(func=_run)
 
 
+# ------------------------------------------------------------------ ground station
+def _add_vehicle(sub) -> None:
+    """arm, disarm, takeoff, land, rtl, hold, mode, goto, fail, restore, wind, param, mission."""
+    from .commands import register
+    register(sub)
+
+
+def _add_telemetry(sub) -> None:
+    """connect (live view), log, export, plot."""
+    from .telemetry.live import register as register_connect
+    from .telemetry.plot_log import register as register_logs
+    register_connect(sub)
+    register_logs(sub)
+
+
+def _add_sitl(sub) -> None:
+    from .sitl import register
+    register(sub)
+
+
+def _add_demo(sub) -> None:
+    from .demo import register
+    register(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groundstation",
         description="Ground station and scenario runner of the ftsitl MAVLink SITL stack: fly, "
                     "break and record a quadrotor that survives the loss of a rotor.")
+    parser.add_argument("--url", dest="global_url", metavar="URL",
+                        help="vehicle connection for the vehicle commands (default udpin:0.0.0.0:14550)")
     sub = parser.add_subparsers(dest="command")
     _add_scenario(sub)
+    _add_vehicle(sub)
+    _add_telemetry(sub)
+    _add_sitl(sub)
+    _add_demo(sub)
     _add_reproduce(sub)
     return parser
 

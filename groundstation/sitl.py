@@ -1,0 +1,264 @@
+"""Start the plant and the autopilot as two real processes, like PX4 SITL: ``groundstation sitl``.
+
+:class:`Sitl` spawns ``python -m sitl_plant.cli run`` and ``python -m autopilot.cli run``
+(the same interpreter, so a fresh checkout's venv is enough) wired together on loopback:
+
+* the plant (sysid instance + 1, compid 25) on udp ``plant_port`` (default 14560 + i),
+  sending its sensor datagrams to the autopilot's simulator port ``sim_port`` (4560 + i)
+  in lockstep; ``speed`` > 0 paces it to that many times real time, ``speed=None`` runs
+  it as fast as the two processes can go (unpaced lockstep);
+* the autopilot (sysid instance + 1, compid 1) streaming telemetry to the ground-station
+  ports: by default 127.0.0.1:14550 (QGroundControl, MAVProxy) and 127.0.0.1:14540 + i
+  (MAVSDK, offboard APIs), answering whoever talks to it there; ``gcs_ports`` replaces
+  them (``[(remote, local)]``, local 0 = any).
+
+An airframe file other than the paper's goes to the plant (``--airframe``) and, as the
+autopilot's nominal model, to the autopilot (``--param MDL_*=...``), as the scenario
+runner does. ``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (bounded).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT_PORT_BASE = 14560
+SIM_PORT_BASE = 4560
+GCS_PORTS = (14550, 14540)           # QGC/MAVProxy, MAVSDK (+ instance)
+GCS_LOCAL_BASES = (18570, 14580)     # the autopilot's own ports for them (+ instance)
+STOP_WAIT_S = 5.0
+
+# airframe attribute -> autopilot nominal-model parameter (as groundstation.scenario.inproc)
+_MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_IYY", "Izz": "MDL_IZZ",
+                 "kt": "MDL_KT", "kr": "MDL_KR", "b": "MDL_B", "d": "MDL_D", "g": "MDL_G",
+                 "w_min": "MDL_W_MIN", "w_max": "MDL_W_MAX", "tau": "MDL_TAU"}
+
+
+class SitlError(RuntimeError):
+    """A process could not be started or died early; the message says which and why."""
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port nobody uses right now on ``host`` (bind to 0, read it, release it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def model_params(airframe_file: str | Path) -> dict[str, float]:
+    """The autopilot's MDL_* parameters for an airframe TOML (the nominal model)."""
+    from sitl_plant.airframe import load_airframe
+
+    af = load_airframe(airframe_file)
+    return {name: float(getattr(af, attr)) for attr, name in _MODEL_PARAMS.items()}
+
+
+@dataclass
+class Sitl:
+    """Plant + autopilot processes (see the module docstring).
+
+    ``log_dir``: where ``plant.log`` / ``autopilot.log`` (their stderr) go; None = inherit
+    our stderr. ``plant_args`` / ``autopilot_args``: extra command-line flags.
+    """
+
+    instance: int = 0
+    speed: float | None = 1.0
+    airframe: str | None = None
+    host: str = "127.0.0.1"
+    plant_port: int | None = None
+    sim_port: int | None = None
+    gcs_ports: list[tuple[int, int]] | None = None
+    params: dict[str, float] = field(default_factory=dict)
+    params_file: str | None = None
+    state_log: str | None = None
+    seed: int = 0
+    plant_args: list[str] = field(default_factory=list)
+    autopilot_args: list[str] = field(default_factory=list)
+    log_dir: str | Path | None = None
+
+    def __post_init__(self):
+        i = int(self.instance)
+        if self.plant_port is None:
+            self.plant_port = PLANT_PORT_BASE + i
+        if self.sim_port is None:
+            self.sim_port = SIM_PORT_BASE + i
+        if self.gcs_ports is None:
+            self.gcs_ports = [(GCS_PORTS[0], GCS_LOCAL_BASES[0] + i), (GCS_PORTS[1] + i, GCS_LOCAL_BASES[1] + i)]
+        self.plant: subprocess.Popen | None = None
+        self.autopilot: subprocess.Popen | None = None
+        self._logs: list = []
+
+    @classmethod
+    def on_free_ports(cls, gcs_port: int, **kw) -> "Sitl":
+        """Plant and simulator ports picked free at run time; telemetry to ``gcs_port`` only."""
+        return cls(plant_port=free_udp_port(), sim_port=free_udp_port(), gcs_ports=[(gcs_port, 0)], **kw)
+
+    @property
+    def sysid(self) -> int:
+        return int(self.instance) + 1
+
+    # ------------------------------------------------------------ commands
+    def plant_command(self) -> list[str]:
+        cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--instance", str(self.instance),
+               "--host", self.host, "--port", str(self.plant_port), "--autopilot-port", str(self.sim_port),
+               "--seed", str(self.seed), "--lockstep"]
+        if self.speed:
+            cmd += ["--speed", f"{self.speed:g}"]
+        if self.airframe:
+            cmd += ["--airframe", str(self.airframe)]
+        if self.state_log:
+            cmd += ["--state-log", str(self.state_log)]
+        return cmd + list(self.plant_args)
+
+    def autopilot_command(self) -> list[str]:
+        cmd = [sys.executable, "-m", "autopilot.cli", "run", "--instance", str(self.instance),
+               "--host", self.host, "--sim-port", str(self.sim_port), "--plant-port", str(self.plant_port)]
+        for remote, local in self.gcs_ports:
+            cmd += ["--gcs-port", f"{remote}:{local}"]
+        cmd += ["--speed", f"{self.speed:g}" if self.speed else "1"]
+        params = dict(model_params(self.airframe)) if self.airframe else {}
+        params.update(self.params)
+        for name, value in params.items():
+            cmd += ["--param", f"{name}={value!r}"]
+        if self.params_file:
+            cmd += ["--params", str(self.params_file)]
+        return cmd + list(self.autopilot_args)
+
+    # ------------------------------------------------------------ running
+    def _spawn(self, cmd: list[str], name: str) -> subprocess.Popen:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        env["MAVLINK20"] = "1"
+        stderr = None
+        if self.log_dir is not None:
+            Path(self.log_dir).mkdir(parents=True, exist_ok=True)
+            stderr = open(Path(self.log_dir) / f"{name}.log", "w")
+            self._logs.append(stderr)
+        try:
+            # own session: a Ctrl-C in the terminal reaches us only, and we stop them in order
+            return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr,
+                                    env=env, cwd=str(ROOT), start_new_session=True)
+        except OSError as e:
+            raise SitlError(f"cannot start the {name}: {e}") from None
+
+    def start(self) -> "Sitl":
+        """Spawn the autopilot, then the plant (the plant waits for the autopilot's answers)."""
+        if self.airframe and not Path(self.airframe).is_file():
+            raise SitlError(f"airframe file {self.airframe} not found")
+        self.autopilot = self._spawn(self.autopilot_command(), "autopilot")
+        self.plant = self._spawn(self.plant_command(), "plant")
+        return self
+
+    def check(self) -> None:
+        """Raise SitlError if a process has exited (with the tail of its log when there is one)."""
+        for name, p in (("plant", self.plant), ("autopilot", self.autopilot)):
+            if p is not None and p.poll() is not None:
+                raise SitlError(f"the {name} exited with code {p.returncode}" + self._tail(name))
+
+    def _tail(self, name: str) -> str:
+        if self.log_dir is None:
+            return ""
+        path = Path(self.log_dir) / f"{name}.log"
+        try:
+            lines = path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return (": " + " | ".join(lines[-3:])) if lines else ""
+
+    def endpoints(self) -> list[str]:
+        h = self.host
+        lines = [f"plant      sysid {self.sysid} compid 25  udp {h}:{self.plant_port}  (SIM_* params, injection)",
+                 f"autopilot  sysid {self.sysid} compid 1   simulator link udp {h}:{self.sim_port}"]
+        for remote, local in self.gcs_ports:
+            src = f" from {h}:{local}" if local else ""
+            lines.append(f"telemetry  -> udp {h}:{remote}{src}  (connect with udpin:0.0.0.0:{remote})")
+        return lines
+
+    def running(self) -> bool:
+        return all(p is not None and p.poll() is None for p in (self.plant, self.autopilot))
+
+    def stop(self, timeout: float = STOP_WAIT_S) -> dict[str, int | None]:
+        """Stop both (SIGINT, then SIGTERM, then SIGKILL, each wait bounded); returns exit codes."""
+        procs = [("plant", self.plant), ("autopilot", self.autopilot)]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [p for _, p in procs if p is not None and p.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                try:
+                    p.send_signal(sig)
+                except ProcessLookupError:
+                    pass
+            end = time.monotonic() + timeout
+            for p in alive:
+                try:
+                    p.wait(timeout=max(0.05, end - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for f in self._logs:
+            f.close()
+        self._logs = []
+        return {name: (p.returncode if p is not None else None) for name, p in procs}
+
+    def __enter__(self) -> "Sitl":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def run_sitl(args) -> int:
+    """``groundstation sitl``: start both, print the endpoints, run until Ctrl-C / SIGTERM."""
+    speed = args.speed
+    if speed is not None and not speed > 0:
+        raise ValueError("--speed must be > 0")
+    sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
+                params_file=getattr(args, "params", None))
+    stop = {"now": False}
+
+    def on_signal(*_):
+        stop["now"] = True
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        sitl.start()
+        print(f"groundstation sitl: instance {args.instance}, lockstep at {sitl.speed:g}x real time")
+        for line in sitl.endpoints():
+            print("  " + line)
+        print("Ctrl-C stops both.", flush=True)
+        while not stop["now"]:
+            sitl.check()
+            time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
+    finally:
+        codes = sitl.stop()
+        for s, h in old.items():
+            signal.signal(s, h)
+    print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
+    return 0
+
+
+def _cli_sitl(args) -> int:
+    from .commands import cli_fail
+
+    try:
+        return run_sitl(args)
+    except (SitlError, ValueError) as e:
+        return cli_fail(e)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sitl", help="run the plant and the autopilot as processes, like PX4 SITL, until Ctrl-C")
+    p.add_argument("--speed", type=float, metavar="F", help="F times real time (lockstep, default 1)")
+    p.add_argument("--airframe", metavar="FILE", help="airframe TOML for the plant and the nominal model")
+    p.add_argument("--instance", type=int, default=0, metavar="N",
+                   help="vehicle instance: sysid N+1, ports +N (default 0)")
+    p.add_argument("--params", metavar="FILE", help="the autopilot's parameter file (loaded, saved on PARAM_SET)")
+    p.set_defaults(func=_cli_sitl)
+
+
+__all__ = ["Sitl", "SitlError", "free_udp_port", "model_params", "run_sitl", "register"]
