@@ -60,7 +60,6 @@ SIGINT/SIGTERM the node stops, flushes the log and prints one JSON line of count
 from __future__ import annotations
 
 import json
-import math
 import os
 import select
 import socket
@@ -76,7 +75,7 @@ from .disturbances import disturbance_torque, wind_force  # noqa: E402
 from .events import apply_event, event_tick  # noqa: E402
 from .sim_params import SimParams  # noqa: E402
 from .wire import (N_WIRE_SENSORS, SENSOR_DATAGRAM_MAX, decode_actuators_into, encode_sensors_into,  # noqa: E402
-                   pack_sensor_datagram, truth_ned)
+                   hil_state_quaternion_fields, pack_sensor_datagram)
 
 PLANT_COMPID = mavlink2.MAV_COMP_ID_USER1
 PLANT_PORT_BASE = 14560
@@ -92,14 +91,11 @@ PEER_TTL_S = 10.0
 MAX_PEERS = 8
 MAX_WAIT_S = 0.05          # longest blocking wait, so signals and timers are seen promptly
 FAILURE_TYPE_WRONG = 4
-HOME_LAT_E7 = 473977420    # HIL_STATE_QUATERNION's lat/lon origin (PX4 SITL's default home)
-HOME_LON_E7 = 85455940
-HOME_ALT_MM = 488000
-_M_PER_DEG_LAT = 111194.93
 
 
 def read_state_log(path) -> np.ndarray:
-    """The state log as an (n, 17) float64 array (a partly written last row is dropped)."""
+    """The state log as an (n, len(STATE_LOG_COLUMNS)) float64 array (a partly written last
+    row is dropped)."""
     raw = np.fromfile(path, dtype="<f8")
     n = raw.size // len(STATE_LOG_COLUMNS)
     return raw[: n * len(STATE_LOG_COLUMNS)].reshape(n, len(STATE_LOG_COLUMNS))
@@ -237,7 +233,6 @@ class PlantNode:
         self._ap_last = None          # wall time of the last actuator message from the autopilot
         self._ap_silent = False
         self._anchor = (now, 0)       # (wall, tick) of the pacing reference
-        self._last_state_tick = None
         self._held_notice = None
         tick_dt = 1.0 / CONTROL_RATE_HZ
         while not self._stop:
@@ -557,14 +552,8 @@ class PlantNode:
         every = max(1, int(round(CONTROL_RATE_HZ / self.state_rate)))
         if self.tick % every:
             return
-        n = truth_ned(self.world.truth())
-        north, east, down = n["pos"]
-        lat = HOME_LAT_E7 + int(round(north / _M_PER_DEG_LAT * 1e7))
-        lon = HOME_LON_E7 + int(round(east / (_M_PER_DEG_LAT * math.cos(math.radians(47.397742))) * 1e7))
-        vx, vy, vz = (max(-32767, min(32767, int(round(v * 100)))) for v in n["vel"])
-        msg = self.mav.hil_state_quaternion_encode(self.tick * TICK_US, n["q"], *n["rates"], lat, lon,
-                                                   HOME_ALT_MM - int(round(down * 1000)), vx, vy, vz,
-                                                   0, 0, 0, 0, 0)
+        msg = self.mav.hil_state_quaternion_encode(self.tick * TICK_US,
+                                                   *hil_state_quaternion_fields(self.world.truth()))
         for addr in list(self._peers):
             self._send(msg, addr)
 

@@ -190,15 +190,27 @@ def pack_sensor_datagram(wire, time_usec, seq, sysid, compid, out):
 
 
 # --------------------------------------------------------------------------- ground truth, forces
-def truth_ned(truth) -> dict:
-    """Noiseless 16-vector (paper frame) -> NED/FRD quantities for HIL_STATE_QUATERNION and
-    the state stream: position (m), velocity (m/s), quaternion (w, x, y, z), FRD rates."""
+#: Origin of the global coordinates in HIL_STATE_QUATERNION (PX4 SITL's default home;
+#: the autopilot uses the same one).
+HOME_LAT_DEG = 47.397742
+HOME_LON_DEG = 8.545594
+HOME_ALT_M = 488.0
+EARTH_RADIUS_M = 6371000.0
+
+
+def hil_state_quaternion_fields(truth) -> tuple:
+    """Noiseless 16-vector (paper frame) -> the HIL_STATE_QUATERNION fields after time_usec:
+    (attitude_quaternion, rollspeed, pitchspeed, yawspeed, lat degE7, lon degE7, alt mm AMSL,
+    vx, vy, vz cm/s NED, ind_airspeed, true_airspeed, xacc, yacc, zacc (0: not simulated))."""
     t = np.asarray(truth, dtype=np.float64)
-    q = np.empty(N_WIRE_SENSORS, dtype=np.float32)
-    encode_sensors_into(t, q)
-    return dict(pos=(t[0], -t[1], -t[2]), vel=(t[3], -t[4], -t[5]),
-                q=tuple(float(v) for v in q[WS_QW:WS_QZ + 1]),
-                rates=(t[9], -t[10], -t[11]))
+    w = np.empty(N_WIRE_SENSORS, dtype=np.float32)
+    encode_sensors_into(t, w)
+    lat = HOME_LAT_DEG + math.degrees(float(w[WS_X]) / EARTH_RADIUS_M)
+    lon = HOME_LON_DEG + math.degrees(float(w[WS_Y]) / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))))
+    cm = [max(-32767, min(32767, int(round(float(v) * 100)))) for v in w[WS_VX:WS_VZ + 1]]
+    return ([float(v) for v in w[WS_QW:WS_QZ + 1]], float(w[WS_ROLLSPEED]), float(w[WS_PITCHSPEED]),
+            float(w[WS_YAWSPEED]), int(round(lat * 1e7)), int(round(lon * 1e7)),
+            int(round((HOME_ALT_M - float(w[WS_Z])) * 1000)), *cm, 0, 0, 0, 0, 0)
 
 
 def force_ned_to_paper(fn: float, fe: float, fd: float) -> tuple[float, float, float]:
