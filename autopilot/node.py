@@ -267,7 +267,7 @@ class AutopilotNode:
                     select.select(socks, [], [], max(0.0, min(timeout, MAX_WAIT_S)))
                 except InterruptedError:
                     pass
-                self._housekeeping(time.monotonic(), force_gcs=True)
+                self._housekeeping(time.monotonic())
                 continue
             except OSError:
                 continue
@@ -283,7 +283,7 @@ class AutopilotNode:
             due = min(due, self._last_sensor_wall + self.sensor_timeout)
         return due
 
-    def _housekeeping(self, now, force_gcs=False):
+    def _housekeeping(self, now):
         self._next_housekeeping = now + HOUSEKEEPING_S
         for ln in self.links:
             self._drain_gcs(ln)
