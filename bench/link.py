@@ -6,10 +6,11 @@ Runs, in one go on this machine:
    pymavlink -- the sensor datagram (ODOMETRY + 4 x RAW_RPM, built with pymavlink's
    ``pack``) one way, HIL_ACTUATOR_CONTROLS the other, each decoded with ``parse_buffer`` --
    waiting for datagrams the same way the nodes do (poll ``--spin-us``, then select).
-   floor_us = wall us per round trip.
+   floor_us = wall us per round trip, the best of three runs of ``--round-trips``.
 2. lockstep: ``sitl-plant run`` (lockstep, unpaced) and ``autopilot run`` on free ports;
-   this script arms, takes off to hover, then reads the plant's SIM_TICK twice
-   ``--seconds`` apart. step_us = wall us per control step, lockstep_rtf = sim s per wall s.
+   this script arms, takes off to hover, then reads the plant's SIM_TICK at the start and
+   end of three windows over ``--seconds``. step_us = wall us per control step in the best
+   window, lockstep_rtf = sim s per wall s in that window (2000 us of sim time per step).
 
 Prints (last line): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us``.
 """
@@ -32,6 +33,7 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 NAN = float("nan")
+WINDOWS = 3          # both measurements keep their best of three (the machine may be shared)
 COV = [NAN] + [0.0] * 20
 
 
@@ -186,12 +188,15 @@ def lockstep(seconds: float, spin_us: float):
         gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
                  time.monotonic() + 30)
         plant_addr = ("127.0.0.1", pp)
+        best = math.inf
         k1, w1 = read_tick(gcs, plant_addr)
-        gcs.drain(seconds)   # keep reading telemetry so the socket buffer never overflows
-        k2, w2 = read_tick(gcs, plant_addr)
+        for _ in range(WINDOWS):
+            gcs.drain(seconds / WINDOWS)   # keep reading telemetry so the socket buffer never overflows
+            k2, w2 = read_tick(gcs, plant_addr)
+            best = min(best, (w2 - w1) / (k2 - k1) * 1e6)
+            k1, w1 = k2, w2
         pos = gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2)
-        step_us = (w2 - w1) / (k2 - k1) * 1e6
-        return (k2 - k1) * 0.002 / (w2 - w1), step_us, -pos.z
+        return 2000.0 / best, best, -pos.z
     finally:
         for p in (plant, pilot):
             p.send_signal(2)
