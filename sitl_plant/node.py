@@ -39,8 +39,8 @@ there first (SIM_HOLD_TICK). Parameters: PARAM_REQUEST_LIST / READ / SET -> PARA
 SIM_* set of ``sim_params.py`` (all REAL32).
 
 Hold: with SIM_HOLD_TICK = N (or ``--hold-tick N``) the plant stops before the sensor sample
-of tick N, sends NAMED_VALUE_INT "SIM_HELD" = N to its ground-station peers (again every
-0.5 s while held) and keeps serving; it goes on when SIM_HOLD_TICK changes. A scenario
+of tick N, sends NAMED_VALUE_INT "SIM_HELD" = N to its ground-station peers (at once, again
+every 0.5 s while held, and right after any SIM_HOLD_TICK write) and keeps serving; it goes on when SIM_HOLD_TICK changes. A scenario
 runner uses this to apply commands and injections at exact ticks.
 
 Timed events (``--events FILE``, see ``events.py``) are applied at exact ticks before the
@@ -233,7 +233,8 @@ class PlantNode:
         self._ap_last = None          # wall time of the last actuator message from the autopilot
         self._ap_silent = False
         self._anchor = (now, 0)       # (wall, tick) of the pacing reference
-        self._held_notice = None
+        self._held_notice = None      # wall time of the last SIM_HELD notice of this hold
+        self._notice_due = 0.0
         tick_dt = 1.0 / CONTROL_RATE_HZ
         while not self._stop:
             if self.max_tick is not None and self.tick >= self.max_tick:
@@ -365,12 +366,20 @@ class PlantNode:
             self._say(f"autopilot silent for {now - last:.2f} s wall at t = "
                       f"{self.tick / CONTROL_RATE_HZ:.3f} s; keeping the last command")
 
+    def set_hold_tick(self, tick: int) -> None:
+        """SIM_HOLD_TICK: hold before the sample of this tick (-1: never). If that holds the
+        plant now, the SIM_HELD notice goes out at once."""
+        self.hold_tick = int(tick)
+        self._notice_due = 0.0
+
     def _hold(self):
         now = time.monotonic()
-        if self._held_notice is None or now - self._held_notice >= HOLD_NOTICE_S:
-            if self._held_notice is None:
-                self._say(f"holding at tick {self.tick} (t = {self.tick / CONTROL_RATE_HZ:.3f} s)")
+        if self._held_notice is None:
+            self._say(f"holding at tick {self.tick} (t = {self.tick / CONTROL_RATE_HZ:.3f} s)")
+            self._notice_due = 0.0
+        if now >= self._notice_due:
             self._held_notice = now
+            self._notice_due = now + HOLD_NOTICE_S
             msg = self.mav.named_value_int_encode(self._time_boot_ms(), b"SIM_HELD", self.tick)
             for addr in list(self._peers):
                 self._send(msg, addr)

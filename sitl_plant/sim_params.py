@@ -57,7 +57,7 @@ class SimParam:
 
 class SimParams:
     """The SIM_* parameters of one plant node. ``node`` provides ``tick``, ``speed``,
-    ``hold_tick`` and ``state_rate`` attributes (the node's settings)."""
+    ``hold_tick`` and ``state_rate`` attributes and ``set_speed`` / ``set_hold_tick``."""
 
     def __init__(self, world, node):
         self.world = world
@@ -99,7 +99,7 @@ class SimParams:
             SimParam("SIM_ENGINE_MUL", 0, 1, "", lambda: self._engine_mul, self._set_engine_mul),
             SimParam("SIM_SPEEDUP", 0, 1000, "", lambda: node.speed, node.set_speed),
             SimParam("SIM_HOLD_TICK", -1, MAX_TICK_PARAM, "tick", lambda: node.hold_tick,
-                     lambda v: setattr(node, "hold_tick", int(v)), True),
+                     node.set_hold_tick, True),
             SimParam("SIM_TICK", 0, MAX_TICK_PARAM, "tick", lambda: node.tick, None, True),
             SimParam("SIM_STATE_RATE", 0, 500, "Hz", lambda: node.state_rate,
                      lambda v: setattr(node, "state_rate", v)),

@@ -150,6 +150,9 @@ class _Node:
     def set_speed(self, v):
         self.speed = v
 
+    def set_hold_tick(self, v):
+        self.hold_tick = int(v)
+
 
 def test_sim_params_are_views_of_the_world():
     w = World(default_airframe(), seed=0)
