@@ -226,7 +226,6 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     wr_h = scratch[22:26]
     md.rotor_wrench(wm, ones, prm, wr_h)
     acc_h = scratch[26:29]
-    md.body_rate_accel(om[0], om[1], om[2], wr_h[1], wr_h[2], wr_h[3], prm, acc_h)
     fr = scratch[29:33]
     for i in range(4):
         fr[i] = b * wm[i] * wm[i]
@@ -238,6 +237,9 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     inertia_fdd = scratch[96:99]
     for k in range(3):
         inertia_fdd[k] = inertia[k] * s_est
+    # the model the residual is taken against uses the same inertia, so that the
+    # inertia error of the 70 % draw does not show up as a torque residual
+    md.body_rate_accel_scaled(om[0], om[1], om[2], wr_h[1], wr_h[2], wr_h[3], prm, s_est, acc_h)
     found = fddm.fdd_step(fst, om, acc_h, kal, inertia_fdd, fr, l, dt, inair,
                           prm[pp.I_FDD_THRESH], prm[pp.I_FDD_PERSIST], prm[pp.I_FDD_F_MIN],
                           prm[pp.I_FDD_ISO], prm[pp.I_FDD_BASE_TC])

@@ -87,6 +87,15 @@ def body_rate_accel(p, q, r, tp, tq, tr, prm, out):
 
 
 @njit(cache=True)
+def body_rate_accel_scaled(p, q, r, tp, tq, tr, prm, s, out):
+    """As body_rate_accel with every inertia multiplied by s (an estimated inertia scale)."""
+    ixx = prm[I_IXX] * s; iyy = prm[I_IYY] * s; izz = prm[I_IZZ] * s; kr = prm[I_KR]
+    out[0] = (-kr * p - q * r * (izz - iyy) + tp) / ixx
+    out[1] = (-kr * q - p * r * (ixx - izz) + tq) / iyy
+    out[2] = (-kr * r - p * q * (iyy - ixx) + tr) / izz
+
+
+@njit(cache=True)
 def euler_rates(phi, theta, p, q, r, out):
     """(phi', theta', psi') from body rates, eq. 1 (last three rows)."""
     sphi = math.sin(phi); cphi = math.cos(phi)

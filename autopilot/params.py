@@ -161,7 +161,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("SMD_IMU0", FLOAT, 6.0, 0.0, 1e4, "", "SMD mu_0 (eq. 67), inner loop"),
     _p("SMD_IMU1", FLOAT, 20.0, 0.0, 1e5, "rad/s^3", "SMD mu_1 (eq. 67), inner loop"),
     # FDD (eq. 60-61)
-    _p("FDD_THRESH", FLOAT, 0.5, 0.05, 1.5, "", "Loss-of-effectiveness level that counts as a total loss"),
+    _p("FDD_THRESH", FLOAT, 0.6, 0.05, 1.5, "", "Loss-of-effectiveness level that counts as a total loss"),
     _p("FDD_PERSIST", INT, 3, 1, 100, "samples", "Consecutive samples above threshold before the switch"),
     _p("FDD_F_MIN", FLOAT, 0.25, 0.0, 100.0, "N", "Rotor thrust below which its LOE is not judged"),
     _p("FDD_ISO", FLOAT, 0.5, 0.0, 10.0, "", "Largest cross-axis residual, as a fraction of the fault axis, for isolation"),

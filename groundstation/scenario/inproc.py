@@ -126,6 +126,7 @@ def run_inproc(sc: Scenario) -> RunResult:
     log = np.zeros((n_ticks, len(COLUMNS)))
     if sc.airborne:
         ap.start_airborne(*sc.initial_position)
+    takeoff_pending = not sc.airborne
     events = list(sc.events)
     ev_i = 0
     ev_ticks = [int(math.ceil(e.t * CONTROL_RATE_HZ - 1e-9)) for e in events]
@@ -156,6 +157,12 @@ def run_inproc(sc: Scenario) -> RunResult:
         plant_wire.encode_sensors_into(meas, wire_s)
         ap_wire.decode_sensors_into(wire_s, meas_ap)
         w_cmd = ap.step(meas_ap)
+        if takeoff_pending:
+            # resting on the ground: arm and take off to MIS_TAKEOFF_ALT once the
+            # autopilot has a sensor sample (its pre-arm checks need one)
+            ap.arm()
+            ap.takeoff(None)
+            takeoff_pending = False
         ap_wire.encode_actuators_into(w_cmd, wmax_ap, ctl)
         plant_wire.decode_actuators_into(ctl, wmax_plant, w_plant)
         row = log[k]

@@ -16,8 +16,8 @@ Example::
     airframe = "../airframes/paper_quad.toml"   # relative to this file; optional
 
     [initial]
-    position = [0.0, 0.0, 2.5] # start hovering here (airborne = true) or resting
-    airborne = true
+    position = [0.0, 0.0, 2.5] # start hovering here (airborne = true), or resting at
+    airborne = true            # (x, y, 0), armed and taking off to MIS_TAKEOFF_ALT at t = 0
 
     [[waypoints]]              # optional: flown as a mission from mission_start
     position = [4.0, 0.0, 2.5]

@@ -1,0 +1,94 @@
+"""NDE filter (eq. 63), SMD observer (eq. 64/67) and the FDD (eq. 60-61) on synthetic signals."""
+import math
+
+import numpy as np
+import pytest
+
+from autopilot import params as pp
+from autopilot.estimation import fdd, nde, smd
+
+DT = 0.002
+
+
+def test_nde_filter_gives_the_signal_and_its_two_derivatives():
+    st = np.zeros((1, 3))
+    w = 0.8
+    nde.filter_reset(st, 0, 0.0)
+    st[0, 1] = 2.0 * w       # start on the trajectory to skip the transient
+    t = 0.0
+    errs = []
+    for k in range(int(10 / DT)):
+        s = 2.0 * math.sin(w * t)
+        nde.filter_step(st, 0, s, 30.0, 30.0, 0.8, DT)
+        t += DT
+        if t > 3:
+            # at low frequency the filter is a pure delay of 1/w1 + 2 zeta/w2 (= 87 ms here)
+            td = t - (1 / 30.0 + 1.6 / 30.0)
+            errs.append((st[0, 0] - 2 * math.sin(w * td), st[0, 1] - 2 * w * math.cos(w * td),
+                         st[0, 2] + 2 * w * w * math.sin(w * td)))
+    errs = np.abs(np.array(errs)).max(axis=0)
+    assert errs[0] < 0.01 * 2 and errs[1] < 0.01 * 1.6 and errs[2] < 0.02 * 1.28
+
+
+def test_nde_filter_has_unit_dc_gain():
+    st = np.zeros((1, 3))
+    for _ in range(int(3 / DT)):
+        nde.filter_step(st, 0, 1.5, 20.0, 20.0, 0.8, DT)
+    assert st[0, 0] == pytest.approx(1.5, abs=1e-6)
+    assert abs(st[0, 1]) < 1e-5 and abs(st[0, 2]) < 1e-4
+
+
+def test_smd_recovers_a_constant_disturbance_from_noisy_velocity():
+    rng = np.random.default_rng(3)
+    st = np.zeros((1, 2))
+    v = 0.0
+    d = 0.6                  # m/s^2 unknown to the observer
+    zs = []
+    for k in range(int(20 / DT)):
+        v += DT * (-0.1 * v + d)
+        smd.sta_step(st, 0, v + 0.01 * rng.standard_normal(), -0.1 * v, 1.5, 1.1, DT)
+        if k * DT > 10:
+            zs.append(st[0, 1])
+    assert np.mean(zs) == pytest.approx(d, abs=0.03)
+
+
+def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0):
+    """Hover-like body rates from a simple model; the rotor's thrust vanishes at t_fail."""
+    rng = np.random.default_rng(seed)
+    prm = pp.ParamStore().pack()
+    ixx, iyy, izz = prm[pp.I_MDL_IXX], prm[pp.I_MDL_IYY], prm[pp.I_MDL_IZZ]
+    l, b = prm[pp.I_MDL_ARM], prm[pp.I_MDL_B]
+    inertia = np.array([ixx, iyy, izz])
+    gains = fdd.kalman_gains(DT, 0.01, 0.05, inertia)
+    st = np.zeros(fdd.F_N)
+    om = np.zeros(3)
+    f = np.full(4, 0.5 * 9.81 / 4)
+    tp_sign = (0.0, -1.0, 0.0, 1.0); tq_sign = (-1.0, 0.0, 1.0, 0.0)
+    for k in range(n):
+        t = k * DT
+        eff = np.ones(4)
+        if lost_rotor and t >= t_fail:
+            eff[lost_rotor - 1] = 0.0
+        tp = sum(tp_sign[i] * l * f[i] * eff[i] for i in range(4))
+        tq = sum(tq_sign[i] * l * f[i] * eff[i] for i in range(4))
+        # true dynamics (possibly heavier than the model); model torque assumes all healthy
+        om = om + DT * np.array([tp / (ixx * inertia_scale), tq / (iyy * inertia_scale), 0.0])
+        om_meas = om + noise * rng.standard_normal(3)
+        found = fdd.fdd_step(st, om_meas, np.zeros(3), gains, inertia, f, l, DT, True,
+                             0.5, 3, 0.25, 0.5, 0.5)
+        if found:
+            return found, t
+    return 0, None
+
+
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+def test_fdd_names_the_lost_rotor_within_10_ms(rotor):
+    found, t = _fdd_run(rotor, t_fail=1.0, n=int(1.2 / DT), noise=0.01, seed=rotor)
+    assert found == rotor
+    assert 0.0 <= t - 1.0 <= 0.010
+
+
+def test_fdd_stays_quiet_on_noise_alone():
+    for seed in range(5):
+        found, _ = _fdd_run(0, t_fail=0.0, n=int(20 / DT), noise=0.01, seed=seed)
+        assert found == 0

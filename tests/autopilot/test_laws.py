@@ -1,0 +1,148 @@
+"""Pure laws: odd powers, eq. 68 smoothing, allocation, NTSMC axis, outer-loop inversion."""
+import math
+
+import numpy as np
+import pytest
+
+from autopilot import model as md
+from autopilot import params as pp
+from autopilot.laws.allocation import allocate4, allocate_pair, thrust_to_speed
+from autopilot.laws.fault_free import attitude_loop, ntsmc_axis, outer_loop
+from autopilot.laws.odd import opow, sgmf, wrap_pi
+from autopilot.laws.reference import ref_step
+
+PRM = pp.ParamStore().pack()
+L, D, B = PRM[pp.I_MDL_ARM], PRM[pp.I_MDL_D], PRM[pp.I_MDL_B]
+
+
+@pytest.mark.parametrize("x", [-2.0, -0.3, 0.0, 0.4, 3.0])
+@pytest.mark.parametrize("a", [5 / 3, 1 / 3, 11 / 9])
+def test_odd_power_keeps_the_sign_and_is_never_nan(x, a):
+    y = opow(x, a)
+    assert not math.isnan(y)
+    assert math.copysign(1, y) == math.copysign(1, x) or x == 0
+    assert abs(y) == pytest.approx(abs(x) ** a)
+
+
+def test_sigmoid_replaces_sign_only_inside_the_boundary():
+    alpha, eps = 20.0, 0.2
+    assert sgmf(0.5, alpha, eps) == 1.0 and sgmf(-0.5, alpha, eps) == -1.0
+    assert sgmf(0.0, alpha, eps) == 0.0
+    s = np.linspace(-0.19, 0.19, 41)
+    v = np.array([sgmf(x, alpha, eps) for x in s])
+    assert np.all(np.diff(v) > 0)               # smooth and monotonic inside
+    assert np.all(np.abs(v) < 1.0)
+    assert v[20 + 5] == pytest.approx(2 * (1 / (1 + math.exp(-alpha * s[25])) - 0.5))
+
+
+def test_wrap_pi():
+    assert wrap_pi(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap_pi(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
+
+
+def _wrench(f):
+    out = np.zeros(4)
+    w = np.sqrt(f / B)
+    md.rotor_wrench(w, np.ones(4), PRM, out)
+    return out
+
+
+def test_allocation_inverts_the_mixer_when_feasible():
+    f = np.zeros(4); tmp = np.zeros(12)
+    uf, tp, tq, tr = 5.0, 0.05, -0.04, 0.003
+    allocate4(uf, tp, tq, tr, L, D, 0.0, 5.0, f, tmp)
+    np.testing.assert_allclose(_wrench(f), [uf, tp, tq, tr], rtol=1e-9, atol=1e-12)
+
+
+def test_allocation_gives_up_yaw_first_then_attitude_then_collective():
+    f = np.zeros(4); tmp = np.zeros(12)
+    fmax = 2.0
+    # feasible thrust and roll, far too much yaw: yaw is scaled, roll/pitch and thrust kept
+    allocate4(5.0, 0.1, 0.0, 0.05, L, D, 0.0, fmax, f, tmp)
+    w = _wrench(f)
+    assert w[0] == pytest.approx(5.0) and w[1] == pytest.approx(0.1)
+    assert 0.0 <= w[3] < 0.05
+    assert np.all(f <= fmax + 1e-12) and np.all(f >= -1e-12)
+    # too much roll as well: roll is scaled to the headroom, thrust kept, yaw only what is left
+    allocate4(7.5, 0.8, 0.0, 0.05, L, D, 0.0, fmax, f, tmp)
+    w = _wrench(f)
+    assert w[0] == pytest.approx(7.5)
+    assert w[1] == pytest.approx(2 * L * (fmax - 7.5 / 4))
+    assert 0.0 <= w[3] < 0.005
+    assert np.all(f <= fmax + 1e-12)
+    # more collective than the rotors can give: clipped
+    allocate4(100.0, 0.0, 0.0, 0.0, L, D, 0.0, fmax, f, tmp)
+    np.testing.assert_allclose(f, fmax)
+
+
+@pytest.mark.parametrize("pair_a,pair_b,idle", [(0, 2, 3), (0, 2, 1), (1, 3, 2), (1, 3, 0)])
+def test_three_rotor_allocation_keeps_collective_and_clips_the_torque(pair_a, pair_b, idle):
+    f = np.zeros(4)
+    got = allocate_pair(5.0, 0.1, pair_a, pair_b, idle, L, 0.0, 4.0, f)
+    assert got == pytest.approx(0.1)
+    assert f.sum() == pytest.approx(5.0)
+    assert L * (f[pair_b] - f[pair_a]) == pytest.approx(0.1)
+    assert f[idle] == 0.0
+    got = allocate_pair(5.0, 5.0, pair_a, pair_b, idle, L, 0.0, 4.0, f)
+    assert f.sum() == pytest.approx(5.0)            # vertical force first
+    assert got < 5.0 and max(f) <= 4.0 + 1e-12 and min(f) >= 0.0
+
+
+def test_thrust_to_speed_is_eq3_inverse_with_limits():
+    w = np.zeros(4)
+    thrust_to_speed(np.array([B * 200.0 ** 2, 0.0, -1.0, 1e6]), B, 10.0, 400.0, w)
+    np.testing.assert_allclose(w, [200.0, 10.0, 10.0, 400.0])
+
+
+def test_ntsmc_axis_holds_the_surface_and_reaches_it():
+    # on S = 0 the equivalent control keeps S' = 0; off it the reaching law points back
+    beta, ratio = 2.0, 5 / 3
+    e, ev = 0.3, 0.2
+    acc, s = ntsmc_axis(e, ev, 0.0, beta, ratio, 0.0, 0.0, 20.0, 0.2)
+    sdot = ev + ratio / beta * abs(ev) ** (ratio - 1) * acc
+    assert sdot == pytest.approx(0.0, abs=1e-12)
+    acc2, s2 = ntsmc_axis(e, ev, 0.0, beta, ratio, 1.0, 2.0, 20.0, 0.2)
+    assert s2 > 0 and acc2 < acc
+
+
+def test_outer_loop_inverts_the_thrust_direction_of_eq1():
+    pos = np.array([1.0, -0.5, 2.0]); vel = np.zeros(3)
+    ref = np.zeros(9); ref[2] = 2.0
+    out = np.zeros(10)
+    for psi in (0.0, 0.7, -2.5):
+        outer_loop(pos, vel, ref, np.zeros(3), np.zeros(3), psi, PRM, out)
+        phi_d, theta_d = out[0], out[1]
+        n = np.zeros(3)
+        md.thrust_dir(phi_d, theta_d, psi, n)
+        a = out[3:6]
+        t = np.array([a[0], a[1], a[2] + 9.81])
+        h = math.hypot(t[0], t[1]); hmax = t[2] * math.tan(PRM[pp.I_NT_TILT_MAX])
+        if h > hmax:
+            t[:2] *= hmax / h
+        np.testing.assert_allclose(n, t / np.linalg.norm(t), atol=1e-9)
+        # the error is +x/-y, so the thrust must lean toward -x/+y
+        assert n[0] < 0 and n[1] > 0
+
+
+def test_attitude_loop_torques_oppose_the_error_and_cancel_the_model():
+    eul = np.array([0.1, -0.05, 0.2]); om = np.zeros(3)
+    tau = np.zeros(3); tmp = np.zeros(12)
+    attitude_loop(eul, om, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), PRM, tau, tmp)
+    assert tau[0] < 0 and tau[1] > 0 and tau[2] < 0
+    # with the attitude on the target and the model's drag/gyro terms, tau cancels them
+    om = np.array([0.0, 0.0, 0.0])
+    attitude_loop(np.zeros(3), om, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), PRM, tau, tmp)
+    np.testing.assert_allclose(tau, 0.0, atol=1e-12)
+
+
+def test_reference_respects_speed_and_acceleration_limits():
+    ref = np.zeros(9); tgt = np.array([10.0, 0.0, 3.0])
+    vmax = []
+    for _ in range(10000):
+        ref_step(ref, tgt, 1.0, 0.5, 2.0, 1.2, 0.002)
+        assert math.hypot(ref[3], ref[4]) <= 1.0 + 1e-9
+        assert abs(ref[5]) <= 0.5 + 1e-9
+        assert np.linalg.norm(ref[6:9]) <= 2.0 + 1e-9
+        vmax.append(ref[3])
+    assert max(vmax) == pytest.approx(1.0, rel=1e-3)
+    np.testing.assert_allclose(ref[:3], tgt, atol=0.05)
