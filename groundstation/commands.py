@@ -287,7 +287,7 @@ def _say_result(what: str, res) -> int:
 
 
 def _fmt_value(pv: ParamValue) -> str:
-    return str(pv.value) if isinstance(pv.value, int) else f"{pv.value:.9g}"
+    return str(pv.value) if isinstance(pv.value, int) else f"{pv.value:.7g}"  # float32: 7 digits
 
 
 def _c_arm(link, a):

@@ -1,0 +1,326 @@
+"""The groundstation CLI against the real plant and autopilot processes (free loopback ports).
+
+Every command of ``groundstation`` is run through ``groundstation.cli.main`` as a user
+would type it, each invocation opening its own ground-station socket on the port the
+autopilot streams to. Waits are bounded; the processes are stopped at the end.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from groundstation.cli import main  # noqa: E402
+from groundstation.link import Link, LinkTimeout  # noqa: E402
+from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E402
+from groundstation.mission.items import MissionItem, deg_to_e7, mavlink2  # noqa: E402
+from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from groundstation.telemetry.tlog import read_tlog  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+STARTUP_S = 50.0          # a first run compiles the numba kernels
+HOME = (47.397742, 8.545594)
+
+
+class Vehicle:
+    def __init__(self, tmp: Path, **kw):
+        self.tmp = tmp
+        self.port = free_udp_port()
+        self.url = f"udpin:127.0.0.1:{self.port}"
+        self.sitl = Sitl.on_free_ports(self.port, log_dir=tmp, **kw)
+
+    def start(self):
+        self.sitl.start()
+        with Link(self.url) as link:
+            end = time.monotonic() + STARTUP_S
+            while True:
+                try:
+                    link.wait_heartbeat(0.5)
+                    break
+                except LinkTimeout:
+                    self.sitl.check()
+                    assert time.monotonic() < end, "no heartbeat from the autopilot:\n" + self.logs()
+            st = link.wait_for(lambda m: m.get_type() == "SYS_STATUS"
+                               and m.onboard_control_sensors_health & mavlink2.MAV_SYS_STATUS_PREARM_CHECK,
+                               20.0, raise_on_timeout=False)
+            assert st is not None, "sensors never healthy:\n" + self.logs()
+        return self
+
+    def logs(self) -> str:
+        return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-2000:]}"
+                         for p in sorted(self.tmp.glob("*.log")))
+
+    def stop(self):
+        return self.sitl.stop()
+
+
+@pytest.fixture(scope="module")
+def vehicle(tmp_path_factory):
+    v = Vehicle(tmp_path_factory.mktemp("gcs_cli"), speed=4.0).start()
+    yield v
+    v.stop()
+
+
+def gs(capsys, *argv) -> tuple[int, str, str]:
+    """Run ``groundstation ARGV`` in process; (exit code, stdout, stderr)."""
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def ok(capsys, *argv) -> str:
+    rc, out, err = gs(capsys, *argv)
+    assert rc == 0, f"groundstation {' '.join(map(str, argv))}: rc {rc}\n{out}\n{err}"
+    return out
+
+
+def fails(capsys, *argv) -> str:
+    rc, out, err = gs(capsys, *argv)
+    assert rc == 2, f"groundstation {' '.join(map(str, argv))} should fail: rc {rc}\n{out}\n{err}"
+    assert err.startswith("groundstation: error: ") and err.count("\n") == 1, err
+    return err
+
+
+def wait_position(url, pred, timeout, what):
+    """Until LOCAL_POSITION_NED satisfies pred(n, e, d); returns it."""
+    with Link(url) as link:
+        m = link.wait_for(lambda m: m.get_type() == "LOCAL_POSITION_NED" and pred(m.x, m.y, m.z), timeout,
+                          raise_on_timeout=False)
+    assert m is not None, f"vehicle never reached {what}"
+    return m
+
+
+def wait_heartbeat_state(url, pred, timeout, what):
+    with Link(url) as link:
+        m = link.wait_for(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1 and pred(m),
+                          timeout, raise_on_timeout=False)
+    assert m is not None, f"vehicle never {what}"
+    return m
+
+
+# ---------------------------------------------------------------------------- no vehicle needed
+def test_unreachable_vehicle_is_one_line_naming_the_url(capsys):
+    url = f"udpin:127.0.0.1:{free_udp_port()}"
+    t0 = time.monotonic()
+    err = fails(capsys, "--url", url, "arm", "--timeout", "0.5")
+    assert f"no heartbeat from {url} within 0.5 s" in err
+    err = fails(capsys, "param", "get", "MIS_TAKEOFF_ALT", "--url", url, "--timeout", "0.3")
+    assert url in err
+    assert time.monotonic() - t0 < 5
+
+
+def test_bad_mission_file_names_line_and_field(capsys, tmp_path):
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47.3\t8.5\t0\t1\n"
+                   "1\t0\t3\t16\t0\t0\t0\t0\tnorth\t8.5\t5\t1\n")
+    # the file is read before any connection is tried
+    err = fails(capsys, "mission", "upload", bad, "--url", f"udpin:127.0.0.1:{free_udp_port()}", "--timeout", "0.2")
+    assert "bad.waypoints:3: field LAT: 'north' is not a number" in err
+    err = fails(capsys, "mission", "upload", tmp_path / "missing.plan")
+    assert "missing.plan" in err and "No such file" in err
+
+
+# ---------------------------------------------------------------------------- parameters
+def test_param_get_set_list(capsys, vehicle):
+    u = ("--url", vehicle.url)
+    assert "SYS_FAILURE_EN = 0 (INT32)" in ok(capsys, "param", "get", "SYS_FAILURE_EN", *u)
+    assert "MIS_TAKEOFF_ALT = 3 (REAL32)" in ok(capsys, "param", "set", "MIS_TAKEOFF_ALT", 3, *u)
+    err = fails(capsys, "param", "set", "MIS_TAKEOFF_ALT", 1000, *u)
+    assert "kept 3 instead of 1000" in err and "outside" in err
+    err = fails(capsys, "param", "set", "MIS_TAKEOFF_ALT", "nan", *u)
+    assert "kept 3 instead of nan" in err
+    err = fails(capsys, "param", "set", "SYS_FAILURE_EN", 0.5, *u)
+    assert "not an integer" in err
+    out = ok(capsys, "param", "list", "MIS_*", *u)
+    assert "MIS_TAKEOFF_ALT" in out and "MIS_ACC_RAD" in out and "CTL_EST" not in out
+    out = ok(capsys, "param", "list", *u)
+    assert len(out.strip().splitlines()) > 50
+    assert "no answer" in fails(capsys, "param", "get", "NO_SUCH_PARAM", *u)
+    out = ok(capsys, "param", "list", "SIM_WIND*", "--plant", *u)
+    assert "SIM_WIND_FORM" in out and "SIM_WIND_FX" in out
+    assert "SIM_ROT1_EFF = 1" in ok(capsys, "param", "get", "SIM_ROT1_EFF", "--plant", *u)
+    ok(capsys, "param", "set", "MIS_TAKEOFF_ALT", 2.5, *u)
+
+
+# ---------------------------------------------------------------------------- missions
+def test_mission_upload_download_clear(capsys, vehicle, tmp_path):
+    u = ("--url", vehicle.url)
+    items = square_mission(6.0, 2.5, *HOME, 1.0)
+    home = MissionItem(0, mavlink2.MAV_FRAME_GLOBAL, mavlink2.MAV_CMD_NAV_WAYPOINT, current=1,
+                       x=deg_to_e7(HOME[0]), y=deg_to_e7(HOME[1]), z=488.0)
+    wpl, plan = tmp_path / "square.waypoints", tmp_path / "square.plan"
+    save_wpl(wpl, items, home)
+    save_plan(plan, items[:4], home)
+    assert "mission upload: 7 items accepted" in ok(capsys, "mission", "upload", wpl, *u)
+    back = tmp_path / "back.plan"
+    assert "7 items written" in ok(capsys, "mission", "download", back, *u)
+    from groundstation.mission import load_plan
+    _, got = load_plan(back)
+    assert [(i.command, i.frame, i.x, i.y, i.z) for i in got] == [(i.command, i.frame, i.x, i.y, i.z) for i in items]
+    out = ok(capsys, "mission", "download", *u)
+    assert "7 items" in out and "NAV_TAKEOFF" in out and "NAV_LAND" in out
+    assert "4 items accepted" in ok(capsys, "mission", "upload", plan, *u)
+    # a bad item is refused with the vehicle's MAV_MISSION_RESULT and the mission is kept
+    bad = tmp_path / "bad.waypoints"
+    save_wpl(bad, [items[0], MissionItem(1, mavlink2.MAV_FRAME_MISSION, 31000)], home)
+    err = fails(capsys, "mission", "upload", bad, *u)
+    assert "MAV_MISSION_UNSUPPORTED" in err and "at item 1" in err
+    assert "4 items" in ok(capsys, "mission", "download", *u)
+    assert "mission clear: done" in ok(capsys, "mission", "clear", *u)
+    assert "0 items" in ok(capsys, "mission", "download", *u)
+
+
+# ---------------------------------------------------------------------------- injection, wind
+def test_failure_injection_and_wind(capsys, vehicle):
+    u = ("--url", vehicle.url)
+    err = fails(capsys, "fail", "motor", 1, *u)
+    assert "denied" in err and "failure injection off" in err
+    ok(capsys, "param", "set", "SYS_FAILURE_EN", 1, *u)
+    assert "fail motor 2 (effectiveness 0.6): ACCEPTED" in ok(capsys, "fail", "motor", 2, "--partial", 0.6, *u)
+    assert "SIM_ROT2_EFF = 0.6" in ok(capsys, "param", "get", "SIM_ROT2_EFF", "--plant", *u)
+    assert "restore motor 2: ACCEPTED" in ok(capsys, "restore", "motor", 2, *u)
+    assert "SIM_ROT2_EFF = 1" in ok(capsys, "param", "get", "SIM_ROT2_EFF", "--plant", *u)
+    assert "ACCEPTED" in ok(capsys, "fail", "motor", 3, "--partial", 0.9, "--to-plant", *u)
+    assert "SIM_ROT3_EFF = 0.9" in ok(capsys, "param", "get", "SIM_ROT3_EFF", "--plant", *u)
+    assert "ACCEPTED" in ok(capsys, "restore", "motor", 3, "--to-plant", *u)
+    assert "effectiveness must be in [0, 1]" in fails(capsys, "fail", "motor", 2, "--partial", 1.5, *u)
+    ok(capsys, "param", "set", "SYS_FAILURE_EN", 0, *u)
+    # wind
+    assert "constant force N 0.1 E -0.05 D 0" in ok(capsys, "wind", "set", 0.1, -0.05, 0, *u)
+    assert "SIM_WIND_FORM = 1" in ok(capsys, "param", "get", "SIM_WIND_FORM", "--plant", *u)
+    assert "SIM_WIND_FX = 0.1" in ok(capsys, "param", "get", "SIM_WIND_FX", "--plant", *u)
+    assert "paper profile" in ok(capsys, "wind", "profile", "paper", *u)
+    assert "SIM_WIND_FORM = 2" in ok(capsys, "param", "get", "SIM_WIND_FORM", "--plant", *u)
+    assert "wind: off" in ok(capsys, "wind", "off", *u)
+    assert "SIM_WIND_FORM = 0" in ok(capsys, "param", "get", "SIM_WIND_FORM", "--plant", *u)
+    assert "wind: off" in ok(capsys, "wind", "profile", "off", *u)
+
+
+# ---------------------------------------------------------------------------- flying
+def test_flight_commands(capsys, vehicle):
+    url = vehicle.url
+    u = ("--url", url)
+    assert "not armed" in fails(capsys, "takeoff", 2, *u)
+    assert "arm: ACCEPTED" in ok(capsys, "arm", *u)
+    assert "takeoff to 2 m: ACCEPTED" in ok(capsys, "takeoff", 2, *u)
+    wait_position(url, lambda n, e, d: d < -1.8, 20, "2 m up")
+    assert "hold: ACCEPTED" in ok(capsys, "hold", *u)
+    assert "mode AUTO.LOITER: ACCEPTED" in ok(capsys, "mode", "AUTO.LOITER", *u)
+    assert "unknown mode 'CIRCLE'" in fails(capsys, "mode", "CIRCLE", *u)
+    assert "denied" in fails(capsys, "mode", "MANUAL", *u)          # not a mode this vehicle flies
+    assert "ACCEPTED" in ok(capsys, "goto", 1, 1, -2, *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 1, -2)) < 0.3, 20, "the goto point")
+    assert "OFFBOARD" in ok(capsys, "goto", 0, 0, -2.5, "--setpoint", *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (0, 0, -2.5)) < 0.3, 20, "the setpoint")
+    # a one-waypoint mission, started the way MAVSDK does it (DO_SET_MODE AUTO.MISSION)
+    from groundstation.mission import format_wpl
+    lat, lon = HOME[0] + math.degrees(1.0 / 6371000.0), HOME[1]
+    wp = MissionItem(0, mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink2.MAV_CMD_NAV_WAYPOINT,
+                     x=deg_to_e7(lat), y=deg_to_e7(lon), z=2.5)
+    f = vehicle.tmp / "one.waypoints"
+    f.write_text(format_wpl([wp]))
+    assert "1 items accepted" in ok(capsys, "mission", "upload", f, *u)
+    assert "mode MISSION: ACCEPTED" in ok(capsys, "mode", "MISSION", *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 0, -2.5)) < 0.35, 20, "the mission waypoint")
+    # the live view, one frame
+    out = ok(capsys, "connect", url, "--once", "--window", "1.0")
+    assert "ARMED" in out and "position NED" in out and "FDD" in out and "msg/s" in out
+    # home and down
+    assert "rtl: ACCEPTED" in ok(capsys, "rtl", *u)
+    assert "land: ACCEPTED" in ok(capsys, "land", *u)
+    wait_heartbeat_state(url, lambda m: not m.base_mode & 128, 40, "disarmed after landing")
+    assert "disarm: ACCEPTED" in ok(capsys, "disarm", *u)
+
+
+def test_log_export_plot(capsys, vehicle, tmp_path):
+    tlog = tmp_path / "rec.tlog"
+    out = ok(capsys, "log", vehicle.url, tlog, "--duration", 1.5)
+    assert "packets" in out and tlog.stat().st_size > 1000
+    types = {m.get_type() for _, m in read_tlog(tlog)}
+    assert {"HEARTBEAT", "ATTITUDE", "LOCAL_POSITION_NED"} <= types
+    mlog = mavutil.mavlink_connection(str(tlog))          # pymavlink reads it as a standard .tlog
+    assert mlog.recv_match(type="ATTITUDE") is not None
+    out = ok(capsys, "export", tlog, "--csv", tmp_path / "csv")
+    assert (tmp_path / "csv" / "ATTITUDE.csv").read_text().startswith("time_s,time_boot_ms,roll")
+    out = ok(capsys, "plot", tlog, tmp_path / "rec.png")
+    assert (tmp_path / "rec.png").stat().st_size > 10_000
+    assert "tlog offset 0" in fails(capsys, "plot", tmp_path / "csv" / "ATTITUDE.csv", tmp_path / "x.png")
+
+
+# ---------------------------------------------------------------------------- persistence, sitl
+def test_params_survive_an_autopilot_restart(capsys, tmp_path):
+    pfile = tmp_path / "params.json"
+    v = Vehicle(tmp_path, speed=2.0, params_file=str(pfile)).start()
+    try:
+        ok(capsys, "param", "set", "MIS_ACC_RAD", 0.45, "--url", v.url)
+    finally:
+        v.stop()
+    v2 = Vehicle(tmp_path, speed=2.0, params_file=str(pfile))
+    v2.start()
+    try:
+        assert "MIS_ACC_RAD = 0.45" in ok(capsys, "param", "get", "MIS_ACC_RAD", "--url", v2.url)
+    finally:
+        v2.stop()
+
+
+def _free_instance() -> int:
+    import random
+
+    for _ in range(200):
+        n = random.randint(20, 400)
+        ports = [18570 + n, 14580 + n, 4560 + n, 14560 + n, 14540 + n]
+        try:
+            socks = []
+            for p in ports:
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", p))
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+        return n
+    pytest.skip("no free instance port set")
+
+
+def test_sitl_command_runs_until_ctrl_c(tmp_path):
+    n = _free_instance()
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--instance", str(n),
+                             "--speed", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=tmp_path, start_new_session=True)
+    hb = sysid = None
+    try:
+        with Link(f"udpin:127.0.0.1:{14540 + n}") as link:      # the MAVSDK port of instance n
+            end = time.monotonic() + STARTUP_S
+            while hb is None and time.monotonic() < end and proc.poll() is None:
+                try:
+                    hb = link.wait_heartbeat(0.5)
+                except LinkTimeout:
+                    pass
+            sysid = link.target_system
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            out, err = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, err = proc.communicate()
+    assert hb is not None, f"no heartbeat on 14540+{n} (rc {proc.returncode}):\n{out}\n{err[-3000:]}"
+    assert sysid == n + 1
+    assert proc.returncode == 0, err
+    assert f"udp 127.0.0.1:{14560 + n}" in out and "-> udp 127.0.0.1:14550" in out
+    assert f"-> udp 127.0.0.1:{14540 + n}" in out and "stopped (plant 0, autopilot 0)" in out
