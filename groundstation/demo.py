@@ -29,7 +29,6 @@ The JSON has the scenario report's fields where they are known here (see
 from __future__ import annotations
 
 import json
-import math
 import re
 import time
 from dataclasses import dataclass, field
