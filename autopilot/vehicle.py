@@ -52,12 +52,24 @@ class Autopilot:
 
     # ------------------------------------------------------------ the loop
     def step(self, meas: np.ndarray) -> np.ndarray:
-        """One control tick with the measurement (16, paper frame); returns w_cmd [rad/s]."""
+        """One control tick with the measurement (16, paper frame); returns w_cmd [rad/s].
+
+        The inner loop runs every tick; the navigator runs after every NAV_DIVIDER-th
+        tick with that tick's measurement, and its targets act from the next tick on.
+        """
+        w = self.core.step(meas)
+        self.ticks_done(1, meas)
+        return w
+
+    def ticks_done(self, n: int, meas: np.ndarray) -> None:
+        """Account for n inner-loop ticks run by the caller's own loop (the in-process
+        runner runs the same kernel, :func:`autopilot.core.control_step`, n times) ending
+        with measurement ``meas``; runs the navigator when it is due."""
         self._last_meas = meas
-        if self.tick % NAV_DIVIDER == 0:
+        before = self.tick
+        self.tick += n
+        if self.tick // NAV_DIVIDER != before // NAV_DIVIDER:
             self._navigate(meas)
-        self.tick += 1
-        return self.core.step(meas)
 
     def _navigate(self, meas):
         out = self.nav.update(self.time, meas[0:3], meas[3:6], self.core.lost_rotor)

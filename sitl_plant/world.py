@@ -446,6 +446,29 @@ class World:
         return self._torque.copy()
 
     # ------------------------------------------------------------------ helpers
+    def reserve(self, n_steps: int, n_measurements: int) -> dict:
+        """For a caller that runs ``world_advance`` and ``measure_into`` in its own loop.
+
+        Makes sure the seeded normals for ``n_steps`` physics steps (turbulence) and
+        ``n_measurements`` sensor samples are drawn, and returns the buffers with the
+        index of the next unused row.  Report back with :meth:`commit`.  The normals are
+        the same ones :meth:`advance` and :meth:`measure` would use, in the same order.
+        """
+        if self._turb_on:
+            self._turb_normals.ensure(n_steps)
+        self._sensor_normals.ensure(n_measurements)
+        return dict(turb_normals=self._turb_normals.buffer, turb_index=self._turb_normals.index,
+                    sensor_normals=self._sensor_normals.buffer,
+                    sensor_index=self._sensor_normals.index,
+                    step_index=self._step_index, sensor_sigma=self.sensor_sigma,
+                    noise_scale=self.noise_scale, dt=self.dt)
+
+    def commit(self, n_steps: int, turb_index: int, sensor_index: int) -> None:
+        """Record what an external loop consumed after :meth:`reserve`."""
+        self._step_index += int(n_steps)
+        self._turb_normals.index = int(turb_index)
+        self._sensor_normals.index = int(sensor_index)
+
     def kernel_arrays(self) -> dict:
         """The live arrays (not copies) for callers that run world_advance themselves."""
         return dict(state=self._state, rotor_w=self._rotor_w, eff=self._eff, params=self._params,

@@ -116,8 +116,14 @@ def apply_event(world: World, ev) -> None:
         world.set_disturbance_torque(arr)
 
 
-def run_inproc(sc: Scenario) -> RunResult:
-    """Fly a scenario in one process; returns the report (see metrics.score) and the log."""
+def run_inproc(sc: Scenario, *, step_by_step: bool = False) -> RunResult:
+    """Fly a scenario in one process; returns the report (see metrics.score) and the log.
+
+    The default path runs the compiled loop of :mod:`.fastloop` between navigator
+    ticks; ``step_by_step=True`` runs the same kernels one Python call at a time
+    through the public ``World.measure/advance`` and ``Autopilot.step`` (the
+    reference the fast path is tested against: both give the same log).
+    """
     world = make_world(sc)
     ap = Autopilot(build_params(sc, world.nominal_airframe))
     wmax_ap = ap.params.get("MDL_W_MAX")
@@ -126,24 +132,15 @@ def run_inproc(sc: Scenario) -> RunResult:
     log = np.zeros((n_ticks, len(COLUMNS)))
     if sc.airborne:
         ap.start_airborne(*sc.initial_position)
-    takeoff_pending = not sc.airborne
     events = list(sc.events)
-    ev_i = 0
     ev_ticks = [int(math.ceil(e.t * CONTROL_RATE_HZ - 1e-9)) for e in events]
     mission = mission_items(sc)
     mission_tick = int(math.ceil(sc.mission_start * CONTROL_RATE_HZ - 1e-9)) if mission else -1
-    wire_s = np.zeros(plant_wire.N_WIRE_SENSORS, dtype=np.float32)
-    meas_ap = np.zeros(16)
-    ctl = np.zeros(plant_wire.N_WIRE_ACTUATORS, dtype=np.float32)
-    w_plant = np.zeros(4)
-    live = world.kernel_arrays()
-    state, rotor_w, wind_arr, torque_arr = live["state"], live["rotor_w"], live["wind"], live["torque"]
-    tel = ap.core.tel
     injected_at = {}
-    wind_buf = np.zeros(3); dist_buf = np.zeros(3)
-    t0 = time.perf_counter()
-    k = 0
-    for k in range(n_ticks):
+    ev_i = 0
+
+    def due(k):
+        nonlocal ev_i
         while ev_i < len(events) and ev_ticks[ev_i] <= k:
             ev = events[ev_i]
             apply_event(world, ev)
@@ -153,10 +150,80 @@ def run_inproc(sc: Scenario) -> RunResult:
         if k == mission_tick:
             ap.set_mission(mission)
             ap.start_mission()
+
+    t0 = time.perf_counter()
+    if step_by_step:
+        k_done = _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due)
+    else:
+        k_done = _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due,
+                                boundaries=set(ev_ticks) | {mission_tick})
+    wall = time.perf_counter() - t0
+    log = log[:k_done]
+    report = score(sc, log, COL, crashed=world.crashed, crash_reason=world.crash_reason if world.crashed else None,
+                   injected_at=injected_at, fdd_motor=ap.lost_rotor or None,
+                   fdd_switch_time=ap.fdd_switch_time, sim_time=world.t, wall_time=wall,
+                   transport="inproc")
+    return RunResult(report, log)
+
+
+def _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, boundaries) -> int:
+    from autopilot.vehicle import NAV_DIVIDER
+    from .fastloop import run_ticks
+
+    live = world.kernel_arrays()
+    core = ap.core
+    bufs = np.zeros(64)
+    takeoff_pending = not sc.airborne
+    k = 0
+    while k < n_ticks:
+        due(k)
+        # run to the next navigator tick, event, mission start or the end
+        end = min(n_ticks, (k // NAV_DIVIDER + 1) * NAV_DIVIDER)
+        nxt = [b for b in boundaries if k < b < end]
+        if nxt:
+            end = min(nxt)
+        if takeoff_pending:
+            end = k + 1
+        n = end - k
+        spt = STEPS_PER_TICK
+        res = world.reserve(n * spt, n)
+        done, turb_index, sensor_index = run_ticks(
+            n, k, spt, 1.0 / CONTROL_RATE_HZ,
+            live["state"], live["rotor_w"], live["eff"], live["params"], live["wind"], live["torque"],
+            live["turb_force"], res["turb_normals"], res["turb_index"], live["contact"],
+            res["step_index"], res["dt"], res["sensor_sigma"], res["noise_scale"],
+            res["sensor_normals"], res["sensor_index"], wmax_ap, wmax_plant,
+            core.prm, core.st, core.nde, core.smd, core.fdd, core.kal, core.scratch, core.w_cmd,
+            core.tel, log, bufs)
+        world.commit(done * spt, turb_index, sensor_index)
+        ap.ticks_done(done, bufs[16:32].copy())
+        k += done
+        if takeoff_pending:
+            ap.arm()
+            ap.takeoff(None)
+            takeoff_pending = False
+        if world.crashed:
+            break
+    return k
+
+
+def _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due) -> int:
+    wire_s = np.zeros(plant_wire.N_WIRE_SENSORS, dtype=np.float32)
+    meas_ap = np.zeros(16)
+    ctl = np.zeros(plant_wire.N_WIRE_ACTUATORS, dtype=np.float32)
+    w_plant = np.zeros(4)
+    live = world.kernel_arrays()
+    state, rotor_w, wind_arr, torque_arr = live["state"], live["rotor_w"], live["wind"], live["torque"]
+    tel = ap.core.tel
+    vec3 = np.zeros(3)
+    takeoff_pending = not sc.airborne
+    k = 0
+    for k in range(n_ticks):
+        due(k)
         meas = world.measure()
         plant_wire.encode_sensors_into(meas, wire_s)
         ap_wire.decode_sensors_into(wire_s, meas_ap)
-        w_cmd = ap.step(meas_ap)
+        w_cmd = ap.step(meas_ap.copy())
         if takeoff_pending:
             # resting on the ground: arm and take off to MIS_TAKEOFF_ALT once the
             # autopilot has a sensor sample (its pre-arm checks need one)
@@ -179,18 +246,11 @@ def run_inproc(sc: Scenario) -> RunResult:
         row[40:43] = tel[T_GSMD:T_GSMD + 3]
         row[43:45] = tel[T_ATT_D:T_ATT_D + 2]
         row[45] = tel[T_KR]
-        wind_force(wind_arr, t, wind_buf)
-        row[46:49] = wind_buf
-        disturbance_torque(torque_arr, t, dist_buf)
-        row[49:52] = dist_buf
+        wind_force(wind_arr, t, vec3)
+        row[46:49] = vec3
+        disturbance_torque(torque_arr, t, vec3)
+        row[49:52] = vec3
         world.advance(w_plant, STEPS_PER_TICK)
         if world.crashed:
-            break
-    wall = time.perf_counter() - t0
-    n_done = k + 1
-    log = log[:n_done]
-    report = score(sc, log, COL, crashed=world.crashed, crash_reason=world.crash_reason if world.crashed else None,
-                   injected_at=injected_at, fdd_motor=ap.lost_rotor or None,
-                   fdd_switch_time=ap.fdd_switch_time, sim_time=world.t, wall_time=wall,
-                   transport="inproc")
-    return RunResult(report, log)
+            return k + 1
+    return n_ticks
