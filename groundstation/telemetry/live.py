@@ -127,32 +127,31 @@ def _f(v, nd=2, unit="") -> str:
 
 
 def render_lines(view: VehicleView, stats: SeqTracker | None, now: float, url: str = "") -> list[str]:
-    """The view as plain text lines."""
+    """The view as plain text lines (at most about 76 characters each)."""
     out = []
     hb = view.hb
     if hb is None:
-        out.append(f"vehicle: no heartbeat yet ({url})")
+        out.append(f"vehicle       no heartbeat yet ({url})")
     else:
-        age = now - view.hb_time
-        out.append(f"vehicle {view.sysid}  mode {heartbeat_mode(hb)}  "
-                   f"{'ARMED' if is_armed(hb) else 'disarmed'}  state {STATES.get(hb.system_status, hb.system_status)}"
-                   f"  landed {LANDED.get(view.landed, '-') if view.landed is not None else '-'}"
-                   f"  heartbeat {age:.1f} s ago")
+        landed = LANDED.get(view.landed, "-") if view.landed is not None else "-"
+        out.append(f"vehicle {view.sysid}     {heartbeat_mode(hb)}  {'ARMED' if is_armed(hb) else 'disarmed'}  "
+                   f"{STATES.get(hb.system_status, hb.system_status)}  {landed}  "
+                   f"heartbeat {now - view.hb_time:.1f} s ago")
     if view.local is not None:
         lp = view.local
-        out.append(f"position NED  {_f(lp.x)} {_f(lp.y)} {_f(lp.z)} m   velocity {_f(lp.vx)} {_f(lp.vy)} "
-                   f"{_f(lp.vz)} m/s")
+        out.append(f"position NED  {_f(lp.x)} {_f(lp.y)} {_f(lp.z)} m   "
+                   f"velocity {_f(lp.vx)} {_f(lp.vy)} {_f(lp.vz)} m/s")
     else:
         out.append("position NED  -")
     if view.glob is not None:
         g = view.glob
-        out.append(f"global        lat {g.lat * 1e-7:.7f}  lon {g.lon * 1e-7:.7f}  "
-                   f"alt {g.alt * 1e-3:.2f} m AMSL  rel {g.relative_alt * 1e-3:.2f} m")
+        out.append(f"global        {g.lat * 1e-7:.7f} {g.lon * 1e-7:.7f}  "
+                   f"{g.alt * 1e-3:.2f} m AMSL  {g.relative_alt * 1e-3:.2f} m above home")
     if view.att is not None:
         a = view.att
         out.append(f"attitude      roll {_f(math.degrees(a.roll), 1)}  pitch {_f(math.degrees(a.pitch), 1)}  "
-                   f"yaw {_f(math.degrees(a.yaw), 1)} deg   rates {_f(a.rollspeed)} {_f(a.pitchspeed)} "
-                   f"{_f(a.yawspeed)} rad/s")
+                   f"yaw {_f(math.degrees(a.yaw), 1)} deg  "
+                   f"rates {_f(a.rollspeed)} {_f(a.pitchspeed)} {_f(a.yawspeed)}")
     else:
         out.append("attitude      -")
     if view.rotors:
@@ -164,7 +163,7 @@ def render_lines(view: VehicleView, stats: SeqTracker | None, now: float, url: s
     lost = view.fdd_lost
     loe = "  ".join(f"L{i + 1} {v:.2f}" if math.isfinite(v) else f"L{i + 1} -" for i, v in enumerate(view.fdd_loe))
     state = "-" if lost is None else ("healthy" if lost == 0 else f"ROTOR {lost} LOST")
-    out.append(f"FDD           {state}   loss of effectiveness {loe}")
+    out.append(f"FDD           {state}   loss of effect. {loe}")
     if view.fdd_text:
         out.append(f"              {view.fdd_text}")
     if view.sys_status is not None:
@@ -184,18 +183,19 @@ def render_lines(view: VehicleView, stats: SeqTracker | None, now: float, url: s
         out.append(f"debug         {name} = ({v[0]:.4g}, {v[1]:.4g}, {v[2]:.4g})")
     if stats is not None:
         rx = sum(s["received"] for s in stats.sources.values())
-        out.append(f"link          {url}  {stats.rate(now):.0f} msg/s  received {rx}  "
-                   f"seq gaps {100 * stats.loss():.1f} %  bad {stats.bad}")
+        out.append(f"link          {stats.rate(now):.0f} msg/s  received {rx}  "
+                   f"sequence gaps {100 * stats.loss():.1f} %  bad {stats.bad}")
     for sev, text in view.texts:
         out.append(f"  [{sev}] {text}")
     return out
 
 
-def _rich_renderable(lines: list[str]):
+def _rich_renderable(lines: list[str], url: str):
     from rich.panel import Panel
     from rich.text import Text
 
-    return Panel(Text("\n".join(lines)), title="groundstation connect", expand=False)
+    return Panel(Text("\n".join(lines), no_wrap=True, overflow="ellipsis"),
+                 title=f"groundstation connect {url}", expand=False)
 
 
 def run_live(url: str = DEFAULT_URL, *, once: bool = False, window: float = 1.5, refresh_hz: float = 4.0,
@@ -228,11 +228,11 @@ def run_live(url: str = DEFAULT_URL, *, once: bool = False, window: float = 1.5,
         if use_rich:
             from rich.console import Console
             from rich.live import Live
-            with Live(_rich_renderable(render_lines(view, link.stats, link.clock(), url)),
+            with Live(_rich_renderable(render_lines(view, link.stats, link.clock(), url), url),
                       console=Console(file=out), refresh_per_second=refresh_hz, transient=False) as live:
                 while end is None or link.clock() < end:
                     link.spin(period)
-                    live.update(_rich_renderable(render_lines(view, link.stats, link.clock(), url)))
+                    live.update(_rich_renderable(render_lines(view, link.stats, link.clock(), url), url))
         else:
             tty = out.isatty()
             while end is None or link.clock() < end:

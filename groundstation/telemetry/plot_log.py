@@ -234,8 +234,16 @@ def plot_log(log_path: str | Path, out_png: str | Path, title: str | None = None
                 r = _arr(fl.fdd[rotor])
                 if r.shape[0]:
                     ax.plot(r[:, 0], r[:, 1], lw=1, label=f"loss of effectiveness {rotor}")
-            ax.set_ylabel("FDD")
+            ax.set_ylabel("FDD loss of effectiveness")
             ax.set_ylim(-0.1, 1.1)
+            lost = _arr(fl.fdd_lost)
+            if lost.shape[0]:
+                ax2 = ax.twinx()
+                ax2.step(lost[:, 0], lost[:, 1], "k", where="post", lw=1.2, label="rotor judged lost")
+                ax2.set_ylim(-0.2, 4.4)
+                ax2.set_yticks([0, 1, 2, 3, 4])
+                ax2.set_ylabel("lost rotor (0 none)")
+                ax2.legend(fontsize=7, loc="upper right")
         elif kind == "wind":
             for name, rows in fl.wind.items():
                 r = _arr(rows)
@@ -248,7 +256,7 @@ def plot_log(log_path: str | Path, out_png: str | Path, title: str | None = None
             ax.set_xlabel("vehicle time [s]")
         ax.grid(True, lw=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7, loc="best")
+            ax.legend(fontsize=7, loc="upper left" if kind == "fdd" else "best")
     fig.suptitle(title or Path(log_path).name)
     fig.tight_layout()
     out_png = Path(out_png)
