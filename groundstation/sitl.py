@@ -51,6 +51,11 @@ def free_udp_port(host: str = "127.0.0.1") -> int:
         return s.getsockname()[1]
 
 
+def _abs(path) -> str:
+    """Absolute path: the processes run from the repository root, not from our cwd."""
+    return str(Path(path).expanduser().resolve())
+
+
 def model_params(airframe_file: str | Path) -> dict[str, float]:
     """The autopilot's MDL_* parameters for an airframe TOML (the nominal model)."""
     from sitl_plant.airframe import load_airframe
@@ -111,9 +116,9 @@ class Sitl:
         if self.speed:
             cmd += ["--speed", f"{self.speed:g}"]
         if self.airframe:
-            cmd += ["--airframe", str(self.airframe)]
+            cmd += ["--airframe", _abs(self.airframe)]
         if self.state_log:
-            cmd += ["--state-log", str(self.state_log)]
+            cmd += ["--state-log", _abs(self.state_log)]
         return cmd + list(self.plant_args)
 
     def autopilot_command(self) -> list[str]:
@@ -127,7 +132,7 @@ class Sitl:
         for name, value in params.items():
             cmd += ["--param", f"{name}={value!r}"]
         if self.params_file:
-            cmd += ["--params", str(self.params_file)]
+            cmd += ["--params", _abs(self.params_file)]
         return cmd + list(self.autopilot_args)
 
     # ------------------------------------------------------------ running
