@@ -89,6 +89,8 @@ class Sitl:
 
     def __post_init__(self):
         i = int(self.instance)
+        if not 0 <= i <= 254:
+            raise SitlError(f"instance {i}: expected 0..254 (the sysid is instance + 1)")
         if self.plant_port is None:
             self.plant_port = PLANT_PORT_BASE + i
         if self.sim_port is None:

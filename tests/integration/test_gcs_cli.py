@@ -278,7 +278,7 @@ def _free_instance() -> int:
     import random
 
     for _ in range(200):
-        n = random.randint(20, 400)
+        n = random.randint(20, 250)       # sysid n + 1 fits a byte
         ports = [18570 + n, 14580 + n, 4560 + n, 14560 + n, 14540 + n]
         try:
             socks = []
