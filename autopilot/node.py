@@ -13,6 +13,8 @@ Links (instance i, all UDP on 127.0.0.1 by default):
   lockstep bit set unless ``--realtime``) to the address it came from. A repeated sample
   (same time_usec) is answered again with the same message, not stepped again; a sample
   older than the last one means the simulator restarted (logged, STATUSTEXT) and is used.
+  When several samples are queued (real time, autopilot slower than the sensor rate) only
+  the newest is stepped; the others are counted as ``stale_samples``.
   The plant component is (i + 1, 25) at 127.0.0.1:(14560 + i) (``--plant-port``); datagrams
   on this link from any other address, and sensor sets from another sysid/compid, are
   counted and dropped.
@@ -119,6 +121,11 @@ def parse_datagram(parser, data: bytes, stats: dict):
     return good
 
 
+def _starts_sensor_set(data) -> bool:
+    """A datagram that begins with a MAVLink 2 ODOMETRY frame (id 331 = 0x00014B)."""
+    return len(data) > 10 and data[0] == 0xFD and data[7] == 0x4B and data[8] == 0x01 and data[9] == 0
+
+
 def _new_parser():
     p = mavlink2.MAVLink(None)
     p.robust_parsing = True
@@ -179,7 +186,7 @@ class AutopilotNode:
         self.sensor_timeout = SENSOR_TIMEOUT_SIM_S / self.speed
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, sensor_steps=0,
                           sensor_repeats=0, bad_sensor_sets=0, foreign=0, not_for_us=0, unhandled=0,
-                          forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0)
+                          forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0, stale_samples=0)
         self._stop = False
         self._meas_wire = np.empty(N_WIRE_SENSORS, dtype=np.float32)
         self._controls = np.zeros(4, dtype=np.float32)
@@ -271,6 +278,16 @@ class AutopilotNode:
                 continue
             except OSError:
                 continue
+            while _starts_sensor_set(data):   # step only the newest of queued samples
+                try:
+                    nxt, nxt_addr = sim.recvfrom(4096)
+                except (BlockingIOError, OSError):
+                    break
+                if nxt_addr == addr and _starts_sensor_set(nxt):
+                    self.stats["stale_samples"] += 1
+                else:
+                    self._on_sim(data, addr)
+                data, addr = nxt, nxt_addr
             self._on_sim(data, addr)
             now = time.monotonic()
             spin_end = now + self.spin_s

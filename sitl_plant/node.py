@@ -547,7 +547,7 @@ class PlantNode:
         r = self._row
         w = self.world
         arr = w.kernel_arrays()
-        r[0] = self.tick / CONTROL_RATE_HZ   # = w.t up to rounding; the tick's nominal time
+        r[0] = self.tick * (1.0 / CONTROL_RATE_HZ)   # the tick's nominal time (w.t up to rounding)
         r[1:13] = arr["state"]
         r[13:17] = arr["rotor_w"]
         wind_force(arr["wind"], r[0], self._wind_buf)

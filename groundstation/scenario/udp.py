@@ -21,7 +21,9 @@ deterministic and gives the in-process trajectory:
   restore events as MAV_CMD_INJECT_FAILURE to the autopilot (after PARAM_SET
   SYS_FAILURE_EN = 1), which forwards them to the plant, at their ticks while the plant is
   held (FAILURE_TYPE_OFF, OK, or WRONG with the effectiveness in param4 as float32); wind
-  and torque events still go in the events file.
+  and torque events still go in the events file;
+* a scenario that starts on the ground is armed (400) and takes off (22, default altitude)
+  after its first tick, as the in-process runner does.
 
 ``wall_time_s`` / ``realtime_factor`` time the flight from the release of the first hold to
 the last one (process start-up, about two seconds, is not counted, as the in-process
@@ -304,6 +306,8 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
         points: dict[int, list] = {}
         for ev in by_mavlink:
             points.setdefault(event_tick(ev.t), []).append(ev)
+        if not sc.airborne and n_ticks > 1:
+            points.setdefault(1, []).insert(0, "takeoff")   # as in-process: after the first tick
         if 0 <= mission_tick < n_ticks:
             points.setdefault(mission_tick, []).append("mission")
         t_wall0 = time.perf_counter()   # the flight itself, as the in-process runner times it
@@ -311,7 +315,10 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
             if tick > 0:
                 hold_at(tick)
             for action in points[tick]:
-                if action == "mission":
+                if action == "takeoff":
+                    command(mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
+                    command(mavlink2.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7, what="take off")
+                elif action == "mission":
                     command(mavlink2.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0, what="start mission")
                 else:
                     _inject(command, action)
@@ -376,7 +383,7 @@ def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
     st = state[:n_done]
     tel = flight[[rows[k] for k in range(n_done)], 1:]
     log = np.zeros((n_done, len(COLUMNS)))
-    log[:, COL["t"]] = np.arange(n_done) / CONTROL_RATE_HZ
+    log[:, COL["t"]] = np.arange(n_done) * (1.0 / CONTROL_RATE_HZ)
     log[:, 1:13] = st[:, _S["x"]:_S["r"] + 1]
     log[:, 13:17] = st[:, _S["w1"]:_S["w4"] + 1]
     log[:, 17:26] = tel[:, T_REF:T_REF + 9]

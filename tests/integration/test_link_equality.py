@@ -50,6 +50,16 @@ def test_lockstep_udp_run_equals_inproc(inproc, inject, tmp_path):
     assert "injected: rotor(s) 2" in (tmp_path / "plant.err").read_text() or inject == "events"
 
 
+def test_ground_start_arms_and_takes_off_like_inproc(tmp_path):
+    sc = parse_scenario({"name": "ground", "duration": 3.0, "seed": 8,
+                         "initial": {"position": [0.5, -0.5, 0.0], "airborne": False}})
+    udp = run_udp_full(sc, out_dir=tmp_path)
+    ref = run_inproc(sc)
+    np.testing.assert_array_equal(udp.log, ref.log)
+    assert udp.log[-1, COL["true_z"]] > 0.5          # it did take off
+    assert "Armed" in (tmp_path / "autopilot.err").read_text()
+
+
 def test_run_udp_returns_the_report_dict(inproc):
     sc = parse_scenario(dict(SCENARIO, duration=1.0, waypoints=[], events=[]))
     rep = run_udp(sc)
