@@ -465,11 +465,16 @@ class Link:
         self.target_system = target_system
         self.heartbeat_period = 1.0 / heartbeat_hz if heartbeat_hz and heartbeat_hz > 0 else None
         self.clock = clock
+        # mavutil switches its module-wide dialect to the one asked for; put it back after, so
+        # other mavutil users in the process keep theirs (this link parses with its own ``mav``).
+        prev = (mavutil.mavlink, mavutil.current_dialect)
         try:
             self.conn = mavutil.mavlink_connection(url, source_system=self.own[0],
                                                    source_component=self.own[1], dialect="common")
         except OSError as e:
             raise LinkError(f"cannot open {url}: {e.strerror or e}") from None
+        finally:
+            mavutil.mavlink, mavutil.current_dialect = prev
         self.mav = self.conn.mav
         self.mav.robust_parsing = True
         self._sock = self.conn.port
