@@ -51,7 +51,7 @@ S_KR = 34         # on-line estimate of the rotational drag kr [N m s]
 S_NPREV = 35      # 3 previous desired thrust direction (world), FT
 S_NDOT = 41       # 3 filtered rate of the desired thrust direction (world) [1/s]
 S_EFF = 48        # 12 RLS state of the roll/pitch effectiveness (estimation/effectiveness.py)
-S_ISCALE = 60     # inertia scale in use by the FT design (capped at FT_EFF_SMAX)
+S_ISCALE = 60     # inertia scale estimate at the switch (spare copy; the FT design uses the nominal inertia)
 S_ISCALE_EST = 61 # inertia scale estimate frozen at the switch (I_true ~ s I_nom)
 S_EFF_T = 62      # time the effectiveness estimate has run [s]
 S_N = 64
@@ -258,7 +258,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[S_FTINT + 2] = st[S_INT + 2]
         st[S_KR] = kr
         st[S_ISCALE_EST] = s_est
-        st[S_ISCALE] = min(s_est, prm[pp.I_FT_EFF_SMAX])
+        st[S_ISCALE] = s_est
     # ---- rotational drag from the yaw balance Izz r' = -kr r + tau_r (observable while spinning) ----
     if lost != 0 and inair:
         rf = ndeb[NDE_OM + 2, 0]
@@ -328,17 +328,10 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             nk = tvec[k] / tn
             st[S_NDOT + k] += kf * ((nk - st[S_NPREV + k]) / dt - st[S_NDOT + k])
             st[S_NPREV + k] = nk
-        # design model: inertia s_d I_nom (s_d = S_ISCALE, capped) with the drag scaled
-        # along (kr_d / I_d = kr / I_true), so that only the input gain is detuned
-        mode = int(prm[pp.I_FT_EFF_MODE])
-        if mode == 0:
-            sd = 1.0; kr_design = st[S_KR]
-        elif mode == 1:
-            sd = 1.0; kr_design = st[S_KR] / st[S_ISCALE_EST]
-        else:
-            sd = st[S_ISCALE]; kr_design = st[S_KR] * st[S_ISCALE] / st[S_ISCALE_EST]
+        # design model: nominal inertia, rotational drag as estimated on line
+        sd = 1.0; kr_design = st[S_KR]
         uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, kr_design,
-                               sd, prm, scratch[70:90])
+                               sd, prm, scratch[70:96])
         axis, pa, pb, idle = pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])

@@ -18,10 +18,14 @@ xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
 
 which is controllable for any r != 0: the spin couples the two tilt axes and
 sweeps the single torque through every horizontal direction.  The sliding
-variable is S = K(r, kr) xi with K the pole-placement gain of this model
-(see ft_gains), computed on line from the measured spin r (|r| >= FT_R_MIN)
-and the on-line estimate of the rotational drag kr (from the yaw balance
-Izz r' = -kr r + tau_r, which the spin makes observable).
+variable is S = K(r, kr) xi.  While the spin builds up (|r| < FT_TAB_R0) K
+is the pole-placement gain of this model (ft_gains) on the measured spin
+(|r| >= FT_R_MIN) and the on-line estimate of kr (yaw balance
+Izz r' = -kr r + tau_r).  Pole placement is fragile once spinning (a 30 %
+error in kr or the 70 % inertia error makes the full loop unstable), so from
+|r| >= FT_TAB_R0 + FT_TAB_DR K comes from a robust normalised table
+(FT_TAB_R, FT_TAB_K: multi-model optimised off line, independent of kr),
+blended linearly in between.  docs/fault_tolerant_law.md gives the numbers.
 The law is
     tau_cmd = -K xi - I_a g_hat_a                         (FT_REACH_K = 0)
 or, with a reaching law (FT_REACH_K > 0), the sliding mode form
@@ -129,6 +133,56 @@ def ft_gains(r, axis, ixx, iyy, izz, kr, tau_rotor, a, b, c, act, K):
         K[j] = sacc
 
 
+# Robust gain table (see docs/fault_tolerant_law.md): K(|r|) of the reduced-attitude
+# state feedback for the pair acting on pitch (rotor 2 or 4 lost, spin r > 0),
+# optimised once (off line, multi-model) for the worst closed-loop decay of the
+# full loop (position PID + tilt) over the 70 % error set with the inertia
+# known to +-12 % and the drag kr anywhere in +-70 %.  Normalised: columns 0-3
+# are divided by the design Ixx (1/s^2, 1/s^2, 1/s, 1/s), column 4 is
+# dimensionless.  Rows: spin |r| [rad/s] in FT_TAB_R.
+FT_TAB_R = np.array([1.2, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 13.0])
+FT_TAB_K = np.array([
+    [-2.4761, 5.6741, 0.8838, 0.0624, 0.4526],
+    [-0.7393, 0.3283, 0.1195, 0.0467, 0.7806],
+    [-0.9586, -0.0616, 0.1071, 0.0556, 0.0288],
+    [-0.9019, -0.4668, 0.0839, 0.0883, 0.0433],
+    [-1.2625, -1.2976, 0.0934, 0.1279, 0.1401],
+    [-3.2602, -2.0983, 0.1951, 0.1527, 0.224],
+    [-1.82095, -1.41994, 0.09206, 0.07628, 0.07111],
+    [-1.82228, -1.72333, 0.07186, 0.06526, 0.1376],
+])
+FT_TAB_K[:, 0:4] /= 5.9e-3
+
+
+@njit(cache=True)
+def ft_table_gains(r_abs, axis, ixx, K):
+    """K (5) from the normalised table at spin |r| (clamped to its ends), for the pair's axis.
+
+    axis 1 (pitch pair, r > 0) reads the table; axis 0 (roll pair, r < 0) is its
+    mirror image (x <-> y reflection: K' = (-K1, -K0, K3, K2, K4)).
+    """
+    n = FT_TAB_R.shape[0]
+    if r_abs <= FT_TAB_R[0]:
+        i = 0; w = 0.0
+    elif r_abs >= FT_TAB_R[n - 1]:
+        i = n - 2; w = 1.0
+    else:
+        i = 0
+        while FT_TAB_R[i + 1] < r_abs:
+            i += 1
+        w = (r_abs - FT_TAB_R[i]) / (FT_TAB_R[i + 1] - FT_TAB_R[i])
+    k = np.empty(5)
+    for j in range(5):
+        k[j] = (1.0 - w) * FT_TAB_K[i, j] + w * FT_TAB_K[i + 1, j]
+    for j in range(4):
+        k[j] *= ixx
+    if axis == 1:
+        for j in range(5):
+            K[j] = k[j]
+    else:
+        K[0] = -k[1]; K[1] = -k[0]; K[2] = k[3]; K[3] = k[2]; K[4] = k[4]
+
+
 @njit(cache=True)
 def pair_layout(lost):
     """For a lost rotor 1..4: (axis, pair_a, pair_b, idle) as 0-based rotor indices.
@@ -178,7 +232,7 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     forward: p_d = -m_y, q_d = m_x with m = R^T n_dot); eul, omega
     measured; tau_act: internal-model estimate of the pair torque now;
     g_hat: inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC).
-    scratch: float array >= 20.
+    scratch: float array >= 25.
     """
     axis, pa, pb, idle = pair_layout(lost)
     m = prm[md.I_M]
@@ -199,20 +253,18 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     ixx = prm[md.I_IXX] * iscale; iyy = prm[md.I_IYY] * iscale; izz = prm[md.I_IZZ] * iscale
     tau_r = prm[md.I_TAU]
     K = scratch[3:8]
-    # the tilt mode's damping grows with the spin that makes it controllable:
-    # a = FT_P_TILT min(1, |r| / FT_R_FULL) (weak coupling means weak, not violent, control)
-    a_tilt = prm[pp.I_FT_P_TILT] * min(1.0, abs(r) / prm[pp.I_FT_R_FULL])
-    ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, a_tilt, prm[pp.I_FT_P_RATE],
+    # spin-up (|r| < FT_TAB_R0): pole placement on the estimated kr, nominal inertia;
+    # spinning (|r| > FT_TAB_R0 + FT_TAB_DR): the robust table; linear blend between
+    ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
              prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
-    # before the spin has built up, the gyroscopic coupling through which the
-    # actuated torque reaches the other axis is missing: the cross-axis gains
-    # (other-axis tilt and rate) fade in with |r| / FT_R_BLEND, so the law does
-    # not pour torque into the actuated axis to fight a rate it cannot reach
-    wspin = min(1.0, abs(omega[2]) / prm[pp.I_FT_R_BLEND])
-    if axis == 1:
-        K[1] *= wspin; K[2] *= wspin
-    else:
-        K[0] *= wspin; K[3] *= wspin
+    r0 = prm[pp.I_FT_TAB_R0]
+    if r0 > 0.0:
+        wt = min(1.0, max(0.0, (abs(r) - r0) / prm[pp.I_FT_TAB_DR]))
+        if wt > 0.0:
+            Kt = scratch[20:25]
+            ft_table_gains(abs(r), axis, ixx, Kt)
+            for j in range(NX):
+                K[j] = (1.0 - wt) * K[j] + wt * Kt[j]
     xi = scratch[8:13]
     # error: body z should point along n, i.e. n_B -> (0, 0, 1)
     mb = scratch[16:19]
@@ -226,7 +278,7 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
         s += K[k] * xi[k]
     kreach = prm[pp.I_FT_REACH_K]
     ia = ixx if axis == 0 else iyy
-    ga = (g_hat[0] if axis == 0 else g_hat[1]) * prm[pp.I_FT_G_COMP]
+    ga = g_hat[0] if axis == 0 else g_hat[1]
     if kreach <= 0.0:
         tau_cmd = -s - ia * ga
     else:
