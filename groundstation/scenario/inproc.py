@@ -26,8 +26,8 @@ from autopilot import wire as ap_wire
 from sitl_plant import wire as plant_wire
 from sitl_plant.airframe import load_airframe
 from sitl_plant.world import World
-from sitl_plant.disturbances import (disturbance_torque, paper_failure_torque_params, torque_params,
-                                      wind_force)
+from sitl_plant.disturbances import disturbance_torque, wind_force
+from sitl_plant.events import apply_event
 
 from .spec import CONTROLLERS, FT_LAWS, Scenario
 from .metrics import score
@@ -90,30 +90,6 @@ def make_world(sc: Scenario) -> World:
         state[2] = 0.0
     return World(nominal, seed=sc.seed, model_error=sc.model_error, noise_scale=sc.noise_scale,
                  physics_rate_hz=PHYSICS_RATE_HZ, initial_state=state, initial_rotor_speed=w0)
-
-
-def apply_event(world: World, ev) -> None:
-    """Apply one scenario event to the plant (the plant's own API; no autopilot involved)."""
-    if ev.kind == "fail":
-        world.set_rotor_effectiveness(ev.rotor, ev.effectiveness)
-    elif ev.kind == "restore":
-        world.set_rotor_effectiveness(ev.rotor, ev.effectiveness)
-    elif ev.kind == "wind":
-        if ev.form == "off":
-            world.set_wind_off()
-        elif ev.form == "constant":
-            world.set_wind_constant(ev.force, t_on=ev.t_on, t_off=ev.t_off)
-        else:
-            world.set_paper_wind(ev.amplitude, t_on=ev.t_on, t_off=ev.t_off)
-        if ev.turbulence > 0:
-            world.set_turbulence([ev.turbulence] * 3, ev.turbulence_tau)
-    elif ev.kind == "torque":
-        if ev.form == "paper":
-            arr = paper_failure_torque_params(t_on=ev.t_on, t_off=ev.t_off, amplitude=ev.amplitude)
-        else:
-            arr = torque_params(amplitude=(ev.amplitude,) * 3, omega=(1.0, 1.0, 1.0),
-                                t_on=ev.t_on, t_off=ev.t_off)
-        world.set_disturbance_torque(arr)
 
 
 def run_inproc(sc: Scenario, *, step_by_step: bool = False) -> RunResult:

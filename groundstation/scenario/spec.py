@@ -54,6 +54,9 @@ import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+# the plant's event record: the same events drive the in-process and the UDP runs
+from sitl_plant.events import Event
+
 CONTROLLERS = {"ntsmc": 0, "ntsmc-smd": 1, "ntsmc-nde": 2}
 FT_LAWS = {"default": 0, "paper": 1}
 EVENT_KINDS = ("fail", "restore", "wind", "torque")
@@ -66,21 +69,6 @@ DEFAULT_AIRFRAME = REPO_ROOT / "airframes" / "paper_quad.toml"
 
 class ScenarioError(ValueError):
     """A scenario file or option is refused; the message names the key."""
-
-
-@dataclass(frozen=True)
-class Event:
-    t: float
-    kind: str
-    rotor: int = 0
-    effectiveness: float = 0.0
-    form: str = ""
-    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    amplitude: float = 1.0
-    t_on: float = 0.0
-    t_off: float = math.inf
-    turbulence: float = 0.0
-    turbulence_tau: float = 1.0
 
 
 @dataclass(frozen=True)
