@@ -47,9 +47,13 @@ def _run(args: argparse.Namespace) -> int:
     ap = Autopilot(store)
     if args.start_airborne:
         ap.start_airborne(*args.start_airborne)
-    node = AutopilotNode(ap, instance=args.instance, host=args.host, sim_port=args.sim_port,
-                         plant_port=args.plant_port, gcs=args.gcs_port or None, speed=args.speed,
-                         lockstep=not args.realtime, spin_us=args.spin_us, flight_log=args.log)
+    try:
+        node = AutopilotNode(ap, instance=args.instance, host=args.host, sim_port=args.sim_port,
+                             plant_port=args.plant_port, gcs=args.gcs_port or None, speed=args.speed,
+                             lockstep=not args.realtime, spin_us=args.spin_us, flight_log=args.log)
+    except ValueError as e:
+        print(f"autopilot: {e}", file=sys.stderr)
+        return 2
     signal.signal(signal.SIGINT, node.stop)
     signal.signal(signal.SIGTERM, node.stop)
     node.run()

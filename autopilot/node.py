@@ -34,10 +34,42 @@ simulation component reachable only by its address, and injection through the au
 must pass the SYS_FAILURE_EN check (``gcs/commands.py``).
 
 Handled here: COMMAND_LONG / COMMAND_INT (``gcs/commands.py``), PARAM_REQUEST_LIST / READ /
-SET (``gcs/param_server.py``), the mission protocol (``gcs/mission_server.py``; an accepted
-upload becomes the navigator's mission through ``gcs/mission_bridge.py``; MISSION_CURRENT
-and MISSION_ITEM_REACHED follow its progress), SET_POSITION_TARGET_LOCAL_NED. Telemetry:
-``gcs/telemetry.py``.
+SET (``gcs/param_server.py``), the mission protocol (``gcs/mission_server.py``; items are
+checked by ``gcs/mission_bridge.validator``, an accepted upload becomes the navigator's
+mission through ``gcs/mission_bridge.py``; MISSION_CURRENT and MISSION_ITEM_REACHED follow its
+progress), SET_POSITION_TARGET_LOCAL_NED. Telemetry: ``gcs/telemetry.py``.
+
+Sequence numbers: one MAVLink sequence per link, as PX4 keeps one per channel: the simulator
+link (HIL_ACTUATOR_CONTROLS, heartbeats and commands to the plant) and each ground-station
+link count on their own, so a ground station sees no gaps from the 500 Hz actuator stream.
+Messages forwarded between the plant and the ground stations keep their own sequence.
+
+Telemetry clock: the streams of ``gcs/telemetry.py`` are scheduled on the SIMULATION clock
+(the ``time_usec`` of the sensor samples), checked after each answered sample, and only the
+messages that are due are encoded; in lockstep at 15x real time a ground station gets the same
+samples per simulated second as at 1x. HEARTBEAT is paced by the wall clock (1 Hz), and so are
+SYS_STATUS / EXTENDED_SYS_STATE while no sensor data arrive (simulation time stands still).
+MAV_CMD_SET_MESSAGE_INTERVAL (511) sets a stream's interval in simulation microseconds (0 =
+default, -1 = off; HEARTBEAT is fixed: DENIED; messages not streamed: UNSUPPORTED), for every
+ground-station link at once; MAV_CMD_GET_MESSAGE_INTERVAL (510) answers MESSAGE_INTERVAL;
+MAV_CMD_REQUEST_MESSAGE (512) sends one of any telemetry message, AUTOPILOT_VERSION or
+HOME_POSITION to the requester (MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 520, too).
+
+Home: HOME_LAT / HOME_LON / HOME_ALT (parameters) are the global position of the local
+origin, used for GLOBAL_POSITION_INT, HOME_POSITION, missions in global frames and
+DO_REPOSITION.
+
+Ground-station link loss: once a GCS HEARTBEAT (type MAV_TYPE_GCS) has been heard, no GCS
+HEARTBEAT on any ground link for COM_DL_LOSS_T seconds of WALL time (ground stations pace their
+heartbeats by the wall clock, so this does not scale with ``--speed``) is a link loss:
+STATUSTEXT CRITICAL and, when flying, the action NAV_DLL_ACT (0 none, the default as in PX4;
+1 hold; 2 return and land (RTL); 3 land here). A heartbeat back is reported ("regained"); the
+mode is not changed back. After a rotor loss COM_FT_ACT picks continue / hold / land
+(``flight/navigator.py``).
+
+Plant crash: the plant announces a crash with NAMED_VALUE_INT "SIM_CRASH" = 1 (and a
+STATUSTEXT, both forwarded to the ground stations); from then on this node's HEARTBEAT says
+MAV_STATE_EMERGENCY, until the simulator restarts.
 
 Flight log (``--log FILE``): one raw little-endian float64 row per control step, written
 before the answer is sent: [sample time s, the control core's telemetry vector
@@ -55,6 +87,7 @@ node stops and prints one JSON line of counters on stderr.
 from __future__ import annotations
 
 import json
+import math
 import os
 import select
 import socket
@@ -69,7 +102,7 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 from .gcs import telemetry as tm  # noqa: E402
 from .core import T_N  # noqa: E402
 from .gcs.commands import PLANT, REPLY, CommandHandler  # noqa: E402
-from .gcs.mission_bridge import nav_items  # noqa: E402
+from .gcs.mission_bridge import nav_items, validator  # noqa: E402
 from .gcs.mission_server import BROADCAST, MissionServer  # noqa: E402
 from .gcs.param_server import ParamServer  # noqa: E402
 from .wire import (N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into,  # noqa: E402
@@ -85,6 +118,8 @@ MAX_WAIT_S = 0.05
 PEER_TTL_S = 10.0
 MAX_PEERS = 8
 GCS_BATCH = 64
+MAX_INSTANCE = 254                         # sysid = instance + 1 must fit a byte (255 is the GCS)
+_HEARTBEAT_ID = mavlink2.MAVLINK_MSG_ID_HEARTBEAT
 _ZEROS12 = [0.0] * 12
 _ODOMETRY = mavlink2.MAVLINK_MSG_ID_ODOMETRY
 _RAW_RPM = mavlink2.MAVLINK_MSG_ID_RAW_RPM
@@ -121,6 +156,12 @@ def parse_datagram(parser, data: bytes, stats: dict):
     return good
 
 
+def _name(raw) -> str:
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.split("\x00", 1)[0]
+
+
 def _starts_sensor_set(data) -> bool:
     """A datagram that begins with a MAVLink 2 ODOMETRY frame (id 331 = 0x00014B)."""
     return len(data) > 10 and data[0] == 0xFD and data[7] == 0x4B and data[8] == 0x01 and data[9] == 0
@@ -135,7 +176,8 @@ def _new_parser():
 class GcsLink:
     """One ground-station UDP socket, its default remote and the peers heard on it."""
 
-    def __init__(self, host: str, local_port: int, remote: tuple | None):
+    def __init__(self, host: str, local_port: int, remote: tuple | None, sysid: int = 1, compid: int = 1):
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)   # this link's sequence
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, local_port))
         self.sock.setblocking(False)
@@ -160,6 +202,13 @@ class GcsLink:
             self.send(buf, addr)
 
 
+def _pack(msg, mav) -> bytes:
+    """Pack with ``mav``'s identity and sequence, then advance that sequence."""
+    buf = msg.pack(mav)
+    mav.seq = (mav.seq + 1) & 0xFF
+    return buf
+
+
 class AutopilotNode:
     """One autopilot process around an :class:`autopilot.vehicle.Autopilot`."""
 
@@ -168,6 +217,9 @@ class AutopilotNode:
                  spin_us: float = 300.0, log=None, flight_log=None):
         if not speed > 0:
             raise ValueError("--speed must be > 0")
+        if not 0 <= int(instance) <= MAX_INSTANCE:
+            raise ValueError(f"--instance {instance}: expected 0..{MAX_INSTANCE} "
+                             "(the sysid, instance + 1, must fit a byte and 255 is the ground station's)")
         self.ap = ap
         self.params = ap.params
         self.instance = int(instance)
@@ -202,6 +254,11 @@ class AutopilotNode:
         self._flight_log_path = flight_log
         self._flight_log = None
         self._log_row = np.empty(1 + T_N)
+        self._plant_crashed = False
+        self._gcs_heard = None        # wall time of the last GCS HEARTBEAT
+        self._dl_lost = False
+        self._refresh_config()
+        self._init_streams()
 
     def stop(self, *_):
         self._stop = True
@@ -218,19 +275,28 @@ class AutopilotNode:
 
     def run(self) -> dict:
         self.warm_up()
-        self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+        self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)   # encoder
+        self.sim_mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)  # sim link seq
         self.sim = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sim.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self.sim.bind((self.host, self.sim_port))
         self.sim.setblocking(False)
         self.sim_port = self.sim.getsockname()[1]
         self.sim_parser = _new_parser()
-        self.links = [GcsLink(self.host, loc, (self.host, rem) if rem else None) for rem, loc in self.gcs_spec]
+        self.links = [GcsLink(self.host, loc, (self.host, rem) if rem else None, self.sysid, self.compid)
+                      for rem, loc in self.gcs_spec]
+        services = {mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL: self._svc_set_interval,
+                    mavlink2.MAV_CMD_GET_MESSAGE_INTERVAL: self._svc_get_interval,
+                    mavlink2.MAV_CMD_REQUEST_MESSAGE: self._svc_request_message,
+                    mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+                        lambda m: (mavlink2.MAV_RESULT_ACCEPTED, [tm.autopilot_version(self.mav, self.sysid)])}
         self.commands = CommandHandler(self.mav, self.ap, self.params, self._position, sysid=self.sysid,
-                                       compid=self.compid, plant=(self.sysid, PLANT_COMPID))
+                                       compid=self.compid, plant=(self.sysid, PLANT_COMPID),
+                                       services=services, home=self.home)
         self.param_server = ParamServer(self.mav, self.params, self._param_changed)
         self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
-                                      on_set_current=self._mission_set_current)
+                                      on_set_current=self._mission_set_current,
+                                      validate=validator(lambda: self._alt_max, lambda: self.home))
         if self._flight_log_path:
             self._flight_log = open(self._flight_log_path, "wb")
         gcs_txt = ", ".join(f"{ln.local[1]}->{ln.remote[1] if ln.remote else '?'}" for ln in self.links)
@@ -253,9 +319,7 @@ class AutopilotNode:
 
     def _loop(self):
         now = time.monotonic()
-        self._schedule = [[1.0, now, self._send_heartbeat], [1.0, now, self._send_status],
-                          [0.05, now, self._send_attitude], [0.1, now, self._send_position],
-                          [0.1, now, self._send_fdd]]
+        self._schedule = [[1.0, now, self._send_heartbeat]]   # wall clock; telemetry runs on sim time
         self._next_housekeeping = now
         sim = self.sim
         socks = [sim] + [ln.sock for ln in self.links]
@@ -308,10 +372,10 @@ class AutopilotNode:
             self._sensors_lost = True
             gap = (now - self._last_sensor_wall) * self.speed
             self._say(f"sensor data lost: nothing from the simulator for {gap * 1000:.0f} ms sim time")
-            self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_CRITICAL,
-                                          f"Sensor data lost: no simulator data {gap * 1000:.0f} ms"))
+            self._text(mavlink2.MAV_SEVERITY_CRITICAL, f"Sensor data lost: no simulator data {gap * 1000:.0f} ms")
             self._send_status()
             self._send_heartbeat()
+        self._check_datalink(now)
         for item in self._schedule:
             if now >= item[1]:
                 item[1] = max(item[1] + item[0], now)
@@ -354,8 +418,9 @@ class AutopilotNode:
         if t_usec < self._last_usec:
             self.stats["sim_restarts"] += 1
             self._say(f"simulator time went back ({self._last_usec} -> {t_usec} us): simulator restarted")
-            self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_WARNING,
-                                          "Simulator restarted (its time went back)"))
+            self._text(mavlink2.MAV_SEVERITY_WARNING, "Simulator restarted (its time went back)")
+            self._plant_crashed = False
+            self._restart_streams(t_usec)
         self._last_usec = t_usec
         meas = np.empty(16)
         decode_sensors_into(self._meas_wire, meas)
@@ -369,24 +434,33 @@ class AutopilotNode:
             self._flight_log.write(row.tobytes())
         encode_actuators_into(w, self._w_max, self._controls)
         mode = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if ap.core.armed else 0
-        buf = self.mav.hil_actuator_controls_encode(t_usec, self._controls.tolist() + _ZEROS12, mode,
-                                                    self._flags).pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) & 0xFF
+        sim_mav = self.sim_mav
+        buf = sim_mav.hil_actuator_controls_encode(t_usec, self._controls.tolist() + _ZEROS12, mode,
+                                                   self._flags).pack(sim_mav)
+        sim_mav.seq = (sim_mav.seq + 1) & 0xFF
         self._sim_send(buf, addr)
         self._last_act = buf
         self.stats["sensor_steps"] += 1
         if not self._have_sensors or self._sensors_lost:
             self._sensors_back(now)
         if ap.events:
-            events = ap.pop_events()
-            for sev, text in tm.event_texts(events):
-                self._say(text)
-                self._broadcast(tm.statustext(self.mav, sev, text))
-            for ev in events:
-                if ev[0] == "item_reached":
-                    self._broadcast(self.mav.mission_item_reached_encode(ev[1]))
-                elif ev[0] == "current":
-                    self._broadcast(self.mav.mission_current_encode(ev[1]))
+            self._on_events(ap.pop_events())
+        if t_usec >= self._tel_due:
+            self._telemetry(t_usec)
+
+    def _on_events(self, events):
+        for sev, text in tm.event_texts(events):
+            self._say(text)
+            self._text(sev, text)
+        progress = False
+        for ev in events:
+            if ev[0] == "item_reached":
+                self._broadcast(self.mav.mission_item_reached_encode(ev[1]))
+                progress = True
+            elif ev[0] in ("current", "mission_finished"):
+                progress = True
+        if progress:
+            self._broadcast(tm.mission_current(self.mav, self.ap.nav))
 
     def _sensors_back(self, now):
         first = not self._have_sensors
@@ -394,8 +468,7 @@ class AutopilotNode:
         self._sensors_lost = False
         text = "Sensor data: simulator connected" if first else "Sensor data back"
         self._say(text)
-        self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_NOTICE if first
-                                      else mavlink2.MAV_SEVERITY_WARNING, text))
+        self._text(mavlink2.MAV_SEVERITY_NOTICE if first else mavlink2.MAV_SEVERITY_WARNING, text)
         self._send_status()
 
     def _sim_send(self, buf, addr):
@@ -413,6 +486,12 @@ class AutopilotNode:
             return
         if ts == self.sysid and tc == self.compid:
             return   # other answers meant for us (none expected)
+        if m.id == mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_INT and m.value and not self._plant_crashed \
+                and _name(m.name) == "SIM_CRASH":
+            self._plant_crashed = True
+            self._say("the plant reports a crash")
+            self._send_status()
+            self._send_heartbeat()
         buf = m.get_msgbuf()
         self.stats["forwarded_from_plant"] += 1
         route = self._routes.get((ts, tc)) if ts else None
@@ -467,14 +546,19 @@ class AutopilotNode:
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
             for out in self.commands.handle_setpoint(m):
                 self._deliver(out, requester)
-        elif t != "HEARTBEAT":
+        elif t == "HEARTBEAT":
+            if m.type == mavlink2.MAV_TYPE_GCS:
+                self._gcs_heard = now
+                if self._dl_lost:
+                    self._dl_lost = False
+                    self._say("ground-station link regained")
+                    self._text(mavlink2.MAV_SEVERITY_INFO, "Data link regained")
+        else:
             self.stats["unhandled"] += 1
 
     def _deliver(self, out, requester):
         if out.dest == PLANT:
-            buf = out.msg.pack(self.mav)
-            self.mav.seq = (self.mav.seq + 1) & 0xFF
-            self._sim_send(buf, self.plant_addr)
+            self._sim_send(_pack(out.msg, self.sim_mav), self.plant_addr)
         elif out.dest == REPLY:
             if requester is not None:
                 self._send_to(out.msg, requester)
@@ -491,33 +575,135 @@ class AutopilotNode:
 
     def _mission_changed(self, items):
         try:
-            self.ap.set_mission(nav_items(items))
+            self.ap.set_mission(nav_items(items, self.home))
             self._say(f"mission of {len(items)} items accepted")
         except ValueError as e:
             self._say(f"mission not usable: {e}")
-            self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}"))
+            self._text(mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}")
 
     def _mission_set_current(self, seq):
         try:
             self.ap.nav.set_current(seq)
         except Exception as e:   # CommandDenied: out of range
-            self._broadcast(tm.statustext(self.mav, mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}"))
+            self._text(mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}")
 
     def _send_to(self, msg, requester):
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) & 0xFF
         ln, addr = requester
-        ln.send(buf, addr)
+        ln.send(_pack(msg, ln.mav), addr)
 
     def _broadcast(self, msg):
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) & 0xFF
         for ln in self.links:
-            ln.broadcast(buf)
+            ln.broadcast(_pack(msg, ln.mav))
+
+    def _text(self, severity, text):
+        """STATUSTEXT to every ground station (chunked when longer than 50 bytes)."""
+        for msg in tm.statustexts(self.mav, severity, text):
+            self._broadcast(msg)
 
     # ------------------------------------------------------------------ telemetry
     def _time_boot_ms(self) -> int:
         return int(self.ap.time * 1000) & 0xFFFFFFFF
+
+    def _init_streams(self):
+        """Telemetry streams on the simulation clock: msg id -> [interval us (0 = off), next due us]."""
+        R = mavlink2
+        self._builders = {
+            R.MAVLINK_MSG_ID_SYS_STATUS: lambda: [self._sys_status()],
+            R.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: lambda: [tm.extended_sys_state(self.mav, self.ap, self._last_meas)],
+            R.MAVLINK_MSG_ID_ATTITUDE: lambda: [tm.attitude(self.mav, self._time_boot_ms(), self._last_meas)],
+            R.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
+                lambda: [tm.attitude_quaternion(self.mav, self._time_boot_ms(), self._last_meas)],
+            R.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
+                lambda: [tm.local_position_ned(self.mav, self._time_boot_ms(), self._last_meas)],
+            R.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+                lambda: [tm.global_position_int(self.mav, self._time_boot_ms(), self._last_meas, self.home)],
+            R.MAVLINK_MSG_ID_HOME_POSITION: lambda: [tm.home_position(self.mav, self.home, self.ap.tick * 2000)],
+            R.MAVLINK_MSG_ID_BATTERY_STATUS: lambda: [tm.battery_status(self.mav)],
+            R.MAVLINK_MSG_ID_RAW_RPM: lambda: tm.raw_rpm(self.mav, self._last_meas),
+            R.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: lambda: tm.fdd_state(self.mav, self._time_boot_ms(), self.ap),
+            R.MAVLINK_MSG_ID_MISSION_CURRENT: lambda: [tm.mission_current(self.mav, self.ap.nav)],
+        }
+        self._one_shot = {
+            R.MAVLINK_MSG_ID_HEARTBEAT: lambda: [self._heartbeat_msg()],
+            R.MAVLINK_MSG_ID_AUTOPILOT_VERSION: lambda: [tm.autopilot_version(self.mav, self.sysid)],
+        }
+        self._streams = {}
+        for k, (mid, hz) in enumerate(tm.DEFAULT_RATES_HZ.items()):
+            interval = int(round(1e6 / hz)) if hz > 0 else 0
+            # staggered phases (a few ticks apart) so no one sample pays for every stream
+            self._streams[mid] = [interval, (k * 3 * 2000) % interval if interval else 0]
+        self._update_due()
+
+    def _update_due(self):
+        dues = [s[1] for s in self._streams.values() if s[0] > 0]
+        self._tel_due = min(dues) if dues else float("inf")
+
+    def _restart_streams(self, t_usec):
+        for s in self._streams.values():
+            s[1] = t_usec
+        self._update_due()
+
+    def _telemetry(self, t_usec):
+        """Send the streams due at simulation time t_usec (and only those)."""
+        if not self._have_sensors:
+            return
+        for mid, s in self._streams.items():
+            interval = s[0]
+            if interval and t_usec >= s[1]:
+                s[1] += interval
+                if s[1] <= t_usec:        # far behind (restart, rate change): no burst
+                    s[1] = t_usec + interval
+                for msg in self._builders[mid]():
+                    self._broadcast(msg)
+        self._update_due()
+
+    def _set_interval(self, mid: int, interval_us: float) -> int:
+        """SET_MESSAGE_INTERVAL semantics; returns a MAV_RESULT."""
+        if mid == _HEARTBEAT_ID:
+            return mavlink2.MAV_RESULT_DENIED      # 1 Hz wall, fixed: clients rely on it
+        if mid not in self._streams:
+            return mavlink2.MAV_RESULT_UNSUPPORTED
+        if interval_us == 0:
+            hz = tm.DEFAULT_RATES_HZ[mid]
+            interval = int(round(1e6 / hz)) if hz > 0 else 0
+        elif interval_us == -1:
+            interval = 0
+        elif interval_us > 0:
+            interval = max(2000, int(round(interval_us)))   # at most one per control tick
+        else:
+            return mavlink2.MAV_RESULT_DENIED
+        s = self._streams[mid]
+        s[0] = interval
+        s[1] = self._last_usec if self._last_usec > 0 else 0
+        self._update_due()
+        return mavlink2.MAV_RESULT_ACCEPTED
+
+    def _svc_set_interval(self, m):
+        if not math.isfinite(m.param1) or not math.isfinite(m.param2):
+            return mavlink2.MAV_RESULT_DENIED, []
+        result = self._set_interval(int(m.param1), m.param2)
+        if result == mavlink2.MAV_RESULT_ACCEPTED:
+            self._say(f"message {int(m.param1)} interval {m.param2:g} us (sim time)")
+        return result, []
+
+    def _svc_get_interval(self, m):
+        mid = int(m.param1) if math.isfinite(m.param1) else -1
+        if mid == _HEARTBEAT_ID:
+            return mavlink2.MAV_RESULT_ACCEPTED, [self.mav.message_interval_encode(mid, 1000000)]
+        s = self._streams.get(mid)
+        if s is None:
+            return mavlink2.MAV_RESULT_ACCEPTED, [self.mav.message_interval_encode(max(0, mid) & 0xFFFF, 0)]
+        return mavlink2.MAV_RESULT_ACCEPTED, [self.mav.message_interval_encode(mid, s[0] if s[0] else -1)]
+
+    def _svc_request_message(self, m):
+        mid = int(m.param1) if math.isfinite(m.param1) else -1
+        build = self._builders.get(mid) or self._one_shot.get(mid)
+        if build is None:
+            return mavlink2.MAV_RESULT_UNSUPPORTED, []
+        return mavlink2.MAV_RESULT_ACCEPTED, build()
+
+    def _heartbeat_msg(self):
+        return tm.heartbeat(self.mav, self.ap, self._have_sensors, self._sensors_lost, self._plant_crashed)
 
     def _send_heartbeat(self):
         now = time.monotonic()
@@ -525,32 +711,33 @@ class AutopilotNode:
             for addr, seen in list(ln.peers.items()):
                 if now - seen > PEER_TTL_S:
                     del ln.peers[addr]
-        hb = tm.heartbeat(self.mav, self.ap, self._have_sensors, self._sensors_lost)
+        hb = self._heartbeat_msg()
         self._broadcast(hb)
-        self._sim_send(hb.pack(self.mav), self.plant_addr)
-        self.mav.seq = (self.mav.seq + 1) & 0xFF
+        self._sim_send(_pack(hb, self.sim_mav), self.plant_addr)
+        if not self._have_sensors or self._sensors_lost:
+            self._send_status()       # simulation time stands still: wall-clock status
 
-    def _send_status(self):
+    def _sys_status(self):
         ok = self._have_sensors and not self._sensors_lost
         s = self.stats
-        self._broadcast(tm.sys_status(self.mav, self.ap, ok,
-                                      errors_comm=s["bad_datagrams"] + s["bad_frames"] + s["truncated"]))
+        return tm.sys_status(self.mav, self.ap, ok, errors_comm=s["bad_datagrams"] + s["bad_frames"] + s["truncated"])
+
+    def _send_status(self):
+        self._broadcast(self._sys_status())
         self._broadcast(tm.extended_sys_state(self.mav, self.ap, self._last_meas))
 
-    def _send_attitude(self):
-        if self._have_sensors:
-            self._broadcast(tm.attitude(self.mav, self._time_boot_ms(), self._last_meas))
-
-    def _send_position(self):
-        if self._have_sensors:
-            ms = self._time_boot_ms()
-            self._broadcast(tm.local_position_ned(self.mav, ms, self._last_meas))
-            self._broadcast(tm.global_position_int(self.mav, ms, self._last_meas))
-
-    def _send_fdd(self):
-        if self._have_sensors:
-            for msg in tm.fdd_state(self.mav, self._time_boot_ms(), self.ap):
-                self._broadcast(msg)
+    # ------------------------------------------------------------------ failsafes
+    def _check_datalink(self, now):
+        if self._gcs_heard is None or self._dl_lost or now - self._gcs_heard < self._dl_loss_t:
+            return
+        self._dl_lost = True
+        action = self._dl_action
+        what = {0: "no action", 1: "hold", 2: "return", 3: "land"}.get(action, "?")
+        self._say(f"ground-station link lost: no GCS heartbeat for {now - self._gcs_heard:.1f} s; "
+                  f"NAV_DLL_ACT {action} ({what})")
+        self._text(mavlink2.MAV_SEVERITY_CRITICAL,
+                   f"Data link lost: no GCS heartbeat for {self._dl_loss_t:g} s, NAV_DLL_ACT {action} ({what})")
+        self.ap.nav.failsafe(action, "data link lost")
 
     # ------------------------------------------------------------------ helpers
     def _position(self):
@@ -561,6 +748,16 @@ class AutopilotNode:
         self._say(f"param {name} = {value:g}")
         self.ap.refresh_params()
         self._w_max = self.params.get("MDL_W_MAX")
+        self._refresh_config()
+
+    def _refresh_config(self):
+        g = self.params.get
+        self.home = (g("HOME_LAT"), g("HOME_LON"), g("HOME_ALT"))
+        self._alt_max = g("MIS_ALT_MAX")
+        self._dl_loss_t = g("COM_DL_LOSS_T")
+        self._dl_action = int(g("NAV_DLL_ACT"))
+        if getattr(self, "commands", None) is not None:
+            self.commands.home = self.home
 
     def _say(self, text: str):
         print(f"autopilot[{self.instance}]: {text}", file=self.log, flush=True)

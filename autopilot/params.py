@@ -177,6 +177,13 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("COM_FT_ACT", INT, 0, 0, 2, "", "After a rotor loss: 0 continue the mission, 1 hold, 2 land"),
     # Ground-station interface
     _p("SYS_FAILURE_EN", INT, 0, 0, 1, "", "Accept MAV_CMD_INJECT_FAILURE (forwarded to the simulated plant): 1 yes, 0 denied"),
+    # Ground-station link failsafe, home, mission limits (appended: indices above are stable)
+    _p("COM_DL_LOSS_T", FLOAT, 10.0, 0.5, 300.0, "s", "Ground-station link lost after this long (wall clock) without a GCS HEARTBEAT"),
+    _p("NAV_DLL_ACT", INT, 0, 0, 3, "", "On ground-station link loss while flying: 0 none, 1 hold, 2 return (RTL), 3 land"),
+    _p("HOME_LAT", FLOAT, 47.397742, -90.0, 90.0, "deg", "Latitude of the local origin (home) for global coordinates"),
+    _p("HOME_LON", FLOAT, 8.545594, -180.0, 180.0, "deg", "Longitude of the local origin (home) for global coordinates"),
+    _p("HOME_ALT", FLOAT, 488.0, -1000.0, 10000.0, "m", "Altitude AMSL of the local origin (home)"),
+    _p("MIS_ALT_MAX", FLOAT, 100.0, 1.0, 1000.0, "m", "Highest mission altitude above home accepted in an upload (higher: unreachable, refused)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

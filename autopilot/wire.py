@@ -140,18 +140,24 @@ def ned_state(meas) -> dict:
                 rates=(float(m[9]), -float(m[10]), -float(m[11])))
 
 
-def local_to_global(x: float, y: float, z: float) -> tuple[float, float, float]:
-    """Paper-frame position (m) -> (lat deg, lon deg, alt AMSL m) about the fixed home."""
+HOME = (HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M)
+
+
+def local_to_global(x: float, y: float, z: float, home=None) -> tuple[float, float, float]:
+    """Paper-frame position (m) -> (lat deg, lon deg, alt AMSL m) about ``home`` = (lat deg,
+    lon deg, alt AMSL m) of the local origin (default :data:`HOME`)."""
+    h_lat, h_lon, h_alt = HOME if home is None else home
     north, east = x, -y
-    lat = HOME_LAT_DEG + math.degrees(north / EARTH_RADIUS_M)
-    lon = HOME_LON_DEG + math.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))))
-    return lat, lon, HOME_ALT_M + z
+    lat = h_lat + math.degrees(north / EARTH_RADIUS_M)
+    lon = h_lon + math.degrees(east / (EARTH_RADIUS_M * math.cos(math.radians(h_lat))))
+    return lat, lon, h_alt + z
 
 
-def global_to_local(lat: float, lon: float, alt_rel: float) -> tuple[float, float, float]:
-    """(lat deg, lon deg, altitude above home m) -> paper-frame position (m)."""
-    north = math.radians(lat - HOME_LAT_DEG) * EARTH_RADIUS_M
-    east = math.radians(lon - HOME_LON_DEG) * EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))
+def global_to_local(lat: float, lon: float, alt_rel: float, home=None) -> tuple[float, float, float]:
+    """(lat deg, lon deg, altitude above home m) -> paper-frame position (m) about ``home``."""
+    h_lat, h_lon, _ = HOME if home is None else home
+    north = math.radians(lat - h_lat) * EARTH_RADIUS_M
+    east = math.radians(lon - h_lon) * EARTH_RADIUS_M * math.cos(math.radians(h_lat))
     return north, -east, alt_rel
 
 
@@ -160,19 +166,19 @@ def ned_to_local(n: float, e: float, d: float) -> tuple[float, float, float]:
     return float(n) + 0.0, 0.0 - float(e), 0.0 - float(d)
 
 
-def mission_position(frame: int, x: float, y: float, z: float) -> tuple[float, float, float]:
+def mission_position(frame: int, x: float, y: float, z: float, home=None) -> tuple[float, float, float]:
     """A mission item's position -> paper frame (m); NaN where the item gives none.
 
     ``frame``: MAV_FRAME_LOCAL_NED (1): x, y, z metres NED; MAV_FRAME_GLOBAL (0) /
     GLOBAL_INT (5): x, y degrees, z metres AMSL; GLOBAL_RELATIVE_ALT (3) / _INT (6): z above
-    home; anything else (MAV_FRAME_MISSION): no position."""
+    home; anything else (MAV_FRAME_MISSION): no position. ``home``: as :func:`local_to_global`."""
     nan = math.nan
     if frame == 1:
         return ned_to_local(x, y, z)
     if frame in (0, 3, 5, 6):
-        rel = z if frame in (3, 6) else z - HOME_ALT_M
+        rel = z if frame in (3, 6) else z - (HOME if home is None else home)[2]
         if math.isfinite(x) and math.isfinite(y):
-            px, py, _ = global_to_local(x, y, 0.0)
+            px, py, _ = global_to_local(x, y, 0.0, home)
             return px, py, rel
         return nan, nan, rel
     return nan, nan, nan

@@ -65,11 +65,15 @@ def _run(args: argparse.Namespace) -> int:
         state[2] = 0.0
     world = World(airframe, seed=args.seed, model_error=args.model_error, noise_scale=args.noise_scale,
                   initial_state=state, initial_rotor_speed=rotor_w)
-    node = PlantNode(world, instance=args.instance, port=args.port, autopilot_port=args.autopilot_port,
-                     host=args.host, lockstep=not args.realtime, speed=args.speed, events=events,
-                     hold_tick=args.hold_tick, state_log=args.state_log,
-                     state_log_every=args.state_log_every, state_rate=args.state_rate,
-                     ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us)
+    try:
+        node = PlantNode(world, instance=args.instance, port=args.port, autopilot_port=args.autopilot_port,
+                         host=args.host, lockstep=not args.realtime, speed=args.speed, events=events,
+                         hold_tick=args.hold_tick, state_log=args.state_log,
+                         state_log_every=args.state_log_every, state_rate=args.state_rate,
+                         ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us)
+    except ValueError as e:
+        print(f"sitl-plant: {e}", file=sys.stderr)
+        return 2
     signal.signal(signal.SIGINT, node.stop)
     signal.signal(signal.SIGTERM, node.stop)
     node.run()

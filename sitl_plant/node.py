@@ -51,6 +51,15 @@ crashed (0/1)], paper frame, one per ``--state-log-every`` ticks, taken at the t
 before its sample; :func:`read_state_log` reads it back. A crash is logged on stderr and in
 the final counters (``crashed``, ``crash_reason``).
 
+Crash report: when the world crashes the plant sends STATUSTEXT (CRITICAL, "Plant: crashed:
+REASON", MAVLink 2 chunks when longer than 50 bytes) and NAMED_VALUE_INT "SIM_CRASH" = 1 to the
+autopilot (which forwards them to its ground stations) and to its own peers; from then on its
+HEARTBEAT has system_status MAV_STATE_EMERGENCY and each one is followed by SIM_CRASH = 1.
+
+Sequence numbers: one MAVLink sequence per link: the sensor stream to the autopilot has its own
+(5 per datagram), and every other destination address (the autopilot's, each ground station)
+has its own for the other messages, so a ground station sees no gaps from the 500 Hz sensors.
+
 Bad input (random bytes, truncated frames, bad CRC, unknown ids, actuator messages from
 anyone but the autopilot's address and sysid, messages for other components) is counted and
 dropped. On
@@ -91,6 +100,8 @@ PEER_TTL_S = 10.0
 MAX_PEERS = 8
 MAX_WAIT_S = 0.05          # longest blocking wait, so signals and timers are seen promptly
 FAILURE_TYPE_WRONG = 4
+MAX_INSTANCE = 254          # sysid = instance + 1 must fit a byte (255 is the ground station's)
+STATUSTEXT_LEN = 50
 
 
 def read_state_log(path) -> np.ndarray:
@@ -136,6 +147,9 @@ class PlantNode:
         ratio = world.physics_rate_hz / CONTROL_RATE_HZ
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError("the physics rate must be a whole multiple of the 500 Hz control rate")
+        if not 0 <= int(instance) <= MAX_INSTANCE:
+            raise ValueError(f"--instance {instance}: expected 0..{MAX_INSTANCE} "
+                             "(the sysid, instance + 1, must fit a byte and 255 is the ground station's)")
         self.world = world
         self.steps_per_tick = int(round(ratio))
         self.instance = int(instance)
@@ -180,6 +194,9 @@ class PlantNode:
         self._wind_buf = np.zeros(3)
         self._dist_buf = np.zeros(3)
         self._crash_logged = False
+        self._link_mavs: dict = {}   # destination address -> MAVLink (that link's sequence)
+        self._sensor_seq = 0
+        self._text_id = 0
         self._peers: dict = {}
         self._want_usec = -1
         self._got = True          # nothing is awaited outside _await_actuator
@@ -256,6 +273,7 @@ class PlantNode:
             if self.world.crashed and not self._crash_logged:
                 self._crash_logged = True
                 self._say(f"crashed: {self.world.crash_reason}")
+                self._announce_crash()
             if self.state_rate > 0 and self._peers:
                 self._maybe_send_state()
             if self.speed > 0:
@@ -277,9 +295,9 @@ class PlantNode:
     def _sample_and_send(self):
         meas = self.world.measure()
         encode_sensors_into(meas, self._meas_wire)
-        self._dgram_len = pack_sensor_datagram(self._meas_wire, self.tick * TICK_US, self.mav.seq,
+        self._dgram_len = pack_sensor_datagram(self._meas_wire, self.tick * TICK_US, self._sensor_seq,
                                                self.sysid, self.compid, self._dgram)
-        self.mav.seq = (self.mav.seq + 5) & 0xFF
+        self._sensor_seq = (self._sensor_seq + 5) & 0xFF
         self._send_sensors()
 
     def _send_sensors(self):
@@ -416,11 +434,15 @@ class PlantNode:
         if now >= self._next_hb:
             self._next_hb = now + 1.0
             self._expire_peers(now)
+            crashed = self.world.crashed
             hb = self.mav.heartbeat_encode(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
-                                           mavlink2.MAV_STATE_ACTIVE)
-            self._send(hb, self.ap_addr)
-            for addr in list(self._peers):
-                self._send(hb, addr)
+                                           mavlink2.MAV_STATE_EMERGENCY if crashed else mavlink2.MAV_STATE_ACTIVE)
+            msgs = [hb]
+            if crashed:
+                msgs.append(self.mav.named_value_int_encode(self._time_boot_ms(), b"SIM_CRASH", 1))
+            for addr in [self.ap_addr] + list(self._peers):
+                for msg in msgs:
+                    self._send(msg, addr)
 
     # ------------------------------------------------------------------ input
     def _on_datagram(self, data, addr):
@@ -486,8 +508,8 @@ class PlantNode:
                 v = self.params.set(name, m.param_value)
                 self._say(f"{name} = {v:g} (from {addr[0]}:{addr[1]})")
             except ValueError as e:
-                self._send(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING,
-                                                      f"plant: {e}"[:50].encode()), addr)
+                for msg in self._statustexts(mavlink2.MAV_SEVERITY_WARNING, f"plant: {e}"):
+                    self._send(msg, addr)
             self._send_param(self.params.index[name], addr)
         else:
             self.stats["unhandled"] += 1
@@ -524,12 +546,35 @@ class PlantNode:
 
     # ------------------------------------------------------------------ output
     def _send(self, msg, addr):
+        mav = self._link_mavs.get(addr)
+        if mav is None:
+            if len(self._link_mavs) > 64:
+                self._link_mavs.pop(next(iter(self._link_mavs)))
+            mav = self._link_mavs[addr] = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         try:
-            buf = msg.pack(self.mav)
-            self.mav.seq = (self.mav.seq + 1) & 0xFF
+            buf = msg.pack(mav)
+            mav.seq = (mav.seq + 1) & 0xFF
             self.sock.sendto(buf, addr)
         except OSError:
             pass
+
+    def _statustexts(self, severity, text):
+        """STATUSTEXT, as MAVLink 2 chunks (same id, chunk_seq 0, 1, ...) beyond 50 bytes."""
+        raw = text.encode("utf-8", "replace")
+        if len(raw) <= STATUSTEXT_LEN:
+            return [self.mav.statustext_encode(severity, raw, 0, 0)]
+        self._text_id = self._text_id % 0xFFFF + 1
+        parts = [raw[i:i + STATUSTEXT_LEN] for i in range(0, len(raw), STATUSTEXT_LEN)]
+        if len(parts[-1]) == STATUSTEXT_LEN:
+            parts.append(b"")
+        return [self.mav.statustext_encode(severity, p, self._text_id, k) for k, p in enumerate(parts)]
+
+    def _announce_crash(self):
+        msgs = self._statustexts(mavlink2.MAV_SEVERITY_CRITICAL, f"Plant: crashed: {self.world.crash_reason}")
+        msgs.append(self.mav.named_value_int_encode(self._time_boot_ms(), b"SIM_CRASH", 1))
+        for addr in [self.ap_addr] + list(self._peers):
+            for msg in msgs:
+                self._send(msg, addr)
 
     def _ack(self, m, addr, result):
         self._send(self.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),

@@ -144,6 +144,7 @@ class Navigator:
         if not self.armed:
             raise CommandDenied("not armed")
         self.mode = Mode.RTL
+        self.__dict__.pop("_rtl_alt", None)   # a new return picks its altitude afresh
         self._events.append(("mode", self.mode))
 
     def goto(self, x: float, y: float, z: float) -> None:
@@ -156,6 +157,31 @@ class Navigator:
         self.target = (float(x), float(y), float(z))
         self.landed = False
         self._events.append(("mode", self.mode))
+
+    def failsafe(self, action: int, reason: str) -> None:
+        """A failsafe fired (e.g. the ground-station link was lost): ``action`` 0 none, 1 hold,
+        2 return (RTL), 3 land. Acts only when armed and in the air; records a ("failsafe",
+        reason, mode or None) event either way."""
+        flying = self.armed and not self.landed
+        mode = None
+        if flying and action == 1:
+            self.mode = Mode.HOLD
+            self.target = self.pos
+            mode = self.mode
+        elif flying and action == 2:
+            self.mode = Mode.RTL
+            self.__dict__.pop("_rtl_alt", None)
+            mode = self.mode
+        elif flying and action == 3:
+            self.mode = Mode.LAND
+            mode = self.mode
+        self._events.append(("failsafe", reason, mode))
+        if mode is not None:
+            self._events.append(("mode", mode))
+
+    def default_speed(self) -> None:
+        """Back to the speed limit of the parameters (DO_CHANGE_SPEED with -2)."""
+        self.speed_xy = 0.0
 
     def set_speed(self, v: float) -> None:
         if not (math.isfinite(v) and v > 0):

@@ -17,6 +17,13 @@ Commands (accepted with target_component 0 or 1; others are not ours):
     192 DO_REPOSITION          p5/p6 lat/lon (deg; COMMAND_INT x/y degE7), p7 altitude (AMSL in
                                COMMAND_LONG and frame GLOBAL, above home in *_RELATIVE_ALT);
                                NaN keeps that coordinate. Flies there (OFFBOARD)
+    178 DO_CHANGE_SPEED        p1 speed type 0 air / 1 ground (horizontal; 2, 3 climb/descent:
+                               DENIED), p2 m/s (> 0; -1 no change; -2 back to MPC_XY_VEL_MAX)
+    300 MISSION_START          p1 first item (0 or NaN: from the current one), p2 ignored
+    510 GET_MESSAGE_INTERVAL   \
+    511 SET_MESSAGE_INTERVAL    | answered by the node's ``services`` (telemetry rates, one-shot
+    512 REQUEST_MESSAGE         | messages: see node.py); never treated as duplicates
+    520 REQUEST_AUTOPILOT_CAPABILITIES /
     420 INJECT_FAILURE         only with SYS_FAILURE_EN = 1: forwarded to the plant component;
                                its COMMAND_ACK is relayed (FAILED after 1 s without one);
                                SYS_FAILURE_EN = 0: DENIED
@@ -27,6 +34,8 @@ Retries are idempotent: a command equal to the previous accepted (or forwarded) 
 the same sender (same command and parameters; ``confirmation`` ignored) within 3 s is
 answered again with the same result without running it again. Refused commands had no
 effect and are judged afresh when repeated (e.g. after SYS_FAILURE_EN was set).
+
+Refusal texts longer than 50 bytes go as STATUSTEXT chunks (``telemetry.statustexts``).
 
 SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, position bits used) flies to that point
 (OFFBOARD); a repeated identical setpoint is not re-applied.
@@ -43,6 +52,7 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from .. import wire  # noqa: E402
 from ..flight.navigator import CommandDenied, Mode  # noqa: E402
+from .telemetry import statustexts  # noqa: E402
 
 REPLY = "reply"
 PLANT = "plant"
@@ -50,6 +60,7 @@ DUPLICATE_WINDOW_S = 3.0
 FORWARD_TIMEOUT_S = 1.0
 FORCE_DISARM_MAGIC = 21196
 _POSITION_IGNORE = 0b111   # POSITION_TARGET_TYPEMASK X/Y/Z_IGNORE
+SERVICE_COMMANDS = frozenset({510, 511, 512, 520})   # node services, idempotent by nature
 
 
 class Outgoing(NamedTuple):
@@ -60,10 +71,16 @@ class Outgoing(NamedTuple):
 class CommandHandler:
     """``ap``: the :class:`autopilot.vehicle.Autopilot`; ``params``: its ParamStore;
     ``position``: callable giving the current local position (paper frame);
-    ``sysid`` / ``plant``: (sysid, compid) of this autopilot and of the plant component."""
+    ``sysid`` / ``plant``: (sysid, compid) of this autopilot and of the plant component;
+    ``services``: {command: fn(msg) -> (MAV_RESULT, [messages for the requester])} for the
+    commands the node answers itself (message intervals, requested messages); ``home``:
+    (lat deg, lon deg, alt AMSL m) of the local origin (the node keeps it up to date)."""
 
     def __init__(self, mav, ap, params, position: Callable[[], tuple], *, sysid: int,
-                 compid: int = 1, plant: tuple[int, int] = (1, 25)):
+                 compid: int = 1, plant: tuple[int, int] = (1, 25), services: dict | None = None,
+                 home: tuple | None = None):
+        self.services = dict(services or {})
+        self.home = home
         self.mav = mav
         self.ap = ap
         self.params = params
@@ -86,6 +103,10 @@ class CommandHandler:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         key = _key(msg)
         last = self._last.get(src)
+        if msg.command in self.services:
+            result, msgs = self.services[msg.command](msg)
+            self.counts["accepted" if result == mavlink2.MAV_RESULT_ACCEPTED else "denied"] += 1
+            return [self._ack(msg, result)] + [Outgoing(m, REPLY) for m in msgs]
         if last is not None and last[0] == key and now - last[2] < DUPLICATE_WINDOW_S:
             self.counts["duplicates"] += 1
             if last[1] is None:
@@ -128,6 +149,12 @@ class CommandHandler:
                 self._set_mode(p1, p2, p3)
             elif c == mavlink2.MAV_CMD_DO_REPOSITION:
                 self._reposition(msg, is_int)
+            elif c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
+                self._change_speed(p1, p2)
+            elif c == mavlink2.MAV_CMD_MISSION_START:
+                if math.isfinite(p1) and p1 > 0:
+                    self.ap.nav.set_current(int(p1))
+                self.ap.start_mission()
             elif c == mavlink2.MAV_CMD_INJECT_FAILURE:
                 if self.params.get("SYS_FAILURE_EN") != 1:
                     raise CommandDenied("failure injection off (SYS_FAILURE_EN = 0)")
@@ -140,8 +167,8 @@ class CommandHandler:
             else:
                 return mavlink2.MAV_RESULT_UNSUPPORTED
         except CommandDenied as e:
-            out.append(Outgoing(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING,
-                                                           f"Command {c} denied: {e}"[:50].encode()), REPLY))
+            out.extend(Outgoing(m, REPLY) for m in statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING,
+                                                                f"Command {c} denied: {e}"))
             return mavlink2.MAV_RESULT_DENIED
         return mavlink2.MAV_RESULT_ACCEPTED
 
@@ -165,6 +192,16 @@ class CommandHandler:
         else:
             raise CommandDenied(f"mode {main}/{sub} not supported")
 
+    def _change_speed(self, kind, speed):
+        if kind not in (0, 1):
+            raise CommandDenied(f"change speed: only horizontal speed (type 0 or 1), got {kind:g}")
+        if speed == -1:
+            return
+        if speed == -2:
+            self.ap.nav.default_speed()
+            return
+        self.ap.set_speed(speed)
+
     def _reposition(self, msg, is_int):
         x, y, z = self.position()
         if is_int:
@@ -176,9 +213,9 @@ class CommandHandler:
         else:
             lat, lon, alt, relative = msg.param5, msg.param6, msg.param7, False
         if math.isfinite(lat) and math.isfinite(lon):
-            x, y, _ = wire.global_to_local(lat, lon, 0.0)
+            x, y, _ = wire.global_to_local(lat, lon, 0.0, self.home)
         if math.isfinite(alt):
-            z = alt if relative else alt - wire.HOME_ALT_M
+            z = alt if relative else alt - (self.home or wire.HOME)[2]
         self.ap.goto(x, y, z)
 
     def _ack(self, msg, result) -> Outgoing:
@@ -220,8 +257,8 @@ class CommandHandler:
         try:
             self.ap.goto(*target)
         except CommandDenied as e:
-            return [Outgoing(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING,
-                                                        f"Setpoint refused: {e}"[:50].encode()), REPLY)]
+            return [Outgoing(m, REPLY) for m in statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING,
+                                                            f"Setpoint refused: {e}")]
         self._setpoint = target
         return []
 

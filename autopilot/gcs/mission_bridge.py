@@ -13,6 +13,12 @@ latitude = longitude = 0 means "no horizontal position"):
     DO_CHANGE_SPEED (178)   SPEED, value = param2 (m/s)
 
 Other commands raise ValueError (the server's validation refuses them before this).
+
+``validator(alt_max, home)`` is the vehicle's item check for the mission server: the
+protocol checks of ``default_validate`` (command, frame, NaN / out-of-range coordinates),
+then "unreachable altitude": a WAYPOINT / LOITER_TIME / TAKEOFF whose altitude above home is
+below 0 (under the ground), above ``alt_max()`` (MIS_ALT_MAX), or a TAKEOFF below 0.3 m, is
+refused with MAV_MISSION_INVALID_PARAM7 (the previous mission is kept).
 """
 from __future__ import annotations
 
@@ -24,10 +30,12 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from .. import wire  # noqa: E402
 from ..flight.navigator import ItemKind, NavItem  # noqa: E402
-from .mission_server import GLOBAL_FRAMES  # noqa: E402
+from .mission_server import GLOBAL_FRAMES, default_validate  # noqa: E402
+
+TAKEOFF_MIN_M = 0.3
 
 
-def nav_item(it) -> NavItem:
+def nav_item(it, home=None) -> NavItem:
     c = it.command
     if c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
         return NavItem(it.seq, ItemKind.SPEED, value=float(it.param2))
@@ -35,9 +43,9 @@ def nav_item(it) -> NavItem:
         return NavItem(it.seq, ItemKind.RTL)
     if it.frame in GLOBAL_FRAMES:   # stored as degE7; 0, 0 = no horizontal position
         lat, lon = (math.nan, math.nan) if it.x == 0 and it.y == 0 else (it.x * 1e-7, it.y * 1e-7)
-        x, y, z = wire.mission_position(it.frame, lat, lon, float(it.z))
+        x, y, z = wire.mission_position(it.frame, lat, lon, float(it.z), home)
     else:
-        x, y, z = wire.mission_position(it.frame, float(it.x), float(it.y), float(it.z))
+        x, y, z = wire.mission_position(it.frame, float(it.x), float(it.y), float(it.z), home)
     if c == mavlink2.MAV_CMD_NAV_LAND:
         return NavItem(it.seq, ItemKind.LAND, x, y, z)
     if c == mavlink2.MAV_CMD_NAV_TAKEOFF:
@@ -49,5 +57,24 @@ def nav_item(it) -> NavItem:
     raise ValueError(f"mission command {c} is not supported")
 
 
-def nav_items(stored) -> list[NavItem]:
-    return [nav_item(it) for it in stored]
+def nav_items(stored, home=None) -> list[NavItem]:
+    return [nav_item(it, home) for it in stored]
+
+
+def validator(alt_max, home=None):
+    """The mission server's ``validate(item) -> MAV_MISSION_RESULT`` (see the module doc);
+    ``alt_max`` and ``home`` are callables so parameter changes apply to the next upload."""
+    def validate(it) -> int:
+        result = default_validate(it)
+        if result != mavlink2.MAV_MISSION_ACCEPTED:
+            return result
+        try:
+            nav = nav_item(it, home() if home else None)
+        except ValueError:
+            return mavlink2.MAV_MISSION_UNSUPPORTED
+        if nav.kind in (ItemKind.WAYPOINT, ItemKind.LOITER_TIME, ItemKind.TAKEOFF) and math.isfinite(nav.z):
+            low = TAKEOFF_MIN_M if nav.kind == ItemKind.TAKEOFF else 0.0
+            if not low <= nav.z <= alt_max():
+                return mavlink2.MAV_MISSION_INVALID_PARAM7
+        return mavlink2.MAV_MISSION_ACCEPTED
+    return validate

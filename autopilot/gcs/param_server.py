@@ -19,6 +19,7 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from ..params import INT, ParamError  # noqa: E402
+from .telemetry import statustexts  # noqa: E402
 
 
 def encode_value(spec, value: float) -> tuple[float, int]:
@@ -73,7 +74,7 @@ class ParamServer:
                 if self.on_change:
                     self.on_change(name, v)
             except ParamError as e:
-                out.append(self.mav.statustext_encode(mavlink2.MAV_SEVERITY_WARNING, str(e)[:50].encode()))
+                out.extend(statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING, str(e)))
             out.insert(0, self._value(i))
             return out
         return []

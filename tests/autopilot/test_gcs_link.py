@@ -110,7 +110,8 @@ def test_param_server_bytewise_ints():
     srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda n, v: changed.append((n, v)))
     lst = srv.handle(R.MAVLink_param_request_list_message(1, 1))
     assert len(lst) == len(store) and lst[-1].param_index == len(store) - 1
-    assert lst[-1].param_id == "SYS_FAILURE_EN" and lst[-1].param_type == R.MAV_PARAM_TYPE_INT32
+    (fe,) = [m for m in lst if m.param_id == "SYS_FAILURE_EN"]
+    assert fe.param_type == R.MAV_PARAM_TYPE_INT32 and fe.param_index == store.index["SYS_FAILURE_EN"]
     one = struct.unpack("<f", struct.pack("<i", 1))[0]
     (v,) = srv.handle(R.MAVLink_param_set_message(1, 1, b"SYS_FAILURE_EN", one, R.MAV_PARAM_TYPE_INT32))
     assert store.get("SYS_FAILURE_EN") == 1 and changed == [("SYS_FAILURE_EN", 1.0)]
