@@ -18,7 +18,8 @@ Other commands raise ValueError (the server's validation refuses them before thi
 protocol checks of ``default_validate`` (command, frame, NaN / out-of-range coordinates),
 then "unreachable altitude": a WAYPOINT / LOITER_TIME / TAKEOFF whose altitude above home is
 below 0 (under the ground), above ``alt_max()`` (MIS_ALT_MAX), or a TAKEOFF below 0.3 m, is
-refused with MAV_MISSION_INVALID_PARAM7 (the previous mission is kept).
+refused with MAV_MISSION_INVALID_PARAM7 (the previous mission is kept). A NAV_LAND in
+MAV_FRAME_MISSION is accepted: land where the vehicle is.
 """
 from __future__ import annotations
 
@@ -65,6 +66,8 @@ def validator(alt_max, home=None):
     """The mission server's ``validate(item) -> MAV_MISSION_RESULT`` (see the module doc);
     ``alt_max`` and ``home`` are callables so parameter changes apply to the next upload."""
     def validate(it) -> int:
+        if it.command == mavlink2.MAV_CMD_NAV_LAND and it.frame == mavlink2.MAV_FRAME_MISSION:
+            return mavlink2.MAV_MISSION_ACCEPTED      # "land here": no position needed
         result = default_validate(it)
         if result != mavlink2.MAV_MISSION_ACCEPTED:
             return result

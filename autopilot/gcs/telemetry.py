@@ -21,10 +21,10 @@ be asked for once with MAV_CMD_REQUEST_MESSAGE (see ``node.py``, :data:`DEFAULT_
   (unhealthy after a rotor loss: the motor-failure flag), battery, PREARM_CHECK (healthy when
   arming would pass); battery 16.8 V / 100 % (there is no battery model).
 * EXTENDED_SYS_STATE 1 Hz: landed state (ON_GROUND, TAKEOFF, IN_AIR, LANDING).
-* ATTITUDE 20 Hz, ATTITUDE_QUATERNION 10 Hz, LOCAL_POSITION_NED and GLOBAL_POSITION_INT
-  10 Hz (home = the HOME_LAT / HOME_LON / HOME_ALT parameters), HOME_POSITION 1 Hz.
-* BATTERY_STATUS 1 Hz (a full 4S pack, see above).
-* Rotor speeds 10 Hz: RAW_RPM index 0..3 = measured speed of rotor 1..4 in rpm (ESC_STATUS /
+* ATTITUDE 10 Hz, ATTITUDE_QUATERNION 5 Hz, LOCAL_POSITION_NED 10 Hz, GLOBAL_POSITION_INT
+  5 Hz (home = the HOME_LAT / HOME_LON / HOME_ALT parameters), HOME_POSITION 0.5 Hz.
+* BATTERY_STATUS 0.5 Hz (a full 4S pack, see above).
+* Rotor speeds 5 Hz: RAW_RPM index 0..3 = measured speed of rotor 1..4 in rpm (ESC_STATUS /
   ESC_INFO are not in the common dialect of the pymavlink used here; RAW_RPM is).
 * FDD state 10 Hz: NAMED_VALUE_FLOAT "FDD_L1".."FDD_L4" (loss of effectiveness of rotors
   1..4, 0 healthy, 1 lost; after the decision the lost rotor reads 1.0, the latched decision)
@@ -78,14 +78,14 @@ STATUSTEXT_LEN = 50
 DEFAULT_RATES_HZ = {   # message id -> rate (Hz of simulation time); HEARTBEAT is 1 Hz wall
     mavlink2.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
     mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
-    mavlink2.MAVLINK_MSG_ID_ATTITUDE: 20.0,
-    mavlink2.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,
+    mavlink2.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+    mavlink2.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 5.0,
     mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
-    mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
-    mavlink2.MAVLINK_MSG_ID_HOME_POSITION: 1.0,
-    mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
-    mavlink2.MAVLINK_MSG_ID_RAW_RPM: 10.0,
-    mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 10.0,     # the FDD state (with FDD_LOST)
+    mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0,
+    mavlink2.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
+    mavlink2.MAVLINK_MSG_ID_RAW_RPM: 5.0,                # 4 messages each time
+    mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 10.0,     # the FDD state: 4 x FDD_L + FDD_LOST
     mavlink2.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
 }
 ONE_SHOT = frozenset({mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION})
