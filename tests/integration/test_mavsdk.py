@@ -1,0 +1,140 @@
+"""Stock MAVSDK-Python (the ``mavsdk`` 4.x wheel, its ``mavsdk.asyncio`` API) flies the vehicle
+unchanged: connect, telemetry (position, attitude, armed, flight mode, in air, health, home),
+params, arm, takeoff, mission upload / download / start / progress to the end, land.
+
+The real plant and autopilot run on free loopback ports at 2x real time; the autopilot streams
+to the port MAVSDK listens on (``udpin://0.0.0.0:PORT``). Every await is bounded.
+"""
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from pathlib import Path
+
+import pytest
+
+mavsdk = pytest.importorskip("mavsdk", reason="mavsdk (MAVSDK-Python 4.x) is not installed")
+try:
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
+    from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
+    from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan  # noqa: E402
+    from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
+except ImportError as e:   # an older mavsdk (gRPC-based 1.x/2.x) has no mavsdk.asyncio
+    pytest.skip(f"mavsdk without the 4.x asyncio API: {e}", allow_module_level=True)
+
+from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+
+HOME = (47.397742, 8.545594)
+STARTUP_S = 50.0
+
+
+def north(m: float) -> float:
+    return HOME[0] + math.degrees(m / 6371000.0)
+
+
+def east(m: float) -> float:
+    return HOME[1] + math.degrees(m / (6371000.0 * math.cos(math.radians(HOME[0]))))
+
+
+async def first(gen, pred=lambda v: True, timeout=10.0, what="a value"):
+    """The first value of an async generator that satisfies pred, within timeout s."""
+    async def scan():
+        async for v in gen:
+            if pred(v):
+                return v
+    try:
+        return await asyncio.wait_for(scan(), timeout)
+    except asyncio.TimeoutError:
+        raise AssertionError(f"MAVSDK: no {what} within {timeout:g} s") from None
+    finally:
+        await gen.aclose()
+
+
+def _item(lat, lon, alt, speed):
+    return MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=alt, speed_m_s=speed,
+                       is_fly_through=True, gimbal_pitch_deg=float("nan"), gimbal_yaw_deg=float("nan"),
+                       camera_action=MissionItem.CameraAction.NONE, loiter_time_s=float("nan"),
+                       camera_photo_interval_s=float("nan"), acceptance_radius_m=float("nan"),
+                       yaw_deg=float("nan"), camera_photo_distance_m=float("nan"),
+                       vehicle_action=MissionItem.VehicleAction.NONE)
+
+
+async def fly(port: int, log: list):
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
+    system = await sdk.first_autopilot(timeout_s=STARTUP_S)
+    assert system is not None, "MAVSDK found no autopilot"
+    tel, action, mission, param = TelemetryAsync(system), ActionAsync(system), MissionAsync(system), ParamAsync(system)
+
+    # telemetry
+    health = await first(tel.subscribe_health(), lambda h: h.is_armable and h.is_global_position_ok,
+                         30, "armable health")
+    log.append(f"health {health}")
+    home = await first(tel.subscribe_home(), timeout=10, what="home")
+    assert abs(home.latitude_deg - HOME[0]) < 1e-6 and abs(home.longitude_deg - HOME[1]) < 1e-6
+    pos = await first(tel.subscribe_position(), timeout=5, what="position")
+    assert abs(pos.latitude_deg - HOME[0]) < 1e-5 and abs(pos.relative_altitude_m) < 0.3
+    att = await first(tel.subscribe_attitude_euler(), timeout=5, what="attitude")
+    assert abs(att.roll_deg) < 5 and abs(att.pitch_deg) < 5
+    await first(tel.subscribe_attitude_quaternion(), timeout=5, what="attitude quaternion")
+    assert await first(tel.subscribe_armed(), timeout=5, what="armed") is False
+    assert await first(tel.subscribe_in_air(), timeout=5, what="in air") is False
+    mode = await first(tel.subscribe_flight_mode(), timeout=5, what="flight mode")
+    log.append(f"flight mode {mode}")
+    battery = await first(tel.subscribe_battery(), timeout=5, what="battery")
+    assert battery.remaining_percent > 50
+
+    # params (MIS_TAKEOFF_ALT is MAVSDK's takeoff altitude; ints are bytewise)
+    await param.set_param_float("MIS_TAKEOFF_ALT", 2.0)
+    assert await param.get_param_float("MIS_TAKEOFF_ALT") == pytest.approx(2.0)
+    assert await param.get_param_int("SYS_FAILURE_EN") == 0
+    assert await action.get_takeoff_altitude() == pytest.approx(2.0)
+
+    # arm, take off
+    await action.arm()
+    await first(tel.subscribe_armed(), lambda a: a, 5, "armed")
+    await action.takeoff()
+    await first(tel.subscribe_in_air(), lambda a: a, 15, "in air")
+    await first(tel.subscribe_position(), lambda p: p.relative_altitude_m > 1.7, 20, "2 m up")
+
+    # a mission: three waypoints around home at 2.5 m, then back; upload, download, start, progress
+    items = [_item(north(2.0), HOME[1], 2.5, 1.5), _item(north(2.0), east(2.0), 2.5, 1.5),
+             _item(HOME[0], HOME[1], 2.5, 1.5)]
+    await mission.set_return_to_launch_after_mission(False)
+    await mission.upload_mission(MissionPlan(items))
+    back = await mission.download_mission()
+    assert len(back.mission_items) == 3
+    assert abs(back.mission_items[1].longitude_deg - east(2.0)) < 1e-6
+    await mission.start_mission()
+    prog = await first(mission.subscribe_mission_progress(), lambda p: p.current == p.total and p.total == 3,
+                       60, "the mission's end")
+    log.append(f"progress {prog}")
+    assert await mission.is_mission_finished()
+    pos = await first(tel.subscribe_position(), timeout=5, what="position")
+    assert abs(pos.relative_altitude_m - 2.5) < 0.5
+
+    # land
+    await action.land()
+    await first(tel.subscribe_in_air(), lambda a: not a, 40, "on the ground")
+    await first(tel.subscribe_armed(), lambda a: not a, 20, "disarmed")
+    sdk.destroy() if hasattr(sdk, "destroy") else None
+
+
+def test_mavsdk_flies_a_mission(tmp_path: Path):
+    port = free_udp_port()
+    sitl = Sitl.on_free_ports(port, log_dir=tmp_path, speed=2.0)
+    sitl.start()
+    log: list = []
+    t0 = time.monotonic()
+    try:
+        asyncio.run(asyncio.wait_for(fly(port, log), 110))
+    except BaseException:
+        print("\n".join(log))
+        for p in sorted(tmp_path.glob("*.log")):
+            print(f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}")
+        raise
+    finally:
+        sitl.stop()
+    assert time.monotonic() - t0 < 120
