@@ -1,0 +1,151 @@
+"""Stock MAVProxy, scripted through stdin, flies the vehicle unchanged: arm throttle, takeoff,
+``wp load`` of a QGC WPL 110 file, ``long DO_SET_MODE 1 4 4`` (MAVProxy's ``mode NAME``
+fails on PX4-type vehicles, a MAVProxy bug), ``param set``.
+
+The real plant and autopilot run on free loopback ports at 2x real time; the autopilot streams
+to two ground-station ports: MAVProxy's (``--master udpin:127.0.0.1:PORT``, no ``ftp`` module)
+and an observer's (``groundstation.link.Link``) that checks what the vehicle did. Every wait is
+bounded; MAVProxy is stopped at the end.
+"""
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from groundstation.link import Link, LinkTimeout, heartbeat_mode, is_armed  # noqa: E402
+from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+
+MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
+if not Path(MAVPROXY).exists():
+    pytest.skip("MAVProxy (mavproxy.py) is not installed", allow_module_level=True)
+
+HOME = (47.397742, 8.545594, 488.0)
+STARTUP_S = 50.0
+MODULES = "link,param,wp,arm,mode,cmdlong,misc"
+
+
+def wpl_file(path: Path) -> Path:
+    """A QGC WPL 110 file: home, takeoff to 2.5 m, two waypoints, land (relative altitudes)."""
+    n = math.degrees(2.0 / 6371000.0)
+    rows = [(0, 1, 0, 16, HOME[0], HOME[1], HOME[2]),
+            (1, 0, 3, 22, 0.0, 0.0, 2.5),
+            (2, 0, 3, 16, HOME[0] + n, HOME[1], 2.5),
+            (3, 0, 3, 16, HOME[0], HOME[1], 2.5),
+            (4, 0, 3, 21, 0.0, 0.0, 0.0)]
+    lines = ["QGC WPL 110"]
+    for i, cur, frame, cmd, lat, lon, alt in rows:
+        lines.append("\t".join(str(v) for v in (i, cur, frame, cmd, 0, 0, 0, 0, f"{lat:.8f}", f"{lon:.8f}",
+                                                 alt, 1)))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+class MavProxy:
+    def __init__(self, port: int, cwd: Path):
+        self.out: list[str] = []
+        self.proc = subprocess.Popen(
+            [MAVPROXY, f"--master=udpin:127.0.0.1:{port}", f"--default-modules={MODULES}",
+             f"--state-basedir={cwd}", "--nowait"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd,
+            start_new_session=True, env=dict(os.environ, TERM="dumb"))
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self.out.append(line.rstrip("\n"))
+
+    def send(self, line: str):
+        self.proc.stdin.write(line + "\n")
+        self.proc.stdin.flush()
+
+    def text(self) -> str:
+        return "\n".join(self.out)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            try:
+                self.send("exit")
+            except OSError:
+                pass
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(timeout=5)
+
+
+def until(link: Link, pred, timeout: float, what: str, mp: MavProxy):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        link.poll(0.05)
+        if pred():
+            return
+    raise AssertionError(f"vehicle never {what}; MAVProxy said:\n{mp.text()[-3000:]}")
+
+
+def test_mavproxy_session(tmp_path: Path):
+    mp_port, obs_port = free_udp_port(), free_udp_port()
+    sitl = Sitl(plant_port=free_udp_port(), sim_port=free_udp_port(), gcs_ports=[(mp_port, 0), (obs_port, 0)],
+                log_dir=tmp_path, speed=2.0)
+    sitl.start()
+    mp = None
+    try:
+        with Link(f"udpin:127.0.0.1:{obs_port}") as obs:
+            end = time.monotonic() + STARTUP_S
+            while True:
+                try:
+                    obs.wait_heartbeat(0.5)
+                    break
+                except LinkTimeout:
+                    sitl.check()
+                    assert time.monotonic() < end, "no heartbeat from the autopilot"
+            texts = lambda: [s.text for s in obs.statustexts]  # noqa: E731
+            until(obs, lambda: any(t.startswith("Sensor data") for t in texts()) or obs.last.get("ATTITUDE"),
+                  20, "had sensor data", MavProxy.__new__(MavProxy))
+            mp = MavProxy(mp_port, tmp_path)
+            # MAVProxy is connected once it has fetched the parameters
+            end = time.monotonic() + 30
+            while "Received" not in mp.text() and "parameters" not in mp.text() and time.monotonic() < end:
+                obs.poll(0.1)
+            hb = lambda: obs.heartbeat_of()  # noqa: E731
+
+            mp.send("arm throttle")
+            until(obs, lambda: hb() is not None and is_armed(hb()), 10, "armed", mp)
+            mp.send("takeoff 2")
+            until(obs, lambda: obs.last.get("LOCAL_POSITION_NED") is not None
+                  and -obs.last["LOCAL_POSITION_NED"].z > 1.7, 30, "reached 2 m", mp)
+
+            wp = wpl_file(tmp_path / "square.waypoints")
+            mp.send(f"wp load {wp}")
+            until(obs, lambda: any(t == "Mission: 5 items" or False for t in texts())
+                  or "Sent all" in mp.text() or "Loaded 5" in mp.text() and "Sent" in mp.text(), 15,
+                  "received the mission", mp)
+            items = obs.mission_download()
+            assert [i.command for i in items] == [16, 22, 16, 16, 21], items
+
+            mp.send("param set MIS_ACC_RAD 0.35")
+            until(obs, lambda: abs(obs.param_get("MIS_ACC_RAD").value - 0.35) < 1e-6, 10, "took MIS_ACC_RAD", mp)
+
+            t_mode = time.monotonic()
+            mp.send("long DO_SET_MODE 1 4 4")
+            until(obs, lambda: any(s.time >= t_mode and s.text == "Mode: AUTO.MISSION" for s in obs.statustexts)
+                  or (hb() is not None and heartbeat_mode(hb()) == "AUTO.MISSION"), 10, "started the mission", mp)
+            until(obs, lambda: any(s.text == "Reached mission item 4" for s in obs.statustexts), 60,
+                  "finished the mission", mp)
+            until(obs, lambda: hb() is not None and not is_armed(hb()), 40, "landed and disarmed", mp)
+            assert "PreArm" not in mp.text() or "denied" not in mp.text().lower()
+    finally:
+        if mp is not None:
+            mp.stop()
+        sitl.stop()
