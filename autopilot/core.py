@@ -54,7 +54,8 @@ S_EFF = 48        # 12 RLS state of the roll/pitch effectiveness (estimation/eff
 S_ISCALE = 60     # inertia scale estimate at the switch (spare copy; the FT design uses the nominal inertia)
 S_ISCALE_EST = 61 # inertia scale estimate frozen at the switch (I_true ~ s I_nom)
 S_EFF_T = 62      # time the effectiveness estimate has run [s]
-S_N = 64
+S_FTK = 64        # 7 FT gain cache: K (5), the spin r and the kr it was computed for (laws/fault_tolerant.py)
+S_N = 72
 
 # --- telemetry vector `tel` ---
 T_LOE = 0         # 4 FDD loss of effectiveness l_1..l_4
@@ -144,6 +145,10 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     amax = prm[pp.I_MPC_ACC_MAX]
     if lost != 0:
         sc = prm[pp.I_FT_VEL_SCALE]
+        # spin-up: the reference goes on as it was for FT_VS_HOLD s (the vehicle cannot
+        # follow a braking reference before its spin is up), then the limits drop
+        if st[S_T] - st[S_T_SWITCH] < prm[pp.I_FT_VS_HOLD]:
+            sc = 1.0
         vxy *= sc; vz *= sc; amax *= sc
     ref_step(ref, st[S_TGT:S_TGT + 3], vxy, vz, amax, prm[pp.I_MPC_REF_K], dt)
 
@@ -259,6 +264,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[S_KR] = kr
         st[S_ISCALE_EST] = s_est
         st[S_ISCALE] = s_est
+        st[S_FTK + 6] = -1.0          # FT gain cache empty
     # ---- rotational drag from the yaw balance Izz r' = -kr r + tau_r (observable while spinning) ----
     if lost != 0 and inair:
         rf = ndeb[NDE_OM + 2, 0]
@@ -330,8 +336,12 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[S_NPREV + k] = nk
         # design model: nominal inertia, rotational drag as estimated on line
         sd = 1.0; kr_design = st[S_KR]
+        # the desired-direction rate feedforward waits for the spin-up (FT_NDOT_T)
+        kffs = 1.0
+        if prm[pp.I_FT_NDOT_T] > 0.0:
+            kffs = min(1.0, max(0.0, (st[S_T] - st[S_T_SWITCH] - prm[pp.I_FT_NDOT_T]) / 0.5))
         uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, kr_design,
-                               sd, prm, scratch[70:96])
+                               sd, prm, scratch[70:96], kffs, st[S_FTK:S_FTK + 7])
         axis, pa, pb, idle = pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])

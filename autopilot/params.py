@@ -184,6 +184,9 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("HOME_LON", FLOAT, 8.545594, -180.0, 180.0, "deg", "Longitude of the local origin (home) for global coordinates"),
     _p("HOME_ALT", FLOAT, 488.0, -1000.0, 10000.0, "m", "Altitude AMSL of the local origin (home)"),
     _p("MIS_ALT_MAX", FLOAT, 100.0, 1.0, 1000.0, "m", "Highest mission altitude above home accepted in an upload (higher: unreachable, refused)"),
+    # Fault-tolerant spin-up (appended: indices above are stable)
+    _p("FT_NDOT_T", FLOAT, 1.0, 0.0, 60.0, "s", "FT: the desired thrust-direction rate feedforward (FT_NDOT_K) is off this long after the switch (spin-up), then ramps in over 0.5 s (0: on from the switch)"),
+    _p("FT_VS_HOLD", FLOAT, 2.0, 0.0, 60.0, "s", "FT: the speed limits drop by FT_VEL_SCALE only this long after the switch; until then the reference goes on as it was"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

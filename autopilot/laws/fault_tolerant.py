@@ -30,6 +30,9 @@ The law is
     tau_cmd = -K xi - I_a g_hat_a                         (FT_REACH_K = 0)
 or, with a reaching law (FT_REACH_K > 0), the sliding mode form
     tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)].
+The desired-direction rate feedforward is off for the first FT_NDOT_T s (the
+spin-up).  K is cached in the kernel state and recomputed only when the scheduled
+r or kr moved (K_CACHE_DR, K_CACHE_DKR).
 The outer loop is a PID on position with the wind estimate, the position
 integrator held for FT_I_HOLD s after the switch, vertical force first:
     u_f = m t_z / (n_B . e_z),   t = a_cmd + g e_z + (kt v - F_hat)/m.
@@ -50,6 +53,10 @@ from .. import params as pp
 from .. import model as md
 
 NX = 5
+# gain cache of ft_inner: K is recomputed when the scheduled spin moved by more than
+# K_CACHE_DR [rad/s] or the kr estimate by more than K_CACHE_DKR (relative)
+K_CACHE_DR = 0.02
+K_CACHE_DKR = 0.01
 
 
 def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
@@ -171,16 +178,15 @@ def ft_table_gains(r_abs, axis, ixx, K):
         while FT_TAB_R[i + 1] < r_abs:
             i += 1
         w = (r_abs - FT_TAB_R[i]) / (FT_TAB_R[i + 1] - FT_TAB_R[i])
-    k = np.empty(5)
-    for j in range(5):
-        k[j] = (1.0 - w) * FT_TAB_K[i, j] + w * FT_TAB_K[i + 1, j]
-    for j in range(4):
-        k[j] *= ixx
+    k0 = ((1.0 - w) * FT_TAB_K[i, 0] + w * FT_TAB_K[i + 1, 0]) * ixx
+    k1 = ((1.0 - w) * FT_TAB_K[i, 1] + w * FT_TAB_K[i + 1, 1]) * ixx
+    k2 = ((1.0 - w) * FT_TAB_K[i, 2] + w * FT_TAB_K[i + 1, 2]) * ixx
+    k3 = ((1.0 - w) * FT_TAB_K[i, 3] + w * FT_TAB_K[i + 1, 3]) * ixx
+    k4 = (1.0 - w) * FT_TAB_K[i, 4] + w * FT_TAB_K[i + 1, 4]
     if axis == 1:
-        for j in range(5):
-            K[j] = k[j]
+        K[0] = k0; K[1] = k1; K[2] = k2; K[3] = k3; K[4] = k4
     else:
-        K[0] = -k[1]; K[1] = -k[0]; K[2] = k[3]; K[3] = k[2]; K[4] = k[4]
+        K[0] = -k1; K[1] = -k0; K[2] = k3; K[3] = k2; K[4] = k4
 
 
 @njit(cache=True)
@@ -224,7 +230,8 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
 
 
 @njit(cache=True)
-def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch):
+def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
+             kff_scale, kcache):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
     t_vec: required thrust per unit mass (world) from ft_outer; n_dot: rate
@@ -232,7 +239,10 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     forward: p_d = -m_y, q_d = m_x with m = R^T n_dot); eul, omega
     measured; tau_act: internal-model estimate of the pair torque now;
     g_hat: inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC).
-    scratch: float array >= 25.
+    scratch: float array >= 25.  kff_scale: factor on FT_NDOT_K (0 during the
+    spin-up).  kcache (7): K and the (scheduled r, kr) it was computed for;
+    K is recomputed only when r moved by more than K_CACHE_DR or kr by more
+    than K_CACHE_DKR (relative), or kcache[6] < 0 (empty).
     """
     axis, pa, pb, idle = pair_layout(lost)
     m = prm[md.I_M]
@@ -252,24 +262,30 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     # inertia as estimated in fault-free flight (iscale = 1: nominal)
     ixx = prm[md.I_IXX] * iscale; iyy = prm[md.I_IYY] * iscale; izz = prm[md.I_IZZ] * iscale
     tau_r = prm[md.I_TAU]
-    K = scratch[3:8]
-    # spin-up (|r| < FT_TAB_R0): pole placement on the estimated kr, nominal inertia;
-    # spinning (|r| > FT_TAB_R0 + FT_TAB_DR): the robust table; linear blend between
-    ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
-             prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
-    r0 = prm[pp.I_FT_TAB_R0]
-    if r0 > 0.0:
-        wt = min(1.0, max(0.0, (abs(r) - r0) / prm[pp.I_FT_TAB_DR]))
+    K = kcache[0:5]
+    if (kcache[6] <= 0.0 or abs(r - kcache[5]) > K_CACHE_DR
+            or abs(kr_est - kcache[6]) > K_CACHE_DKR * kcache[6]):
+        # spin-up (|r| < FT_TAB_R0): pole placement on the estimated kr, nominal inertia;
+        # spinning (|r| > FT_TAB_R0 + FT_TAB_DR): the robust table; linear blend between
+        r0 = prm[pp.I_FT_TAB_R0]
+        wt = 0.0
+        if r0 > 0.0:
+            wt = min(1.0, max(0.0, (abs(r) - r0) / prm[pp.I_FT_TAB_DR]))
+        if wt < 1.0:
+            ft_gains(r, axis, ixx, iyy, izz, kr_est, tau_r, prm[pp.I_FT_P_TILT], prm[pp.I_FT_P_RATE],
+                     prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
         if wt > 0.0:
             Kt = scratch[20:25]
             ft_table_gains(abs(r), axis, ixx, Kt)
             for j in range(NX):
                 K[j] = (1.0 - wt) * K[j] + wt * Kt[j]
+        kcache[5] = r
+        kcache[6] = kr_est
     xi = scratch[8:13]
     # error: body z should point along n, i.e. n_B -> (0, 0, 1)
     mb = scratch[16:19]
     md.world_to_body(eul[0], eul[1], eul[2], n_dot, mb)
-    kff = prm[pp.I_FT_NDOT_K]
+    kff = prm[pp.I_FT_NDOT_K] * kff_scale
     xi[0] = nbx; xi[1] = nby; xi[2] = omega[0] + kff * mb[1]; xi[3] = omega[1] - kff * mb[0]
     xi[4] = tau_act
     kr = kr_est
