@@ -470,6 +470,8 @@ class AutopilotNode:
         self._say(text)
         self._text(mavlink2.MAV_SEVERITY_NOTICE if first else mavlink2.MAV_SEVERITY_WARNING, text)
         self._send_status()
+        if first:   # home is known from now on (PX4 sends HOME_POSITION when home is set)
+            self._broadcast(tm.home_position(self.mav, self.home, self.ap.tick * 2000))
 
     def _sim_send(self, buf, addr):
         try:
@@ -630,8 +632,11 @@ class AutopilotNode:
         self._streams = {}
         for k, (mid, hz) in enumerate(tm.DEFAULT_RATES_HZ.items()):
             interval = int(round(1e6 / hz)) if hz > 0 else 0
-            # staggered phases (a few ticks apart) so no one sample pays for every stream
-            self._streams[mid] = [interval, (k * 3 * 2000) % interval if interval else 0]
+            # staggered phases (a few ticks apart) so no one sample pays for every stream; the two
+            # position messages share theirs (same time_boot_ms: a client can pair them)
+            phase = 0 if mid in (R.MAVLINK_MSG_ID_LOCAL_POSITION_NED, R.MAVLINK_MSG_ID_GLOBAL_POSITION_INT) \
+                else (k + 1) * 3 * 2000
+            self._streams[mid] = [interval, phase % interval if interval else 0]
         self._update_due()
 
     def _update_due(self):

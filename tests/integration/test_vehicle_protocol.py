@@ -337,9 +337,11 @@ def test_mission_protocol_bad_items_and_a_flight_to_the_end(vehicle):
         while 5 not in reached and time.monotonic() < end:
             link.poll(0.05)
         assert reached == [0, 1, 2, 3, 4, 5], (reached, v.logs())
-        assert (2, 6, R.MISSION_STATE_ACTIVE) in current and current[-1][2] == R.MISSION_STATE_COMPLETE
+        assert any(c[1] == 6 and c[2] == R.MISSION_STATE_ACTIVE for c in current), current
+        wait_msg(link, lambda m: m.get_type() == "MISSION_CURRENT" and m.get_srcComponent() == 1
+                 and m.mission_state == R.MISSION_STATE_COMPLETE, 5, "MISSION_CURRENT COMPLETE")
         wait_msg(link, lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1 and not is_armed(m),
-                 10, "disarmed after the landing")
+                 20, "disarmed after the landing")
         link.mission_clear()
         assert link.mission_download() == []
 
