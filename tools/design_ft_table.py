@@ -37,7 +37,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from autopilot import params as pp
-from autopilot.laws.fault_tolerant import ft_gains
+from autopilot.laws.fault_tolerant import NX, ft_gains, ft_model_matrix
 
 # nominal airframe (airframes/paper_quad.toml, the paper's section 4)
 I0 = np.array([5.9e-3, 5.9e-3, 1.16e-2])
@@ -65,14 +65,10 @@ def closed_loop(r, K, plant, axis=1, kp=KP, kd=KD, ki=0.0, kff=KFF, outer=True):
     A[0:2, 0:2] = Jm; A[0:2, 2:4] = np.eye(2)
     A[2:4, 2:4] = Jm; A[2:4, 6:8] = -G * np.eye(2)
     A[4:6, 4:6] = Jm; A[4:6, 0:2] = np.eye(2)
-    A[6, 7] = r; A[6, 9] = -1.0; A[7, 6] = -r; A[7, 8] = 1.0
-    A[8, 8] = -kr / ixx; A[8, 9] = -(izz - iyy) * r / ixx
-    A[9, 8] = -(ixx - izz) * r / iyy; A[9, 9] = -kr / iyy
-    if axis == 0:
-        A[8, 10] = 1.0 / ixx
-    else:
-        A[9, 10] = 1.0 / iyy
-    A[10, 10] = -1.0 / TAU
+    # the inner reduced-attitude states (n_Bx, n_By, p, q, tau): the autopilot's own model
+    inner = np.zeros((NX, NX))
+    ft_model_matrix(r, axis, ixx, iyy, izz, kr, TAU, inner)
+    A[6:11, 6:11] = inner
     # controller: n_B error = a_cmd / g + tilt, a_cmd = -kp chi - kd v - ki zeta
     C = np.zeros((5, n))
     if outer:

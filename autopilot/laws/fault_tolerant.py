@@ -62,15 +62,7 @@ K_CACHE_DKR = 0.01
 def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
     """(A, B, E) of the reduced-attitude model above; axis 0: pair acts on roll, 1: on pitch."""
     A = np.zeros((NX, NX))
-    A[0, 1] = r; A[0, 3] = -1.0
-    A[1, 0] = -r; A[1, 2] = 1.0
-    A[2, 2] = -kr / ixx; A[2, 3] = -(izz - iyy) * r / ixx
-    A[3, 2] = -(ixx - izz) * r / iyy; A[3, 3] = -kr / iyy
-    if axis == 0:
-        A[2, 4] = 1.0 / ixx
-    else:
-        A[3, 4] = 1.0 / iyy
-    A[4, 4] = -1.0 / tau_rotor
+    ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)
     B = np.zeros((NX, 1)); B[4, 0] = 1.0 / tau_rotor
     E = np.zeros((NX, 2)); E[2, 0] = 1.0; E[3, 1] = 1.0
     return A, B, E
@@ -78,7 +70,7 @@ def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
 
 @njit(cache=True)
 def ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A):
-    """A (5x5) of the reduced-attitude model (same as ft_linear_model), in place."""
+    """A (5x5) of the reduced-attitude model (see the module docstring), in place."""
     for i in range(NX):
         for j in range(NX):
             A[i, j] = 0.0
