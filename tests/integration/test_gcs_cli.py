@@ -26,42 +26,18 @@ from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E
 from groundstation.mission.items import MissionItem, deg_to_e7, mavlink2  # noqa: E402
 from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
 from groundstation.telemetry.tlog import read_tlog  # noqa: E402
+from sitl_vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-STARTUP_S = 50.0          # a first run compiles the numba kernels
 HOME = (47.397742, 8.545594)
 
 
-class Vehicle:
-    def __init__(self, tmp: Path, **kw):
-        self.tmp = tmp
-        self.port = free_udp_port()
-        self.url = f"udpin:127.0.0.1:{self.port}"
-        self.sitl = Sitl.on_free_ports(self.port, log_dir=tmp, **kw)
-
+class Vehicle(SitlVehicle):
     def start(self):
-        self.sitl.start()
-        with Link(self.url) as link:
-            end = time.monotonic() + STARTUP_S
-            while True:
-                try:
-                    link.wait_heartbeat(0.5)
-                    break
-                except LinkTimeout:
-                    self.sitl.check()
-                    assert time.monotonic() < end, "no heartbeat from the autopilot:\n" + self.logs()
-            st = link.wait_for(lambda m: m.get_type() == "SYS_STATUS"
-                               and m.onboard_control_sensors_health & mavlink2.MAV_SYS_STATUS_PREARM_CHECK,
-                               20.0, raise_on_timeout=False)
-            assert st is not None, "sensors never healthy:\n" + self.logs()
+        super().start()
+        with self.link():
+            pass
         return self
-
-    def logs(self) -> str:
-        return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-2000:]}"
-                         for p in sorted(self.tmp.glob("*.log")))
-
-    def stop(self):
-        return self.sitl.stop()
 
 
 @pytest.fixture(scope="module")

@@ -23,6 +23,7 @@ import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 from groundstation.link import Link, LinkTimeout, heartbeat_mode, is_armed  # noqa: E402
+from sitl_vehicle import wait_ready  # noqa: E402
 from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
 
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
@@ -102,14 +103,7 @@ def test_mavproxy_session(tmp_path: Path):
     mp = None
     try:
         with Link(f"udpin:127.0.0.1:{obs_port}") as obs:
-            end = time.monotonic() + STARTUP_S
-            while True:
-                try:
-                    obs.wait_heartbeat(0.5)
-                    break
-                except LinkTimeout:
-                    sitl.check()
-                    assert time.monotonic() < end, "no heartbeat from the autopilot"
+            wait_ready(obs, sitl, healthy=False)
             texts = lambda: [s.text for s in obs.statustexts]  # noqa: E731
             until(obs, lambda: any(t.startswith("Sensor data") for t in texts()) or obs.last.get("ATTITUDE"),
                   20, "had sensor data", MavProxy.__new__(MavProxy))

@@ -29,48 +29,15 @@ from groundstation.link import (CommandDenied, CommandUnsupported, Link, LinkTim
                                 MissionError, ParamRejected, heartbeat_mode, is_armed)
 from groundstation.mission.items import MissionItem, deg_to_e7  # noqa: E402
 from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from sitl_vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 
 R = mavlink2
 ROOT = Path(__file__).resolve().parents[2]
-STARTUP_S = 50.0
 HOME = (47.397742, 8.545594, 488.0)
 NAN = float("nan")
 
 
-class Vehicle:
-    def __init__(self, tmp: Path, **kw):
-        self.tmp = tmp
-        self.port = free_udp_port()
-        self.url = f"udpin:127.0.0.1:{self.port}"
-        self.sitl = Sitl.on_free_ports(self.port, log_dir=tmp, **kw)
-
-    def start(self) -> "Vehicle":
-        self.sitl.start()
-        return self
-
-    def link(self, **kw) -> Link:
-        """A Link that has the autopilot's heartbeat and healthy, armable sensors."""
-        link = Link(self.url, **kw)
-        end = time.monotonic() + STARTUP_S
-        while True:
-            try:
-                link.wait_heartbeat(0.5)
-                break
-            except LinkTimeout:
-                self.sitl.check()
-                assert time.monotonic() < end, "no heartbeat:\n" + self.logs()
-        st = link.wait_for(lambda m: m.get_type() == "SYS_STATUS"
-                           and m.onboard_control_sensors_health & R.MAV_SYS_STATUS_PREARM_CHECK, 20.0,
-                           raise_on_timeout=False)
-        assert st is not None, "sensors never healthy:\n" + self.logs()
-        return link
-
-    def logs(self) -> str:
-        return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-2500:]}"
-                         for p in sorted(self.tmp.glob("*.log")))
-
-    def stop(self):
-        return self.sitl.stop()
+Vehicle = SitlVehicle
 
 
 @pytest.fixture
