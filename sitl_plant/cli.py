@@ -47,7 +47,7 @@ def _run(args: argparse.Namespace) -> int:
     from .airframe import default_airframe, load_airframe
     from .events import EventError, load_events
     from .node import PlantNode
-    from .world import World
+    from .world import World, initial_conditions
 
     airframe = load_airframe(args.airframe) if args.airframe else default_airframe()
     try:
@@ -55,14 +55,7 @@ def _run(args: argparse.Namespace) -> int:
     except EventError as e:
         print(f"sitl-plant: {e}", file=sys.stderr)
         return 2
-    state = np.zeros(12)
-    if args.initial_position:
-        state[0:3] = args.initial_position
-    rotor_w = None
-    if args.airborne:
-        rotor_w = [airframe.hover_rotor_speed] * 4
-    else:
-        state[2] = 0.0
+    state, rotor_w = initial_conditions(airframe, args.initial_position or (0.0, 0.0, 0.0), args.airborne)
     world = World(airframe, seed=args.seed, model_error=args.model_error, noise_scale=args.noise_scale,
                   initial_state=state, initial_rotor_speed=rotor_w)
     try:

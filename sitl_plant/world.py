@@ -207,6 +207,17 @@ def plant_derivative(t, x16, rotor_cmd, eff, params, wind, torque, turb_force, o
     rotor_derivative(w, target, params, out16[12:16])
 
 
+def initial_conditions(airframe: Airframe, position=(0.0, 0.0, 0.0), airborne: bool = False):
+    """(state 12, rotor speeds 4 or None) to start at ``position`` [m, paper frame]:
+    hovering there at the airframe's hover rotor speed, or resting on the ground below it."""
+    state = np.zeros(N_STATE)
+    state[0:3] = position
+    if airborne:
+        return state, [airframe.hover_rotor_speed] * 4
+    state[2] = 0.0
+    return state, None
+
+
 class World:
     """One simulated quadrotor in the paper's frame (z up), advanced at a fixed rate.
 

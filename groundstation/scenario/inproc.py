@@ -25,7 +25,7 @@ from autopilot.vehicle import Autopilot
 from autopilot import wire as ap_wire
 from sitl_plant import wire as plant_wire
 from sitl_plant.airframe import load_airframe
-from sitl_plant.world import World
+from sitl_plant.world import World, initial_conditions
 from sitl_plant.disturbances import disturbance_torque, wind_force
 from sitl_plant.events import apply_event
 
@@ -81,13 +81,7 @@ def mission_items(sc: Scenario) -> list[NavItem]:
 
 def make_world(sc: Scenario) -> World:
     nominal = load_airframe(sc.airframe)
-    state = np.zeros(12)
-    state[0:3] = sc.initial_position
-    w0 = None
-    if sc.airborne:
-        w0 = [nominal.hover_rotor_speed] * 4
-    else:
-        state[2] = 0.0
+    state, w0 = initial_conditions(nominal, sc.initial_position, sc.airborne)
     return World(nominal, seed=sc.seed, model_error=sc.model_error, noise_scale=sc.noise_scale,
                  physics_rate_hz=PHYSICS_RATE_HZ, initial_state=state, initial_rotor_speed=w0)
 
