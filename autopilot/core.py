@@ -54,8 +54,11 @@ S_EFF = 48        # 12 RLS state of the roll/pitch effectiveness (estimation/eff
 S_ISCALE = 60     # inertia scale estimate at the switch (spare copy; the FT design uses the nominal inertia)
 S_ISCALE_EST = 61 # inertia scale estimate frozen at the switch (I_true ~ s I_nom)
 S_EFF_T = 62      # time the effectiveness estimate has run [s]
-S_FTK = 64        # 7 FT gain cache: K (5), the spin r and the kr it was computed for (laws/fault_tolerant.py)
-S_N = 72
+S_FTK = 64        # 8 FT gain cache: K (5), the spin r, kr and inertia scale it was computed for (laws/fault_tolerant.py)
+S_YEFF = 72       # 6 RLS state of the yaw-axis fit after a loss (estimation/effectiveness.py)
+S_ISC_FF = 78     # 1 if the inertia scale at the switch came from fault-free flight
+S_GSLOW = 80      # 2 filtered inner-loop disturbance estimate (p, q) for the FT equilibrium [rad/s^2]
+S_N = 82
 
 # --- telemetry vector `tel` ---
 T_LOE = 0         # 4 FDD loss of effectiveness l_1..l_4
@@ -76,7 +79,7 @@ T_ISCALE = 40     # inertia scale estimate (FT law)
 T_N = 44
 
 # rows of the NDE filter bank (6 wind + 6 inner)
-NDE_POS = 0       # 3 rows: x, y, z
+NDE_POS = 0       # 3 rows: x, y, z (or vx, vy, vz with NDE_SRC = 1)
 NDE_THR = 3       # 3 rows: world thrust vector components
 NDE_OM = 6        # 3 rows: p, q, r
 NDE_TAU = 9       # 3 rows: applied torques
@@ -84,14 +87,15 @@ NDE_ROWS = 12
 
 
 @njit(cache=True)
-def _start_estimators(meas, thr_world, tau_app, ndeb, smdb):
+def _start_estimators(meas, thr_world, tau_app, ndeb, smdb, vsrc):
     for k in range(3):
-        nde.filter_reset(ndeb, NDE_POS + k, meas[k])
+        nde.filter_reset(ndeb, NDE_POS + k, meas[3 + k] if vsrc else meas[k])
         nde.filter_reset(ndeb, NDE_THR + k, thr_world[k])
         nde.filter_reset(ndeb, NDE_OM + k, meas[9 + k])
         nde.filter_reset(ndeb, NDE_TAU + k, tau_app[1 + k])
-        # the position filter starts moving with the measured velocity
-        ndeb[NDE_POS + k, 1] = meas[3 + k]
+        if not vsrc:
+            # the position filter starts moving with the measured velocity
+            ndeb[NDE_POS + k, 1] = meas[3 + k]
         smd.sta_reset(smdb, k, meas[3 + k])
         smd.sta_reset(smdb, 3 + k, meas[9 + k])
 
@@ -174,25 +178,35 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     if not inair:
         effm.eff_reset(eff, inertia, kr, 1e3)
         st[S_EFF_T] = 0.0
-        _start_estimators(meas, thr, wr, ndeb, smdb)
+        _start_estimators(meas, thr, wr, ndeb, smdb, prm[pp.I_NDE_SRC] > 0.0)
         for k in range(3):
             fhat_nde[k] = 0.0; fhat_smd[k] = 0.0; ghat_nde[k] = 0.0; ghat_smd[k] = 0.0
     else:
         if st[S_INIT] == 0.0:
-            _start_estimators(meas, thr, wr, ndeb, smdb)
+            _start_estimators(meas, thr, wr, ndeb, smdb, prm[pp.I_NDE_SRC] > 0.0)
             effm.eff_reset(eff, inertia, kr, 1e3)
             st[S_EFF_T] = 0.0
             st[S_INIT] = 1.0
         w1 = prm[pp.I_NDE_W1]; w2 = prm[pp.I_NDE_W2]; ze = prm[pp.I_NDE_ZETA]
         iw1 = prm[pp.I_NDE_IW1]; iw2 = prm[pp.I_NDE_IW2]
+        vsrc = prm[pp.I_NDE_SRC] > 0.0
         for k in range(3):
-            nde.filter_step(ndeb, NDE_POS + k, pos[k], w1, w2, ze, dt)
+            if vsrc:
+                nde.filter_step(ndeb, NDE_POS + k, vel[k], w1, w2, ze, dt)
+            else:
+                nde.filter_step(ndeb, NDE_POS + k, pos[k], w1, w2, ze, dt)
             nde.filter_step(ndeb, NDE_THR + k, thr[k], w1, w2, ze, dt)
             nde.filter_step(ndeb, NDE_OM + k, om[k], iw1, iw2, ze, dt)
             nde.filter_step(ndeb, NDE_TAU + k, wr[1 + k], iw1, iw2, ze, dt)
         for k in range(3):
-            fhat_nde[k] = (m * ndeb[NDE_POS + k, 2] - ndeb[NDE_THR + k, 0]
-                           + kt * ndeb[NDE_POS + k, 1])
+            if vsrc:
+                # s := v: the filtered velocity and its derivative (one differentiation)
+                fhat_nde[k] = (m * ndeb[NDE_POS + k, 1] - ndeb[NDE_THR + k, 0]
+                               + kt * ndeb[NDE_POS + k, 0])
+            else:
+                # s := x as printed (eq. 63): v_hat = x2, a_hat = x3
+                fhat_nde[k] = (m * ndeb[NDE_POS + k, 2] - ndeb[NDE_THR + k, 0]
+                               + kt * ndeb[NDE_POS + k, 1])
         fhat_nde[2] += m * g
         acc = scratch[12:15]
         md.body_rate_accel(ndeb[NDE_OM, 0], ndeb[NDE_OM + 1, 0], ndeb[NDE_OM + 2, 0],
@@ -264,7 +278,16 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[S_KR] = kr
         st[S_ISCALE_EST] = s_est
         st[S_ISCALE] = s_est
+        st[S_ISC_FF] = 1.0 if (prm[pp.I_FT_EFF_TC] > 0.0 and st[S_EFF_T] >= prm[pp.I_FT_EFF_TC]) else 0.0
+        effm.rls2_reset(st, S_YEFF, 1.0 / izz, -kr / izz, 1e4, 1.0)
         st[S_FTK + 6] = -1.0          # FT gain cache empty
+        st[S_GSLOW] = ghat[0]; st[S_GSLOW + 1] = ghat[1]
+    # ---- inertia from the yaw axis after the loss, when fault-free flight gave none ----
+    if lost != 0 and inair and st[S_ISC_FF] == 0.0 and prm[pp.I_FT_YEFF_TC] > 0.0:
+        effm.rls2_update(st, S_YEFF, ndeb[NDE_TAU + 2, 0], ndeb[NDE_OM + 2, 0], ndeb[NDE_OM + 2, 1],
+                         1.0 - dt / prm[pp.I_FT_YEFF_TC])
+        if st[S_T] - st[S_T_SWITCH] >= prm[pp.I_FT_YEFF_T]:
+            st[S_ISCALE_EST] = effm.yaw_scale(st, S_YEFF, izz, 0.5, 2.0)
     # ---- rotational drag from the yaw balance Izz r' = -kr r + tau_r (observable while spinning) ----
     if lost != 0 and inair:
         rf = ndeb[NDE_OM + 2, 0]
@@ -336,12 +359,18 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[S_NPREV + k] = nk
         # design model: nominal inertia, rotational drag as estimated on line
         sd = 1.0; kr_design = st[S_KR]
+        if prm[pp.I_FT_I_DESIGN] > 0.0:
+            sd = st[S_ISCALE_EST]
         # the desired-direction rate feedforward waits for the spin-up (FT_NDOT_T)
         kffs = 1.0
         if prm[pp.I_FT_NDOT_T] > 0.0:
             kffs = min(1.0, max(0.0, (st[S_T] - st[S_T_SWITCH] - prm[pp.I_FT_NDOT_T]) / 0.5))
+        kg = min(1.0, dt / prm[pp.I_FT_G_TC])
+        for k in range(2):
+            st[S_GSLOW + k] += kg * (ghat[k] - st[S_GSLOW + k])
         uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, kr_design,
-                               sd, prm, scratch[70:96], kffs, st[S_FTK:S_FTK + 7])
+                               sd, prm, scratch[96:128], kffs, st[S_FTK:S_FTK + 8], int(prm[pp.I_FT_I_DESIGN]),
+                               st[S_GSLOW:S_GSLOW + 2])
         axis, pa, pb, idle = pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])

@@ -147,8 +147,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("PFT_M", FLOAT, 10.0, 0.0, 5000.0, "", "Paper FT inner gain M_I (eq. 18)"),
     _p("PFT_MBAR", FLOAT, 0.5, 0.0, 5000.0, "", "Paper FT inner gain M_I bar (eq. 18)"),
     # Estimators: NDE (eq. 62-63, 65-66)
-    _p("NDE_W1", FLOAT, 5.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 63) for wind"),
-    _p("NDE_W2", FLOAT, 5.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 63) for wind"),
+    _p("NDE_W1", FLOAT, 10.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 63) for wind"),
+    _p("NDE_W2", FLOAT, 10.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 63) for wind"),
     _p("NDE_ZETA", FLOAT, 0.8, 0.05, 5.0, "", "NDE damping zeta (eq. 63)"),
     _p("NDE_IW1", FLOAT, 60.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 66), inner loop"),
     _p("NDE_IW2", FLOAT, 60.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 66), inner loop"),
@@ -187,6 +187,13 @@ SPECS: tuple[ParamSpec, ...] = (
     # Fault-tolerant spin-up (appended: indices above are stable)
     _p("FT_NDOT_T", FLOAT, 1.0, 0.0, 60.0, "s", "FT: the desired thrust-direction rate feedforward (FT_NDOT_K) is off this long after the switch (spin-up), then ramps in over 0.5 s (0: on from the switch)"),
     _p("FT_VS_HOLD", FLOAT, 2.0, 0.0, 60.0, "s", "FT: the speed limits drop by FT_VEL_SCALE only this long after the switch; until then the reference goes on as it was"),
+    _p("FT_YEFF_TC", FLOAT, 20.0, 0.0, 1000.0, "s", "Forgetting time of the yaw-axis inertia fit after a loss with no fault-free estimate (0: off, nominal inertia)"),
+    _p("FT_YEFF_T", FLOAT, 2.0, 0.0, 60.0, "s", "Time after the switch from which the yaw-axis inertia fit is used"),
+    _p("FT_G_EQ", INT, 1, 0, 1, "", "FT: steer to the least-tilt equilibrium under the estimated inner-loop disturbance on both axes (1) or compensate the actuated axis only (0)"),
+    _p("FT_G_TC", FLOAT, 0.2, 0.002, 10.0, "s", "FT: filter time constant of the inner-loop disturbance estimate used for that equilibrium"),
+    _p("FT_G_NMAX", FLOAT, 0.35, 0.0, 1.0, "", "FT: largest tilt of the rotation axis (|n_B*|) that equilibrium may ask for"),
+    _p("NDE_SRC", INT, 1, 0, 1, "", "Signal the wind NDE (eq. 62-63) differentiates: 0 position (v_hat = x2, a_hat = x3, as printed), 1 measured velocity (v_hat = x1, a_hat = x2)"),
+    _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the fault-free RLS estimate for the robust table only, 2 the estimate for the table and the spin-up pole placement"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -14,6 +14,13 @@ frozen when a rotor is declared lost; the FT law then uses
 I_est = I_nom * s with s the mean of I_nom * a_hat over the two axes
 (clamped), for all three axes (the paper's error draw scales them together).
 Exponential forgetting with time constant EFF_TC.
+
+After a rotor loss with no fault-free estimate (a vehicle that lost the rotor
+before it had flown FT_EFF_TC s), the same two-parameter fit runs on the yaw
+axis, Izz r'_hat = tau_r_hat - kr r_hat (a = 1 / Izz, c = -kr / Izz): the
+spin-up after the loss excites it (r goes from 0 to d u_f / kr in about
+Izz / kr ~ 2 s), and s = Izz_nom a_hat replaces the nominal inertia in the
+fault-tolerant table (yaw_scale).
 """
 from numba import njit
 
@@ -39,7 +46,32 @@ def eff_reset(st, inertia_nom, kr_nom, p0):
 @njit(cache=True)
 def eff_update(st, ax, tau, omega, omega_dot, lam):
     """One RLS step for axis ax (0 roll, 1 pitch) with forgetting factor lam."""
-    o = ax * E_AX
+    rls2_update(st, ax * E_AX, tau, omega, omega_dot, lam)
+
+
+@njit(cache=True)
+def rls2_reset(st, o, th0, th1, p0, p1):
+    """Start the two-parameter fit at st[o:o+6] = (theta (2), P (2x2)) with P = diag(p0, p1)."""
+    st[o + E_TH] = th0
+    st[o + E_TH + 1] = th1
+    st[o + E_P] = p0
+    st[o + E_P + 1] = 0.0
+    st[o + E_P + 2] = 0.0
+    st[o + E_P + 3] = p1
+
+
+@njit(cache=True)
+def yaw_scale(st, o, izz_nom, lo, hi):
+    """s = Izz_nom a_hat of the yaw fit at st[o:o+6], clamped to [lo, hi] (I_true ~ s I_nom)."""
+    a = st[o + E_TH]
+    s = (1.0 / a) / izz_nom if a > 1e-9 else hi
+    return min(max(s, lo), hi)
+
+
+@njit(cache=True)
+def rls2_update(st, o, f0, f1, y, lam):
+    """One RLS step of y = theta . (f0, f1) for the fit at st[o:o+6], forgetting factor lam."""
+    tau = f0; omega = f1; omega_dot = y
     p00 = st[o + E_P]; p01 = st[o + E_P + 1]; p10 = st[o + E_P + 2]; p11 = st[o + E_P + 3]
     f0 = tau; f1 = omega
     pf0 = p00 * f0 + p01 * f1

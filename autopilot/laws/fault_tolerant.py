@@ -27,7 +27,12 @@ error in kr or the 70 % inertia error makes the full loop unstable), so from
 (FT_TAB_R, FT_TAB_K: multi-model optimised off line, independent of kr),
 blended linearly in between.  docs/fault_tolerant_law.md gives the numbers.
 The law is
-    tau_cmd = -K xi - I_a g_hat_a                         (FT_REACH_K = 0)
+    tau_cmd = tau* - K (xi - xi*) - I_a g_hat_a           (FT_REACH_K = 0)
+with (xi*, tau*) the least-tilt steady state under the estimated inner-loop
+disturbance on the axis the pair cannot torque (ft_disturbance_equilibrium,
+FT_G_EQ; zero for pure NTSMC, whose g_hat is zero), and the table scaled by the
+estimated inertia (FT_I_DESIGN; fault-free RLS, or the yaw-axis fit after a
+loss that came first).
 or, with a reaching law (FT_REACH_K > 0), the sliding mode form
     tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)].
 The desired-direction rate feedforward is off for the first FT_NDOT_T s (the
@@ -222,8 +227,50 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
 
 
 @njit(cache=True)
+def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min, xs):
+    """Steady state of the reduced-attitude model under a constant body disturbance.
+
+    With g = (gp, gq) [rad/s^2] on the body rates, xi' = A xi + B u + E g = 0
+    needs q = r n_By, p = r n_Bx (the body turns about the desired direction)
+    and, on the axis the pair cannot torque, a body rate whose drag and
+    gyroscopic moment balance the disturbance:
+        pair on pitch (axis 1):  kr p + (Izz - Iyy) r q = Ixx gp
+        pair on roll  (axis 0):  kr q + (Ixx - Izz) r p = Iyy gq
+    i.e. a tilt of the rotation axis from body z that cannot be avoided (the
+    thrust cones about the desired direction, radius ~ |n*| g / r^2).  The
+    least-tilt solution of this one linear equation in (n_Bx, n_By) gives xi*
+    (clamped to |n*| <= n_max, faded in over r_min < |r| < 2 r_min); the pair's
+    torque tau* [N m] that holds the actuated axis there is returned (without the
+    cancellation of the actuated axis' own disturbance, which the caller adds).
+    """
+    for k in range(NX):
+        xs[k] = 0.0
+    ra = abs(r)
+    if ra <= r_min:
+        return 0.0
+    fade = min(1.0, (ra - r_min) / r_min)
+    if axis == 1:
+        cx = kr * r; cy = (izz - iyy) * r * r; rhs = ixx * gp
+    else:
+        cx = (ixx - izz) * r * r; cy = kr * r; rhs = iyy * gq
+    c2 = cx * cx + cy * cy
+    nx = rhs * cx / c2 * fade; ny = rhs * cy / c2 * fade
+    nn = math.sqrt(nx * nx + ny * ny)
+    if nn > n_max:
+        nx *= n_max / nn; ny *= n_max / nn
+    p = r * nx; q = r * ny
+    xs[0] = nx; xs[1] = ny; xs[2] = p; xs[3] = q
+    if axis == 1:
+        tau = kr * q + (ixx - izz) * r * p
+    else:
+        tau = kr * p + (izz - iyy) * r * q
+    xs[4] = tau
+    return tau
+
+
+@njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
-             kff_scale, kcache):
+             kff_scale, kcache, i_design=0, g_slow=np.zeros(2)):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
     t_vec: required thrust per unit mass (world) from ft_outer; n_dot: rate
@@ -231,8 +278,8 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     forward: p_d = -m_y, q_d = m_x with m = R^T n_dot); eul, omega
     measured; tau_act: internal-model estimate of the pair torque now;
     g_hat: inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC).
-    scratch: float array >= 25.  kff_scale: factor on FT_NDOT_K (0 during the
-    spin-up).  kcache (7): K and the (scheduled r, kr) it was computed for;
+    scratch: float array >= 30.  kff_scale: factor on FT_NDOT_K (0 during the
+    spin-up).  kcache (8): K and the (scheduled r, kr, iscale) it was computed for;
     K is recomputed only when r moved by more than K_CACHE_DR or kr by more
     than K_CACHE_DKR (relative), or kcache[6] < 0 (empty).
     """
@@ -252,11 +299,14 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
     # inertia as estimated in fault-free flight (iscale = 1: nominal)
-    ixx = prm[md.I_IXX] * iscale; iyy = prm[md.I_IYY] * iscale; izz = prm[md.I_IZZ] * iscale
+    # i_design 1: iscale applies to the table only (pole placement on the nominal inertia)
+    ps = 1.0 if i_design == 1 else iscale
+    ixx = prm[md.I_IXX] * ps; iyy = prm[md.I_IYY] * ps; izz = prm[md.I_IZZ] * ps
     tau_r = prm[md.I_TAU]
     K = kcache[0:5]
     if (kcache[6] <= 0.0 or abs(r - kcache[5]) > K_CACHE_DR
-            or abs(kr_est - kcache[6]) > K_CACHE_DKR * kcache[6]):
+            or abs(kr_est - kcache[6]) > K_CACHE_DKR * kcache[6]
+            or abs(iscale - kcache[7]) > K_CACHE_DKR * kcache[7]):
         # spin-up (|r| < FT_TAB_R0): pole placement on the estimated kr, nominal inertia;
         # spinning (|r| > FT_TAB_R0 + FT_TAB_DR): the robust table; linear blend between
         r0 = prm[pp.I_FT_TAB_R0]
@@ -268,11 +318,12 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
                      prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
         if wt > 0.0:
             Kt = scratch[20:25]
-            ft_table_gains(abs(r), axis, ixx, Kt)
+            ft_table_gains(abs(r), axis, prm[md.I_IXX] * iscale, Kt)
             for j in range(NX):
                 K[j] = (1.0 - wt) * K[j] + wt * Kt[j]
         kcache[5] = r
         kcache[6] = kr_est
+        kcache[7] = iscale
     xi = scratch[8:13]
     # error: body z should point along n, i.e. n_B -> (0, 0, 1)
     mb = scratch[16:19]
@@ -281,14 +332,25 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     xi[0] = nbx; xi[1] = nby; xi[2] = omega[0] + kff * mb[1]; xi[3] = omega[1] - kff * mb[0]
     xi[4] = tau_act
     kr = kr_est
-    s = 0.0
+    # disturbance equilibrium (FT_G_EQ): the steady state xi* that balances a slowly
+    # varying body-axis disturbance g_slow with the least tilt (ft_disturbance_equilibrium)
+    xs = scratch[25:30]
     for k in range(NX):
-        s += K[k] * xi[k]
-    kreach = prm[pp.I_FT_REACH_K]
+        xs[k] = 0.0
+    tau_ff = 0.0
     ia = ixx if axis == 0 else iyy
     ga = g_hat[0] if axis == 0 else g_hat[1]
+    if prm[pp.I_FT_G_EQ] > 0.0:
+        tau_ff = ft_disturbance_equilibrium(omega[2], axis, prm[md.I_IXX] * iscale, prm[md.I_IYY] * iscale,
+                                            prm[md.I_IZZ] * iscale, kr_est, g_slow[0], g_slow[1],
+                                            prm[pp.I_FT_G_NMAX], prm[pp.I_FT_R_MIN], xs)
+        xs[4] -= ia * ga
+    s = 0.0
+    for k in range(NX):
+        s += K[k] * (xi[k] - xs[k])
+    kreach = prm[pp.I_FT_REACH_K]
     if kreach <= 0.0:
-        tau_cmd = -s - ia * ga
+        tau_cmd = tau_ff - s - ia * ga
     else:
         # sliding-mode form: S' = K A xi + K B u + K E g_hat = -k S - M |S|^gam sgmf(S)
         rr = omega[2]

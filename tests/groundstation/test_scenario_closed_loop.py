@@ -1,9 +1,13 @@
 """Closed loop in process (plant + autopilot, same code as the MAVLink nodes): the
 figures issue 3 asks for.  Simulated time only; default sensor noise everywhere."""
+import dataclasses
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from groundstation.scenario.inproc import run_inproc
-from groundstation.scenario.spec import parse_scenario
+from groundstation.scenario.spec import load_scenario, parse_scenario
 
 
 def scenario(**kw):
@@ -67,3 +71,69 @@ def test_sudden_loss_of_any_rotor_is_survived(rotor, cruise):
     assert r["max_pos_err_after_fail_m"] < 1.5, r
     assert r["pos_rmse_5_20_m"] < 0.3, r
     assert abs(r["yaw_rate_mean_rad_s"]) > 1.0        # yaw is given up: it spins
+
+
+def _wind_window_rmse(res, t0=40.0, t1=50.0):
+    t = res.column("t")
+    sel = (t >= t0) & (t < t1)
+    e2 = sum((res.column(f"true_{k}") - res.column(f"ref_{k}")) ** 2 for k in "xyz")
+    return float(np.sqrt(np.mean(e2[sel])))
+
+
+def _wind_force_rmse(res, est, t0=40.0, t1=50.0):
+    t = res.column("t")
+    sel = (t >= t0) & (t < t1)
+    e2 = sum((res.column(f"{est}_{k}") - res.column(f"wind_{k}")) ** 2 for k in "xy") / 2.0
+    return float(np.sqrt(np.mean(e2[sel])))
+
+
+PAPER_WIND = Path(__file__).resolve().parents[2] / "scenarios" / "paper_wind.toml"
+
+
+def test_wind_estimators_lower_the_position_error_over_seeds():
+    """paper_wind (70 % error, M2 lost from the start, extra inner-loop torque, wind
+    40-50 s) over the seeds 1-9: the estimator variants hold position better in the
+    wind window than pure NTSMC, on average and on most draws."""
+    seeds = range(1, 10)
+    rm = {}
+    for ctl in ("ntsmc", "ntsmc-smd", "ntsmc-nde"):
+        for seed in seeds:
+            res = run_inproc(load_scenario(PAPER_WIND).with_overrides(controller=ctl, seed=seed))
+            assert not res.report["crashed"], (ctl, seed)
+            assert res.report["fdd_motor"] == 2
+            rm[ctl, seed] = _wind_window_rmse(res)
+    for est in ("ntsmc-smd", "ntsmc-nde"):
+        wins = sum(rm[est, s] < rm["ntsmc", s] for s in seeds)
+        assert wins >= 7, (est, rm)
+        assert np.mean([rm[est, s] for s in seeds]) < 0.85 * np.mean([rm["ntsmc", s] for s in seeds]), rm
+    assert max(rm.values()) < 2.0, rm                    # no draw flies away
+
+
+def test_nde_wind_estimate_beats_the_smd_on_the_nominal_vehicle():
+    """Each estimator from its own loop (ntsmc-nde, ntsmc-smd), paper_wind with the exact
+    model: the NDE's wind-force RMSE in the wind window is lower than the SMD's."""
+    for seed in (1, 2, 3):
+        out = {}
+        for ctl, est in (("ntsmc-nde", "fnde"), ("ntsmc-smd", "fsmd")):
+            sc = dataclasses.replace(load_scenario(PAPER_WIND).with_overrides(controller=ctl, seed=seed),
+                                     model_error=0.0)
+            out[est] = _wind_force_rmse(run_inproc(sc), est)
+        assert out["fnde"] < out["fsmd"], (seed, out)
+
+
+def test_sudden_loss_with_70_percent_model_error_over_seeds():
+    """Seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % model error: every draw survives
+    and names the right rotor; almost all of them fly well."""
+    poor = []
+    for seed in range(1, 10):
+        for rotor in (1, 2, 3, 4):
+            sc = scenario(duration=22.0, seed=seed, model_error=0.7,
+                          events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
+            r = run_inproc(sc).report
+            assert not r["crashed"], (seed, rotor, r)
+            assert r["fdd_motor"] == rotor and r["false_alarms"] == 0, (seed, rotor, r)
+            assert r["fdd_latency_ms"] <= 12.0, (seed, rotor, r)
+            assert r["alt_loss_m"] < 0.5 and r["max_pos_err_after_fail_m"] < 5.0, (seed, rotor, r)
+            if r["pos_rmse_5_20_m"] > 0.3:
+                poor.append((seed, rotor, r["pos_rmse_5_20_m"]))
+    assert len(poor) <= 1, poor

@@ -1,0 +1,80 @@
+"""Fault-tolerant law under an inner-loop disturbance (laws/fault_tolerant.py) and the
+yaw-axis inertia fit that stands in for the fault-free one (estimation/effectiveness.py)."""
+import numpy as np
+import pytest
+
+from autopilot.estimation import effectiveness as effm
+from autopilot.laws.fault_tolerant import NX, ft_disturbance_equilibrium, ft_linear_model
+
+IXX, IYY, IZZ, KR, TAU = 6.4e-3, 6.9e-3, 1.3e-2, 8e-3, 0.02
+
+
+def equilibrium(r, axis, gp, gq, n_max=1.0, r_min=0.1):
+    xs = np.zeros(NX)
+    tau = ft_disturbance_equilibrium(r, axis, IXX, IYY, IZZ, KR, gp, gq, n_max, r_min, xs)
+    return xs, tau
+
+
+@pytest.mark.parametrize("axis,r", [(1, 2.3), (1, 6.0), (0, -2.3), (0, -6.0)])
+def test_equilibrium_is_a_steady_state_of_the_model(axis, r):
+    gp, gq = 1.1, -0.7                                   # rad/s^2, body axes
+    xs, tau = equilibrium(r, axis, gp, gq)
+    # the caller cancels the actuated axis' own disturbance on top (ft_inner)
+    ia, ga = (IXX, gp) if axis == 0 else (IYY, gq)
+    u = tau - ia * ga
+    xs = xs.copy(); xs[4] = u
+    A, B, E = ft_linear_model(r, axis, IXX, IYY, IZZ, KR, TAU)
+    resid = A @ xs + B[:, 0] * u + E @ np.array([gp, gq])
+    assert np.abs(resid).max() < 1e-9
+    assert np.hypot(xs[0], xs[1]) > 0.01                 # a tilt is needed: the axis cannot be torqued
+
+
+@pytest.mark.parametrize("axis,r", [(1, 3.0), (0, -3.0)])
+def test_equilibrium_has_the_least_tilt(axis, r):
+    gp, gq = 0.8, 0.4
+    xs, _ = equilibrium(r, axis, gp, gq)
+    n0 = np.hypot(xs[0], xs[1])
+    # every other steady state differs by the null direction of the balance equation
+    if axis == 1:
+        c = np.array([KR * r, (IZZ - IYY) * r * r])
+    else:
+        c = np.array([(IXX - IZZ) * r * r, KR * r])
+    null = np.array([-c[1], c[0]]) / np.linalg.norm(c)
+    for s in (-0.2, -0.05, 0.05, 0.2):
+        other = xs[0:2] + s * null
+        assert c @ other == pytest.approx(c @ xs[0:2])    # also balances the disturbance
+        assert np.linalg.norm(other) > n0
+
+
+def test_equilibrium_tilt_falls_with_the_spin_and_is_clamped():
+    n = [np.hypot(*equilibrium(r, 1, 1.7, 0.0)[0][0:2]) for r in (2.0, 3.0, 4.0, 8.0)]
+    assert all(a > b for a, b in zip(n, n[1:]))
+    xs, _ = equilibrium(1.5, 1, 50.0, 0.0, n_max=0.35)
+    assert np.hypot(xs[0], xs[1]) == pytest.approx(0.35)
+    xs, tau = equilibrium(0.05, 1, 1.7, 0.0, r_min=0.1)  # no spin yet: nothing asked
+    assert not xs.any() and tau == 0.0
+
+
+def test_yaw_fit_recovers_inertia_and_drag_from_a_spin_up():
+    """Izz r' = tau_r - kr r, spin-up from rest with a varying yaw torque, noisy r'."""
+    izz_true, kr_true, izz_nom, kr_nom = 1.5e-2, 8.5e-3, 1.16e-2, 6e-3
+    rng = np.random.default_rng(3)
+    st = np.zeros(6)
+    effm.rls2_reset(st, 0, 1.0 / izz_nom, -kr_nom / izz_nom, 1e4, 1.0)
+    dt, r = 0.002, 0.0
+    for k in range(3000):                                # 6 s
+        tau = 0.02 + 0.002 * np.sin(1.3 * k * dt)
+        rdot = (tau - kr_true * r) / izz_true
+        effm.rls2_update(st, 0, tau, r, rdot + 0.02 * rng.standard_normal(), 1.0 - dt / 20.0)
+        r += rdot * dt
+    s = effm.yaw_scale(st, 0, izz_nom, 0.5, 2.0)
+    assert s == pytest.approx(izz_true / izz_nom, rel=0.03)
+    assert -st[1] / st[0] == pytest.approx(kr_true, rel=0.05)
+
+
+def test_yaw_scale_is_clamped():
+    st = np.zeros(6)
+    effm.rls2_reset(st, 0, 1.0 / 1e-3, 0.0, 1.0, 1.0)    # a = 1 / Izz far too large
+    assert effm.yaw_scale(st, 0, 1.16e-2, 0.5, 2.0) == 0.5
+    effm.rls2_reset(st, 0, -1.0, 0.0, 1.0, 1.0)          # nonsense sign
+    assert effm.yaw_scale(st, 0, 1.16e-2, 0.5, 2.0) == 2.0
