@@ -368,11 +368,30 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         kg = min(1.0, dt / prm[pp.I_FT_G_TC])
         for k in range(2):
             st[S_GSLOW + k] += kg * (ghat[k] - st[S_GSLOW + k])
+        # the idle rotor's one-sided torque on the axis the pair cannot torque cancels the
+        # estimated disturbance there when it has the right sign (FT_IDLE_FMAX); the rest
+        # is left to the equilibrium of ft_inner
+        axis, pa, pb, idle = pair_layout(lost)
+        g_eq = scratch[126:128]      # (ft_inner uses scratch[96:126])
+        g_eq[0] = st[S_GSLOW]; g_eq[1] = st[S_GSLOW + 1]
+        f_idle = 0.0
+        if (prm[pp.I_FT_IDLE_FMAX] > 0.0 and abs(om[2]) > prm[pp.I_FT_R_MIN]
+                and st[S_T] - st[S_T_SWITCH] >= prm[pp.I_FT_IDLE_T]):
+            # faded in with the spin, and out above FT_IDLE_R_MAX (a fast spin balances the
+            # disturbance with little tilt; there the estimate is mostly model error)
+            fade = min(1.0, (abs(om[2]) - prm[pp.I_FT_R_MIN]) / prm[pp.I_FT_R_MIN],
+                       max(0.0, prm[pp.I_FT_IDLE_R_MAX] - abs(om[2])))
+            ua = 1 - axis                   # 0: roll unactuated (pair on pitch), 1: pitch
+            i_u = ixx if ua == 0 else iyy
+            sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
+            tau_need = -i_u * st[S_ISCALE_EST] * g_eq[ua]
+            if tau_need * sgn > 0.0:
+                f_idle = min(fade * tau_need * sgn / l, prm[pp.I_FT_IDLE_FMAX])
+                g_eq[ua] += sgn * l * f_idle / (i_u * st[S_ISCALE_EST])
         uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, kr_design,
                                sd, prm, scratch[96:128], kffs, st[S_FTK:S_FTK + 8], int(prm[pp.I_FT_I_DESIGN]),
-                               st[S_GSLOW:S_GSLOW + 2])
-        axis, pa, pb, idle = pair_layout(lost)
-        tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f)
+                               g_eq)
+        tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])
         nrm = math.sqrt(tvec[0] ** 2 + tvec[1] ** 2 + tvec[2] ** 2)
         tel[T_ATT_D] = math.asin(clip(-tvec[1] / nrm, -1.0, 1.0))

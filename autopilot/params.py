@@ -147,8 +147,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("PFT_M", FLOAT, 10.0, 0.0, 5000.0, "", "Paper FT inner gain M_I (eq. 18)"),
     _p("PFT_MBAR", FLOAT, 0.5, 0.0, 5000.0, "", "Paper FT inner gain M_I bar (eq. 18)"),
     # Estimators: NDE (eq. 62-63, 65-66)
-    _p("NDE_W1", FLOAT, 10.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 63) for wind"),
-    _p("NDE_W2", FLOAT, 10.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 63) for wind"),
+    _p("NDE_W1", FLOAT, 8.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 63) for wind"),
+    _p("NDE_W2", FLOAT, 8.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 63) for wind"),
     _p("NDE_ZETA", FLOAT, 0.8, 0.05, 5.0, "", "NDE damping zeta (eq. 63)"),
     _p("NDE_IW1", FLOAT, 60.0, 0.1, 2000.0, "rad/s", "NDE omega_1 (eq. 66), inner loop"),
     _p("NDE_IW2", FLOAT, 60.0, 0.1, 2000.0, "rad/s", "NDE omega_2 (eq. 66), inner loop"),
@@ -190,9 +190,12 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_YEFF_TC", FLOAT, 20.0, 0.0, 1000.0, "s", "Forgetting time of the yaw-axis inertia fit after a loss with no fault-free estimate (0: off, nominal inertia)"),
     _p("FT_YEFF_T", FLOAT, 2.0, 0.0, 60.0, "s", "Time after the switch from which the yaw-axis inertia fit is used"),
     _p("FT_G_EQ", INT, 1, 0, 1, "", "FT: steer to the least-tilt equilibrium under the estimated inner-loop disturbance on both axes (1) or compensate the actuated axis only (0)"),
-    _p("FT_G_TC", FLOAT, 0.2, 0.002, 10.0, "s", "FT: filter time constant of the inner-loop disturbance estimate used for that equilibrium"),
+    _p("FT_G_TC", FLOAT, 0.05, 0.002, 10.0, "s", "FT: filter time constant of the inner-loop disturbance estimate used for that equilibrium"),
     _p("FT_G_NMAX", FLOAT, 0.35, 0.0, 1.0, "", "FT: largest tilt of the rotation axis (|n_B*|) that equilibrium may ask for"),
     _p("NDE_SRC", INT, 1, 0, 1, "", "Signal the wind NDE (eq. 62-63) differentiates: 0 position (v_hat = x2, a_hat = x3, as printed), 1 measured velocity (v_hat = x1, a_hat = x2)"),
+    _p("FT_IDLE_FMAX", FLOAT, 0.3, 0.0, 5.0, "N", "FT: largest thrust the rotor opposite the lost one may give to cancel the estimated disturbance on the axis the pair cannot torque (0: it idles)"),
+    _p("FT_IDLE_R_MAX", FLOAT, 5.0, 0.0, 50.0, "rad/s", "FT: the idle rotor's disturbance cancellation (FT_IDLE_FMAX) fades out between this spin - 1 rad/s and this spin"),
+    _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the fault-free RLS estimate for the robust table only, 2 the estimate for the table and the spin-up pole placement"),
 )
 

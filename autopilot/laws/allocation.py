@@ -58,12 +58,13 @@ def allocate4(uf, tp, tq, tr, l, d, fmin, fmax, f_out, tmp):
 
 
 @njit(cache=True)
-def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out):
+def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out, f_idle=0.0):
     """Three-rotor allocation: tau_axis = l (f_b - f_a), f_a + f_b = uf - f_idle.
 
-    Returns the torque actually allocated [N m] (after clipping).
+    f_idle: thrust asked of the rotor opposite the lost one [N], clipped to
+    [fmin, fmax] (fmin: it idles).  Returns the pair torque actually allocated [N m].
     """
-    f_idle = fmin
+    f_idle = min(max(f_idle, fmin), fmax)
     total = uf - f_idle
     if total < 2.0 * fmin:
         total = 2.0 * fmin

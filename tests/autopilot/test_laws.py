@@ -88,6 +88,15 @@ def test_three_rotor_allocation_keeps_collective_and_clips_the_torque(pair_a, pa
     assert got < 5.0 and max(f) <= 4.0 + 1e-12 and min(f) >= 0.0
 
 
+def test_three_rotor_allocation_gives_the_idle_rotor_what_it_is_asked_and_keeps_collective():
+    f = np.zeros(4)
+    got = allocate_pair(5.0, 0.1, 0, 2, 3, L, 0.0, 4.0, f, 0.2)
+    assert f[3] == pytest.approx(0.2) and f.sum() == pytest.approx(5.0)
+    assert got == pytest.approx(0.1) and L * (f[2] - f[0]) == pytest.approx(0.1)
+    allocate_pair(5.0, 0.1, 0, 2, 3, L, 0.05, 4.0, f, -1.0)   # below the floor: the floor
+    assert f[3] == pytest.approx(0.05) and f.sum() == pytest.approx(5.0)
+
+
 def test_thrust_to_speed_is_eq3_inverse_with_limits():
     w = np.zeros(4)
     thrust_to_speed(np.array([B * 200.0 ** 2, 0.0, -1.0, 1e6]), B, 10.0, 400.0, w)

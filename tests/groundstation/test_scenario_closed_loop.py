@@ -103,8 +103,9 @@ def test_wind_estimators_lower_the_position_error_over_seeds():
             assert res.report["fdd_motor"] == 2
             rm[ctl, seed] = _wind_window_rmse(res)
     for est in ("ntsmc-smd", "ntsmc-nde"):
+        assert rm[est, 1] < rm["ntsmc", 1], rm           # the shipped scenario (seed 1)
         wins = sum(rm[est, s] < rm["ntsmc", s] for s in seeds)
-        assert wins >= 7, (est, rm)
+        assert wins >= 8, (est, rm)
         assert np.mean([rm[est, s] for s in seeds]) < 0.85 * np.mean([rm["ntsmc", s] for s in seeds]), rm
     assert max(rm.values()) < 2.0, rm                    # no draw flies away
 
@@ -137,3 +138,15 @@ def test_sudden_loss_with_70_percent_model_error_over_seeds():
             if r["pos_rmse_5_20_m"] > 0.3:
                 poor.append((seed, rotor, r["pos_rmse_5_20_m"]))
     assert len(poor) <= 1, poor
+
+
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+def test_sliding_mode_form_of_the_ft_law_survives_the_loss_of_any_rotor(rotor):
+    """FT_REACH_K > 0: the same surface S = K (xi - xi*) driven by the reaching law
+    S' = -k S - M |S|^gamma sgmf(S) (eq. 68 smoothing) through the model's equivalent control."""
+    sc = scenario(duration=26.0, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}],
+                  params={"FT_REACH_K": 50.0, "FT_REACH_M": 2.0})
+    r = run_inproc(sc).report
+    assert not r["crashed"] and r["fdd_motor"] == rotor, r
+    assert r["alt_loss_m"] < 0.5 and r["max_pos_err_after_fail_m"] < 1.5, r
+    assert r["pos_rmse_5_20_m"] < 0.3, r
