@@ -160,7 +160,7 @@ SPECS: tuple[ParamSpec, ...] = (
     # FDD (eq. 60-61)
     _p("FDD_THRESH", FLOAT, 0.6, 0.05, 1.5, "", "Loss-of-effectiveness level that counts as a total loss"),
     _p("FDD_PERSIST", INT, 3, 1, 100, "samples", "Consecutive samples above threshold before the switch"),
-    _p("FDD_F_MIN", FLOAT, 0.25, 0.0, 100.0, "N", "Rotor thrust below which its LOE is not judged"),
+    _p("FDD_F_MIN", FLOAT, 0.4, 0.0, 100.0, "N", "Rotor thrust below which its LOE is not judged"),
     _p("FDD_ISO", FLOAT, 0.5, 0.0, 10.0, "", "Largest cross-axis residual, as a fraction of the fault axis, for isolation"),
     _p("FDD_BASE_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the slow torque-residual baseline"),
     _p("FDD_QD", FLOAT, 0.05, 1e-6, 10.0, "N m", "Kalman process noise of the torque residual per sample (1 sigma)"),

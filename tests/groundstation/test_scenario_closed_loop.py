@@ -56,6 +56,20 @@ def test_no_false_alarm_in_60_s_of_wind_over_10_seeds():
         assert r["false_alarms"] == 0 and r["fdd_motor"] is None, (seed, r)
 
 
+def test_no_false_alarm_with_the_extra_inner_loop_torque_over_10_seeds():
+    """The stress case: the paper's wind with turbulence and the extra 0.01 N m torque on all
+    three axes from the start, 70 % model error.  A rotor the fault-free loop runs slow
+    (f < FDD_F_MIN) is not judged: its loss-of-effectiveness ratio is mostly noise."""
+    for seed in range(10):
+        sc = scenario(duration=60.0, seed=seed, model_error=0.7,
+                      events=[{"kind": "wind", "form": "paper", "t_on": 20.0, "t_off": 50.0,
+                               "turbulence": 0.05, "turbulence_tau": 1.0},
+                              {"kind": "torque", "form": "paper", "t_on": 0.0}])
+        r = run_inproc(sc).report
+        assert not r["crashed"], (seed, r)
+        assert r["false_alarms"] == 0 and r["fdd_motor"] is None, (seed, r)
+
+
 @pytest.mark.parametrize("cruise", [False, True], ids=["hover", "cruise"])
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
 def test_sudden_loss_of_any_rotor_is_survived(rotor, cruise):
