@@ -58,13 +58,15 @@ S_FTK = 64        # 8 FT gain cache: K (5), the spin r, kr and inertia scale it 
 S_YEFF = 72       # 6 RLS state of the yaw-axis fit after a loss (estimation/effectiveness.py)
 S_ISC_FF = 78     # 1 if the inertia scale at the switch came from fault-free flight
 S_GSLOW = 80      # 2 filtered inner-loop disturbance estimate (p, q) for the FT equilibrium [rad/s^2]
-S_N = 82
+S_KAPPA = 82      # thrust scale: true thrust / m_true ~ kappa * nominal thrust / m_nom (THR_SCALE_TC);
+                  # the estimators' model uses it, so that their F_hat is the external force
+S_N = 84
 
 # --- telemetry vector `tel` ---
 T_LOE = 0         # 4 FDD loss of effectiveness l_1..l_4
 T_LOST = 4
 T_T_SWITCH = 5
-T_FHAT = 6        # 3 wind estimate in use [N]
+T_FHAT = 6        # 3 outer-loop disturbance compensated by the laws [N] (wind estimate + (kappa - 1) T)
 T_FNDE = 9        # 3 NDE wind estimate [N]
 T_FSMD = 12       # 3 SMD wind estimate [N]
 T_GNDE = 15       # 3 NDE inner-loop estimate [rad/s^2]
@@ -175,9 +177,12 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     inertia = scratch[33:36]
     inertia[0] = ixx; inertia[1] = iyy; inertia[2] = izz
     eff = st[S_EFF:S_EFF + effm.E_N]
+    if st[S_KAPPA] <= 0.0:
+        st[S_KAPPA] = 1.0
     if not inair:
         effm.eff_reset(eff, inertia, kr, 1e3)
         st[S_EFF_T] = 0.0
+        st[S_KAPPA] = 1.0
         _start_estimators(meas, thr, wr, ndeb, smdb, prm[pp.I_NDE_SRC] > 0.0)
         for k in range(3):
             fhat_nde[k] = 0.0; fhat_smd[k] = 0.0; ghat_nde[k] = 0.0; ghat_smd[k] = 0.0
@@ -198,14 +203,28 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             nde.filter_step(ndeb, NDE_THR + k, thr[k], w1, w2, ze, dt)
             nde.filter_step(ndeb, NDE_OM + k, om[k], iw1, iw2, ze, dt)
             nde.filter_step(ndeb, NDE_TAU + k, wr[1 + k], iw1, iw2, ze, dt)
+        # thrust scale (like PX4's hover thrust estimate): with no vertical external force,
+        # m a_z = kappa T_z - m g - kt v_z on the filtered signals; kappa takes the mass and
+        # thrust-coefficient error out of the translational model of both estimators
+        kap = st[S_KAPPA]
+        ia_ = 2 if vsrc else 3
+        az_f = ndeb[NDE_POS + 2, ia_ - 1]; vz_f = ndeb[NDE_POS + 2, ia_ - 2]
+        tz_f = ndeb[NDE_THR + 2, 0]
+        # (not during the spin-up after a loss: the vertical balance is far from steady there)
+        if (prm[pp.I_THR_SCALE_TC] > 0.0 and tz_f > 0.3 * m * g
+                and (lost == 0 or st[S_T] - st[S_T_SWITCH] >= prm[pp.I_FT_I_HOLD])):
+            k_inst = (m * (az_f + g) + kt * vz_f) / tz_f
+            kap += min(1.0, dt / prm[pp.I_THR_SCALE_TC]) * (k_inst - kap)
+            kap = clip(kap, 0.5, 2.0)
+            st[S_KAPPA] = kap
         for k in range(3):
             if vsrc:
                 # s := v: the filtered velocity and its derivative (one differentiation)
-                fhat_nde[k] = (m * ndeb[NDE_POS + k, 1] - ndeb[NDE_THR + k, 0]
+                fhat_nde[k] = (m * ndeb[NDE_POS + k, 1] - kap * ndeb[NDE_THR + k, 0]
                                + kt * ndeb[NDE_POS + k, 0])
             else:
                 # s := x as printed (eq. 63): v_hat = x2, a_hat = x3
-                fhat_nde[k] = (m * ndeb[NDE_POS + k, 2] - ndeb[NDE_THR + k, 0]
+                fhat_nde[k] = (m * ndeb[NDE_POS + k, 2] - kap * ndeb[NDE_THR + k, 0]
                                + kt * ndeb[NDE_POS + k, 1])
         fhat_nde[2] += m * g
         acc = scratch[12:15]
@@ -221,7 +240,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
                                 ndeb[NDE_OM + ax, 1], lam)
         mu0 = prm[pp.I_SMD_MU0]; mu1 = prm[pp.I_SMD_MU1]
         for k in range(3):
-            a_model = (thr[k] - kt * vel[k]) / m - (g if k == 2 else 0.0)
+            a_model = (st[S_KAPPA] * thr[k] - kt * vel[k]) / m - (g if k == 2 else 0.0)
             fhat_smd[k] = m * smd.sta_step(smdb, k, vel[k], a_model, mu0, mu1, dt)
         md.body_rate_accel(om[0], om[1], om[2], wr[1], wr[2], wr[3], prm, acc)
         imu0 = prm[pp.I_SMD_IMU0]; imu1 = prm[pp.I_SMD_IMU1]
@@ -230,11 +249,14 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     est = int(prm[pp.I_CTL_EST])
     fhat = tel[T_FHAT:T_FHAT + 3]
     ghat = scratch[15:18]
+    # the laws compensate the whole outer-loop disturbance: the external force estimate
+    # plus the thrust-scale part (kappa - 1) T that the estimators' model took out of it
+    kx = st[S_KAPPA] - 1.0
     for k in range(3):
         if est == 2:
-            fhat[k] = fhat_nde[k]; ghat[k] = ghat_nde[k]
+            fhat[k] = fhat_nde[k] + kx * ndeb[NDE_THR + k, 0]; ghat[k] = ghat_nde[k]
         elif est == 1:
-            fhat[k] = fhat_smd[k]; ghat[k] = ghat_smd[k]
+            fhat[k] = fhat_smd[k] + kx * ndeb[NDE_THR + k, 0]; ghat[k] = ghat_smd[k]
         else:
             fhat[k] = 0.0; ghat[k] = 0.0
 

@@ -136,6 +136,22 @@ def test_nde_wind_estimate_beats_the_smd_on_the_nominal_vehicle():
         assert out["fnde"] < out["fsmd"], (seed, out)
 
 
+def test_nde_wind_estimate_beats_the_smd_with_70_percent_model_error():
+    """The shipped paper_wind (70 % error), seeds 1-9, each estimator from its own loop.  Both
+    take the thrust-scale error out of their model (THR_SCALE_TC), so F_hat is the external
+    force; the NDE's is closer to the injected wind on the shipped seed and on most draws."""
+    lower = {}
+    for seed in range(1, 10):
+        out = {}
+        for ctl, est in (("ntsmc-nde", "fnde"), ("ntsmc-smd", "fsmd")):
+            out[est] = _wind_force_rmse(run_inproc(load_scenario(PAPER_WIND).with_overrides(
+                controller=ctl, seed=seed)), est)
+        lower[seed] = out["fnde"] < out["fsmd"]
+        if seed == 1:
+            assert lower[1], out
+    assert sum(lower.values()) >= 8, lower
+
+
 def test_sudden_loss_with_70_percent_model_error_over_seeds():
     """Seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % model error: every draw survives
     and names the right rotor; almost all of them fly well."""
@@ -164,3 +180,39 @@ def test_sliding_mode_form_of_the_ft_law_survives_the_loss_of_any_rotor(rotor):
     assert not r["crashed"] and r["fdd_motor"] == rotor, r
     assert r["alt_loss_m"] < 0.5 and r["max_pos_err_after_fail_m"] < 1.5, r
     assert r["pos_rmse_5_20_m"] < 0.3, r
+
+
+
+def test_thrust_scale_estimate_separates_the_model_error_from_the_wind():
+    """THR_SCALE_TC > 0 (the default): kappa converges to (m_nom / m_true)(b_true / b_nom)
+    in a fault-free hover with 70 % model error, and the NDE's F_hat is then the external
+    force (the paper's wind, scaled by m_nom / m_true) instead of the lumped model error."""
+    from autopilot.core import S_KAPPA
+    from autopilot.vehicle import Autopilot
+    from groundstation.scenario.inproc import build_params, make_world
+    from sitl_plant.airframe import load_airframe
+
+    sc = scenario(duration=20.0, seed=1, model_error=0.7, params={"THR_SCALE_TC": 2.0},
+                  events=[{"kind": "wind", "form": "paper", "t_on": 10.0, "t_off": 30.0}])
+    nom = load_airframe(sc.airframe)
+    true = make_world(sc).true_airframe
+    kappa_true = (nom.m / true.m) * (true.b / nom.b)
+    assert abs(kappa_true - 1.0) > 0.1                   # the draw has a real thrust-scale error
+    # the same kernel, stepped here to read its state
+    world = make_world(sc)
+    ap = Autopilot(build_params(sc, nom))
+    ap.start_airborne(0.0, 0.0, 2.5)
+    for _ in range(int(8.0 * 500)):
+        world.advance(ap.step(world.measure()).copy(), 2)
+    assert ap.core.st[S_KAPPA] == pytest.approx(kappa_true, rel=0.02)
+    res = run_inproc(sc)
+    assert not res.report["crashed"]
+    late = res.column("t") > 15.0
+    for k in "xy":
+        err = res.column(f"fnde_{k}")[late] - res.column(f"wind_{k}")[late] * nom.m / true.m
+        assert np.sqrt(np.mean(err ** 2)) < 0.05, k
+    # off: the estimate is the lumped disturbance, far from the wind
+    res0 = run_inproc(scenario(duration=20.0, seed=1, model_error=0.7, params={"THR_SCALE_TC": 0.0},
+                               events=[{"kind": "wind", "form": "paper", "t_on": 10.0, "t_off": 30.0}]))
+    fz = res0.column("fnde_z")[res0.column("t") > 15.0]
+    assert abs(np.mean(fz)) > 0.3                        # the thrust-scale error shows up as a force
