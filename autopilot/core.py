@@ -25,7 +25,7 @@ from .estimation import fdd as fddm
 from .estimation import effectiveness as effm
 from .laws.allocation import allocate4, allocate_pair, thrust_to_speed
 from .laws.fault_free import outer_loop, attitude_loop
-from .laws.fault_tolerant import ft_outer, ft_inner, pair_layout, paper_ft_inner
+from .laws.fault_tolerant import ft_outer, ft_inner, ft_idle_rotor, pair_layout, paper_ft_inner
 from .laws.reference import ref_step
 from .laws.odd import clip
 
@@ -51,8 +51,9 @@ S_KR = 34         # on-line estimate of the rotational drag kr [N m s]
 S_NPREV = 35      # 3 previous desired thrust direction (world), FT
 S_NDOT = 41       # 3 filtered rate of the desired thrust direction (world) [1/s]
 S_EFF = 48        # 12 RLS state of the roll/pitch effectiveness (estimation/effectiveness.py)
-S_ISCALE = 60     # inertia scale estimate at the switch (spare copy; the FT design uses the nominal inertia)
-S_ISCALE_EST = 61 # inertia scale estimate frozen at the switch (I_true ~ s I_nom)
+                  # (60: spare)
+S_ISCALE_EST = 61 # inertia scale estimate (I_true ~ s I_nom): fault-free RLS frozen at the
+                  # switch, or the yaw-axis fit after it when there was none
 S_EFF_T = 62      # time the effectiveness estimate has run [s]
 S_FTK = 64        # 8 FT gain cache: K (5), the spin r, kr and inertia scale it was computed for (laws/fault_tolerant.py)
 S_YEFF = 72       # 6 RLS state of the yaw-axis fit after a loss (estimation/effectiveness.py)
@@ -177,24 +178,22 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     inertia = scratch[33:36]
     inertia[0] = ixx; inertia[1] = iyy; inertia[2] = izz
     eff = st[S_EFF:S_EFF + effm.E_N]
-    if st[S_KAPPA] <= 0.0:
-        st[S_KAPPA] = 1.0
+    vsrc = prm[pp.I_NDE_SRC] > 0.0
     if not inair:
         effm.eff_reset(eff, inertia, kr, 1e3)
         st[S_EFF_T] = 0.0
         st[S_KAPPA] = 1.0
-        _start_estimators(meas, thr, wr, ndeb, smdb, prm[pp.I_NDE_SRC] > 0.0)
+        _start_estimators(meas, thr, wr, ndeb, smdb, vsrc)
         for k in range(3):
             fhat_nde[k] = 0.0; fhat_smd[k] = 0.0; ghat_nde[k] = 0.0; ghat_smd[k] = 0.0
     else:
         if st[S_INIT] == 0.0:
-            _start_estimators(meas, thr, wr, ndeb, smdb, prm[pp.I_NDE_SRC] > 0.0)
+            _start_estimators(meas, thr, wr, ndeb, smdb, vsrc)
             effm.eff_reset(eff, inertia, kr, 1e3)
             st[S_EFF_T] = 0.0
             st[S_INIT] = 1.0
         w1 = prm[pp.I_NDE_W1]; w2 = prm[pp.I_NDE_W2]; ze = prm[pp.I_NDE_ZETA]
         iw1 = prm[pp.I_NDE_IW1]; iw2 = prm[pp.I_NDE_IW2]
-        vsrc = prm[pp.I_NDE_SRC] > 0.0
         for k in range(3):
             if vsrc:
                 nde.filter_step(ndeb, NDE_POS + k, vel[k], w1, w2, ze, dt)
@@ -207,8 +206,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         # m a_z = kappa T_z - m g - kt v_z on the filtered signals; kappa takes the mass and
         # thrust-coefficient error out of the translational model of both estimators
         kap = st[S_KAPPA]
-        ia_ = 2 if vsrc else 3
-        az_f = ndeb[NDE_POS + 2, ia_ - 1]; vz_f = ndeb[NDE_POS + 2, ia_ - 2]
+        c_acc = 1 if vsrc else 2            # filter column of the acceleration; velocity before it
+        az_f = ndeb[NDE_POS + 2, c_acc]; vz_f = ndeb[NDE_POS + 2, c_acc - 1]
         tz_f = ndeb[NDE_THR + 2, 0]
         # (not during the spin-up after a loss: the vertical balance is far from steady there)
         if (prm[pp.I_THR_SCALE_TC] > 0.0 and tz_f > 0.3 * m * g
@@ -299,7 +298,6 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[S_FTINT + 2] = st[S_INT + 2]
         st[S_KR] = kr
         st[S_ISCALE_EST] = s_est
-        st[S_ISCALE] = s_est
         st[S_ISC_FF] = 1.0 if (prm[pp.I_FT_EFF_TC] > 0.0 and st[S_EFF_T] >= prm[pp.I_FT_EFF_TC]) else 0.0
         effm.rls2_reset(st, S_YEFF, 1.0 / izz, -kr / izz, 1e4, 1.0)
         st[S_FTK + 6] = -1.0          # FT gain cache empty
@@ -379,10 +377,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             nk = tvec[k] / tn
             st[S_NDOT + k] += kf * ((nk - st[S_NPREV + k]) / dt - st[S_NDOT + k])
             st[S_NPREV + k] = nk
-        # design model: nominal inertia, rotational drag as estimated on line
-        sd = 1.0; kr_design = st[S_KR]
-        if prm[pp.I_FT_I_DESIGN] > 0.0:
-            sd = st[S_ISCALE_EST]
+        # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
+        kr_design = st[S_KR]
         # the desired-direction rate feedforward waits for the spin-up (FT_NDOT_T)
         kffs = 1.0
         if prm[pp.I_FT_NDOT_T] > 0.0:
@@ -390,29 +386,18 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         kg = min(1.0, dt / prm[pp.I_FT_G_TC])
         for k in range(2):
             st[S_GSLOW + k] += kg * (ghat[k] - st[S_GSLOW + k])
-        # the idle rotor's one-sided torque on the axis the pair cannot torque cancels the
-        # estimated disturbance there when it has the right sign (FT_IDLE_FMAX); the rest
-        # is left to the equilibrium of ft_inner
+        # the idle rotor cancels what it can of the disturbance on the axis the pair cannot
+        # torque (after the spin-up); the rest goes to the equilibrium of ft_inner
         axis, pa, pb, idle = pair_layout(lost)
         g_eq = scratch[126:128]      # (ft_inner uses scratch[96:126])
         g_eq[0] = st[S_GSLOW]; g_eq[1] = st[S_GSLOW + 1]
         f_idle = 0.0
-        if (prm[pp.I_FT_IDLE_FMAX] > 0.0 and abs(om[2]) > prm[pp.I_FT_R_MIN]
-                and st[S_T] - st[S_T_SWITCH] >= prm[pp.I_FT_IDLE_T]):
-            # faded in with the spin, and out above FT_IDLE_R_MAX (a fast spin balances the
-            # disturbance with little tilt; there the estimate is mostly model error)
-            fade = min(1.0, (abs(om[2]) - prm[pp.I_FT_R_MIN]) / prm[pp.I_FT_R_MIN],
-                       max(0.0, prm[pp.I_FT_IDLE_R_MAX] - abs(om[2])))
-            ua = 1 - axis                   # 0: roll unactuated (pair on pitch), 1: pitch
-            i_u = ixx if ua == 0 else iyy
-            sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
-            tau_need = -i_u * st[S_ISCALE_EST] * g_eq[ua]
-            if tau_need * sgn > 0.0:
-                f_idle = min(fade * tau_need * sgn / l, prm[pp.I_FT_IDLE_FMAX])
-                g_eq[ua] += sgn * l * f_idle / (i_u * st[S_ISCALE_EST])
+        if st[S_T] - st[S_T_SWITCH] >= prm[pp.I_FT_IDLE_T]:
+            i_u = (ixx if axis == 1 else iyy) * st[S_ISCALE_EST]
+            f_idle = ft_idle_rotor(om[2], axis, idle, i_u, g_eq, l, prm)
         uf, tau_cmd = ft_inner(tvec, st[S_NDOT:S_NDOT + 3], eul, om, st[S_TAU_ACT], ghat, lost, kr_design,
-                               sd, prm, scratch[96:128], kffs, st[S_FTK:S_FTK + 8], int(prm[pp.I_FT_I_DESIGN]),
-                               g_eq)
+                               st[S_ISCALE_EST], prm, scratch[96:128], kffs, st[S_FTK:S_FTK + 8],
+                               int(prm[pp.I_FT_I_DESIGN]), g_eq)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
         st[S_TAU_ACT] += dt / prm[md.I_TAU] * (tau_alloc - st[S_TAU_ACT])
         nrm = math.sqrt(tvec[0] ** 2 + tvec[1] ** 2 + tvec[2] ** 2)
@@ -475,6 +460,7 @@ class ControlCore:
     def __init__(self, params: pp.ParamStore):
         self.params = params
         self.st = np.zeros(S_N)
+        self.st[S_KAPPA] = 1.0
         self.nde = np.zeros((NDE_ROWS, 3))
         self.smd = np.zeros((6, 2))
         self.fdd = np.zeros(fddm.F_N)

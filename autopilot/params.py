@@ -197,7 +197,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_R_MAX", FLOAT, 5.0, 0.0, 50.0, "rad/s", "FT: the idle rotor's disturbance cancellation (FT_IDLE_FMAX) fades out between this spin - 1 rad/s and this spin"),
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
-    _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the fault-free RLS estimate for the robust table only, 2 the estimate for the table and the spin-up pole placement"),
+    _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

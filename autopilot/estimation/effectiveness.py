@@ -32,24 +32,6 @@ E_N = 2 * E_AX
 
 
 @njit(cache=True)
-def eff_reset(st, inertia_nom, kr_nom, p0):
-    for ax in range(2):
-        o = ax * E_AX
-        st[o + E_TH] = 1.0 / inertia_nom[ax]
-        st[o + E_TH + 1] = -kr_nom / inertia_nom[ax]
-        st[o + E_P] = p0
-        st[o + E_P + 1] = 0.0
-        st[o + E_P + 2] = 0.0
-        st[o + E_P + 3] = p0 * 1e-4
-
-
-@njit(cache=True)
-def eff_update(st, ax, tau, omega, omega_dot, lam):
-    """One RLS step for axis ax (0 roll, 1 pitch) with forgetting factor lam."""
-    rls2_update(st, ax * E_AX, tau, omega, omega_dot, lam)
-
-
-@njit(cache=True)
 def rls2_reset(st, o, th0, th1, p0, p1):
     """Start the two-parameter fit at st[o:o+6] = (theta (2), P (2x2)) with P = diag(p0, p1)."""
     st[o + E_TH] = th0
@@ -61,24 +43,14 @@ def rls2_reset(st, o, th0, th1, p0, p1):
 
 
 @njit(cache=True)
-def yaw_scale(st, o, izz_nom, lo, hi):
-    """s = Izz_nom a_hat of the yaw fit at st[o:o+6], clamped to [lo, hi] (I_true ~ s I_nom)."""
-    a = st[o + E_TH]
-    s = (1.0 / a) / izz_nom if a > 1e-9 else hi
-    return min(max(s, lo), hi)
-
-
-@njit(cache=True)
 def rls2_update(st, o, f0, f1, y, lam):
     """One RLS step of y = theta . (f0, f1) for the fit at st[o:o+6], forgetting factor lam."""
-    tau = f0; omega = f1; omega_dot = y
     p00 = st[o + E_P]; p01 = st[o + E_P + 1]; p10 = st[o + E_P + 2]; p11 = st[o + E_P + 3]
-    f0 = tau; f1 = omega
     pf0 = p00 * f0 + p01 * f1
     pf1 = p10 * f0 + p11 * f1
     den = lam + f0 * pf0 + f1 * pf1
     k0 = pf0 / den; k1 = pf1 / den
-    err = omega_dot - (st[o + E_TH] * f0 + st[o + E_TH + 1] * f1)
+    err = y - (st[o + E_TH] * f0 + st[o + E_TH + 1] * f1)
     st[o + E_TH] += k0 * err
     st[o + E_TH + 1] += k1 * err
     # P = (P - k f^T P) / lam
@@ -91,15 +63,34 @@ def rls2_update(st, o, f0, f1, y, lam):
 
 
 @njit(cache=True)
+def _inertia_scale(a, inertia_nom, hi):
+    """I_true / I_nom from a fitted effectiveness a = 1 / I (hi when a is not positive)."""
+    return (1.0 / a) / inertia_nom if a > 1e-9 else hi
+
+
+@njit(cache=True)
+def eff_reset(st, inertia_nom, kr_nom, p0):
+    for ax in range(2):
+        rls2_reset(st, ax * E_AX, 1.0 / inertia_nom[ax], -kr_nom / inertia_nom[ax], p0, p0 * 1e-4)
+
+
+@njit(cache=True)
+def eff_update(st, ax, tau, omega, omega_dot, lam):
+    """One RLS step for axis ax (0 roll, 1 pitch) with forgetting factor lam."""
+    rls2_update(st, ax * E_AX, tau, omega, omega_dot, lam)
+
+
+@njit(cache=True)
+def yaw_scale(st, o, izz_nom, lo, hi):
+    """s = Izz_nom a_hat of the yaw fit at st[o:o+6], clamped to [lo, hi] (I_true ~ s I_nom)."""
+    return min(max(_inertia_scale(st[o + E_TH], izz_nom, hi), lo), hi)
+
+
+@njit(cache=True)
 def eff_scale(st, inertia_nom, lo, hi):
     """s = mean over roll/pitch of I_nom * a_hat, clamped to [lo, hi] (I_true ~ s I_nom)."""
     s = 0.0
     for ax in range(2):
-        a = st[ax * E_AX + E_TH]
-        s += (1.0 / a) / inertia_nom[ax] if a > 1e-9 else hi
+        s += _inertia_scale(st[ax * E_AX + E_TH], inertia_nom[ax], hi)
     s *= 0.5
-    if s < lo:
-        s = lo
-    if s > hi:
-        s = hi
-    return s
+    return min(max(s, lo), hi)

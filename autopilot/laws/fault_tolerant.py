@@ -227,6 +227,44 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
 
 
 @njit(cache=True)
+def spin_fade(r_abs, r_min):
+    """0 up to the spin r_min [rad/s], rising linearly to 1 at 2 r_min."""
+    if r_abs <= r_min:
+        return 0.0
+    return min(1.0, (r_abs - r_min) / r_min)
+
+
+@njit(cache=True)
+def ft_idle_rotor(r, axis, idle, i_u, g_eq, l, prm):
+    """Thrust [N] for the rotor opposite the lost one against the disturbance it can oppose.
+
+    That rotor's torque acts on exactly the axis the pair cannot torque (unactuated
+    axis ua = 1 - axis), one-sided (sign of its mixer column).  When the torque
+    -i_u g_eq[ua] that would cancel the filtered disturbance estimate has that sign,
+    the rotor gives it, up to FT_IDLE_FMAX, faded in with the spin (spin_fade) and
+    out between FT_IDLE_R_MAX - 1 and FT_IDLE_R_MAX (a fast spin balances the
+    disturbance with little tilt; there the estimate is mostly model error).
+    g_eq (2, rad/s^2) is reduced in place by what the rotor cancels, so that the
+    rest goes to ft_disturbance_equilibrium.  i_u: inertia of that axis [kg m^2].
+    The caller gates it to after the spin-up (FT_IDLE_T).
+    """
+    if prm[pp.I_FT_IDLE_FMAX] <= 0.0:
+        return 0.0
+    ra = abs(r)
+    fade = min(spin_fade(ra, prm[pp.I_FT_R_MIN]), max(0.0, prm[pp.I_FT_IDLE_R_MAX] - ra))
+    if fade <= 0.0:
+        return 0.0
+    ua = 1 - axis                   # 0: roll unactuated (pair on pitch), 1: pitch
+    sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
+    tau_need = -i_u * g_eq[ua]
+    if tau_need * sgn <= 0.0:
+        return 0.0
+    f_idle = min(fade * tau_need * sgn / l, prm[pp.I_FT_IDLE_FMAX])
+    g_eq[ua] += sgn * l * f_idle / i_u
+    return f_idle
+
+
+@njit(cache=True)
 def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min, xs):
     """Steady state of the reduced-attitude model under a constant body disturbance.
 
@@ -245,10 +283,9 @@ def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min,
     """
     for k in range(NX):
         xs[k] = 0.0
-    ra = abs(r)
-    if ra <= r_min:
+    fade = spin_fade(abs(r), r_min)
+    if fade <= 0.0:
         return 0.0
-    fade = min(1.0, (ra - r_min) / r_min)
     if axis == 1:
         cx = kr * r; cy = (izz - iyy) * r * r; rhs = ixx * gp
     else:
@@ -270,7 +307,7 @@ def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min,
 
 @njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
-             kff_scale, kcache, i_design=0, g_slow=np.zeros(2)):
+             kff_scale, kcache, i_design, g_slow):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
     t_vec: required thrust per unit mass (world) from ft_outer; n_dot: rate
@@ -278,6 +315,10 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     forward: p_d = -m_y, q_d = m_x with m = R^T n_dot); eul, omega
     measured; tau_act: internal-model estimate of the pair torque now;
     g_hat: inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC).
+    iscale: estimated inertia scale (I_true ~ iscale I_nom); i_design (FT_I_DESIGN)
+    says where it is used: 0 nowhere (nominal inertia), 1 the robust table and the
+    disturbance equilibrium, 2 also the spin-up pole placement and the rate terms.
+    g_slow (2): filtered disturbance estimate for the equilibrium (FT_G_EQ).
     scratch: float array >= 30.  kff_scale: factor on FT_NDOT_K (0 during the
     spin-up).  kcache (8): K and the (scheduled r, kr, iscale) it was computed for;
     K is recomputed only when r moved by more than K_CACHE_DR or kr by more
@@ -298,15 +339,14 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     if abs(r) < rmin:
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
-    # inertia as estimated in fault-free flight (iscale = 1: nominal)
-    # i_design 1: iscale applies to the table only (pole placement on the nominal inertia)
-    ps = 1.0 if i_design == 1 else iscale
-    ixx = prm[md.I_IXX] * ps; iyy = prm[md.I_IYY] * ps; izz = prm[md.I_IZZ] * ps
+    s_tab = iscale if i_design >= 1 else 1.0
+    s_pp = iscale if i_design == 2 else 1.0
+    ixx = prm[md.I_IXX] * s_pp; iyy = prm[md.I_IYY] * s_pp; izz = prm[md.I_IZZ] * s_pp
     tau_r = prm[md.I_TAU]
     K = kcache[0:5]
     if (kcache[6] <= 0.0 or abs(r - kcache[5]) > K_CACHE_DR
             or abs(kr_est - kcache[6]) > K_CACHE_DKR * kcache[6]
-            or abs(iscale - kcache[7]) > K_CACHE_DKR * kcache[7]):
+            or abs(s_tab - kcache[7]) > K_CACHE_DKR * kcache[7]):
         # spin-up (|r| < FT_TAB_R0): pole placement on the estimated kr, nominal inertia;
         # spinning (|r| > FT_TAB_R0 + FT_TAB_DR): the robust table; linear blend between
         r0 = prm[pp.I_FT_TAB_R0]
@@ -318,12 +358,12 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
                      prm[pp.I_FT_P_RATE_I], prm[pp.I_FT_P_ACT], K)
         if wt > 0.0:
             Kt = scratch[20:25]
-            ft_table_gains(abs(r), axis, prm[md.I_IXX] * iscale, Kt)
+            ft_table_gains(abs(r), axis, prm[md.I_IXX] * s_tab, Kt)
             for j in range(NX):
                 K[j] = (1.0 - wt) * K[j] + wt * Kt[j]
         kcache[5] = r
         kcache[6] = kr_est
-        kcache[7] = iscale
+        kcache[7] = s_tab
     xi = scratch[8:13]
     # error: body z should point along n, i.e. n_B -> (0, 0, 1)
     mb = scratch[16:19]
@@ -341,8 +381,8 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     ia = ixx if axis == 0 else iyy
     ga = g_hat[0] if axis == 0 else g_hat[1]
     if prm[pp.I_FT_G_EQ] > 0.0:
-        tau_ff = ft_disturbance_equilibrium(omega[2], axis, prm[md.I_IXX] * iscale, prm[md.I_IYY] * iscale,
-                                            prm[md.I_IZZ] * iscale, kr_est, g_slow[0], g_slow[1],
+        tau_ff = ft_disturbance_equilibrium(omega[2], axis, prm[md.I_IXX] * s_tab, prm[md.I_IYY] * s_tab,
+                                            prm[md.I_IZZ] * s_tab, kr_est, g_slow[0], g_slow[1],
                                             prm[pp.I_FT_G_NMAX], prm[pp.I_FT_R_MIN], xs)
         xs[4] -= ia * ga
     s = 0.0

@@ -78,3 +78,20 @@ def test_yaw_scale_is_clamped():
     assert effm.yaw_scale(st, 0, 1.16e-2, 0.5, 2.0) == 0.5
     effm.rls2_reset(st, 0, -1.0, 0.0, 1.0, 1.0)          # nonsense sign
     assert effm.yaw_scale(st, 0, 1.16e-2, 0.5, 2.0) == 2.0
+
+
+def test_idle_rotor_cancels_only_the_disturbance_it_can_push_against():
+    from autopilot import params as pp
+    from autopilot.laws.fault_tolerant import ft_idle_rotor, pair_layout
+    prm = pp.ParamStore().pack()
+    axis, _, _, idle = pair_layout(2)                    # pair on pitch, rotor 4 idle: tp = +l f4
+    g = np.array([-1.5, 0.3])                            # roll disturbance that +tp opposes
+    f = ft_idle_rotor(3.0, axis, idle, IXX, g, 0.255, prm)
+    assert f == pytest.approx(IXX * 1.5 / 0.255)         # 0.04 N: under FT_IDLE_FMAX
+    assert g[0] == pytest.approx(0.0, abs=1e-12) and g[1] == 0.3
+    g = np.array([+1.5, 0.3])                            # would need a pull: nothing
+    assert ft_idle_rotor(3.0, axis, idle, IXX, g, 0.255, prm) == 0.0 and g[0] == 1.5
+    g = np.array([-1.5, 0.3])
+    assert ft_idle_rotor(6.0, axis, idle, IXX, g, 0.255, prm) == 0.0   # fast spin: faded out
+    g = np.array([-500.0, 0.0])                          # clamped at FT_IDLE_FMAX
+    assert ft_idle_rotor(3.0, axis, idle, IXX, g, 0.255, prm) == pytest.approx(prm[pp.I_FT_IDLE_FMAX])
