@@ -238,7 +238,8 @@ class AutopilotNode:
         self.sensor_timeout = SENSOR_TIMEOUT_SIM_S / self.speed
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, sensor_steps=0,
                           sensor_repeats=0, bad_sensor_sets=0, foreign=0, not_for_us=0, unhandled=0,
-                          forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0, stale_samples=0)
+                          forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0, stale_samples=0,
+                          handler_errors=0)
         self._stop = False
         self._meas_wire = np.empty(N_WIRE_SENSORS, dtype=np.float32)
         self._controls = np.zeros(4, dtype=np.float32)
@@ -514,7 +515,11 @@ class AutopilotNode:
                 continue
             self.stats["datagrams"] += 1
             for m in parse_datagram(ln.parser, data, self.stats):
-                self._on_gcs(m, ln, addr)
+                try:
+                    self._on_gcs(m, ln, addr)
+                except Exception as e:   # no ground-station message may stop the node
+                    self.stats["handler_errors"] += 1
+                    self._say(f"{m.get_type()} from {addr[0]}:{addr[1]} dropped: {type(e).__name__}: {e}")
 
     def _on_gcs(self, m, ln, addr):
         now = time.monotonic()

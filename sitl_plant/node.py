@@ -176,7 +176,7 @@ class PlantNode:
         self.params = SimParams(world, self)
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, foreign_actuators=0,
                           stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
-                          sensor_sends=0, resends=0, ticks=0)
+                          sensor_sends=0, resends=0, ticks=0, handler_errors=0)
         self._state_log_path = state_log
         self._state_log_every = max(1, int(state_log_every))
         self._stop = False
@@ -472,7 +472,11 @@ class PlantNode:
                     self._ap_silent = False
                     self._say(f"autopilot is back at t = {self.tick / CONTROL_RATE_HZ:.3f} s")
             else:
-                self._on_message(m, addr, from_ap)
+                try:
+                    self._on_message(m, addr, from_ap)
+                except Exception as e:   # no datagram may stop the simulator
+                    stats["handler_errors"] += 1
+                    self._say(f"{m.get_type()} from {addr[0]}:{addr[1]} dropped: {type(e).__name__}: {e}")
 
     def _on_message(self, m, addr, from_ap):
         if not from_ap:

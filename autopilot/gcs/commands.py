@@ -104,7 +104,12 @@ class CommandHandler:
         key = _key(msg)
         last = self._last.get(src)
         if msg.command in self.services:
-            result, msgs = self.services[msg.command](msg)
+            try:
+                result, msgs = self.services[msg.command](msg)
+            except Exception as e:   # never out of the node loop
+                result, msgs = mavlink2.MAV_RESULT_FAILED, statustexts(
+                    self.mav, mavlink2.MAV_SEVERITY_ERROR,
+                    f"Command {msg.command} failed: {type(e).__name__}: {e}")
             self.counts["accepted" if result == mavlink2.MAV_RESULT_ACCEPTED else "denied"] += 1
             return [self._ack(msg, result)] + [Outgoing(m, REPLY) for m in msgs]
         if last is not None and last[0] == key and now - last[2] < DUPLICATE_WINDOW_S:
@@ -113,7 +118,13 @@ class CommandHandler:
                 return []   # forwarded, the plant's answer is still to come
             return [self._ack(msg, last[1])]
         out: list[Outgoing] = []
-        result = self._run(msg, requester, now, out)
+        try:
+            result = self._run(msg, requester, now, out)
+        except Exception as e:   # a handler bug must not stop the node: answer FAILED
+            out = [Outgoing(m, REPLY) for m in statustexts(
+                self.mav, mavlink2.MAV_SEVERITY_ERROR,
+                f"Command {msg.command} failed: {type(e).__name__}: {e}")]
+            result = mavlink2.MAV_RESULT_FAILED
         if result is None or result == mavlink2.MAV_RESULT_ACCEPTED:
             self._last[src] = (key, result, now)
         else:
@@ -173,6 +184,8 @@ class CommandHandler:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     def _set_mode(self, base, main, sub):
+        if not all(math.isfinite(v) for v in (base, main, sub)):
+            raise CommandDenied(f"set mode: params 1-3 must be finite, got {base:g} {main:g} {sub:g}")
         if not int(base) & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             raise CommandDenied("set mode: only PX4 custom modes")
         main, sub = int(main), int(sub)

@@ -166,3 +166,48 @@ def test_mission_items_to_nav_items():
     assert (nav[2].y, nav[2].value) == (5.0, 3.0) and [n.seq for n in nav] == list(range(7))
     assert math.isnan(nav[5].x) and math.isnan(nav[5].y)
     np.testing.assert_allclose((nav[6].x, nav[6].y, nav[6].z), (0.0, 0.0, 2.0), atol=0.02)
+
+
+def _cmd_int(c, p1, p2, p3, p4=NAN, x=0, y=0, z=NAN, src=(255, 190)):
+    m = R.MAVLink_command_int_message(1, 1, R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, c, 0, 0,
+                                      p1, p2, p3, p4, x, y, z)
+    m._header = R.MAVLink_header(m.id, srcSystem=src[0], srcComponent=src[1])
+    return m
+
+
+def test_non_finite_command_params_are_refused_and_never_raise():
+    """Issue 14, defect 1: DO_SET_MODE with NaN / +-inf in p1-p3 raised out of the node loop.
+    Every command, both message types, every param non-finite or huge: an ACK comes back and
+    the handler keeps working."""
+    ap, mav, h = vehicle()
+    bad = (NAN, math.inf, -math.inf, 3.4e38, -3.4e38)
+    for c in (400, 22, 21, 20, 176, 192, 178, 300, 420, 510, 511, 512, 520, 31000):
+        for v in bad:
+            for k in range(7):
+                ps = [1.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0]
+                ps[k] = v
+                out = h.handle(cmd(c, *ps, src=(255, 100 + k)), "gcs", 0.0)
+                assert len(acks(out)) <= 1
+            out = h.handle(_cmd_int(c, v, v, v), "gcs", 0.0)
+            assert len(acks(out)) == 1
+    for p in ((NAN, 4, 4), (1, NAN, 4), (1, 4, math.inf), (-math.inf, 4, 4)):
+        out = h.handle(cmd(176, *p, src=(250, 1)), "gcs", 10.0)
+        assert acks(out) == [R.MAV_RESULT_DENIED]
+        assert any(o.msg.get_type() == "STATUSTEXT" for o in out)
+        out = h.handle(_cmd_int(176, *p, src=(250, 2)), "gcs", 10.0)
+        assert acks(out) == [R.MAV_RESULT_DENIED]
+    assert acks(h.handle(cmd(176, 1, 4, 3, src=(250, 3)), "gcs", 20.0)) == [R.MAV_RESULT_ACCEPTED]
+
+
+def test_a_handler_bug_answers_failed_and_the_handler_lives_on():
+    ap, mav, h = vehicle()
+
+    def broken():
+        raise RuntimeError("boom")
+    ap.land = broken
+    out = h.handle(cmd(21), "gcs", 0.0)
+    assert acks(out) == [R.MAV_RESULT_FAILED]
+    assert "boom" in "".join(o.msg.text for o in out if o.msg.get_type() == "STATUSTEXT")
+    h.services[512] = lambda m: 1 / 0
+    assert acks(h.handle(cmd(512, 148), "gcs", 0.1)) == [R.MAV_RESULT_FAILED]
+    assert acks(h.handle(cmd(400, 1), "gcs", 0.2)) == [R.MAV_RESULT_ACCEPTED] and ap.armed

@@ -248,6 +248,21 @@ def test_every_command(vehicle):
         assert link.stats.loss((1, 1)) < 0.01
 
 
+def test_non_finite_set_mode_is_refused_and_the_autopilot_lives(vehicle):
+    """Issue 14, defect 1: one DO_SET_MODE with NaN or inf in param 1-3 killed the process."""
+    v = vehicle(speed=None)
+    with v.link() as link:
+        for p in ([NAN, 4, 4], [1, math.inf, 4], [1, 4, -math.inf]):
+            with pytest.raises(CommandDenied, match="finite"):
+                link.command_long(R.MAV_CMD_DO_SET_MODE, p)
+            with pytest.raises(CommandDenied, match="finite"):
+                link.command_int(R.MAV_CMD_DO_SET_MODE, p, frame=0)
+        v.sitl.check()                                   # both children still running
+        link.command_long(R.MAV_CMD_COMPONENT_ARM_DISARM, [1])
+        wait_msg(link, lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1 and is_armed(m), 3,
+                 "armed after the probes")
+
+
 # ---------------------------------------------------------------------------- missions
 def _wp(seq, frame, cmd, x=0, y=0, z=0.0, p1=0.0, p2=0.0):
     return MissionItem(seq, frame, cmd, param1=p1, param2=p2, x=x, y=y, z=z)
