@@ -18,16 +18,16 @@ import math
 import numpy as np
 from numba import njit
 
-from . import params as pp
 from . import model as md
-from .estimation import nde, smd
-from .estimation import fdd as fddm
+from . import params as pp
 from .estimation import effectiveness as effm
+from .estimation import fdd as fddm
+from .estimation import nde, smd
 from .laws.allocation import allocate4, allocate_pair, thrust_to_speed
-from .laws.fault_free import outer_loop, attitude_loop
-from .laws.fault_tolerant import ft_outer, ft_inner, ft_idle_rotor, pair_layout, paper_ft_inner
-from .laws.reference import ref_step
+from .laws.fault_free import attitude_loop, outer_loop
+from .laws.fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout, paper_ft_inner
 from .laws.odd import clip
+from .laws.reference import ref_step
 
 CONTROL_RATE_HZ = 500.0
 
@@ -80,6 +80,20 @@ T_RES = 36        # 3 FDD torque residual [N m]
 T_KR = 39         # rotational drag estimate [N m s]
 T_ISCALE = 40     # inertia scale estimate (FT law)
 T_N = 44
+
+
+def telemetry_columns() -> list[str]:
+    """Names of the telemetry vector's entries, from the T_* layout above: ``loe_0`` ..
+    ``loe_3`` for a block of four, ``lost`` for one; unused slots ``spare_K``."""
+    starts = sorted((v, k[2:].lower()) for k, v in globals().items()
+                    if k.startswith("T_") and k != "T_N" and isinstance(v, int))
+    names = [f"spare_{i}" for i in range(T_N)]
+    for j, (start, name) in enumerate(starts):
+        end = starts[j + 1][0] if j + 1 < len(starts) else T_N
+        size = end - start
+        for i in range(size):
+            names[start + i] = name if size == 1 else f"{name}_{i}"
+    return names
 
 # rows of the NDE filter bank (6 wind + 6 inner)
 NDE_POS = 0       # 3 rows: x, y, z (or vx, vy, vz with NDE_SRC = 1)

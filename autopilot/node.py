@@ -73,7 +73,8 @@ MAV_STATE_EMERGENCY, until the simulator restarts.
 
 Flight log (``--log FILE``): one raw little-endian float64 row per control step, written
 before the answer is sent: [sample time s, the control core's telemetry vector
-``core.tel`` (T_N values, layout ``core.T_*``)]; :func:`read_flight_log` reads it.
+``core.tel`` (T_N values, layout ``core.T_*``, named by ``core.telemetry_columns``)] under the
+self-describing header of :mod:`ftsitl.mavlink.logs`, whose ``read_log`` reads it.
 
 Sensor loss: with no sensor datagram for 100 ms of simulation time -- wall time times
 ``--speed`` (default 1; in lockstep the wall clock scaled by the same factor) -- the node
@@ -96,81 +97,36 @@ import time
 
 import numpy as np
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
+from ftsitl.mavlink.logs import open_log
+from ftsitl.mavlink.ports import (GCS_DEFAULTS, PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE,
+                                  check_instance)
+from ftsitl.mavlink.text import c_string
 
+from .core import T_N, telemetry_columns  # noqa: E402
 from .gcs import telemetry as tm  # noqa: E402
-from .core import T_N  # noqa: E402
 from .gcs.commands import PLANT, REPLY, CommandHandler  # noqa: E402
 from .gcs.mission_bridge import nav_items, validator  # noqa: E402
 from .gcs.mission_server import BROADCAST, MissionServer  # noqa: E402
 from .gcs.param_server import ParamServer  # noqa: E402
-from .wire import (N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into,  # noqa: E402
-                   sensors_from_messages)
+from .wire import (N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into, sensors_from_messages)  # noqa: E402
 
-SIM_PORT_BASE = 4560
-PLANT_PORT_BASE = 14560
-PLANT_COMPID = 25                         # MAV_COMP_ID_USER1, the plant's documented id
-GCS_DEFAULTS = ((14550, 18570, False), (14540, 14580, True))   # remote, local base, remote + i?
 SENSOR_TIMEOUT_SIM_S = 0.1
 HOUSEKEEPING_S = 0.002
 MAX_WAIT_S = 0.05
 PEER_TTL_S = 10.0
 MAX_PEERS = 8
 GCS_BATCH = 64
-MAX_INSTANCE = 254                         # sysid = instance + 1 must fit a byte (255 is the GCS)
 _HEARTBEAT_ID = mavlink2.MAVLINK_MSG_ID_HEARTBEAT
 _ZEROS12 = [0.0] * 12
 _ODOMETRY = mavlink2.MAVLINK_MSG_ID_ODOMETRY
 _RAW_RPM = mavlink2.MAVLINK_MSG_ID_RAW_RPM
 
 
-def read_flight_log(path) -> np.ndarray:
-    """The flight log as an (n, 1 + T_N) float64 array (a partly written last row is dropped)."""
-    raw = np.fromfile(path, dtype="<f8")
-    n = raw.size // (1 + T_N)
-    return raw[: n * (1 + T_N)].reshape(n, 1 + T_N)
-
-
-def parse_datagram(parser, data: bytes, stats: dict):
-    """Decode one whole datagram with pymavlink; bad frames are counted and dropped.
-
-    Returns the list of good messages. A partial frame left at the end is discarded so it
-    cannot join the next datagram (UDP datagrams are self-contained)."""
-    try:
-        msgs = parser.parse_buffer(data) or []
-    except Exception:   # pymavlink raises MAVError, struct.error, IndexError on garbage
-        msgs = []
-        stats["bad_datagrams"] += 1
-    if parser.buf_len():
-        stats["truncated"] += 1
-        parser.buf = bytearray()
-        parser.buf_index = 0
-        parser.expected_length = mavlink2.HEADER_LEN_V1 + 2
-    good = []
-    for m in msgs:
-        if m.get_type() == "BAD_DATA":
-            stats["bad_frames"] += 1
-        else:
-            good.append(m)
-    return good
-
-
-def _name(raw) -> str:
-    if isinstance(raw, bytes):
-        raw = raw.decode("ascii", "replace")
-    return raw.split("\x00", 1)[0]
-
-
 def _starts_sensor_set(data) -> bool:
     """A datagram that begins with a MAVLink 2 ODOMETRY frame (id 331 = 0x00014B)."""
     return len(data) > 10 and data[0] == 0xFD and data[7] == 0x4B and data[8] == 0x01 and data[9] == 0
-
-
-def _new_parser():
-    p = mavlink2.MAVLink(None)
-    p.robust_parsing = True
-    return p
 
 
 class GcsLink:
@@ -184,7 +140,7 @@ class GcsLink:
         self.local = self.sock.getsockname()
         self.remote = remote
         self.peers: dict = {}
-        self.parser = _new_parser()
+        self.parser = new_parser()
 
     def targets(self):
         if self.remote is not None and self.remote not in self.peers:
@@ -202,13 +158,6 @@ class GcsLink:
             self.send(buf, addr)
 
 
-def _pack(msg, mav) -> bytes:
-    """Pack with ``mav``'s identity and sequence, then advance that sequence."""
-    buf = msg.pack(mav)
-    mav.seq = (mav.seq + 1) & 0xFF
-    return buf
-
-
 class AutopilotNode:
     """One autopilot process around an :class:`autopilot.vehicle.Autopilot`."""
 
@@ -217,9 +166,7 @@ class AutopilotNode:
                  spin_us: float = 300.0, log=None, flight_log=None):
         if not speed > 0:
             raise ValueError("--speed must be > 0")
-        if not 0 <= int(instance) <= MAX_INSTANCE:
-            raise ValueError(f"--instance {instance}: expected 0..{MAX_INSTANCE} "
-                             "(the sysid, instance + 1, must fit a byte and 255 is the ground station's)")
+        check_instance(instance)
         self.ap = ap
         self.params = ap.params
         self.instance = int(instance)
@@ -283,7 +230,7 @@ class AutopilotNode:
         self.sim.bind((self.host, self.sim_port))
         self.sim.setblocking(False)
         self.sim_port = self.sim.getsockname()[1]
-        self.sim_parser = _new_parser()
+        self.sim_parser = new_parser()
         self.links = [GcsLink(self.host, loc, (self.host, rem) if rem else None, self.sysid, self.compid)
                       for rem, loc in self.gcs_spec]
         services = {mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL: self._svc_set_interval,
@@ -299,7 +246,7 @@ class AutopilotNode:
                                       on_set_current=self._mission_set_current,
                                       validate=validator(lambda: self._alt_max, lambda: self.home))
         if self._flight_log_path:
-            self._flight_log = open(self._flight_log_path, "wb")
+            self._flight_log = open_log(self._flight_log_path, "flight", ["t"] + telemetry_columns())
         gcs_txt = ", ".join(f"{ln.local[1]}->{ln.remote[1] if ln.remote else '?'}" for ln in self.links)
         self._say(f"sysid {self.sysid} compid {self.compid}; simulator link udp {self.host}:{self.sim_port} "
                   f"(plant expected at {self.plant_addr[1]}); ground-station links {gcs_txt}; "
@@ -490,7 +437,7 @@ class AutopilotNode:
         if ts == self.sysid and tc == self.compid:
             return   # other answers meant for us (none expected)
         if m.id == mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_INT and m.value and not self._plant_crashed \
-                and _name(m.name) == "SIM_CRASH":
+                and c_string(m.name) == "SIM_CRASH":
             self._plant_crashed = True
             self._say("the plant reports a crash")
             self._send_status()
@@ -565,7 +512,7 @@ class AutopilotNode:
 
     def _deliver(self, out, requester):
         if out.dest == PLANT:
-            self._sim_send(_pack(out.msg, self.sim_mav), self.plant_addr)
+            self._sim_send(pack_next(out.msg, self.sim_mav), self.plant_addr)
         elif out.dest == REPLY:
             if requester is not None:
                 self._send_to(out.msg, requester)
@@ -596,11 +543,11 @@ class AutopilotNode:
 
     def _send_to(self, msg, requester):
         ln, addr = requester
-        ln.send(_pack(msg, ln.mav), addr)
+        ln.send(pack_next(msg, ln.mav), addr)
 
     def _broadcast(self, msg):
         for ln in self.links:
-            ln.broadcast(_pack(msg, ln.mav))
+            ln.broadcast(pack_next(msg, ln.mav))
 
     def _text(self, severity, text):
         """STATUSTEXT to every ground station (chunked when longer than 50 bytes)."""
@@ -723,7 +670,7 @@ class AutopilotNode:
                     del ln.peers[addr]
         hb = self._heartbeat_msg()
         self._broadcast(hb)
-        self._sim_send(_pack(hb, self.sim_mav), self.plant_addr)
+        self._sim_send(pack_next(hb, self.sim_mav), self.plant_addr)
         if not self._have_sensors or self._sensors_lost:
             self._send_status()       # simulation time stands still: wall-clock status
 

@@ -2,7 +2,7 @@
 
 Prints, as its last line:
     inproc_rtf=<sim seconds per wall second> step_us=<wall us per control step>
-measured on the compiled in-process loop (groundstation.scenario.inproc.run_inproc),
+measured on the compiled in-process loop (groundstation.harness.scenario.inproc.run_inproc),
 after one warm-up run (numba compilation and caches).  Also prints the same for the
 step-by-step reference path (one Python call per kernel), for comparison.
 Target (issue 3): inproc_rtf >= 200 on this 2-core machine.
@@ -16,8 +16,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from autopilot.core import CONTROL_RATE_HZ  # noqa: E402
-from groundstation.scenario.inproc import run_inproc  # noqa: E402
-from groundstation.scenario.spec import load_scenario  # noqa: E402
+from groundstation.harness.scenario.inproc import run_inproc  # noqa: E402
+from groundstation.harness.scenario.spec import load_scenario  # noqa: E402
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "paper_sudden_failure.toml"
 

@@ -1,3 +1,3 @@
-import _ftsitl_cache
-
-_ftsitl_cache.configure()  # numba cache keyed to the project's sources (see _ftsitl_cache)
+"""groundstation: the ground station of the ftsitl stack (link, missions, commands,
+telemetry) and, in ``groundstation.harness``, the harness that runs the plant and the
+autopilot (scenarios, campaigns, the demo, the paper report). See docs/architecture.md."""

@@ -17,7 +17,7 @@ class CliError(Exception):
 
 # ------------------------------------------------------------------ scenario
 def _cmd_scenario_run(args) -> int:
-    from .scenario.spec import ScenarioError, load_scenario
+    from .harness.scenario.spec import ScenarioError, load_scenario
 
     try:
         sc = load_scenario(args.file)
@@ -28,13 +28,13 @@ def _cmd_scenario_run(args) -> int:
         raise CliError(str(e)) from None
     if args.transport == "udp":
         try:
-            from .scenario.udp import run_udp
+            from .harness.scenario.udp import run_udp
         except ImportError as e:  # pragma: no cover - present once the link lands
             raise CliError(f"--transport udp is not available: {e}") from None
         report = run_udp(sc)
         log = None
     else:
-        from .scenario.inproc import run_inproc
+        from .harness.scenario.inproc import run_inproc
         res = run_inproc(sc)
         report, log = res.report, res
     _print_report(report)
@@ -44,7 +44,7 @@ def _cmd_scenario_run(args) -> int:
     if args.plot:
         if log is None:
             raise CliError("--plot needs the in-process transport (the UDP run returns the report only)")
-        from .scenario.plot import plot_run
+        from .harness.scenario.plot import plot_run
         plot_run(log, args.plot, title=f"{sc.name} ({sc.controller}, seed {sc.seed})")
         print(f"plot: {args.plot}")
     return 0
@@ -93,17 +93,8 @@ def _add_scenario(sub) -> None:
 
 
 def _add_reproduce(sub) -> None:
-    p = sub.add_parser("reproduce", help="fly the paper's section 4 and write report.md, results.json, figures")
-    p.add_argument("--out", default="reproduce", metavar="DIR", help="output directory (default ./reproduce)")
-    p.add_argument("--seed", type=int, default=1, help="seed of every run (default 1)")
-    p.add_argument("--transport", choices=["inproc", "udp"], default="inproc")
-    p.add_argument("--workers", type=int, default=2, help="processes flying the runs (default 2)")
-    p.add_argument("--quick", action="store_true", help="shortened runs (a smoke test, not the paper's numbers)")
-
-    def _run(args):
-        from .reproduce import cli_main
-        return cli_main(args)
-    p.set_defaults(func=_run)
+    from .harness.reproduce import register
+    register(sub)
 
 
 # ------------------------------------------------------------------ ground station
@@ -122,12 +113,12 @@ def _add_telemetry(sub) -> None:
 
 
 def _add_sitl(sub) -> None:
-    from .sitl import register
+    from .harness.sitl import register
     register(sub)
 
 
 def _add_demo(sub) -> None:
-    from .demo import register
+    from .harness.demo import register
     register(sub)
 
 

@@ -39,12 +39,13 @@ import fnmatch
 import math
 from pathlib import Path
 
-from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, ParamValue,
-                   heartbeat_mode, is_armed, mavlink2, px4_mode)
-from .mission import MissionFileError, load_mission, save_plan, save_wpl
-from .mission.items import MissionItem
+from ftsitl.mavlink.mission import MissionItem
+from ftsitl.mavlink.ports import PLANT_COMPID
 
-PLANT_COMPID = mavlink2.MAV_COMP_ID_USER1  # 25: the simulated plant (sitl_plant/node.py)
+from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, ParamValue, heartbeat_mode,
+                   is_armed, mavlink2, px4_mode)
+from .mission import MissionFileError, load_mission, save_plan, save_wpl
+
 FORCE_MAGIC = 21196
 FAILURE_TYPE_WRONG = 4  # the plant's partial failure: effectiveness = param4
 EARTH_RADIUS_M = 6371000.0  # PX4's (and the autopilot's) local-projection radius

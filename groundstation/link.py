@@ -34,7 +34,6 @@ What it does, and how it reports failure (every error is a ``LinkError`` with a 
 from __future__ import annotations
 
 import math
-import os
 import re
 import select
 import struct
@@ -44,18 +43,29 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
-os.environ.setdefault("MAVLINK20", "1")  # before pymavlink is imported anywhere
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from pymavlink import mavutil
 
-from .mission.client import MissionClient, MissionOutcome  # noqa: E402
-from .mission.items import MissionItem  # noqa: E402
-from .telemetry.tlog import TlogWriter  # noqa: E402
+from ftsitl.mavlink import mavlink2  # before mavutil: it sets MAVLink 2
+from ftsitl.mavlink.mission import MissionItem
+from ftsitl.mavlink.modes import (  # noqa: F401
+    MODE_ALIASES,
+    PX4_MODES,
+    UnknownMode,
+    heartbeat_mode,
+    is_armed,
+    px4_mode_name,
+)
+from ftsitl.mavlink.modes import px4_mode as _px4_mode
+from ftsitl.mavlink.params import INT_PARAM_TYPES as _INT_PARAM_TYPES  # noqa: F401
+from ftsitl.mavlink.params import param_decode, param_encode, uses_bytewise  # noqa: F401
+from ftsitl.mavlink.ports import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID
+from ftsitl.mavlink.text import StatusText, StatusTextAssembler  # noqa: F401
+from ftsitl.mavlink.text import c_string as param_name  # noqa: F401
+
+from .mission.client import MissionClient, MissionOutcome
+from .telemetry.tlog import TlogWriter
 
 DEFAULT_URL = "udpin:0.0.0.0:14550"
-GCS_SYSID = 255
-GCS_COMPID = mavlink2.MAV_COMP_ID_MISSIONPLANNER  # 190
-AUTOPILOT_COMPID = mavlink2.MAV_COMP_ID_AUTOPILOT1  # 1
 COMMAND_TIMEOUT_S = 0.5
 COMMAND_TRIES = 4
 PARAM_TIMEOUT_S = 0.5
@@ -68,13 +78,6 @@ _URL_KINDS = ("udpin", "udpout", "udp")
 _DENIED_PREFIX = re.compile(r"^Command \d+ denied:\s*")
 RESULT_NAMES = {v: e.name.replace("MAV_RESULT_", "") for v, e in mavlink2.enums["MAV_RESULT"].items()
                 if not e.name.endswith("ENUM_END")}
-
-_INT_PARAM_TYPES = {
-    mavlink2.MAV_PARAM_TYPE_UINT8: "<B", mavlink2.MAV_PARAM_TYPE_INT8: "<b",
-    mavlink2.MAV_PARAM_TYPE_UINT16: "<H", mavlink2.MAV_PARAM_TYPE_INT16: "<h",
-    mavlink2.MAV_PARAM_TYPE_UINT32: "<I", mavlink2.MAV_PARAM_TYPE_INT32: "<i",
-}
-
 
 # ---------------------------------------------------------------------------- errors
 class LinkError(Exception):
@@ -182,20 +185,6 @@ class ParamValue:
         return e.name.replace("MAV_PARAM_TYPE_", "") if e else str(self.type)
 
 
-@dataclass(frozen=True)
-class StatusText:
-    time: float  # monotonic seconds of arrival
-    sysid: int
-    compid: int
-    severity: int
-    text: str
-
-    @property
-    def severity_name(self) -> str:
-        e = mavlink2.enums["MAV_SEVERITY"].get(self.severity)
-        return e.name.replace("MAV_SEVERITY_", "") if e else str(self.severity)
-
-
 # ---------------------------------------------------------------------------- pure helpers
 def check_url(url: str) -> str:
     """Validate a connection URL ``udpin:HOST:PORT`` / ``udpout:...`` / ``udp:...``;
@@ -214,96 +203,13 @@ def check_url(url: str) -> str:
     return url
 
 
-def uses_bytewise(autopilot: int | None) -> bool:
-    """Whether a component encodes integer params bytewise (PX4, generic) rather than by
-    casting to float (ArduPilot). Unknown components: bytewise, as PX4."""
-    return autopilot != mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
-
-
-def param_encode(value: float, param_type: int, bytewise: bool = True) -> float:
-    """The float for PARAM_SET.param_value that means ``value`` of ``param_type``.
-
-    Integer types, bytewise: the integer's little-endian bytes (zero-extended to 4) read as
-    a float32; by cast: the float of the integer. Raises ValueError for a non-integral or
-    out-of-range integer, and for NaN/inf in an integer type.
-    """
-    fmt = _INT_PARAM_TYPES.get(param_type)
-    if fmt is None:
-        return float(value)
-    if not math.isfinite(value) or value != int(value):
-        raise ValueError(f"{value!r} is not an integer")
-    iv = int(value)
-    try:
-        raw = struct.pack(fmt, iv)
-    except struct.error:
-        raise ValueError(f"{iv} is out of range for {fmt[1:]}-type parameters") from None
-    if not bytewise:
-        return float(iv)
-    return struct.unpack("<f", raw.ljust(4, b"\0"))[0]
-
-
-def param_decode(wire_value: float, param_type: int, bytewise: bool = True) -> float | int:
-    """Inverse of ``param_encode``: PARAM_VALUE.param_value -> the number."""
-    fmt = _INT_PARAM_TYPES.get(param_type)
-    if fmt is None:
-        return float(wire_value)
-    if not bytewise:
-        return int(round(wire_value)) if math.isfinite(wire_value) else 0
-    raw = struct.pack("<f", wire_value)
-    size = struct.calcsize(fmt)
-    return struct.unpack(fmt, raw[:size])[0]
-
-
-def param_name(raw) -> str:
-    if isinstance(raw, (bytes, bytearray)):
-        raw = bytes(raw).decode("ascii", "replace")
-    return raw.split("\x00", 1)[0]
-
-
-# PX4 custom modes: main << 16 | sub << 24
-PX4_MODES: dict[str, tuple[int, int]] = {
-    "MANUAL": (1, 0), "ALTCTL": (2, 0), "POSCTL": (3, 0),
-    "AUTO.READY": (4, 1), "AUTO.TAKEOFF": (4, 2), "AUTO.LOITER": (4, 3), "AUTO.MISSION": (4, 4),
-    "AUTO.RTL": (4, 5), "AUTO.LAND": (4, 6), "AUTO.FOLLOW_TARGET": (4, 8), "AUTO.PRECLAND": (4, 9),
-    "ACRO": (5, 0), "OFFBOARD": (6, 0), "STABILIZED": (7, 0),
-}
-MODE_ALIASES = {
-    "HOLD": "AUTO.LOITER", "LOITER": "AUTO.LOITER", "MISSION": "AUTO.MISSION", "RTL": "AUTO.RTL",
-    "RETURN": "AUTO.RTL", "LAND": "AUTO.LAND", "TAKEOFF": "AUTO.TAKEOFF", "READY": "AUTO.READY",
-    "POSITION": "POSCTL", "ALTITUDE": "ALTCTL", "STABILIZE": "STABILIZED",
-}
-
-
 def px4_mode(name: str) -> tuple[int, int]:
     """(main, sub) of a PX4 mode name (case-insensitive; HOLD, MISSION, RTL ... accepted).
     Raises LinkError listing the names for an unknown one."""
-    key = name.strip().upper()
-    key = MODE_ALIASES.get(key, key)
-    if key not in PX4_MODES:
-        names = ", ".join(list(PX4_MODES) + list(MODE_ALIASES))
-        raise LinkError(f"unknown mode {name!r}; PX4 modes: {names}")
-    return PX4_MODES[key]
-
-
-def px4_mode_name(custom_mode: int) -> str:
-    """PX4 name of a HEARTBEAT custom_mode (``main << 16 | sub << 24``)."""
-    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-    for name, (m, s) in PX4_MODES.items():
-        if m == main and (s == sub or (s == 0 and m != 4)):
-            return name
-    return f"custom {main}/{sub}"
-
-
-def heartbeat_mode(hb) -> str:
-    """Human mode name from a HEARTBEAT (PX4 names for PX4 and generic autopilots)."""
-    if hb.base_mode & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and hb.autopilot in (
-            mavlink2.MAV_AUTOPILOT_PX4, mavlink2.MAV_AUTOPILOT_GENERIC):
-        return px4_mode_name(hb.custom_mode)
-    return f"base {hb.base_mode} custom {hb.custom_mode}"
-
-
-def is_armed(hb) -> bool:
-    return bool(hb.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+    try:
+        return _px4_mode(name)
+    except UnknownMode as e:
+        raise LinkError(str(e)) from None
 
 
 class SeqTracker:
@@ -348,33 +254,6 @@ class SeqTracker:
         rx = sum(s["received"] for s in items)
         lost = sum(s["lost"] for s in items)
         return lost / (rx + lost) if rx + lost else 0.0
-
-
-class StatusTextAssembler:
-    """Whole STATUSTEXT messages: MAVLink 2 splits texts longer than 50 characters into
-    chunks with the same non-zero ``id`` and rising ``chunk_seq``; the last chunk is the
-    one shorter than 50 characters. ``add`` returns the StatusText once complete."""
-
-    TEXT_LEN = 50
-
-    def __init__(self):
-        self._parts: dict = {}
-
-    def add(self, m, src: tuple[int, int], now: float) -> StatusText | None:
-        raw = m.text if isinstance(m.text, str) else bytes(m.text).decode("utf-8", "replace")
-        text = raw.split("\x00", 1)[0]
-        msg_id = getattr(m, "id", 0) or 0
-        if msg_id == 0:
-            return StatusText(now, src[0], src[1], m.severity, text)
-        key = (src, msg_id)
-        parts = self._parts.setdefault(key, {})
-        parts[getattr(m, "chunk_seq", 0)] = text
-        if len(text) >= self.TEXT_LEN:
-            if len(self._parts) > 32:   # abandoned chunk trains
-                self._parts.pop(next(iter(self._parts)))
-            return None
-        del self._parts[key]
-        return StatusText(now, src[0], src[1], m.severity, "".join(parts[i] for i in sorted(parts)))
 
 
 class CommandTransaction:

@@ -4,9 +4,9 @@ Paper model (Hou, Lu, Tu 2020, eq. 1-4), paper frame (z up). See README.md and t
 module docstrings: airframe, dynamics, rotors, disturbances, sensors, world.
 """
 
-import _ftsitl_cache
+from ftsitl import kernel_cache as _kernel_cache
 
-_ftsitl_cache.configure()  # numba cache keyed to the project's sources (see _ftsitl_cache)
+_kernel_cache.configure()  # numba's cache keyed to the kernel sources, before any kernel is defined
 
 from .airframe import Airframe, AirframeError, default_airframe, load_airframe, paper_airframe_path
 from .world import World, world_advance

@@ -48,7 +48,8 @@ sample. The ground truth can be logged (``--state-log FILE``): raw little-endian
 rows of :data:`STATE_LOG_COLUMNS` = [t, x, y, z, vx, vy, vz, phi, theta, psi, p, q, r,
 w1..w4 (true rotor speeds), wind force (deterministic form, N), disturbance torque (N m),
 crashed (0/1)], paper frame, one per ``--state-log-every`` ticks, taken at the tick's time
-before its sample; :func:`read_state_log` reads it back. A crash is logged on stderr and in
+before its sample, under the self-describing header of :mod:`ftsitl.mavlink.logs` (its
+``read_log`` reads it back). A crash is logged on stderr and in
 the final counters (``crashed``, ``crash_reason``).
 
 Crash report: when the world crashes the plant sends STATUSTEXT (CRITICAL, "Plant: crashed:
@@ -77,8 +78,11 @@ import time
 
 import numpy as np
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
+from ftsitl.mavlink.logs import open_log
+from ftsitl.mavlink.ports import PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance
+from ftsitl.mavlink.text import c_string, statustexts
 
 from .disturbances import disturbance_torque, wind_force  # noqa: E402
 from .events import apply_event, event_tick  # noqa: E402
@@ -86,9 +90,6 @@ from .sim_params import SimParams  # noqa: E402
 from .wire import (N_WIRE_SENSORS, SENSOR_DATAGRAM_MAX, decode_actuators_into, encode_sensors_into,  # noqa: E402
                    hil_state_quaternion_fields, pack_sensor_datagram)
 
-PLANT_COMPID = mavlink2.MAV_COMP_ID_USER1
-PLANT_PORT_BASE = 14560
-AUTOPILOT_SIM_PORT_BASE = 4560
 CONTROL_RATE_HZ = 500.0
 TICK_US = 2000
 STATE_LOG_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
@@ -100,40 +101,6 @@ PEER_TTL_S = 10.0
 MAX_PEERS = 8
 MAX_WAIT_S = 0.05          # longest blocking wait, so signals and timers are seen promptly
 FAILURE_TYPE_WRONG = 4
-MAX_INSTANCE = 254          # sysid = instance + 1 must fit a byte (255 is the ground station's)
-STATUSTEXT_LEN = 50
-
-
-def read_state_log(path) -> np.ndarray:
-    """The state log as an (n, len(STATE_LOG_COLUMNS)) float64 array (a partly written last
-    row is dropped)."""
-    raw = np.fromfile(path, dtype="<f8")
-    n = raw.size // len(STATE_LOG_COLUMNS)
-    return raw[: n * len(STATE_LOG_COLUMNS)].reshape(n, len(STATE_LOG_COLUMNS))
-
-
-def parse_datagram(parser, data: bytes, stats: dict):
-    """Decode one whole datagram with pymavlink; bad frames are counted and dropped.
-
-    Returns the list of good messages. A partial frame left at the end is discarded so it
-    cannot join the next datagram (UDP datagrams are self-contained)."""
-    try:
-        msgs = parser.parse_buffer(data) or []
-    except Exception:   # pymavlink raises MAVError, struct.error, IndexError on garbage
-        msgs = []
-        stats["bad_datagrams"] += 1
-    if parser.buf_len():
-        stats["truncated"] += 1
-        parser.buf = bytearray()
-        parser.buf_index = 0
-        parser.expected_length = mavlink2.HEADER_LEN_V1 + 2
-    good = []
-    for m in msgs:
-        if m.get_type() == "BAD_DATA":
-            stats["bad_frames"] += 1
-        else:
-            good.append(m)
-    return good
 
 
 class PlantNode:
@@ -147,9 +114,7 @@ class PlantNode:
         ratio = world.physics_rate_hz / CONTROL_RATE_HZ
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError("the physics rate must be a whole multiple of the 500 Hz control rate")
-        if not 0 <= int(instance) <= MAX_INSTANCE:
-            raise ValueError(f"--instance {instance}: expected 0..{MAX_INSTANCE} "
-                             "(the sysid, instance + 1, must fit a byte and 255 is the ground station's)")
+        check_instance(instance)
         self.world = world
         self.steps_per_tick = int(round(ratio))
         self.instance = int(instance)
@@ -157,7 +122,7 @@ class PlantNode:
         self.compid = PLANT_COMPID
         self.host = host
         self.port = PLANT_PORT_BASE + self.instance if port is None else int(port)
-        ap_port = AUTOPILOT_SIM_PORT_BASE + self.instance if autopilot_port is None else int(autopilot_port)
+        ap_port = SIM_PORT_BASE + self.instance if autopilot_port is None else int(autopilot_port)
         self.ap_addr = (host, ap_port)
         self.lockstep = bool(lockstep)
         self.speed = float((0.0 if lockstep else 1.0) if speed is None else speed)
@@ -196,7 +161,6 @@ class PlantNode:
         self._crash_logged = False
         self._link_mavs: dict = {}   # destination address -> MAVLink (that link's sequence)
         self._sensor_seq = 0
-        self._text_id = 0
         self._peers: dict = {}
         self._want_usec = -1
         self._got = True          # nothing is awaited outside _await_actuator
@@ -219,14 +183,14 @@ class PlantNode:
         """Serve until stopped (SIGINT/SIGTERM via :meth:`stop`) or ``duration`` is reached."""
         self.warm_up()
         self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
-        self.parser = mavlink2.MAVLink(None)
-        self.parser.robust_parsing = True
+        self.parser = new_parser()
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self.sock.bind((self.host, self.port))
         self.port = self.sock.getsockname()[1]
         self.sock.setblocking(False)
-        self._log_file = open(self._state_log_path, "wb") if self._state_log_path else None
+        self._log_file = (open_log(self._state_log_path, "state", STATE_LOG_COLUMNS)
+                          if self._state_log_path else None)
         mode = "lockstep" if self.lockstep else "real time"
         self._say(f"sysid {self.sysid} compid {self.compid} on udp {self.host}:{self.port}, "
                   f"autopilot at {self.ap_addr[0]}:{self.ap_addr[1]}, {mode}, speed {self.speed:g}")
@@ -498,12 +462,12 @@ class PlantNode:
             for i in range(len(self.params)):
                 self._send_param(i, addr)
         elif mtype == "PARAM_REQUEST_READ":
-            name = _param_name(m.param_id)
+            name = c_string(m.param_id)
             i = m.param_index if m.param_index >= 0 else self.params.index.get(name)
             if i is not None and 0 <= i < len(self.params):
                 self._send_param(i, addr)
         elif mtype == "PARAM_SET":
-            name = _param_name(m.param_id)
+            name = c_string(m.param_id)
             if name not in self.params.index:
                 self.stats["unhandled"] += 1
                 return
@@ -556,22 +520,12 @@ class PlantNode:
                 self._link_mavs.pop(next(iter(self._link_mavs)))
             mav = self._link_mavs[addr] = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         try:
-            buf = msg.pack(mav)
-            mav.seq = (mav.seq + 1) & 0xFF
-            self.sock.sendto(buf, addr)
+            self.sock.sendto(pack_next(msg, mav), addr)
         except OSError:
             pass
 
     def _statustexts(self, severity, text):
-        """STATUSTEXT, as MAVLink 2 chunks (same id, chunk_seq 0, 1, ...) beyond 50 bytes."""
-        raw = text.encode("utf-8", "replace")
-        if len(raw) <= STATUSTEXT_LEN:
-            return [self.mav.statustext_encode(severity, raw, 0, 0)]
-        self._text_id = self._text_id % 0xFFFF + 1
-        parts = [raw[i:i + STATUSTEXT_LEN] for i in range(0, len(raw), STATUSTEXT_LEN)]
-        if len(parts[-1]) == STATUSTEXT_LEN:
-            parts.append(b"")
-        return [self.mav.statustext_encode(severity, p, self._text_id, k) for k, p in enumerate(parts)]
+        return statustexts(self.mav, severity, text)
 
     def _announce_crash(self):
         msgs = self._statustexts(mavlink2.MAV_SEVERITY_CRITICAL, f"Plant: crashed: {self.world.crash_reason}")
@@ -624,11 +578,4 @@ class PlantNode:
         print(f"sitl-plant[{self.instance}]: {text}", file=self.log, flush=True)
 
 
-def _param_name(raw) -> str:
-    if isinstance(raw, bytes):
-        raw = raw.decode("ascii", "replace")
-    return raw.split("\x00", 1)[0]
-
-
-__all__ = ["PlantNode", "read_state_log", "parse_datagram", "PLANT_COMPID", "PLANT_PORT_BASE",
-           "AUTOPILOT_SIM_PORT_BASE", "STATE_LOG_COLUMNS"]
+__all__ = ["PlantNode", "STATE_LOG_COLUMNS"]

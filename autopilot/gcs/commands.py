@@ -44,11 +44,9 @@ SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, position bits used) flies to tha
 from __future__ import annotations
 
 import math
-import os
 from typing import Callable, NamedTuple
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
 
 from .. import wire  # noqa: E402
 from ..flight.navigator import CommandDenied, Mode  # noqa: E402

@@ -24,10 +24,8 @@ MAV_FRAME_MISSION is accepted: land where the vehicle is.
 from __future__ import annotations
 
 import math
-import os
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
 
 from .. import wire  # noqa: E402
 from ..flight.navigator import ItemKind, NavItem  # noqa: E402

@@ -34,43 +34,14 @@ from __future__ import annotations
 
 import enum
 import math
-import os
 from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.mission import GLOBAL_FRAMES, MissionItem, encode_xy
 
 BROADCAST = (0, 0)
 """``dest`` of messages meant for every listener (MISSION_CURRENT, STATUSTEXT)."""
-
-GLOBAL_FRAMES = frozenset(
-    {
-        mavlink2.MAV_FRAME_GLOBAL,
-        mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        mavlink2.MAV_FRAME_GLOBAL_INT,
-        mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        mavlink2.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-        mavlink2.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-    }
-)
-"""Frames whose x/y are latitude/longitude, held as degE7 integers."""
-
-LOCAL_FRAMES = frozenset(
-    {
-        mavlink2.MAV_FRAME_LOCAL_NED,
-        mavlink2.MAV_FRAME_LOCAL_ENU,
-        mavlink2.MAV_FRAME_LOCAL_OFFSET_NED,
-        mavlink2.MAV_FRAME_BODY_NED,
-        mavlink2.MAV_FRAME_BODY_OFFSET_NED,
-        mavlink2.MAV_FRAME_BODY_FRD,
-        mavlink2.MAV_FRAME_LOCAL_FRD,
-        mavlink2.MAV_FRAME_LOCAL_FLU,
-    }
-)
-"""Frames whose x/y/z are metres; MISSION_ITEM_INT carries x/y as metres * 1e4."""
-
-LOCAL_INT_SCALE = 1e4
 
 SUPPORTED_COMMANDS = frozenset(
     {
@@ -106,46 +77,8 @@ POSITIONAL_COMMANDS = frozenset(
 )
 """Supported commands whose param5/6/7 are a position (RTL's are empty)."""
 
-_INT32_MAX = 2**31 - 1
-
-
-@dataclass(frozen=True)
-class StoredItem:
-    """A mission item as the vehicle stores it (MISSION_ITEM_INT terms).
-
-    ``x``/``y``: latitude/longitude in degE7 (int) for global frames, metres for local
-    frames, param5/param6 as sent otherwise; ``z``: metres (altitude or local z) or
-    param7. ``param1..param4`` as in the MAV_CMD definition. A legacy MISSION_ITEM with
-    a NaN position gives a NaN x/y (then refused by validation).
-    """
-
-    seq: int
-    frame: int
-    command: int
-    current: int = 0
-    autocontinue: int = 1
-    param1: float = 0.0
-    param2: float = 0.0
-    param3: float = 0.0
-    param4: float = 0.0
-    x: float = 0
-    y: float = 0
-    z: float = 0.0
-    mission_type: int = mavlink2.MAV_MISSION_TYPE_MISSION
-
-    @property
-    def lat_deg(self) -> float:
-        """Latitude in degrees (global frames only)."""
-        if self.frame not in GLOBAL_FRAMES:
-            raise ValueError(f"frame {self.frame} is not a global frame")
-        return self.x / 1e7
-
-    @property
-    def lon_deg(self) -> float:
-        """Longitude in degrees (global frames only)."""
-        if self.frame not in GLOBAL_FRAMES:
-            raise ValueError(f"frame {self.frame} is not a global frame")
-        return self.y / 1e7
+StoredItem = MissionItem
+"""A mission item as the vehicle stores it: the shared model (MISSION_ITEM_INT terms)."""
 
 
 class Outgoing(NamedTuple):
@@ -163,82 +96,29 @@ class ServerState(enum.Enum):
     SENDING = "sending"
 
 
-def item_from_message(msg) -> StoredItem:
-    """StoredItem from a MISSION_ITEM_INT, or a legacy MISSION_ITEM (float degrees in
-    global frames, converted to degE7). Raises TypeError for other messages."""
-    mtype = msg.get_type()
-    if mtype not in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-        raise TypeError(f"expected MISSION_ITEM_INT or MISSION_ITEM, got {mtype}")
-    frame = msg.frame
-    if mtype == "MISSION_ITEM_INT":
-        if frame in LOCAL_FRAMES:
-            x, y = msg.x / LOCAL_INT_SCALE, msg.y / LOCAL_INT_SCALE
-        else:
-            x, y = int(msg.x), int(msg.y)
-    elif mtype == "MISSION_ITEM":
-        if frame in GLOBAL_FRAMES:
-            x = int(round(msg.x * 1e7)) if math.isfinite(msg.x) else float(msg.x)
-            y = int(round(msg.y * 1e7)) if math.isfinite(msg.y) else float(msg.y)
-        else:
-            x, y = float(msg.x), float(msg.y)
-    return StoredItem(
-        seq=msg.seq,
-        frame=frame,
-        command=msg.command,
-        current=msg.current,
-        autocontinue=msg.autocontinue,
-        param1=float(msg.param1),
-        param2=float(msg.param2),
-        param3=float(msg.param3),
-        param4=float(msg.param4),
-        x=x,
-        y=y,
-        z=float(msg.z),
-        mission_type=getattr(msg, "mission_type", mavlink2.MAV_MISSION_TYPE_MISSION),
-    )
+def item_from_message(msg) -> MissionItem:
+    """The item of a MISSION_ITEM_INT, or a legacy MISSION_ITEM (float degrees in global
+    frames, converted to degE7). Raises TypeError for other messages."""
+    return MissionItem.from_mavlink(msg)
 
 
-def _wire_xy(frame: int, value: float) -> int | None:
-    """x/y as the int32 of MISSION_ITEM_INT, or None if it cannot be encoded."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    wire = int(round(value * LOCAL_INT_SCALE)) if frame in LOCAL_FRAMES else int(round(value))
-    return wire if -_INT32_MAX - 1 <= wire <= _INT32_MAX else None
-
-
-def item_to_message(
-    item: StoredItem, target_system: int, target_component: int, *, current: bool = False
-) -> mavlink2.MAVLink_mission_item_int_message:
+def item_to_message(item: MissionItem, target_system: int, target_component: int, *,
+                    current: bool = False) -> mavlink2.MAVLink_mission_item_int_message:
     """MISSION_ITEM_INT for a stored item (x/y must be encodable: see ``encodable``)."""
-    x, y = _wire_xy(item.frame, item.x), _wire_xy(item.frame, item.y)
-    if x is None or y is None:
-        raise ValueError(f"item {item.seq}: x/y {item.x!r}, {item.y!r} cannot be encoded")
-    return mavlink2.MAVLink_mission_item_int_message(
-        target_system,
-        target_component,
-        item.seq,
-        item.frame,
-        item.command,
-        1 if current else 0,
-        item.autocontinue,
-        item.param1,
-        item.param2,
-        item.param3,
-        item.param4,
-        x,
-        y,
-        item.z,
-        item.mission_type,
-    )
+    try:
+        return item.to_mavlink(None, target_system, target_component, current=1 if current else 0)
+    except ValueError:
+        raise ValueError(f"item {item.seq}: x/y {item.x!r}, {item.y!r} cannot be encoded") from None
 
 
-def encodable(item: StoredItem) -> int:
+def encodable(item: MissionItem) -> int:
     """MAV_MISSION_ACCEPTED if the item can be sent back in MISSION_ITEM_INT, else
     MAV_MISSION_INVALID_PARAM5_X / PARAM6_Y (NaN or int32 overflow)."""
-    if _wire_xy(item.frame, item.x) is None:
-        return mavlink2.MAV_MISSION_INVALID_PARAM5_X
-    if _wire_xy(item.frame, item.y) is None:
-        return mavlink2.MAV_MISSION_INVALID_PARAM6_Y
+    for value, bad in ((item.x, mavlink2.MAV_MISSION_INVALID_PARAM5_X), (item.y, mavlink2.MAV_MISSION_INVALID_PARAM6_Y)):
+        try:
+            encode_xy(item.frame, value)
+        except ValueError:
+            return bad
     return mavlink2.MAV_MISSION_ACCEPTED
 
 

@@ -11,37 +11,28 @@ bytewise, the int's four bytes in the float field (MAV_PROTOCOL_CAPABILITY_PARAM
 
 from __future__ import annotations
 
-import os
-import struct
 from typing import Callable
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.params import INT_PARAM_TYPES, param_decode, param_encode
+from ftsitl.mavlink.text import c_string as param_name
+from ftsitl.mavlink.text import statustexts
 
-from ..params import INT, ParamError  # noqa: E402
-from .telemetry import statustexts  # noqa: E402
+from ..params import INT, ParamError
 
 
 def encode_value(spec, value: float) -> tuple[float, int]:
     """(float for PARAM_VALUE.param_value, MAV_PARAM_TYPE) of a parameter value."""
     if spec.type == INT:
-        return struct.unpack("<f", struct.pack("<i", int(value)))[0], mavlink2.MAV_PARAM_TYPE_INT32
+        return param_encode(int(value), mavlink2.MAV_PARAM_TYPE_INT32), mavlink2.MAV_PARAM_TYPE_INT32
     return float(value), mavlink2.MAV_PARAM_TYPE_REAL32
 
 
 def decode_value(spec, wire_value: float, wire_type: int) -> float:
-    """The number a PARAM_SET means (bytewise for INT32 as PX4 does)."""
-    if spec.type == INT and wire_type in (mavlink2.MAV_PARAM_TYPE_INT32, mavlink2.MAV_PARAM_TYPE_UINT32,
-                                          mavlink2.MAV_PARAM_TYPE_INT16, mavlink2.MAV_PARAM_TYPE_UINT16,
-                                          mavlink2.MAV_PARAM_TYPE_INT8, mavlink2.MAV_PARAM_TYPE_UINT8):
-        return float(struct.unpack("<i", struct.pack("<f", wire_value))[0])
+    """The number a PARAM_SET means (bytewise for the integer types, as PX4 does)."""
+    if spec.type == INT and wire_type in INT_PARAM_TYPES:
+        return float(param_decode(wire_value, wire_type))
     return float(wire_value)
-
-
-def param_name(raw) -> str:
-    if isinstance(raw, bytes):
-        raw = raw.decode("ascii", "replace")
-    return raw.split("\x00", 1)[0]
 
 
 class ParamServer:

@@ -39,18 +39,16 @@ be asked for once with MAV_CMD_REQUEST_MESSAGE (see ``node.py``, :data:`DEFAULT_
 
 from __future__ import annotations
 
-import itertools
 import math
-import os
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.modes import PX4_MAIN_AUTO, PX4_MAIN_OFFBOARD
+from ftsitl.mavlink.modes import custom_mode as _custom_mode
+from ftsitl.mavlink.text import STATUSTEXT_LEN, statustext, statustexts  # noqa: F401 (re-exported)
 
-from .. import wire  # noqa: E402
-from ..flight.navigator import Mode  # noqa: E402
+from .. import wire
+from ..flight.navigator import Mode
 
-PX4_MAIN_AUTO = 4
-PX4_MAIN_OFFBOARD = 6
 PX4_SUB = {Mode.TAKEOFF: 2, Mode.HOLD: 3, Mode.MISSION: 4, Mode.RTL: 5, Mode.LAND: 6}
 
 SENSOR_BITS = (mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -74,7 +72,6 @@ CAPABILITIES = (mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink2.MAV_PROTOCO
 FLIGHT_SW_VERSION = (0 << 24) | (5 << 16) | (0 << 8) | 0xFF    # 0.5.0 release (PX4 layout)
 BATTERY_CELLS = 4
 CELL_MV = 4200
-STATUSTEXT_LEN = 50
 DEFAULT_RATES_HZ = {   # message id -> rate (Hz of simulation time); HEARTBEAT is 1 Hz wall
     mavlink2.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
     mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
@@ -99,8 +96,7 @@ def px4_mode(mode: Mode) -> tuple[int, int]:
 
 
 def custom_mode(mode: Mode) -> int:
-    main, sub = px4_mode(mode)
-    return (main << 16) | (sub << 24)
+    return _custom_mode(*px4_mode(mode))
 
 
 def system_status(ap, have_sensors: bool, sensors_lost: bool, crashed: bool = False) -> int:
@@ -237,28 +233,6 @@ def fdd_state(mav, time_boot_ms: int, ap) -> list:
            for i in range(4)]
     out.append(mav.named_value_int_encode(time_boot_ms, b"FDD_LOST", int(ap.lost_rotor)))
     return out
-
-
-_chunk_ids = itertools.count(1)
-
-
-def statustexts(mav, severity: int, text: str) -> list:
-    """STATUSTEXT message(s) for a text: one plain message (id 0) up to 50 bytes, else MAVLink 2
-    chunks with one non-zero id and chunk_seq 0, 1, ...; the last chunk is shorter than 50 bytes
-    (an empty one follows a text that fills its last chunk exactly)."""
-    raw = text.encode("utf-8", "replace")
-    if len(raw) <= STATUSTEXT_LEN:
-        return [mav.statustext_encode(severity, raw, 0, 0)]
-    msg_id = next(_chunk_ids) % 0xFFFF or next(_chunk_ids)
-    parts = [raw[i:i + STATUSTEXT_LEN] for i in range(0, len(raw), STATUSTEXT_LEN)]
-    if len(parts[-1]) == STATUSTEXT_LEN:
-        parts.append(b"")
-    return [mav.statustext_encode(severity, p, msg_id, k) for k, p in enumerate(parts[:256])]
-
-
-def statustext(mav, severity: int, text: str):
-    """One STATUSTEXT, cut to 50 bytes (use :func:`statustexts` for longer texts)."""
-    return mav.statustext_encode(severity, text.encode("utf-8", "replace")[:STATUSTEXT_LEN])
 
 
 def event_texts(events) -> list[tuple[int, str]]:

@@ -5,9 +5,10 @@ Modules: ``items`` (MissionItem), ``qgc_wpl`` and ``qgc_plan`` (file formats),
 ``errors`` (MissionFileError).
 """
 
+from ftsitl.mavlink.mission import MissionItem
+
 from .errors import MissionFileError
 from .files import load_mission, parse_mission
-from .items import MissionItem
 from .qgc_plan import format_plan, load_plan, parse_plan, save_plan
 from .qgc_wpl import format_wpl, load_wpl, parse_wpl, save_wpl
 from .square import square_mission

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+from ftsitl.mavlink.mission import GLOBAL_FRAMES, LOCAL_FRAMES, is_valid_frame, mavlink2, position_params
+
 from .errors import MissionFileError
-from .items import GLOBAL_FRAMES, LOCAL_FRAMES, is_valid_frame, mavlink2, position_params
 
 # locate(key) -> (line, field) for error messages; key is 1..7 for params, or a name.
 Locator = Callable[[object], tuple[object, str]]

@@ -20,7 +20,7 @@ import enum
 from dataclasses import dataclass, replace
 from typing import Callable, Iterable, NamedTuple
 
-from .items import MissionItem, mavlink2
+from ftsitl.mavlink.mission import MissionItem, mavlink2
 
 
 class MissionResult(enum.Enum):

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .items import MissionItem
+from ftsitl.mavlink.mission import MissionItem
+
 from .qgc_plan import parse_plan
 from .qgc_wpl import parse_wpl
 

@@ -23,9 +23,10 @@ import math
 from pathlib import Path
 from typing import Any, Iterable
 
+from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2
+
 from ._checks import check_frame, check_params, param_names
 from .errors import MissionFileError
-from .items import MissionItem, deg_to_e7, mavlink2
 
 PLAN_FILE_TYPE = "Plan"
 PLAN_VERSION = 1

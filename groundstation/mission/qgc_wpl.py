@@ -18,9 +18,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Iterable
 
+from ftsitl.mavlink.mission import GLOBAL_FRAMES, MissionItem, e7_to_deg, mavlink2
+
 from ._checks import check_frame, check_params, param_names, parse_float, parse_int
 from .errors import MissionFileError
-from .items import GLOBAL_FRAMES, MissionItem, e7_to_deg, mavlink2
 
 WPL_HEADER = "QGC WPL 110"
 WPL_FIELD_COUNT = 12

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .items import MissionItem, deg_to_e7, mavlink2
+from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2
 
 EARTH_RADIUS_M = 6378137.0
 """WGS-84 equatorial radius, used for the flat-earth offset."""

@@ -19,8 +19,10 @@ import math
 import sys
 from collections import deque
 
-from ..link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, SeqTracker, heartbeat_mode,
-                    is_armed, mavlink2)
+from ftsitl.mavlink.text import c_string as _text
+
+from ..link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, SeqTracker, heartbeat_mode, is_armed,
+                    mavlink2)
 
 LANDED = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
 STATES = {v: e.name.replace("MAV_STATE_", "") for v, e in mavlink2.enums["MAV_STATE"].items()}
@@ -29,10 +31,6 @@ _GYRO_BIT = mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
 _PREARM_BIT = mavlink2.MAV_SYS_STATUS_PREARM_CHECK
 
 
-def _text(raw) -> str:
-    if isinstance(raw, (bytes, bytearray)):
-        raw = bytes(raw).decode("utf-8", "replace")
-    return str(raw).split("\x00", 1)[0]
 
 
 class VehicleView:

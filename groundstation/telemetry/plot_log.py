@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ftsitl.mavlink.text import c_string as _text
+
 from .export import export_csv
 from .tlog import read_tlog
 
@@ -32,10 +34,6 @@ _AP = 1  # autopilot compid
 _WIND_PREFIXES = ("WIND", "WND")
 
 
-def _text(raw) -> str:
-    if isinstance(raw, (bytes, bytearray)):
-        raw = bytes(raw).decode("utf-8", "replace")
-    return str(raw).split("\x00", 1)[0]
 
 
 class FlightLog:

@@ -12,13 +12,11 @@ deterministic. Note that mavutil's reader exposes the two low bits of the stamp 
 
 from __future__ import annotations
 
-import os
 import struct
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink import mavlink2
 
 STAMP = struct.Struct(">Q")
 """Record timestamp: uint64 big-endian, microseconds since 1970-01-01 UTC."""

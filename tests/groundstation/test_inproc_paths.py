@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from groundstation.scenario.inproc import run_inproc
-from groundstation.scenario.spec import parse_scenario
+from groundstation.harness.scenario.inproc import run_inproc
+from groundstation.harness.scenario.spec import parse_scenario
 
 
 @pytest.mark.parametrize("kw", [

@@ -17,7 +17,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from groundstation.demo import distance_to_path, legs_ned  # noqa: E402
+from groundstation.harness.demo import distance_to_path, legs_ned  # noqa: E402
 from groundstation.link import (CommandDenied, CommandFailed, CommandResult, CommandTimeout,  # noqa: E402
                                 CommandTransaction, CommandUnsupported, Link, LinkError, LinkTimeout,
                                 ParamNotFound, ParamRejected, SeqTracker, StatusTextAssembler, check_url,

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import inspect
 import json
 import math
 import re
@@ -11,11 +10,10 @@ import re
 import numpy as np
 import pytest
 
-from groundstation import reproduce as rp
+from groundstation.harness import reproduce as rp
 from groundstation import cli
-from groundstation.cli import _add_reproduce
-from groundstation.scenario.inproc import run_inproc
-from groundstation.scenario.spec import REPO_ROOT, load_scenario
+from groundstation.harness.scenario.inproc import run_inproc
+from groundstation.harness.scenario.spec import REPO_ROOT, load_scenario
 
 LEVELS = (0.5, 2.0)
 
@@ -233,14 +231,17 @@ def test_quick_scenarios_keep_the_paper_setup():
         assert quick[name].failure.rotor == 2 and quick[name].duration < full[name].duration
 
 
-def test_cli_parser_and_bad_options(tmp_path):
+def test_cli_parser_and_bad_options(tmp_path, capsys):
     # the subcommand on its own parser: independent of the other subcommands' modules
     parser = argparse.ArgumentParser(prog="groundstation")
-    _add_reproduce(parser.add_subparsers(dest="command"))
+    rp.register(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["reproduce", "--out", str(tmp_path), "--seed", "4"])
-    assert args.seed == 4 and args.transport == "inproc" and not args.quick and callable(args.func)
+    assert args.seed == 4 and args.transport == "inproc" and not args.quick and args.func is rp.cli_main
     assert parser.parse_args(["reproduce", "--transport", "udp"]).transport == "udp"
-    assert "_add_reproduce(sub)" in inspect.getsource(cli.build_parser)
+    # the real command line has it too, and a refused option is one line and exit code 2
+    assert cli.build_parser().parse_args(["reproduce", "--seed", "3"]).func is rp.cli_main
+    assert cli.main(["reproduce", "--out", str(tmp_path), "--workers", "0"]) == 2
+    assert "groundstation: error:" in capsys.readouterr().err
     with pytest.raises(rp.ReproduceError):
         rp.reproduce(tmp_path, noise_levels=(1.0, math.nan))
     with pytest.raises(rp.ReproduceError):

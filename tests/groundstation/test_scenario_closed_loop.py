@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from groundstation.scenario.inproc import run_inproc
-from groundstation.scenario.spec import load_scenario, parse_scenario
+from groundstation.harness.scenario.inproc import run_inproc
+from groundstation.harness.scenario.spec import load_scenario, parse_scenario
 
 
 def scenario(**kw):
@@ -189,7 +189,7 @@ def test_thrust_scale_estimate_separates_the_model_error_from_the_wind():
     force (the paper's wind, scaled by m_nom / m_true) instead of the lumped model error."""
     from autopilot.core import S_KAPPA
     from autopilot.vehicle import Autopilot
-    from groundstation.scenario.inproc import build_params, make_world
+    from groundstation.harness.scenario.inproc import build_params, make_world
     from sitl_plant.airframe import load_airframe
 
     sc = scenario(duration=20.0, seed=1, model_error=0.7, params={"THR_SCALE_TC": 2.0},

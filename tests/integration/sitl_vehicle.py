@@ -1,4 +1,4 @@
-"""A plant + autopilot pair started with groundstation.sitl on free loopback ports, and the
+"""A plant + autopilot pair started with groundstation.harness.sitl on free loopback ports, and the
 bounded wait for its autopilot to be heard and ready (shared by the integration tests)."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from groundstation.link import Link, LinkTimeout  # noqa: E402
-from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 
 STARTUP_S = 50.0          # a first run compiles the numba kernels
 

@@ -23,8 +23,8 @@ from pymavlink import mavutil  # noqa: E402
 from groundstation.cli import main  # noqa: E402
 from groundstation.link import Link, LinkTimeout  # noqa: E402
 from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E402
-from groundstation.mission.items import MissionItem, deg_to_e7, mavlink2  # noqa: E402
-from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2  # noqa: E402
+from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 from groundstation.telemetry.tlog import read_tlog  # noqa: E402
 from sitl_vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 

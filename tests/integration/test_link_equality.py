@@ -3,9 +3,9 @@ in-process trajectory (within 1e-9; in fact bit for bit) and the same report."""
 import numpy as np
 import pytest
 
-from groundstation.scenario.inproc import COL, run_inproc
-from groundstation.scenario.spec import parse_scenario
-from groundstation.scenario.udp import run_udp, run_udp_full
+from groundstation.harness.scenario.inproc import COL, run_inproc
+from groundstation.harness.scenario.spec import parse_scenario
+from groundstation.harness.scenario.udp import run_udp, run_udp_full
 
 SCENARIO = {
     "name": "link_equality", "duration": 3.0, "seed": 3, "model_error": 0.3, "noise_scale": 1.0,

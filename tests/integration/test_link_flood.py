@@ -13,9 +13,9 @@ import numpy as np
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from groundstation.scenario.inproc import run_inproc  # noqa: E402
-from groundstation.scenario.spec import parse_scenario  # noqa: E402
-from groundstation.scenario.udp import run_udp_full  # noqa: E402
+from groundstation.harness.scenario.inproc import run_inproc  # noqa: E402
+from groundstation.harness.scenario.spec import parse_scenario  # noqa: E402
+from groundstation.harness.scenario.udp import run_udp_full  # noqa: E402
 
 N_PER_PORT = 20_000
 SCENARIO = {"name": "flood", "duration": 6.0, "seed": 5, "initial": {"position": [0.0, 0.0, 2.5], "airborne": True},

@@ -24,7 +24,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from groundstation.link import Link, LinkTimeout, heartbeat_mode, is_armed  # noqa: E402
 from sitl_vehicle import wait_ready  # noqa: E402
-from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
 if not Path(MAVPROXY).exists():

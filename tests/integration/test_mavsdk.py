@@ -24,7 +24,7 @@ try:
 except ImportError as e:   # an older mavsdk (gRPC-based 1.x/2.x) has no mavsdk.asyncio
     pytest.skip(f"mavsdk without the 4.x asyncio API: {e}", allow_module_level=True)
 
-from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 
 HOME = (47.397742, 8.545594)
 STARTUP_S = 50.0

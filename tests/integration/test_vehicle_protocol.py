@@ -27,8 +27,8 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from groundstation.link import (CommandDenied, CommandUnsupported, Link, LinkTimeout,  # noqa: E402
                                 MissionError, ParamRejected, heartbeat_mode, is_armed)
-from groundstation.mission.items import MissionItem, deg_to_e7  # noqa: E402
-from groundstation.sitl import Sitl, free_udp_port  # noqa: E402
+from ftsitl.mavlink.mission import MissionItem, deg_to_e7  # noqa: E402
+from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 from sitl_vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 
 R = mavlink2

@@ -1,4 +1,6 @@
-"""Mission items in MAVLink terms, and their MISSION_ITEM_INT encoding.
+"""Mission items in MAVLink terms, and their MISSION_ITEM_INT encoding: one model for the
+vehicle (``autopilot/gcs/mission_server.py`` stores these) and the ground station (plans,
+files, the upload client).
 
 Position encoding of ``MissionItem.x`` / ``MissionItem.y`` depends on the frame
 (the MAVLink mission protocol convention for MISSION_ITEM_INT):
@@ -18,11 +20,9 @@ still carried as degE7 in MISSION_ITEM_INT (what MAVSDK, QGC and PX4 do).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from .dialect import mavlink2
 
 GLOBAL_FRAMES: frozenset[int] = frozenset(
     {
@@ -240,19 +240,21 @@ class MissionItem:
         )
 
     def to_mavlink(
-        self, mav: mavlink2.MAVLink, target_system: int, target_component: int
+        self, mav: mavlink2.MAVLink | None, target_system: int, target_component: int,
+        *, current: int | None = None,
     ) -> mavlink2.MAVLink_mission_item_int_message:
-        """Build the MISSION_ITEM_INT message for this item (not sent, not packed).
+        """Build the MISSION_ITEM_INT message for this item (not sent, not packed; ``mav`` is
+        not needed and may be None). ``current`` overrides the item's own flag.
 
         Raises ValueError if x/y cannot be encoded (NaN, int32 overflow).
         """
-        return mav.mission_item_int_encode(
+        return mavlink2.MAVLink_mission_item_int_message(
             target_system,
             target_component,
             self.seq,
             self.frame,
             self.command,
-            self.current,
+            self.current if current is None else int(current),
             self.autocontinue,
             self.param1,
             self.param2,

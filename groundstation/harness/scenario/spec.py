@@ -63,7 +63,7 @@ EVENT_KINDS = ("fail", "restore", "wind", "torque")
 WIND_FORMS = ("off", "constant", "paper")
 TORQUE_FORMS = ("paper", "sine")
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_AIRFRAME = REPO_ROOT / "airframes" / "paper_quad.toml"
 
 

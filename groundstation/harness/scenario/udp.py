@@ -2,7 +2,7 @@
 
 ``run_udp(scenario)`` spawns ``sitl_plant.cli run`` (lockstep) and ``autopilot.cli run`` on
 free loopback ports, flies the scenario over the real link and returns the same report as
-:func:`groundstation.scenario.inproc.run_inproc` (``transport`` = "udp"). The run is
+:func:`groundstation.harness.scenario.inproc.run_inproc` (``transport`` = "udp"). The run is
 deterministic and gives the in-process trajectory:
 
 * initial condition and seed on the command lines (``--initial-position``, ``--airborne``,
@@ -29,7 +29,7 @@ deterministic and gives the in-process trajectory:
 the last one (process start-up, about two seconds, is not counted, as the in-process
 runner does not count its set-up).
 
-The report is scored by :func:`groundstation.scenario.metrics.score` from the plant's
+The report is scored by :func:`groundstation.harness.scenario.metrics.score` from the plant's
 state log (true state, rotor speeds, wind and torque, crash flag) and the autopilot's flight
 log (reference, FDD, estimates), both float64, joined per control tick in the in-process
 runner's column layout.
@@ -50,24 +50,39 @@ from pathlib import Path
 
 import numpy as np
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
-
-from autopilot.core import (CONTROL_RATE_HZ, T_ATT_D, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_KR,  # noqa: E402
-                            T_LOE, T_LOST, T_REF, T_T_SWITCH)
-from autopilot.node import read_flight_log  # noqa: E402
+from autopilot.core import (  # noqa: E402
+    CONTROL_RATE_HZ,
+    T_ATT_D,
+    T_FNDE,
+    T_FSMD,
+    T_GNDE,
+    T_GSMD,
+    T_KR,
+    T_LOE,
+    T_LOST,
+    T_REF,
+    T_T_SWITCH,
+)
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.logs import read_log  # noqa: E402
+from ftsitl.mavlink.mission import MissionItem  # noqa: E402
+from ftsitl.mavlink.ports import PLANT_COMPID  # noqa: E402
 from sitl_plant.airframe import load_airframe  # noqa: E402
 from sitl_plant.events import event_tick, event_to_json  # noqa: E402
-from sitl_plant.node import PLANT_COMPID, STATE_LOG_COLUMNS, read_state_log  # noqa: E402
 
-from ..mission.client import MissionClient  # noqa: E402
-from ..mission.items import MissionItem  # noqa: E402
-from .inproc import COL, COLUMNS, PHYSICS_RATE_HZ, STEPS_PER_TICK, RunResult, build_params  # noqa: E402
+from ...mission.client import MissionClient  # noqa: E402
+from .inproc import (  # noqa: E402
+    COL,
+    COLUMNS,
+    PHYSICS_RATE_HZ,
+    STEPS_PER_TICK,
+    RunResult,
+    build_params,
+)
 from .metrics import score  # noqa: E402
 
 GCS_SYSID, GCS_COMPID = 255, 190
 STOP_WAIT_S = 5.0
-_S = {c: i for i, c in enumerate(STATE_LOG_COLUMNS)}
 
 
 class LinkError(RuntimeError):
@@ -253,7 +268,7 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
     if sc.airborne:
         ap_cmd += ["--start-airborne", f"{_fmt(x)},{_fmt(y)},{_fmt(z)}"]
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2])]
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[3])]
                                         + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     try:
         procs["plant"] = _start(plant_cmd, out / "plant.err", env)
@@ -369,8 +384,9 @@ def _upload(gcs, items, timeout):
 
 
 def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
-    state = read_state_log(out / "state.bin")
-    flight = read_flight_log(out / "flight.bin")
+    state_log = read_log(out / "state.bin")
+    state, _S = state_log.rows, state_log.index
+    flight = read_log(out / "flight.bin").rows
     if len(state) < n_ticks:
         raise LinkError(f"the plant logged {len(state)} of {n_ticks} ticks")
     ticks = np.rint(flight[:, 0] * CONTROL_RATE_HZ).astype(np.int64)

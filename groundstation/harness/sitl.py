@@ -27,14 +27,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-PLANT_PORT_BASE = 14560
-SIM_PORT_BASE = 4560
-GCS_PORTS = (14550, 14540)           # QGC/MAVProxy, MAVSDK (+ instance)
-GCS_LOCAL_BASES = (18570, 14580)     # the autopilot's own ports for them (+ instance)
+from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
+
+ROOT = Path(__file__).resolve().parents[2]
 STOP_WAIT_S = 5.0
 
-# airframe attribute -> autopilot nominal-model parameter (as groundstation.scenario.inproc)
+# airframe attribute -> autopilot nominal-model parameter (as groundstation.harness.scenario.inproc)
 _MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_IYY", "Izz": "MDL_IZZ",
                  "kt": "MDL_KT", "kr": "MDL_KR", "b": "MDL_B", "d": "MDL_D", "g": "MDL_G",
                  "w_min": "MDL_W_MIN", "w_max": "MDL_W_MAX", "tau": "MDL_TAU"}
@@ -96,7 +94,7 @@ class Sitl:
         if self.sim_port is None:
             self.sim_port = SIM_PORT_BASE + i
         if self.gcs_ports is None:
-            self.gcs_ports = [(GCS_PORTS[0], GCS_LOCAL_BASES[0] + i), (GCS_PORTS[1] + i, GCS_LOCAL_BASES[1] + i)]
+            self.gcs_ports = [(r + (i if plus_i else 0), loc + i) for r, loc, plus_i in GCS_DEFAULTS]
         self.plant: subprocess.Popen | None = None
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
@@ -141,7 +139,6 @@ class Sitl:
     def _spawn(self, cmd: list[str], name: str) -> subprocess.Popen:
         env = dict(os.environ)
         env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        env["MAVLINK20"] = "1"
         stderr = None
         if self.log_dir is not None:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
@@ -250,7 +247,7 @@ def run_sitl(args) -> int:
 
 
 def _cli_sitl(args) -> int:
-    from .commands import cli_fail
+    from ..commands import cli_fail
 
     try:
         return run_sitl(args)

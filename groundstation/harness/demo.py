@@ -2,7 +2,7 @@
 
 From a fresh checkout, :func:`run_demo`:
 
-1. starts the plant and the autopilot as real processes (:class:`groundstation.sitl.Sitl`,
+1. starts the plant and the autopilot as real processes (:class:`groundstation.harness.sitl.Sitl`,
    free loopback ports, lockstep; ``speed`` x real time, 1 with ``--realtime``), the plant
    with its ground-truth state log and HIL_STATE_QUATERNION stream;
 2. connects as a ground station (the autopilot's telemetry link, plus a link to the plant
@@ -36,11 +36,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .commands import arm, inject_motor, latlon_to_ne, set_mode, takeoff, vehicle_home
-from .link import AUTOPILOT_COMPID, Link, LinkError, heartbeat_mode, is_armed, mavlink2
-from .mission.square import square_mission
+from ftsitl.mavlink.text import c_string
+
+from ..commands import arm, inject_motor, latlon_to_ne, set_mode, takeoff, vehicle_home
+from ..link import AUTOPILOT_COMPID, Link, LinkError, heartbeat_mode, is_armed, mavlink2
+from ..mission.square import square_mission
+from ..telemetry.tlog import TlogWriter
 from .sitl import Sitl, SitlError
-from .telemetry.tlog import TlogWriter
 
 SIDE_M = 6.0
 ALT_M = 2.5
@@ -94,7 +96,7 @@ class FlightTrack:
             self.armed = is_armed(m)
             self.mode = heartbeat_mode(m)
         elif t == "STATUSTEXT":
-            text = str(m.text).split("\x00", 1)[0]
+            text = c_string(m.text)
             self.texts.append((self.t, text))
             hit = _FDD_RE.search(text)
             if hit and self.fdd is None:
@@ -227,7 +229,7 @@ def run_demo(out_dir: str | Path = "demo_out", *, realtime: bool = False, speed:
     report.update(_analyse(d, report, state_log, wall))
     report["tlog"] = str(tlog_path)
     try:
-        from .telemetry.plot_log import plot_log
+        from ..telemetry.plot_log import plot_log
         plot_log(tlog_path, png_path, title=f"ftsitl demo: square mission, rotor {rotor} lost on leg 2")
         report["plot"] = str(png_path)
     except Exception as e:  # a plot must not hide the flight's result
@@ -400,8 +402,8 @@ def _analyse(d: _Demo, rep: dict, state_log: Path, wall: float) -> dict:
 
 def _read_truth(path: Path) -> np.ndarray | None:
     try:
-        from sitl_plant.node import read_state_log
-        return read_state_log(path)
+        from ftsitl.mavlink.logs import read_log
+        return read_log(path).rows
     except (OSError, ImportError, ValueError):
         return None
 
@@ -422,7 +424,7 @@ def _print_summary(r: dict, say) -> None:
 
 # ---------------------------------------------------------------------------- the CLI
 def _cli_demo(args) -> int:
-    from .commands import cli_fail
+    from ..commands import cli_fail
 
     try:
         rep = run_demo(args.out, realtime=args.realtime, speed=args.speed, json_path=args.json)

@@ -183,6 +183,7 @@ def inner_loop_truth(sc: Scenario, log: np.ndarray) -> tuple[np.ndarray, float |
     from autopilot import model as md
     from autopilot.core import CONTROL_RATE_HZ
     from sitl_plant.airframe import load_airframe
+
     from .scenario.inproc import COL, build_params, make_world
 
     nominal = load_airframe(sc.airframe)
@@ -242,6 +243,7 @@ def _highpass(x: np.ndarray, fs: float) -> np.ndarray:
 def analyse_run(sc: Scenario, res) -> tuple[dict, np.ndarray]:
     """Metrics of one run (see DEFINITIONS) and the true inner-loop disturbance series."""
     from autopilot.core import CONTROL_RATE_HZ
+
     from .scenario.inproc import COL
 
     log = np.asarray(res.log, dtype=float)
@@ -853,6 +855,7 @@ def _git() -> dict:
 
 def _scenario_meta(sc: Scenario) -> dict:
     from sitl_plant.airframe import load_airframe
+
     from .scenario.inproc import make_world
     nom = load_airframe(sc.airframe)
     tru = make_world(sc).true_airframe
@@ -875,6 +878,7 @@ def _scenario_meta(sc: Scenario) -> dict:
 
 def _autopilot_meta(sc: Scenario) -> dict:
     from sitl_plant.airframe import load_airframe
+
     from .scenario.inproc import build_params
     ps = build_params(sc, load_airframe(sc.airframe))
     names = [n for n in ("NDE_W1", "NDE_W2", "NDE_ZETA", "NDE_IW1", "NDE_IW2", "SMD_MU0", "SMD_MU1",
@@ -895,11 +899,11 @@ def _check_transport(transport: str) -> None:
         raise ReproduceError(f"--transport: {transport!r} is not one of inproc, udp")
     if transport == "udp":
         try:
-            found = importlib.util.find_spec("groundstation.scenario.udp") is not None
+            found = importlib.util.find_spec("groundstation.harness.scenario.udp") is not None
         except (ImportError, ValueError):
             found = False
         if not found:
-            raise ReproduceError("--transport udp: groundstation.scenario.udp (run_udp) does not exist yet; "
+            raise ReproduceError("--transport udp: groundstation.harness.scenario.udp (run_udp) does not exist yet; "
                                  "use --transport inproc")
         try:
             from .scenario.udp import run_udp  # noqa: F401
@@ -945,7 +949,7 @@ def reproduce(out_dir, seed: int = 1, transport: str = "inproc",
 
     out_dir:      directory to write into (created).
     seed:         seed of every run (model-error draw, sensor noise).
-    transport:    "inproc" or "udp" (groundstation.scenario.udp.run_udp_full, which returns the
+    transport:    "inproc" or "udp" (groundstation.harness.scenario.udp.run_udp_full, which returns the
                   log too; the UDP runs are flown one at a time).
     noise_levels: sensor-noise scales (x the default sigmas) of the sweep of the wind scenario.
     quick:        shortened runs (sudden failure 11.5 s, wind 12 s with the wind at 5-10 s); for tests.
@@ -955,6 +959,8 @@ def reproduce(out_dir, seed: int = 1, transport: str = "inproc",
     """
     t_start = time.perf_counter()
     _check_transport(transport)
+    if int(workers) < 1:
+        raise ReproduceError(f"--workers must be at least 1, got {workers}")
     levels = tuple(sorted(float(x) for x in noise_levels))
     if not levels or any(not (math.isfinite(x) and x >= 0) for x in levels):
         raise ReproduceError(f"noise levels must be finite and >= 0, got {noise_levels!r}")
@@ -1016,6 +1022,7 @@ def reproduce(out_dir, seed: int = 1, transport: str = "inproc",
 
     from autopilot.core import CONTROL_RATE_HZ
     from sitl_plant import sensors as sn
+
     from .scenario.inproc import PHYSICS_RATE_HZ
     meta = dict(
         generated_utc=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
@@ -1204,9 +1211,19 @@ _FIG_CAPTIONS = {
 
 
 # ============================================================== command line
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="fly the paper's section 4 and write report.md, results.json, figures")
+    p.add_argument("--out", default="reproduce", metavar="DIR", help="output directory (default ./reproduce)")
+    p.add_argument("--seed", type=int, default=1, help="seed of every run (default 1)")
+    p.add_argument("--transport", choices=["inproc", "udp"], default="inproc")
+    p.add_argument("--workers", type=int, default=2, help="processes flying the runs (default 2)")
+    p.add_argument("--quick", action="store_true", help="shortened runs (a smoke test, not the paper's numbers)")
+    p.set_defaults(func=cli_main)
+
+
 def cli_main(args) -> int:
-    """Handler of `groundstation reproduce` (registered by groundstation.cli._add_reproduce)."""
-    from .cli import CliError
+    """Handler of `groundstation reproduce` (see :func:`register`)."""
+    from ..commands import cli_fail
 
     def progress(m):
         st = f"CRASHED at {m['crash_time_s']:.2f} s" if m["crashed"] else "ok"
@@ -1218,7 +1235,7 @@ def cli_main(args) -> int:
         doc = reproduce(args.out, seed=args.seed, transport=args.transport, quick=args.quick,
                         workers=args.workers, progress=progress)
     except ReproduceError as e:
-        raise CliError(str(e)) from None
+        return cli_fail(e)
     for c in doc["claims"]:
         print(f"  claim ({c['id']}) {c['verdict']}")
     out = Path(args.out)

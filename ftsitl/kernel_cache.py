@@ -1,0 +1,156 @@
+"""numba's on-disk cache, keyed to the sources the compiled kernels are built from.
+
+numba's ``cache=True`` checks only the source file of the function it compiles: a kernel
+that calls a kernel of another module, or reads an index constant of ``autopilot/params.py``,
+keeps its stale machine code after those change (a shifted index then reads the wrong gain,
+silently). So the cache directory (numba's documented ``NUMBA_CACHE_DIR``, set here through
+``numba.core.config.CACHE_DIR`` before any kernel is defined) is::
+
+    $NUMBA_CACHE_DIR or $XDG_CACHE_HOME/ftsitl/numba  /  <hash of the kernel sources>
+
+The kernel sources are the project's modules that define numba kernels (``@njit``,
+``@numba.njit``...), plus every project module they import, transitively
+(:func:`kernel_sources`). An edit anywhere else (the CLI, the ground station, a node, a
+docstring in a test) leaves the hash, and so the compiled kernels, as they are.
+
+Directories of other hashes are left alone unless unused for ``PRUNE_DAYS`` days (another
+checkout of another version may be using one right now). ``FTSITL_NUMBA_CACHE=off`` leaves
+numba's default in force.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import os
+import shutil
+import time
+from functools import lru_cache
+from pathlib import Path
+
+PACKAGES = ("autopilot", "sitl_plant", "groundstation", "ftsitl")
+PRUNE_DAYS = 30.0
+_configured = False
+
+
+def project_root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def _module_file(root: Path, dotted: str) -> Path | None:
+    parts = dotted.split(".")
+    if parts[0] not in PACKAGES:
+        return None
+    base = root.joinpath(*parts)
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def _imports(root: Path, path: Path) -> set[Path]:
+    """Project modules imported by ``path`` (absolute and relative imports)."""
+    tree = ast.parse(path.read_bytes(), filename=str(path))
+    pkg = list(path.relative_to(root).parts[:-1])
+    out: set[Path] = set()
+    for node in ast.walk(tree):
+        names: list[str] = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg[: len(pkg) - (node.level - 1)] if node.level > 1 else pkg
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            names = [mod] + [f"{mod}.{a.name}" for a in node.names]
+        for name in names:
+            f = _module_file(root, name)
+            # a package's __init__ reached by "from pkg import module" is not a dependency
+            if f is not None and f != path and f.name != "__init__.py":
+                out.add(f)
+    return out
+
+
+_KERNEL_DECORATORS = {"njit", "jit", "vectorize", "guvectorize", "cfunc", "stencil"}
+
+
+def _decorator_name(node: ast.expr) -> str:
+    if isinstance(node, ast.Call):
+        node = node.func
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    return node.id if isinstance(node, ast.Name) else ""
+
+
+def _defines_kernels(path: Path) -> bool:
+    """True if a function of the module is decorated as a numba kernel."""
+    tree = ast.parse(path.read_bytes(), filename=str(path))
+    return any(isinstance(n, ast.FunctionDef) and any(_decorator_name(d) in _KERNEL_DECORATORS
+                                                       for d in n.decorator_list)
+               for n in ast.walk(tree))
+
+
+def kernel_sources(root: Path | None = None) -> list[Path]:
+    """The modules whose text the compiled kernels depend on, sorted."""
+    root = root or project_root()
+    todo = [p for pkg in PACKAGES for p in sorted((root / pkg).rglob("*.py")) if _defines_kernels(p)]
+    seen: set[Path] = set()
+    while todo:
+        p = todo.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        todo.extend(_imports(root, p) - seen)
+    return sorted(seen)
+
+
+@lru_cache(maxsize=4)
+def source_hash(root: Path | None = None) -> str:
+    """sha1 of the kernel sources (relative paths and contents), first 16 hex digits."""
+    root = root or project_root()
+    h = hashlib.sha1()
+    for path in kernel_sources(root):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_base() -> Path:
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "ftsitl" / "numba"
+
+
+def cache_dir() -> Path:
+    return cache_base() / source_hash()
+
+
+def configure() -> None:
+    """Point numba's cache at :func:`cache_dir` (once per process; before kernels are defined)."""
+    global _configured
+    if _configured:
+        return
+    _configured = True
+    if os.environ.get("FTSITL_NUMBA_CACHE", "").lower() == "off":
+        return
+    target = cache_dir()
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        os.utime(target)        # marks it used, for the pruning of other checkouts' caches
+    except OSError:
+        return                  # read-only home: numba's default (next to the sources) stays
+    from numba.core import config
+
+    config.CACHE_DIR = str(target)
+    _prune(target)
+
+
+def _prune(keep: Path) -> None:
+    cutoff = time.time() - PRUNE_DAYS * 86400.0
+    try:
+        for p in keep.parent.iterdir():
+            if p != keep and p.is_dir() and p.stat().st_mtime < cutoff:
+                shutil.rmtree(p, ignore_errors=True)
+    except OSError:
+        pass

@@ -1,0 +1,74 @@
+"""The numba cache is keyed to the kernel sources only: an edit elsewhere keeps the compiled
+kernels, an edit of a kernel or of a module a kernel imports gives a fresh cache."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from ftsitl import kernel_cache as kc
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _copy_tree(tmp: Path) -> Path:
+    dst = tmp / "tree"
+    for pkg in kc.PACKAGES:
+        shutil.copytree(ROOT / pkg, dst / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    return dst
+
+
+def _append(path: Path, text: str) -> None:
+    path.write_text(path.read_text() + text)
+
+
+def test_kernel_sources_are_the_kernels_and_what_they_import():
+    rel = {str(p.relative_to(ROOT)) for p in kc.kernel_sources(ROOT)}
+    assert {"autopilot/core.py", "autopilot/params.py", "autopilot/model.py", "sitl_plant/world.py",
+            "sitl_plant/airframe.py", "groundstation/harness/scenario/fastloop.py"} <= rel
+    for not_kernel in ("groundstation/cli.py", "groundstation/link.py", "autopilot/node.py",
+                       "sitl_plant/node.py", "autopilot/gcs/commands.py", "ftsitl/kernel_cache.py"):
+        assert not_kernel not in rel
+
+
+def test_an_edit_outside_the_kernels_keeps_the_hash(tmp_path):
+    tree = _copy_tree(tmp_path)
+    h0 = kc.source_hash(tree)
+    assert h0 == kc.source_hash(ROOT)
+    _append(tree / "groundstation" / "cli.py", '\n"""a docstring edit in the CLI"""\n')
+    _append(tree / "autopilot" / "gcs" / "commands.py", "\n# a comment in a node module\n")
+    kc.source_hash.cache_clear()
+    assert kc.source_hash(tree) == h0
+    _append(tree / "autopilot" / "params.py", "\n# index constants are read by the kernels\n")
+    kc.source_hash.cache_clear()
+    h1 = kc.source_hash(tree)
+    assert h1 != h0
+    _append(tree / "autopilot" / "laws" / "odd.py", "\n# a kernel module\n")
+    kc.source_hash.cache_clear()
+    assert kc.source_hash(tree) not in (h0, h1)
+
+
+def test_a_warm_process_loads_every_kernel_from_the_cache():
+    code = ("import numpy as np; from autopilot.core import ControlCore, control_step; "
+            "from autopilot.params import ParamStore; c = ControlCore(ParamStore()); c.step(np.zeros(16)); "
+            "s = control_step.stats; print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    for _ in range(2):   # the first run may compile (a fresh cache); the second must not
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                             cwd=ROOT, timeout=300)
+        assert out.returncode == 0, out.stderr
+    hits, misses = map(int, out.stdout.split())
+    assert hits >= 1 and misses == 0
+
+
+def test_other_caches_are_pruned_only_when_old(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    keep = tmp_path / "aaaa"
+    fresh = tmp_path / "bbbb"
+    old = tmp_path / "cccc"
+    for d in (keep, fresh, old):
+        d.mkdir()
+    past = 1_000_000.0
+    os.utime(old, (past, past))
+    kc._prune(keep)
+    assert keep.exists() and fresh.exists() and not old.exists()
