@@ -1,0 +1,408 @@
+"""The autopilot process: :class:`AutopilotNode` runs the loop that ties the simulator link,
+the ground-station links, the router, the telemetry and the failsafes together (the rules
+are in the package docstring, :mod:`autopilot.node`).
+
+Loop: read the simulator link first (poll ``spin_us`` after each answer, yielding the CPU,
+then sleep in ``select`` on every socket, at most 50 ms so signals and timers are seen);
+when several sensor sets are queued only the newest is stepped (the others are counted as
+``stale_samples``). Every 2 ms of wall time, and whenever idle: drain the ground-station
+links (64 datagrams each at most), the sensor-loss and data-link checks, the 1 Hz wall-clock
+heartbeat, the command and mission protocol timers.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import sys
+import time
+
+import numpy as np
+
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.datagram import parse_datagram
+from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance
+from ftsitl.mavlink.text import c_string
+from ftsitl.node import run_report
+
+from ..flight.datalink import DatalinkFailsafe
+from ..gcs import telemetry as tm
+from ..gcs.commands import PLANT, REPLY, CommandHandler
+from ..gcs.mission_bridge import nav_items, validator
+from ..gcs.mission_server import BROADCAST, MissionServer
+from ..gcs.param_server import ParamServer
+from . import router as rt
+from .flight_log import FlightLog
+from .gcs_link import GCS_BATCH, GcsLink
+from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, starts_sensor_set
+from .telemetry import NodeTelemetry
+
+HOUSEKEEPING_S = 0.002
+MAX_WAIT_S = 0.05
+_PARAM_MSGS = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET")
+
+
+class AutopilotNode:
+    """One autopilot process around an :class:`autopilot.vehicle.Autopilot`."""
+
+    def __init__(self, ap, *, instance: int = 0, host: str = "127.0.0.1", sim_port: int | None = None,
+                 plant_port: int | None = None, gcs=None, speed: float = 1.0, lockstep: bool = True,
+                 spin_us: float = 300.0, log=None, flight_log=None):
+        if not speed > 0:
+            raise ValueError("--speed must be > 0")
+        check_instance(instance)
+        self.ap = ap
+        self.params = ap.params
+        self.instance = int(instance)
+        self.sysid = self.instance + 1
+        self.compid = mavlink2.MAV_COMP_ID_AUTOPILOT1
+        self.host = host
+        plant_addr = (host, PLANT_PORT_BASE + self.instance if plant_port is None else int(plant_port))
+        if gcs is None:
+            gcs = [(r + (self.instance if plus_i else 0), loc + self.instance)
+                   for r, loc, plus_i in GCS_DEFAULTS]
+        self.gcs_spec = list(gcs)
+        self.speed = float(speed)
+        self.spin_s = max(0.0, float(spin_us)) * 1e-6
+        self.log = log or sys.stderr
+        self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, sensor_steps=0,
+                          sensor_repeats=0, bad_sensor_sets=0, foreign=0, not_for_us=0, unhandled=0,
+                          forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0, stale_samples=0,
+                          handler_errors=0)
+        self._stop = False
+        self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)   # encoder
+        self.sim = SimLink(host, SIM_PORT_BASE + self.instance if sim_port is None else int(sim_port),
+                           plant_addr, self.sysid, self.compid, lockstep, self.params.get("MDL_W_MAX"),
+                           self.stats)
+        self.sensors = SensorWatch(SENSOR_TIMEOUT_SIM_S / self.speed)
+        self.router = rt.Router(self.sysid, self.compid, PLANT_COMPID)
+        self.datalink = DatalinkFailsafe()
+        self.telemetry = NodeTelemetry(self)
+        self.links: list = []
+        self.last_meas = np.zeros(16)
+        self.plant_crashed = False
+        self._flight_log_path = flight_log
+        self._flight_log = None
+        self.commands = None
+        self._refresh_config()
+
+    def stop(self, *_):
+        self._stop = True
+
+    # ------------------------------------------------------------------ running
+    def warm_up(self) -> None:
+        """Compile the numba kernels (a throwaway Autopilot steps once) before the links open,
+        so the first sample is not answered seconds late."""
+        from ..vehicle import Autopilot
+
+        Autopilot(type(self.params)()).step(np.zeros(16))
+        self.sim.warm_up()
+
+    def run(self) -> dict:
+        self.warm_up()
+        self.sim.open()
+        self.links = [GcsLink(self.host, loc, (self.host, rem) if rem else None, self.sysid, self.compid)
+                      for rem, loc in self.gcs_spec]
+        self.commands = CommandHandler(self.mav, self.ap, self.params, self._position, sysid=self.sysid,
+                                       compid=self.compid, plant=(self.sysid, PLANT_COMPID),
+                                       services=self.telemetry.services(), home=self.home)
+        self.param_server = ParamServer(self.mav, self.params, self._param_changed)
+        self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
+                                      on_set_current=self._mission_set_current,
+                                      validate=validator(lambda: self._alt_max, lambda: self.home))
+        if self._flight_log_path:
+            self._flight_log = FlightLog(self._flight_log_path)
+        gcs_txt = ", ".join(f"{ln.local[1]}->{ln.remote[1] if ln.remote else '?'}" for ln in self.links)
+        self.say(f"sysid {self.sysid} compid {self.compid}; simulator link udp {self.host}:{self.sim.port} "
+                 f"(plant expected at {self.sim.plant_addr[1]}); ground-station links {gcs_txt}; "
+                 f"speed {self.speed:g}")
+        with run_report("autopilot_stats", self.stats, self.log):
+            try:
+                self._loop()
+            finally:
+                if self._flight_log:
+                    self._flight_log.close()
+                self.sim.close()
+                for ln in self.links:
+                    ln.close()
+                self.stats.update({f"cmd_{k}": v for k, v in self.commands.counts.items()})
+        return self.stats
+
+    def _loop(self):
+        now = time.monotonic()
+        self._schedule = [[1.0, now, self._send_heartbeat]]   # wall clock; telemetry runs on sim time
+        self._next_housekeeping = now
+        sim = self.sim
+        socks = [sim.sock] + [ln.sock for ln in self.links]
+        spin_end = now
+        while not self._stop:
+            try:
+                data, addr = sim.recv()
+            except BlockingIOError:
+                now = time.monotonic()
+                if now < spin_end:
+                    os.sched_yield()   # let the other side run if it shares this core
+                    continue
+                self._housekeeping(now)
+                timeout = self._next_due(now) - now
+                try:
+                    select.select(socks, [], [], max(0.0, min(timeout, MAX_WAIT_S)))
+                except InterruptedError:
+                    pass
+                self._housekeeping(time.monotonic())
+                continue
+            except OSError:
+                continue
+            while starts_sensor_set(data):   # step only the newest of queued samples
+                try:
+                    nxt, nxt_addr = sim.recv()
+                except (BlockingIOError, OSError):
+                    break
+                if nxt_addr == addr and starts_sensor_set(nxt):
+                    self.stats["stale_samples"] += 1
+                else:
+                    self._on_sim(data, addr)
+                data, addr = nxt, nxt_addr
+            self._on_sim(data, addr)
+            now = time.monotonic()
+            spin_end = now + self.spin_s
+            if now >= self._next_housekeeping:
+                self._housekeeping(now)
+
+    def _next_due(self, now):
+        return min(min(s[1] for s in self._schedule), self.sensors.deadline())
+
+    def _housekeeping(self, now):
+        self._next_housekeeping = now + HOUSEKEEPING_S
+        for ln in self.links:
+            self._drain_gcs(ln)
+        gap = self.sensors.check(now)
+        if gap is not None:
+            gap_ms = gap * self.speed * 1000
+            self.say(f"sensor data lost: nothing from the simulator for {gap_ms:.0f} ms sim time")
+            self.text(mavlink2.MAV_SEVERITY_CRITICAL, f"Sensor data lost: no simulator data {gap_ms:.0f} ms")
+            self._send_status()
+            self._send_heartbeat()
+        change = self.datalink.check(now)
+        if change is not None:
+            self.say(change.log)
+            self.text(mavlink2.MAV_SEVERITY_CRITICAL, change.text)
+            self.ap.nav.failsafe(change.action, change.reason)
+        for item in self._schedule:
+            if now >= item[1]:
+                item[1] = max(item[1] + item[0], now)
+                item[2]()
+        for out in self.commands.tick(now):
+            self._deliver(out, None)
+        for out in self.missions.tick(now):
+            self._send_mission(out)
+
+    # ------------------------------------------------------------------ simulator link
+    def _on_sim(self, data, addr):
+        t_usec, msgs = self.sim.decode(data, addr)
+        if t_usec is not None:
+            self._on_sample(t_usec, addr)
+        for m in msgs:
+            self._from_plant(m)
+
+    def _on_sample(self, t_usec, addr):
+        now = time.monotonic()
+        sim = self.sim
+        self.sensors.heard(now)
+        if sim.repeat(t_usec, addr):
+            return
+        if t_usec < sim.last_usec:
+            self.stats["sim_restarts"] += 1
+            self.say(f"simulator time went back ({sim.last_usec} -> {t_usec} us): simulator restarted")
+            self.text(mavlink2.MAV_SEVERITY_WARNING, "Simulator restarted (its time went back)")
+            self.plant_crashed = False
+            self.telemetry.scheduler.restart(t_usec)
+        sim.last_usec = t_usec
+        meas = sim.measurements()
+        ap = self.ap
+        w = ap.step(meas)
+        self.last_meas = meas
+        if self._flight_log is not None:
+            self._flight_log.write(t_usec, ap.core.tel)
+        sim.answer(t_usec, w, ap.core.armed, addr)
+        self.stats["sensor_steps"] += 1
+        back = self.sensors.stepped()
+        if back is not None:
+            self._sensors_back(back == "connected")
+        if ap.events:
+            self._on_events(ap.pop_events())
+        if t_usec >= self.telemetry.scheduler.next_due:
+            self.telemetry.send_due(t_usec)
+
+    def _on_events(self, events):
+        for sev, text in tm.event_texts(events):
+            self.say(text)
+            self.text(sev, text)
+        progress = False
+        for ev in events:
+            if ev[0] == "item_reached":
+                self.broadcast(self.mav.mission_item_reached_encode(ev[1]))
+                progress = True
+            elif ev[0] in ("current", "mission_finished"):
+                progress = True
+        if progress:
+            self.broadcast(tm.mission_current(self.mav, self.ap.nav))
+
+    def _sensors_back(self, first: bool):
+        text = "Sensor data: simulator connected" if first else "Sensor data back"
+        self.say(text)
+        self.text(mavlink2.MAV_SEVERITY_NOTICE if first else mavlink2.MAV_SEVERITY_WARNING, text)
+        self._send_status()
+        if first:   # home is known from now on (PX4 sends HOME_POSITION when home is set)
+            self.broadcast(self.telemetry.home_position())
+
+    def _from_plant(self, m):
+        decision, route = self.router.from_plant(m)
+        if decision == rt.PLANT_ACK:
+            for out in self.commands.on_plant_ack(m):
+                self._deliver(out, None)
+            return
+        if decision == rt.FOR_US:
+            return   # other answers meant for us (none expected)
+        if m.id == mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_INT and m.value and not self.plant_crashed \
+                and c_string(m.name) == "SIM_CRASH":
+            self.plant_crashed = True
+            self.say("the plant reports a crash")
+            self._send_status()
+            self._send_heartbeat()
+        buf = m.get_msgbuf()
+        self.stats["forwarded_from_plant"] += 1
+        if route is not None:
+            route[0].send(buf, route[1])
+        else:
+            for ln in self.links:
+                ln.broadcast(buf)
+
+    # ------------------------------------------------------------------ ground-station links
+    def _drain_gcs(self, ln):
+        for _ in range(GCS_BATCH):
+            try:
+                data, addr = ln.recv()
+            except BlockingIOError:
+                return
+            except OSError:
+                continue
+            self.stats["datagrams"] += 1
+            for m in parse_datagram(ln.parser, data, self.stats):
+                try:
+                    self._on_gcs(m, ln, addr)
+                except Exception as e:   # no ground-station message may stop the node
+                    self.stats["handler_errors"] += 1
+                    self.say(f"{m.get_type()} from {addr[0]}:{addr[1]} dropped: {type(e).__name__}: {e}")
+
+    def _on_gcs(self, m, ln, addr):
+        now = time.monotonic()
+        ln.peers.heard(addr, now)
+        decision = self.router.from_gcs(m, ln, addr)
+        if decision == rt.TO_PLANT:
+            self.stats["forwarded_to_plant"] += 1
+            self.sim.send(m.get_msgbuf())
+            return
+        if decision == rt.NOT_FOR_US:
+            self.stats["not_for_us"] += 1
+            return
+        t = m.get_type()
+        requester = (ln, addr)
+        if t in ("COMMAND_LONG", "COMMAND_INT"):
+            for out in self.commands.handle(m, requester, now):
+                self._deliver(out, requester)
+        elif t in _PARAM_MSGS:
+            for msg in self.param_server.handle(m):
+                ln.send_msg(msg, addr)
+        elif t.startswith("MISSION_"):
+            for out in self.missions.handle(m, now):
+                self._send_mission(out)
+        elif t == "SET_POSITION_TARGET_LOCAL_NED":
+            for out in self.commands.handle_setpoint(m):
+                self._deliver(out, requester)
+        elif t == "HEARTBEAT":
+            if m.type == mavlink2.MAV_TYPE_GCS:
+                change = self.datalink.heartbeat(now)
+                if change is not None:
+                    self.say(change.log)
+                    self.text(mavlink2.MAV_SEVERITY_INFO, change.text)
+        else:
+            self.stats["unhandled"] += 1
+
+    def _deliver(self, out, requester):
+        if out.dest == PLANT:
+            self.sim.send_msg(out.msg)
+        elif out.dest == REPLY:
+            if requester is not None:
+                requester[0].send_msg(out.msg, requester[1])
+        else:
+            out.dest[0].send_msg(out.msg, out.dest[1])
+
+    def _send_mission(self, out):
+        if out.dest == BROADCAST:
+            self.broadcast(out.msg)
+            return
+        route = self.router.route(out.dest)
+        if route is not None:
+            route[0].send_msg(out.msg, route[1])
+
+    def _mission_changed(self, items):
+        try:
+            self.ap.set_mission(nav_items(items, self.home))
+            self.say(f"mission of {len(items)} items accepted")
+        except ValueError as e:
+            self.say(f"mission not usable: {e}")
+            self.text(mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}")
+
+    def _mission_set_current(self, seq):
+        try:
+            self.ap.nav.set_current(seq)
+        except Exception as e:   # CommandDenied: out of range
+            self.text(mavlink2.MAV_SEVERITY_WARNING, f"Mission: {e}")
+
+    # ------------------------------------------------------------------ sending
+    def broadcast(self, msg):
+        """``msg`` to every ground station, packed on each link's own sequence."""
+        for ln in self.links:
+            ln.broadcast_msg(msg)
+
+    def text(self, severity, text):
+        """STATUSTEXT to every ground station (chunked when longer than 50 bytes)."""
+        for msg in tm.statustexts(self.mav, severity, text):
+            self.broadcast(msg)
+
+    def _send_heartbeat(self):
+        now = time.monotonic()
+        for ln in self.links:
+            ln.peers.expire(now)
+        hb = self.telemetry.heartbeat()
+        self.broadcast(hb)
+        self.sim.send_msg(hb)
+        if not self.sensors.ok:
+            self._send_status()       # simulation time stands still: wall-clock status
+
+    def _send_status(self):
+        for msg in self.telemetry.status():
+            self.broadcast(msg)
+
+    # ------------------------------------------------------------------ helpers
+    def _position(self):
+        m = self.last_meas
+        return float(m[0]), float(m[1]), float(m[2])
+
+    def _param_changed(self, name, value):
+        self.say(f"param {name} = {value:g}")
+        self.ap.refresh_params()
+        self.sim.w_max = self.params.get("MDL_W_MAX")
+        self._refresh_config()
+
+    def _refresh_config(self):
+        g = self.params.get
+        self.home = (g("HOME_LAT"), g("HOME_LON"), g("HOME_ALT"))
+        self._alt_max = g("MIS_ALT_MAX")
+        self.datalink.configure(g("COM_DL_LOSS_T"), int(g("NAV_DLL_ACT")))
+        if self.commands is not None:
+            self.commands.home = self.home
+
+    def say(self, text: str):
+        print(f"autopilot[{self.instance}]: {text}", file=self.log, flush=True)

@@ -1,0 +1,68 @@
+"""MAVLink routing for one vehicle (this autopilot and its plant component): pure decisions.
+
+Links and addresses are opaque values here (the node passes its ground-station link objects
+and (host, port) tuples); nothing is sent. The rules (MAVLink routing, one vehicle):
+
+* From a ground-station link (:meth:`Router.from_gcs`): the sender's (sysid, compid) is
+  remembered with the link and address it came from (at most ``max_routes``, the oldest
+  forgotten first). A message addressed to the plant component (target (sysid, plant
+  compid)) goes to the plant unchanged (:data:`TO_PLANT`); one with a target that is neither
+  this system (or 0) nor this component (or 0) is :data:`NOT_FOR_US`; the rest, untargeted
+  ones and broadcasts (target component 0) included, are handled here (:data:`FOR_US`).
+  Broadcasts are NOT forwarded to the plant: it is a simulation component reachable only by
+  its address, and an injection through the autopilot must pass the SYS_FAILURE_EN check.
+* From the plant (:meth:`Router.from_plant`, after the sensor data): a COMMAND_ACK addressed
+  to this autopilot answers a forwarded command (:data:`PLANT_ACK`); other messages
+  addressed to it are answers meant for it (:data:`FOR_US`, none expected); everything else
+  is forwarded unchanged (:data:`FORWARD`) to the link where its target system/component
+  was heard, or to every link when it is untargeted or the target was never heard.
+"""
+
+from __future__ import annotations
+
+TO_PLANT = "to_plant"
+NOT_FOR_US = "not_for_us"
+FOR_US = "for_us"
+PLANT_ACK = "plant_ack"
+FORWARD = "forward"
+MAX_ROUTES = 64
+
+
+class Router:
+    """``sysid``/``compid``: this autopilot; ``plant_compid``: its plant component."""
+
+    def __init__(self, sysid: int, compid: int, plant_compid: int, max_routes: int = MAX_ROUTES):
+        self.sysid = int(sysid)
+        self.compid = int(compid)
+        self.plant_compid = int(plant_compid)
+        self.max_routes = int(max_routes)
+        self._routes: dict = {}    # (sysid, compid) -> (link, addr)
+
+    def route(self, src):
+        """(link, addr) where the (sysid, compid) ``src`` was last heard, or None."""
+        return self._routes.get(src)
+
+    def from_gcs(self, m, link, addr) -> str:
+        """A valid message ``m`` from ``addr`` on ground-station ``link``: remembers the route
+        back to its sender; returns :data:`TO_PLANT`, :data:`NOT_FOR_US` or :data:`FOR_US`."""
+        routes = self._routes
+        routes[(m.get_srcSystem(), m.get_srcComponent())] = (link, addr)
+        if len(routes) > self.max_routes:
+            routes.pop(next(iter(routes)))
+        ts = getattr(m, "target_system", None)
+        tc = getattr(m, "target_component", None)
+        if ts == self.sysid and tc == self.plant_compid:
+            return TO_PLANT
+        if ts is not None and (ts not in (0, self.sysid) or tc not in (0, self.compid)):
+            return NOT_FOR_US
+        return FOR_US
+
+    def from_plant(self, m):
+        """A message ``m`` from the plant (not sensor data) -> (decision, route): decision
+        :data:`PLANT_ACK`, :data:`FOR_US` or :data:`FORWARD`; with FORWARD, route is the
+        (link, addr) of its target, or None for every link."""
+        ts = getattr(m, "target_system", None)
+        tc = getattr(m, "target_component", None)
+        if ts == self.sysid and tc == self.compid:
+            return (PLANT_ACK if m.get_type() == "COMMAND_ACK" else FOR_US), None
+        return FORWARD, (self._routes.get((ts, tc)) if ts else None)

@@ -1,0 +1,53 @@
+"""What the two process command lines (``autopilot``, ``sitl-plant``) share.
+
+* :func:`vec3`: the argparse type of ``X,Y,Z`` options (three finite numbers; the unit and
+  the frame are the option's).
+* :func:`dispatch`: parse, then run the chosen subcommand's ``func`` (help without one).
+* :func:`serve`: build a node, stop it on SIGINT/SIGTERM, run it; a ``ValueError`` while
+  building (bad option, parameter, events file, instance...) is one line on stderr and exit
+  status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from typing import Callable
+
+
+def vec3(text: str) -> tuple[float, float, float]:
+    """argparse type: ``"X,Y,Z"`` -> (x, y, z), three finite floats."""
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three numbers), got {text!r}")
+    return v
+
+
+def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:
+    """Parse ``argv`` and return the exit status of the subcommand's ``func(args)``; without
+    a subcommand print the help and return 0."""
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    return args.func(args)
+
+
+def serve(prog: str, build: Callable[[], object]) -> int:
+    """Run the node ``build()`` returns (an object with ``run()`` and ``stop(*_)``) until it
+    stops; SIGINT and SIGTERM call ``stop``. Returns the exit status: 0, or 2 when ``build``
+    raised ValueError (printed as ``prog: message``)."""
+    try:
+        node = build()
+    except ValueError as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGINT, node.stop)
+    signal.signal(signal.SIGTERM, node.stop)
+    node.run()
+    return 0
