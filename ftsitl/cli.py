@@ -2,6 +2,8 @@
 
 * :func:`vec3`: the argparse type of ``X,Y,Z`` options (three finite numbers; the unit and
   the frame are the option's).
+* :func:`add_node_options`: the options every node has (``--instance``, ``--host``,
+  ``--spin-us``).
 * :func:`dispatch`: parse, then run the chosen subcommand's ``func`` (help without one).
 * :func:`serve`: build a node, stop it on SIGINT/SIGTERM, run it; a ``ValueError`` while
   building (bad option, parameter, events file, instance...) is one line on stderr and exit
@@ -26,6 +28,14 @@ def vec3(text: str) -> tuple[float, float, float]:
     if len(v) != 3 or not all(math.isfinite(x) for x in v):
         raise argparse.ArgumentTypeError(f"expected X,Y,Z (three numbers), got {text!r}")
     return v
+
+
+def add_node_options(p: argparse.ArgumentParser, *, host_help: str, spin_help: str) -> None:
+    """``--instance`` (vehicle instance i: sysid i + 1, ports + i), ``--host`` (address to
+    bind and to reach the other side) and ``--spin-us`` (us to poll a socket before sleeping)."""
+    p.add_argument("--instance", type=int, default=0, help="vehicle instance i: sysid i+1, ports +i")
+    p.add_argument("--host", default="127.0.0.1", help=host_help)
+    p.add_argument("--spin-us", type=float, default=300.0, help=spin_help)
 
 
 def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ftsitl.cli import dispatch, serve, vec3
+from ftsitl.cli import add_node_options, dispatch, serve, vec3
 
 
 def _gcs_port(text: str) -> tuple[int, int]:
@@ -58,8 +58,8 @@ def main(argv=None) -> int:
         description="Sysid instance+1, compid 1 (PX4 modes). Simulator link on udp 4560+instance "
                     "(ODOMETRY + RAW_RPM in, HIL_ACTUATOR_CONTROLS out); telemetry to 14550 and "
                     "14540+instance like PX4 SITL. See autopilot/node/__init__.py.")
-    p_run.add_argument("--instance", type=int, default=0, help="vehicle instance i: sysid i+1, ports +i")
-    p_run.add_argument("--host", default="127.0.0.1", help="address to bind and to reach peers")
+    add_node_options(p_run, host_help="address to bind and to reach peers",
+                     spin_help="poll the simulator link this long after each answer before sleeping")
     p_run.add_argument("--sim-port", type=int, help="simulator link port to bind (default 4560+instance)")
     p_run.add_argument("--plant-port", type=int, help="plant component port (default 14560+instance)")
     p_run.add_argument("--gcs-port", type=_gcs_port, action="append", metavar="REMOTE[:LOCAL]",
@@ -76,8 +76,6 @@ def main(argv=None) -> int:
                        help="begin armed and hovering at this local point (paper frame, z up, m), "
                             "for simulations that start in flight")
     p_run.add_argument("--log", metavar="FILE", help="flight log: sample time + core telemetry per step")
-    p_run.add_argument("--spin-us", type=float, default=300.0,
-                       help="poll the simulator link this long after each answer before sleeping")
     p_run.set_defaults(func=_run)
     return dispatch(parser, argv)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ftsitl.cli import dispatch, serve, vec3
+from ftsitl.cli import add_node_options, dispatch, serve, vec3
 
 
 def _selftest(args: argparse.Namespace) -> int:
@@ -91,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     p_run.add_argument("--airborne", action="store_true",
                        help="start in the air at --initial-position with the rotors at hover speed "
                             "(default: resting on the ground below it)")
-    p_run.add_argument("--instance", type=int, default=0, help="vehicle instance i: sysid i+1, ports +i")
-    p_run.add_argument("--host", default="127.0.0.1", help="address to bind and to reach the autopilot")
+    add_node_options(p_run, host_help="address to bind and to reach the autopilot",
+                     spin_help="lockstep: poll this long for the answer before sleeping in select")
     p_run.add_argument("--port", type=int, help="UDP port to bind (default 14560+instance; 0 = any)")
     p_run.add_argument("--autopilot-port", type=int,
                        help="autopilot's simulator port (default 4560+instance)")
@@ -114,8 +114,6 @@ def main(argv: list[str] | None = None) -> int:
                        help="HIL_STATE_QUATERNION ground truth to peers, Hz of sim time (0 = off)")
     p_run.add_argument("--ap-timeout", type=float, default=0.5,
                        help="wall s without answers = autopilot silent")
-    p_run.add_argument("--spin-us", type=float, default=300.0,
-                       help="lockstep: poll this long for the answer before sleeping in select")
     p_run.set_defaults(func=_run)
     return dispatch(parser, argv)
 

@@ -1,0 +1,64 @@
+"""One ground-station link of the autopilot node (autopilot/node/gcs_link.py) on loopback:
+the default remote, the peers heard, one MAVLink sequence per link."""
+import os
+import select
+import socket
+
+import pytest
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from autopilot.node.gcs_link import GcsLink  # noqa: E402
+
+R = mavlink2
+
+
+@pytest.fixture
+def gcs():
+    socks = []
+    for _ in range(2):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", 0))
+        s.settimeout(2.0)
+        socks.append(s)
+    yield socks
+    for s in socks:
+        s.close()
+
+
+def test_telemetry_goes_to_the_remote_and_to_every_peer_heard(gcs):
+    remote, peer = gcs
+    ln = GcsLink("127.0.0.1", 0, remote.getsockname(), sysid=2, compid=1)
+    try:
+        assert ln.targets() == [remote.getsockname()]
+        ln.peers.heard(peer.getsockname(), 0.0)
+        assert ln.targets() == [remote.getsockname(), peer.getsockname()]
+        ln.peers.heard(remote.getsockname(), 0.1)            # the remote heard: listed once
+        assert ln.targets() == [peer.getsockname(), remote.getsockname()]
+        hb = R.MAVLink(None, 2, 1).heartbeat_encode(2, 12, 0, 0, 0)
+        ln.broadcast_msg(hb)
+        ln.broadcast_msg(hb)
+        parser = R.MAVLink(None)
+        for s in (remote, peer):
+            a = parser.parse_buffer(s.recvfrom(4096)[0])[0]
+            b = parser.parse_buffer(s.recvfrom(4096)[0])[0]
+            assert (a.get_srcSystem(), a.get_srcComponent()) == (2, 1)
+            assert b.get_seq() == (a.get_seq() + 1) & 0xFF             # this link's own sequence
+        ln.send(b"x", ("127.0.0.1", 9))                                # nobody there: no error
+    finally:
+        ln.close()
+
+
+def test_recv_reads_what_a_ground_station_sends(gcs):
+    ln = GcsLink("127.0.0.1", 0, None)
+    try:
+        assert ln.targets() == []
+        with pytest.raises(BlockingIOError):
+            ln.recv()
+        gcs[0].sendto(b"hello", ln.local)
+        assert select.select([ln.sock], [], [], 2.0)[0]
+        data, addr = ln.recv()
+        assert data == b"hello" and addr == gcs[0].getsockname()
+    finally:
+        ln.close()
