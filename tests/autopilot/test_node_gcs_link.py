@@ -2,7 +2,6 @@
 the default remote, the peers heard, one MAVLink sequence per link."""
 import os
 import select
-import socket
 
 import pytest
 
@@ -15,16 +14,8 @@ R = mavlink2
 
 
 @pytest.fixture
-def gcs():
-    socks = []
-    for _ in range(2):
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        s.bind(("127.0.0.1", 0))
-        s.settimeout(2.0)
-        socks.append(s)
-    yield socks
-    for s in socks:
-        s.close()
+def gcs(loopback_udp):
+    return [loopback_udp(), loopback_udp()]
 
 
 def test_telemetry_goes_to_the_remote_and_to_every_peer_heard(gcs):

@@ -1,7 +1,6 @@
 """The autopilot's simulator link (autopilot/node/sim_link.py): which datagrams are sensor
 sets, the sensor-loss watch (pure), decoding and the lockstep answer on loopback sockets."""
 import os
-import socket
 
 import numpy as np
 import pytest
@@ -31,12 +30,8 @@ def stats():
 
 
 @pytest.fixture
-def plant_sock():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    s.settimeout(2.0)
-    yield s
-    s.close()
+def plant_sock(loopback_udp):
+    return loopback_udp()
 
 
 @pytest.fixture

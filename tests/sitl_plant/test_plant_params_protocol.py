@@ -9,29 +9,21 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
 from sitl_plant.airframe import default_airframe  # noqa: E402
 from sitl_plant.node.params_protocol import ParamProtocol  # noqa: E402
-from sitl_plant.sim_params import SimParams  # noqa: E402
+from sitl_plant.node.process import PlantNode  # noqa: E402
 from sitl_plant.world import World  # noqa: E402
 
 R = mavlink2
 
 
-class _Node:
-    tick = 7
-    speed = 0.0
-    hold_tick = -1
-    state_rate = 0.0
-
-    def set_speed(self, v):
-        self.speed = v
-
-    def set_hold_tick(self, v):
-        self.hold_tick = int(v)
+@pytest.fixture
+def node():
+    """A plant node that is not run (no socket): its SIM_* set is the real one."""
+    return PlantNode(World(default_airframe(), seed=0))
 
 
 @pytest.fixture
-def proto():
-    world = World(default_airframe(), seed=0)
-    return ParamProtocol(SimParams(world, _Node()), R.MAVLink(None, 1, 25), dict(param_sets=0, unhandled=0))
+def proto(node):
+    return ParamProtocol(node.params, R.MAVLink(None, 1, 25), dict(param_sets=0, unhandled=0))
 
 
 def read(name, index=-1):
@@ -52,7 +44,8 @@ def test_list_sends_every_parameter_with_count_and_index(proto):
     assert {m.param_type for m in out} == {R.MAV_PARAM_TYPE_REAL32}
 
 
-def test_read_by_name_or_index(proto):
+def test_read_by_name_or_index(proto, node):
+    node.tick = 7
     [m], _ = proto.handle(read("SIM_TICK"))
     assert (m.param_id, m.param_value) == ("SIM_TICK", 7.0)
     i = proto.params.index["SIM_ROT2_EFF"]
@@ -62,11 +55,13 @@ def test_read_by_name_or_index(proto):
     assert proto.handle(read("", len(proto.params))) == ([], None)
 
 
-def test_set_applies_and_answers_the_value_in_force(proto):
+def test_set_applies_and_answers_the_value_in_force(proto, node):
     out, note = proto.handle(set_("SIM_ROT3_EFF", 0.25))
     assert [m.get_type() for m in out] == ["PARAM_VALUE"]
-    assert out[0].param_value == 0.25 and proto.params.world.rotor_effectiveness[2] == 0.25
+    assert out[0].param_value == 0.25 and node.world.rotor_effectiveness[2] == 0.25
     assert note == "SIM_ROT3_EFF = 0.25" and proto.stats["param_sets"] == 1
+    out, note = proto.handle(set_("SIM_HOLD_TICK", 1000))
+    assert node.hold_tick == 1000 and out[-1].param_value == 1000.0
 
 
 @pytest.mark.parametrize("name, value, why", [("SIM_ROT1_EFF", 2.0, "outside"),

@@ -1,7 +1,6 @@
 """The plant's end of the simulator link (sitl_plant/node/sim_link.py) on loopback: sensor
 datagrams out on their own sequence, which actuator answers are taken."""
 import os
-import socket
 
 import numpy as np
 import pytest
@@ -27,12 +26,8 @@ def actuators(t_usec, controls=(0.5, 0.25, 1.0, 0.0), armed=True, src=(1, 1)):
 
 
 @pytest.fixture
-def autopilot_sock():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    s.settimeout(2.0)
-    yield s
-    s.close()
+def autopilot_sock(loopback_udp):
+    return loopback_udp()
 
 
 def make_link(autopilot_sock, lockstep=True):
