@@ -22,7 +22,7 @@ Commands (accepted with target_component 0 or 1; others are not ours):
     300 MISSION_START          p1 first item (0 or NaN: from the current one), p2 ignored
     510 GET_MESSAGE_INTERVAL   \
     511 SET_MESSAGE_INTERVAL    | answered by the node's ``services`` (telemetry rates, one-shot
-    512 REQUEST_MESSAGE         | messages: see node.py); never treated as duplicates
+    512 REQUEST_MESSAGE         | messages: see node/telemetry.py); never treated as duplicates
     520 REQUEST_AUTOPILOT_CAPABILITIES /
     420 INJECT_FAILURE         only with SYS_FAILURE_EN = 1: forwarded to the plant component;
                                its COMMAND_ACK is relayed (FAILED after 1 s without one);

@@ -8,7 +8,7 @@ What is sent. Rates are of SIMULATION time (the control ticks, like PX4 on sim t
 lockstep faster than real time a ground station gets the same samples per simulated second;
 HEARTBEAT alone is paced by the wall clock (1 Hz) so clients never drop the link. Every rate
 but HEARTBEAT's can be changed with MAV_CMD_SET_MESSAGE_INTERVAL, and every message below can
-be asked for once with MAV_CMD_REQUEST_MESSAGE (see ``node.py``, :data:`DEFAULT_RATES_HZ`):
+be asked for once with MAV_CMD_REQUEST_MESSAGE (see ``node/telemetry.py``, :data:`DEFAULT_RATES_HZ`):
 
 * HEARTBEAT 1 Hz wall: MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4, PX4 custom_mode = main << 16 |
   sub << 24 (AUTO = 4 with TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6; OFFBOARD = 6),

@@ -22,7 +22,7 @@ import numpy as np
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
 from ftsitl.mavlink.ports import PLANT_COMPID
-from ftsitl.node import send_to, udp_socket
+from ftsitl.node import udp_socket
 
 from ..wire import N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into, sensors_from_messages
 
@@ -58,7 +58,7 @@ class SensorWatch:
 
     def stepped(self) -> str | None:
         """A sample was stepped: "connected" (the first ever), "back" (after a loss) or None."""
-        if self.ok:
+        if self.have and not self.lost:   # (the hot path: no property call)
             return None
         first = not self.have
         self.have = True
@@ -116,7 +116,10 @@ class SimLink:
         return self.sock.recvfrom(4096)
 
     def send(self, buf, addr=None) -> None:
-        send_to(self.sock, buf, self.plant_addr if addr is None else addr)
+        try:   # best effort, like ftsitl.node.send_to (inline: once per control step)
+            self.sock.sendto(buf, self.plant_addr if addr is None else addr)
+        except OSError:
+            pass
 
     def send_msg(self, msg) -> None:
         """Pack ``msg`` on this link's sequence and send it to the plant."""

@@ -16,6 +16,7 @@ other units, types and commands (no answer at all to another command sent to com
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from ftsitl.mavlink import mavlink2
@@ -26,12 +27,14 @@ FAILURE_TYPE_WRONG = 4
 
 
 class EventSchedule:
-    """The timed events of one run (any order in; applied sorted by time)."""
+    """The timed events of one run (any order in; applied sorted by time). ``next_tick``:
+    the tick of the next event not yet applied (inf: none left), cheap to check per tick."""
 
     def __init__(self, events=()):
         self.events = sorted(events, key=lambda e: e.t)
         self._ticks = [event_tick(e.t) for e in self.events]
         self._next = 0
+        self.next_tick = self._ticks[0] if self._ticks else math.inf
 
     def due(self, tick: int) -> list:
         """The events not yet applied whose tick is ``tick`` or earlier, now taken."""
@@ -39,6 +42,7 @@ class EventSchedule:
         while self._next < len(self.events) and self._ticks[self._next] <= tick:
             out.append(self.events[self._next])
             self._next += 1
+        self.next_tick = self._ticks[self._next] if self._next < len(self._ticks) else math.inf
         return out
 
     def apply_due(self, world, tick: int) -> list[str]:

@@ -133,8 +133,9 @@ class PlantNode:
             if self.max_tick is not None and self.tick >= self.max_tick:
                 self._say(f"duration reached at t = {self.tick * tick_dt:.3f} s")
                 return
-            for line in self.events.apply_due(self.world, self.tick):
-                self._say(line)
+            if self.tick >= self.events.next_tick:
+                for line in self.events.apply_due(self.world, self.tick):
+                    self._say(line)
             if 0 <= self.hold_tick <= self.tick:
                 self._hold()
                 continue

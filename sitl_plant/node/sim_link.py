@@ -20,7 +20,6 @@ import time
 import numpy as np
 
 from ftsitl.mavlink import mavlink2
-from ftsitl.node import send_to
 
 from ..wire import (
     N_WIRE_SENSORS,
@@ -82,8 +81,12 @@ class SensorLink:
         self.resend()
 
     def resend(self) -> None:
-        """(Re)send the last sensor datagram; :attr:`sent_at` is the wall time after it."""
-        send_to(self.sock, self._dgram_view[: self._dgram_len], self.ap_addr)
+        """(Re)send the last sensor datagram (best effort, like ftsitl.node.send_to, inline:
+        once per tick); :attr:`sent_at` is the wall time after it."""
+        try:
+            self.sock.sendto(self._dgram_view[: self._dgram_len], self.ap_addr)
+        except OSError:
+            pass
         self.stats["sensor_sends"] += 1
         self.sent_at = time.monotonic()
 

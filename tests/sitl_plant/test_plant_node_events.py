@@ -24,11 +24,15 @@ def test_events_come_due_at_their_tick_once_in_time_order():
                            {"t": 0.01, "kind": "fail", "rotor": 2},
                            {"t": 0.0, "kind": "wind", "form": "off"}])
     sched = EventSchedule(events)
+    assert sched.next_tick == 0
     assert [e.kind for e in sched.due(0)] == ["wind"]
-    assert sched.due(4) == []
+    assert sched.next_tick == 5 and sched.due(4) == []
     assert [e.kind for e in sched.due(5)] == ["fail"]        # t = 0.01 s is tick 5
+    assert sched.next_tick == 6
     assert [e.kind for e in sched.due(6)] == ["restore"]     # 0.0101 s: the first tick at or after it
+    assert sched.next_tick == math.inf
     assert sched.due(6) == [] and sched.due(10_000) == []
+    assert EventSchedule().next_tick == math.inf
 
 
 def test_a_late_tick_takes_every_event_due_by_then():
