@@ -110,14 +110,14 @@ class AutopilotNode:
         self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
                                       on_set_current=self._mission_set_current,
                                       validate=validator(lambda: self._alt_max, lambda: self.home))
-        if self._flight_log_path:
-            self._flight_log = FlightLog(self._flight_log_path)
         gcs_txt = ", ".join(f"{ln.local[1]}->{ln.remote[1] if ln.remote else '?'}" for ln in self.links)
         self.say(f"sysid {self.sysid} compid {self.compid}; simulator link udp {self.host}:{self.sim.port} "
                  f"(plant expected at {self.sim.plant_addr[1]}); ground-station links {gcs_txt}; "
                  f"speed {self.speed:g}")
         with run_report("autopilot_stats", self.stats, self.log):
             try:
+                if self._flight_log_path:
+                    self._flight_log = FlightLog(self._flight_log_path)
                 self._loop()
             finally:
                 if self._flight_log:
