@@ -9,4 +9,13 @@ import os
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-__all__ = ["mavlink2"]
+
+def enum_name(enum: str, value: int) -> str:
+    """The name of ``value`` in the MAVLink enum ``enum`` without the enum's prefix
+    (``enum_name("MAV_SEVERITY", 4)`` is ``"WARNING"``); ``str(value)`` for a value the enum
+    does not have."""
+    entry = mavlink2.enums[enum].get(value)
+    return entry.name.removeprefix(enum + "_") if entry is not None else str(value)
+
+
+__all__ = ["mavlink2", "enum_name"]

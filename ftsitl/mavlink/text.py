@@ -9,7 +9,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-from .dialect import mavlink2
+from .dialect import enum_name
 
 STATUSTEXT_LEN = 50
 _chunk_ids = itertools.count(1)
@@ -52,8 +52,7 @@ class StatusText:
 
     @property
     def severity_name(self) -> str:
-        e = mavlink2.enums["MAV_SEVERITY"].get(self.severity)
-        return e.name.replace("MAV_SEVERITY_", "") if e else str(self.severity)
+        return enum_name("MAV_SEVERITY", self.severity)
 
 
 class StatusTextAssembler:

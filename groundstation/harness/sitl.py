@@ -18,9 +18,7 @@ runner does. ``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (b
 """
 from __future__ import annotations
 
-import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -29,8 +27,8 @@ from pathlib import Path
 
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
 
-ROOT = Path(__file__).resolve().parents[2]
-STOP_WAIT_S = 5.0
+from .processes import REPO_ROOT as ROOT
+from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
 
 # airframe attribute -> autopilot nominal-model parameter (as groundstation.harness.scenario.inproc)
 _MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_IYY", "Izz": "MDL_IZZ",
@@ -40,13 +38,6 @@ _MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_
 
 class SitlError(RuntimeError):
     """A process could not be started or died early; the message says which and why."""
-
-
-def free_udp_port(host: str = "127.0.0.1") -> int:
-    """A UDP port nobody uses right now on ``host`` (bind to 0, read it, release it)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind((host, 0))
-        return s.getsockname()[1]
 
 
 def _abs(path) -> str:
@@ -137,17 +128,13 @@ class Sitl:
 
     # ------------------------------------------------------------ running
     def _spawn(self, cmd: list[str], name: str) -> subprocess.Popen:
-        env = dict(os.environ)
-        env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         stderr = None
         if self.log_dir is not None:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
             stderr = open(Path(self.log_dir) / f"{name}.log", "w")
             self._logs.append(stderr)
         try:
-            # own session: a Ctrl-C in the terminal reaches us only, and we stop them in order
-            return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr,
-                                    env=env, cwd=str(ROOT), start_new_session=True)
+            return spawn(cmd, stderr, cwd=ROOT)
         except OSError as e:
             raise SitlError(f"cannot start the {name}: {e}") from None
 
@@ -190,21 +177,7 @@ class Sitl:
     def stop(self, timeout: float = STOP_WAIT_S) -> dict[str, int | None]:
         """Stop both (SIGINT, then SIGTERM, then SIGKILL, each wait bounded); returns exit codes."""
         procs = [("plant", self.plant), ("autopilot", self.autopilot)]
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            alive = [p for _, p in procs if p is not None and p.poll() is None]
-            if not alive:
-                break
-            for p in alive:
-                try:
-                    p.send_signal(sig)
-                except ProcessLookupError:
-                    pass
-            end = time.monotonic() + timeout
-            for p in alive:
-                try:
-                    p.wait(timeout=max(0.05, end - time.monotonic()))
-                except subprocess.TimeoutExpired:
-                    pass
+        stop_processes([p for _, p in procs], timeout)
         for f in self._logs:
             f.close()
         self._logs = []

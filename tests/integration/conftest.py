@@ -1,147 +1,83 @@
 """Helpers for the integration tests: real plant and autopilot processes on free loopback
-ports, and a small ground station to talk to them. Every wait is bounded."""
+ports, and the ground station's own Link to talk to them. Every wait is bounded."""
 from __future__ import annotations
 
-import os
-import signal
-import socket
-import struct
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-os.environ["MAVLINK20"] = "1"
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from ftsitl.mavlink.ports import PLANT_COMPID
+from groundstation.harness.processes import free_udp_port, spawn, stop_processes
+from groundstation.link import Link, ParamNotFound, ParamValue, StatusText
 
-ROOT = Path(__file__).resolve().parents[2]
-NAN = float("nan")
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+PARAM_TRIES = 6          # 6 x 0.5 s: a busy process answers within 3 s
 
 
-def int_param(v: int) -> float:
-    """An INT32 parameter as PX4's bytewise float."""
-    return struct.unpack("<f", struct.pack("<i", v))[0]
-
-
-class Gcs:
-    """A ground station on its own UDP socket; remembers every message it saw."""
-
-    def __init__(self):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.02)
-        self.port = self.sock.getsockname()[1]
-        self.mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.parser = mavlink2.MAVLink(None)
-        self.parser.robust_parsing = True
-        self.autopilot = None
-        self.seen = []            # (wall time, message)
-
-    def send(self, msg, addr):
-        self.sock.sendto(msg.pack(self.mav), addr)
-
-    def pump(self, pred=lambda m: False, timeout=5.0):
-        """Read until pred(message) is true (returns it) or timeout (returns None)."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            try:
-                data, addr = self.sock.recvfrom(65536)
-            except (socket.timeout, OSError):
-                continue
-            for m in self.parser.parse_buffer(data) or []:
-                if m.get_type() == "BAD_DATA":
-                    continue
-                self.seen.append((time.monotonic(), m))
-                if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1:
-                    self.autopilot = addr
-                if pred(m):
-                    return m
-        return None
-
-    def texts(self):
-        return [m.text for _, m in self.seen if m.get_type() == "STATUSTEXT"]
-
-    def command(self, cmd, *params, target=(1, 1), addr=None, timeout=5.0):
-        ps = list(params) + [NAN] * (7 - len(params))
-        addr = addr or self.autopilot
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.send(self.mav.command_long_encode(target[0], target[1], cmd, 0, *ps), addr)
-            ack = self.pump(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 0.5)
-            if ack is not None:
-                return ack.result
-        raise AssertionError(f"no COMMAND_ACK for command {cmd}")
-
-    def read_param(self, name, target, addr, timeout=3.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.send(self.mav.param_request_read_encode(target[0], target[1], name.encode(), -1), addr)
-            m = self.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, 0.5)
-            if m is not None:
-                return m
-        return None
-
-    def set_param(self, name, value, ptype, target, addr, timeout=3.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            self.send(self.mav.param_set_encode(target[0], target[1], name.encode(), value, ptype), addr)
-            m = self.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, 0.5)
-            if m is not None:
-                return m
-        return None
-
-    def close(self):
-        self.sock.close()
-
-
-class Link:
-    """A plant and an autopilot process wired together, plus a Gcs on the autopilot."""
+class ProcessPair:
+    """A plant and an autopilot process wired together, plus ``gcs``, a Link (no heartbeat,
+    as a bare tool that never announces itself) that receives the autopilot's telemetry and
+    reaches the plant at its own port."""
 
     def __init__(self, tmp: Path, plant_args=(), autopilot_args=()):
         self.tmp = Path(tmp)
-        self.plant_port = free_port()
-        self.sim_port = free_port()
-        self.gcs = Gcs()
+        self.plant_port = free_udp_port()
+        self.sim_port = free_udp_port()
+        self.gcs = Link("udpin:127.0.0.1:0", heartbeat_hz=0, target_system=1)
         self.plant_args = list(plant_args)
         self.autopilot_args = list(autopilot_args)
         self.plant = None
         self.autopilot = None
-        self.env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
     @property
     def plant_addr(self):
         return ("127.0.0.1", self.plant_port)
 
+    @property
+    def autopilot_addr(self):
+        """Where the autopilot's telemetry comes from (None before it was heard)."""
+        return self.gcs.addresses.get(self.gcs.vehicle)
+
+    def _start(self, cmd, tag):
+        with open(self.tmp / f"{tag}.err", "w") as err:
+            return spawn(cmd, err)
+
     def start_plant(self, tag="plant"):
         cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--port", str(self.plant_port),
                "--autopilot-port", str(self.sim_port)] + self.plant_args
-        self.plant = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(self.tmp / f"{tag}.err", "w"),
-                                      env=self.env, start_new_session=True)
+        self.plant = self._start(cmd, tag)
         return self.plant
 
     def start_autopilot(self, tag="autopilot"):
         cmd = [sys.executable, "-m", "autopilot.cli", "run", "--sim-port", str(self.sim_port),
-               "--plant-port", str(self.plant_port), "--gcs-port", f"{self.gcs.port}:0"] + self.autopilot_args
-        self.autopilot = subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
-                                          stderr=open(self.tmp / f"{tag}.err", "w"), env=self.env,
-                                          start_new_session=True)
+               "--plant-port", str(self.plant_port), "--gcs-port", f"{self.gcs.local_address[1]}:0"]
+        self.autopilot = self._start(cmd + self.autopilot_args, tag)
         return self.autopilot
 
     def wait_sensors(self, timeout=60.0):
         """Until the autopilot reports healthy sensors (SYS_STATUS gyro health bit)."""
-        m = self.gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
-                          timeout)
+        m = self.gcs.wait_for(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
+                              timeout, raise_on_timeout=False)
         assert m is not None, "the autopilot never had sensor data:\n" + self.stderr()
         return m
+
+    def plant_param(self, name, via_autopilot=False) -> ParamValue:
+        """A plant parameter, asked at the plant's port (or through the autopilot's routing)."""
+        try:
+            return self.gcs.param_get(name, target_component=PLANT_COMPID, tries=PARAM_TRIES,
+                                      to=None if via_autopilot else self.plant_addr)
+        except ParamNotFound as e:
+            raise AssertionError(f"{e}\n{self.stderr()}") from None
+
+    def wait_text(self, match, timeout) -> StatusText:
+        """The next whole STATUSTEXT satisfying ``match(text)`` (AssertionError with the logs
+        when none came within ``timeout`` s)."""
+        st = self.gcs.wait_statustext(lambda s: match(s.text), timeout)
+        assert st is not None, "no such STATUSTEXT:\n" + self.stderr()
+        return st
+
+    def texts(self) -> list[str]:
+        return [s.text for s in self.gcs.statustexts]
 
     def stderr(self):
         out = []
@@ -150,29 +86,19 @@ class Link:
         return "\n".join(out)
 
     def stop(self):
-        for p in (self.plant, self.autopilot):
-            if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in (self.plant, self.autopilot):
-            if p is None:
-                continue
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5)
+        stop_processes([self.plant, self.autopilot])
         self.gcs.close()
 
 
 @pytest.fixture
 def link_factory(tmp_path):
-    links = []
+    pairs = []
 
     def make(**kw):
-        ln = Link(tmp_path, **kw)
-        links.append(ln)
-        return ln
+        pair = ProcessPair(tmp_path, **kw)
+        pairs.append(pair)
+        return pair
 
     yield make
-    for ln in links:
-        ln.stop()
+    for pair in pairs:
+        pair.stop()

@@ -7,14 +7,13 @@ import time
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.gcs.telemetry import SENSOR_BITS
+from ftsitl.mavlink.ports import PLANT_COMPID
 
 AIRBORNE = (["--airborne", "--initial-position", "0,0,2.5", "--seed", "4"], ["--start-airborne", "0,0,2.5"])
 
 
 def _tick(ln):
-    m = ln.gcs.read_param("SIM_TICK", (1, 25), ln.plant_addr)
-    assert m is not None, "the plant does not answer:\n" + ln.stderr()
-    return int(m.param_value)
+    return int(ln.plant_param("SIM_TICK").value)
 
 
 def test_killing_the_plant_is_reported_within_100ms_and_a_restart_resumes(link_factory):
@@ -27,30 +26,26 @@ def test_killing_the_plant_is_reported_within_100ms_and_a_restart_resumes(link_f
     ln.plant.send_signal(signal.SIGKILL)
     killed = time.monotonic()
     ln.plant.wait(timeout=5)
-    lost = ln.gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and m.text.startswith("Sensor data lost"), 5.0)
-    assert lost is not None, ln.stderr()
-    t_lost = ln.gcs.seen[-1][0]
+    lost = ln.wait_text(lambda text: text.startswith("Sensor data lost"), 5.0)
     # speed factor 1: 100 ms of sim time = 100 ms wall after the last sample
-    assert t_lost - killed < 0.15
+    assert lost.time - killed < 0.15
     gap_ms = int(re.search(r"(\d+) ms", lost.text).group(1))
     assert 100 <= gap_ms < 120
     assert lost.severity == mavlink2.MAV_SEVERITY_CRITICAL
-    st = ln.gcs.pump(lambda m: m.get_type() == "SYS_STATUS", 2.0)
+    st = ln.gcs.wait_for("SYS_STATUS", 2.0)
     assert st.onboard_control_sensors_health & SENSOR_BITS == 0
     assert st.onboard_control_sensors_present & SENSOR_BITS == SENSOR_BITS
-    hb = ln.gcs.pump(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 3.0)
-    assert hb is not None and hb.system_status == mavlink2.MAV_STATE_EMERGENCY   # still serving the GCS
-    assert ln.gcs.read_param("MDL_W_MAX", (1, 1), ln.gcs.autopilot).param_value == 400.0
+    hb = ln.gcs.wait_heartbeat(3.0)
+    assert hb.system_status == mavlink2.MAV_STATE_EMERGENCY   # still serving the GCS
+    assert ln.gcs.param_get("MDL_W_MAX").value == 400.0
     # the plant comes back
     ln.start_plant(tag="plant2")
-    back = ln.gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and m.text == "Sensor data back", 60.0)
-    assert back is not None, ln.stderr()
-    assert "Simulator restarted (its time went back)" in ln.gcs.texts()
-    st = ln.gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & SENSOR_BITS
-                     == SENSOR_BITS, 5.0)
-    assert st is not None
+    ln.wait_text(lambda text: text == "Sensor data back", 60.0)
+    assert "Simulator restarted (its time went back)" in ln.texts()
+    ln.gcs.wait_for(lambda m: m.get_type() == "SYS_STATUS"
+                    and m.onboard_control_sensors_health & SENSOR_BITS == SENSOR_BITS, 5.0)
     k1 = _tick(ln)
-    ln.gcs.pump(timeout=0.3)
+    ln.gcs.spin(0.3)
     assert _tick(ln) > k1   # flying again
 
 
@@ -62,19 +57,18 @@ def test_killing_the_autopilot_leaves_the_plant_serving(link_factory):
     assert _tick(ln) > 0
     ln.autopilot.send_signal(signal.SIGKILL)
     ln.autopilot.wait(timeout=5)
-    ln.gcs.pump(timeout=0.6)
+    ln.gcs.spin(0.6)
     k1 = _tick(ln)
-    ln.gcs.pump(timeout=0.5)
+    ln.gcs.spin(0.5)
     assert _tick(ln) == k1            # lockstep: waiting for the autopilot, not stepping
     assert ln.plant.poll() is None
-    eff = ln.gcs.read_param("SIM_ROT2_EFF", (1, 25), ln.plant_addr)
-    assert eff is not None and eff.param_value == 1.0
-    assert ln.gcs.command(mavlink2.MAV_CMD_INJECT_FAILURE, 101, 0, 2, 0, target=(1, 25),
-                          addr=ln.plant_addr) == mavlink2.MAV_RESULT_ACCEPTED
+    assert ln.plant_param("SIM_ROT2_EFF").value == 1.0
+    ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, 0, 2, 0], target_component=PLANT_COMPID,
+                        to=ln.plant_addr, tries=10)   # raises unless ACCEPTED
     assert "autopilot silent" in (ln.tmp / "plant.err").read_text()
     ln.start_autopilot(tag="autopilot2")
     deadline = time.monotonic() + 60
     while _tick(ln) <= k1:
         assert time.monotonic() < deadline, ln.stderr()
-        ln.gcs.pump(timeout=0.2)
+        ln.gcs.spin(0.2)
     assert "autopilot is back" in (ln.tmp / "plant.err").read_text()

@@ -3,8 +3,9 @@ component, or to the autopilot, which forwards it when SYS_FAILURE_EN = 1 -- and
 autopilot's FDD finds it from the sensor data alone."""
 import re
 
-from conftest import int_param
 from pymavlink.dialects.v20 import common as mavlink2
+
+from ftsitl.mavlink.ports import PLANT_COMPID
 
 HOLD = 500   # control tick (1 s) at which the plant waits for the injection
 AIRBORNE = (["--airborne", "--initial-position", "0,0,2.5", "--seed", "2", "--hold-tick", str(HOLD)],
@@ -13,24 +14,23 @@ AIRBORNE = (["--airborne", "--initial-position", "0,0,2.5", "--seed", "2", "--ho
 
 def _held_at(ln, tick):
     for _ in range(100):
-        m = ln.gcs.read_param("SIM_TICK", (1, 25), ln.plant_addr)
-        if m is not None and int(m.param_value) == tick:
+        if int(ln.plant_param("SIM_TICK").value) == tick:
             return
-        ln.gcs.pump(timeout=0.1)
+        ln.gcs.spin(0.1)
     raise AssertionError(f"the plant did not reach tick {tick}:\n" + ln.stderr())
 
 
 def _release(ln):
-    m = ln.gcs.set_param("SIM_HOLD_TICK", -1.0, mavlink2.MAV_PARAM_TYPE_REAL32, (1, 25), ln.plant_addr)
-    assert m is not None and m.param_value == -1.0
+    pv = ln.gcs.param_set("SIM_HOLD_TICK", -1, target_component=PLANT_COMPID,
+                          param_type=mavlink2.MAV_PARAM_TYPE_REAL32, to=ln.plant_addr)
+    assert pv.value == -1.0
 
 
 def _fdd_text(ln, rotor, timeout=20.0):
-    m = ln.gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and m.text.startswith("FDD:"), timeout)
-    assert m is not None, "no FDD report:\n" + ln.stderr()
+    m = ln.wait_text(lambda text: text.startswith("FDD:"), timeout)
     assert re.match(rf"FDD: rotor {rotor} lost, FT control from t=1\.\d+s", m.text), m.text
     assert m.severity == mavlink2.MAV_SEVERITY_CRITICAL
-    hb = ln.gcs.pump(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 3.0)
+    hb = ln.gcs.wait_heartbeat(3.0)
     assert hb.system_status == mavlink2.MAV_STATE_CRITICAL
     return m
 
@@ -41,11 +41,10 @@ def test_failure_injected_directly_at_the_plant_is_detected(link_factory):
     ln.start_autopilot()
     ln.wait_sensors()
     _held_at(ln, HOLD)
-    result = ln.gcs.command(mavlink2.MAV_CMD_INJECT_FAILURE, 101, mavlink2.FAILURE_TYPE_OFF, 3, 0,
-                            target=(1, 25), addr=ln.plant_addr)
-    assert result == mavlink2.MAV_RESULT_ACCEPTED
-    eff = ln.gcs.read_param("SIM_ROT3_EFF", (1, 25), ln.plant_addr)
-    assert eff.param_value == 0.0
+    res = ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, mavlink2.FAILURE_TYPE_OFF, 3, 0],
+                              target_component=PLANT_COMPID, to=ln.plant_addr, tries=10, check=False)
+    assert res.result == mavlink2.MAV_RESULT_ACCEPTED
+    assert ln.plant_param("SIM_ROT3_EFF").value == 0.0
     _release(ln)
     _fdd_text(ln, 3)
 
@@ -56,15 +55,17 @@ def test_failure_sent_to_the_autopilot_is_forwarded_only_when_enabled(link_facto
     ln.start_autopilot()
     ln.wait_sensors()
     _held_at(ln, HOLD)
-    inject = (mavlink2.MAV_CMD_INJECT_FAILURE, 101, mavlink2.FAILURE_TYPE_OFF, 1, 0)
-    assert ln.gcs.command(*inject) == mavlink2.MAV_RESULT_DENIED           # SYS_FAILURE_EN = 0
-    assert ln.gcs.read_param("SIM_ROT1_EFF", (1, 25), ln.plant_addr).param_value == 1.0
-    m = ln.gcs.set_param("SYS_FAILURE_EN", int_param(1), mavlink2.MAV_PARAM_TYPE_INT32, (1, 1), ln.gcs.autopilot)
-    assert m is not None and m.param_value == int_param(1)
-    assert ln.gcs.command(*inject) == mavlink2.MAV_RESULT_ACCEPTED   # the same command, relayed from the plant
+    def inject():
+        return ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, mavlink2.FAILURE_TYPE_OFF, 1, 0],
+                                   tries=10, check=False).result
+    assert inject() == mavlink2.MAV_RESULT_DENIED           # SYS_FAILURE_EN = 0
+    assert ln.plant_param("SIM_ROT1_EFF").value == 1.0
+    pv = ln.gcs.param_set("SYS_FAILURE_EN", 1, param_type=mavlink2.MAV_PARAM_TYPE_INT32)   # bytewise, as PX4
+    assert pv.value == 1 and pv.component == 1
+    assert inject() == mavlink2.MAV_RESULT_ACCEPTED   # the same command, relayed from the plant
     # parameters of the plant through the autopilot's routing
-    routed = ln.gcs.read_param("SIM_ROT1_EFF", (1, 25), ln.gcs.autopilot)
-    assert routed is not None and routed.get_srcComponent() == 25 and routed.param_value == 0.0
+    routed = ln.plant_param("SIM_ROT1_EFF", via_autopilot=True)
+    assert routed.component == PLANT_COMPID and routed.value == 0.0
     _release(ln)
     _fdd_text(ln, 1)
     assert "injected: rotor(s) 1 effectiveness 0" in (ln.tmp / "plant.err").read_text()

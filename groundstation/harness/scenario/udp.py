@@ -10,12 +10,15 @@ deterministic and gives the in-process trajectory:
   the autopilot's parameters (nominal model, controller, scenario overrides) as
   ``--param NAME=VALUE`` in full double precision, not through PARAM_SET's float32;
 * the plant starts held before tick 0 (``--hold-tick 0``); this runner, a ground station
-  on its own UDP socket, uploads the mission (MISSION_ITEM_INT in MAV_FRAME_LOCAL_NED, so
-  waypoint x, y round to 0.1 mm and altitudes / speeds / hold times to float32: exact for
-  values such as 2.5 or 1.0) and then moves the plant's hold (PARAM_SET SIM_HOLD_TICK) from
-  one control point to the next: at the mission-start tick it sends DO_SET_MODE AUTO.MISSION
-  (176: 1, 4, 4); at the end tick it stops both processes (SIGINT, then SIGTERM, then kill,
-  bounded waits);
+  (a :class:`groundstation.link.Link` on its own UDP socket, without a GCS heartbeat: the
+  flight must not depend on the wall clock), uploads the mission (MISSION_ITEM_INT in
+  MAV_FRAME_LOCAL_NED, so waypoint x, y round to 0.1 mm and altitudes / speeds / hold times
+  to float32: exact for values such as 2.5 or 1.0) and then moves the plant's hold
+  (PARAM_SET SIM_HOLD_TICK to the plant's port, the echo checked, then the plant's
+  NAMED_VALUE_INT SIM_HELD = tick awaited) from one control point to the next: at the
+  mission-start tick it sends DO_SET_MODE AUTO.MISSION (176: 1, 4, 4); at the end tick it
+  stops both processes (SIGINT, then SIGTERM, then kill, bounded waits); every wait gives up
+  at once when a process exits, and after ``timeout_s``;
 * events: ``inject="events"`` (default) writes all scenario events to the plant's
   ``--events`` file (applied at their exact ticks); ``inject="mavlink"`` sends fail /
   restore events as MAV_CMD_INJECT_FAILURE to the autopilot (after PARAM_SET
@@ -38,142 +41,99 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
-import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
-from autopilot.core import (  # noqa: E402
-    CONTROL_RATE_HZ,
-    T_ATT_D,
-    T_FNDE,
-    T_FSMD,
-    T_GNDE,
-    T_GSMD,
-    T_KR,
-    T_LOE,
-    T_LOST,
-    T_REF,
-    T_T_SWITCH,
-)
+from autopilot.core import (CONTROL_RATE_HZ, T_ATT_D, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_KR, T_LOE, T_LOST,
+                            T_REF, T_T_SWITCH)
 from ftsitl.mavlink import mavlink2
-from ftsitl.mavlink.logs import read_log  # noqa: E402
-from ftsitl.mavlink.mission import MissionItem  # noqa: E402
-from ftsitl.mavlink.ports import PLANT_COMPID  # noqa: E402
-from sitl_plant.airframe import load_airframe  # noqa: E402
-from sitl_plant.events import event_tick, event_to_json  # noqa: E402
+from ftsitl.mavlink.logs import read_log
+from ftsitl.mavlink.mission import MissionItem
+from ftsitl.mavlink.ports import PLANT_COMPID
+from ftsitl.mavlink.text import c_string
+from sitl_plant.airframe import load_airframe
+from sitl_plant.events import event_tick, event_to_json
 
-from ...mission.client import MissionClient  # noqa: E402
-from .inproc import (  # noqa: E402
-    COL,
-    COLUMNS,
-    PHYSICS_RATE_HZ,
-    STEPS_PER_TICK,
-    RunResult,
-    build_params,
-)
-from .metrics import score  # noqa: E402
+from ...link import POLL_S, Link, LinkError, LinkTimeout
+from ..processes import free_udp_port, spawn, stop_processes
+from .inproc import COL, COLUMNS, PHYSICS_RATE_HZ, STEPS_PER_TICK, RunResult, build_params
+from .metrics import score
 
-GCS_SYSID, GCS_COMPID = 255, 190
 STOP_WAIT_S = 5.0
+TRY_S = 1.0           # one try of a command or of a PARAM_SET before it is sent again
+REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
+INT32 = mavlink2.MAV_PARAM_TYPE_INT32
 
 
-class LinkError(RuntimeError):
-    """The UDP run could not be completed (a process died, a step timed out)."""
+class UdpRunError(RuntimeError):
+    """The UDP run could not be completed (a process died, a step timed out or was refused)."""
 
 
-def free_udp_port() -> int:
-    """A loopback UDP port nobody uses right now (bind to 0, read it, release it)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+class _Ground:
+    """The runner's ground station: a Link to the autopilot that also talks to the plant's
+    port; every wait is bounded by ``timeout`` (s) and ends at once when a process exits."""
 
-
-class _Gcs:
-    """The runner's ground-station socket: send, and pump until a message matches."""
-
-    def __init__(self, procs):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.02)
-        self.port = self.sock.getsockname()[1]
-        self.mav = mavlink2.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
-        self.parser = mavlink2.MAVLink(None)
-        self.parser.robust_parsing = True
+    def __init__(self, procs: dict, plant_port: int, timeout: float):
+        self.link = Link("udpin:127.0.0.1:0", heartbeat_hz=0, target_system=1)
         self.procs = procs
-        self.autopilot = None    # address of the autopilot's link socket, learned
-        self.held = None         # last SIM_HELD tick seen
-        self.texts: list[str] = []
+        self.plant = ("127.0.0.1", plant_port)
+        self.timeout = timeout
+        self.held = None         # last SIM_HELD tick the plant reported
+        self.link.add_listener(self._on_message)
 
-    def send(self, msg, addr):
-        try:
-            self.sock.sendto(msg.pack(self.mav), addr)
-        except OSError:
-            pass
+    @property
+    def port(self) -> int:
+        return self.link.local_address[1]
 
-    def pump(self, pred, timeout: float, what: str):
-        deadline = time.monotonic() + timeout
-        while True:
-            for name, p in self.procs.items():
-                if p.poll() is not None:
-                    raise LinkError(f"{name} exited (code {p.returncode}) while waiting for {what}")
+    def _on_message(self, m) -> None:
+        if m.get_type() == "NAMED_VALUE_INT" and c_string(m.name) == "SIM_HELD":
+            self.held = m.value
+
+    def _check(self, what: str) -> None:
+        for name, p in self.procs.items():
+            if p.poll() is not None:
+                raise UdpRunError(f"{name} exited (code {p.returncode}) while waiting for {what}")
+
+    def until(self, done: Callable[[], bool], what: str) -> None:
+        """Poll the link until ``done()``."""
+        deadline = time.monotonic() + self.timeout
+        while not done():
+            self._check(what)
             if time.monotonic() > deadline:
-                raise LinkError(f"timed out after {timeout:g} s waiting for {what}")
-            try:
-                data, addr = self.sock.recvfrom(65536)
-            except (socket.timeout, BlockingIOError):
-                continue
-            except OSError:
-                continue
-            try:
-                msgs = self.parser.parse_buffer(data) or []
-            except Exception:
-                msgs = []
-            if self.parser.buf_len():
-                self.parser.buf = bytearray()
-                self.parser.buf_index = 0
-            for m in msgs:
-                t = m.get_type()
-                if t == "HEARTBEAT" and m.get_srcComponent() == 1:
-                    self.autopilot = addr
-                elif t == "NAMED_VALUE_INT" and m.name == "SIM_HELD":
-                    self.held = m.value
-                elif t == "STATUSTEXT":
-                    self.texts.append(m.text)
-                if pred(m):
-                    return m
+                raise UdpRunError(f"timed out after {self.timeout:g} s waiting for {what}")
+            self.link.poll(POLL_S)
 
-
-def _start(cmd, err_path, env=None):
-    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(err_path, "w"),
-                            env=env, start_new_session=True)
-
-
-def _stop(procs: dict) -> None:
-    """SIGINT, then SIGTERM, then SIGKILL, each with a bounded wait."""
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-        alive = [p for p in procs.values() if p.poll() is None]
-        if not alive:
-            return
-        for p in alive:
+    def exchange(self, attempt: Callable[[], object], what: str):
+        """``attempt()`` (one bounded exchange over the link) again while it times out."""
+        deadline = time.monotonic() + self.timeout
+        while True:
             try:
-                p.send_signal(sig)
-            except ProcessLookupError:
-                pass
-        end = time.monotonic() + STOP_WAIT_S
-        for p in alive:
-            try:
-                p.wait(timeout=max(0.0, end - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
+                return attempt()
+            except LinkTimeout as e:
+                self._check(what)
+                if time.monotonic() > deadline:
+                    raise UdpRunError(f"{what}: {e}") from None
+            except LinkError as e:
+                raise UdpRunError(f"{what}: {e}") from None
+
+    def hold_at(self, tick: int) -> None:
+        """Move the plant's hold to ``tick`` and wait until it holds there."""
+        what = f"the plant to hold at tick {tick}"
+        self.held = None
+        self.exchange(lambda: self.link.param_set("SIM_HOLD_TICK", tick, target_component=PLANT_COMPID,
+                                                  param_type=REAL32, timeout=TRY_S / 2, tries=1,
+                                                  to=self.plant), what)
+        self.until(lambda: self.held == tick, what)
+
+    def command(self, cmd: int, *params: float, what: str) -> None:
+        """COMMAND_LONG to the autopilot until ACCEPTED (UdpRunError when refused)."""
+        self.exchange(lambda: self.link.command_long(cmd, params, timeout=TRY_S, tries=1), what)
 
 
 def _last_json(path: Path, key: str) -> dict:
@@ -251,7 +211,7 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
         (out / f).unlink(missing_ok=True)
     pp, ap_port = free_udp_port(), free_udp_port()
     procs: dict = {}
-    gcs = _Gcs(procs)
+    gcs = _Ground(procs, pp, timeout)
     x, y, z = sc.initial_position
     plant_cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--port", str(pp), "--autopilot-port", str(ap_port),
                  "--airframe", str(sc.airframe), "--seed", str(sc.seed), "--model-error", _fmt(sc.model_error),
@@ -267,56 +227,22 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
             ap_cmd += ["--param", f"{spec.name}={_fmt(value)}"]
     if sc.airborne:
         ap_cmd += ["--start-airborne", f"{_fmt(x)},{_fmt(y)},{_fmt(z)}"]
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[3])]
-                                        + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     try:
-        procs["plant"] = _start(plant_cmd, out / "plant.err", env)
-        procs["autopilot"] = _start(ap_cmd, out / "autopilot.err", env)
-        plant = ("127.0.0.1", pp)
-        gcs.pump(lambda m: gcs.autopilot is not None, timeout, "the autopilot's HEARTBEAT")
-
-        def hold_at(tick):
-            gcs.send(gcs.mav.param_set_encode(1, PLANT_COMPID, b"SIM_HOLD_TICK", float(tick),
-                                              mavlink2.MAV_PARAM_TYPE_REAL32), plant)
-            gcs.held = None
-            deadline = time.monotonic() + timeout
-            while gcs.held != tick:
-                try:
-                    gcs.pump(lambda m: gcs.held == tick, 0.5, f"the plant to hold at tick {tick}")
-                except LinkError:
-                    if time.monotonic() > deadline or any(p.poll() is not None for p in procs.values()):
-                        raise
-                    gcs.send(gcs.mav.param_set_encode(1, PLANT_COMPID, b"SIM_HOLD_TICK", float(tick),
-                                                      mavlink2.MAV_PARAM_TYPE_REAL32), plant)
-
-        def command(cmd, *p, what):
-            ps = list(p) + [0.0] * (7 - len(p))
-            for _ in range(20):
-                gcs.send(gcs.mav.command_long_encode(1, 1, cmd, 0, *ps), gcs.autopilot)
-                try:
-                    ack = gcs.pump(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 1.0, what)
-                except LinkError:
-                    if any(q.poll() is not None for q in procs.values()):
-                        raise
-                    continue
-                if ack.result != mavlink2.MAV_RESULT_ACCEPTED:
-                    raise LinkError(f"{what}: refused (MAV_RESULT {ack.result}); "
-                                    f"status: {' | '.join(gcs.texts[-3:])}")
-                return
-            raise LinkError(f"{what}: no COMMAND_ACK")
-
-        hold_at(0)
+        with open(out / "plant.err", "w") as err:
+            procs["plant"] = spawn(plant_cmd, err)
+        with open(out / "autopilot.err", "w") as err:
+            procs["autopilot"] = spawn(ap_cmd, err)
+        link = gcs.link
+        gcs.until(lambda: link.heartbeat_of() is not None, "the autopilot's HEARTBEAT")
+        gcs.hold_at(0)
         if on_started is not None:
-            on_started(dict(plant=pp, autopilot_sim=ap_port, autopilot_gcs=gcs.autopilot[1], gcs=gcs.port))
+            on_started(dict(plant=pp, autopilot_sim=ap_port, autopilot_gcs=link.addresses[link.vehicle][1],
+                            gcs=gcs.port))
         if by_mavlink:
-            gcs.send(gcs.mav.param_set_encode(1, 1, b"SYS_FAILURE_EN", _int_bytes(1),
-                                              mavlink2.MAV_PARAM_TYPE_INT32), gcs.autopilot)
-            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SYS_FAILURE_EN"
-                     and m.param_value == _int_bytes(1), timeout, "SYS_FAILURE_EN = 1")
+            gcs.exchange(lambda: link.param_set("SYS_FAILURE_EN", 1, param_type=INT32), "SYS_FAILURE_EN = 1")
         mission_tick = -1
         if sc.waypoints:
-            _upload(gcs, mission_upload_items(sc), timeout)
+            gcs.exchange(lambda: link.mission_upload(mission_upload_items(sc)), "mission upload")
             mission_tick = int(math.ceil(sc.mission_start * CONTROL_RATE_HZ - 1e-9))
         points: dict[int, list] = {}
         for ev in by_mavlink:
@@ -328,59 +254,32 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
         t_wall0 = time.perf_counter()   # the flight itself, as the in-process runner times it
         for tick in sorted(k for k in points if k < n_ticks):
             if tick > 0:
-                hold_at(tick)
+                gcs.hold_at(tick)
             for action in points[tick]:
                 if action == "takeoff":
-                    command(mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
-                    command(mavlink2.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7, what="take off")
+                    gcs.command(mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, what="arm")
+                    gcs.command(mavlink2.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7, what="take off")
                 elif action == "mission":
-                    command(mavlink2.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0, what="start mission")
+                    gcs.command(mavlink2.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0, what="start mission")
                 else:
-                    _inject(command, action)
-        hold_at(n_ticks)
+                    _inject(gcs, action)
+        gcs.hold_at(n_ticks)
         wall = time.perf_counter() - t_wall0
     finally:
-        _stop(procs)
-        gcs.sock.close()
+        stop_processes(procs.values(), STOP_WAIT_S)
+        gcs.link.close()
     return _assemble(sc, out, n_ticks, wall)
 
 
-def _int_bytes(v: int) -> float:
-    """An INT32 parameter value as PX4's bytewise PARAM_SET float."""
-    import struct
-    return struct.unpack("<f", struct.pack("<i", v))[0]
-
-
-def _inject(command, ev):
+def _inject(gcs: _Ground, ev) -> None:
     if ev.kind == "restore" and ev.effectiveness == 1.0:
         ftype, p4 = mavlink2.FAILURE_TYPE_OK, 0.0
     elif ev.effectiveness == 0.0:
         ftype, p4 = mavlink2.FAILURE_TYPE_OFF, 0.0
     else:
         ftype, p4 = mavlink2.FAILURE_TYPE_WRONG, ev.effectiveness
-    command(mavlink2.MAV_CMD_INJECT_FAILURE, float(mavlink2.FAILURE_UNIT_SYSTEM_MOTOR), float(ftype),
-            float(ev.rotor), p4, what=f"inject {ev.kind} of rotor {ev.rotor} at t = {ev.t:g} s")
-
-
-def _upload(gcs, items, timeout):
-    client = MissionClient(1, 1, own_system=GCS_SYSID, own_component=GCS_COMPID)
-    for o in client.start_upload(items, time.monotonic()):
-        gcs.send(o.msg, gcs.autopilot)
-    deadline = time.monotonic() + timeout
-    while client.busy:
-        if time.monotonic() > deadline:
-            raise LinkError("mission upload timed out")
-        try:
-            m = gcs.pump(lambda m: m.get_type().startswith("MISSION_"), 0.1, "mission upload")
-            outs = client.handle(m, time.monotonic())
-        except LinkError:
-            if any(p.poll() is not None for p in gcs.procs.values()):
-                raise
-            outs = client.tick(time.monotonic())
-        for o in outs:
-            gcs.send(o.msg, gcs.autopilot)
-    if not client.outcome.ok:
-        raise LinkError(f"mission upload failed: {client.outcome}")
+    gcs.command(mavlink2.MAV_CMD_INJECT_FAILURE, float(mavlink2.FAILURE_UNIT_SYSTEM_MOTOR), float(ftype),
+                float(ev.rotor), p4, what=f"inject {ev.kind} of rotor {ev.rotor} at t = {ev.t:g} s")
 
 
 def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
@@ -388,12 +287,12 @@ def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
     state, _S = state_log.rows, state_log.index
     flight = read_log(out / "flight.bin").rows
     if len(state) < n_ticks:
-        raise LinkError(f"the plant logged {len(state)} of {n_ticks} ticks")
+        raise UdpRunError(f"the plant logged {len(state)} of {n_ticks} ticks")
     ticks = np.rint(flight[:, 0] * CONTROL_RATE_HZ).astype(np.int64)
     rows = {int(k): i for i, k in enumerate(ticks)}   # the last answer of a tick wins
     missing = [k for k in range(n_ticks) if k not in rows]
     if missing:
-        raise LinkError(f"the autopilot logged no step for {len(missing)} ticks (first {missing[0]})")
+        raise UdpRunError(f"the autopilot logged no step for {len(missing)} ticks (first {missing[0]})")
     crashed_rows = np.nonzero(state[:n_ticks, _S["crashed"]] > 0)[0]
     n_done = int(crashed_rows[0]) if len(crashed_rows) else n_ticks
     st = state[:n_done]

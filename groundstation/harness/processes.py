@@ -1,0 +1,66 @@
+"""Child processes of the harness (the plant and the autopilot): free ports, start, stop.
+
+Shared by :mod:`.sitl` (``groundstation sitl``, the demo, the integration tests) and
+:mod:`.scenario.udp` (the lockstep scenario runner). Every wait is bounded.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+from typing import IO, Iterable
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+STOP_WAIT_S = 5.0
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port nobody uses right now on ``host`` (bind to 0, read it, release it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def child_env() -> dict[str, str]:
+    """Our environment with this checkout first on PYTHONPATH, so that ``python -m
+    sitl_plant.cli`` / ``autopilot.cli`` run this checkout's code."""
+    env = dict(os.environ)
+    rest = [env["PYTHONPATH"]] if env.get("PYTHONPATH") else []
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + rest)
+    return env
+
+
+def spawn(cmd: list[str], stderr: IO | None = None, cwd: str | Path | None = None) -> subprocess.Popen:
+    """Start ``cmd`` in its own session (a Ctrl-C in the terminal reaches us only, and we stop
+    the children in order), stdin and stdout closed, stderr to ``stderr`` (None: ours)."""
+    return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr,
+                            env=child_env(), cwd=str(cwd) if cwd is not None else None,
+                            start_new_session=True)
+
+
+def stop_processes(procs: Iterable[subprocess.Popen | None], timeout: float = STOP_WAIT_S) -> None:
+    """SIGINT, then SIGTERM, then SIGKILL to those still running, each followed by a wait of
+    at most ``timeout`` s for all of them."""
+    procs = [p for p in procs if p is not None]
+    for sig in STOP_SIGNALS:
+        alive = [p for p in procs if p.poll() is None]
+        if not alive:
+            return
+        for p in alive:
+            try:
+                p.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        end = time.monotonic() + timeout
+        for p in alive:
+            try:
+                p.wait(timeout=max(0.05, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+
+
+__all__ = ["REPO_ROOT", "STOP_WAIT_S", "free_udp_port", "child_env", "spawn", "stop_processes"]

@@ -1,0 +1,283 @@
+"""The ground station's MAVLink socket: datagrams in and out, bookkeeping, bounded waits.
+
+:class:`Connection` opens a connection URL (:mod:`.urls`) as one UDP socket and speaks
+MAVLink 2, common dialect, as sysid 255 / compid 190 (MAV_COMP_ID_MISSIONPLANNER) by default,
+sending a GCS HEARTBEAT at ``heartbeat_hz`` (1 Hz; 0 = none).
+
+Nothing runs in the background: every wait is a loop of ``poll(timeout)`` calls with short
+timeouts (select on the socket), which read whole datagrams, parse them, keep the link
+statistics, remember where each source (sysid, compid) was heard from, collect STATUSTEXT,
+record the .tlog (both directions, like MAVProxy), call the listeners and send the
+heartbeat when due. Bad datagrams are counted (``stats.bad``) and dropped.
+
+Where a message goes: to ``to`` when given (e.g. a plant's own port); else, for
+``udpout``, to the URL's address; for ``udpin``, to where the vehicle's autopilot
+(``target_system``, compid 1) was last heard from, and before it was heard, to every
+address heard so far (nowhere before anything came).
+"""
+from __future__ import annotations
+
+import select
+import socket
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.datagram import DROP_COUNTERS, new_parser, pack_next, parse_datagram
+from ftsitl.mavlink.ports import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID
+from ftsitl.mavlink.text import StatusText, StatusTextAssembler
+
+from ..telemetry.tlog import TlogWriter
+from .errors import LinkError, LinkTimeout
+from .stats import SeqTracker
+from .urls import DEFAULT_URL, parse_url
+
+POLL_S = 0.02
+RECEIVE_BUFFER_BYTES = 1 << 20   # telemetry of a fast lockstep run arrives in bursts
+MAX_DATAGRAM = 65536
+Address = tuple[str, int]
+
+
+class Connection:
+    """A GCS socket for one vehicle (see the module docstring).
+
+    Args:
+        url: ``udpin:HOST:PORT``, ``udpout:HOST:PORT`` or ``udp:HOST:PORT``.
+        target_system: the vehicle's sysid; None = the first autopilot heard.
+        heartbeat_hz: our GCS HEARTBEAT rate (0 = none).
+        tlog: a path or TlogWriter: every packet in and out is recorded (flushed per packet).
+        clock: monotonic clock (seconds) used for timeouts and statistics.
+    """
+
+    def __init__(self, url: str = DEFAULT_URL, *, source_system: int = GCS_SYSID,
+                 source_component: int = GCS_COMPID, target_system: int | None = None,
+                 heartbeat_hz: float = 1.0, tlog: str | Path | TlogWriter | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        kind, host, port = parse_url(url)
+        self.url = url
+        self.own = (int(source_system), int(source_component))
+        self.target_system = target_system
+        self.heartbeat_period = 1.0 / heartbeat_hz if heartbeat_hz and heartbeat_hz > 0 else None
+        self.clock = clock
+        self._remote: Address | None = None
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+            if kind == "udpin":
+                self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                self._sock.bind((host, port))
+            else:
+                self._remote = (socket.gethostbyname(host), port)
+            self._sock.setblocking(False)
+        except OSError as e:
+            self._sock.close()
+            raise LinkError(f"cannot open {url}: {e.strerror or e}") from None
+        self.mav = new_parser(*self.own)   # packs our messages (own ids, one sequence) and parses
+        self._drops = dict.fromkeys(DROP_COUNTERS, 0)
+        self._owns_tlog = isinstance(tlog, (str, Path))
+        self.tlog: TlogWriter | None = TlogWriter(tlog) if self._owns_tlog else tlog
+        self.stats = SeqTracker()
+        self.statustexts: list[StatusText] = []
+        self._texts = StatusTextAssembler()
+        self.heartbeats: dict[tuple[int, int], object] = {}   # last HEARTBEAT per source
+        self.last: dict[str, object] = {}                     # last message per type (any source)
+        self.addresses: dict[tuple[int, int], Address] = {}   # where each source was last heard from
+        self._listeners: list[Callable] = []
+        self._next_hb = self.clock()
+        self._closed = False
+        self._send_heartbeat(self.clock())
+
+    # ------------------------------------------------------------ basics
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._sock.close()
+        finally:
+            if self.tlog is not None and self._owns_tlog:
+                self.tlog.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def vehicle(self) -> tuple[int, int]:
+        """(sysid, compid 1) of the vehicle's autopilot."""
+        return (self.target_system or 1, AUTOPILOT_COMPID)
+
+    @property
+    def local_address(self) -> Address:
+        """(host, port) our socket is bound to (useful with ``udpin:127.0.0.1:0``)."""
+        return self._sock.getsockname()[:2]
+
+    def add_listener(self, fn: Callable[[object], None]) -> Callable[[object], None]:
+        """Call ``fn(msg)`` for every message received from now on; returns ``fn``."""
+        self._listeners.append(fn)
+        return fn
+
+    def remove_listener(self, fn) -> None:
+        if fn in self._listeners:
+            self._listeners.remove(fn)
+
+    # ------------------------------------------------------------ sending
+    def destinations(self, to: Address | None = None) -> list[Address]:
+        """Where :meth:`send` puts a message now (see the module docstring)."""
+        if to is not None:
+            return [to]
+        if self._remote is not None:
+            return [self._remote]
+        vehicle = self.addresses.get(self.vehicle) if self.target_system is not None else None
+        if vehicle is not None:
+            return [vehicle]
+        return list(dict.fromkeys(self.addresses.values()))
+
+    def send(self, msg, to: Address | None = None) -> None:
+        """Pack (our sysid/compid, next sequence number) and send one message; a socket error
+        (a peer gone, a full buffer) loses the message, nothing else."""
+        buf = pack_next(msg, self.mav)
+        for addr in self.destinations(to):
+            try:
+                self._sock.sendto(buf, addr)
+            except OSError:
+                pass
+        if self.tlog is not None:
+            self.tlog.write(int(time.time() * 1e6), buf)
+
+    def _send_heartbeat(self, now: float) -> None:
+        if self.heartbeat_period is not None:
+            self._next_hb = max(self._next_hb + self.heartbeat_period, now)
+        self.send(self.mav.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID,
+                                            0, 0, mavlink2.MAV_STATE_ACTIVE))
+
+    # ------------------------------------------------------------ receiving
+    def poll(self, timeout: float = 0.0) -> list:
+        """Wait up to ``timeout`` s for data, then read every datagram already queued.
+
+        Returns the messages received (bad frames excluded), after bookkeeping and listeners.
+        Sends our heartbeat when it is due.
+        """
+        now = self.clock()
+        if self.heartbeat_period is not None and now >= self._next_hb:
+            self._send_heartbeat(now)
+        wait = max(0.0, timeout)
+        if self.heartbeat_period is not None:
+            wait = min(wait, max(0.0, self._next_hb - now))
+        try:
+            ready, _, _ = select.select([self._sock], [], [], wait)
+        except InterruptedError:
+            ready = []
+        out: list = []
+        if not ready:
+            return out
+        for _ in range(256):
+            try:
+                data, addr = self._sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:   # an ICMP error of an earlier send: the next datagram may be fine
+                continue
+            out.extend(self._on_datagram(data, addr))
+        return out
+
+    def _on_datagram(self, data: bytes, addr: Address) -> list:
+        before = sum(self._drops.values())
+        msgs = parse_datagram(self.mav, data, self._drops)
+        self.stats.bad += sum(self._drops.values()) - before
+        now = self.clock()
+        stamp = int(time.time() * 1e6)
+        for m in msgs:
+            src = (m.get_srcSystem(), m.get_srcComponent())
+            self.stats.add(src, m.get_seq(), now)
+            self.addresses[src] = addr
+            if self.tlog is not None:
+                buf = m.get_msgbuf()
+                if buf:
+                    try:
+                        self.tlog.write(stamp, buf)
+                    except ValueError:
+                        pass
+            self._received(m, src, now)
+            for fn in list(self._listeners):
+                fn(m)
+        return msgs
+
+    def _received(self, m, src: tuple[int, int], now: float) -> None:
+        """Bookkeeping of one message before the listeners see it (extended by the Link)."""
+        mtype = m.get_type()
+        self.last[mtype] = m
+        if mtype == "HEARTBEAT":
+            self.heartbeats[src] = m
+        elif mtype == "STATUSTEXT":
+            st = self._texts.add(m, src, now)
+            if st is not None:
+                self.statustexts.append(st)
+
+    # ------------------------------------------------------------ bounded waits
+    def wait_for(self, match: str | Sequence[str] | Callable[[object], bool], timeout: float,
+                 *, what: str | None = None, raise_on_timeout: bool = True):
+        """Poll until a message satisfies ``match`` (a type name, a list of them, or a
+        predicate); returns it, or raises LinkTimeout (None with raise_on_timeout=False)."""
+        if isinstance(match, str):
+            types = {match}
+            pred = lambda m: m.get_type() in types  # noqa: E731
+        elif callable(match):
+            pred = match
+        else:
+            types = set(match)
+            pred = lambda m: m.get_type() in types  # noqa: E731
+        end = self.clock() + timeout
+        while True:
+            for m in self.poll(min(POLL_S * 5, max(0.0, end - self.clock()))):
+                if pred(m):
+                    return m
+            if self.clock() >= end:
+                if raise_on_timeout:
+                    raise LinkTimeout(f"{what or match!s}: nothing from {self.url} within {timeout:g} s")
+                return None
+
+    def spin(self, duration: float) -> None:
+        """Keep the link alive (receive, heartbeat) for ``duration`` seconds."""
+        end = self.clock() + duration
+        while self.clock() < end:
+            self.poll(min(POLL_S * 5, max(0.0, end - self.clock())))
+
+    def wait_heartbeat(self, timeout: float = 5.0, component: int = AUTOPILOT_COMPID):
+        """The first HEARTBEAT of the vehicle's ``component`` (of ``target_system`` if set,
+        and not from another GCS); sets ``target_system``. Raises LinkTimeout naming the URL."""
+        def is_vehicle(m):
+            if m.get_type() != "HEARTBEAT" or m.get_srcComponent() != component:
+                return False
+            if self.target_system is not None and m.get_srcSystem() != self.target_system:
+                return False
+            return m.type != mavlink2.MAV_TYPE_GCS
+        hb = self.wait_for(is_vehicle, timeout, raise_on_timeout=False)
+        if hb is None:
+            raise LinkTimeout(f"no heartbeat from {self.url} within {timeout:g} s")
+        if self.target_system is None:
+            self.target_system = hb.get_srcSystem()
+        return hb
+
+    def heartbeat_of(self, component: int = AUTOPILOT_COMPID):
+        """The last HEARTBEAT of the vehicle's component (None before one came)."""
+        return self.heartbeats.get((self.target_system or 1, component))
+
+    def wait_statustext(self, match: Callable[[StatusText], bool], timeout: float,
+                        since: float | None = None) -> StatusText | None:
+        """The latest whole STATUSTEXT received at or after ``since`` (link clock, s; default
+        now) that satisfies ``match``, waiting up to ``timeout`` s for one; None if none came."""
+        t0 = self.clock() if since is None else since
+        end = self.clock() + timeout
+        while True:
+            for st in reversed(self.statustexts):
+                if st.time < t0:
+                    break
+                if match(st):
+                    return st
+            if self.clock() >= end:
+                return None
+            self.poll(min(POLL_S, max(0.0, end - self.clock())))
