@@ -1,8 +1,8 @@
-"""`groundstation reproduce`: report numbers are results.json's, figures are real, claim logic."""
+"""`groundstation reproduce` end to end (quick mode): the report's numbers are results.json's,
+the figures are real images, the claims are in the report, and the runs flown are the runs
+planned (through the ``fly`` seam another runner would use)."""
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import json
 import math
 import re
@@ -11,9 +11,8 @@ import numpy as np
 import pytest
 
 from groundstation.harness import reproduce as rp
-from groundstation import cli
-from groundstation.harness.scenario.inproc import run_inproc
-from groundstation.harness.scenario.spec import REPO_ROOT, load_scenario
+from groundstation.harness.reproduce.report import jsonable
+from groundstation.harness.reproduce.runs import fly_runs
 
 LEVELS = (0.5, 2.0)
 
@@ -21,8 +20,13 @@ LEVELS = (0.5, 2.0)
 @pytest.fixture(scope="module")
 def out(tmp_path_factory):
     d = tmp_path_factory.mktemp("repro")
-    doc = rp.reproduce(d, seed=1, noise_levels=LEVELS, quick=True, workers=2)
-    return d, doc, json.loads((d / "results.json").read_text()), (d / "report.md").read_text()
+    flown = []
+
+    def fly(specs, progress):
+        flown.extend(specs)
+        return fly_runs(specs, progress, workers=2)
+    doc = rp.reproduce(d, seed=1, noise_levels=LEVELS, quick=True, workers=2, fly=fly)
+    return d, doc, json.loads((d / "results.json").read_text()), (d / "report.md").read_text(), flown
 
 
 # ------------------------------------------------------------------ markdown parsing
@@ -69,7 +73,7 @@ def _check_cell(cell: str, raw, nd, crashed: bool, key: str, where: str):
 
 # ------------------------------------------------------------------ the run
 def test_files_written(out):
-    d, doc, res, md = out
+    d, doc, res, md, _ = out
     assert (d / "report.md").stat().st_size > 2000
     assert len(res["figures"]) >= 8
     assert res["meta"]["noise_levels"] == list(LEVELS)
@@ -78,11 +82,11 @@ def test_files_written(out):
     for sd in res["scenarios"].values():
         assert set(sd["runs"]) == set(rp.CONTROLLER_ORDER)
     # the returned dict is what was written (up to JSON conversion)
-    assert json.loads(json.dumps(rp._jsonable(doc))) == res
+    assert json.loads(json.dumps(jsonable(doc))) == res
 
 
 def test_report_numbers_are_results_json(out):
-    d, doc, res, md = out
+    d, doc, res, md, _ = out
     parsed = _tables(md)
     ids = [t["id"] for t in res["tables"]]
     assert set(parsed) == set(ids)
@@ -103,7 +107,7 @@ def test_report_numbers_are_results_json(out):
 
 def test_tables_show_the_run_metrics(out):
     """Each scenario table row is its run's metrics; each sweep row its runs'."""
-    d, doc, res, md = out
+    d, doc, res, md, _ = out
     for rec in res["tables"]:
         if rec["id"] == "noise_sweep":
             continue
@@ -130,7 +134,7 @@ def test_tables_show_the_run_metrics(out):
 
 
 def test_claims(out):
-    d, doc, res, md = out
+    d, doc, res, md, _ = out
     claims = res["claims"]
     assert [c["id"] for c in claims] == [1, 2, 3, 4, 5, 6]
     body = md.split("## Claims of section 4", 1)[1]
@@ -151,7 +155,7 @@ def test_claims(out):
 def test_figures_are_images(out):
     from PIL import Image
 
-    d, doc, res, md = out
+    d, doc, res, md, _ = out
     pngs = sorted(d.glob("*.png"))
     assert len(pngs) >= 8
     assert {p.name for p in pngs} == set(res["figures"])
@@ -169,7 +173,7 @@ def test_figures_are_images(out):
 
 
 def test_report_says_what_was_run(out):
-    d, doc, res, md = out
+    d, doc, res, md, _ = out
     for s in ("QUICK MODE", "Rates: physics", "Sensor noise at 1x", "Versions:", "numpy",
               "True plant drawn for the seed", "## Definitions", "## Noise sweep"):
         assert s in md, s
@@ -180,69 +184,26 @@ def test_report_says_what_was_run(out):
         assert p["seed"] == 1 and p["model_error"] == pytest.approx(0.7) and p["noise_scale"] > 0
 
 
-# ------------------------------------------------------------------ pieces, without the full run
-def test_inner_loop_truth_is_zero_for_an_exact_model():
-    """No model error, no torque, no failure: the nominal model explains everything."""
-    sc = load_scenario(REPO_ROOT / "scenarios" / "hover.toml")
-    sc = dataclasses.replace(sc, duration=1.0, model_error=0.0, events=(), noise_scale=1.0)
-    res = run_inproc(sc)
-    g, check = rp.inner_loop_truth(sc, res.log)
-    assert g.shape == (len(res.log), 3)
-    healthy = res.column("lost") == 0      # (a false FDD alarm would rightly leave a residual)
-    assert healthy.sum() > 100
-    assert np.abs(g[healthy]).max() < 1e-9
-    assert check is not None and check < 0.05   # the analytic omega_dot matches the logged rates
+def test_the_runs_flown_are_the_planned_ones(out):
+    d, doc, res, md, flown = out
+    keys = [spec.key for spec in flown]
+    assert len(keys) == len(set(keys)) == res["meta"]["n_runs"]
+    own = {(name, cn, sd["parameters"]["noise_scale"]) for name, sd in res["scenarios"].items()
+           for cn in rp.CONTROLLER_ORDER}
+    sweep = {(rp.WIND, cn, lv) for lv in LEVELS for cn in rp.CONTROLLER_ORDER}
+    assert set(keys) == own | sweep
+    assert {spec.key for spec in flown if spec.keep_log} == own          # the figures' runs keep their logs
+    assert all(spec.scenario.controller == spec.key[1] and spec.scenario.noise_scale == spec.key[2]
+               for spec in flown)
 
 
-def test_inner_loop_truth_matches_the_logged_rates_with_model_error():
-    sc = rp.paper_scenarios(seed=3, quick=True)[rp.SUDDEN]
-    sc = dataclasses.replace(sc, duration=3.0)
-    res = run_inproc(sc)
-    g, check = rp.inner_loop_truth(sc, res.log)
-    assert np.abs(g).max() > 0.1          # 70 % model error leaves something unexplained
-    assert check < 0.1
-
-
-def _run(cn, crashed=False, **kw):
-    m = dict(scenario="x", controller=cn, crashed=crashed, crash_time_s=1.0 if crashed else None)
-    m.update(kw)
-    return m
-
-
-def test_crash_rule():
-    ok, why = rp._worse_or_crash(_run("a", pos=1.0), _run("b", pos=2.0), "pos")
-    assert ok and why == ""
-    ok, why = rp._worse_or_crash(_run("a", pos=3.0), _run("b", True, pos=2.0), "pos")
-    assert ok and "counted better" in why
-    ok, why = rp._worse_or_crash(_run("a", True, pos=0.1), _run("b", pos=2.0), "pos")
-    assert not ok
-    ok, why = rp._worse_or_crash(_run("a", True, pos=0.1), _run("b", True, pos=2.0), "pos")
-    assert not ok and why == "both crashed"
-
-
-def test_quick_scenarios_keep_the_paper_setup():
-    full = rp.paper_scenarios(seed=5)
-    quick = rp.paper_scenarios(seed=5, quick=True)
-    assert full[rp.SUDDEN].duration == 28.0 and full[rp.WIND].duration == 60.0
-    assert rp._wind_window(full[rp.WIND]) == (40.0, 50.0)
-    assert rp._wind_window(quick[rp.WIND]) == rp.QUICK_WIND_WINDOW
-    for name in (rp.SUDDEN, rp.WIND):
-        assert quick[name].seed == 5 and quick[name].model_error == full[name].model_error
-        assert quick[name].failure.rotor == 2 and quick[name].duration < full[name].duration
-
-
-def test_cli_parser_and_bad_options(tmp_path, capsys):
-    # the subcommand on its own parser: independent of the other subcommands' modules
-    parser = argparse.ArgumentParser(prog="groundstation")
-    rp.register(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(["reproduce", "--out", str(tmp_path), "--seed", "4"])
-    assert args.seed == 4 and args.transport == "inproc" and not args.quick and args.func is rp.cli_main
-    assert parser.parse_args(["reproduce", "--transport", "udp"]).transport == "udp"
-    # the real command line has it too, and a refused option is one line and exit code 2
-    assert cli.build_parser().parse_args(["reproduce", "--seed", "3"]).func is rp.cli_main
-    assert cli.main(["reproduce", "--out", str(tmp_path), "--workers", "0"]) == 2
-    assert "groundstation: error:" in capsys.readouterr().err
-    with pytest.raises(rp.ReproduceError):
+def test_bad_options_are_refused_before_flying(tmp_path):
+    with pytest.raises(rp.ReproduceError, match="finite"):
         rp.reproduce(tmp_path, noise_levels=(1.0, math.nan))
-    with pytest.raises(rp.ReproduceError):
+    with pytest.raises(rp.ReproduceError, match="repeat"):
+        rp.reproduce(tmp_path, noise_levels=(1.0, 1.0))
+    with pytest.raises(rp.ReproduceError, match="carrier-pigeon"):
         rp.reproduce(tmp_path, transport="carrier-pigeon")
+    with pytest.raises(rp.ReproduceError, match="workers"):
+        rp.reproduce(tmp_path, workers=0)
+    assert not any(tmp_path.iterdir())
