@@ -42,8 +42,8 @@ from pathlib import Path
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.ports import PLANT_COMPID
 
-from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, ParamValue, heartbeat_mode,
-                   is_armed, mavlink2, px4_mode)
+from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, ParamValue, command_name,
+                   heartbeat_mode, is_armed, mavlink2, px4_mode)
 from .mission import MissionFileError, load_mission, save_plan, save_wpl
 
 FORCE_MAGIC = 21196
@@ -396,7 +396,7 @@ def _c_mission_download(link, a):
     print(f"mission download: {len(items)} items")
     for it in items:
         p = it.params
-        print(f"  {it.seq:3d}  {_cmd_name(it.command):<16} frame {it.frame}  "
+        print(f"  {it.seq:3d}  {command_name(it.command):<16} frame {it.frame}  "
               + " ".join(f"{v:.7g}" for v in p))
     return 0
 
@@ -405,11 +405,6 @@ def _c_mission_clear(link, a):
     link.mission_clear()
     print("mission clear: done")
     return 0
-
-
-def _cmd_name(cmd: int) -> str:
-    e = mavlink2.enums["MAV_CMD"].get(cmd)
-    return e.name.replace("MAV_CMD_", "") if e else str(cmd)
 
 
 def _link_options() -> argparse.ArgumentParser:

@@ -86,7 +86,8 @@ class Connection:
         self._listeners: list[Callable] = []
         self._next_hb = self.clock()
         self._closed = False
-        self._send_heartbeat(self.clock())
+        if self.heartbeat_period is not None:
+            self._send_heartbeat(self.clock())
 
     # ------------------------------------------------------------ basics
     def close(self) -> None:
@@ -149,8 +150,11 @@ class Connection:
             self.tlog.write(int(time.time() * 1e6), buf)
 
     def _send_heartbeat(self, now: float) -> None:
-        if self.heartbeat_period is not None:
-            self._next_hb = max(self._next_hb + self.heartbeat_period, now)
+        """Send our HEARTBEAT; the next is due a period after this one was (a period from now
+        when we are later than that: no burst after a long wait)."""
+        self._next_hb += self.heartbeat_period
+        if self._next_hb <= now:
+            self._next_hb = now + self.heartbeat_period
         self.send(self.mav.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID,
                                             0, 0, mavlink2.MAV_STATE_ACTIVE))
 

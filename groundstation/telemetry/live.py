@@ -19,6 +19,7 @@ import math
 import sys
 from collections import deque
 
+from ftsitl.mavlink.dialect import enum_name
 from ftsitl.mavlink.text import c_string as _text
 
 from ..link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, SeqTracker, heartbeat_mode, is_armed,
@@ -114,8 +115,7 @@ class VehicleView:
             text = _text(msg.text)
             if text.upper().startswith("FDD"):
                 self.fdd_text = text
-            sev = mavlink2.enums["MAV_SEVERITY"].get(msg.severity)
-            self.texts.append((sev.name.replace("MAV_SEVERITY_", "") if sev else str(msg.severity), text))
+            self.texts.append((enum_name("MAV_SEVERITY", msg.severity), text))
 
 
 def _f(v, nd=2, unit="") -> str:

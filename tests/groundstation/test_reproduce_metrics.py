@@ -67,8 +67,9 @@ def test_wind_window():
 
 
 def _metrics(cn, crashed=False, base=0.0):
-    return dict(controller=cn, crashed=crashed, crash_time_s=3.25 if crashed else None, f_rmse_nde_N=base + 0.1,
-                f_rmse_smd_N=base + 0.2, g_rmse_nde=base + 1.0, g_rmse_smd=base + 2.0)
+    return dict(controller=cn, crashed=crashed, crash_time_s=3.25 if crashed else None,
+                f_rmse_nde_N=base + 0.1, f_rmse_smd_N=base + 0.2, g_rmse_nde=base + 1.0,
+                g_rmse_smd=base + 2.0)
 
 
 def test_sweep_rows_take_each_estimator_from_its_own_loop():

@@ -56,7 +56,8 @@ def test_a_failed_run_is_named():
 
 def test_fly_runs_in_this_process_reports_each_run():
     sc = dataclasses.replace(paper_scenarios(quick=True)[SUDDEN], duration=0.5)
-    specs = [RunSpec((SUDDEN, "ntsmc", sc.noise_scale), sc.with_overrides(controller="ntsmc"), "inproc", True),
+    specs = [RunSpec((SUDDEN, "ntsmc", sc.noise_scale), sc.with_overrides(controller="ntsmc"), "inproc",
+                     True),
              RunSpec((SUDDEN, "ntsmc-nde", sc.noise_scale), sc.with_overrides(controller="ntsmc-nde"),
                      "inproc", False)]
     seen = []

@@ -1,0 +1,130 @@
+"""A small scripted vehicle for the ground-station tests: one loopback UDP socket in a thread.
+
+The autopilot (1/1) sends a HEARTBEAT at 20 Hz (``custom_mode``, ``armed``) to the GCS port,
+or, without one, to whoever last talked to it; it records every COMMAND_LONG and
+COMMAND_INT and answers them from ``answers`` (command -> (MAV_RESULT, STATUSTEXT or None);
+UNSUPPORTED otherwise), ignoring the first ``drop``; it has a bytewise INT32 and a REAL32
+parameter with bounds (a STATUSTEXT says why it refuses a value). The plant (1/25, the same
+socket) has REAL32 SIM_* parameters. ``stream`` adds GLOBAL_POSITION_INT and
+LOCAL_POSITION_NED of one instant to every heartbeat.
+"""
+from __future__ import annotations
+
+import math
+import os
+import socket
+import struct
+import threading
+import time
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+I32, F32 = mavlink2.MAV_PARAM_TYPE_INT32, mavlink2.MAV_PARAM_TYPE_REAL32
+HOME = (47.397742, 8.545594)
+LOCAL_NE = (30.0, -40.0)        # where it is, metres north / east of HOME
+EARTH_RADIUS_M = 6371000.0      # PX4's local projection
+
+
+class FakeVehicle(threading.Thread):
+    def __init__(self, gcs_port=None, answers=None, drop=0, stream=False):
+        super().__init__(daemon=True)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.01)
+        self.port = self.sock.getsockname()[1]
+        self.gcs = ("127.0.0.1", gcs_port) if gcs_port else None
+        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.plant_mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=25)
+        self.parser = mavlink2.MAVLink(None)
+        self.answers = answers or {}
+        self.drop = drop
+        self.stream = stream
+        self.custom_mode = 0
+        self.armed = False
+        self.commands = []
+        self.params = {"SYS_FAILURE_EN": [I32, 0, 0, 1], "MIS_TAKEOFF_ALT": [F32, 2.5, 0.5, 100.0]}
+        self.plant_params = {}
+        self.stop = False
+
+    def send(self, msg, mav=None):
+        if self.gcs is not None:
+            mav = mav or self.mav
+            self.sock.sendto(msg.pack(mav), self.gcs)
+            mav.seq = (mav.seq + 1) & 0xFF
+
+    def _value(self, name):
+        typ, v, _, _ = self.params[name]
+        wire = struct.unpack("<f", struct.pack("<i", int(v)))[0] if typ == I32 else v
+        index = list(self.params).index(name)
+        self.send(self.mav.param_value_encode(name.encode(), wire, typ, len(self.params), index))
+
+    def _plant_value(self, name):
+        names = sorted(self.plant_params)
+        self.send(self.plant_mav.param_value_encode(name.encode(), self.plant_params[name], F32, len(names),
+                                                    names.index(name)), self.plant_mav)
+
+    def _heartbeat(self):
+        base = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
+        self.send(self.mav.heartbeat_encode(2, 12, base, self.custom_mode, 3))
+        if self.stream:
+            lat = HOME[0] + math.degrees(LOCAL_NE[0] / EARTH_RADIUS_M)
+            lon = HOME[1] + math.degrees(LOCAL_NE[1] / (EARTH_RADIUS_M * math.cos(math.radians(HOME[0]))))
+            self.send(self.mav.global_position_int_encode(1000, round(lat * 1e7), round(lon * 1e7), 490000,
+                                                          2000, 0, 0, 0, 0))
+            self.send(self.mav.local_position_ned_encode(1000, LOCAL_NE[0], LOCAL_NE[1], -2.0, 0, 0, 0))
+
+    def _command(self, m):
+        self.commands.append(m)
+        if len(self.commands) <= self.drop:
+            return
+        result, text = self.answers.get(m.command, (mavlink2.MAV_RESULT_UNSUPPORTED, None))
+        self.send(self.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),
+                                              m.get_srcComponent()))
+        if text:
+            self.send(self.mav.statustext_encode(4, text.encode()))
+
+    def _param(self, m):
+        t = m.get_type()
+        if m.target_component == 25:
+            if m.param_id in self.plant_params or t == "PARAM_SET":
+                if t == "PARAM_SET":
+                    self.plant_params[m.param_id] = m.param_value
+                self._plant_value(m.param_id)
+        elif t == "PARAM_REQUEST_READ":
+            if m.param_id in self.params:
+                self._value(m.param_id)
+        elif m.param_id in self.params:
+            p = self.params[m.param_id]
+            v = struct.unpack("<i", struct.pack("<f", m.param_value))[0] if p[0] == I32 else m.param_value
+            if p[2] <= v <= p[3]:
+                p[1] = v
+            else:
+                self.send(self.mav.statustext_encode(4, f"{m.param_id}: {v:g} out of range".encode()))
+            self._value(m.param_id)
+
+    def run(self):
+        next_hb = 0.0
+        while not self.stop:
+            now = time.monotonic()
+            if now >= next_hb:
+                next_hb = now + 0.05
+                self._heartbeat()
+            try:
+                data, addr = self.sock.recvfrom(4096)
+            except (socket.timeout, OSError):
+                continue
+            self.gcs = self.gcs or addr
+            for m in self.parser.parse_buffer(data) or []:
+                t = m.get_type()
+                if t in ("COMMAND_LONG", "COMMAND_INT"):
+                    self._command(m)
+                elif t in ("PARAM_REQUEST_READ", "PARAM_SET"):
+                    self._param(m)
+
+    def close(self):
+        self.stop = True
+        self.join(1.0)
+        self.sock.close()

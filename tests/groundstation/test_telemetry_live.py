@@ -1,0 +1,53 @@
+"""The live view: what VehicleView accumulates from the messages it is fed and how
+render_lines shows it (no socket, no clock)."""
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from groundstation.link import SeqTracker  # noqa: E402
+from groundstation.telemetry.live import VehicleView, render_lines  # noqa: E402
+
+MAV = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+
+
+def packed(msg, mav=MAV):
+    """Pack like a sender would, then decode (so src ids and the buffer are set)."""
+    buf = msg.pack(mav)
+    mav.seq = (mav.seq + 1) & 0xFF
+    return mavlink2.MAVLink(None).decode(bytearray(buf))
+
+
+def test_live_view_renders_what_it_was_fed():
+    v = VehicleView()
+    cm = 4 << 16 | 4 << 24
+    feed = [MAV.heartbeat_encode(2, 12, 29 | 128, cm, 4),
+            MAV.local_position_ned_encode(1000, 1.0, 2.0, -3.0, 0.1, 0.2, 0.3),
+            MAV.attitude_encode(1000, 0.1, -0.1, 1.0, 0, 0, 3.0),
+            MAV.named_value_float_encode(1000, b"FDD_L2", 0.97),
+            MAV.named_value_int_encode(1000, b"FDD_LOST", 2),
+            MAV.statustext_encode(2, b"FDD: rotor 2 lost, FT control from t=12.3s"),
+            MAV.extended_sys_state_encode(3, 2)]
+    for m in feed:
+        v.update(packed(m), 10.0)
+    st = SeqTracker()
+    text = "\n".join(render_lines(v, st, 10.5, "udpin:x:1"))
+    assert "AUTO.MISSION" in text and "ARMED" in text and "in air" in text
+    assert "+1.00 +2.00 -3.00" in text
+    assert "ROTOR 2 LOST" in text and "L2 0.97" in text and "FDD: rotor 2 lost" in text
+    assert "rotors        (not streamed)" in text
+    assert v.texts[-1] == ("CRITICAL", "FDD: rotor 2 lost, FT control from t=12.3s")
+
+
+def test_other_systems_and_ground_stations_are_ignored():
+    v = VehicleView(sysid=1)
+    other = mavlink2.MAVLink(None, srcSystem=2, srcComponent=1)
+    gcs = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    v.update(packed(other.local_position_ned_encode(0, 5.0, 5.0, 5.0, 0, 0, 0), other), 1.0)
+    v.update(packed(gcs.heartbeat_encode(mavlink2.MAV_TYPE_GCS, 8, 0, 0, 4), gcs), 1.0)
+    assert v.local is None and v.hb is None
+    assert render_lines(v, None, 1.0, "udpin:x:1")[0] == "vehicle       no heartbeat yet (udpin:x:1)"
+    assert math.isnan(v.fdd_loe[0])
