@@ -1,10 +1,11 @@
 """A small scripted vehicle for the ground-station tests: one loopback UDP socket in a thread.
 
 The autopilot (1/1) sends a HEARTBEAT at 20 Hz (``custom_mode``, ``armed``) to the GCS port,
-or, without one, to whoever last talked to it; it records every COMMAND_LONG and
-COMMAND_INT and answers them from ``answers`` (command -> (MAV_RESULT, STATUSTEXT or None);
-UNSUPPORTED otherwise), ignoring the first ``drop``; it has a bytewise INT32 and a REAL32
-parameter with bounds (a STATUSTEXT says why it refuses a value). The plant (1/25, the same
+or, without one, to whoever talked to it last; it records every COMMAND_LONG and
+COMMAND_INT and answers them, as the component addressed, from ``answers`` (command ->
+(MAV_RESULT, STATUSTEXT or None); UNSUPPORTED otherwise), ignoring the first ``drop``; it
+has a bytewise INT32 and a REAL32 parameter with bounds (a STATUSTEXT says why it refuses a
+value). The plant (1/25, the same
 socket) has REAL32 SIM_* parameters. ``stream`` adds GLOBAL_POSITION_INT and
 LOCAL_POSITION_NED of one instant to every heartbeat.
 """
@@ -34,6 +35,7 @@ class FakeVehicle(threading.Thread):
         self.sock.settimeout(0.01)
         self.port = self.sock.getsockname()[1]
         self.gcs = ("127.0.0.1", gcs_port) if gcs_port else None
+        self.follow = gcs_port is None   # then: answer whoever talked last
         self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
         self.plant_mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=25)
         self.parser = mavlink2.MAVLink(None)
@@ -81,10 +83,11 @@ class FakeVehicle(threading.Thread):
         if len(self.commands) <= self.drop:
             return
         result, text = self.answers.get(m.command, (mavlink2.MAV_RESULT_UNSUPPORTED, None))
-        self.send(self.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),
-                                              m.get_srcComponent()))
+        mav = self.plant_mav if m.target_component == 25 else self.mav    # who was asked answers
+        ack = mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
+        self.send(ack, mav)
         if text:
-            self.send(self.mav.statustext_encode(4, text.encode()))
+            self.send(mav.statustext_encode(4, text.encode()), mav)
 
     def _param(self, m):
         t = m.get_type()
@@ -116,7 +119,8 @@ class FakeVehicle(threading.Thread):
                 data, addr = self.sock.recvfrom(4096)
             except (socket.timeout, OSError):
                 continue
-            self.gcs = self.gcs or addr
+            if self.follow:
+                self.gcs = addr
             for m in self.parser.parse_buffer(data) or []:
                 t = m.get_type()
                 if t in ("COMMAND_LONG", "COMMAND_INT"):
