@@ -6,8 +6,8 @@ COMMAND_INT and answers them, as the component addressed, from ``answers`` (comm
 (MAV_RESULT, STATUSTEXT or None); UNSUPPORTED otherwise), ignoring the first ``drop``; it
 has a bytewise INT32 and a REAL32 parameter with bounds (a STATUSTEXT says why it refuses a
 value). The plant (1/25, the same
-socket) has REAL32 SIM_* parameters. ``stream`` adds GLOBAL_POSITION_INT and
-LOCAL_POSITION_NED of one instant to every heartbeat.
+socket) has REAL32 SIM_* parameters and reports SIM_HELD = SIM_HOLD_TICK at once. ``stream``
+adds GLOBAL_POSITION_INT and LOCAL_POSITION_NED of one instant to every heartbeat.
 """
 from __future__ import annotations
 
@@ -25,6 +25,14 @@ I32, F32 = mavlink2.MAV_PARAM_TYPE_INT32, mavlink2.MAV_PARAM_TYPE_REAL32
 HOME = (47.397742, 8.545594)
 LOCAL_NE = (30.0, -40.0)        # where it is, metres north / east of HOME
 EARTH_RADIUS_M = 6371000.0      # PX4's local projection
+
+
+def packed(msg, mav):
+    """``msg`` as a receiver sees it: packed by ``mav`` (its ids, its next sequence number),
+    then decoded (so the source ids and the buffer are set)."""
+    buf = msg.pack(mav)
+    mav.seq = (mav.seq + 1) & 0xFF
+    return mavlink2.MAVLink(None).decode(bytearray(buf))
 
 
 class FakeVehicle(threading.Thread):
@@ -96,6 +104,9 @@ class FakeVehicle(threading.Thread):
                 if t == "PARAM_SET":
                     self.plant_params[m.param_id] = m.param_value
                 self._plant_value(m.param_id)
+                if t == "PARAM_SET" and m.param_id == "SIM_HOLD_TICK":     # held there at once
+                    held = int(m.param_value)
+                    self.send(self.plant_mav.named_value_int_encode(0, b"SIM_HELD", held), self.plant_mav)
         elif t == "PARAM_REQUEST_READ":
             if m.param_id in self.params:
                 self._value(m.param_id)

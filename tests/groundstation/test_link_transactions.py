@@ -2,23 +2,12 @@
 message, matching only its ACK, IN_PROGRESS."""
 from __future__ import annotations
 
-import os
-
 import pytest
+from fake_vehicle import packed
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
-
-from groundstation.link import CommandTransaction  # noqa: E402
+from groundstation.link import CommandTransaction, mavlink2
 
 MAV = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-
-
-def packed(msg, mav=MAV):
-    """Pack like a sender would, then decode (so src ids and the buffer are set)."""
-    buf = msg.pack(mav)
-    mav.seq = (mav.seq + 1) & 0xFF
-    return mavlink2.MAVLink(None).decode(bytearray(buf))
 
 
 def _tx(**kw):

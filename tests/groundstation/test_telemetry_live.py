@@ -3,22 +3,13 @@ render_lines shows it (no socket, no clock)."""
 from __future__ import annotations
 
 import math
-import os
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from fake_vehicle import packed
 
-from groundstation.link import SeqTracker  # noqa: E402
-from groundstation.telemetry.live import VehicleView, render_lines  # noqa: E402
+from groundstation.link import SeqTracker, mavlink2
+from groundstation.telemetry.live import VehicleView, render_lines
 
 MAV = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-
-
-def packed(msg, mav=MAV):
-    """Pack like a sender would, then decode (so src ids and the buffer are set)."""
-    buf = msg.pack(mav)
-    mav.seq = (mav.seq + 1) & 0xFF
-    return mavlink2.MAVLink(None).decode(bytearray(buf))
 
 
 def test_live_view_renders_what_it_was_fed():
@@ -32,7 +23,7 @@ def test_live_view_renders_what_it_was_fed():
             MAV.statustext_encode(2, b"FDD: rotor 2 lost, FT control from t=12.3s"),
             MAV.extended_sys_state_encode(3, 2)]
     for m in feed:
-        v.update(packed(m), 10.0)
+        v.update(packed(m, MAV), 10.0)
     st = SeqTracker()
     text = "\n".join(render_lines(v, st, 10.5, "udpin:x:1"))
     assert "AUTO.MISSION" in text and "ARMED" in text and "in air" in text
