@@ -66,7 +66,7 @@ from .inproc import COL, COLUMNS, PHYSICS_RATE_HZ, STEPS_PER_TICK, RunResult, bu
 from .metrics import score
 
 STOP_WAIT_S = 5.0
-TRY_S = 1.0           # one try of a command or of a PARAM_SET before it is sent again
+TRY_S = 1.0           # s: one try of a command (of the hold's PARAM_SET: half of it) before it is sent again
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
 INT32 = mavlink2.MAV_PARAM_TYPE_INT32
 
