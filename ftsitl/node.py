@@ -1,5 +1,6 @@
 """What the two node processes (autopilot and plant) share below MAVLink: UDP sockets, the
-table of peers heard on a socket, and the counters line printed when a node stops.
+table of peers heard on a socket, the per-sender budget that bounds what one sender may make
+a node do, and the counters line printed when a node stops.
 
 No MAVLink and no physics here: the nodes pack and parse their own messages
 (:mod:`ftsitl.mavlink`); this module only moves bytes and keeps wall times (monotonic s).
@@ -45,25 +46,52 @@ def send_to(sock: socket.socket, buf, addr) -> None:
 class Peers:
     """The addresses heard on one socket, in the order first heard, with the wall time each
     was last heard (monotonic s). Iterating gives a snapshot list, so a caller may send (and
-    the table change) while it iterates."""
+    the table change) while it iterates.
+
+    A peer is *trusted* once the node says so (it sent an authorised request, not just a
+    heartbeat) and stays so until it expires. When the table is full a newcomer replaces the
+    longest silent untrusted peer; a trusted newcomer may replace the longest silent trusted
+    one if none is untrusted; an untrusted newcomer never replaces a trusted peer (it is
+    refused). So a crowd of strangers heartbeating fast cannot push out a ground station."""
 
     def __init__(self, max_peers: int = MAX_PEERS, ttl_s: float = PEER_TTL_S):
         self.max_peers = int(max_peers)
         self.ttl_s = float(ttl_s)
         self._seen: dict = {}
+        self._trusted: set = set()
+        self.refused = 0
 
-    def heard(self, addr, now: float) -> None:
-        """``addr`` sent something at ``now``; beyond ``max_peers`` the longest silent goes."""
+    def heard(self, addr, now: float, trusted: bool = False) -> bool:
+        """``addr`` sent something at ``now``; returns whether it is (now) a peer."""
         seen = self._seen
+        if trusted:
+            self._trusted.add(addr)
+        if addr in seen or len(seen) < self.max_peers:
+            seen[addr] = now
+            return True
+        pool = [a for a in seen if a not in self._trusted]
+        if not pool and addr in self._trusted:
+            pool = list(seen)
+        if not pool:
+            self.refused += 1
+            return False
+        self._drop(min(pool, key=seen.get))
         seen[addr] = now
-        if len(seen) > self.max_peers:
-            del seen[min(seen, key=seen.get)]
+        return True
+
+    def trusted(self, addr) -> bool:
+        return addr in self._trusted
+
+    def _drop(self, addr) -> None:
+        del self._seen[addr]
+        self._trusted.discard(addr)
 
     def expire(self, now: float) -> None:
         """Forget the peers not heard for more than ``ttl_s`` before ``now``."""
         for addr, seen in list(self._seen.items()):
             if now - seen > self.ttl_s:
-                del self._seen[addr]
+                self._drop(addr)
+        self._trusted &= set(self._seen)
 
     def __iter__(self):
         return iter(list(self._seen))
@@ -73,6 +101,37 @@ class Peers:
 
     def __contains__(self, addr) -> bool:
         return addr in self._seen
+
+
+class Budget:
+    """Per-sender token buckets (pure; ``now`` in wall s): each sender (any hashable, e.g. a
+    UDP address) may spend ``rate`` units per second, in bursts of up to ``burst``; the
+    caller decides what a message costs (roughly the work it makes). At most ``max_senders``
+    buckets are kept: a new sender beyond that replaces the one idle longest (whose bucket
+    would be full again anyway)."""
+
+    def __init__(self, rate: float, burst: float, max_senders: int = 256):
+        self.rate = float(rate)
+        self.burst = float(burst)
+        self.max_senders = int(max_senders)
+        self._buckets: dict = {}      # sender -> [tokens, wall time of the last update]
+        self.refused = 0
+
+    def spend(self, sender, cost: float, now: float) -> bool:
+        """Take ``cost`` from ``sender``'s bucket; False (nothing taken) when it has too little."""
+        b = self._buckets.get(sender)
+        if b is None:
+            if len(self._buckets) >= self.max_senders:
+                del self._buckets[min(self._buckets, key=lambda k: self._buckets[k][1])]
+            b = self._buckets[sender] = [self.burst, now]
+        else:
+            b[0] = min(self.burst, b[0] + (now - b[1]) * self.rate)
+            b[1] = now
+        if b[0] < cost:
+            self.refused += 1
+            return False
+        b[0] -= cost
+        return True
 
 
 @contextmanager
