@@ -16,15 +16,18 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
+from ftsitl.files import remove_stale, write_atomic
+
 INT = "INT32"
 FLOAT = "REAL32"
+SECTION_PREFIX = "_"
+"""File keys starting with this are saved state, not parameters (:meth:`ParamStore.set_section`)."""
 
 
 class ParamError(ValueError):
@@ -198,6 +201,25 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
+    # Who may command the vehicle, geofence, restart in flight (appended: indices above are stable)
+    _p("MAV_GCS_SYSID1", INT, 0, 0, 255, "",
+       "GCS sysid gate, slot 1: with any slot non-zero only the listed sysids may send anything but "
+       "HEARTBEAT, RADIO_STATUS, ADSB_VEHICLE, COLLISION (0: empty slot)"),
+    _p("MAV_GCS_SYSID2", INT, 0, 0, 255, "", "GCS sysid gate, slot 2 (see MAV_GCS_SYSID1)"),
+    _p("MAV_GCS_SYSID3", INT, 0, 0, 255, "", "GCS sysid gate, slot 3 (see MAV_GCS_SYSID1)"),
+    _p("MAV_GCS_SYSID4", INT, 0, 0, 255, "", "GCS sysid gate, slot 4 (see MAV_GCS_SYSID1)"),
+    _p("GF_MAX_HOR_DIST", FLOAT, 0.0, 0.0, 100000.0, "m",
+       "Geofence: largest horizontal distance from home; targets beyond it are refused, a breach "
+       "triggers GF_ACTION (0: no limit)"),
+    _p("GF_MAX_VER_DIST", FLOAT, 0.0, 0.0, 10000.0, "m",
+       "Geofence: largest height above home; targets above it are refused, a breach triggers GF_ACTION "
+       "(0: no limit)"),
+    _p("GF_ACTION", INT, 2, 0, 5, "",
+       "Geofence breach action (PX4's values): 0 none, 1 warning, 2 hold, 3 return (RTL), 4 terminate "
+       "(motors off), 5 land"),
+    _p("COM_AIR_RESUME", INT, 1, 0, 1, "",
+       "An autopilot (re)started while the plant's vehicle is in the air takes it over (1: holds there, or "
+       "goes on with the saved mission; 0: leaves it unpowered)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}
@@ -216,15 +238,24 @@ class ParamStore:
 
     ``specs`` defaults to :data:`SPECS`; ``path`` (optional) is the JSON
     file that :meth:`set` saves to and the constructor loads from.
+
+    The file is one JSON object: the non-default values by name, plus the vehicle's other
+    persistent state under names that start with ``_`` (:data:`SECTION_PREFIX`; e.g. the
+    mission, the flight state and the signing key, see :meth:`set_section`). Sections are
+    not parameters: the parameter protocol never lists or sends them. Every save replaces
+    the file atomically and leaves no temporary file behind (:func:`ftsitl.files.write_atomic`).
     """
 
     def __init__(self, specs: Iterable[ParamSpec] = SPECS, path: str | os.PathLike | None = None):
         self.specs = tuple(specs)
         self.index = {s.name: i for i, s in enumerate(self.specs)}
         self._values = np.array([s.default for s in self.specs], dtype=np.float64)
+        self.sections: dict[str, object] = {}
         self.path = Path(path) if path is not None else None
-        if self.path is not None and self.path.exists():
-            self.load(self.path)
+        if self.path is not None:
+            remove_stale(self.path)    # a writer killed between link and rename
+            if self.path.exists():
+                self.load(self.path)
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -243,8 +274,8 @@ class ParamStore:
         """Validate and set; returns the value now in force. Raises ParamError."""
         v = self.spec(name).check(value)
         self._values[self.index[name]] = v
-        if save and self.path is not None:
-            self.save(self.path)
+        if save:
+            self.flush()
         return v
 
     def update(self, values: dict[str, float]) -> None:
@@ -252,6 +283,25 @@ class ParamStore:
         checked = {k: self.spec(k).check(v) for k, v in values.items()}
         for k, v in checked.items():
             self._values[self.index[k]] = v
+        self.flush()
+
+    def section(self, name: str, default=None):
+        """The saved state ``name`` (``_`` + name in the file), or ``default``."""
+        return self.sections.get(name, default)
+
+    def set_section(self, name: str, value, *, save: bool = True) -> None:
+        """Keep ``value`` (JSON-able; None removes it) as the section ``name`` and save."""
+        if not name or not all(c.isalnum() or c == "_" for c in name):
+            raise ParamError(f"bad section name {name!r}")
+        if value is None:
+            self.sections.pop(name, None)
+        else:
+            self.sections[name] = value
+        if save:
+            self.flush()
+
+    def flush(self) -> None:
+        """Save to :attr:`path` (nothing without one)."""
         if self.path is not None:
             self.save(self.path)
 
@@ -264,26 +314,13 @@ class ParamStore:
             yield s, float(v)
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the non-default values atomically (temp file + rename)."""
-        path = Path(path)
-        data = {s.name: v for s, v in self.items() if v != s.default}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(data, f, indent=1, sort_keys=True)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        """Write the non-default values and the sections atomically, fsynced."""
+        data: dict[str, object] = {s.name: v for s, v in self.items() if v != s.default}
+        data.update({SECTION_PREFIX + k: v for k, v in self.sections.items()})
+        write_atomic(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())
 
     def load(self, path: str | os.PathLike) -> None:
-        """Load saved values; unknown names or bad values raise ParamError."""
+        """Load saved values and sections; unknown names or bad values raise ParamError."""
         with open(path) as f:
             try:
                 data = json.load(f)
@@ -291,6 +328,8 @@ class ParamStore:
                 raise ParamError(f"{path}: not valid JSON: {e}") from None
         if not isinstance(data, dict):
             raise ParamError(f"{path}: expected an object of name: value")
-        checked = {k: self.spec(k).check(v) for k, v in data.items()}
+        sections = {k[len(SECTION_PREFIX):]: v for k, v in data.items() if k.startswith(SECTION_PREFIX)}
+        checked = {k: self.spec(k).check(v) for k, v in data.items() if not k.startswith(SECTION_PREFIX)}
         for k, v in checked.items():
             self._values[self.index[k]] = v
+        self.sections.update(sections)

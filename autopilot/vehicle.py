@@ -13,6 +13,7 @@ import numpy as np
 
 from . import params as pp
 from .core import CONTROL_RATE_HZ, ControlCore, T_LOE, T_LOST, T_T_SWITCH
+from .flight.geofence import GF_HOLD, GF_LAND, GF_RETURN, GF_TERMINATE, Geofence
 from .flight.navigator import NAV_RATE_HZ, CommandDenied, NavConfig, Navigator, NavItem, Mode
 
 NAV_DIVIDER = int(round(CONTROL_RATE_HZ / NAV_RATE_HZ))
@@ -29,6 +30,8 @@ class Autopilot:
         self.params = params or pp.ParamStore()
         self.core = ControlCore(self.params)
         self.nav = Navigator(self._nav_config())
+        self.fence = Geofence()
+        self._configure_fence()
         self.tick = 0
         self.events: list = []
         self._last_meas = np.zeros(16)
@@ -43,6 +46,11 @@ class Autopilot:
         """Re-read parameters after a PARAM_SET (recomputes gain tables)."""
         self.core.refresh_params()
         self.nav.cfg = self._nav_config()
+        self._configure_fence()
+
+    def _configure_fence(self) -> None:
+        g = self.params.get
+        self.fence.configure(g("GF_MAX_HOR_DIST"), g("GF_MAX_VER_DIST"), int(g("GF_ACTION")))
 
     # ------------------------------------------------------------ time
     @property
@@ -83,6 +91,24 @@ class Autopilot:
             self._fdd_reported = True
             self.events.append(("fdd", lost, float(self.core.tel[T_T_SWITCH])))
         self.events.extend(out.events)
+        if self.fence.enabled:
+            self._watch_fence(meas)
+
+    def _watch_fence(self, meas):
+        """The geofence (GF_*): a breach while flying is reported and GF_ACTION taken; the
+        navigator's failsafe applies hold / return / land (its events come with the next
+        navigator step), terminate stops the motors."""
+        nav = self.nav
+        breach = self.fence.check(meas[0:3], nav.armed and not nav.landed)
+        if breach is None:
+            return
+        self.events.append(("geofence", breach.text))
+        failsafe = {GF_HOLD: 1, GF_RETURN: 2, GF_LAND: 3}.get(breach.action)
+        if failsafe is not None:
+            nav.failsafe(failsafe, "geofence")
+        elif breach.action == GF_TERMINATE:
+            nav.disarm(force=True)
+            self.core.arm(False)
 
     def pop_events(self) -> list:
         ev, self.events = self.events, []
@@ -134,6 +160,17 @@ class Autopilot:
         self.nav.target = (float(x), float(y), float(z))
         self.core.arm(True)
         self.core.start_airborne(x, y, z)
+
+    def resume_airborne(self, meas: np.ndarray, saved: dict | None = None) -> None:
+        """A (re)started autopilot takes over a vehicle found in the air: armed at the measured
+        position (the control core as :meth:`start_airborne`), the navigator going on from
+        ``saved`` (its :meth:`~autopilot.flight.navigator.Navigator.snapshot`, e.g. from the
+        parameter file)."""
+        x, y, z = (float(v) for v in meas[0:3])
+        self._last_meas = meas
+        self.core.start_airborne(x, y, z)
+        self.nav.resume((x, y, z), saved)
+        self.core.set_target(*self.nav.target)
 
     def arm(self) -> None:
         ok, why = self.prearm_check()

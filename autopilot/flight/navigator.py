@@ -215,6 +215,46 @@ class Navigator:
         self._start_item()
         self._events.append(("mode", self.mode))
 
+    # ------------------------------------------------------------ restart in flight
+    def snapshot(self) -> dict:
+        """What a restarted autopilot needs to go on (JSON-able): armed, mode, mission
+        progress, the commanded speed and the target (local frame, m)."""
+        return dict(armed=self.armed, mode=self.mode.value, current=self.current,
+                    finished=self.mission_finished, speed_xy=self.speed_xy, target=list(self.target))
+
+    def resume(self, pos, saved: dict | None = None) -> None:
+        """Take over a vehicle found in the air at ``pos`` (local, m) by a (re)started
+        autopilot. With a ``saved`` :meth:`snapshot` of an armed vehicle it goes on as it was:
+        the mission from the saved item (the mission itself must be set first), RTL, land,
+        takeoff to the saved height, OFFBOARD to the saved target; otherwise (and for HOLD)
+        it holds at ``pos``. Records a ("resumed", mode) event."""
+        self.pos = tuple(float(v) for v in pos)
+        self.armed = True
+        self.landed = False
+        self.mode = Mode.HOLD
+        self.target = self.pos
+        saved = saved if isinstance(saved, dict) and saved.get("armed") else {}
+        try:
+            mode = Mode(saved.get("mode", Mode.HOLD.value))
+            target = tuple(float(v) for v in saved.get("target", self.pos))[:3]
+            speed = float(saved.get("speed_xy", 0.0))
+            current = int(saved.get("current", 0))
+        except (TypeError, ValueError):
+            mode, target, speed, current = Mode.HOLD, self.pos, 0.0, 0
+        if len(target) != 3 or not all(math.isfinite(v) for v in target):
+            mode, target = Mode.HOLD, self.pos
+        self.speed_xy = speed if math.isfinite(speed) and speed > 0 else 0.0
+        if mode == Mode.MISSION and 0 <= current < len(self.items) and not saved.get("finished"):
+            self.mode, self.current, self.mission_finished = Mode.MISSION, current, False
+            self._start_item()
+        elif mode in (Mode.RTL, Mode.LAND):
+            self.mode = mode
+        elif mode == Mode.TAKEOFF:
+            self.mode, self.target = mode, (self.pos[0], self.pos[1], target[2])
+        elif mode == Mode.OFFBOARD:
+            self.mode, self.target = mode, target
+        self._events.append(("resumed", self.mode))
+
     # ------------------------------------------------------------ mission
     def _start_item(self):
         self._loiter_until = None

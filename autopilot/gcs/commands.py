@@ -29,6 +29,11 @@ Commands (accepted with target_component 0 or 1; others are not ours):
                                SYS_FAILURE_EN = 0: DENIED
     anything else              UNSUPPORTED
 
+Every position target (the NAV_TAKEOFF altitude, DO_REPOSITION, setpoints) passes the one
+check of :class:`autopilot.flight.geofence.PositionLimits` (finite, not under the ground, not
+over MIS_ALT_MAX / GF_MAX_VER_DIST, within GF_MAX_HOR_DIST; latitude and longitude in range
+before they are converted): a target that fails is DENIED with a STATUSTEXT saying why.
+
 Results: ACCEPTED, DENIED (refused in this state; a STATUSTEXT says why), UNSUPPORTED.
 Retries are idempotent: a command equal to the previous accepted (or forwarded) one from
 the same sender (same command and parameters; ``confirmation`` ignored) within 3 s is
@@ -49,6 +54,7 @@ from typing import Callable, NamedTuple
 from ftsitl.mavlink import mavlink2
 
 from .. import wire  # noqa: E402
+from ..flight.geofence import PositionLimits, global_position_error  # noqa: E402
 from ..flight.navigator import CommandDenied, Mode  # noqa: E402
 from .telemetry import statustexts  # noqa: E402
 
@@ -149,6 +155,9 @@ class CommandHandler:
                     raise CommandDenied(f"arm: param1 must be 0 or 1, got {p1:g}")
             elif c == mavlink2.MAV_CMD_NAV_TAKEOFF:
                 alt = msg.z if is_int else msg.param7
+                if math.isfinite(alt):
+                    x, y, _ = self.position()
+                    self._check_target(x, y, alt)
                 self.ap.takeoff(alt if math.isfinite(alt) else None)
             elif c == mavlink2.MAV_CMD_NAV_LAND:
                 self.ap.land()
@@ -223,11 +232,28 @@ class CommandHandler:
                                      mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
         else:
             lat, lon, alt, relative = msg.param5, msg.param6, msg.param7, False
-        if math.isfinite(lat) and math.isfinite(lon):
+        if not (math.isnan(lat) and math.isnan(lon)):
+            why = global_position_error(lat, lon)
+            if why is not None:
+                raise CommandDenied(f"reposition: {why}")
             x, y, _ = wire.global_to_local(lat, lon, 0.0, self.home)
         if math.isfinite(alt):
             z = alt if relative else alt - (self.home or wire.HOME)[2]
+        elif not math.isnan(alt):
+            raise CommandDenied(f"reposition: altitude {alt:g} is not finite")
+        else:
+            z = min(max(z, 0.0), self.limits().top)     # kept: the current height, within limits
+        self._check_target(x, y, z)
         self.ap.goto(x, y, z)
+
+    def limits(self) -> PositionLimits:
+        """The position limits in force (MIS_ALT_MAX, GF_MAX_HOR_DIST, GF_MAX_VER_DIST)."""
+        return PositionLimits.from_params(self.params.get)
+
+    def _check_target(self, x, y, z) -> None:
+        why = self.limits().check(x, y, z)
+        if why is not None:
+            raise CommandDenied(f"target refused: {why}")
 
     def _ack(self, msg, result) -> Outgoing:
         return Outgoing(self.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(),
@@ -266,6 +292,7 @@ class CommandHandler:
         if target == self._setpoint and self.ap.mode == Mode.OFFBOARD:
             return []
         try:
+            self._check_target(*target)
             self.ap.goto(*target)
         except CommandDenied as e:
             return [Outgoing(m, REPLY) for m in statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING,

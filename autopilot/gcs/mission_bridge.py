@@ -14,11 +14,14 @@ latitude = longitude = 0 means "no horizontal position"):
 
 Other commands raise ValueError (the server's validation refuses them before this).
 
-``validator(alt_max, home)`` is the vehicle's item check for the mission server: the
+``validator(limits, home)`` is the vehicle's item check for the mission server: the
 protocol checks of ``default_validate`` (command, frame, NaN / out-of-range coordinates),
-then "unreachable altitude": a WAYPOINT / LOITER_TIME / TAKEOFF whose altitude above home is
-below 0 (under the ground), above ``alt_max()`` (MIS_ALT_MAX), or a TAKEOFF below 0.3 m, is
-refused with MAV_MISSION_INVALID_PARAM7 (the previous mission is kept). A NAV_LAND in
+then the vehicle's position limits (:class:`autopilot.flight.geofence.PositionLimits`, the
+same check as for commands and setpoints): a WAYPOINT / LOITER_TIME / TAKEOFF whose altitude
+above home is below 0 (under the ground), above MIS_ALT_MAX (or GF_MAX_VER_DIST), or a TAKEOFF
+below 0.3 m, is refused with MAV_MISSION_INVALID_PARAM7, one beyond GF_MAX_HOR_DIST with
+MAV_MISSION_INVALID_PARAM5_X, a non-finite hold time (param1) or speed (DO_CHANGE_SPEED
+param2) with INVALID_PARAM1 / PARAM2 (the previous mission is kept). A NAV_LAND in
 MAV_FRAME_MISSION is accepted: land where the vehicle is.
 """
 from __future__ import annotations
@@ -60,22 +63,34 @@ def nav_items(stored, home=None) -> list[NavItem]:
     return [nav_item(it, home) for it in stored]
 
 
-def validator(alt_max, home=None):
+def validator(limits, home=None):
     """The mission server's ``validate(item) -> MAV_MISSION_RESULT`` (see the module doc);
-    ``alt_max`` and ``home`` are callables so parameter changes apply to the next upload."""
+    ``limits`` (giving the :class:`~autopilot.flight.geofence.PositionLimits` in force) and
+    ``home`` are callables so parameter changes apply to the next upload."""
     def validate(it) -> int:
         if it.command == mavlink2.MAV_CMD_NAV_LAND and it.frame == mavlink2.MAV_FRAME_MISSION:
             return mavlink2.MAV_MISSION_ACCEPTED      # "land here": no position needed
         result = default_validate(it)
         if result != mavlink2.MAV_MISSION_ACCEPTED:
             return result
+        if it.command == mavlink2.MAV_CMD_DO_CHANGE_SPEED and not math.isfinite(it.param2):
+            return mavlink2.MAV_MISSION_INVALID_PARAM2
         try:
             nav = nav_item(it, home() if home else None)
         except ValueError:
             return mavlink2.MAV_MISSION_UNSUPPORTED
-        if nav.kind in (ItemKind.WAYPOINT, ItemKind.LOITER_TIME, ItemKind.TAKEOFF) and math.isfinite(nav.z):
-            low = TAKEOFF_MIN_M if nav.kind == ItemKind.TAKEOFF else 0.0
-            if not low <= nav.z <= alt_max():
-                return mavlink2.MAV_MISSION_INVALID_PARAM7
+        if nav.kind in (ItemKind.WAYPOINT, ItemKind.LOITER_TIME, ItemKind.TAKEOFF):
+            if not math.isfinite(nav.value):
+                return mavlink2.MAV_MISSION_INVALID_PARAM1
+            if math.isfinite(nav.z):
+                lim = limits()
+                x = 0.0 if math.isnan(nav.x) else nav.x      # NaN x, y: "where the vehicle is"
+                y = 0.0 if math.isnan(nav.y) else nav.y
+                if lim.check(x, y, nav.z) is not None:
+                    horizontal_ok = lim.check(x, y, min(max(nav.z, 0.0), lim.top)) is None
+                    return mavlink2.MAV_MISSION_INVALID_PARAM7 if horizontal_ok \
+                        else mavlink2.MAV_MISSION_INVALID_PARAM5_X
+                if nav.kind == ItemKind.TAKEOFF and nav.z < TAKEOFF_MIN_M:
+                    return mavlink2.MAV_MISSION_INVALID_PARAM7
         return mavlink2.MAV_MISSION_ACCEPTED
     return validate

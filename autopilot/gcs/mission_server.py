@@ -16,7 +16,9 @@ Protocol (https://mavlink.io/en/services/mission.html):
   ``max_retries`` (spec: 5) times, then the upload is cancelled with
   MAV_MISSION_OPERATION_CANCELLED. Out-of-sequence items are dropped and the expected
   one is re-requested; repeats of the item just received are ignored (the timeout
-  re-requests). A refused, cancelled or timed-out upload leaves the previous mission
+  re-requests); an item of the upload just ended (the last one, or a late duplicate of an
+  earlier one) from the same partner within ``download_timeout_s`` is answered with the
+  final ACK again. A refused, cancelled or timed-out upload leaves the previous mission
   untouched; an accepted one replaces it in one step and calls
   ``on_mission_changed(items)``. COUNT = 0 clears the mission.
 * download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT (or legacy
@@ -249,6 +251,14 @@ class MissionServer:
         state = mavlink2.MISSION_STATE_NO_MISSION if not self._items else self.mission_state
         return mavlink2.MAVLink_mission_current_message(self._current_seq, total, state, 0)
 
+    def restore(self, items) -> None:
+        """Take ``items`` (StoredItem, seq 0..n-1) as the accepted mission without an upload
+        (a mission saved with the parameters, at start); ``on_mission_changed`` is not called."""
+        self._items = tuple(items)
+        self._current_seq = 0
+        self.mission_state = (mavlink2.MISSION_STATE_NOT_STARTED if self._items
+                              else mavlink2.MISSION_STATE_NO_MISSION)
+
     def set_current(self, seq: int) -> list[Outgoing]:
         """Make ``seq`` the current item (e.g. for MAV_CMD_DO_SET_MISSION_CURRENT).
 
@@ -343,8 +353,8 @@ class MissionServer:
         up = self._upload
         if up is None or up.partner != sender:
             done = self._finished
-            if done is not None and done.partner == sender and done.seq == msg.seq and now <= done.until:
-                return [self._ack(sender, done.result)]  # our final ACK was lost
+            if done is not None and done.partner == sender and 0 <= msg.seq <= done.seq and now <= done.until:
+                return [self._ack(sender, done.result)]  # our final ACK was lost, or a late duplicate
             return [self._ack(sender, mavlink2.MAV_MISSION_INVALID_SEQUENCE)]
         if msg.seq == up.expected - 1:
             return []  # a repeat of the item just stored; the timeout re-requests

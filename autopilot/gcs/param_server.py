@@ -3,7 +3,8 @@ a state machine without sockets or clock.
 
 PARAM_REQUEST_LIST -> every PARAM_VALUE (count, index); PARAM_REQUEST_READ by name
 (index -1) or index -> PARAM_VALUE; PARAM_SET -> the value in force as PARAM_VALUE (also
-when refused, with a STATUSTEXT saying why). Unknown names get no answer.
+when refused, with a STATUSTEXT saying why), once saved (bursts are saved and applied
+together: :class:`ParamServer`). Unknown names get no answer.
 
 Encoding as PX4 (MAV_AUTOPILOT_PX4): REAL32 values travel as floats; INT32 values
 bytewise, the int's four bytes in the float field (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE).
@@ -19,6 +20,9 @@ from ftsitl.mavlink.text import c_string as param_name
 from ftsitl.mavlink.text import statustexts
 
 from ..params import INT, ParamError
+
+COMMIT_INTERVAL_S = 0.1
+"""Shortest wall time between two saves of the parameter file (and gain refreshes)."""
 
 
 def encode_value(spec, value: float) -> tuple[float, int]:
@@ -36,15 +40,31 @@ def decode_value(spec, wire_value: float, wire_type: int) -> float:
 
 
 class ParamServer:
-    """``store``: the ParamStore; ``on_change(name, value)`` is called after a successful set."""
+    """``store``: the ParamStore; ``on_commit(changed)`` is called with {name: value} after
+    the values set since the last commit were saved (the node re-reads its gains there).
 
-    def __init__(self, mav, store, on_change: Callable[[str, float], None] | None = None):
+    Commits (one save of the parameter file and one ``on_commit``) come at most every
+    ``commit_interval_s`` (wall s): a PARAM_SET in a quiet moment is saved, applied and
+    answered at once; a burst is applied to the store as it comes but saved, re-read and
+    answered together at the next commit (:meth:`tick`), so a flood of PARAM_SET costs at
+    most one save and one gain refresh per interval. A value is answered only once saved.
+    A PARAM_SET that does not change the value is answered at once without a commit.
+    """
+
+    def __init__(self, mav, store, on_commit: Callable[[dict], None] | None = None,
+                 commit_interval_s: float = COMMIT_INTERVAL_S):
         self.mav = mav
         self.store = store
-        self.on_change = on_change
+        self.on_commit = on_commit
+        self.commit_interval_s = float(commit_interval_s)
+        self._changed: dict[str, float] = {}
+        self._waiting: list = []          # [(requester, [messages])] answered at the next commit
+        self._next_commit = -float("inf")
+        self.commits = 0
 
-    def handle(self, msg) -> list:
-        """Messages to send back to the requester for one PARAM_* message."""
+    def handle(self, msg, now: float | None = None, requester=None) -> list:
+        """Messages to send back to the requester now for one PARAM_* message (``now``: wall
+        s; None = commit at once). Answers held for a commit come from :meth:`tick`."""
         t = msg.get_type()
         if t == "PARAM_REQUEST_LIST":
             return [self._value(i) for i in range(len(self.store))]
@@ -54,21 +74,43 @@ class ParamServer:
             i = self.store.index.get(param_name(msg.param_id))
             return [] if i is None else [self._value(i)]
         if t == "PARAM_SET":
-            name = param_name(msg.param_id)
-            i = self.store.index.get(name)
-            if i is None:
-                return []
-            spec = self.store.specs[i]
-            out = []
-            try:
-                v = self.store.set(name, decode_value(spec, msg.param_value, msg.param_type))
-                if self.on_change:
-                    self.on_change(name, v)
-            except ParamError as e:
-                out.extend(statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING, str(e)))
-            out.insert(0, self._value(i))
-            return out
+            return self._set(msg, now, requester)
         return []
+
+    def _set(self, msg, now, requester) -> list:
+        name = param_name(msg.param_id)
+        i = self.store.index.get(name)
+        if i is None:
+            return []
+        spec = self.store.specs[i]
+        try:
+            value = decode_value(spec, msg.param_value, msg.param_type)
+            if spec.check(value) == self.store.get(name) and name not in self._changed:
+                return [self._value(i)]           # no change: nothing to save or apply
+            self._changed[name] = self.store.set(name, value, save=False)
+        except ParamError as e:
+            return [self._value(i)] + statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING, str(e))
+        if now is not None and now < self._next_commit:
+            self._waiting.append((requester, i))
+            return []
+        self._commit(now)
+        return [self._value(i)]
+
+    def tick(self, now: float) -> list[tuple[object, object]]:
+        """Commit what is due; returns (requester, PARAM_VALUE) for the answers held."""
+        if not self._changed or now < self._next_commit:
+            return []
+        self._commit(now)
+        waiting, self._waiting = self._waiting, []
+        return [(requester, self._value(i)) for requester, i in waiting]
+
+    def _commit(self, now) -> None:
+        changed, self._changed = self._changed, {}
+        self._next_commit = (now if now is not None else -float("inf")) + self.commit_interval_s
+        self.commits += 1
+        self.store.flush()
+        if self.on_commit and changed:
+            self.on_commit(changed)
 
     def _value(self, i: int):
         spec = self.store.specs[i]

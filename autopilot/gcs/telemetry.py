@@ -262,6 +262,11 @@ def event_texts(events) -> list[tuple[int, str]]:
             out.append((mavlink2.MAV_SEVERITY_CRITICAL,
                         f"Controller switched to the fault-tolerant law: flying on three rotors "
                         f"(rotor {ev[1]} lost)"))
+        elif kind == "resumed":
+            out.append((mavlink2.MAV_SEVERITY_WARNING,
+                        f"Restarted in the air: took over, mode {getattr(ev[1], 'value', ev[1])}"))
+        elif kind == "geofence":
+            out.append((mavlink2.MAV_SEVERITY_CRITICAL, ev[1]))
         elif kind == "failsafe":
             mode = ev[2]
             what = f"-> {getattr(mode, 'value', mode)}" if mode is not None else "(no action)"

@@ -22,24 +22,31 @@ import numpy as np
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import parse_datagram
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance
-from ftsitl.mavlink.text import c_string
+from ftsitl.mavlink.text import c_string, statustexts
 from ftsitl.node import run_report
 
 from ..flight.datalink import DatalinkFailsafe
+from ..flight.geofence import PositionLimits
 from ..gcs import telemetry as tm
 from ..gcs.commands import PLANT, REPLY, CommandHandler
 from ..gcs.mission_bridge import nav_items, validator
 from ..gcs.mission_server import BROADCAST, MissionServer
 from ..gcs.param_server import ParamServer
+from . import persist
 from . import router as rt
 from .flight_log import FlightLog
 from .gcs_link import GCS_BATCH, GcsLink
+from .security import NodeSecurity
 from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, starts_sensor_set
 from .telemetry import NodeTelemetry
 
 HOUSEKEEPING_S = 0.002
 MAX_WAIT_S = 0.05
 _PARAM_MSGS = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET")
+RESUME_MIN_Z = 0.15
+"""m above home: a vehicle found higher at start is in the air (COM_AIR_RESUME takes it over)."""
+_FLIGHT_EVENTS = frozenset({"mode", "armed", "disarmed", "item_reached", "current", "mission_finished",
+                            "landed", "resumed", "failsafe", "takeoff_done"})
 
 
 class AutopilotNode:
@@ -68,7 +75,7 @@ class AutopilotNode:
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, sensor_steps=0,
                           sensor_repeats=0, bad_sensor_sets=0, foreign=0, not_for_us=0, unhandled=0,
                           forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0, stale_samples=0,
-                          handler_errors=0)
+                          handler_errors=0, rate_limited=0, plant_refused=0, resumed=0)
         self._stop = False
         self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)   # encoder
         self.sim = SimLink(host, SIM_PORT_BASE + self.instance if sim_port is None else int(sim_port),
@@ -84,6 +91,10 @@ class AutopilotNode:
         self._flight_log_path = flight_log
         self._flight_log = None
         self.commands = None
+        self.security = NodeSecurity(self)
+        self._resume_pending = False
+        self._saved_flight = None
+        self._flight_dirty = False
         self._refresh_config()
 
     def stop(self, *_):
@@ -103,13 +114,16 @@ class AutopilotNode:
         self.sim.open()
         self.links = [GcsLink(self.host, loc, (self.host, rem) if rem else None, self.sysid, self.compid)
                       for rem, loc in self.gcs_spec]
+        self.security.sign_links()
         self.commands = CommandHandler(self.mav, self.ap, self.params, self._position, sysid=self.sysid,
                                        compid=self.compid, plant=(self.sysid, PLANT_COMPID),
                                        services=self.telemetry.services(), home=self.home)
-        self.param_server = ParamServer(self.mav, self.params, self._param_changed)
+        self.param_server = ParamServer(self.mav, self.params, self._params_committed)
         self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
                                       on_set_current=self._mission_set_current,
-                                      validate=validator(lambda: self._alt_max, lambda: self.home))
+                                      validate=validator(lambda: PositionLimits.from_params(self.params.get),
+                                                         lambda: self.home))
+        self._restore()
         gcs_txt = ", ".join(f"{ln.local[1]}->{ln.remote[1] if ln.remote else '?'}" for ln in self.links)
         self.say(f"sysid {self.sysid} compid {self.compid}; simulator link udp {self.host}:{self.sim.port} "
                  f"(plant expected at {self.sim.plant_addr[1]}); ground-station links {gcs_txt}; "
@@ -126,7 +140,31 @@ class AutopilotNode:
                 for ln in self.links:
                     ln.close()
                 self.stats.update({f"cmd_{k}": v for k, v in self.commands.counts.items()})
+                self.stats.update(self.security.report())
+                self._save_quietly(self.security.save_clock)
         return self.stats
+
+    def _restore(self):
+        """The mission and flight state saved with the parameters (see :mod:`.persist`)."""
+        items, why = persist.load_mission(self.params)
+        if why:
+            self.say(why)
+        if items:
+            self.missions.restore(items)
+            try:
+                self.ap.set_mission(nav_items(items, self.home))
+                self.say(f"saved mission of {len(items)} items restored")
+            except ValueError as e:
+                self.say(f"saved mission not usable: {e}")
+        self._saved_flight = persist.load_flight(self.params)
+        self._resume_pending = not self.ap.armed
+
+    def _save_quietly(self, save) -> None:
+        """A save of the parameter file that must not stop the node (a full disk is logged)."""
+        try:
+            save()
+        except OSError as e:
+            self.say(f"cannot save {self.params.path}: {e}")
 
     def _loop(self):
         now = time.monotonic()
@@ -196,6 +234,12 @@ class AutopilotNode:
             self._deliver(out, None)
         for out in self.missions.tick(now):
             self._send_mission(out)
+        for requester, msg in self.param_server.tick(now):
+            requester[0].send_msg(msg, requester[1])
+        if self._flight_dirty:
+            self._flight_dirty = False
+            if self.params.path is not None:
+                self._save_quietly(lambda: persist.save_flight(self.params, self.ap.nav.snapshot()))
 
     # ------------------------------------------------------------------ simulator link
     def _on_sim(self, data, addr):
@@ -217,9 +261,14 @@ class AutopilotNode:
             self.text(mavlink2.MAV_SEVERITY_WARNING, "Simulator restarted (its time went back)")
             self.plant_crashed = False
             self.telemetry.scheduler.restart(t_usec)
+            if self.security.key is not None:
+                self.security.provision_plant()
         sim.last_usec = t_usec
         meas = sim.measurements()
         ap = self.ap
+        if self._resume_pending:
+            self._resume_pending = False
+            self._maybe_resume(meas)
         w = ap.step(meas)
         self.last_meas = meas
         if self._flight_log is not None:
@@ -234,12 +283,22 @@ class AutopilotNode:
         if t_usec >= self.telemetry.scheduler.next_due:
             self.telemetry.send_due(t_usec)
 
+    def _maybe_resume(self, meas):
+        """The first sample after start: a vehicle in the air is taken over (COM_AIR_RESUME)."""
+        if self.ap.armed or self.params.get("COM_AIR_RESUME") != 1 or not meas[2] > RESUME_MIN_Z:
+            return
+        self.ap.resume_airborne(meas, self._saved_flight)
+        self.stats["resumed"] += 1
+        self.say(f"the vehicle is in the air at z = {meas[2]:.2f} m: taken over, mode {self.ap.mode.value}")
+
     def _on_events(self, events):
         for sev, text in tm.event_texts(events):
             self.say(text)
             self.text(sev, text)
         progress = False
         for ev in events:
+            if ev[0] in _FLIGHT_EVENTS:
+                self._flight_dirty = True
             if ev[0] == "item_reached":
                 self.broadcast(self.mav.mission_item_reached_encode(ev[1]))
                 progress = True
@@ -255,6 +314,8 @@ class AutopilotNode:
         self._send_status()
         if first:   # home is known from now on (PX4 sends HOME_POSITION when home is set)
             self.broadcast(self.telemetry.home_position())
+        if self.security.key is not None:
+            self.security.provision_plant()   # a (re)started plant learns the key again
 
     def _from_plant(self, m):
         decision, route = self.router.from_plant(m)
@@ -297,9 +358,17 @@ class AutopilotNode:
 
     def _on_gcs(self, m, ln, addr):
         now = time.monotonic()
-        ln.peers.heard(addr, now)
+        verdict = self.security.admit(m, addr, now)
+        if verdict is None:
+            return   # over its budget, unsigned, wrongly signed, replayed or not a listed sysid
+        ln.peers.heard(addr, now, self.security.trusted(m, verdict))
         decision = self.router.from_gcs(m, ln, addr)
         if decision == rt.TO_PLANT:
+            why = rt.plant_refusal(m, self.params.get("SYS_FAILURE_EN") == 1)
+            if why is not None:
+                self._refuse_for_plant(m, ln, addr, why)
+                return
+            self.security.authority.note_control(m, addr)
             self.stats["forwarded_to_plant"] += 1
             self.sim.send(m.get_msgbuf())
             return
@@ -312,7 +381,7 @@ class AutopilotNode:
             for out in self.commands.handle(m, requester, now):
                 self._deliver(out, requester)
         elif t in _PARAM_MSGS:
-            for msg in self.param_server.handle(m):
+            for msg in self.param_server.handle(m, now, requester):
                 ln.send_msg(msg, addr)
         elif t.startswith("MISSION_"):
             for out in self.missions.handle(m, now):
@@ -321,13 +390,38 @@ class AutopilotNode:
             for out in self.commands.handle_setpoint(m):
                 self._deliver(out, requester)
         elif t == "HEARTBEAT":
-            if m.type == mavlink2.MAV_TYPE_GCS:
+            if self.security.authority.serves(m, verdict, addr):
                 change = self.datalink.heartbeat(now)
                 if change is not None:
                     self.say(change.log)
                     self.text(mavlink2.MAV_SEVERITY_INFO, change.text)
+        elif t == "SETUP_SIGNING":
+            text = self.security.setup_signing(m)
+            self.say(f"{text} (from {addr[0]}:{addr[1]})")
+            for msg in statustexts(self.mav, mavlink2.MAV_SEVERITY_NOTICE, text.capitalize()):
+                ln.send_msg(msg, addr)
         else:
             self.stats["unhandled"] += 1
+            return
+        self.security.authority.note_control(m, addr)
+
+    def _refuse_for_plant(self, m, ln, addr, why):
+        """A message for the plant that may not pass: dropped, the sender told why."""
+        self.stats["plant_refused"] += 1
+        self.say(f"{m.get_type()} for the plant from {addr[0]}:{addr[1]} refused: {why}")
+        if m.get_type() in ("COMMAND_LONG", "COMMAND_INT"):
+            ack = self.mav.command_ack_encode(m.command, mavlink2.MAV_RESULT_DENIED, 0, 0,
+                                              m.get_srcSystem(), m.get_srcComponent())
+            ln.mav.srcComponent = PLANT_COMPID   # the router answers for the component it guards
+            try:
+                ln.send_msg(ack, addr)
+            finally:
+                ln.mav.srcComponent = self.compid
+        for msg in statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING, f"Plant: {why}"):
+            ln.send_msg(msg, addr)
+        if m.get_type() == "PARAM_SET":   # the value in force comes back instead (the refusal's echo)
+            name = c_string(m.param_id).encode()
+            self.sim.send_msg(self.mav.param_request_read_encode(self.sysid, PLANT_COMPID, name, -1))
 
     def _deliver(self, out, requester):
         if out.dest == PLANT:
@@ -347,6 +441,8 @@ class AutopilotNode:
             route[0].send_msg(out.msg, route[1])
 
     def _mission_changed(self, items):
+        if self.params.path is not None:
+            self._save_quietly(lambda: persist.save_mission(self.params, items))
         try:
             self.ap.set_mission(nav_items(items, self.home))
             self.say(f"mission of {len(items)} items accepted")
@@ -375,6 +471,7 @@ class AutopilotNode:
         now = time.monotonic()
         for ln in self.links:
             ln.peers.expire(now)
+        self.security.tick()
         hb = self.telemetry.heartbeat()
         self.broadcast(hb)
         self.sim.send_msg(hb)
@@ -390,8 +487,8 @@ class AutopilotNode:
         m = self.last_meas
         return float(m[0]), float(m[1]), float(m[2])
 
-    def _param_changed(self, name, value):
-        self.say(f"param {name} = {value:g}")
+    def _params_committed(self, changed: dict):
+        self.say("param " + ", ".join(f"{name} = {value:g}" for name, value in changed.items()))
         self.ap.refresh_params()
         self.sim.w_max = self.params.get("MDL_W_MAX")
         self._refresh_config()
@@ -399,8 +496,8 @@ class AutopilotNode:
     def _refresh_config(self):
         g = self.params.get
         self.home = (g("HOME_LAT"), g("HOME_LON"), g("HOME_ALT"))
-        self._alt_max = g("MIS_ALT_MAX")
         self.datalink.configure(g("COM_DL_LOSS_T"), int(g("NAV_DLL_ACT")))
+        self.security.configure()
         if self.commands is not None:
             self.commands.home = self.home
 

@@ -16,9 +16,17 @@ and (host, port) tuples); nothing is sent. The rules (MAVLink routing, one vehic
   addressed to it are answers meant for it (:data:`FOR_US`, none expected); everything else
   is forwarded unchanged (:data:`FORWARD`) to the link where its target system/component
   was heard, or to every link when it is untargeted or the target was never heard.
+* What may reach the plant (:func:`plant_refusal`, after the node's signing and sysid
+  checks): SETUP_SIGNING never (it is not forwarded, by the spec; the plant gets the key from
+  this autopilot); commands (the plant's only one is MAV_CMD_INJECT_FAILURE) and PARAM_SET of
+  the failure parameters (:data:`FAILURE_PARAMS`: rotor effectiveness, ArduPilot's engine
+  failure) only with SYS_FAILURE_EN = 1, the gate of MAV_CMD_INJECT_FAILURE sent here. The
+  simulation's other settings (wind, disturbance torque, pacing, hold) pass.
 """
 
 from __future__ import annotations
+
+from ftsitl.mavlink.text import c_string
 
 TO_PLANT = "to_plant"
 NOT_FOR_US = "not_for_us"
@@ -26,6 +34,23 @@ FOR_US = "for_us"
 PLANT_ACK = "plant_ack"
 FORWARD = "forward"
 MAX_ROUTES = 64
+FAILURE_PARAMS = frozenset({"SIM_ROT1_EFF", "SIM_ROT2_EFF", "SIM_ROT3_EFF", "SIM_ROT4_EFF",
+                            "SIM_ENGINE_FAIL", "SIM_ENGINE_MUL"})
+"""The plant's parameters that fail rotors: written through here only with SYS_FAILURE_EN = 1."""
+
+
+def plant_refusal(m, failure_enabled: bool) -> str | None:
+    """Why the message ``m`` for the plant is not forwarded to it, or None (forward it)."""
+    t = m.get_type()
+    if t == "SETUP_SIGNING":
+        return "SETUP_SIGNING is never forwarded"
+    if failure_enabled:
+        return None
+    if t in ("COMMAND_LONG", "COMMAND_INT"):
+        return "failure injection off (SYS_FAILURE_EN = 0)"
+    if t == "PARAM_SET" and c_string(m.param_id) in FAILURE_PARAMS:
+        return f"{c_string(m.param_id)}: failure injection off (SYS_FAILURE_EN = 0)"
+    return None
 
 
 class Router:

@@ -107,7 +107,7 @@ def test_setpoint_and_reposition():
 def test_param_server_bytewise_ints():
     store = ParamStore()
     changed = []
-    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda n, v: changed.append((n, v)))
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda c: changed.extend(c.items()))
     lst = srv.handle(R.MAVLink_param_request_list_message(1, 1))
     assert len(lst) == len(store) and lst[-1].param_index == len(store) - 1
     (fe,) = [m for m in lst if m.param_id == "SYS_FAILURE_EN"]

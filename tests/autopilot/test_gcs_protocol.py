@@ -10,6 +10,7 @@ import pytest
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as R  # noqa: E402
 
+from autopilot.flight.geofence import PositionLimits  # noqa: E402
 from autopilot.flight.navigator import ItemKind, Mode, NavItem, Navigator  # noqa: E402
 from autopilot.gcs import telemetry as tm  # noqa: E402
 from autopilot.gcs.commands import REPLY, CommandHandler  # noqa: E402
@@ -102,7 +103,7 @@ def _item(cmd, frame, x=0, y=0, z=0.0, **kw):
 
 
 def test_mission_validator_refuses_unreachable_altitudes():
-    v = validator(lambda: 50.0, lambda: (47.0, 8.0, 500.0))
+    v = validator(lambda: PositionLimits(alt_max=50.0), lambda: (47.0, 8.0, 500.0))
     G, L, M = R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, R.MAV_FRAME_LOCAL_NED, R.MAV_FRAME_MISSION
     ok = R.MAV_MISSION_ACCEPTED
     assert v(_item(16, G, 470000100, 80000000, 10.0)) == ok

@@ -153,7 +153,10 @@ def test_duplicate_last_item_gets_the_ack_again():
     out = server.handle(gcs.item(1), 0.5)  # our ACK was lost, the GCS repeats
     assert _types(out) == ["MISSION_ACK"] and out[0].msg.type == mavlink2.MAV_MISSION_ACCEPTED
     assert len(changes) == 1
-    out = server.handle(gcs.item(0), 0.6)  # anything else while idle
+    out = server.handle(gcs.item(0), 0.6)  # a late duplicate of an earlier item: the same final ACK
+    assert _types(out) == ["MISSION_ACK"] and out[0].msg.type == mavlink2.MAV_MISSION_ACCEPTED
+    assert len(changes) == 1 and len(server.items) == 2
+    out = server.handle(gcs.item(2), 0.65)  # not an item of that upload
     assert out[0].msg.type == mavlink2.MAV_MISSION_INVALID_SEQUENCE
     out = Gcs(OTHER_GCS).item(1)
     assert server.handle(out, 0.7)[0].msg.type == mavlink2.MAV_MISSION_INVALID_SEQUENCE
