@@ -293,6 +293,34 @@ class World:
         else:
             c[C_ON_GROUND] = 0.0
 
+    _SNAPSHOT_ARRAYS = ("_state", "_rotor_w", "_cmd", "_eff", "_params", "_wind", "_torque",
+                        "_turb_force", "_contact")
+
+    def snapshot(self) -> dict:
+        """The dynamic state as plain lists (JSON-able): what a new process needs to go on from
+        here with :meth:`restore` (the noise and turbulence drawn after it are fresh draws)."""
+        snap = {name[1:]: getattr(self, name).tolist() for name in self._SNAPSHOT_ARRAYS}
+        snap["step_index"] = self._step_index
+        return snap
+
+    def restore(self, snap: dict) -> None:
+        """Go on from a :meth:`snapshot` (ValueError if it does not fit this world)."""
+        try:
+            arrays = {name: np.asarray(snap[name[1:]], dtype=np.float64) for name in self._SNAPSHOT_ARRAYS}
+            step = int(snap["step_index"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"not a world snapshot: {e}") from None
+        for name, a in arrays.items():
+            if a.shape != getattr(self, name).shape:
+                want = getattr(self, name).shape
+                raise ValueError(f"snapshot {name[1:]} has shape {a.shape}, expected {want}")
+        if step < 0:
+            raise ValueError("snapshot step_index < 0")
+        for name, a in arrays.items():
+            getattr(self, name)[:] = a
+        self._step_index = step
+        self._turb_on = bool(turbulence_active(self._wind))
+
     @property
     def t(self) -> float:
         """Simulation time, s (= step_index * dt, no accumulated rounding)."""

@@ -54,7 +54,8 @@ def _build(args: argparse.Namespace):
                      host=args.host, lockstep=not args.realtime, speed=args.speed, events=events,
                      hold_tick=args.hold_tick, state_log=args.state_log,
                      state_log_every=args.state_log_every, state_rate=args.state_rate,
-                     ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us)
+                     ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us,
+                     checkpoint=args.checkpoint)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -112,8 +113,11 @@ def main(argv: list[str] | None = None) -> int:
     p_run.add_argument("--state-log-every", type=int, default=1, help="one state-log row every N ticks")
     p_run.add_argument("--state-rate", type=float, default=0.0,
                        help="HIL_STATE_QUATERNION ground truth to peers, Hz of sim time (0 = off)")
-    p_run.add_argument("--ap-timeout", type=float, default=0.5,
-                       help="wall s without answers = autopilot silent")
+    p_run.add_argument("--ap-timeout", type=float, default=0.25,
+                       help="wall s without answers = autopilot silent (default 0.25)")
+    p_run.add_argument("--checkpoint", metavar="FILE",
+                       help="save the world to FILE every 0.1 s of sim time and go on from it at start "
+                            "(a killed plant resumes where it was; see node/checkpoint.py)")
     p_run.set_defaults(func=_run)
     return dispatch(parser, argv)
 

@@ -45,6 +45,13 @@ class EventSchedule:
         self.next_tick = self._ticks[self._next] if self._next < len(self._ticks) else math.inf
         return out
 
+    def skip_to(self, tick: int) -> None:
+        """Drop the events before ``tick`` unapplied (a world resumed from a checkpoint already
+        has them)."""
+        while self._next < len(self.events) and self._ticks[self._next] < tick:
+            self._next += 1
+        self.next_tick = self._ticks[self._next] if self._next < len(self._ticks) else math.inf
+
     def apply_due(self, world, tick: int) -> list[str]:
         """Apply the events due at ``tick`` to ``world``; one log line each."""
         lines = []

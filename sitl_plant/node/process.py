@@ -18,15 +18,18 @@ import time
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
 from ftsitl.mavlink.ports import PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance
+from ftsitl.mavlink.signing import SIGNED, advance_timestamp, sign_outgoing, stop_signing
 from ftsitl.mavlink.text import statustexts
-from ftsitl.node import Peers, run_report, send_to, udp_socket
+from ftsitl.node import Budget, Peers, run_report, send_to, udp_socket
 
 from ..sim_params import SimParams
 from ..wire import hil_state_quaternion_fields
+from . import checkpoint
 from .events import EventSchedule, injection
 from .params_protocol import PARAM_MESSAGES, ParamProtocol
 from .sim_link import TICK_US, SensorLink
 from .state_log import StateLog
+from .trust import PlantTrust
 
 CONTROL_RATE_HZ = 500.0
 RESEND_S = 0.1
@@ -34,6 +37,9 @@ HOLD_NOTICE_S = 0.5
 MAX_WAIT_S = 0.05          # longest blocking wait, so signals and timers are seen promptly
 RCVBUF_BYTES = 1 << 20
 MAX_LINK_SEQUENCES = 64    # destinations with their own MAVLink sequence
+BUDGET_RATE = 400.0        # units per second per sender other than the autopilot (ftsitl.node.Budget)
+BUDGET_BURST = 800.0
+STALL_S = (0.1, 0.5)       # answer waits longer than these are counted (stalls_0_1s, stalls_0_5s)
 
 
 class PlantNode:
@@ -42,8 +48,8 @@ class PlantNode:
     def __init__(self, world, *, instance: int = 0, port: int | None = None,
                  autopilot_port: int | None = None, host: str = "127.0.0.1", lockstep: bool = True,
                  speed: float | None = None, events=(), hold_tick: int = -1, state_log=None,
-                 state_log_every: int = 1, state_rate: float = 0.0, ap_timeout: float = 0.5,
-                 duration: float | None = None, spin_us: float = 300.0, log=None):
+                 state_log_every: int = 1, state_rate: float = 0.0, ap_timeout: float = 0.25,
+                 duration: float | None = None, spin_us: float = 300.0, log=None, checkpoint=None):
         ratio = world.physics_rate_hz / CONTROL_RATE_HZ
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError("the physics rate must be a whole multiple of the 500 Hz control rate")
@@ -72,7 +78,8 @@ class PlantNode:
         self.params = SimParams(world, self)
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, foreign_actuators=0,
                           stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
-                          sensor_sends=0, resends=0, ticks=0, handler_errors=0)
+                          sensor_sends=0, resends=0, ticks=0, handler_errors=0, rate_limited=0, refused=0,
+                          answer_wait_max_s=0.0, stalls_0_1s=0, stalls_0_5s=0, resumed_at_tick=None)
         self.link = SensorLink(self.ap_addr, self.sysid, self.compid, self.lockstep,
                                world.nominal_airframe.w_max, self.stats)
         self._state_log_path = state_log
@@ -81,7 +88,12 @@ class PlantNode:
         self._stop = False
         self._crash_logged = False
         self._link_mavs: dict = {}   # destination address -> MAVLink (that link's sequence)
+        self._signer = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self._peers = Peers()
+        self.trust = PlantTrust(self.ap_addr)
+        self.budget = Budget(BUDGET_RATE, BUDGET_BURST)
+        self._checkpoint_path = checkpoint
+        self._checkpoint_failed = False
 
     # ------------------------------------------------------------------ running
     def stop(self, *_):
@@ -103,6 +115,8 @@ class PlantNode:
         self.sock = self.link.sock = udp_socket(self.host, self.port, RCVBUF_BYTES)
         self.port = self.sock.getsockname()[1]
         self.param_protocol = ParamProtocol(self.params, self.mav, self.stats)
+        if self._checkpoint_path:
+            self._resume()
         mode = "lockstep" if self.lockstep else "real time"
         self._say(f"sysid {self.sysid} compid {self.compid} on udp {self.host}:{self.port}, "
                   f"autopilot at {self.ap_addr[0]}:{self.ap_addr[1]}, {mode}, speed {self.speed:g}")
@@ -119,6 +133,26 @@ class PlantNode:
                 self.stats["crashed"] = self.world.crashed
                 self.stats["crash_reason"] = self.world.crash_reason or None
         return self.stats
+
+    def _resume(self):
+        """``--checkpoint``: go on from the saved world, if there is one."""
+        tick, why = checkpoint.load(self._checkpoint_path, self.world)
+        if why:
+            self._say(why)
+        if tick is not None:
+            self.tick = tick
+            self.events.skip_to(tick)
+            self.stats["resumed_at_tick"] = tick
+            self._say(f"resumed from {self._checkpoint_path} at tick {tick} "
+                      f"(t = {tick / CONTROL_RATE_HZ:.3f} s)")
+
+    def _save_checkpoint(self):
+        try:
+            checkpoint.save(self._checkpoint_path, self.world, self.tick)
+        except OSError as e:
+            if not self._checkpoint_failed:
+                self._checkpoint_failed = True
+                self._say(f"cannot write the checkpoint {self._checkpoint_path}: {e}")
 
     def _loop(self):
         now = time.monotonic()
@@ -147,6 +181,8 @@ class PlantNode:
                 return   # stopped
             self.world.advance(link.command, self.steps_per_tick)
             self.tick += 1
+            if self._checkpoint_path and self.tick % checkpoint.EVERY_TICKS == 0:
+                self._save_checkpoint()
             if self.world.crashed and not self._crash_logged:
                 self._crash_logged = True
                 self._say(f"crashed: {self.world.crash_reason}")
@@ -203,8 +239,20 @@ class PlantNode:
                 continue   # ICMP port unreachable from an earlier send: the peer is gone
             self._on_datagram(data, addr)
             if link.got:
+                if link.last_answer is not None and self.tick > 0:
+                    self._count_wait(time.monotonic() - sent)
                 return True
         return False
+
+    def _count_wait(self, wait: float) -> None:
+        """Lockstep: how long the answer to a sample took (wall s), for the stall counters."""
+        stats = self.stats
+        if wait > stats["answer_wait_max_s"]:
+            stats["answer_wait_max_s"] = round(wait, 4)
+        if wait > STALL_S[0]:
+            stats["stalls_0_1s"] += 1
+            if wait > STALL_S[1]:
+                stats["stalls_0_5s"] += 1
 
     def _pace(self):
         """Wait (serving the socket) until the wall time of the next tick."""
@@ -250,7 +298,7 @@ class PlantNode:
             self._held_notice = now
             self._notice_due = now + HOLD_NOTICE_S
             msg = self.mav.named_value_int_encode(self._time_boot_ms(), b"SIM_HELD", self.tick)
-            for addr in self._peers:
+            for addr in [self.ap_addr] + list(self._peers):   # the autopilot forwards it
                 self._send(msg, addr)
         self._periodic(now)
         self._serve(MAX_WAIT_S)
@@ -285,6 +333,8 @@ class PlantNode:
         if now >= self._next_hb:
             self._next_hb = now + 1.0
             self._peers.expire(now)
+            if self.trust.key is not None:
+                advance_timestamp(self._signer, self.trust.signature.now())
             crashed = self.world.crashed
             state = mavlink2.MAV_STATE_EMERGENCY if crashed else mavlink2.MAV_STATE_ACTIVE
             msgs = [self.mav.heartbeat_encode(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID,
@@ -315,9 +365,24 @@ class PlantNode:
 
     def _on_message(self, m, addr, from_ap):
         if not from_ap:
-            self._peers.heard(addr, time.monotonic())
+            now = time.monotonic()
+            n = len(self.params) if m.get_type() == "PARAM_REQUEST_LIST" else 1
+            if not self.budget.spend(addr, n, now):
+                self.stats["rate_limited"] += 1
+                return
+        ok, reason = self.trust.judge(m, addr)
+        if not ok:
+            self.stats["refused"] += 1
+            key = f"refused_{reason}"
+            self.stats[key] = self.stats.get(key, 0) + 1
+            return
+        if not from_ap:
+            self._peers.heard(addr, now, trusted=reason == SIGNED)
         mtype = m.get_type()
         if mtype == "HEARTBEAT":
+            return
+        if mtype == "SETUP_SIGNING":
+            self._setup_signing(m)
             return
         ts = getattr(m, "target_system", None)
         tc = getattr(m, "target_component", None)
@@ -335,6 +400,19 @@ class PlantNode:
                 self._send(msg, addr)
         else:
             self.stats["unhandled"] += 1
+
+    def _setup_signing(self, m):
+        """The key from the autopilot: sign what the plant sends, accept signed senders."""
+        try:
+            key = self.trust.setup_signing(m)
+        except ValueError as e:
+            self._say(f"SETUP_SIGNING from the autopilot refused: {e}")
+            return
+        if key is None:
+            stop_signing(self._signer)
+        else:
+            sign_outgoing(self._signer, key, timestamp=self.trust.signature.now())
+        self._say("signing " + ("on: the autopilot's key" if key is not None else "off"))
 
     def _on_command(self, m, addr, broadcast):
         inj = injection(m.command, m.param1, m.param2, m.param3, m.param4, broadcast)
@@ -357,6 +435,7 @@ class PlantNode:
             if len(self._link_mavs) > MAX_LINK_SEQUENCES:
                 self._link_mavs.pop(next(iter(self._link_mavs)))
             mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
+            mav.signing = self._signer.signing   # one signing clock for every destination
             self._link_mavs[addr] = mav
         send_to(self.sock, pack_next(msg, mav), addr)
 
