@@ -112,6 +112,11 @@ def _add_telemetry(sub) -> None:
     register_logs(sub)
 
 
+def _add_signing(sub) -> None:
+    from .signing import register
+    register(sub)
+
+
 def _add_sitl(sub) -> None:
     from .harness.sitl import register
     register(sub)
@@ -129,9 +134,12 @@ def build_parser() -> argparse.ArgumentParser:
                     "break and record a quadrotor that survives the loss of a rotor.")
     parser.add_argument("--url", dest="global_url", metavar="URL",
                         help="vehicle connection for the vehicle commands (default udpin:0.0.0.0:14550)")
+    parser.add_argument("--passphrase", dest="global_passphrase", metavar="PASSPHRASE",
+                        help="sign the vehicle commands with this passphrase's key (see 'signing')")
     sub = parser.add_subparsers(dest="command")
     _add_scenario(sub)
     _add_vehicle(sub)
+    _add_signing(sub)
     _add_telemetry(sub)
     _add_sitl(sub)
     _add_demo(sub)

@@ -265,6 +265,21 @@ def _url(args) -> str:
     return getattr(args, "url", None) or getattr(args, "global_url", None) or DEFAULT_URL
 
 
+PASSPHRASE_ENV = "FTSITL_SIGNING_PASSPHRASE"
+"""Environment variable read when no ``--passphrase`` is given (keeps it off the command line)."""
+
+
+def signing_key(args) -> bytes | None:
+    """The signing key of ``--passphrase`` (or of $FTSITL_SIGNING_PASSPHRASE), None without one."""
+    import os
+
+    from ftsitl.mavlink.signing import passphrase_to_key
+
+    phrase = (getattr(args, "passphrase", None) or getattr(args, "global_passphrase", None)
+              or os.environ.get(PASSPHRASE_ENV))
+    return passphrase_to_key(phrase) if phrase else None
+
+
 def _with_link(fn, prepare=None):
     """Wrap ``fn(link, args) -> int`` as a CLI handler: ``prepare(args)`` (no link yet, e.g.
     read a file), open the link, run, close; errors as one line and exit code 2."""
@@ -272,7 +287,7 @@ def _with_link(fn, prepare=None):
         try:
             if prepare is not None:
                 prepare(args)
-            with open_link(_url(args), timeout=args.timeout) as link:
+            with open_link(_url(args), timeout=args.timeout, signing_key=signing_key(args)) as link:
                 return fn(link, args)
         except (LinkError, MissionFileError, ValueError) as e:
             return cli_fail(e)
@@ -412,6 +427,8 @@ def _link_options() -> argparse.ArgumentParser:
     common.add_argument("--url", help=f"vehicle connection (default {DEFAULT_URL}, as QGroundControl)")
     common.add_argument("--timeout", type=float, default=5.0, metavar="S",
                         help="how long to wait for the vehicle's heartbeat (default 5 s)")
+    common.add_argument("--passphrase", metavar="PASSPHRASE",
+                        help=f"sign what is sent with this passphrase's key (default ${PASSPHRASE_ENV})")
     return common
 
 
@@ -508,4 +525,5 @@ def register(sub) -> None:
 
 __all__ = ["open_link", "arm", "disarm", "takeoff", "land", "rtl", "hold", "set_mode", "goto",
            "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
-           "vehicle_home", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID"]
+           "vehicle_home", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID",
+           "signing_key"]

@@ -15,12 +15,22 @@
 An airframe file other than the paper's goes to the plant (``--airframe``) and, as the
 autopilot's nominal model, to the autopilot (``--param MDL_*=...``), as the scenario
 runner does. ``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (bounded).
+
+Supervision (:meth:`Sitl.supervise`, what ``groundstation sitl`` runs): a process that dies
+(a signal, an error exit) is started again with the same command line, at once, up to
+``max_restarts`` times within ``RESTART_WINDOW_S``; with a ``state_dir`` the restart goes on
+where the dead one was: the plant from its checkpoint (``--checkpoint``, the world every
+0.1 s of sim time), the autopilot from its parameter file (``--params``: the mission and the
+flight state; it takes over the vehicle in the air, COM_AIR_RESUME). A process that stopped
+by itself (exit 0) or died too often is not restarted: the other is stopped too and
+:class:`SitlError` says which, how and why (the tail of its log).
 """
 from __future__ import annotations
 
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +44,21 @@ from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
 _MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_IYY", "Izz": "MDL_IZZ",
                  "kt": "MDL_KT", "kr": "MDL_KR", "b": "MDL_B", "d": "MDL_D", "g": "MDL_G",
                  "w_min": "MDL_W_MIN", "w_max": "MDL_W_MAX", "tau": "MDL_TAU"}
+
+
+RESTART_WINDOW_S = 60.0
+"""Restarts counted for ``max_restarts`` are those of the last this many seconds."""
+MAX_RESTARTS = 5
+
+
+def exit_reason(code: int) -> str:
+    """How a process ended, in words: "killed by SIGKILL", "exited with code 1", "stopped (exit 0)"."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return "stopped (exit 0)" if code == 0 else f"exited with code {code}"
 
 
 class SitlError(RuntimeError):
@@ -75,6 +100,8 @@ class Sitl:
     plant_args: list[str] = field(default_factory=list)
     autopilot_args: list[str] = field(default_factory=list)
     log_dir: str | Path | None = None
+    state_dir: str | Path | None = None
+    max_restarts: int = MAX_RESTARTS
 
     def __post_init__(self):
         i = int(self.instance)
@@ -89,6 +116,7 @@ class Sitl:
         self.plant: subprocess.Popen | None = None
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
+        self.restarts: dict[str, list[float]] = {"plant": [], "autopilot": []}
 
     @classmethod
     def on_free_ports(cls, gcs_port: int, **kw) -> "Sitl":
@@ -110,6 +138,8 @@ class Sitl:
             cmd += ["--airframe", _abs(self.airframe)]
         if self.state_log:
             cmd += ["--state-log", _abs(self.state_log)]
+        if self.state_dir:
+            cmd += ["--checkpoint", _abs(Path(self.state_dir) / "plant.checkpoint")]
         return cmd + list(self.plant_args)
 
     def autopilot_command(self) -> list[str]:
@@ -124,6 +154,8 @@ class Sitl:
             cmd += ["--param", f"{name}={value!r}"]
         if self.params_file:
             cmd += ["--params", _abs(self.params_file)]
+        elif self.state_dir:
+            cmd += ["--params", _abs(Path(self.state_dir) / "params.json")]
         return cmd + list(self.autopilot_args)
 
     # ------------------------------------------------------------ running
@@ -131,7 +163,7 @@ class Sitl:
         stderr = None
         if self.log_dir is not None:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
-            stderr = open(Path(self.log_dir) / f"{name}.log", "w")
+            stderr = open(Path(self.log_dir) / f"{name}.log", "a" if self.restarts[name] else "w")
             self._logs.append(stderr)
         try:
             return spawn(cmd, stderr, cwd=ROOT)
@@ -146,11 +178,36 @@ class Sitl:
         self.plant = self._spawn(self.plant_command(), "plant")
         return self
 
+    def supervise(self, now: float | None = None) -> list[str]:
+        """Start again a process that died (see the module docstring); returns one line per
+        restart. Raises SitlError, after stopping the other, when one is gone for good."""
+        now = time.monotonic() if now is None else now
+        lines = []
+        for name in ("plant", "autopilot"):
+            p = getattr(self, name)
+            if p is None or p.poll() is None:
+                continue
+            why = exit_reason(p.returncode)
+            recent = [t for t in self.restarts[name] if now - t < RESTART_WINDOW_S]
+            if p.returncode == 0 or len(recent) >= self.max_restarts:
+                tail = self._tail(name)
+                self.stop()
+                more = ("" if p.returncode == 0
+                        else f", {len(recent)} restarts in {RESTART_WINDOW_S:g} s already")
+                raise SitlError(f"the {name} {why}{more}; not restarted, everything stopped" + tail)
+            self.restarts[name] = recent + [now]
+            cmd = self.plant_command() if name == "plant" else self.autopilot_command()
+            setattr(self, name, self._spawn(cmd, name))
+            resume = ", resuming from its saved state" if self.state_dir else ""
+            lines.append(f"the {name} {why}; restarted ({len(recent) + 1} of {self.max_restarts} "
+                         f"in {RESTART_WINDOW_S:g} s){resume}")
+        return lines
+
     def check(self) -> None:
         """Raise SitlError if a process has exited (with the tail of its log when there is one)."""
         for name, p in (("plant", self.plant), ("autopilot", self.autopilot)):
             if p is not None and p.poll() is not None:
-                raise SitlError(f"the {name} exited with code {p.returncode}" + self._tail(name))
+                raise SitlError(f"the {name} {exit_reason(p.returncode)}" + self._tail(name))
 
     def _tail(self, name: str) -> str:
         if self.log_dir is None:
@@ -195,8 +252,9 @@ def run_sitl(args) -> int:
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
+    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoint and params
     sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
-                params_file=getattr(args, "params", None))
+                params_file=getattr(args, "params", None), state_dir=state.name)
     stop = {"now": False}
 
     def on_signal(*_):
@@ -209,12 +267,14 @@ def run_sitl(args) -> int:
             print("  " + line)
         print("Ctrl-C stops both.", flush=True)
         while not stop["now"]:
-            sitl.check()
+            for line in sitl.supervise():
+                print(f"groundstation sitl: {line}", flush=True)
             time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
     finally:
         codes = sitl.stop()
         for s, h in old.items():
             signal.signal(s, h)
+        state.cleanup()
     print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
     return 0
 
@@ -238,4 +298,4 @@ def register(sub) -> None:
     p.set_defaults(func=_cli_sitl)
 
 
-__all__ = ["Sitl", "SitlError", "free_udp_port", "model_params", "run_sitl", "register"]
+__all__ = ["Sitl", "SitlError", "exit_reason", "free_udp_port", "model_params", "run_sitl", "register"]

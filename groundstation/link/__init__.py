@@ -13,7 +13,7 @@ One job a module:
 * :mod:`.stats`         ``SeqTracker``: message counts, sequence gaps, rate;
 * :mod:`.transactions`  ``CommandTransaction``: a command's re-send / answer logic (no IO);
 * :mod:`.connection`    ``Connection``: the socket, bookkeeping, addressing, bounded waits;
-* :mod:`.vehicle`       ``Link``: commands, parameters and missions over a Connection.
+* :mod:`.vehicle`       ``Link``: commands, parameters, missions and signing over a Connection.
 
 Every error is a ``LinkError`` with a one-line ``str()`` (for example "no heartbeat from
 udpin:0.0.0.0:14550 within 5 s").
@@ -29,7 +29,7 @@ from ftsitl.mavlink.text import c_string as param_name
 from .connection import POLL_S, Address, Connection
 from .errors import (CommandDenied, CommandError, CommandFailed, CommandTimeout, CommandUnsupported,
                      LinkError, LinkTimeout, MissionError, ParamError, ParamNotFound, ParamRejected,
-                     command_error)
+                     SigningRefused, command_error)
 from .stats import RATE_WINDOW_S, SeqTracker
 from .transactions import COMMAND_TIMEOUT_S, COMMAND_TRIES, CommandTransaction
 from .urls import DEFAULT_URL, check_url, parse_url
@@ -39,7 +39,8 @@ from .vehicle import PARAM_TIMEOUT_S, PARAM_TRIES, REASON_WAIT_S, Link
 __all__ = [
     "DEFAULT_URL", "GCS_SYSID", "GCS_COMPID", "AUTOPILOT_COMPID", "Link", "Connection", "Address",
     "LinkError", "LinkTimeout", "CommandError", "CommandDenied", "CommandUnsupported", "CommandFailed",
-    "CommandTimeout", "ParamError", "ParamNotFound", "ParamRejected", "MissionError", "CommandResult",
+    "CommandTimeout", "ParamError", "ParamNotFound", "ParamRejected", "MissionError", "SigningRefused",
+    "CommandResult",
     "ParamValue", "StatusText", "StatusTextAssembler", "CommandTransaction", "SeqTracker", "check_url",
     "parse_url", "param_encode", "param_decode", "px4_mode", "px4_mode_name", "heartbeat_mode", "is_armed",
     "uses_bytewise", "command_name", "command_error", "PX4_MODES", "MODE_ALIASES", "UnknownMode",

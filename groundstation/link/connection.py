@@ -7,8 +7,14 @@ sending a GCS HEARTBEAT at ``heartbeat_hz`` (1 Hz; 0 = none).
 Nothing runs in the background: every wait is a loop of ``poll(timeout)`` calls with short
 timeouts (select on the socket), which read whole datagrams, parse them, keep the link
 statistics, remember where each source (sysid, compid) was heard from, collect STATUSTEXT,
-record the .tlog (both directions, like MAVProxy), call the listeners and send the
-heartbeat when due. Bad datagrams are counted (``stats.bad``) and dropped.
+record the .tlog (both directions, like MAVProxy; never SETUP_SIGNING, which carries the
+key), call the listeners and send the heartbeat when due. Bad datagrams are counted
+(``stats.bad``) and dropped.
+
+Signing (``signing_key``, 32 bytes, e.g. :func:`ftsitl.mavlink.signing.passphrase_to_key`
+of the passphrase, or :meth:`Connection.set_signing_key` later): every message we send is
+signed (MAVLink 2 signing, link id 0, the signing clock kept up with the wall clock);
+incoming messages are accepted signed or not (the vehicle is the one that enforces).
 
 Where a message goes: to ``to`` when given (e.g. a plant's own port); else, for
 ``udpout``, to the URL's address; for ``udpin``, to where the vehicle's autopilot
@@ -26,6 +32,7 @@ from typing import Callable, Sequence
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import DROP_COUNTERS, new_parser, pack_next, parse_datagram
 from ftsitl.mavlink.ports import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID
+from ftsitl.mavlink.signing import advance_timestamp, sign_outgoing, signing_timestamp, stop_signing
 from ftsitl.mavlink.text import StatusText, StatusTextAssembler
 
 from ..telemetry.tlog import TlogWriter
@@ -48,12 +55,13 @@ class Connection:
         heartbeat_hz: our GCS HEARTBEAT rate (0 = none).
         tlog: a path or TlogWriter: every packet in and out is recorded (flushed per packet).
         clock: monotonic clock (seconds) used for timeouts and statistics.
+        signing_key: sign what we send with this 32-byte key (None: unsigned).
     """
 
     def __init__(self, url: str = DEFAULT_URL, *, source_system: int = GCS_SYSID,
                  source_component: int = GCS_COMPID, target_system: int | None = None,
                  heartbeat_hz: float = 1.0, tlog: str | Path | TlogWriter | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, signing_key: bytes | None = None):
         kind, host, port = parse_url(url)
         self.url = url
         self.own = (int(source_system), int(source_component))
@@ -74,6 +82,9 @@ class Connection:
             self._sock.close()
             raise LinkError(f"cannot open {url}: {e.strerror or e}") from None
         self.mav = new_parser(*self.own)   # packs our messages (own ids, one sequence) and parses
+        self.mav.signing.allow_unsigned_callback = lambda mav, msg_id: True
+        if signing_key is not None:
+            self.set_signing_key(signing_key)
         self._drops = dict.fromkeys(DROP_COUNTERS, 0)
         self._owns_tlog = isinstance(tlog, (str, Path))
         self.tlog: TlogWriter | None = TlogWriter(tlog) if self._owns_tlog else tlog
@@ -125,6 +136,17 @@ class Connection:
         if fn in self._listeners:
             self._listeners.remove(fn)
 
+    def set_signing_key(self, key: bytes | None) -> None:
+        """Sign what we send with ``key`` from now on (None: stop signing)."""
+        if key is None:
+            stop_signing(self.mav)
+        else:
+            sign_outgoing(self.mav, key, link_id=0)
+
+    @property
+    def signing(self) -> bool:
+        return bool(self.mav.signing.sign_outgoing)
+
     # ------------------------------------------------------------ sending
     def destinations(self, to: Address | None = None) -> list[Address]:
         """Where :meth:`send` puts a message now (see the module docstring)."""
@@ -140,13 +162,15 @@ class Connection:
     def send(self, msg, to: Address | None = None) -> None:
         """Pack (our sysid/compid, next sequence number) and send one message; a socket error
         (a peer gone, a full buffer) loses the message, nothing else."""
+        if self.signing:   # the signing clock never lags the wall clock (a new stream's window)
+            advance_timestamp(self.mav, signing_timestamp())
         buf = pack_next(msg, self.mav)
         for addr in self.destinations(to):
             try:
                 self._sock.sendto(buf, addr)
             except OSError:
                 pass
-        if self.tlog is not None:
+        if self.tlog is not None and msg.id != mavlink2.MAVLINK_MSG_ID_SETUP_SIGNING:
             self.tlog.write(int(time.time() * 1e6), buf)
 
     def _send_heartbeat(self, now: float) -> None:

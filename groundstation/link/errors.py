@@ -75,6 +75,10 @@ class MissionError(LinkError):
         self.outcome = outcome
 
 
+class SigningRefused(LinkError):
+    """The vehicle refused a SETUP_SIGNING (it is armed, or the key is malformed)."""
+
+
 def command_error(res: "CommandResult", url: str) -> CommandError:
     """The exception for a command result other than ACCEPTED: CommandTimeout (no answer;
     the tries and the per-try timeout in the message), CommandDenied, CommandUnsupported or

@@ -18,6 +18,10 @@ failure as a ``LinkError`` with a one-line ``str()``:
   ``ParamNotFound`` when the component never answers for that name.
 * ``mission_upload`` / ``mission_download`` / ``mission_clear``: drive
   :class:`groundstation.mission.client.MissionClient`; ``MissionError`` on failure.
+* ``setup_signing(key)``: SETUP_SIGNING to the autopilot (signed with the key we sign with
+  now, if any), the vehicle's "Signing: ..." STATUSTEXT awaited, then we sign with the new
+  key (None: an all-zero key, signing off). ``SigningRefused`` when the vehicle says no
+  (armed), ``LinkTimeout`` when it stays silent (it has another key: sign with that one).
 """
 from __future__ import annotations
 
@@ -30,11 +34,12 @@ from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.params import param_decode, param_encode, uses_bytewise
 from ftsitl.mavlink.ports import AUTOPILOT_COMPID
+from ftsitl.mavlink.signing import KEY_LEN, signing_timestamp
 from ftsitl.mavlink.text import c_string as param_name
 
 from ..mission.client import MissionClient, MissionOutcome
 from .connection import POLL_S, Address, Connection
-from .errors import LinkTimeout, MissionError, ParamNotFound, ParamRejected, command_error
+from .errors import LinkTimeout, MissionError, ParamNotFound, ParamRejected, SigningRefused, command_error
 from .transactions import COMMAND_TIMEOUT_S, COMMAND_TRIES, CommandTransaction
 from .values import CommandResult, ParamValue
 
@@ -55,6 +60,27 @@ class Link(Connection):
         super()._received(m, src, now)
         if m.get_type() == "PARAM_VALUE":
             self._remember_param(m, src)
+
+    def setup_signing(self, key: bytes | None, *, timeout: float = 1.0, tries: int = 3) -> str:
+        """Give the vehicle the signing ``key`` (None: turn signing off); returns its answer
+        (see the module docstring)."""
+        ts = self.target_system or 1
+        raw = bytes(key) if key is not None else bytes(KEY_LEN)
+        msg = self.mav.setup_signing_encode(ts, AUTOPILOT_COMPID, list(raw),
+                                            signing_timestamp() if key is not None else 0)
+        for _ in range(max(1, tries)):
+            t0 = self.clock()
+            self.send(msg)
+            st = self.wait_statustext(lambda s: s.sysid == ts and s.text.startswith("Signing:"), timeout,
+                                      since=t0)
+            if st is None:
+                continue
+            if "refused" in st.text:
+                raise SigningRefused(f"SETUP_SIGNING: the vehicle says {st.text!r}")
+            self.set_signing_key(key)
+            return st.text
+        raise LinkTimeout(f"SETUP_SIGNING: no answer from {ts}/1 at {self.url} after {tries} tries "
+                          "(is it signing with another key?)")
 
     def _reason(self, t0: float, src: tuple[int, int]) -> str | None:
         """The vehicle's reason for a refusal: its last warning-or-worse STATUSTEXT since ``t0``

@@ -6,8 +6,10 @@ packet (v1 or v2, signed or not) exactly as it was received. ``mavlogdump.py`` a
 ``pymavlink.mavutil.mavlink_connection(path)`` read it.
 
 Timestamps are given by the caller (no clock is read here), so writing is
-deterministic. Note that mavutil's reader exposes the two low bits of the stamp as
-``msg._link`` (MAVProxy's multi-link convention); plain stamps leave them as they are.
+deterministic. The readers resynchronise after a damaged record (a flipped byte) on the next
+valid one, as ``mavlogdump.py`` does, instead of stopping there. Note that mavutil's reader
+exposes the two low bits of the stamp as ``msg._link`` (MAVProxy's multi-link convention);
+plain stamps leave them as they are.
 """
 
 from __future__ import annotations
@@ -112,45 +114,114 @@ class TlogWriter:
         self.close()
 
 
-def iter_records(source: str | Path | BinaryIO, *, allow_truncated_tail: bool = True) -> Iterator[tuple[int, bytes]]:
+RESYNC_STAMP_WINDOW_US = 86_400 * 10**6
+"""While resynchronising, a candidate record's stamp must be within a day of the last good one."""
+
+
+def frame_crc_ok(packet, dialect=mavlink2) -> bool | None:
+    """Whether a whole MAVLink frame's CRC (with its message's CRC_EXTRA) is right; None when
+    ``dialect`` does not know the message id (the CRC cannot be checked)."""
+    v2 = packet[0] == MAGIC_V2
+    msgid = (packet[7] | packet[8] << 8 | packet[9] << 16) if v2 else packet[5]
+    cls = dialect.mavlink_map.get(msgid)
+    if cls is None:
+        return None
+    sig = _V2_SIGNATURE_LEN if v2 and packet[2] & _V2_FLAG_SIGNED else 0
+    end = len(packet) - 2 - sig
+    crc = dialect.x25crc(bytes(packet[1:end]))
+    crc.accumulate(bytes([cls.crc_extra]))
+    return crc.crc == packet[end] | packet[end + 1] << 8
+
+
+def _read_all(source) -> bytes:
+    if isinstance(source, (str, Path)):
+        with open(source, "rb") as f:
+            return f.read()
+    return source.read()
+
+
+def _record_at(data: bytes, pos: int):
+    """(t_us, packet) of the record at ``pos``, or the reason it is not one ("truncated", or
+    what is wrong with the frame header)."""
+    n = len(data)
+    if pos + STAMP.size + 2 > n:
+        return "truncated"
+    head = data[pos + STAMP.size: pos + STAMP.size + 3]
+    try:
+        total = frame_length(head)
+    except ValueError as err:
+        return "truncated" if len(head) < 3 and head[:1] == bytes([MAGIC_V2]) else str(err)
+    end = pos + STAMP.size + total
+    if end > n:
+        return "truncated"
+    (t_us,) = STAMP.unpack_from(data, pos)
+    return t_us, data[pos + STAMP.size: end]
+
+
+def _scan(data: bytes, accept, allow_truncated_tail: bool, resync: bool, skipped):
+    """Yield (offset, t_us, packet, accepted) for each good record of ``data``. ``accept(packet)``
+    gives the record's value or None for a corrupt frame. With ``resync`` a bad record is
+    skipped: the scan goes on at the next offset where a record with a plausible stamp, a
+    frame the dialect knows with a right CRC, and an accepted value begins (``skipped`` gets
+    the (offset, reason) of what was jumped over); without, TlogError."""
+    pos, n, last_t = 0, len(data), None
+    while pos < n:
+        rec = _record_at(data, pos)
+        value = None
+        if not isinstance(rec, str):
+            value = accept(rec[1])
+            if value is None:
+                rec = "cannot decode packet (bad CRC or payload)"
+        if not isinstance(rec, str):
+            t_us, packet = rec
+            yield pos, t_us, packet, value
+            last_t = t_us
+            pos += STAMP.size + len(packet)
+            continue
+        nxt = _next_record(data, pos + 1, last_t, accept) if resync else None
+        if nxt is None:
+            if rec == "truncated" and allow_truncated_tail:
+                return
+            if rec == "truncated" or not resync:
+                raise TlogError(rec if rec != "truncated" else "truncated record", pos)
+            if skipped is not None:
+                skipped.append((pos, f"{rec}; nothing valid after it"))
+            return
+        if skipped is not None:
+            skipped.append((pos, rec))
+        pos = nxt
+
+
+def _next_record(data: bytes, start: int, last_t, accept) -> int | None:
+    n = len(data)
+    for p in range(start, n - STAMP.size - 2):
+        if data[p + STAMP.size] not in (MAGIC_V1, MAGIC_V2):
+            continue
+        rec = _record_at(data, p)
+        if isinstance(rec, str):
+            continue
+        t_us, packet = rec
+        if last_t is not None and abs(t_us - last_t) > RESYNC_STAMP_WINDOW_US:
+            continue
+        if frame_crc_ok(packet) and accept(packet) is not None:
+            return p
+    return None
+
+
+def iter_records(source: str | Path | BinaryIO, *, allow_truncated_tail: bool = True, resync: bool = True,
+                 skipped: list | None = None) -> Iterator[tuple[int, bytes]]:
     """Yield ``(t_us, packet_bytes)`` for each record of a .tlog.
 
     A record cut short at the end of the file (a writer stopped mid-record) is dropped
-    silently when ``allow_truncated_tail`` (else TlogError). A bad magic byte raises
-    TlogError: this reader does not resynchronise.
+    silently when ``allow_truncated_tail`` (else TlogError). A damaged record (a bad magic
+    byte, a wrong CRC of a message the common dialect knows) is skipped and reading goes on
+    at the next valid record (``resync``, as mavlogdump does; ``skipped`` collects
+    (offset, reason)); with ``resync=False`` it raises TlogError.
     """
-    if isinstance(source, (str, Path)):
-        with open(source, "rb") as f:
-            yield from _iter_file(f, allow_truncated_tail)
-    else:
-        yield from _iter_file(source, allow_truncated_tail)
-
-
-def _iter_file(f: BinaryIO, allow_truncated_tail: bool) -> Iterator[tuple[int, bytes]]:
-    offset = 0
-    while True:
-        stamp = f.read(STAMP.size)
-        if not stamp:
-            return
-        head = f.read(3) if len(stamp) == STAMP.size else b""
-        if len(stamp) < STAMP.size or len(head) < 2:
-            if allow_truncated_tail:
-                return
-            raise TlogError("truncated record", offset)
-        try:
-            total = frame_length(head)
-        except ValueError as err:
-            if len(head) < 3 and allow_truncated_tail:
-                return
-            raise TlogError(str(err), offset) from None
-        packet = head + f.read(total - len(head))  # every frame is >= 8 bytes long
-        if len(packet) < total:
-            if allow_truncated_tail:
-                return
-            raise TlogError("truncated record", offset)
-        (t_us,) = STAMP.unpack(stamp)
+    def accept(packet):
+        return packet if frame_crc_ok(packet) is not False else None
+    for _, t_us, packet, _ in _scan(_read_all(source), accept, allow_truncated_tail, resync, skipped):
         yield t_us, packet
-        offset += STAMP.size + total
 
 
 def read_tlog(
@@ -158,19 +229,23 @@ def read_tlog(
     *,
     dialect=mavlink2,
     allow_truncated_tail: bool = True,
+    resync: bool = True,
+    skipped: list | None = None,
 ) -> Iterator[tuple[int, mavlink2.MAVLink_message]]:
     """Yield ``(t_us, message)`` for each record, decoded with pymavlink's parser.
 
     Messages unknown to ``dialect`` come back as ``MAVLink_unknown`` (type
-    ``UNKNOWN_<id>``). Signatures are not verified. A CRC failure raises TlogError.
+    ``UNKNOWN_<id>``). Signatures are not verified. A record that does not decode (bad
+    CRC, bad header) is skipped and reading resynchronises on the next valid record
+    (``skipped`` collects (offset, reason)); with ``resync=False`` it raises TlogError.
     """
     mav = dialect.MAVLink(None)
-    offset = 0
-    for t_us, packet in iter_records(source, allow_truncated_tail=allow_truncated_tail):
+
+    def accept(packet):
         try:
-            msg = mav.decode(bytearray(packet))
-        except dialect.MAVError as err:
-            raise TlogError(f"cannot decode packet: {err}", offset) from None
+            return mav.decode(bytearray(packet))
+        except (dialect.MAVError, struct.error, IndexError, ValueError):
+            return None
+    for _, t_us, _, msg in _scan(_read_all(source), accept, allow_truncated_tail, resync, skipped):
         msg._timestamp = t_us * 1e-6  # as mavutil's log reader sets it
         yield t_us, msg
-        offset += STAMP.size + len(packet)

@@ -30,8 +30,8 @@ def dead():
     return p
 
 
-def _ground(procs, timeout=5.0, plant_port=9):
-    return _Ground(procs, plant_port, timeout)
+def _ground(procs, timeout=5.0):
+    return _Ground(procs, timeout)
 
 
 def test_an_exchange_is_tried_again_while_it_times_out():
@@ -90,18 +90,19 @@ def test_a_wait_that_never_ends_times_out():
         g.link.close()
 
 
-def test_the_hold_is_set_at_the_plants_port_and_awaited():
-    plant = FakeVehicle()      # answers whoever talks to it
-    plant.start()
-    g = _ground({"plant": Running()}, plant_port=plant.port)
+def test_the_hold_is_set_through_the_autopilot_and_awaited():
+    g = _ground({"plant": Running()})
+    vehicle = FakeVehicle(gcs_port=g.port)    # the autopilot: it routes the plant component's messages
+    vehicle.start()
     try:
+        g.until(lambda: g.link.heartbeat_of() is not None, "the autopilot's HEARTBEAT")
         g.hold_at(7)
-        assert g.held == 7 and plant.plant_params["SIM_HOLD_TICK"] == 7.0
+        assert g.held == 7 and vehicle.plant_params["SIM_HOLD_TICK"] == 7.0
         g.hold_at(1500)
         assert g.held == 1500
     finally:
         g.link.close()
-        plant.close()
+        vehicle.close()
 
 
 def test_mission_items_in_the_order_of_the_in_process_runner():

@@ -152,14 +152,36 @@ def test_truncated_tail_and_corruption(tmp_path):
     bad[second + 8] = 0x42  # magic of record 2
     (tmp_path / "bad.tlog").write_bytes(bytes(bad))
     with pytest.raises(TlogError) as err:
-        list(read_tlog(tmp_path / "bad.tlog"))
+        list(read_tlog(tmp_path / "bad.tlog", resync=False))
     assert err.value.offset == second
     crc = bytearray(data)
     crc[8 + len(records[0][1]) - 1] ^= 0xFF  # CRC of record 1
     (tmp_path / "crc.tlog").write_bytes(bytes(crc))
     with pytest.raises(TlogError) as err:
-        list(read_tlog(tmp_path / "crc.tlog"))
+        list(read_tlog(tmp_path / "crc.tlog", resync=False))
     assert err.value.offset == 0
+
+
+@pytest.mark.parametrize("where", ["magic", "length", "payload", "crc", "stamp"])
+def test_one_flipped_byte_costs_at_most_that_record(tmp_path, where):
+    records = _messages() * 20
+    data = bytearray(_write(tmp_path / "a.tlog", records).read_bytes())
+    k = 17                                            # the damaged record
+    start = sum(8 + len(p) for _, p in records[:k])
+    offset = {"magic": 8, "length": 9, "payload": 8 + 12, "crc": 8 + len(records[k][1]) - 1,
+              "stamp": 3}[where]
+    data[start + offset] ^= 0x5A
+    path = tmp_path / "flipped.tlog"
+    path.write_bytes(bytes(data))
+    skipped = []
+    got = list(read_tlog(path, skipped=skipped))
+    want = [t for i, (t, _) in enumerate(records) if i != k]
+    if where == "stamp":                               # the frame is intact: only its stamp is off
+        assert len(got) == len(records) and skipped == []
+    else:
+        assert [t for t, _ in got] == want and [o for o, _ in skipped] == [start]
+    raw = list(iter_records(path))
+    assert len(raw) == len(got)
 
 
 def test_mavutil_reads_it(tmp_path):

@@ -4,10 +4,12 @@ import re
 import signal
 import time
 
+import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.gcs.telemetry import SENSOR_BITS
 from ftsitl.mavlink.ports import PLANT_COMPID
+from groundstation.link import CommandTimeout
 
 AIRBORNE = (["--airborne", "--initial-position", "0,0,2.5", "--seed", "4"], ["--start-airborne", "0,0,2.5"])
 
@@ -62,9 +64,11 @@ def test_killing_the_autopilot_leaves_the_plant_serving(link_factory):
     ln.gcs.spin(0.5)
     assert _tick(ln) == k1            # lockstep: waiting for the autopilot, not stepping
     assert ln.plant.poll() is None
+    assert ln.plant_param("SIM_ROT2_EFF").value == 1.0   # reads are answered to anyone
+    with pytest.raises(CommandTimeout):                  # commands only from its autopilot (or signed)
+        ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, 1, 2, 0], target_component=PLANT_COMPID,
+                            to=ln.plant_addr, tries=2, timeout=0.3)
     assert ln.plant_param("SIM_ROT2_EFF").value == 1.0
-    ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, 0, 2, 0], target_component=PLANT_COMPID,
-                        to=ln.plant_addr, tries=10)   # raises unless ACCEPTED
     assert "autopilot silent" in (ln.tmp / "plant.err").read_text()
     ln.start_autopilot(tag="autopilot2")
     deadline = time.monotonic() + 60

@@ -1,11 +1,14 @@
-"""A rotor failure injected over MAVLink reaches the plant -- sent directly to the plant
-component, or to the autopilot, which forwards it when SYS_FAILURE_EN = 1 -- and the
+"""A rotor failure injected over MAVLink reaches the plant -- addressed to the plant component
+or to the autopilot, both through the autopilot, which lets it pass only with
+SYS_FAILURE_EN = 1; the plant's own port refuses it from anyone but its autopilot -- and the
 autopilot's FDD finds it from the sensor data alone."""
 import re
 
+import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from ftsitl.mavlink.ports import PLANT_COMPID
+from groundstation.link import ParamRejected
 
 HOLD = 500   # control tick (1 s) at which the plant waits for the injection
 AIRBORNE = (["--airborne", "--initial-position", "0,0,2.5", "--seed", "2", "--hold-tick", str(HOLD)],
@@ -22,7 +25,7 @@ def _held_at(ln, tick):
 
 def _release(ln):
     pv = ln.gcs.param_set("SIM_HOLD_TICK", -1, target_component=PLANT_COMPID,
-                          param_type=mavlink2.MAV_PARAM_TYPE_REAL32, to=ln.plant_addr)
+                          param_type=mavlink2.MAV_PARAM_TYPE_REAL32, tries=6)   # through the autopilot
     assert pv.value == -1.0
 
 
@@ -35,15 +38,24 @@ def _fdd_text(ln, rotor, timeout=20.0):
     return m
 
 
-def test_failure_injected_directly_at_the_plant_is_detected(link_factory):
+def test_failure_for_the_plant_passes_only_through_the_autopilot_with_failure_injection_on(link_factory):
     ln = link_factory(plant_args=AIRBORNE[0], autopilot_args=AIRBORNE[1])
     ln.start_plant()
     ln.start_autopilot()
     ln.wait_sensors()
     _held_at(ln, HOLD)
-    res = ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, mavlink2.FAILURE_TYPE_OFF, 3, 0],
-                              target_component=PLANT_COMPID, to=ln.plant_addr, tries=10, check=False)
-    assert res.result == mavlink2.MAV_RESULT_ACCEPTED
+
+    def inject(**to):
+        return ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, mavlink2.FAILURE_TYPE_OFF, 3, 0],
+                                   target_component=PLANT_COMPID, tries=3, timeout=0.5, check=False, **to)
+    assert inject(to=ln.plant_addr).result is None       # the plant's port: a stranger, not answered
+    assert inject().result == mavlink2.MAV_RESULT_DENIED  # routed: SYS_FAILURE_EN = 0
+    with pytest.raises(ParamRejected):                    # nor as a plant parameter
+        ln.gcs.param_set("SIM_ROT3_EFF", 0.0, target_component=PLANT_COMPID, tries=3,
+                         param_type=mavlink2.MAV_PARAM_TYPE_REAL32)
+    assert ln.plant_param("SIM_ROT3_EFF").value == 1.0
+    ln.gcs.param_set("SYS_FAILURE_EN", 1, param_type=mavlink2.MAV_PARAM_TYPE_INT32)
+    assert inject().result == mavlink2.MAV_RESULT_ACCEPTED
     assert ln.plant_param("SIM_ROT3_EFF").value == 0.0
     _release(ln)
     _fdd_text(ln, 3)

@@ -14,9 +14,10 @@ deterministic and gives the in-process trajectory:
   flight must not depend on the wall clock), uploads the mission (MISSION_ITEM_INT in
   MAV_FRAME_LOCAL_NED, so waypoint x, y round to 0.1 mm and altitudes / speeds / hold times
   to float32: exact for values such as 2.5 or 1.0) and then moves the plant's hold
-  (PARAM_SET SIM_HOLD_TICK to the plant's port, the echo checked, then the plant's
-  NAMED_VALUE_INT SIM_HELD = tick awaited) from one control point to the next: at the
-  mission-start tick it sends DO_SET_MODE AUTO.MISSION (176: 1, 4, 4); at the end tick it
+  (PARAM_SET SIM_HOLD_TICK to the plant component through the autopilot, which routes it:
+  the plant's own port obeys only its autopilot; the echo checked, then the plant's
+  NAMED_VALUE_INT SIM_HELD = tick awaited, forwarded by the autopilot) from one control
+  point to the next: at the mission-start tick it sends DO_SET_MODE AUTO.MISSION (176: 1, 4, 4); at the end tick it
   stops both processes (SIGINT, then SIGTERM, then kill, bounded waits); every wait gives up
   at once when a process exits, and after ``timeout_s``;
 * events: ``inject="events"`` (default) writes all scenario events to the plant's
@@ -76,13 +77,12 @@ class UdpRunError(RuntimeError):
 
 
 class _Ground:
-    """The runner's ground station: a Link to the autopilot that also talks to the plant's
-    port; every wait is bounded by ``timeout`` (s) and ends at once when a process exits."""
+    """The runner's ground station: a Link to the autopilot that also reaches the plant
+    component through it; every wait is bounded by ``timeout`` (s) and ends at once when a process exits."""
 
-    def __init__(self, procs: dict, plant_port: int, timeout: float):
+    def __init__(self, procs: dict, timeout: float):
         self.link = Link("udpin:127.0.0.1:0", heartbeat_hz=0, target_system=1)
         self.procs = procs
-        self.plant = ("127.0.0.1", plant_port)
         self.timeout = timeout
         self.held = None         # last SIM_HELD tick the plant reported
         self.link.add_listener(self._on_message)
@@ -127,8 +127,7 @@ class _Ground:
         what = f"the plant to hold at tick {tick}"
         self.held = None
         self.exchange(lambda: self.link.param_set("SIM_HOLD_TICK", tick, target_component=PLANT_COMPID,
-                                                  param_type=REAL32, timeout=TRY_S / 2, tries=1,
-                                                  to=self.plant), what)
+                                                  param_type=REAL32, timeout=TRY_S / 2, tries=1), what)
         self.until(lambda: self.held == tick, what)
 
     def command(self, cmd: int, *params: float, what: str) -> None:
@@ -211,7 +210,7 @@ def _run(sc, out: Path, inject: str, on_started, timeout: float) -> RunResult:
         (out / f).unlink(missing_ok=True)
     pp, ap_port = free_udp_port(), free_udp_port()
     procs: dict = {}
-    gcs = _Ground(procs, pp, timeout)
+    gcs = _Ground(procs, timeout)
     x, y, z = sc.initial_position
     plant_cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--port", str(pp), "--autopilot-port", str(ap_port),
                  "--airframe", str(sc.airframe), "--seed", str(sc.seed), "--model-error", _fmt(sc.model_error),
