@@ -253,7 +253,7 @@ class CommandHandler:
     def _check_target(self, x, y, z) -> None:
         why = self.limits().check(x, y, z)
         if why is not None:
-            raise CommandDenied(f"target refused: {why}")
+            raise CommandDenied(f"target: {why}")
 
     def _ack(self, msg, result) -> Outgoing:
         return Outgoing(self.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(),

@@ -13,7 +13,8 @@ peer that gets telemetry):
    counted (``rate_limited``), so one flooding sender cannot slow the simulation or starve
    the others;
 2. signing and the GCS sysid gate (:meth:`Authority.judge`); refused messages are dropped
-   and counted (``refused_<reason>`` and per type in the run report), silently as PX4 does.
+   and counted (``auth_<reason>`` and ``auth_refused_types`` in the run report), silently as
+   PX4 does.
 
 Signing of the output: with a key every ground-station link signs what it sends (its own
 link id 0, 1, ...; the signing clock follows the wall clock, moved up every heartbeat and
@@ -24,13 +25,15 @@ ground stations: at start, on every key change and whenever the simulator (re)co
 
 SETUP_SIGNING (:meth:`NodeSecurity.setup_signing`) follows PX4: refused while armed; with a
 key it must be signed with it (the judge sees to that); an all-zero key turns signing off.
+Its initial timestamp moves the vehicle's signing clock forward, but not by more than a
+minute ahead of the wall clock (a clock far ahead would refuse every new stream as too old).
 The key and its clock are saved with the parameters (:mod:`.persist`), never as a parameter.
 """
 from __future__ import annotations
 
 from ftsitl.mavlink.ports import PLANT_COMPID
-from ftsitl.mavlink.signing import (UNSIGNED_ALLOWED, advance_timestamp, sign_outgoing, signing_timestamp,
-                                    stop_signing)
+from ftsitl.mavlink.signing import (NEW_STREAM_WINDOW, UNSIGNED_ALLOWED, advance_timestamp, sign_outgoing,
+                                    signing_timestamp, stop_signing)
 from ftsitl.node import Budget
 
 from ..gcs.auth import Authority, gate_sysids
@@ -83,11 +86,7 @@ class NodeSecurity:
             stats["rate_limited"] += 1
             return None
         verdict = self.authority.judge(m)
-        if not verdict.accepted:
-            key = f"refused_{verdict.reason}"
-            stats[key] = stats.get(key, 0) + 1
-            return None
-        return verdict
+        return verdict if verdict.accepted else None   # counted by the authority (auth_* counters)
 
     @staticmethod
     def trusted(m, verdict) -> bool:
@@ -100,7 +99,9 @@ class NodeSecurity:
         node = self.node
         applied, text, key = self.authority.setup_signing(m, node.ap.armed)
         if applied:
-            stamp = max(self.clock(), int(m.initial_timestamp))
+            stamp = self.clock()
+            if int(m.initial_timestamp) <= stamp + NEW_STREAM_WINDOW:   # a clock far ahead would lock
+                stamp = max(stamp, int(m.initial_timestamp))              # every new stream out
             self.authority.signature.timestamp = stamp
             persist.save_signing(node.params, key, stamp)
             self.sign_links(stamp)

@@ -19,9 +19,13 @@ sha256(key + frame up to and including the timestamp).
     replay (:data:`REPLAYED`);
   - a stream not seen before is accepted only if its timestamp is at most one minute behind
     the local signing clock (:data:`TOO_OLD`);
-  - the stream's timestamp is recorded only AFTER the signature verified (pymavlink records
-    it first, so one forged frame with a huge timestamp would lock the real sender out);
-  - an accepted timestamp ahead of the local clock moves the local clock up to it.
+  - the signature is checked first, and the stream's timestamp recorded only once it verified
+    (pymavlink records it before, so one forged frame with a huge timestamp would lock the
+    real sender out);
+  - an accepted timestamp ahead of the local clock moves the local clock up to it;
+  - the streams outlive a change of key (frames signed under a key given back later stay
+    replays); they do not outlive the process: as with PX4 and ArduPilot, a frame captured
+    in the minute before a restart can be replayed once after it (the new-stream window).
 
 * :data:`UNSIGNED_ALLOWED`: the messages accepted unsigned while signing is on, PX4's
   allowlist: HEARTBEAT (discovery and liveness; it carries no command), RADIO_STATUS (SiK
@@ -153,9 +157,9 @@ class SignatureCheck:
         self.timestamp = 0    # highest accepted timestamp
 
     def set_key(self, key: bytes | None) -> None:
-        """A new key (None: off); the streams start afresh."""
+        """A new key (None: off). The streams' timestamps are kept: frames signed before a
+        change of key (say A -> B -> A) stay replays."""
         self.key = None if key is None else check_key(key)
-        self.streams.clear()
 
     def now(self) -> int:
         return max(self._clock(), self.timestamp)
@@ -168,14 +172,14 @@ class SignatureCheck:
         if tr is None:
             return UNSIGNED
         link_id, stamp, sig = tr
+        if signature_of(self.key, msgbuf) != sig:
+            return BAD_SIGNATURE
         stream = (link_id, int(src_system), int(src_component))
         last = self.streams.get(stream)
         if last is not None and stamp <= last:
             return REPLAYED
         if last is None and stamp + NEW_STREAM_WINDOW < self.now():
             return TOO_OLD
-        if signature_of(self.key, msgbuf) != sig:
-            return BAD_SIGNATURE
         streams = self.streams
         streams.pop(stream, None)
         streams[stream] = stamp          # most recently used last

@@ -1,10 +1,12 @@
 """Ground-station side of the autopilot node, without sockets: commands, parameters,
 telemetry encodings, mission items -> navigator items."""
+import json
 import math
 import os
 import struct
 
 import numpy as np
+import pytest
 
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
@@ -211,3 +213,58 @@ def test_a_handler_bug_answers_failed_and_the_handler_lives_on():
     h.services[512] = lambda m: 1 / 0
     assert acks(h.handle(cmd(512, 148), "gcs", 0.1)) == [R.MAV_RESULT_FAILED]
     assert acks(h.handle(cmd(400, 1), "gcs", 0.2)) == [R.MAV_RESULT_ACCEPTED] and ap.armed
+
+
+def test_absurd_position_targets_are_denied_by_one_set_of_limits():
+    """Issue 14, defect 4: DO_REPOSITION to longitude 214 deg, z = 3.4e38, a setpoint 50 m
+    below the ground were flown."""
+    ap, mav, h = vehicle()
+    h.handle(cmd(400, 1), "gcs", 0.0)
+    h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0), "gcs", 0.1)
+    target = ap.nav.target
+
+    def said(out):
+        return "".join(o.msg.text for o in out if o.msg.get_type() == "STATUSTEXT")
+
+    def denied(out, text):
+        return acks(out) == [R.MAV_RESULT_DENIED] and text in said(out)
+    assert denied(h.handle(cmd(192, -1, 0, 0, NAN, 47.4, 214.0, 500.0), "gcs", 1.0), "longitude 214")
+    assert denied(h.handle(_cmd_int(192, -1, 0, 0, x=473977420, y=2140000000, z=5.0), "gcs", 1.1),
+                  "longitude 214")
+    assert denied(h.handle(_cmd_int(192, -1, 0, 0, z=3.4e38), "gcs", 1.2), "over the 100 m limit")
+    assert denied(h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 1e6), "gcs", 1.3), "over the 100 m")
+    sp = R.MAVLink_set_position_target_local_ned_message(0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                                         0.0, 0.0, 50.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    out = h.handle_setpoint(sp)
+    assert "under the ground" in said(out) and ap.mode != Mode.OFFBOARD
+    assert ap.nav.target == target                           # nothing of it was flown
+    ap.params.set("GF_MAX_HOR_DIST", 10.0, save=False)
+    assert denied(h.handle(cmd(192, -1, 0, 0, NAN, 47.397742 + 0.001, 8.545594, NAN), "gcs", 2.0),
+                  "beyond the 10 m geofence")                # 111 m north
+    assert acks(h.handle(cmd(192, -1, 0, 0, NAN, 47.397742 + 0.00005, 8.545594, NAN), "gcs", 2.1)) == \
+        [R.MAV_RESULT_ACCEPTED]                              # 5.6 m north: inside
+
+
+def test_param_set_bursts_are_saved_and_applied_together_and_answered_once_saved(tmp_path):
+    """Issue 14, defect 6: each PARAM_SET saved (fsync) and refreshed the gains on its own."""
+    store = ParamStore(path=tmp_path / "p.json")
+    commits = []
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda c: commits.append(dict(c)), commit_interval_s=0.1)
+
+    def set_(value, now, who):
+        m = R.MAVLink_param_set_message(1, 1, b"MPC_XY_VEL_MAX", value, R.MAV_PARAM_TYPE_REAL32)
+        return srv.handle(m, now, who)
+    (first,) = set_(2.5, 0.0, "a")                      # quiet: saved, applied and answered at once
+    assert first.param_value == 2.5 and commits == [{"MPC_XY_VEL_MAX": 2.5}]
+    assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == 2.5
+    assert [set_(3.0 + 0.1 * i, 0.001 * i, "b") for i in range(1, 50)] == [[]] * 49   # a burst: held
+    assert srv.tick(0.05) == [] and len(commits) == 1
+    assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == 2.5     # not saved yet
+    answers = srv.tick(0.1)                              # one save and one refresh for the burst
+    last = store.get("MPC_XY_VEL_MAX")
+    assert last == pytest.approx(7.9) and commits[1:] == [{"MPC_XY_VEL_MAX": last}]
+    assert len(answers) == 49 and {who for who, _ in answers} == {"b"}
+    assert all(m.param_value == pytest.approx(last) for _, m in answers)
+    assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == last
+    (same,) = set_(store.get("MPC_XY_VEL_MAX"), 0.15, "a")   # no change: answered, nothing saved
+    assert same.param_value == store.get("MPC_XY_VEL_MAX") and len(commits) == 2 and srv.commits == 2

@@ -68,3 +68,18 @@ def test_plant_messages_answer_us_or_are_forwarded_to_their_target():
     assert r.from_plant(crash) == (rt.FORWARD, None)                      # untargeted
     to_all = msg(R.MAVLink_command_ack_message(420, 0, 0, 0, 0, 0), plant)
     assert r.from_plant(to_all) == (rt.FORWARD, None)
+
+
+def test_what_may_reach_the_plant():
+    def param_set(name):
+        return msg(R.MAVLink_param_set_message(1, 25, name.encode(), 0.0, R.MAV_PARAM_TYPE_REAL32))
+    inject = msg(R.MAVLink_command_long_message(1, 25, 420, 0, 101, 1, 2, 0, 0, 0, 0))
+    setup = msg(R.MAVLink_setup_signing_message(1, 25, [1] * 32, 5))
+    for m in (inject, param_set("SIM_ROT1_EFF"), param_set("SIM_ENGINE_FAIL"), param_set("SIM_ENGINE_MUL")):
+        assert "SYS_FAILURE_EN = 0" in rt.plant_refusal(m, failure_enabled=False)
+        assert rt.plant_refusal(m, failure_enabled=True) is None
+    for name in ("SIM_HOLD_TICK", "SIM_WIND_FX", "SIM_SPEEDUP"):   # the simulation's own settings
+        assert rt.plant_refusal(param_set(name), failure_enabled=False) is None
+    assert rt.plant_refusal(msg(R.MAVLink_param_request_list_message(1, 25)), failure_enabled=False) is None
+    for enabled in (False, True):
+        assert "never forwarded" in rt.plant_refusal(setup, failure_enabled=enabled)

@@ -82,3 +82,29 @@ def test_a_corrupt_saved_file_is_refused_with_a_clear_error(tmp_path):
     path.write_text(json.dumps({"MDL_MASS": -3}))
     with pytest.raises(pp.ParamError, match="MDL_MASS"):
         pp.ParamStore(path=path)
+
+
+def test_sections_are_saved_with_the_params_but_are_not_parameters(tmp_path):
+    path = tmp_path / "p.json"
+    s = pp.ParamStore(path=path)
+    s.set("MIS_ACC_RAD", 0.4)
+    s.set_section("signing", {"key": "ab" * 32, "timestamp": 7})
+    s.set_section("mission", [{"seq": 0}])
+    raw = json.loads(path.read_text())
+    assert raw["MIS_ACC_RAD"] == 0.4 and raw["_signing"]["key"] == "ab" * 32 and raw["_mission"] == [{"seq": 0}]
+    back = pp.ParamStore(path=path)
+    assert back.get("MIS_ACC_RAD") == 0.4 and back.section("signing") == {"key": "ab" * 32, "timestamp": 7}
+    assert len(back) == pp.N_PARAMS and all(not sp.name.startswith("_") for sp, _ in back.items())
+    with pytest.raises(pp.ParamError):
+        back.set_section("bad name!", 1)
+    back.set_section("mission", None)
+    assert "_mission" not in json.loads(path.read_text())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.json"]       # no temporary file left
+
+
+def test_a_temp_file_left_by_a_killed_writer_is_removed_at_load(tmp_path):
+    path = tmp_path / "p.json"
+    pp.ParamStore(path=path).set("MIS_ACC_RAD", 0.4)
+    (tmp_path / ".p.json.tmp").write_text('{"MIS_ACC_RAD": 9')       # half written, never renamed
+    assert pp.ParamStore(path=path).get("MIS_ACC_RAD") == 0.4
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.json"]

@@ -7,7 +7,7 @@ import socket
 
 import pytest
 
-from ftsitl.node import Peers, run_report, send_to, udp_socket
+from ftsitl.node import Budget, Peers, run_report, send_to, udp_socket
 
 
 def test_peers_keep_first_heard_order_and_drop_the_longest_silent():
@@ -72,3 +72,31 @@ def test_run_report_prints_the_counters_also_after_an_exception():
     line = json.loads(log.getvalue())
     assert line["node_stats"]["ticks"] == 5 and line["node_stats"]["wall_s"] >= 0.0
     assert stats["wall_s"] == line["node_stats"]["wall_s"]
+
+
+def test_strangers_heartbeating_fast_cannot_push_a_trusted_peer_out():
+    p = Peers(max_peers=3, ttl_s=10.0)
+    assert p.heard("gcs", 0.0, trusted=True)
+    for k in range(10):                                    # 10 strangers, 20 Hz, for a second
+        for i in range(20):
+            p.heard(f"s{k}", 0.05 * i + 0.001 * k)
+    assert "gcs" in p and len(p) == 3                      # the longest silent, but trusted
+    p.heard("gcs2", 2.0, trusted=True)                     # a trusted newcomer replaces a stranger
+    assert "gcs2" in p and "gcs" in p and p.trusted("gcs2")
+    p.heard("gcs3", 3.0, trusted=True)                     # the last stranger makes room
+    assert list(p) == ["gcs", "gcs2", "gcs3"]
+    p.heard("gcs4", 3.5, trusted=True)                     # all trusted: the longest silent goes
+    assert list(p) == ["gcs2", "gcs3", "gcs4"]
+    assert not p.heard("s99", 4.0) and p.refused >= 1     # a stranger cannot replace a trusted one
+    p.expire(100.0)
+    assert len(p) == 0 and not p.trusted("gcs2")
+
+
+def test_budget_refills_at_its_rate_and_keeps_senders_apart():
+    b = Budget(rate=10.0, burst=20.0, max_senders=2)
+    assert all(b.spend("a", 1.0, 0.0) for _ in range(20)) and not b.spend("a", 1.0, 0.0)
+    assert b.spend("b", 20.0, 0.0)                          # another sender has its own bucket
+    assert not b.spend("a", 2.0, 0.1) and b.spend("a", 1.0, 0.1)   # 0.1 s later: 1 unit back
+    assert b.spend("a", 20.0, 10.0) and not b.spend("a", 0.5, 10.0)  # full again, no more than burst
+    b.spend("c", 1.0, 11.0)                                 # a third sender: the idle one ("b") goes
+    assert b.spend("b", 20.0, 11.0) and b.refused == 3

@@ -1,6 +1,9 @@
 """Stock MAVProxy, scripted through stdin, flies the vehicle unchanged: arm throttle, takeoff,
 ``wp load`` of a QGC WPL 110 file, ``long DO_SET_MODE 1 4 4`` (MAVProxy's ``mode NAME``
-fails on PX4-type vehicles, a MAVProxy bug), ``param set``.
+fails on PX4-type vehicles, a MAVProxy bug), ``param set``. Signed too: the vehicle gets its
+key from ``groundstation signing setup PASSPHRASE`` (the ground station's code path), MAVProxy
+signs with ``signing key PASSPHRASE`` (its own sha256 of the passphrase) and flies it, and
+the same session from an unsigned MAVProxy changes nothing.
 
 The real plant and autopilot run on free loopback ports at 2x real time; the autopilot streams
 to two ground-station ports: MAVProxy's (``--master udpin:127.0.0.1:PORT``, no ``ftp`` module)
@@ -9,6 +12,7 @@ bounded; MAVProxy is stopped at the end.
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -24,6 +28,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from groundstation.link import Link, LinkTimeout, heartbeat_mode, is_armed  # noqa: E402
 from sitl_vehicle import wait_ready  # noqa: E402
+from groundstation import signing  # noqa: E402
 from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
@@ -32,7 +37,8 @@ if not Path(MAVPROXY).exists():
 
 HOME = (47.397742, 8.545594, 488.0)
 STARTUP_S = 50.0
-MODULES = "link,param,wp,arm,mode,cmdlong,misc"
+MODULES = "link,param,wp,arm,mode,cmdlong,misc,signing"
+PASSPHRASE = "correct-horse-battery-staple"   # MAVProxy splits its commands on spaces
 
 
 def wpl_file(path: Path) -> Path:
@@ -52,11 +58,11 @@ def wpl_file(path: Path) -> Path:
 
 
 class MavProxy:
-    def __init__(self, port: int, cwd: Path):
+    def __init__(self, port: int, cwd: Path, cmds=()):
         self.out: list[str] = []
         self.proc = subprocess.Popen(
             [MAVPROXY, f"--master=udpin:127.0.0.1:{port}", f"--default-modules={MODULES}",
-             f"--state-basedir={cwd}", "--nowait"],
+             f"--state-basedir={cwd}", "--nowait"] + [f"--cmd={c}" for c in cmds],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd,
             start_new_session=True, env=dict(os.environ, TERM="dumb"))
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -95,19 +101,23 @@ def until(link: Link, pred, timeout: float, what: str, mp: MavProxy):
     raise AssertionError(f"vehicle never {what}; MAVProxy said:\n{mp.text()[-3000:]}")
 
 
-def test_mavproxy_session(tmp_path: Path):
+@pytest.mark.parametrize("signed", [False, True], ids=["unsigned", "signed"])
+def test_mavproxy_session(tmp_path: Path, signed: bool):
     mp_port, obs_port = free_udp_port(), free_udp_port()
     sitl = Sitl(plant_port=free_udp_port(), sim_port=free_udp_port(), gcs_ports=[(mp_port, 0), (obs_port, 0)],
-                log_dir=tmp_path, speed=2.0)
+                log_dir=tmp_path, speed=2.0, params_file=str(tmp_path / "params.json"))
     sitl.start()
     mp = None
     try:
         with Link(f"udpin:127.0.0.1:{obs_port}") as obs:
             wait_ready(obs, sitl, healthy=False)
+            if signed:
+                assert signing.setup(obs, PASSPHRASE) == "Signing: key set"   # groundstation signing setup
+                _unsigned_mavproxy_changes_nothing(mp_port, obs, tmp_path)
             texts = lambda: [s.text for s in obs.statustexts]  # noqa: E731
             until(obs, lambda: any(t.startswith("Sensor data") for t in texts()) or obs.last.get("ATTITUDE"),
                   20, "had sensor data", MavProxy.__new__(MavProxy))
-            mp = MavProxy(mp_port, tmp_path)
+            mp = MavProxy(mp_port, tmp_path, [f"signing key {PASSPHRASE}"] if signed else ())
             # MAVProxy is connected once it has fetched the parameters
             end = time.monotonic() + 30
             while "Received" not in mp.text() and "parameters" not in mp.text() and time.monotonic() < end:
@@ -143,3 +153,32 @@ def test_mavproxy_session(tmp_path: Path):
         if mp is not None:
             mp.stop()
         sitl.stop()
+    if signed:
+        report = _report(tmp_path / "autopilot.log")
+        assert report["signing"] and report["auth_refused_types"].get("COMMAND_LONG:unsigned", 0) >= 1
+
+
+def _unsigned_mavproxy_changes_nothing(port: int, obs: Link, tmp: Path):
+    """A MAVProxy without the key: its arm and param set are refused, the vehicle stays put."""
+    stranger = MavProxy(port, tmp)
+    try:
+        end = time.monotonic() + 6
+        while time.monotonic() < end:
+            obs.poll(0.1)
+        stranger.send("param set MIS_ACC_RAD 0.45")
+        stranger.send("arm throttle")
+        end = time.monotonic() + 3
+        while time.monotonic() < end:
+            obs.poll(0.1)
+        hb = obs.heartbeat_of()
+        assert hb is not None and not is_armed(hb)
+        assert abs(obs.param_get("MIS_ACC_RAD").value - 0.3) < 1e-6     # the observer signs: answered
+    finally:
+        stranger.stop()
+
+
+def _report(log: Path) -> dict:
+    for line in reversed(log.read_text().splitlines()):
+        if line.startswith('{"autopilot_stats"'):
+            return json.loads(line)["autopilot_stats"]
+    raise AssertionError(f"no counters in {log}")

@@ -70,3 +70,9 @@ def test_injection_decisions(args, expected):
     assert got.result == expected.result and got.rotors == expected.rotors
     if got.result == R.MAV_RESULT_ACCEPTED:
         assert math.isclose(got.effectiveness, expected.effectiveness)
+
+
+def test_a_resumed_plant_skips_the_events_it_already_had():
+    sched = EventSchedule([Event(t=1.0, kind="fail", rotor=1), Event(t=3.0, kind="fail", rotor=2)])
+    sched.skip_to(1000)                                  # resumed at t = 2 s
+    assert sched.next_tick == 1500 and [e.rotor for e in sched.due(1500)] == [2]
