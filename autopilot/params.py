@@ -313,11 +313,15 @@ class ParamStore:
         for s, v in zip(self.specs, self._values):
             yield s, float(v)
 
-    def save(self, path: str | os.PathLike) -> None:
-        """Write the non-default values and the sections atomically, fsynced."""
+    def dump(self) -> bytes:
+        """The file's contents for the values and sections in force (what :meth:`save` writes)."""
         data: dict[str, object] = {s.name: v for s, v in self.items() if v != s.default}
         data.update({SECTION_PREFIX + k: v for k, v in self.sections.items()})
-        write_atomic(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())
+        return (json.dumps(data, indent=1, sort_keys=True) + "\n").encode()
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the non-default values and the sections atomically, fsynced."""
+        write_atomic(path, self.dump())
 
     def load(self, path: str | os.PathLike) -> None:
         """Load saved values and sections; unknown names or bad values raise ParamError."""

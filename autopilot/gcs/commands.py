@@ -155,7 +155,7 @@ class CommandHandler:
                     raise CommandDenied(f"arm: param1 must be 0 or 1, got {p1:g}")
             elif c == mavlink2.MAV_CMD_NAV_TAKEOFF:
                 alt = msg.z if is_int else msg.param7
-                if math.isfinite(alt):
+                if not math.isnan(alt):       # NaN: MIS_TAKEOFF_ALT; +-inf is no altitude
                     x, y, _ = self.position()
                     self._check_target(x, y, alt)
                 self.ap.takeoff(alt if math.isfinite(alt) else None)

@@ -23,6 +23,9 @@ from ..params import INT, ParamError
 
 COMMIT_INTERVAL_S = 0.1
 """Shortest wall time between two saves of the parameter file (and gain refreshes)."""
+COMMIT_SHARE = 0.02
+"""Largest share of the wall time commits may take: after a commit that took c s the next one
+comes c / COMMIT_SHARE s later at the soonest (re-computing the gains can take 50 ms)."""
 
 
 def encode_value(spec, value: float) -> tuple[float, int]:
@@ -39,12 +42,30 @@ def decode_value(spec, wire_value: float, wire_type: int) -> float:
     return float(wire_value)
 
 
+class SyncSaver:
+    """Saves ``store`` at once (the default of :class:`ParamServer`): ``request()`` returns the
+    save's number, ``saved`` the number of the last one done."""
+
+    def __init__(self, store):
+        self.store = store
+        self.saved = 0
+
+    def request(self) -> int:
+        self.store.flush()
+        self.saved += 1
+        return self.saved
+
+
 class ParamServer:
-    """``store``: the ParamStore; ``on_commit(changed)`` is called with {name: value} after
-    the values set since the last commit were saved (the node re-reads its gains there).
+    """``store``: the ParamStore; ``on_commit(changed)`` is called with {name: value} when
+    the values set since the last commit are applied (the node re-reads its gains there) and
+    may return how long that took (wall s), which spaces the commits (:data:`COMMIT_SHARE`);
+    ``saver``: what saves the file (:class:`SyncSaver` by default; the node's saves off its
+    loop, and the answers wait until their save is done).
 
     Commits (one save of the parameter file and one ``on_commit``) come at most every
-    ``commit_interval_s`` (wall s): a PARAM_SET in a quiet moment is saved, applied and
+    ``commit_interval_s`` (wall s), and spaced so that they take at most ``COMMIT_SHARE`` of
+    the wall time: a PARAM_SET in a quiet moment is saved, applied and
     answered at once; a burst is applied to the store as it comes but saved, re-read and
     answered together at the next commit (:meth:`tick`), so a flood of PARAM_SET costs at
     most one save and one gain refresh per interval. A value is answered only once saved.
@@ -52,13 +73,14 @@ class ParamServer:
     """
 
     def __init__(self, mav, store, on_commit: Callable[[dict], None] | None = None,
-                 commit_interval_s: float = COMMIT_INTERVAL_S):
+                 commit_interval_s: float = COMMIT_INTERVAL_S, saver=None):
         self.mav = mav
         self.store = store
         self.on_commit = on_commit
+        self.saver = saver or SyncSaver(store)
         self.commit_interval_s = float(commit_interval_s)
         self._changed: dict[str, float] = {}
-        self._waiting: list = []          # [(requester, [messages])] answered at the next commit
+        self._waiting: list = []          # [(requester, parameter index, save number or None)]
         self._next_commit = -float("inf")
         self.commits = 0
 
@@ -91,26 +113,32 @@ class ParamServer:
         except ParamError as e:
             return [self._value(i)] + statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING, str(e))
         if now is not None and now < self._next_commit:
-            self._waiting.append((requester, i))
+            self._waiting.append((requester, i, None))
             return []
-        self._commit(now)
-        return [self._value(i)]
+        ticket = self._commit(now)
+        if self.saver.saved >= ticket:
+            return [self._value(i)]
+        self._waiting.append((requester, i, ticket))
+        return []
 
     def tick(self, now: float) -> list[tuple[object, object]]:
-        """Commit what is due; returns (requester, PARAM_VALUE) for the answers held."""
-        if not self._changed or now < self._next_commit:
-            return []
-        self._commit(now)
-        waiting, self._waiting = self._waiting, []
-        return [(requester, self._value(i)) for requester, i in waiting]
+        """Commit what is due; returns (requester, PARAM_VALUE) for the answers whose save is done."""
+        if self._changed and now >= self._next_commit:
+            ticket = self._commit(now)
+            self._waiting = [(r, i, ticket if t is None else t) for r, i, t in self._waiting]
+        saved = self.saver.saved
+        done = [(r, i) for r, i, t in self._waiting if t is not None and t <= saved]
+        if done:
+            self._waiting = [w for w in self._waiting if w[2] is None or w[2] > saved]
+        return [(requester, self._value(i)) for requester, i in done]
 
-    def _commit(self, now) -> None:
+    def _commit(self, now) -> int:
         changed, self._changed = self._changed, {}
-        self._next_commit = (now if now is not None else -float("inf")) + self.commit_interval_s
+        took = self.on_commit(changed) if self.on_commit and changed else None
+        gap = max(self.commit_interval_s, (took or 0.0) / COMMIT_SHARE)
+        self._next_commit = (now if now is not None else -float("inf")) + gap
         self.commits += 1
-        self.store.flush()
-        if self.on_commit and changed:
-            self.on_commit(changed)
+        return self.saver.request()
 
     def _value(self, i: int):
         spec = self.store.specs[i]

@@ -11,7 +11,8 @@ file replaced atomically: :class:`autopilot.params.ParamStore` sections):
   no telemetry carries it.
 
 Without a parameter file nothing is saved (and nothing is loaded). Bad saved state is
-ignored with the reason, never raised: a restart must come up.
+ignored with the reason, never raised: a restart must come up. ``save=False`` only sets the
+section (the node saves the file off its loop, :mod:`.saver`).
 """
 from __future__ import annotations
 
@@ -26,8 +27,8 @@ SIGNING = "signing"
 _ITEM_FIELDS = tuple(f.name for f in fields(MissionItem))
 
 
-def save_mission(store, items) -> None:
-    store.set_section(MISSION, [asdict(it) for it in items] if items else None)
+def save_mission(store, items, save: bool = True) -> None:
+    store.set_section(MISSION, [asdict(it) for it in items] if items else None, save=save)
 
 
 def load_mission(store) -> tuple[tuple[MissionItem, ...], str | None]:
@@ -44,8 +45,8 @@ def load_mission(store) -> tuple[tuple[MissionItem, ...], str | None]:
     return items, None
 
 
-def save_flight(store, snapshot: dict) -> None:
-    store.set_section(FLIGHT, snapshot)
+def save_flight(store, snapshot: dict, save: bool = True) -> None:
+    store.set_section(FLIGHT, snapshot, save=save)
 
 
 def load_flight(store) -> dict | None:
@@ -53,9 +54,9 @@ def load_flight(store) -> dict | None:
     return raw if isinstance(raw, dict) else None
 
 
-def save_signing(store, key: bytes | None, timestamp: int) -> None:
+def save_signing(store, key: bytes | None, timestamp: int, save: bool = True) -> None:
     value = None if key is None else {"key": bytes(key).hex(), "timestamp": int(timestamp)}
-    store.set_section(SIGNING, value)
+    store.set_section(SIGNING, value, save=save)
 
 
 def load_signing(store) -> tuple[bytes | None, int, str | None]:

@@ -36,6 +36,7 @@ from . import persist
 from . import router as rt
 from .flight_log import FlightLog
 from .gcs_link import GCS_BATCH, GcsLink
+from .saver import BackgroundSaver
 from .security import NodeSecurity
 from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, starts_sensor_set
 from .telemetry import NodeTelemetry
@@ -118,7 +119,8 @@ class AutopilotNode:
         self.commands = CommandHandler(self.mav, self.ap, self.params, self._position, sysid=self.sysid,
                                        compid=self.compid, plant=(self.sysid, PLANT_COMPID),
                                        services=self.telemetry.services(), home=self.home)
-        self.param_server = ParamServer(self.mav, self.params, self._params_committed)
+        self.saver = BackgroundSaver(self.params, self.say)
+        self.param_server = ParamServer(self.mav, self.params, self._params_committed, saver=self.saver)
         self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
                                       on_set_current=self._mission_set_current,
                                       validate=validator(lambda: PositionLimits.from_params(self.params.get),
@@ -141,7 +143,11 @@ class AutopilotNode:
                     ln.close()
                 self.stats.update({f"cmd_{k}": v for k, v in self.commands.counts.items()})
                 self.stats.update(self.security.report())
-                self._save_quietly(self.security.save_clock)
+                self.stats["param_commits"] = self.param_server.commits
+                self.stats["peers_refused"] = sum(ln.peers.refused for ln in self.links)
+                self.security.save_clock()
+                self.saver.close()
+                self.stats["param_file_failures"] = self.saver.failures
         return self.stats
 
     def _restore(self):
@@ -159,12 +165,6 @@ class AutopilotNode:
         self._saved_flight = persist.load_flight(self.params)
         self._resume_pending = not self.ap.armed
 
-    def _save_quietly(self, save) -> None:
-        """A save of the parameter file that must not stop the node (a full disk is logged)."""
-        try:
-            save()
-        except OSError as e:
-            self.say(f"cannot save {self.params.path}: {e}")
 
     def _loop(self):
         now = time.monotonic()
@@ -239,7 +239,8 @@ class AutopilotNode:
         if self._flight_dirty:
             self._flight_dirty = False
             if self.params.path is not None:
-                self._save_quietly(lambda: persist.save_flight(self.params, self.ap.nav.snapshot()))
+                persist.save_flight(self.params, self.ap.nav.snapshot(), save=False)
+                self.saver.request()
 
     # ------------------------------------------------------------------ simulator link
     def _on_sim(self, data, addr):
@@ -442,7 +443,8 @@ class AutopilotNode:
 
     def _mission_changed(self, items):
         if self.params.path is not None:
-            self._save_quietly(lambda: persist.save_mission(self.params, items))
+            persist.save_mission(self.params, items, save=False)
+            self.saver.request()
         try:
             self.ap.set_mission(nav_items(items, self.home))
             self.say(f"mission of {len(items)} items accepted")
@@ -487,11 +489,14 @@ class AutopilotNode:
         m = self.last_meas
         return float(m[0]), float(m[1]), float(m[2])
 
-    def _params_committed(self, changed: dict):
+    def _params_committed(self, changed: dict) -> float:
+        """New parameter values in force: gains re-read; returns how long that took (wall s)."""
+        t0 = time.perf_counter()
         self.say("param " + ", ".join(f"{name} = {value:g}" for name, value in changed.items()))
         self.ap.refresh_params()
         self.sim.w_max = self.params.get("MDL_W_MAX")
         self._refresh_config()
+        return time.perf_counter() - t0
 
     def _refresh_config(self):
         g = self.params.get

@@ -103,7 +103,8 @@ class NodeSecurity:
             if int(m.initial_timestamp) <= stamp + NEW_STREAM_WINDOW:   # a clock far ahead would lock
                 stamp = max(stamp, int(m.initial_timestamp))              # every new stream out
             self.authority.signature.timestamp = stamp
-            persist.save_signing(node.params, key, stamp)
+            persist.save_signing(node.params, key, stamp, save=False)
+            node.saver.request()
             self.sign_links(stamp)
             self.provision_plant()
         return text
@@ -136,8 +137,9 @@ class NodeSecurity:
 
     def save_clock(self) -> None:
         """At a clean stop: the signing clock with the key, so a restart never goes back."""
-        if self.key is not None:
-            persist.save_signing(self.node.params, self.key, self.authority.signature.now())
+        if self.key is not None and self.node.params.path is not None:
+            persist.save_signing(self.node.params, self.key, self.authority.signature.now(), save=False)
+            self.node.saver.request()
 
     def report(self) -> dict:
         """Counters for the run report."""

@@ -268,3 +268,22 @@ def test_param_set_bursts_are_saved_and_applied_together_and_answered_once_saved
     assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == last
     (same,) = set_(store.get("MPC_XY_VEL_MAX"), 0.15, "a")   # no change: answered, nothing saved
     assert same.param_value == store.get("MPC_XY_VEL_MAX") and len(commits) == 2 and srv.commits == 2
+
+
+def test_answers_wait_for_the_save_that_holds_them():
+    class SlowSaver:                     # the node's background saver: done later
+        def __init__(self):
+            self.requested = self.saved = 0
+
+        def request(self):
+            self.requested += 1
+            return self.requested
+    saver = SlowSaver()
+    store = ParamStore()
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, None, commit_interval_s=0.1, saver=saver)
+    m = R.MAVLink_param_set_message(1, 1, b"MIS_ACC_RAD", 0.5, R.MAV_PARAM_TYPE_REAL32)
+    assert srv.handle(m, 0.0, "a") == [] and store.get("MIS_ACC_RAD") == 0.5    # applied, not answered
+    assert srv.tick(0.01) == []
+    saver.saved = 1
+    (answer,) = srv.tick(0.02)
+    assert answer[0] == "a" and answer[1].param_value == 0.5 and srv.tick(0.03) == []
