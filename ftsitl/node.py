@@ -16,7 +16,7 @@ from contextlib import contextmanager
 PEER_TTL_S = 10.0
 """A peer silent for longer than this (wall s) is forgotten (at the next :meth:`Peers.expire`)."""
 MAX_PEERS = 8
-"""At most this many peers per socket; a new one beyond it replaces the longest silent."""
+"""At most this many peers per socket (see :class:`Peers` for who gets a place when it is full)."""
 
 
 def udp_socket(host: str, port: int, rcvbuf: int = 0) -> socket.socket:
@@ -49,10 +49,10 @@ class Peers:
     the table change) while it iterates.
 
     A peer is *trusted* once the node says so (it sent an authorised request, not just a
-    heartbeat) and stays so until it expires. When the table is full a newcomer replaces the
-    longest silent untrusted peer; a trusted newcomer may replace the longest silent trusted
-    one if none is untrusted; an untrusted newcomer never replaces a trusted peer (it is
-    refused). So a crowd of strangers heartbeating fast cannot push out a ground station."""
+    heartbeat) and stays so until it expires. A full table keeps its peers: a newcomer is
+    refused (``refused`` counts it), except that a trusted newcomer replaces the longest
+    silent untrusted peer. So a crowd of strangers heartbeating fast can neither push out a
+    ground station nor churn the table; a silent peer leaves after ``ttl_s``."""
 
     def __init__(self, max_peers: int = MAX_PEERS, ttl_s: float = PEER_TTL_S):
         self.max_peers = int(max_peers)
@@ -69,9 +69,7 @@ class Peers:
         if addr in seen or len(seen) < self.max_peers:
             seen[addr] = now
             return True
-        pool = [a for a in seen if a not in self._trusted]
-        if not pool and addr in self._trusted:
-            pool = list(seen)
+        pool = [a for a in seen if a not in self._trusted] if addr in self._trusted else []
         if not pool:
             self.refused += 1
             return False

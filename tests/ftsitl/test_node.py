@@ -10,14 +10,16 @@ import pytest
 from ftsitl.node import Budget, Peers, run_report, send_to, udp_socket
 
 
-def test_peers_keep_first_heard_order_and_drop_the_longest_silent():
+def test_peers_keep_first_heard_order_and_a_full_table_keeps_its_peers():
     p = Peers(max_peers=3, ttl_s=10.0)
     for k, addr in enumerate(["a", "b", "c"]):
         p.heard(addr, float(k))
     p.heard("a", 5.0)                       # heard again: keeps its place, new time
     assert list(p) == ["a", "b", "c"] and len(p) == 3 and "b" in p
-    p.heard("d", 6.0)                       # one too many: "b" (heard at 1.0) goes
-    assert list(p) == ["a", "c", "d"] and "b" not in p
+    assert not p.heard("d", 6.0)            # one too many: refused, nobody pushed out
+    assert list(p) == ["a", "b", "c"] and "d" not in p and p.refused == 1
+    p.expire(12.5)                          # "b" (1.0) and "c" (2.0) silent too long
+    assert p.heard("d", 12.5) and list(p) == ["a", "d"]
 
 
 def test_peers_expire_after_their_ttl_and_iterate_as_a_snapshot():
@@ -74,22 +76,20 @@ def test_run_report_prints_the_counters_also_after_an_exception():
     assert stats["wall_s"] == line["node_stats"]["wall_s"]
 
 
-def test_strangers_heartbeating_fast_cannot_push_a_trusted_peer_out():
+def test_strangers_heartbeating_fast_cannot_push_a_peer_out():
     p = Peers(max_peers=3, ttl_s=10.0)
-    assert p.heard("gcs", 0.0, trusted=True)
+    assert p.heard("gcs", 0.0)                          # a heartbeat-only ground station
     for k in range(10):                                    # 10 strangers, 20 Hz, for a second
         for i in range(20):
             p.heard(f"s{k}", 0.05 * i + 0.001 * k)
-    assert "gcs" in p and len(p) == 3                      # the longest silent, but trusted
-    p.heard("gcs2", 2.0, trusted=True)                     # a trusted newcomer replaces a stranger
-    assert "gcs2" in p and "gcs" in p and p.trusted("gcs2")
-    p.heard("gcs3", 3.0, trusted=True)                     # the last stranger makes room
-    assert list(p) == ["gcs", "gcs2", "gcs3"]
-    p.heard("gcs4", 3.5, trusted=True)                     # all trusted: the longest silent goes
-    assert list(p) == ["gcs2", "gcs3", "gcs4"]
-    assert not p.heard("s99", 4.0) and p.refused >= 1     # a stranger cannot replace a trusted one
+    assert list(p) == ["gcs", "s0", "s1"] and p.refused == 8 * 20
+    # a trusted newcomer (it sent an authorised request) replaces the longest silent untrusted
+    assert p.heard("op", 2.0, trusted=True) and list(p) == ["s0", "s1", "op"] and p.trusted("op")
+    assert p.heard("op2", 3.0, trusted=True) and p.heard("op3", 4.0, trusted=True)
+    assert list(p) == ["op", "op2", "op3"]
+    assert not p.heard("op4", 5.0, trusted=True)          # all trusted: refused, nobody pushed out
     p.expire(100.0)
-    assert len(p) == 0 and not p.trusted("gcs2")
+    assert len(p) == 0 and not p.trusted("op")
 
 
 def test_budget_refills_at_its_rate_and_keeps_senders_apart():
