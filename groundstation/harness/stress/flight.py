@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -29,7 +30,7 @@ from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.signing import passphrase_to_key
 
-from ...link import Link, LinkTimeout, is_armed
+from ...link import Link, LinkTimeout, heartbeat_mode, is_armed
 from ..processes import free_udp_port
 from ..sitl import Sitl
 
@@ -88,15 +89,21 @@ class MissionFlight:
 
     # ------------------------------------------------------------------ set-up
     def start(self) -> "MissionFlight":
-        (self.tmp / "state").mkdir(parents=True, exist_ok=True)
-        self.sitl.start()
-        self.obs = Link(f"udpin:127.0.0.1:{self.obs_port}")
-        self.obs.add_listener(self._watch)
-        self._wait(lambda: self._ready(), STARTUP_S, "the vehicle to be ready")
-        if self.key is not None:
-            from ... import signing
-            signing.setup(self.obs, self.passphrase)
-        self.obs.mission_upload(self.mission)
+        """Start both processes and get the vehicle ready (everything stopped again if that fails)."""
+        shutil.rmtree(self.tmp / "state", ignore_errors=True)    # a fresh vehicle: no key, no mission
+        (self.tmp / "state").mkdir(parents=True)
+        try:
+            self.sitl.start()
+            self.obs = Link(f"udpin:127.0.0.1:{self.obs_port}")
+            self.obs.add_listener(self._watch)
+            self._wait(lambda: self._ready(), STARTUP_S, "the vehicle to be ready")
+            if self.key is not None:
+                from ... import signing
+                signing.setup(self.obs, self.passphrase)
+            self.obs.mission_upload(self.mission)
+        except BaseException:
+            self.stop()
+            raise
         return self
 
     def _ready(self) -> bool:
@@ -118,6 +125,16 @@ class MissionFlight:
             fields = [getattr(m, f) for f in m.get_fieldnames() if isinstance(getattr(m, f), float)]
             if not all(math.isfinite(v) for v in fields):
                 self.nan_in_state += 1
+
+    def until(self, done: Callable[[], bool], timeout: float, what: str) -> None:
+        """Poll (and supervise) until ``done()``; LinkTimeout naming ``what`` after ``timeout`` s."""
+        self._wait(done, timeout, what)
+
+    def flying_mission(self) -> bool:
+        """Armed, in AUTO.MISSION, its last item not reached yet."""
+        hb = self.obs.heartbeat_of()
+        return (hb is not None and is_armed(hb) and heartbeat_mode(hb) == "AUTO.MISSION"
+                and self.last_item not in self.reached)
 
     def _wait(self, done: Callable[[], bool], timeout: float, what: str) -> None:
         end = time.monotonic() + timeout
