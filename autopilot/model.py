@@ -78,6 +78,22 @@ def rotor_wrench(w, alive, prm, out):
 
 
 @njit(cache=True)
+def applied_wrench(w, eul, lost, prm, alive, wrench, thrust):
+    """The wrench (uf, tp, tq, tr) [N, N m] of the ESC-reported rotor speeds w [rad/s] with
+    the rotor judged lost (1..4; 0 none) left out, and the world thrust vector (R e_z) uf [N]
+    at the Euler angles eul, in wrench (4) and thrust (3); alive (4) is filled (rotor_wrench).
+    """
+    for i in range(4):
+        alive[i] = 1.0
+    if lost != 0:
+        alive[lost - 1] = 0.0
+    rotor_wrench(w, alive, prm, wrench)
+    thrust_dir(eul[0], eul[1], eul[2], thrust)
+    for k in range(3):
+        thrust[k] *= wrench[0]
+
+
+@njit(cache=True)
 def body_rate_accel(p, q, r, tp, tq, tr, prm, out):
     """Nominal (p', q', r') [rad/s^2] from eq. 1 for torques (tp, tq, tr) [N m]."""
     ixx = prm[I_IXX]; iyy = prm[I_IYY]; izz = prm[I_IZZ]; kr = prm[I_KR]

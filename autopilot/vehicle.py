@@ -12,8 +12,8 @@ import math
 import numpy as np
 
 from . import params as pp
-from .core import CONTROL_RATE_HZ, ControlCore, T_LOE, T_LOST, T_T_SWITCH
-from .flight.navigator import NAV_RATE_HZ, CommandDenied, NavConfig, Navigator, NavItem, Mode
+from .core import CONTROL_RATE_HZ, T_LOE, T_LOST, T_T_SWITCH, ControlCore
+from .flight.navigator import NAV_RATE_HZ, CommandDenied, Mode, NavConfig, Navigator, NavItem
 
 NAV_DIVIDER = int(round(CONTROL_RATE_HZ / NAV_RATE_HZ))
 

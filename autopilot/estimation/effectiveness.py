@@ -24,6 +24,9 @@ fault-tolerant table (yaw_scale).
 """
 from numba import njit
 
+from .. import params as pp
+from .nde import NDE_OM, NDE_TAU
+
 # per axis: theta (2), P (4, row-major)
 E_TH = 0
 E_P = 2
@@ -94,3 +97,37 @@ def eff_scale(st, inertia_nom, lo, hi):
         s += _inertia_scale(st[ax * E_AX + E_TH], inertia_nom[ax], hi)
     s *= 0.5
     return min(max(s, lo), hi)
+
+
+@njit(cache=True)
+def eff_step(eff, eff_t, bank, lost, prm, dt):
+    """One tick of the roll/pitch fit on the NDE bank (estimation/nde.py) while all rotors
+    are healthy (lost == 0) and FT_EFF_TC > 0; returns the time it has run [s]."""
+    if lost == 0 and prm[pp.I_FT_EFF_TC] > 0.0:
+        eff_t += dt
+        lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
+        for ax in range(2):
+            eff_update(eff, ax, bank[NDE_TAU + ax, 0], bank[NDE_OM + ax, 0], bank[NDE_OM + ax, 1], lam)
+    return eff_t
+
+
+@njit(cache=True)
+def eff_ready(eff_t, prm):
+    """True once the roll/pitch fit has run FT_EFF_TC s in the air (FT_EFF_TC > 0)."""
+    return prm[pp.I_FT_EFF_TC] > 0.0 and eff_t >= prm[pp.I_FT_EFF_TC]
+
+
+@njit(cache=True)
+def fault_free_scale(eff, eff_t, inertia_nom, prm):
+    """The inertia scale s (I_true ~ s I_nom) of the roll/pitch fit once it is ready
+    (eff_ready), clamped to [0.5, 2]; 1 before."""
+    s_est = 1.0
+    if eff_ready(eff_t, prm):
+        s_est = eff_scale(eff, inertia_nom, 0.5, 2.0)
+    return s_est
+
+
+@njit(cache=True)
+def yaw_fit_reset(yeff, izz_nom, kr_nom):
+    """Start the yaw-axis fit yeff (E_AX) on the nominal model: a = 1 / Izz, c = -kr / Izz."""
+    rls2_reset(yeff, 0, 1.0 / izz_nom, -kr_nom / izz_nom, 1e4, 1.0)

@@ -30,6 +30,9 @@ samples.  The decision is latched.
 import numpy as np
 from numba import njit
 
+from .. import model as md
+from .. import params as pp
+
 # layout of the FDD state vector (float64)
 F_OM = 0        # 3: rate estimate [rad/s]
 F_D = 3         # 3: disturbance estimate [rad/s^2]
@@ -41,6 +44,9 @@ F_INIT = 12     # 1 once initialised
 F_RES = 13      # 3: torque residual [N m] (telemetry)
 F_LOE = 16      # 4: l_1..l_4
 F_N = 20
+# work area of detect: ones (4), healthy wrench (4), model acceleration (3), rotor thrusts (4),
+# inertia (3)
+FDD_WORK_N = 18
 
 
 def kalman_gains(dt, rate_sigma, dist_sigma_nm, inertia):
@@ -134,3 +140,33 @@ def fdd_step(st, omega_meas, acc_model, gains, inertia, f_rotor, arm, dt,
         for ax in range(3):
             st[F_BASE + ax] += k * (inertia[ax] * st[F_D + ax] - st[F_BASE + ax])
     return int(st[F_LOST])
+
+
+@njit(cache=True)
+def detect(st, w_meas, omega_meas, gains, inertia_nom, s_est, judge, prm, dt, work):
+    """One FDD sample (fdd_step) on the ESC-reported rotor speeds w_meas (4) [rad/s] and the
+    measured body rates omega_meas (3) [rad/s]; returns the lost rotor (1..4) once declared.
+
+    The residual is taken against the nominal model of eq. 1 with all four rotors healthy,
+    its inertia scaled by s_est (the fault-free estimate, 1 before it is ready), and
+    converted to torque with the same inertia, so that an inertia error does not show up
+    as a torque residual. work: FDD_WORK_N floats.
+    """
+    b = prm[md.I_B]
+    ones = work[0:4]
+    for i in range(4):
+        ones[i] = 1.0
+    wr_h = work[4:8]
+    md.rotor_wrench(w_meas, ones, prm, wr_h)
+    acc_h = work[8:11]
+    fr = work[11:15]
+    for i in range(4):
+        fr[i] = b * w_meas[i] * w_meas[i]
+    inertia = work[15:18]
+    for k in range(3):
+        inertia[k] = inertia_nom[k] * s_est
+    md.body_rate_accel_scaled(omega_meas[0], omega_meas[1], omega_meas[2], wr_h[1], wr_h[2], wr_h[3],
+                              prm, s_est, acc_h)
+    return fdd_step(st, omega_meas, acc_h, gains, inertia, fr, prm[md.I_L], dt, judge,
+                    prm[pp.I_FDD_THRESH], prm[pp.I_FDD_PERSIST], prm[pp.I_FDD_F_MIN],
+                    prm[pp.I_FDD_ISO], prm[pp.I_FDD_BASE_TC])

@@ -14,6 +14,11 @@ import math
 
 from numba import njit
 
+from .. import model as md
+from .. import params as pp
+
+SMD_ROWS = 6        # observers: world velocity (rows 0-2), body rates (rows 3-5); (y_hat, z) each
+
 
 @njit(cache=True)
 def sta_step(st, row, y_meas, a_model, mu0, mu1, dt):
@@ -29,3 +34,33 @@ def sta_step(st, row, y_meas, a_model, mu0, mu1, dt):
 def sta_reset(st, row, y):
     st[row, 0] = y
     st[row, 1] = 0.0
+
+
+@njit(cache=True)
+def bank_reset(bank, meas):
+    """Start the six observers (rows 0-2 world velocity, 3-5 body rates) on the
+    measurement vector meas (16) with no disturbance."""
+    for k in range(3):
+        sta_reset(bank, k, meas[3 + k])
+        sta_reset(bank, 3 + k, meas[9 + k])
+
+
+@njit(cache=True)
+def wind_estimate(bank, vel, thrust, kappa, prm, dt, out):
+    """Eq. 64: F_hat = m z [N] (world) in out (3), the observer on the velocity vel (3)
+    [m/s] with the model a = (kappa T - kt v) / m - g e_z (T: thrust (3) [N], world)."""
+    m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
+    mu0 = prm[pp.I_SMD_MU0]; mu1 = prm[pp.I_SMD_MU1]
+    for k in range(3):
+        a_model = (kappa * thrust[k] - kt * vel[k]) / m - (g if k == 2 else 0.0)
+        out[k] = m * sta_step(bank, k, vel[k], a_model, mu0, mu1, dt)
+
+
+@njit(cache=True)
+def inner_estimate(bank, om, wrench, prm, acc, dt, out):
+    """Eq. 67: g_hat = z [rad/s^2] in out (3), the observer on the body rates om (3) with
+    the nominal model of eq. 1 at the applied torques wrench[1:4]; acc (3): work."""
+    md.body_rate_accel(om[0], om[1], om[2], wrench[1], wrench[2], wrench[3], prm, acc)
+    imu0 = prm[pp.I_SMD_IMU0]; imu1 = prm[pp.I_SMD_IMU1]
+    for k in range(3):
+        out[k] = sta_step(bank, 3 + k, om[k], acc[k], imu0, imu1, dt)

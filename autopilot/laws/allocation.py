@@ -10,12 +10,17 @@ two rotors of the two-sided pair share the collective thrust and set the one
 torque about their axis; the rotor opposite the lost one idles at its
 minimum.  The collective (vertical force) has priority: the differential is
 clipped so both pair rotors stay inside [f_min, f_max].
+
+Three rotors, the paper's law (laws/paper_ft.py): the exact three-rotor inverse of eq. 2
+for its full wrench (allocate3).
 """
 import math
 
 from numba import njit
 
 from ..model import TP_SIGN, TQ_SIGN, TR_SIGN
+
+ALLOC4_WORK_N = 12      # work of allocate4
 
 
 @njit(cache=True)
@@ -83,6 +88,34 @@ def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out, f_id
     f_out[pair_b] = half + diff
     f_out[idle] = f_idle
     return 2.0 * l * diff
+
+
+@njit(cache=True)
+def allocate3(wrench, lost, l, d, fmin, fmax, f):
+    """Exact three-rotor inverse of eq. 2 (and its symmetric cases) for the wrench
+    (uf, tp, tq, tr) [N, N m] with rotor lost (1..4) at zero; the others clipped to
+    [fmin, fmax]. f (4): rotor thrusts [N]."""
+    uf = wrench[0]; tp = wrench[1]; tq = wrench[2]; tr = wrench[3]
+    for i in range(4):
+        f[i] = 0.0
+    if lost == 2 or lost == 4:
+        # f_idle from the coupled roll torque, pair from tq and the rest of uf
+        fo = (uf - tr / d) / 2.0           # the rotor opposite the lost one
+        io = 3 if lost == 2 else 1
+        rest = uf - fo
+        f[0] = rest / 2.0 - tq / (2.0 * l)
+        f[2] = rest / 2.0 + tq / (2.0 * l)
+        f[io] = fo
+    else:
+        fo = (uf + tr / d) / 2.0
+        io = 2 if lost == 1 else 0
+        rest = uf - fo
+        f[1] = rest / 2.0 - tp / (2.0 * l)
+        f[3] = rest / 2.0 + tp / (2.0 * l)
+        f[io] = fo
+    for i in range(4):
+        if i != lost - 1:
+            f[i] = min(max(f[i], fmin), fmax)
 
 
 @njit(cache=True)

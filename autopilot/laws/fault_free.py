@@ -27,9 +27,14 @@ import math
 
 from numba import njit
 
-from .odd import opow, sgmf, wrap_pi
-from .. import params as pp
 from .. import model as md
+from .. import params as pp
+from .odd import clip, opow, sgmf, wrap_pi
+
+CF_N = 4            # command filter state: phi_f, phi_f', theta_f, theta_f'
+OUTER_N = 9         # outputs of outer_loop
+ATT_WORK_N = 12     # work of attitude_loop
+INT_LIM = 2.0       # clamp of the position-error integrals [m s]
 
 
 @njit(cache=True)
@@ -118,3 +123,53 @@ def attitude_loop(eul, omega, eul_d, eul_d_dot, eul_d_acc, g_hat, prm, tau_out, 
     tau_out[0] = ixx * (wdot[0] - g_hat[0]) + kr * p + q * r * (izz - iyy)
     tau_out[1] = iyy * (wdot[1] - g_hat[1]) + kr * q + p * r * (ixx - izz)
     tau_out[2] = izz * (wdot[2] - g_hat[2]) + kr * r + p * q * (iyy - ixx)
+
+
+@njit(cache=True)
+def command_filter(cf, phi_d, theta_d, yaw_d, wn, dt, eul_cmd):
+    """Second-order command filter (natural frequency wn [rad/s], damping 1) on the desired
+    roll and pitch, one step of dt [s]; cf (CF_N) its state.
+
+    eul_cmd (9): the filtered desired angles (phi, theta, yaw_d) [rad], their rates [rad/s]
+    and accelerations [rad/s^2] (yaw: held, zero rate and acceleration), the honest
+    derivatives the attitude surfaces need (eq. 46-48).
+    """
+    ph_acc = wn * wn * (phi_d - cf[0]) - 2.0 * wn * cf[1]
+    th_acc = wn * wn * (theta_d - cf[2]) - 2.0 * wn * cf[3]
+    cf[1] += ph_acc * dt; cf[0] += cf[1] * dt
+    cf[3] += th_acc * dt; cf[2] += cf[3] * dt
+    eul_cmd[0] = cf[0]; eul_cmd[1] = cf[2]; eul_cmd[2] = yaw_d
+    eul_cmd[3] = cf[1]; eul_cmd[4] = cf[3]; eul_cmd[5] = 0.0
+    eul_cmd[6] = ph_acc; eul_cmd[7] = th_acc; eul_cmd[8] = 0.0
+
+
+@njit(cache=True)
+def command_filter_reset(cf, phi, theta):
+    """The filter at rest on the measured roll and pitch [rad]."""
+    for k in range(CF_N):
+        cf[k] = 0.0
+    cf[0] = phi; cf[2] = theta
+
+
+@njit(cache=True)
+def inner_loop(eul, omega, eul_cmd, g_hat, uf_level, prm, tmp, wrench):
+    """Attitude loop and thrust tilt compensation -> wrench (uf, tp, tq, tr) [N, N m].
+
+    eul_cmd (9) from command_filter; uf_level = outer_loop's out[2] (m t_z) [N], divided by
+    the measured cos(phi) cos(theta) (at least 0.5); tmp: ATT_WORK_N floats.
+    """
+    tau = wrench[1:4]
+    attitude_loop(eul, omega, eul_cmd[0:3], eul_cmd[3:6], eul_cmd[6:9], g_hat, prm, tau, tmp)
+    cc = math.cos(eul[0]) * math.cos(eul[1])
+    wrench[0] = uf_level / max(cc, 0.5)
+
+
+@njit(cache=True)
+def integrate_error(int_e, pos, ref, inair, dt):
+    """Anti-windup integral of the position error pos - ref[0:3] [m s]: clamped to
+    +-INT_LIM, held at zero on the ground (the laws' integral terms, NT_*_KI and FT_KI*)."""
+    for k in range(3):
+        if inair:
+            int_e[k] = clip(int_e[k] + (pos[k] - ref[k]) * dt, -INT_LIM, INT_LIM)
+        else:
+            int_e[k] = 0.0

@@ -41,27 +41,27 @@ r or kr moved (K_CACHE_DR, K_CACHE_DKR).
 The outer loop is a PID on position with the wind estimate, the position
 integrator held for FT_I_HOLD s after the switch, vertical force first:
     u_f = m t_z / (n_B . e_z),   t = a_cmd + g e_z + (kt v - F_hat)/m.
-
-Paper law (CTL_FT_LAW = 1): eq. 9-18 inner loop on (z, phi, theta) with the
-three inputs (u_f, tau_other, tau_r) and eq. 30-31 outer loop, implemented
-with the fixes listed in docs/control.md (odd powers keep their sign, Euler
-rates rather than body rates, filtered desired-angle derivatives).  Kept for
-comparison: it cannot hold position (see docs/control.md).
+:func:`ft_step` is the law's tick as the control core runs it (outer loop, desired-direction
+rate, filtered disturbance, idle rotor, inner loop); the three-rotor allocation follows
+(laws/allocation.py allocate_pair) and :func:`pair_torque_model` closes the internal torque
+model.  The paper's law (CTL_FT_LAW = 1) is in laws/paper_ft.py.
 """
 import math
 
 import numpy as np
 from numba import njit
 
-from .odd import opow, sgmf, clip
-from .. import params as pp
 from .. import model as md
+from .. import params as pp
+from .odd import clip, sgmf
 
 NX = 5
 # gain cache of ft_inner: K is recomputed when the scheduled spin moved by more than
 # K_CACHE_DR [rad/s] or the kr estimate by more than K_CACHE_DKR (relative)
 K_CACHE_DR = 0.02
 K_CACHE_DKR = 0.01
+K_CACHE_N = NX + 3          # the cache: K (NX), then the scheduled r, kr and inertia scale
+FT_INNER_WORK_N = 30        # work of ft_inner
 
 
 def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
@@ -420,77 +420,80 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
 
 
 @njit(cache=True)
-def paper_ft_inner(pos, vel, eul, omega, z_ref, eul_d, eul_d_dot, eul_d_acc, g_hat, lost, prm, out):
-    """The paper's eq. 9-18 for a lost rotor (any of the four, NOTES.md couplings).
+def kcache_clear(kcache):
+    """Mark the gain cache (K_CACHE_N) empty: ft_inner computes K on its next call."""
+    kcache[6] = -1.0
 
-    Inputs u = (u_f, tau_free, tau_r), tau_free the torque of the two-sided
-    pair (tq for rotors 2/4 lost, tp for 1/3); the torque about the other
-    axis is coupled: +-(l/2)(u_f -+ tau_r/d).  Outputs the full body wrench
-    (u_f, tp, tq, tr) in out[0:4].  eta'' = a0 + H u is affine in u; H and a0
-    are evaluated from the model and H u = eta''_cmd is solved (eq. 18).
+
+@njit(cache=True)
+def pair_torque(lost, w, l, b):
+    """Torque of the two-sided pair [N m] at rotor speeds w (4) [rad/s] (f = b w^2, arm l),
+    about the pair's axis: the bumpless start of the internal torque model at the switch."""
+    axis, pa, pb, idle = pair_layout(lost)
+    if axis == 1:
+        return l * b * (w[2] * w[2] - w[0] * w[0])
+    return l * b * (w[3] * w[3] - w[1] * w[1])
+
+
+@njit(cache=True)
+def pair_torque_model(tau_act, tau_alloc, prm, dt):
+    """The internal model of the pair torque after dt [s]: first-order rotor lag (eq. 4,
+    MDL_TAU) toward the torque actually allocated tau_alloc [N m]."""
+    return tau_act + dt / prm[md.I_TAU] * (tau_alloc - tau_act)
+
+
+@njit(cache=True)
+def thrust_tilt(t_vec):
+    """Desired (roll, pitch) [rad] of the thrust direction t_vec (world), for telemetry."""
+    nrm = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
+    return math.asin(clip(-t_vec[1] / nrm, -1.0, 1.0)), math.atan2(t_vec[0], t_vec[2])
+
+
+@njit(cache=True)
+def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
+            n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work):
+    """One tick of the default fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N]).
+
+    pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
+    integral [m s] (its horizontal part held at zero for FT_I_HOLD s after the switch);
+    f_hat [N] and g_hat [rad/s^2] the compensated disturbances; t_since_switch [s];
+    tau_act: internal model of the pair torque [N m]; n_prev, n_dot (3): previous desired
+    direction and its filtered rate (FT_NDOT_TC), g_slow (2): filtered g_hat (FT_G_TC),
+    all updated here; kr_est, iscale: the drag and inertia-scale estimates the design uses;
+    kcache (K_CACHE_N): ft_inner's gain cache. Writes t_vec (3, ft_outer's required thrust
+    per unit mass, world) and g_eq (2, the disturbance left to the equilibrium of ft_inner
+    after the idle rotor's share, ft_idle_rotor after FT_IDLE_T s); work: FT_INNER_WORK_N.
+    f_idle: the thrust asked of the idle rotor on top of its floor.
     """
-    l = prm[md.I_L]; d = prm[md.I_D]; m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
-    alpha = prm[pp.I_NT_SGM_ALPHA]; eps = prm[pp.I_NT_SGM_EPS]
-    beta = prm[pp.I_PFT_BETA]
-    ratio = prm[pp.I_NT_ATT_P] / prm[pp.I_NT_ATT_Q]
-    msw = prm[pp.I_PFT_M]
-    phi = eul[0]; th = eul[1]
-    p = omega[0]; q = omega[1]; r = omega[2]
-    ed = np.empty(3); drift = np.empty(3); acc = np.empty(3); tmp = np.empty(3)
-    md.euler_rates(phi, th, p, q, r, ed)
-    md.euler_accel_drift(phi, th, p, q, r, ed, drift)
-    # desired (z'', phi'', theta'') by the NTSMC surfaces of eq. 17
-    zr = z_ref
-    ez = pos[2] - zr[0]; ezd = vel[2] - zr[1]
-    cmd = np.empty(3)
-    gmag = max(abs(g_hat[0]), abs(g_hat[1]))
-    cmd[0], _s = _ntsmc(ez, ezd, zr[2], beta * 0.25, ratio, msw * 0.1, alpha, eps)
-    for k in range(2):
-        c, _s = _ntsmc(eul[k] - eul_d[k], ed[k] - eul_d_dot[k], eul_d_acc[k], beta, ratio,
-                       msw + prm[pp.I_PFT_MBAR] * gmag, alpha, eps)
-        cmd[1 + k] = c
-    # affine map u -> (z'', phi'', theta'')
-    H = np.zeros((3, 3)); a0 = np.zeros(3)
-    wr = np.empty(4)
-    for col in range(4):
-        u0 = 1.0 if col == 1 else 0.0
-        u1 = 1.0 if col == 2 else 0.0
-        u2 = 1.0 if col == 3 else 0.0
-        _paper_wrench(u0, u1, u2, lost, l, d, wr)
-        md.body_rate_accel(p, q, r, wr[1], wr[2], wr[3], prm, acc)
+    if t_since_switch < prm[pp.I_FT_I_HOLD]:
+        int_e[0] = 0.0; int_e[1] = 0.0
+    ft_outer(pos, vel, ref, int_e, f_hat, prm, t_vec)
+    tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
+    if t_since_switch < 1.5 * dt:
         for k in range(3):
-            acc[k] += g_hat[k]
-        zacc = (math.cos(phi) * math.cos(th) * wr[0] - m * g - kt * vel[2]) / m
-        phacc = acc[0] + math.sin(phi) * math.tan(th) * acc[1] + math.cos(phi) * math.tan(th) * acc[2] + drift[0]
-        thacc = math.cos(phi) * acc[1] - math.sin(phi) * acc[2] + drift[1]
-        if col == 0:
-            a0[0] = zacc; a0[1] = phacc; a0[2] = thacc
-        else:
-            H[0, col - 1] = zacc - a0[0]
-            H[1, col - 1] = phacc - a0[1]
-            H[2, col - 1] = thacc - a0[2]
-    rhs = cmd - a0
-    u = np.linalg.solve(H, rhs)
-    _paper_wrench(u[0], u[1], u[2], lost, l, d, wr)
-    for k in range(4):
-        out[k] = wr[k]
-
-
-@njit(cache=True)
-def _ntsmc(e, ev, acc_d, beta, ratio, m_sw, alpha, eps):
-    s = e + opow(ev, ratio) / beta
-    return acc_d - beta / ratio * opow(ev, 2.0 - ratio) - m_sw * sgmf(s, alpha, eps), s
-
-
-@njit(cache=True)
-def _paper_wrench(uf, tau_free, tr, lost, l, d, out):
-    """(u_f, tp, tq, tr) from the paper's three inputs for the lost rotor (NOTES.md)."""
-    out[0] = uf; out[3] = tr
-    if lost == 2:
-        out[1] = 0.5 * l * (uf - tr / d); out[2] = tau_free
-    elif lost == 4:
-        out[1] = -0.5 * l * (uf - tr / d); out[2] = tau_free
-    elif lost == 1:
-        out[2] = 0.5 * l * (uf + tr / d); out[1] = tau_free
-    else:
-        out[2] = -0.5 * l * (uf + tr / d); out[1] = tau_free
+            n_prev[k] = t_vec[k] / tn
+            n_dot[k] = 0.0
+    kf = min(1.0, dt / prm[pp.I_FT_NDOT_TC])
+    for k in range(3):
+        nk = t_vec[k] / tn
+        n_dot[k] += kf * ((nk - n_prev[k]) / dt - n_dot[k])
+        n_prev[k] = nk
+    # the desired-direction rate feedforward waits for the spin-up (FT_NDOT_T)
+    kffs = 1.0
+    if prm[pp.I_FT_NDOT_T] > 0.0:
+        kffs = min(1.0, max(0.0, (t_since_switch - prm[pp.I_FT_NDOT_T]) / 0.5))
+    kg = min(1.0, dt / prm[pp.I_FT_G_TC])
+    for k in range(2):
+        g_slow[k] += kg * (g_hat[k] - g_slow[k])
+    # the idle rotor cancels what it can of the disturbance on the axis the pair cannot
+    # torque (after the spin-up); the rest goes to the equilibrium of ft_inner
+    axis, pa, pb, idle = pair_layout(lost)
+    g_eq[0] = g_slow[0]; g_eq[1] = g_slow[1]
+    f_idle = 0.0
+    if t_since_switch >= prm[pp.I_FT_IDLE_T]:
+        i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
+        f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
+    # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
+    uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
+                           kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
+    return uf, tau_cmd, f_idle

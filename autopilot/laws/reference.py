@@ -10,7 +10,33 @@ import math
 
 from numba import njit
 
+from .. import params as pp
+
 # layout: ref state (9) = pos(3), vel(3), acc(3)
+
+
+@njit(cache=True)
+def reference_step(ref, target, v_xy_cmd, v_z_cmd, lost, t_since_switch, prm, dt):
+    """One ref_step of dt [s] under the limits in force.
+
+    Speed limits MPC_XY_VEL_MAX, MPC_Z_VEL_MAX [m/s], lowered by a commanded horizontal
+    limit v_xy_cmd (DO_CHANGE_SPEED) and replaced by a commanded vertical one v_z_cmd
+    (landing) when > 0; acceleration limit MPC_ACC_MAX.  After a loss (lost != 0) all three
+    are scaled by FT_VEL_SCALE, but only FT_VS_HOLD s after the switch (t_since_switch [s]):
+    during the spin-up the vehicle cannot follow a braking reference.
+    """
+    vxy = prm[pp.I_MPC_XY_VEL_MAX]; vz = prm[pp.I_MPC_Z_VEL_MAX]
+    if v_xy_cmd > 0.0 and v_xy_cmd < vxy:
+        vxy = v_xy_cmd
+    if v_z_cmd > 0.0:
+        vz = v_z_cmd
+    amax = prm[pp.I_MPC_ACC_MAX]
+    if lost != 0:
+        sc = prm[pp.I_FT_VEL_SCALE]
+        if t_since_switch < prm[pp.I_FT_VS_HOLD]:
+            sc = 1.0
+        vxy *= sc; vz *= sc; amax *= sc
+    ref_step(ref, target, vxy, vz, amax, prm[pp.I_MPC_REF_K], dt)
 
 
 @njit(cache=True)

@@ -24,8 +24,9 @@ def _append(path: Path, text: str) -> None:
 
 def test_kernel_sources_are_the_kernels_and_what_they_import():
     rel = {str(p.relative_to(ROOT)) for p in kc.kernel_sources(ROOT)}
-    assert {"autopilot/core.py", "autopilot/params.py", "autopilot/model.py", "sitl_plant/world.py",
-            "sitl_plant/airframe.py", "groundstation/harness/scenario/fastloop.py"} <= rel
+    assert {"autopilot/core/step.py", "autopilot/core/layout.py", "autopilot/params.py",
+            "autopilot/model.py", "sitl_plant/world.py", "sitl_plant/airframe.py",
+            "groundstation/harness/scenario/fastloop.py"} <= rel
     for not_kernel in ("groundstation/cli.py", "groundstation/link.py", "autopilot/node.py",
                        "sitl_plant/node.py", "autopilot/gcs/commands.py", "ftsitl/kernel_cache.py"):
         assert not_kernel not in rel

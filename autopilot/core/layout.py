@@ -1,0 +1,194 @@
+"""The control core's arrays, declared once: the state ``st``, the telemetry ``tel`` and
+the scratch regions, each entry with its size, unit and meaning (the tables below, one
+region a line: ``name | size | unit | description``).
+
+Like the parameters (:mod:`autopilot.params`), the integer offsets the kernels use are
+generated from the declaration at import time, before any kernel is compiled (numba
+reads module-level ints as compile-time constants): ``S_<NAME>`` into ``st``,
+``T_<NAME>`` into ``tel``, ``W_<NAME>`` into the scratch array, and ``S_N``, ``T_N``,
+``W_N`` the lengths. Entries follow one another with no hole and no overlap; every
+stage of the core has its own scratch regions. A size taken from another module is the
+size that module's kernel reads or writes (the FDD work area, the FT gain cache, ...).
+
+The state is what the core carries from one tick to the next; the telemetry is what it
+reports each tick (the node writes it as the flight log's columns,
+:func:`telemetry_columns`); the scratch regions hold nothing between ticks (every stage
+writes its regions before it reads them).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..estimation import effectiveness as effm
+from ..estimation import fdd as fddm
+from ..laws import allocation as alloc
+from ..laws import fault_free as ff
+from ..laws import fault_tolerant as ft
+
+
+@dataclass(frozen=True)
+class Region:
+    """One named block of an array: ``size`` float64 values in ``unit``."""
+
+    name: str
+    size: int
+    unit: str
+    description: str
+
+
+# sizes that other modules own (the size their kernels read or write), by name for the tables
+SIZES: dict[str, int] = {
+    "E_N": effm.E_N, "E_AX": effm.E_AX, "CF_N": ff.CF_N, "K_CACHE_N": ft.K_CACHE_N,
+    "FDD_WORK_N": fddm.FDD_WORK_N, "OUTER_N": ff.OUTER_N, "ATT_WORK_N": ff.ATT_WORK_N,
+    "FT_INNER_WORK_N": ft.FT_INNER_WORK_N, "ALLOC4_WORK_N": alloc.ALLOC4_WORK_N,
+}
+
+
+def table(text: str, sizes: dict[str, int] = SIZES) -> tuple[Region, ...]:
+    """Regions from a text table, one a line: ``name | size | unit | description``.
+
+    ``size`` is an integer or a name in ``sizes``. Blank lines and lines starting with ``#``
+    are skipped. Raises ValueError naming the line that does not have four cells or whose
+    size is neither.
+    """
+    out = []
+    for line in text.splitlines():
+        row = line.strip()
+        if not row or row.startswith("#"):
+            continue
+        cells = [c.strip() for c in row.split("|")]
+        if len(cells) != 4:
+            raise ValueError(f"layout: {row!r}: want 'name | size | unit | description'")
+        name, size, unit, description = cells
+        if size in sizes:
+            n = sizes[size]
+        else:
+            try:
+                n = int(size)
+            except ValueError:
+                raise ValueError(f"layout: {row!r}: size {size!r} is neither an integer nor one of "
+                                 f"{sorted(sizes)}") from None
+        out.append(Region(name, n, unit, description))
+    return tuple(out)
+
+
+STATE = table("""
+    # name     | size      | unit          | description
+    # the core: arming, time, the switch
+    armed      | 1         |               | 1 armed
+    inair      | 1         |               | 1 once airborne since arming
+    t          | 1         | s             | controller time (this tick's measurement's, in the call)
+    lost       | 1         |               | rotor judged lost (1..4) or 0
+    t_switch   | 1         | s             | time of the switch to the fault-tolerant controller
+    # reference (laws/reference.py) and the navigator's commands
+    ref        | 9         | m, m/s, m/s^2 | reference position, velocity, acceleration
+    tgt        | 3         | m             | target position
+    yawd       | 1         | rad           | desired yaw
+    vxy        | 1         | m/s           | horizontal speed limit in force (<= 0: MPC_XY_VEL_MAX)
+    vz         | 1         | m/s           | vertical speed limit in force (<= 0: MPC_Z_VEL_MAX)
+    # estimation (estimation/estimators.py)
+    init       | 1         |               | 1 once the estimators were started in the air
+    kappa      | 1         |               | thrust scale (estimation/thrust_scale.py)
+    eff        | E_N       |               | RLS state of the roll/pitch effectiveness fit
+    eff_t      | 1         | s             | time the roll/pitch effectiveness fit has run
+    # after-loss estimates (estimation/after_loss.py)
+    yeff       | E_AX      |               | RLS state of the yaw-axis fit (estimation/effectiveness.py)
+    iscale_est | 1         |               | inertia scale I_true / I_nom (fault-free or yaw-axis fit)
+    isc_ff     | 1         |               | 1 if the inertia scale at the switch is fault-free flight's
+    kr         | 1         | N m s         | on-line estimate of the rotational drag kr
+    # laws (laws/fault_free.py, laws/fault_tolerant.py)
+    int        | 3         | m s           | integral of the position error, fault-free law (clamped)
+    ftint      | 3         | m s           | integral of the position error, FT law (clamped)
+    cf         | CF_N      | rad, rad/s    | command filter: phi_f, phi_f', theta_f, theta_f'
+    tau_act    | 1         | N m           | FT internal model of the pair torque (rotor lag, eq. 4)
+    nprev      | 3         |               | FT: previous desired thrust direction (world)
+    ndot       | 3         | 1/s           | FT: filtered rate of the desired thrust direction (world)
+    gslow      | 2         | rad/s^2       | FT: filtered inner-loop disturbance (p, q), equilibrium
+    ftk        | K_CACHE_N |               | FT gain cache: K and the spin r, kr, inertia scale of K
+""")
+
+TELEMETRY = table("""
+    # name     | size      | unit          | description
+    loe        | 4         |               | FDD loss of effectiveness l_1..l_4 (eq. 60-61)
+    lost       | 1         |               | rotor judged lost (1..4) or 0
+    t_switch   | 1         | s             | time of the switch to the fault-tolerant controller
+    fhat       | 3         | N             | disturbance the laws compensate: wind + (kappa - 1) T
+    fnde       | 3         | N             | NDE wind estimate (eq. 62-63)
+    fsmd       | 3         | N             | SMD wind estimate (eq. 64)
+    gnde       | 3         | rad/s^2       | NDE inner-loop estimate (eq. 65-66)
+    gsmd       | 3         | rad/s^2       | SMD inner-loop estimate (eq. 67)
+    att_d      | 2         | rad           | desired roll, pitch
+    uf         | 1         | N             | collective thrust command
+    tau        | 3         | N m           | torque command (tp, tq, tr)
+    ref        | 9         | m, m/s, m/s^2 | reference position, velocity, acceleration
+    res        | 3         | N m           | FDD torque residual
+    kr         | 1         | N m s         | rotational drag in use (the estimate after a loss)
+    iscale     | 1         |               | inertia scale estimate (the FT law's after a loss)
+""")
+
+SCRATCH = table("""
+    # name     | size            | unit          | description
+    # applied wrench (model.py applied_wrench)
+    alive      | 4               |               | 1 for a rotor believed healthy, 0 for the lost one
+    wrench     | 4               | N, N m        | applied (uf, tp, tq, tr) of the ESC-reported speeds
+    thrust     | 3               | N             | applied thrust vector (R e_z) uf, world frame
+    # estimation
+    inertia    | 3               | kg m^2        | nominal inertia (Ixx, Iyy, Izz)
+    est_acc    | 3               | rad/s^2       | the estimators' model body-rate acceleration
+    ghat       | 3               | rad/s^2       | inner-loop disturbance the laws compensate
+    # detection
+    fdd        | FDD_WORK_N      |               | FDD work (estimation/fdd.py detect)
+    # laws
+    outer      | OUTER_N         |               | outputs of laws/fault_free.py outer_loop
+    eul_cmd    | 9               | rad(/s, /s^2) | desired Euler angles, their rates and accelerations
+    att        | ATT_WORK_N      |               | work of laws/fault_free.py attitude_loop
+    z_ref      | 3               | m, m/s, m/s^2 | height reference of the paper's FT law
+    ft_t       | 3               | m/s^2         | FT required thrust per unit mass t, world frame
+    g_eq       | 2               | rad/s^2       | disturbance left to the FT equilibrium
+    ft_inner   | FT_INNER_WORK_N |               | work of laws/fault_tolerant.py ft_inner
+    cmd        | 4               | N, N m        | wrench the law asks for (uf, tp, tq, tr)
+    # allocation (laws/allocation.py)
+    alloc      | ALLOC4_WORK_N   |               | work of allocate4
+    f          | 4               | N             | rotor thrust commands f_1..f_4
+""")
+
+
+def offsets(regions: tuple[Region, ...], prefix: str) -> dict[str, int]:
+    """``{prefix + NAME: offset}`` for the regions in order, ``prefix + NAME + "_END"`` (the
+    exclusive end) for the regions larger than one, and ``prefix + "N"``, the length.
+
+    Raises ValueError for a name that is not a lower-case identifier, a size below 1, or
+    two regions whose constants would clash (the same name, ``n``, ``x`` and ``x_end``).
+    """
+    out: dict[str, int] = {}
+    o = 0
+    for r in regions:
+        if not (r.name.isidentifier() and r.name == r.name.lower()):
+            raise ValueError(f"{prefix}: bad region name {r.name!r}")
+        if r.size < 1:
+            raise ValueError(f"{prefix}: region {r.name!r} has size {r.size}")
+        keys = {prefix + r.name.upper(): o}
+        if r.size > 1:
+            keys[prefix + r.name.upper() + "_END"] = o + r.size
+        for key in keys:
+            if key in out or key == prefix + "N":
+                raise ValueError(f"{prefix}: region {r.name!r} clashes with another ({key})")
+        out.update(keys)
+        o += r.size
+    out[prefix + "N"] = o
+    return out
+
+
+def columns(regions: tuple[Region, ...]) -> list[str]:
+    """One name per array entry: ``name`` for a region of one, ``name_0``.. for a larger one."""
+    return [r.name if r.size == 1 else f"{r.name}_{i}" for r in regions for i in range(r.size)]
+
+
+def telemetry_columns() -> list[str]:
+    """Names of the telemetry vector's entries (``loe_0`` .. ``loe_3``, ``lost``, ...)."""
+    return columns(TELEMETRY)
+
+
+OFFSETS: dict[str, int] = {**offsets(STATE, "S_"), **offsets(TELEMETRY, "T_"), **offsets(SCRATCH, "W_")}
+# Index constants for the kernels: S_REF, S_REF_END, ..., T_LOE, ..., W_ALIVE, ..., S_N, T_N, W_N
+globals().update(OFFSETS)

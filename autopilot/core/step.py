@@ -1,0 +1,203 @@
+"""The control step: the core's stages in their order, one tick of the inner loop.
+
+One call of :func:`control_step` is one tick of the autopilot's inner loop
+(CONTROL_RATE_HZ).  It is pure: arrays in, arrays out, no clock, sockets or files.  The
+same kernel runs in the in-process scenario runner and in the MAVLink autopilot node.
+
+Measurement vector ``meas`` (16, paper frame, z up), as the sensors report:
+    [x, y, z, vx, vy, vz, phi, theta, psi, p, q, r, w1, w2, w3, w4]
+in m, m/s, rad, rad/s, and ESC-reported rotor speeds in rad/s.
+Output: rotor speed commands ``w_cmd`` (4) [rad/s].
+
+The stages (each in the module of its kind; this module owns the arrays, the order and
+the switch's bookkeeping; the arrays' layout is :mod:`autopilot.core.layout`):
+
+1. reference: laws/reference.py reference_step
+2. applied wrench: model.py applied_wrench (the lost rotor left out once known)
+3. estimation: estimation/estimators.py (NDE eq. 62-63, 65-66; SMD eq. 64, 67; thrust
+   scale kappa; roll/pitch effectiveness), then the disturbance the laws compensate
+4. detection: estimation/fdd.py detect (eq. 60-61); at the decision, the switch to the
+   fault-tolerant controller
+5. after-loss estimates: estimation/after_loss.py (yaw-axis inertia fit, kr)
+6. laws: laws/fault_free.py (NTSMC, eq. 30-31, 46-48, 54-55, and its command filter),
+   laws/fault_tolerant.py ft_step (default FT law), laws/paper_ft.py (the paper's FT law)
+7. allocation: laws/allocation.py allocate4, allocate_pair, allocate3, thrust_to_speed
+8. integrators: laws/fault_free.py integrate_error (both laws' position integrals)
+"""
+from __future__ import annotations
+
+from numba import njit
+
+from .. import model as md
+from .. import params as pp
+from ..estimation import after_loss
+from ..estimation import effectiveness as effm
+from ..estimation import fdd as fddm
+from ..estimation.estimators import compensated_disturbance, estimators_step
+from ..laws import fault_free as ff
+from ..laws import fault_tolerant as ft
+from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
+from ..laws.paper_ft import paper_ft_step
+from ..laws.reference import reference_step
+from . import layout as L
+
+CONTROL_RATE_HZ = 500.0
+
+
+@njit(cache=True)
+def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
+    """One inner-loop tick (dt = 1 / CONTROL_RATE_HZ).  See the module docstring.
+
+    ``st[S_T]`` is the time of this tick's measurement [s] during the call
+    (so a switch is stamped with the time its command starts to act) and
+    advances by dt on return.
+    """
+    _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel)
+    st[L.S_T] += 1.0 / CONTROL_RATE_HZ
+
+
+@njit(cache=True)
+def disarmed(meas, st, fst, w_cmd):
+    """Disarmed: rotors stopped; reference on the measured position at rest; integrals,
+    airborne and estimator flags cleared; command filter on the measured attitude; FDD reset."""
+    for i in range(4):
+        w_cmd[i] = 0.0
+    for k in range(3):
+        st[L.S_REF + k] = meas[k]; st[L.S_REF + 3 + k] = 0.0; st[L.S_REF + 6 + k] = 0.0
+        st[L.S_INT + k] = 0.0; st[L.S_FTINT + k] = 0.0
+    st[L.S_INAIR] = 0.0; st[L.S_INIT] = 0.0
+    ff.command_filter_reset(st[L.S_CF:L.S_CF_END], meas[6], meas[7])
+    fddm.fdd_reset(fst)
+
+
+@njit(cache=True)
+def switch_to_ft(st, lost, w_meas, g_hat, s_est, prm):
+    """The switch's bookkeeping when the FDD names rotor ``lost``: latch it and the time;
+    start the FT law bumpless (pair torque model at the measured pair torque, position
+    integral: horizontal zero, vertical carried over; gain cache empty; filtered disturbance
+    at g_hat); the after-loss estimates start on the nominal drag and on the inertia scale
+    s_est of fault-free flight (the yaw-axis fit on the nominal model)."""
+    st[L.S_LOST] = lost
+    st[L.S_T_SWITCH] = st[L.S_T]
+    st[L.S_TAU_ACT] = ft.pair_torque(lost, w_meas, prm[md.I_L], prm[md.I_B])
+    for k in range(3):
+        st[L.S_FTINT + k] = 0.0
+    st[L.S_FTINT + 2] = st[L.S_INT + 2]
+    st[L.S_KR] = prm[md.I_KR]
+    st[L.S_ISCALE_EST] = s_est
+    st[L.S_ISC_FF] = 1.0 if effm.eff_ready(st[L.S_EFF_T], prm) else 0.0
+    effm.yaw_fit_reset(st[L.S_YEFF:L.S_YEFF_END], prm[md.I_IZZ], prm[md.I_KR])
+    ft.kcache_clear(st[L.S_FTK:L.S_FTK_END])
+    st[L.S_GSLOW] = g_hat[0]; st[L.S_GSLOW + 1] = g_hat[1]
+
+
+@njit(cache=True)
+def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
+    dt = 1.0 / CONTROL_RATE_HZ
+    if st[L.S_ARMED] == 0.0:
+        disarmed(meas, st, fst, w_cmd)
+        return
+    pos = meas[0:3]; vel = meas[3:6]; eul = meas[6:9]; om = meas[9:12]; wm = meas[12:16]
+    ref = st[L.S_REF:L.S_REF_END]
+    lost = int(st[L.S_LOST])
+    if st[L.S_INAIR] == 0.0 and pos[2] > 0.3:
+        st[L.S_INAIR] = 1.0
+    inair = st[L.S_INAIR] != 0.0
+
+    # 1 reference
+    reference_step(ref, st[L.S_TGT:L.S_TGT_END], st[L.S_VXY], st[L.S_VZ], lost,
+                   st[L.S_T] - st[L.S_T_SWITCH], prm, dt)
+
+    # 2 applied wrench
+    wr = scratch[L.W_WRENCH:L.W_WRENCH_END]
+    thr = scratch[L.W_THRUST:L.W_THRUST_END]
+    md.applied_wrench(wm, eul, lost, prm, scratch[L.W_ALIVE:L.W_ALIVE_END], wr, thr)
+
+    # 3 estimation
+    inertia = scratch[L.W_INERTIA:L.W_INERTIA_END]
+    inertia[0] = prm[md.I_IXX]; inertia[1] = prm[md.I_IYY]; inertia[2] = prm[md.I_IZZ]
+    eff = st[L.S_EFF:L.S_EFF_END]
+    f_nde = tel[L.T_FNDE:L.T_FNDE_END]; f_smd = tel[L.T_FSMD:L.T_FSMD_END]
+    g_nde = tel[L.T_GNDE:L.T_GNDE_END]; g_smd = tel[L.T_GSMD:L.T_GSMD_END]
+    started, eff_t, kappa = estimators_step(
+        meas, thr, wr, inair, lost, st[L.S_T] - st[L.S_T_SWITCH], prm, dt, ndeb, smdb, eff, inertia,
+        scratch[L.W_EST_ACC:L.W_EST_ACC_END], st[L.S_INIT] != 0.0, st[L.S_EFF_T], st[L.S_KAPPA],
+        f_nde, f_smd, g_nde, g_smd)
+    st[L.S_INIT] = 1.0 if started else 0.0
+    st[L.S_EFF_T] = eff_t
+    st[L.S_KAPPA] = kappa
+    fhat = tel[L.T_FHAT:L.T_FHAT_END]
+    ghat = scratch[L.W_GHAT:L.W_GHAT_END]
+    compensated_disturbance(int(prm[pp.I_CTL_EST]), f_nde, f_smd, g_nde, g_smd, kappa, ndeb, fhat, ghat)
+
+    # 4 detection (eq. 60-61), with the inertia of the fault-free estimate once it is ready
+    s_est = effm.fault_free_scale(eff, eff_t, inertia, prm)
+    found = fddm.detect(fst, wm, om, kal, inertia, s_est, inair, prm, dt, scratch[L.W_FDD:L.W_FDD_END])
+    if lost == 0 and found != 0:
+        lost = found
+        switch_to_ft(st, lost, wm, ghat, s_est, prm)
+
+    # 5 after-loss estimates
+    if lost != 0 and inair:
+        iscale, kr_est = after_loss.after_loss_step(
+            st[L.S_YEFF:L.S_YEFF_END], st[L.S_ISCALE_EST], st[L.S_KR], ndeb, st[L.S_ISC_FF] == 0.0,
+            st[L.S_T] - st[L.S_T_SWITCH], prm, dt)
+        st[L.S_ISCALE_EST] = iscale
+        st[L.S_KR] = kr_est
+    for i in range(4):
+        tel[L.T_LOE + i] = fst[fddm.F_LOE + i]
+    for k in range(3):
+        tel[L.T_RES + k] = fst[fddm.F_RES + k]
+    tel[L.T_LOST] = lost
+    tel[L.T_T_SWITCH] = st[L.S_T_SWITCH]
+
+    # 6 laws and 7 allocation
+    b = prm[md.I_B]; l = prm[md.I_L]; d = prm[md.I_D]
+    wmin = prm[md.I_WMIN]; wmax = prm[md.I_WMAX]
+    fmin = b * wmin * wmin; fmax = b * wmax * wmax
+    f = scratch[L.W_F:L.W_F_END]
+    cmd = scratch[L.W_CMD:L.W_CMD_END]
+    if lost == 0 or int(prm[pp.I_CTL_FT_LAW]) == 1:
+        outv = scratch[L.W_OUTER:L.W_OUTER_END]
+        eul_cmd = scratch[L.W_EUL_CMD:L.W_EUL_CMD_END]
+        ff.outer_loop(pos, vel, ref, st[L.S_INT:L.S_INT_END], fhat, eul[2], prm, outv)
+        ff.command_filter(st[L.S_CF:L.S_CF_END], outv[0], outv[1], st[L.S_YAWD], prm[pp.I_NT_CMD_WN], dt,
+                          eul_cmd)
+        att_d0 = outv[0]; att_d1 = outv[1]
+        if lost == 0:
+            ff.inner_loop(eul, om, eul_cmd, ghat, outv[2], prm, scratch[L.W_ATT:L.W_ATT_END], cmd)
+            allocate4(cmd[0], cmd[1], cmd[2], cmd[3], l, d, fmin, fmax, f, scratch[L.W_ALLOC:L.W_ALLOC_END])
+        else:
+            paper_ft_step(pos, vel, eul, om, ref, eul_cmd, ghat, lost, prm,
+                          scratch[L.W_Z_REF:L.W_Z_REF_END], cmd)
+            allocate3(cmd, lost, l, d, fmin, fmax, f)
+    else:
+        t_vec = scratch[L.W_FT_T:L.W_FT_T_END]
+        uf, tau_cmd, f_idle = ft.ft_step(
+            pos, vel, eul, om, ref, st[L.S_FTINT:L.S_FTINT_END], fhat, ghat, lost,
+            st[L.S_T] - st[L.S_T_SWITCH], st[L.S_TAU_ACT], st[L.S_NPREV:L.S_NPREV_END],
+            st[L.S_NDOT:L.S_NDOT_END], st[L.S_GSLOW:L.S_GSLOW_END], st[L.S_KR], st[L.S_ISCALE_EST],
+            st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
+            scratch[L.W_FT_INNER:L.W_FT_INNER_END])
+        axis, pa, pb, idle = ft.pair_layout(lost)
+        tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
+        st[L.S_TAU_ACT] = ft.pair_torque_model(st[L.S_TAU_ACT], tau_alloc, prm, dt)
+        att_d0, att_d1 = ft.thrust_tilt(t_vec)
+        cmd[0] = uf
+        cmd[1] = tau_alloc if axis == 0 else 0.0
+        cmd[2] = tau_alloc if axis == 1 else 0.0
+        cmd[3] = 0.0
+    thrust_to_speed(f, b, wmin, wmax, w_cmd)
+
+    # 8 integrators (anti-windup: clamped, zero on the ground)
+    ff.integrate_error(st[L.S_INT:L.S_INT_END], pos, ref, inair, dt)
+    ff.integrate_error(st[L.S_FTINT:L.S_FTINT_END], pos, ref, inair, dt)
+
+    tel[L.T_ATT_D] = att_d0; tel[L.T_ATT_D + 1] = att_d1
+    tel[L.T_UF] = cmd[0]
+    for k in range(3):
+        tel[L.T_TAU + k] = cmd[1 + k]
+    for k in range(9):
+        tel[L.T_REF + k] = ref[k]
+    tel[L.T_KR] = st[L.S_KR] if lost != 0 else prm[md.I_KR]
+    tel[L.T_ISCALE] = st[L.S_ISCALE_EST] if lost != 0 else s_est

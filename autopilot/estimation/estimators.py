@@ -1,0 +1,75 @@
+"""The estimation stage of the control core, one tick: NDE (eq. 62-63, 65-66), SMD (eq. 64,
+67), the thrust scale kappa and the roll/pitch effectiveness, and the disturbance the laws
+compensate.
+
+On the ground (not yet airborne since arming) every estimator is held at rest on the
+measurement with no disturbance, kappa = 1 and the effectiveness fit on the nominal model;
+in the air they start once (the same reset) and then run every tick.  Both wind
+estimators run whichever the laws use (CTL_EST), so that both can be logged.
+"""
+from numba import njit
+
+from .. import model as md
+from .. import params as pp
+from . import effectiveness as effm
+from . import nde, smd
+from .thrust_scale import kappa_step
+
+
+@njit(cache=True)
+def _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc):
+    nde.bank_reset(bank_nde, meas, thrust, wrench, vsrc)
+    smd.bank_reset(bank_smd, meas)
+    effm.eff_reset(eff, inertia_nom, prm[md.I_KR], 1e3)
+
+
+@njit(cache=True)
+def estimators_step(meas, thrust, wrench, inair, lost, t_since_switch, prm, dt,
+                    bank_nde, bank_smd, eff, inertia_nom, acc, started, eff_t, kappa,
+                    f_nde, f_smd, g_nde, g_smd):
+    """One tick of dt [s]; returns (started, eff_t [s], kappa), the scalar state after it.
+
+    meas (16): the measurement vector (paper frame); thrust (3) [N], wrench (4) [N, N m]:
+    the applied world thrust vector and body wrench (model.applied_wrench); inair: airborne
+    since arming; lost: rotor judged lost (0 none); t_since_switch [s]: time since the switch
+    to the FT controller; bank_nde (NDE_ROWS, 3), bank_smd (6, 2), eff (E_N): the estimators'
+    state; inertia_nom (3) [kg m^2]; acc (3): work; started: the estimators were started in
+    the air. Writes the wind estimates f_nde, f_smd (3) [N] and the inner-loop estimates
+    g_nde, g_smd (3) [rad/s^2].
+    """
+    vsrc = prm[pp.I_NDE_SRC] > 0.0
+    if not inair:
+        _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc)
+        for k in range(3):
+            f_nde[k] = 0.0; f_smd[k] = 0.0; g_nde[k] = 0.0; g_smd[k] = 0.0
+        return started, 0.0, 1.0
+    if not started:
+        _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc)
+        eff_t = 0.0
+        started = True
+    nde.bank_step(bank_nde, meas, thrust, wrench, prm, vsrc, dt)
+    kappa = kappa_step(kappa, bank_nde, prm, vsrc, lost, t_since_switch, dt)
+    nde.wind_estimate(bank_nde, kappa, prm, vsrc, f_nde)
+    nde.inner_estimate(bank_nde, prm, acc, g_nde)
+    eff_t = effm.eff_step(eff, eff_t, bank_nde, lost, prm, dt)
+    smd.wind_estimate(bank_smd, meas[3:6], thrust, kappa, prm, dt, f_smd)
+    smd.inner_estimate(bank_smd, meas[9:12], wrench, prm, acc, dt, g_smd)
+    return started, eff_t, kappa
+
+
+@njit(cache=True)
+def compensated_disturbance(est, f_nde, f_smd, g_nde, g_smd, kappa, bank_nde, f_hat, g_hat):
+    """What the laws compensate, from the estimator CTL_EST selects (0 none, 1 SMD, 2 NDE).
+
+    f_hat (3) [N]: the external force estimate plus the thrust-scale part (kappa - 1) T_hat
+    that the estimators' model took out of it (T_hat: the NDE-filtered thrust vector);
+    g_hat (3) [rad/s^2]: the inner-loop estimate.
+    """
+    kx = kappa - 1.0
+    for k in range(3):
+        if est == 2:
+            f_hat[k] = f_nde[k] + kx * bank_nde[nde.NDE_THR + k, 0]; g_hat[k] = g_nde[k]
+        elif est == 1:
+            f_hat[k] = f_smd[k] + kx * bank_nde[nde.NDE_THR + k, 0]; g_hat[k] = g_smd[k]
+        else:
+            f_hat[k] = 0.0; g_hat[k] = 0.0
