@@ -77,7 +77,7 @@ def rotor_wrench(w, alive, prm, out):
     out[0] = uf; out[1] = tp; out[2] = tq; out[3] = tr
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def applied_wrench(w, eul, lost, prm, alive, wrench, thrust):
     """The wrench (uf, tp, tq, tr) [N, N m] of the ESC-reported rotor speeds w [rad/s] with
     the rotor judged lost (1..4; 0 none) left out, and the world thrust vector (R e_z) uf [N]

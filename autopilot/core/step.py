@@ -23,6 +23,11 @@ the switch's bookkeeping; the arrays' layout is :mod:`autopilot.core.layout`):
    laws/fault_tolerant.py ft_step (default FT law), laws/paper_ft.py (the paper's FT law)
 7. allocation: laws/allocation.py allocate4, allocate_pair, allocate3, thrust_to_speed
 8. integrators: laws/fault_free.py integrate_error (both laws' position integrals)
+
+The stage kernels are declared ``inline="always"``: numba inlines them into this kernel
+before it compiles it, as if written here. Called as separate functions, each stage would
+add the reference counting of every array it takes (measurably slower); the arithmetic is
+the same either way (no fastmath, so nothing is reassociated or fused across stages).
 """
 from __future__ import annotations
 
@@ -56,7 +61,7 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     st[L.S_T] += 1.0 / CONTROL_RATE_HZ
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def disarmed(meas, st, fst, w_cmd):
     """Disarmed: rotors stopped; reference on the measured position at rest; integrals,
     airborne and estimator flags cleared; command filter on the measured attitude; FDD reset."""
@@ -70,7 +75,7 @@ def disarmed(meas, st, fst, w_cmd):
     fddm.fdd_reset(fst)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def switch_to_ft(st, lost, w_meas, g_hat, s_est, prm):
     """The switch's bookkeeping when the FDD names rotor ``lost``: latch it and the time;
     start the FT law bumpless (pair torque model at the measured pair torque, position
@@ -91,7 +96,7 @@ def switch_to_ft(st, lost, w_meas, g_hat, s_est, prm):
     st[L.S_GSLOW] = g_hat[0]; st[L.S_GSLOW + 1] = g_hat[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     dt = 1.0 / CONTROL_RATE_HZ
     if st[L.S_ARMED] == 0.0:

@@ -17,7 +17,7 @@ from . import effectiveness as effm
 from .nde import NDE_OM, NDE_TAU
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def after_loss_step(yeff, iscale, kr_est, bank, use_yaw_fit, t_since_switch, prm, dt):
     """One tick of dt [s] after a loss, in the air; returns (inertia scale, kr [N m s]).
 

@@ -99,7 +99,7 @@ def eff_scale(st, inertia_nom, lo, hi):
     return min(max(s, lo), hi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def eff_step(eff, eff_t, bank, lost, prm, dt):
     """One tick of the roll/pitch fit on the NDE bank (estimation/nde.py) while all rotors
     are healthy (lost == 0) and FT_EFF_TC > 0; returns the time it has run [s]."""
@@ -111,13 +111,13 @@ def eff_step(eff, eff_t, bank, lost, prm, dt):
     return eff_t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def eff_ready(eff_t, prm):
     """True once the roll/pitch fit has run FT_EFF_TC s in the air (FT_EFF_TC > 0)."""
     return prm[pp.I_FT_EFF_TC] > 0.0 and eff_t >= prm[pp.I_FT_EFF_TC]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fault_free_scale(eff, eff_t, inertia_nom, prm):
     """The inertia scale s (I_true ~ s I_nom) of the roll/pitch fit once it is ready
     (eff_ready), clamped to [0.5, 2]; 1 before."""
@@ -127,7 +127,7 @@ def fault_free_scale(eff, eff_t, inertia_nom, prm):
     return s_est
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def yaw_fit_reset(yeff, izz_nom, kr_nom):
     """Start the yaw-axis fit yeff (E_AX) on the nominal model: a = 1 / Izz, c = -kr / Izz."""
     rls2_reset(yeff, 0, 1.0 / izz_nom, -kr_nom / izz_nom, 1e4, 1.0)

@@ -16,14 +16,14 @@ from . import nde, smd
 from .thrust_scale import kappa_step
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc):
     nde.bank_reset(bank_nde, meas, thrust, wrench, vsrc)
     smd.bank_reset(bank_smd, meas)
     effm.eff_reset(eff, inertia_nom, prm[md.I_KR], 1e3)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def estimators_step(meas, thrust, wrench, inair, lost, t_since_switch, prm, dt,
                     bank_nde, bank_smd, eff, inertia_nom, acc, started, eff_t, kappa,
                     f_nde, f_smd, g_nde, g_smd):
@@ -57,7 +57,7 @@ def estimators_step(meas, thrust, wrench, inair, lost, t_since_switch, prm, dt,
     return started, eff_t, kappa
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def compensated_disturbance(est, f_nde, f_smd, g_nde, g_smd, kappa, bank_nde, f_hat, g_hat):
     """What the laws compensate, from the estimator CTL_EST selects (0 none, 1 SMD, 2 NDE).
 

@@ -142,7 +142,7 @@ def fdd_step(st, omega_meas, acc_model, gains, inertia, f_rotor, arm, dt,
     return int(st[F_LOST])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def detect(st, w_meas, omega_meas, gains, inertia_nom, s_est, judge, prm, dt, work):
     """One FDD sample (fdd_step) on the ESC-reported rotor speeds w_meas (4) [rad/s] and the
     measured body rates omega_meas (3) [rad/s]; returns the lost rotor (1..4) once declared.

@@ -58,7 +58,7 @@ def filter_reset(st, row, s):
     st[row, 2] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bank_reset(bank, meas, thrust, wrench, vsrc):
     """Start every filter of the bank at rest on its signal.
 
@@ -75,7 +75,7 @@ def bank_reset(bank, meas, thrust, wrench, vsrc):
             bank[NDE_POS + k, 1] = meas[3 + k]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bank_step(bank, meas, thrust, wrench, prm, vsrc, dt):
     """Advance every filter by dt [s]: wind rows with (NDE_W1, NDE_W2), inner rows with
     (NDE_IW1, NDE_IW2), both with NDE_ZETA (eq. 63 and 66)."""
@@ -91,7 +91,7 @@ def bank_step(bank, meas, thrust, wrench, prm, vsrc, dt):
         filter_step(bank, NDE_TAU + k, wrench[1 + k], iw1, iw2, ze, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wind_estimate(bank, kappa, prm, vsrc, out):
     """Eq. 62-63: F_hat = m a_hat - kappa T_hat + kt v_hat + m g e_z [N] (world) in out (3).
 
@@ -111,7 +111,7 @@ def wind_estimate(bank, kappa, prm, vsrc, out):
     out[2] += m * g
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inner_estimate(bank, prm, acc, out):
     """Eq. 65-66: g_hat = omega'_hat - (nominal omega' of eq. 1 at the filtered rates and
     torques) [rad/s^2] in out (3); acc (3): work."""

@@ -36,7 +36,7 @@ def sta_reset(st, row, y):
     st[row, 1] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bank_reset(bank, meas):
     """Start the six observers (rows 0-2 world velocity, 3-5 body rates) on the
     measurement vector meas (16) with no disturbance."""
@@ -45,7 +45,7 @@ def bank_reset(bank, meas):
         sta_reset(bank, 3 + k, meas[9 + k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wind_estimate(bank, vel, thrust, kappa, prm, dt, out):
     """Eq. 64: F_hat = m z [N] (world) in out (3), the observer on the velocity vel (3)
     [m/s] with the model a = (kappa T - kt v) / m - g e_z (T: thrust (3) [N], world)."""
@@ -56,7 +56,7 @@ def wind_estimate(bank, vel, thrust, kappa, prm, dt, out):
         out[k] = m * sta_step(bank, k, vel[k], a_model, mu0, mu1, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inner_estimate(bank, om, wrench, prm, acc, dt, out):
     """Eq. 67: g_hat = z [rad/s^2] in out (3), the observer on the body rates om (3) with
     the nominal model of eq. 1 at the applied torques wrench[1:4]; acc (3): work."""

@@ -21,7 +21,7 @@ from ..laws.odd import clip
 from .nde import NDE_POS, NDE_THR
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def kappa_step(kappa, bank, prm, vsrc, lost, t_since_switch, dt):
     """The thrust scale after one tick of dt [s] from the NDE bank (estimation/nde.py).
 

@@ -125,7 +125,7 @@ def attitude_loop(eul, omega, eul_d, eul_d_dot, eul_d_acc, g_hat, prm, tau_out, 
     tau_out[2] = izz * (wdot[2] - g_hat[2]) + kr * r + p * q * (iyy - ixx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def command_filter(cf, phi_d, theta_d, yaw_d, wn, dt, eul_cmd):
     """Second-order command filter (natural frequency wn [rad/s], damping 1) on the desired
     roll and pitch, one step of dt [s]; cf (CF_N) its state.
@@ -143,7 +143,7 @@ def command_filter(cf, phi_d, theta_d, yaw_d, wn, dt, eul_cmd):
     eul_cmd[6] = ph_acc; eul_cmd[7] = th_acc; eul_cmd[8] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def command_filter_reset(cf, phi, theta):
     """The filter at rest on the measured roll and pitch [rad]."""
     for k in range(CF_N):
@@ -151,7 +151,7 @@ def command_filter_reset(cf, phi, theta):
     cf[0] = phi; cf[2] = theta
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def inner_loop(eul, omega, eul_cmd, g_hat, uf_level, prm, tmp, wrench):
     """Attitude loop and thrust tilt compensation -> wrench (uf, tp, tq, tr) [N, N m].
 
@@ -164,7 +164,7 @@ def inner_loop(eul, omega, eul_cmd, g_hat, uf_level, prm, tmp, wrench):
     wrench[0] = uf_level / max(cc, 0.5)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def integrate_error(int_e, pos, ref, inair, dt):
     """Anti-windup integral of the position error pos - ref[0:3] [m s]: clamped to
     +-INT_LIM, held at zero on the ground (the laws' integral terms, NT_*_KI and FT_KI*)."""

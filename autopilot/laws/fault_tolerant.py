@@ -419,13 +419,13 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     return uf, tau_cmd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def kcache_clear(kcache):
     """Mark the gain cache (K_CACHE_N) empty: ft_inner computes K on its next call."""
     kcache[6] = -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pair_torque(lost, w, l, b):
     """Torque of the two-sided pair [N m] at rotor speeds w (4) [rad/s] (f = b w^2, arm l),
     about the pair's axis: the bumpless start of the internal torque model at the switch."""
@@ -435,21 +435,21 @@ def pair_torque(lost, w, l, b):
     return l * b * (w[3] * w[3] - w[1] * w[1])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pair_torque_model(tau_act, tau_alloc, prm, dt):
     """The internal model of the pair torque after dt [s]: first-order rotor lag (eq. 4,
     MDL_TAU) toward the torque actually allocated tau_alloc [N m]."""
     return tau_act + dt / prm[md.I_TAU] * (tau_alloc - tau_act)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def thrust_tilt(t_vec):
     """Desired (roll, pitch) [rad] of the thrust direction t_vec (world), for telemetry."""
     nrm = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     return math.asin(clip(-t_vec[1] / nrm, -1.0, 1.0)), math.atan2(t_vec[0], t_vec[2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work):
     """One tick of the default fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N]).

@@ -18,7 +18,7 @@ from .. import params as pp
 from .odd import opow, sgmf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def paper_ft_step(pos, vel, eul, omega, ref, eul_cmd, g_hat, lost, prm, z_ref, out):
     """One tick of the paper's law: paper_ft_inner on the height reference (ref[2], ref[5],
     ref[8]) copied to z_ref (3) and the desired angles eul_cmd (9, laws/fault_free.py

@@ -15,7 +15,7 @@ from .. import params as pp
 # layout: ref state (9) = pos(3), vel(3), acc(3)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference_step(ref, target, v_xy_cmd, v_z_cmd, lost, t_since_switch, prm, dt):
     """One ref_step of dt [s] under the limits in force.
 
