@@ -1,16 +1,10 @@
-"""The shipped robust FT gain table against the whole-loop linear model of tools/design_ft_table.py."""
-import importlib.util
-from pathlib import Path
-
+"""The shipped robust FT gain table against the whole-loop linear model of its design
+(autopilot/laws/ft_design.py; tools/design_ft_table.py is its command line)."""
 import numpy as np
 import pytest
 
+from autopilot.laws import ft_design as design
 from autopilot.laws.fault_tolerant import FT_TAB_K, FT_TAB_R, ft_table_gains
-
-_spec = importlib.util.spec_from_file_location(
-    "design_ft_table", Path(__file__).resolve().parents[2] / "tools" / "design_ft_table.py")
-design = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(design)
 
 IXX = design.I0[0]
 # a small seeded set of perturbed plants (not the design draws: seed 11), plus the 24 corners;

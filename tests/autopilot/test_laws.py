@@ -6,7 +6,7 @@ import pytest
 
 from autopilot import model as md
 from autopilot import params as pp
-from autopilot.laws.allocation import allocate4, allocate_pair, thrust_to_speed
+from autopilot.laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
 from autopilot.laws.fault_free import attitude_loop, ntsmc_axis, outer_loop
 from autopilot.laws.odd import opow, sgmf, wrap_pi
 from autopilot.laws.reference import ref_step
@@ -97,6 +97,22 @@ def test_three_rotor_allocation_gives_the_idle_rotor_what_it_is_asked_and_keeps_
     assert f[3] == pytest.approx(0.05) and f.sum() == pytest.approx(5.0)
 
 
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_exact_three_rotor_allocation_inverts_eq2_without_the_lost_rotor(lost):
+    """The paper's law asks for (uf, tp, tq, tr) with one torque coupled to the others
+    (laws/paper_ft.py _paper_wrench); allocate3 gives it back exactly with rotor `lost` off."""
+    from autopilot.laws.paper_ft import _paper_wrench
+    wrench = np.zeros(4)
+    _paper_wrench(4.9, 0.02, 0.004, lost, L, D, wrench)
+    f = np.full(4, np.nan)
+    allocate3(wrench, lost, L, D, 0.0, 5.0, f)
+    assert f[lost - 1] == 0.0 and np.all(f >= 0.0)
+    np.testing.assert_allclose(_wrench(f), wrench, rtol=1e-9, atol=1e-12)
+    # clipped to the rotor limits when it cannot be met
+    allocate3(np.array([30.0, 0.0, 0.0, 0.0]), lost, L, D, 0.1, 2.0, f)
+    assert f[lost - 1] == 0.0 and all(0.1 <= f[i] <= 2.0 for i in range(4) if i != lost - 1)
+
+
 def test_thrust_to_speed_is_eq3_inverse_with_limits():
     w = np.zeros(4)
     thrust_to_speed(np.array([B * 200.0 ** 2, 0.0, -1.0, 1e6]), B, 10.0, 400.0, w)
@@ -138,10 +154,37 @@ def test_attitude_loop_torques_oppose_the_error_and_cancel_the_model():
     tau = np.zeros(3); tmp = np.zeros(12)
     attitude_loop(eul, om, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), PRM, tau, tmp)
     assert tau[0] < 0 and tau[1] > 0 and tau[2] < 0
-    # with the attitude on the target and the model's drag/gyro terms, tau cancels them
-    om = np.array([0.0, 0.0, 0.0])
-    attitude_loop(np.zeros(3), om, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), PRM, tau, tmp)
-    np.testing.assert_allclose(tau, 0.0, atol=1e-12)
+
+
+def _euler_rate_matrix(phi, theta):
+    """W(eta) of eq. 1: eta' = W omega (ZYX Euler angles), written out here."""
+    return np.array([[1.0, math.sin(phi) * math.tan(theta), math.cos(phi) * math.tan(theta)],
+                     [0.0, math.cos(phi), -math.sin(phi)],
+                     [0.0, math.sin(phi) / math.cos(theta), math.cos(phi) / math.cos(theta)]])
+
+
+@pytest.mark.parametrize("eul", [(0.0, 0.0, 0.0), (0.2, -0.15, 1.0)])
+def test_attitude_loop_on_its_target_cancels_the_drag_and_gyroscopic_torques(eul):
+    """On the target with the desired angles moving as the body turns at a constant rate
+    (no error, no error rate, eta_d'' = d/dt (W(eta) omega) at omega' = 0), the commanded
+    body acceleration is zero and the torque is what holds the rates against eq. 1's drag
+    and gyroscopic terms: tau = kr omega + omega x J omega."""
+    eul = np.array(eul)
+    om = np.array([0.7, -0.4, 2.5])
+    eul_dot = _euler_rate_matrix(*eul[:2]) @ om
+    h = 1e-6                                  # eta'' along eta' at constant omega, central difference
+    eul_acc = (_euler_rate_matrix(*(eul[:2] + h * eul_dot[:2])) @ om
+               - _euler_rate_matrix(*(eul[:2] - h * eul_dot[:2])) @ om) / (2 * h)
+    tau = np.zeros(3); tmp = np.zeros(12)
+    attitude_loop(eul, om, eul, eul_dot, eul_acc, np.zeros(3), PRM, tau, tmp)
+    J = np.diag([PRM[pp.I_MDL_IXX], PRM[pp.I_MDL_IYY], PRM[pp.I_MDL_IZZ]])
+    expected = PRM[pp.I_MDL_KR] * om + np.cross(om, J @ om)
+    assert np.linalg.norm(expected) > 1e-3                  # a real torque to cancel
+    np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-9)
+    # an inner-loop disturbance estimate is taken out on top: tau -= J g_hat
+    g_hat = np.array([0.3, -0.2, 0.1])
+    attitude_loop(eul, om, eul, eul_dot, eul_acc, g_hat, PRM, tau, tmp)
+    np.testing.assert_allclose(tau, expected - J @ g_hat, rtol=1e-6, atol=1e-9)
 
 
 def test_reference_respects_speed_and_acceleration_limits():
