@@ -21,8 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from autopilot.laws.ft_design import (NOMINAL, abscissa, design_minimax, design_penalised,  # noqa: E402
-                                      feasible, sample_plants, worst)
+from autopilot.laws import ft_design as fd  # noqa: E402
 
 
 def _floats(s):
@@ -38,7 +37,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the plant draws")
     ap.add_argument("--serr", type=float, default=0.12, help="inertia common-factor uncertainty")
     a = ap.parse_args(argv)
-    plants = sample_plants(a.plants, a.seed, serr=a.serr)
+    plants = fd.sample_plants(a.plants, a.seed, serr=a.serr)
     rows = {}
     t_all = time.time()
     for stage in ("A", "B"):
@@ -47,14 +46,14 @@ def main(argv=None) -> int:
                 continue
             t0 = time.time()
             if stage == "A":
-                K = design_minimax(r, plants)
+                K = fd.design_minimax(r, plants)
             else:
-                K = design_penalised(r, plants, [rows[q] for q in sorted(rows)])
+                K = fd.design_penalised(r, plants, [rows[q] for q in sorted(rows)])
             K = np.round(K, 4 if stage == "A" else 5)   # as the shipped rows
             rows[r] = K
-            feas = [p for p in plants if feasible(r, p)]
-            print(f"r={r:g} stage {stage}: {len(feas)} plants, worst {worst(r, K, feas):+.3f} "
-                  f"nominal {abscissa(r, K, NOMINAL, 1):+.3f} 1/s, K {json.dumps(K.tolist())} "
+            feas = [p for p in plants if fd.feasible(r, p)]
+            print(f"r={r:g} stage {stage}: {len(feas)} plants, worst {fd.worst(r, K, feas):+.3f} "
+                  f"nominal {fd.abscissa(r, K, fd.NOMINAL, 1):+.3f} 1/s, K {json.dumps(K.tolist())} "
                   f"({time.time() - t0:.0f} s)", flush=True)
     print(f"# {time.time() - t_all:.0f} s; python tools/design_ft_table.py "
           + " ".join(sys.argv[1:] if argv is None else argv))

@@ -18,8 +18,6 @@ import math
 
 from numba import njit
 
-from ..model import TP_SIGN, TQ_SIGN, TR_SIGN
-
 ALLOC4_WORK_N = 12      # work of allocate4
 
 

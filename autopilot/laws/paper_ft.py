@@ -45,7 +45,7 @@ def paper_ft_inner(pos, vel, eul, omega, z_ref, eul_d, eul_d_dot, eul_d_acc, g_h
     msw = prm[pp.I_PFT_M]
     phi = eul[0]; th = eul[1]
     p = omega[0]; q = omega[1]; r = omega[2]
-    ed = np.empty(3); drift = np.empty(3); acc = np.empty(3); tmp = np.empty(3)
+    ed = np.empty(3); drift = np.empty(3); acc = np.empty(3)
     md.euler_rates(phi, th, p, q, r, ed)
     md.euler_accel_drift(phi, th, p, q, r, ed, drift)
     # desired (z'', phi'', theta'') by the NTSMC surfaces of eq. 17

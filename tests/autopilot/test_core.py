@@ -12,7 +12,7 @@ from autopilot.core import layout as L
 from autopilot.core.step import CONTROL_RATE_HZ, switch_to_ft
 from autopilot.estimation import fdd as fddm
 from autopilot.estimation.after_loss import after_loss_step
-from autopilot.estimation.effectiveness import E_AX, E_N, E_TH, eff_reset, yaw_fit_reset
+from autopilot.estimation.effectiveness import E_AX, E_N, E_TH, yaw_fit_reset
 from autopilot.estimation.estimators import compensated_disturbance, estimators_step
 from autopilot.estimation.nde import NDE_OM, NDE_ROWS, NDE_TAU, NDE_THR
 from autopilot.estimation.smd import SMD_ROWS
@@ -312,7 +312,8 @@ def test_estimation_stage_rests_on_the_ground_and_runs_in_the_air():
 def test_compensated_disturbance_is_the_selected_estimate_plus_the_thrust_scale_part():
     bank = np.zeros((NDE_ROWS, 3))
     bank[NDE_THR:NDE_THR + 3, 0] = (0.1, -0.2, 4.9)
-    fn, fs, gn, gs = np.array([1.0, 2.0, 3.0]), np.array([-1.0, -2.0, -3.0]), np.full(3, 0.5), np.full(3, -0.5)
+    fn, fs = np.array([1.0, 2.0, 3.0]), np.array([-1.0, -2.0, -3.0])
+    gn, gs = np.full(3, 0.5), np.full(3, -0.5)
     f, g = guarded(3), guarded(3)
     for est, fe, ge in ((2, fn, gn), (1, fs, gs)):
         compensated_disturbance(est, fn, fs, gn, gs, 1.1, bank, f, g)

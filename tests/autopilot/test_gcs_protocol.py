@@ -1,6 +1,6 @@
 """Ground-station services without sockets: STATUSTEXT chunks, telemetry builders (FDD latch,
-quaternion, MISSION_CURRENT, home), the mission validator, new commands and the navigator's
-failsafe."""
+quaternion, MISSION_CURRENT, home), the mission validator and new commands (the navigator's
+failsafe: test_navigator.py)."""
 import math
 import os
 
@@ -148,19 +148,3 @@ def test_change_speed_mission_start_and_services():
     long_denial = h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 9999.0), "gcs", 2.0)
     texts = [o.msg for o in long_denial if o.msg.get_type() == "STATUSTEXT"]
     assert len(texts) >= 2 and texts[0].id != 0                                          # chunked reason
-
-
-def test_navigator_failsafe_actions():
-    for action, mode in ((0, Mode.HOLD), (1, Mode.HOLD), (2, Mode.RTL), (3, Mode.LAND)):
-        nav = Navigator()
-        nav.arm()
-        nav.takeoff(2.0)
-        nav.update(0.0, (3, 0, 2.0), (0, 0, 0))
-        nav.failsafe(action, "data link lost")
-        ev = nav.update(0.02, (3, 0, 2.0), (0, 0, 0)).events
-        assert nav.mode == mode
-        assert ("failsafe", "data link lost", None if action == 0 else mode) in ev
-    ground = Navigator()
-    ground.arm()
-    ground.failsafe(3, "data link lost")                # on the ground: nothing to do
-    assert ground.mode == Mode.HOLD and ground.armed

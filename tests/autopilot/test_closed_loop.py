@@ -1,5 +1,10 @@
-"""Closed loop in process (plant + autopilot, same code as the MAVLink nodes): the
-figures issue 3 asks for.  Simulated time only; default sensor noise everywhere."""
+"""The controller in closed loop, in process (plant + autopilot, the same code as the MAVLink
+nodes, through the harness groundstation.harness.scenario): the figures issue 3 asks for.
+Simulated time only; default sensor noise everywhere.
+
+Every test here flies fixed seeds, the ones the controller was tuned on: they are regression
+tests (named so), and each threshold keeps a margin over the value measured at the time of
+writing, given in the comment next to it (the worst over the test's seeds)."""
 import dataclasses
 from pathlib import Path
 
@@ -21,7 +26,7 @@ SQUARE = [{"position": [4.0, 0.0, 2.5], "speed": 1.0}, {"position": [4.0, 4.0, 2
           {"position": [0.0, 4.0, 2.5]}, {"position": [0.0, 0.0, 2.5]}]
 
 
-def test_takeoff_from_the_ground_and_hold_with_70_percent_model_error():
+def test_regression_seeds_1_3_takeoff_from_the_ground_and_hold_with_70_percent_model_error():
     for seed in (1, 2, 3):
         sc = scenario(duration=30.0, seed=seed, model_error=0.7,
                       initial={"position": [0.0, 0.0, 0.0], "airborne": False},
@@ -29,11 +34,11 @@ def test_takeoff_from_the_ground_and_hold_with_70_percent_model_error():
         res = run_inproc(sc)
         r = res.report
         assert not r["crashed"] and r["false_alarms"] == 0 and r["fdd_motor"] is None
-        assert res.column("true_z")[-1] == pytest.approx(2.5, abs=0.1)
-        assert r["pos_rmse_m"] < 0.05, r
+        assert res.column("true_z")[-1] == pytest.approx(2.5, abs=0.03)    # measured <= 0.008 m
+        assert r["pos_rmse_m"] < 0.05, r                                    # measured <= 0.019 m
 
 
-def test_waypoint_square_at_1_m_s_with_70_percent_model_error():
+def test_regression_seed_1_waypoint_square_at_1_m_s_with_70_percent_model_error():
     sc = scenario(duration=30.0, model_error=0.7, waypoints=SQUARE, mission_start=1.0,
                   score={"window": [1.0, 30.0]})
     res = run_inproc(sc)
@@ -41,12 +46,14 @@ def test_waypoint_square_at_1_m_s_with_70_percent_model_error():
     assert not r["crashed"] and r["false_alarms"] == 0
     # the reference reached every corner and the vehicle followed it
     x, y = res.column("true_x"), res.column("true_y")
-    assert max(x) > 3.8 and max(y) > 3.8
-    assert abs(x[-1]) < 0.35 and abs(y[-1]) < 0.35
-    assert r["pos_rmse_m"] < 0.10, r
+    assert max(x) > 3.8 and max(y) > 3.8                 # measured 4.05, 4.00 m
+    assert abs(x[-1]) < 0.35 and abs(y[-1]) < 0.35       # measured 0.06, 0.26 m (still closing in)
+    assert r["pos_rmse_m"] < 0.10, r                     # measured 0.076 m
 
 
-def test_no_false_alarm_in_60_s_of_wind_over_10_seeds():
+def test_regression_seeds_0_9_no_false_alarm_in_60_s_of_wind():
+    """No alarm on any seed (measured: the raw l_i peak at 0.49-1.04, above FDD_THRESH, but
+    never for FDD_PERSIST samples with isolation)."""
     for seed in range(10):
         sc = scenario(duration=60.0, seed=seed, model_error=0.7,
                       events=[{"kind": "wind", "form": "paper", "t_on": 20.0, "t_off": 50.0,
@@ -56,10 +63,11 @@ def test_no_false_alarm_in_60_s_of_wind_over_10_seeds():
         assert r["false_alarms"] == 0 and r["fdd_motor"] is None, (seed, r)
 
 
-def test_no_false_alarm_with_the_extra_inner_loop_torque_over_10_seeds():
+def test_regression_seeds_0_9_no_false_alarm_with_the_extra_inner_loop_torque():
     """The stress case: the paper's wind with turbulence and the extra 0.01 N m torque on all
     three axes from the start, 70 % model error.  A rotor the fault-free loop runs slow
-    (f < FDD_F_MIN) is not judged: its loss-of-effectiveness ratio is mostly noise."""
+    (f < FDD_F_MIN) is not judged: its loss-of-effectiveness ratio is mostly noise (measured:
+    raw l_i up to 9.9, no alarm on any seed)."""
     for seed in range(10):
         sc = scenario(duration=60.0, seed=seed, model_error=0.7,
                       events=[{"kind": "wind", "form": "paper", "t_on": 20.0, "t_off": 50.0,
@@ -72,7 +80,7 @@ def test_no_false_alarm_with_the_extra_inner_loop_torque_over_10_seeds():
 
 @pytest.mark.parametrize("cruise", [False, True], ids=["hover", "cruise"])
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
-def test_sudden_loss_of_any_rotor_is_survived(rotor, cruise):
+def test_regression_seed_1_sudden_loss_of_any_rotor_is_survived(rotor, cruise):
     kw = dict(duration=26.0, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
     if cruise:
         # 1 m/s leg along x; the rotor goes at 5 s, mid-leg; the mission goes on
@@ -80,11 +88,12 @@ def test_sudden_loss_of_any_rotor_is_survived(rotor, cruise):
     r = run_inproc(scenario(**kw)).report
     assert not r["crashed"], r
     assert r["fdd_motor"] == rotor and r["false_alarms"] == 0
+    # measured, worst of the eight: 8 ms, 0.042 m, 1.21 m, 0.074 m, |r| >= 3.61 rad/s
     assert r["fdd_latency_ms"] <= 10.0
-    assert r["alt_loss_m"] < 0.5
+    assert r["alt_loss_m"] < 0.15
     assert r["max_pos_err_after_fail_m"] < 1.5, r
-    assert r["pos_rmse_5_20_m"] < 0.3, r
-    assert abs(r["yaw_rate_mean_rad_s"]) > 1.0        # yaw is given up: it spins
+    assert r["pos_rmse_5_20_m"] < 0.15, r
+    assert abs(r["yaw_rate_mean_rad_s"]) > 2.5        # yaw is given up: it spins at ~ d u_f / kr
 
 
 def _wind_window_rmse(res, t0=40.0, t1=50.0):
@@ -104,10 +113,11 @@ def _wind_force_rmse(res, est, t0=40.0, t1=50.0):
 PAPER_WIND = Path(__file__).resolve().parents[2] / "scenarios" / "paper_wind.toml"
 
 
-def test_wind_estimators_lower_the_position_error_over_seeds():
+def test_regression_seeds_1_9_wind_estimators_lower_the_position_error():
     """paper_wind (70 % error, M2 lost from the start, extra inner-loop torque, wind
     40-50 s) over the seeds 1-9: the estimator variants hold position better in the
-    wind window than pure NTSMC, on average and on most draws."""
+    wind window than pure NTSMC, on average and on most draws.  Measured: RMSE ntsmc
+    0.27-1.19 m (mean 0.52), smd lower on 8 seeds (mean ratio 0.61), nde on 9 (0.57)."""
     seeds = range(1, 10)
     rm = {}
     for ctl in ("ntsmc", "ntsmc-smd", "ntsmc-nde"):
@@ -119,14 +129,15 @@ def test_wind_estimators_lower_the_position_error_over_seeds():
     for est in ("ntsmc-smd", "ntsmc-nde"):
         assert rm[est, 1] < rm["ntsmc", 1], rm           # the shipped scenario (seed 1)
         wins = sum(rm[est, s] < rm["ntsmc", s] for s in seeds)
-        assert wins >= 8, (est, rm)
-        assert np.mean([rm[est, s] for s in seeds]) < 0.85 * np.mean([rm["ntsmc", s] for s in seeds]), rm
-    assert max(rm.values()) < 2.0, rm                    # no draw flies away
+        assert wins >= 7, (est, rm)
+        assert np.mean([rm[est, s] for s in seeds]) < 0.75 * np.mean([rm["ntsmc", s] for s in seeds]), rm
+    assert max(rm.values()) < 1.6, rm                    # no draw flies away (measured 1.19 m)
 
 
-def test_nde_wind_estimate_beats_the_smd_on_the_nominal_vehicle():
+def test_regression_seeds_1_3_nde_wind_estimate_beats_the_smd_on_the_nominal_vehicle():
     """Each estimator from its own loop (ntsmc-nde, ntsmc-smd), paper_wind with the exact
-    model: the NDE's wind-force RMSE in the wind window is lower than the SMD's."""
+    model: the NDE's wind-force RMSE in the wind window is lower than the SMD's (measured:
+    NDE / SMD 0.94-0.96)."""
     for seed in (1, 2, 3):
         out = {}
         for ctl, est in (("ntsmc-nde", "fnde"), ("ntsmc-smd", "fsmd")):
@@ -136,10 +147,11 @@ def test_nde_wind_estimate_beats_the_smd_on_the_nominal_vehicle():
         assert out["fnde"] < out["fsmd"], (seed, out)
 
 
-def test_nde_wind_estimate_beats_the_smd_with_70_percent_model_error():
+def test_regression_seeds_1_9_nde_wind_estimate_beats_the_smd_with_70_percent_model_error():
     """The shipped paper_wind (70 % error), seeds 1-9, each estimator from its own loop.  Both
     take the thrust-scale error out of their model (THR_SCALE_TC), so F_hat is the external
-    force; the NDE's is closer to the injected wind on the shipped seed and on most draws."""
+    force; the NDE's is closer to the injected wind on the shipped seed and on most draws
+    (measured: on all 9, NDE / SMD 0.93-0.98)."""
     lower = {}
     for seed in range(1, 10):
         out = {}
@@ -152,9 +164,11 @@ def test_nde_wind_estimate_beats_the_smd_with_70_percent_model_error():
     assert sum(lower.values()) >= 8, lower
 
 
-def test_sudden_loss_with_70_percent_model_error_over_seeds():
+def test_regression_seeds_1_9_sudden_loss_with_70_percent_model_error():
     """Seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % model error: every draw survives
-    and names the right rotor; almost all of them fly well."""
+    and names the right rotor; almost all of them fly well.  Measured, worst of the 36:
+    latency 10 ms, altitude loss 0.071 m, largest position error 3.93 m (seed 2, rotor 2),
+    RMSE 5-20 s 0.22 m (none poor)."""
     poor = []
     for seed in range(1, 10):
         for rotor in (1, 2, 3, 4):
@@ -164,29 +178,30 @@ def test_sudden_loss_with_70_percent_model_error_over_seeds():
             assert not r["crashed"], (seed, rotor, r)
             assert r["fdd_motor"] == rotor and r["false_alarms"] == 0, (seed, rotor, r)
             assert r["fdd_latency_ms"] <= 12.0, (seed, rotor, r)
-            assert r["alt_loss_m"] < 0.5 and r["max_pos_err_after_fail_m"] < 5.0, (seed, rotor, r)
+            assert r["alt_loss_m"] < 0.2 and r["max_pos_err_after_fail_m"] < 5.0, (seed, rotor, r)
             if r["pos_rmse_5_20_m"] > 0.3:
                 poor.append((seed, rotor, r["pos_rmse_5_20_m"]))
     assert len(poor) <= 1, poor
 
 
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
-def test_sliding_mode_form_of_the_ft_law_survives_the_loss_of_any_rotor(rotor):
+def test_regression_seed_1_sliding_mode_form_of_the_ft_law_survives_the_loss_of_any_rotor(rotor):
     """FT_REACH_K > 0: the same surface S = K (xi - xi*) driven by the reaching law
-    S' = -k S - M |S|^gamma sgmf(S) (eq. 68 smoothing) through the model's equivalent control."""
+    S' = -k S - M |S|^gamma sgmf(S) (eq. 68 smoothing) through the model's equivalent control.
+    Measured, worst of the four: altitude loss 0.13 m, position error 1.25 m, RMSE 0.068 m."""
     sc = scenario(duration=26.0, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}],
                   params={"FT_REACH_K": 50.0, "FT_REACH_M": 2.0})
     r = run_inproc(sc).report
     assert not r["crashed"] and r["fdd_motor"] == rotor, r
-    assert r["alt_loss_m"] < 0.5 and r["max_pos_err_after_fail_m"] < 1.5, r
-    assert r["pos_rmse_5_20_m"] < 0.3, r
+    assert r["alt_loss_m"] < 0.25 and r["max_pos_err_after_fail_m"] < 1.5, r
+    assert r["pos_rmse_5_20_m"] < 0.15, r
 
 
-
-def test_thrust_scale_estimate_separates_the_model_error_from_the_wind():
+def test_regression_seed_1_thrust_scale_estimate_separates_the_model_error_from_the_wind():
     """THR_SCALE_TC > 0 (the default): kappa converges to (m_nom / m_true)(b_true / b_nom)
     in a fault-free hover with 70 % model error, and the NDE's F_hat is then the external
-    force (the paper's wind, scaled by m_nom / m_true) instead of the lumped model error."""
+    force (the paper's wind, scaled by m_nom / m_true) instead of the lumped model error.
+    Measured: kappa within 0.4 % after 8 s, F_hat error 0.038 N RMS, 0.95 N when off."""
     from autopilot.core import S_KAPPA
     from autopilot.vehicle import Autopilot
     from groundstation.harness.scenario.inproc import build_params, make_world
@@ -215,4 +230,4 @@ def test_thrust_scale_estimate_separates_the_model_error_from_the_wind():
     res0 = run_inproc(scenario(duration=20.0, seed=1, model_error=0.7, params={"THR_SCALE_TC": 0.0},
                                events=[{"kind": "wind", "form": "paper", "t_on": 10.0, "t_off": 30.0}]))
     fz = res0.column("fnde_z")[res0.column("t") > 15.0]
-    assert abs(np.mean(fz)) > 0.3                        # the thrust-scale error shows up as a force
+    assert abs(np.mean(fz)) > 0.5                        # the thrust-scale error shows up as a force
