@@ -1,11 +1,14 @@
-"""NDE filter (eq. 63), SMD observer (eq. 64/67) and the FDD (eq. 60-61) on synthetic signals."""
+"""NDE filter (eq. 63), SMD observer (eq. 64/67), the thrust scale and the FDD (eq. 60-61) on
+synthetic signals."""
 import math
 
 import numpy as np
 import pytest
 
 from autopilot import params as pp
+from autopilot import model as md
 from autopilot.estimation import fdd, nde, smd
+from autopilot.estimation.thrust_scale import kappa_step
 
 DT = 0.002
 
@@ -92,3 +95,33 @@ def test_fdd_stays_quiet_on_noise_alone():
     for seed in range(5):
         found, _ = _fdd_run(0, t_fail=0.0, n=int(20 / DT), noise=0.01, seed=seed)
         assert found == 0
+
+
+def test_thrust_scale_converges_to_the_vertical_balance_and_waits_out_the_spin_up():
+    """A steady climb at 0.4 m/s with a thrust 20 % short of the model (kappa = 1.25): the
+    filtered balance m (a_z + g) + kt v_z = kappa T_z gives kappa; not updated in the spin-up
+    after a loss (FT_I_HOLD), nor with too little vertical thrust."""
+    prm = pp.ParamStore().pack()
+    m, g, kt = prm[md.I_M], prm[md.I_G], prm[md.I_KT]
+    kappa_true = 1.25
+    bank = np.zeros((nde.NDE_ROWS, 3))
+    bank[nde.NDE_POS + 2] = (3.0, 0.4, 0.0)                  # z, v_z, a_z (NDE_SRC = 0: position rows)
+    bank[nde.NDE_THR + 2, 0] = (m * g + kt * 0.4) / kappa_true
+    tc, hold = prm[pp.I_THR_SCALE_TC], prm[pp.I_FT_I_HOLD]
+    assert tc > 0.0
+    k = 1.0
+    for _ in range(int(10 * tc / DT)):
+        k = kappa_step(k, bank, prm, False, 0, 0.0, DT)
+    assert k == pytest.approx(kappa_true, rel=1e-4)                    # 10 time constants
+    assert kappa_step(1.0, bank, prm, False, 2, 0.5 * hold, DT) == 1.0          # spin-up: held
+    assert kappa_step(1.0, bank, prm, False, 2, hold, DT) > 1.0                 # after it: runs
+    vel = bank.copy()                                        # NDE_SRC = 1: velocity rows (v, a)
+    vel[nde.NDE_POS + 2] = (0.4, 0.0, 0.0)
+    assert kappa_step(1.0, vel, prm, True, 0, 0.0, DT) == pytest.approx(
+        1.0 + min(1.0, DT / tc) * (kappa_true - 1.0))
+    bank[nde.NDE_THR + 2, 0] = 0.2 * m * g                   # too little thrust to judge
+    assert kappa_step(1.3, bank, prm, False, 0, 0.0, DT) == 1.3
+    bank[nde.NDE_THR + 2, 0] = 0.31 * m * g                  # far off: clamped to [0.5, 2]
+    for _ in range(int(10 * tc / DT)):
+        k = kappa_step(k, bank, prm, False, 0, 0.0, DT)
+    assert k == 2.0
