@@ -14,20 +14,23 @@ the switch's bookkeeping; the arrays' layout is :mod:`autopilot.core.layout`):
 
 1. reference: laws/reference.py reference_step
 2. applied wrench: model.py applied_wrench (the lost rotor left out once known)
-3. estimation: estimation/estimators.py (NDE eq. 62-63, 65-66; SMD eq. 64, 67; thrust
-   scale kappa; roll/pitch effectiveness), then the disturbance the laws compensate
+3. estimation: estimation/estimators.py (at rest on the ground, started once in the air,
+   then NDE eq. 62-63, 65-66, SMD eq. 64, 67, thrust scale kappa), estimation/
+   effectiveness.py eff_step (roll/pitch effectiveness while all rotors are healthy), then
+   the disturbance the laws compensate
 4. detection: estimation/fdd.py detect (eq. 60-61); at the decision, the switch to the
-   fault-tolerant controller
+   fault-tolerant controller (switch_to_ft)
 5. after-loss estimates: estimation/after_loss.py (yaw-axis inertia fit, kr)
 6. laws: laws/fault_free.py (NTSMC, eq. 30-31, 46-48, 54-55, and its command filter),
    laws/fault_tolerant.py ft_step (default FT law), laws/paper_ft.py (the paper's FT law)
 7. allocation: laws/allocation.py allocate4, allocate_pair, allocate3, thrust_to_speed
 8. integrators: laws/fault_free.py integrate_error (both laws' position integrals)
 
-The stage kernels are declared ``inline="always"``: numba inlines them into this kernel
-before it compiles it, as if written here. Called as separate functions, each stage would
-add the reference counting of every array it takes (measurably slower); the arithmetic is
-the same either way (no fastmath, so nothing is reassociated or fused across stages).
+Speed: the kernel works on borrowed views of its arrays (:mod:`autopilot.core.borrowed`:
+no atomic reference counting of every view and every array a stage binds), and the stage
+kernels are declared ``inline="always"`` (numba inlines them before it compiles this one,
+as if written here; as separate calls they cost their call and argument passing). The
+arithmetic is the same either way (no fastmath: nothing is reassociated or fused).
 """
 from __future__ import annotations
 
@@ -35,16 +38,17 @@ from numba import njit
 
 from .. import model as md
 from .. import params as pp
-from ..estimation import after_loss
+from ..estimation import after_loss, nde
 from ..estimation import effectiveness as effm
 from ..estimation import fdd as fddm
-from ..estimation.estimators import compensated_disturbance, estimators_step
+from ..estimation.estimators import compensated_disturbance, estimators_start, estimators_step
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
 from ..laws.paper_ft import paper_ft_step
 from ..laws.reference import reference_step
 from . import layout as L
+from .borrowed import borrow
 
 CONTROL_RATE_HZ = 500.0
 
@@ -57,7 +61,8 @@ def control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     (so a switch is stamped with the time its command starts to act) and
     advances by dt on return.
     """
-    _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel)
+    _control_step(borrow(meas), borrow(prm), borrow(st), borrow(ndeb), borrow(smdb), borrow(fst), borrow(kal),
+                  borrow(scratch), borrow(w_cmd), borrow(tel))
     st[L.S_T] += 1.0 / CONTROL_RATE_HZ
 
 
@@ -76,15 +81,15 @@ def disarmed(meas, st, fst, w_cmd):
 
 
 @njit(cache=True, inline="always")
-def switch_to_ft(st, lost, w_meas, g_hat, s_est, prm):
+def switch_to_ft(st, lost, tau_pair, g_hat, s_est, prm):
     """The switch's bookkeeping when the FDD names rotor ``lost``: latch it and the time;
-    start the FT law bumpless (pair torque model at the measured pair torque, position
-    integral: horizontal zero, vertical carried over; gain cache empty; filtered disturbance
-    at g_hat); the after-loss estimates start on the nominal drag and on the inertia scale
-    s_est of fault-free flight (the yaw-axis fit on the nominal model)."""
+    start the FT law bumpless (pair torque model at tau_pair [N m], the measured torque of
+    the pair; position integral: horizontal zero, vertical carried over; gain cache empty;
+    filtered disturbance at g_hat); the after-loss estimates start on the nominal drag and
+    on the inertia scale s_est of fault-free flight (the yaw-axis fit on the nominal model)."""
     st[L.S_LOST] = lost
     st[L.S_T_SWITCH] = st[L.S_T]
-    st[L.S_TAU_ACT] = ft.pair_torque(lost, w_meas, prm[md.I_L], prm[md.I_B])
+    st[L.S_TAU_ACT] = tau_pair
     for k in range(3):
         st[L.S_FTINT + k] = 0.0
     st[L.S_FTINT + 2] = st[L.S_INT + 2]
@@ -118,19 +123,30 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     thr = scratch[L.W_THRUST:L.W_THRUST_END]
     md.applied_wrench(wm, eul, lost, prm, scratch[L.W_ALIVE:L.W_ALIVE_END], wr, thr)
 
-    # 3 estimation
+    # 3 estimation: at rest on the ground, started once in the air, then every tick
     inertia = scratch[L.W_INERTIA:L.W_INERTIA_END]
     inertia[0] = prm[md.I_IXX]; inertia[1] = prm[md.I_IYY]; inertia[2] = prm[md.I_IZZ]
     eff = st[L.S_EFF:L.S_EFF_END]
     f_nde = tel[L.T_FNDE:L.T_FNDE_END]; f_smd = tel[L.T_FSMD:L.T_FSMD_END]
     g_nde = tel[L.T_GNDE:L.T_GNDE_END]; g_smd = tel[L.T_GSMD:L.T_GSMD_END]
-    started, eff_t, kappa = estimators_step(
-        meas, thr, wr, inair, lost, st[L.S_T] - st[L.S_T_SWITCH], prm, dt, ndeb, smdb, eff, inertia,
-        scratch[L.W_EST_ACC:L.W_EST_ACC_END], st[L.S_INIT] != 0.0, st[L.S_EFF_T], st[L.S_KAPPA],
-        f_nde, f_smd, g_nde, g_smd)
-    st[L.S_INIT] = 1.0 if started else 0.0
-    st[L.S_EFF_T] = eff_t
-    st[L.S_KAPPA] = kappa
+    if not inair:
+        estimators_start(meas, thr, wr, ndeb, smdb, eff, inertia, prm)
+        for k in range(3):
+            f_nde[k] = 0.0; f_smd[k] = 0.0; g_nde[k] = 0.0; g_smd[k] = 0.0
+        st[L.S_EFF_T] = 0.0
+        st[L.S_KAPPA] = 1.0
+    else:
+        if st[L.S_INIT] == 0.0:
+            estimators_start(meas, thr, wr, ndeb, smdb, eff, inertia, prm)
+            st[L.S_EFF_T] = 0.0
+            st[L.S_INIT] = 1.0
+        st[L.S_KAPPA] = estimators_step(meas, thr, wr, lost, st[L.S_T] - st[L.S_T_SWITCH], prm, dt, ndeb,
+                                        smdb, st[L.S_KAPPA], scratch[L.W_EST_ACC:L.W_EST_ACC_END],
+                                        f_nde, f_smd, g_nde, g_smd)
+        if lost == 0 and effm.eff_enabled(prm):
+            st[L.S_EFF_T] = effm.eff_step(eff, st[L.S_EFF_T], ndeb, prm, dt)
+    kappa = st[L.S_KAPPA]
+    eff_t = st[L.S_EFF_T]
     fhat = tel[L.T_FHAT:L.T_FHAT_END]
     ghat = scratch[L.W_GHAT:L.W_GHAT_END]
     compensated_disturbance(int(prm[pp.I_CTL_EST]), f_nde, f_smd, g_nde, g_smd, kappa, ndeb, fhat, ghat)
@@ -140,15 +156,15 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     found = fddm.detect(fst, wm, om, kal, inertia, s_est, inair, prm, dt, scratch[L.W_FDD:L.W_FDD_END])
     if lost == 0 and found != 0:
         lost = found
-        switch_to_ft(st, lost, wm, ghat, s_est, prm)
+        switch_to_ft(st, lost, ft.pair_torque(lost, wm, prm[md.I_L], prm[md.I_B]), ghat, s_est, prm)
 
-    # 5 after-loss estimates
+    # 5 after-loss estimates: the yaw-axis inertia fit when fault-free flight gave none, kr
+    tau_r, r_f, r_dot_f = nde.yaw_signals(ndeb)
     if lost != 0 and inair:
-        iscale, kr_est = after_loss.after_loss_step(
-            st[L.S_YEFF:L.S_YEFF_END], st[L.S_ISCALE_EST], st[L.S_KR], ndeb, st[L.S_ISC_FF] == 0.0,
-            st[L.S_T] - st[L.S_T_SWITCH], prm, dt)
-        st[L.S_ISCALE_EST] = iscale
-        st[L.S_KR] = kr_est
+        if st[L.S_ISC_FF] == 0.0 and after_loss.yaw_fit_enabled(prm):
+            st[L.S_ISCALE_EST] = after_loss.yaw_fit_step(st[L.S_YEFF:L.S_YEFF_END], st[L.S_ISCALE_EST], tau_r,
+                                                         r_f, r_dot_f, st[L.S_T] - st[L.S_T_SWITCH], prm, dt)
+        st[L.S_KR] = after_loss.drag_step(st[L.S_KR], st[L.S_ISCALE_EST], tau_r, r_f, r_dot_f, prm, dt)
     for i in range(4):
         tel[L.T_LOE + i] = fst[fddm.F_LOE + i]
     for k in range(3):

@@ -100,21 +100,26 @@ def eff_scale(st, inertia_nom, lo, hi):
 
 
 @njit(cache=True, inline="always")
-def eff_step(eff, eff_t, bank, lost, prm, dt):
-    """One tick of the roll/pitch fit on the NDE bank (estimation/nde.py) while all rotors
-    are healthy (lost == 0) and FT_EFF_TC > 0; returns the time it has run [s]."""
-    if lost == 0 and prm[pp.I_FT_EFF_TC] > 0.0:
-        eff_t += dt
-        lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
-        for ax in range(2):
-            eff_update(eff, ax, bank[NDE_TAU + ax, 0], bank[NDE_OM + ax, 0], bank[NDE_OM + ax, 1], lam)
-    return eff_t
+def eff_enabled(prm):
+    """The roll/pitch fit runs (FT_EFF_TC > 0), in the air while all rotors are healthy."""
+    return prm[pp.I_FT_EFF_TC] > 0.0
+
+
+@njit(cache=True, inline="always")
+def eff_step(eff, eff_t, bank, prm, dt):
+    """One tick of dt [s] of the roll/pitch fit on the NDE bank (estimation/nde.py), forgetting
+    time constant FT_EFF_TC; returns the time it has run [s]."""
+    lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
+    for ax in range(2):
+        eff_update(eff, ax, bank[NDE_TAU + ax, 0], bank[NDE_OM + ax, 0], bank[NDE_OM + ax, 1], lam)
+    return eff_t + dt
 
 
 @njit(cache=True, inline="always")
 def eff_ready(eff_t, prm):
     """True once the roll/pitch fit has run FT_EFF_TC s in the air (FT_EFF_TC > 0)."""
-    return prm[pp.I_FT_EFF_TC] > 0.0 and eff_t >= prm[pp.I_FT_EFF_TC]
+    tc = prm[pp.I_FT_EFF_TC]
+    return tc > 0.0 and eff_t >= tc
 
 
 @njit(cache=True, inline="always")

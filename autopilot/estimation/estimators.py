@@ -1,11 +1,11 @@
-"""The estimation stage of the control core, one tick: NDE (eq. 62-63, 65-66), SMD (eq. 64,
-67), the thrust scale kappa and the roll/pitch effectiveness, and the disturbance the laws
-compensate.
+"""The estimation stage of the control core: NDE (eq. 62-63, 65-66), SMD (eq. 64, 67) and the
+thrust scale kappa, and the disturbance the laws compensate.
 
-On the ground (not yet airborne since arming) every estimator is held at rest on the
-measurement with no disturbance, kappa = 1 and the effectiveness fit on the nominal model;
-in the air they start once (the same reset) and then run every tick.  Both wind
-estimators run whichever the laws use (CTL_EST), so that both can be logged.
+On the ground (not yet airborne since arming) the core holds every estimator at rest on the
+measurement (estimators_start, no disturbance, kappa = 1, the effectiveness fit on the
+nominal model); in the air they start once (the same reset) and then run every tick
+(estimators_step; the roll/pitch effectiveness fit: estimation/effectiveness.py eff_step).
+Both wind estimators run whichever the laws use (CTL_EST), so that both can be logged.
 """
 from numba import njit
 
@@ -17,44 +17,38 @@ from .thrust_scale import kappa_step
 
 
 @njit(cache=True, inline="always")
-def _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc):
+def estimators_start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm):
+    """Every estimator at rest on the measurement with no disturbance, and the roll/pitch
+    effectiveness fit on the nominal model (inertia_nom (3) [kg m^2], MDL_KR).
+
+    meas (16): the measurement vector (paper frame); thrust (3) [N], wrench (4) [N, N m]: the
+    applied world thrust vector and body wrench (model.applied_wrench); bank_nde
+    (NDE_ROWS, 3), bank_smd (SMD_ROWS, 2), eff (E_N): the estimators' state.
+    """
+    vsrc = prm[pp.I_NDE_SRC] > 0.0
     nde.bank_reset(bank_nde, meas, thrust, wrench, vsrc)
     smd.bank_reset(bank_smd, meas)
     effm.eff_reset(eff, inertia_nom, prm[md.I_KR], 1e3)
 
 
 @njit(cache=True, inline="always")
-def estimators_step(meas, thrust, wrench, inair, lost, t_since_switch, prm, dt,
-                    bank_nde, bank_smd, eff, inertia_nom, acc, started, eff_t, kappa,
+def estimators_step(meas, thrust, wrench, lost, t_since_switch, prm, dt, bank_nde, bank_smd, kappa, acc,
                     f_nde, f_smd, g_nde, g_smd):
-    """One tick of dt [s]; returns (started, eff_t [s], kappa), the scalar state after it.
+    """One tick of dt [s] in the air of the NDE bank, the thrust scale and both observers;
+    returns the thrust scale kappa after it.
 
-    meas (16): the measurement vector (paper frame); thrust (3) [N], wrench (4) [N, N m]:
-    the applied world thrust vector and body wrench (model.applied_wrench); inair: airborne
-    since arming; lost: rotor judged lost (0 none); t_since_switch [s]: time since the switch
-    to the FT controller; bank_nde (NDE_ROWS, 3), bank_smd (6, 2), eff (E_N): the estimators'
-    state; inertia_nom (3) [kg m^2]; acc (3): work; started: the estimators were started in
-    the air. Writes the wind estimates f_nde, f_smd (3) [N] and the inner-loop estimates
-    g_nde, g_smd (3) [rad/s^2].
+    Arguments as for estimators_start; lost: rotor judged lost (0 none); t_since_switch [s]:
+    time since the switch to the FT controller; acc (3): work. Writes the wind estimates
+    f_nde, f_smd (3) [N] and the inner-loop estimates g_nde, g_smd (3) [rad/s^2].
     """
     vsrc = prm[pp.I_NDE_SRC] > 0.0
-    if not inair:
-        _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc)
-        for k in range(3):
-            f_nde[k] = 0.0; f_smd[k] = 0.0; g_nde[k] = 0.0; g_smd[k] = 0.0
-        return started, 0.0, 1.0
-    if not started:
-        _start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom, prm, vsrc)
-        eff_t = 0.0
-        started = True
     nde.bank_step(bank_nde, meas, thrust, wrench, prm, vsrc, dt)
     kappa = kappa_step(kappa, bank_nde, prm, vsrc, lost, t_since_switch, dt)
     nde.wind_estimate(bank_nde, kappa, prm, vsrc, f_nde)
     nde.inner_estimate(bank_nde, prm, acc, g_nde)
-    eff_t = effm.eff_step(eff, eff_t, bank_nde, lost, prm, dt)
-    smd.wind_estimate(bank_smd, meas[3:6], thrust, kappa, prm, dt, f_smd)
-    smd.inner_estimate(bank_smd, meas[9:12], wrench, prm, acc, dt, g_smd)
-    return started, eff_t, kappa
+    smd.wind_estimate(bank_smd, meas, thrust, kappa, prm, dt, f_smd)
+    smd.inner_estimate(bank_smd, meas, wrench, prm, acc, dt, g_smd)
+    return kappa
 
 
 @njit(cache=True, inline="always")

@@ -119,3 +119,9 @@ def inner_estimate(bank, prm, acc, out):
                        bank[NDE_TAU, 0], bank[NDE_TAU + 1, 0], bank[NDE_TAU + 2, 0], prm, acc)
     for k in range(3):
         out[k] = bank[NDE_OM + k, 1] - acc[k]
+
+
+@njit(cache=True, inline="always")
+def yaw_signals(bank):
+    """The filtered yaw torque tau_r [N m], yaw rate r [rad/s] and its rate r' [rad/s^2]."""
+    return bank[NDE_TAU + 2, 0], bank[NDE_OM + 2, 0], bank[NDE_OM + 2, 1]

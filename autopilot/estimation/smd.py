@@ -46,21 +46,22 @@ def bank_reset(bank, meas):
 
 
 @njit(cache=True, inline="always")
-def wind_estimate(bank, vel, thrust, kappa, prm, dt, out):
-    """Eq. 64: F_hat = m z [N] (world) in out (3), the observer on the velocity vel (3)
-    [m/s] with the model a = (kappa T - kt v) / m - g e_z (T: thrust (3) [N], world)."""
+def wind_estimate(bank, meas, thrust, kappa, prm, dt, out):
+    """Eq. 64: F_hat = m z [N] (world) in out (3), the observer on the velocity meas[3:6]
+    [m/s] (meas: the core's measurement vector) with the model a = (kappa T - kt v) / m - g e_z
+    (T: thrust (3) [N], world)."""
     m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
     mu0 = prm[pp.I_SMD_MU0]; mu1 = prm[pp.I_SMD_MU1]
     for k in range(3):
-        a_model = (kappa * thrust[k] - kt * vel[k]) / m - (g if k == 2 else 0.0)
-        out[k] = m * sta_step(bank, k, vel[k], a_model, mu0, mu1, dt)
+        a_model = (kappa * thrust[k] - kt * meas[3 + k]) / m - (g if k == 2 else 0.0)
+        out[k] = m * sta_step(bank, k, meas[3 + k], a_model, mu0, mu1, dt)
 
 
 @njit(cache=True, inline="always")
-def inner_estimate(bank, om, wrench, prm, acc, dt, out):
-    """Eq. 67: g_hat = z [rad/s^2] in out (3), the observer on the body rates om (3) with
+def inner_estimate(bank, meas, wrench, prm, acc, dt, out):
+    """Eq. 67: g_hat = z [rad/s^2] in out (3), the observer on the body rates meas[9:12] with
     the nominal model of eq. 1 at the applied torques wrench[1:4]; acc (3): work."""
-    md.body_rate_accel(om[0], om[1], om[2], wrench[1], wrench[2], wrench[3], prm, acc)
+    md.body_rate_accel(meas[9], meas[10], meas[11], wrench[1], wrench[2], wrench[3], prm, acc)
     imu0 = prm[pp.I_SMD_IMU0]; imu1 = prm[pp.I_SMD_IMU1]
     for k in range(3):
-        out[k] = sta_step(bank, 3 + k, om[k], acc[k], imu0, imu1, dt)
+        out[k] = sta_step(bank, 3 + k, meas[9 + k], acc[k], imu0, imu1, dt)

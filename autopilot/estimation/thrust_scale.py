@@ -29,12 +29,12 @@ def kappa_step(kappa, bank, prm, vsrc, lost, t_since_switch, dt):
     lost (0 none); t_since_switch [s]: time since the switch to the FT controller.
     """
     m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
+    tc = prm[pp.I_THR_SCALE_TC]; hold = prm[pp.I_FT_I_HOLD]
     c_acc = 1 if vsrc else 2            # filter column of the acceleration; velocity before it
     az_f = bank[NDE_POS + 2, c_acc]; vz_f = bank[NDE_POS + 2, c_acc - 1]
     tz_f = bank[NDE_THR + 2, 0]
-    if (prm[pp.I_THR_SCALE_TC] > 0.0 and tz_f > 0.3 * m * g
-            and (lost == 0 or t_since_switch >= prm[pp.I_FT_I_HOLD])):
+    if tc > 0.0 and tz_f > 0.3 * m * g and (lost == 0 or t_since_switch >= hold):
         k_inst = (m * (az_f + g) + kt * vz_f) / tz_f
-        kappa += min(1.0, dt / prm[pp.I_THR_SCALE_TC]) * (k_inst - kappa)
+        kappa += min(1.0, dt / tc) * (k_inst - kappa)
         kappa = clip(kappa, 0.5, 2.0)
     return kappa

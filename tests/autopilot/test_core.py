@@ -9,16 +9,17 @@ from autopilot import core
 from autopilot import model as md
 from autopilot import params as pp
 from autopilot.core import layout as L
+from autopilot.core.borrowed import borrow
 from autopilot.core.step import CONTROL_RATE_HZ, switch_to_ft
 from autopilot.estimation import fdd as fddm
-from autopilot.estimation.after_loss import after_loss_step
-from autopilot.estimation.effectiveness import E_AX, E_N, E_TH, yaw_fit_reset
-from autopilot.estimation.estimators import compensated_disturbance, estimators_step
-from autopilot.estimation.nde import NDE_OM, NDE_ROWS, NDE_TAU, NDE_THR
+from autopilot.estimation.after_loss import drag_step, yaw_fit_step
+from autopilot.estimation.effectiveness import E_AX, E_N, E_TH, eff_step, yaw_fit_reset
+from autopilot.estimation.estimators import compensated_disturbance, estimators_start, estimators_step
+from autopilot.estimation.nde import NDE_ROWS, NDE_THR
 from autopilot.estimation.smd import SMD_ROWS
 from autopilot.laws import fault_free as ff
+from autopilot.laws import fault_tolerant as ftl
 from autopilot.laws.allocation import ALLOC4_WORK_N, allocate4
-from autopilot.laws.fault_tolerant import FT_INNER_WORK_N, K_CACHE_N, ft_step, kcache_clear, pair_layout
 from autopilot.laws.paper_ft import paper_ft_step
 from autopilot.laws.reference import reference_step
 
@@ -164,12 +165,13 @@ def test_switch_bookkeeping_starts_the_ft_law_bumpless(lost):
     st[L.S_EFF_T] = PRM[pp.I_FT_EFF_TC]                     # the fault-free fit is ready
     st[L.S_FTK:L.S_FTK_END] = 1.0
     w = np.array([190.0, 200.0, 210.0, 220.0])
-    switch_to_ft(st, lost, w, np.array([0.4, -0.3, 0.2]), 1.3, PRM)
+    tau_pair = ftl.pair_torque(lost, w, ARM, B)
+    switch_to_ft(st, lost, tau_pair, np.array([0.4, -0.3, 0.2]), 1.3, PRM)
     assert st[L.S_LOST] == lost and st[L.S_T_SWITCH] == 3.2
     f = B * w ** 2
-    axis, pa, pb, idle = pair_layout(lost)
+    axis, pa, pb, idle = ftl.pair_layout(lost)
     # the internal model starts at the measured pair torque: tq = l (f3 - f1) or tp = l (f4 - f2)
-    assert st[L.S_TAU_ACT] == pytest.approx(ARM * (f[pb] - f[pa]), rel=1e-12)
+    assert st[L.S_TAU_ACT] == tau_pair == pytest.approx(ARM * (f[pb] - f[pa]), rel=1e-12)
     assert (pa, pb) == ((0, 2) if lost in (2, 4) else (1, 3))
     np.testing.assert_array_equal(st[L.S_FTINT:L.S_FTINT_END], [0.0, 0.0, 0.3])
     assert st[L.S_KR] == KR and st[L.S_ISCALE_EST] == 1.3 and st[L.S_ISC_FF] == 1.0
@@ -182,7 +184,7 @@ def test_switch_bookkeeping_starts_the_ft_law_bumpless(lost):
 def test_switch_before_the_fault_free_fit_is_ready_uses_the_yaw_fit():
     st = np.zeros(L.S_N)
     st[L.S_EFF_T] = 0.5 * PRM[pp.I_FT_EFF_TC]
-    switch_to_ft(st, 2, np.full(4, W_HOVER), np.zeros(3), 1.0, PRM)
+    switch_to_ft(st, 2, 0.0, np.zeros(3), 1.0, PRM)
     assert st[L.S_ISC_FF] == 0.0
 
 
@@ -194,7 +196,7 @@ def test_a_detection_switches_once_stamped_with_the_tick_time():
     assert c.lost_rotor == 3 and c.tel[L.T_LOST] == 3.0
     assert c.st[L.S_T_SWITCH] == t_tick and c.tel[L.T_T_SWITCH] == t_tick
     # the FT law at once: the lost rotor off, the one opposite it idling, the pair carrying all
-    axis, pa, pb, idle = pair_layout(3)
+    axis, pa, pb, idle = ftl.pair_layout(3)
     assert w[2] == PRM[md.I_WMIN] and w[idle] == PRM[md.I_WMIN]
     assert w[pa] > W_HOVER and w[pb] > W_HOVER
     c.fdd[fddm.F_LOST] = 1                   # a later decision changes nothing: latched
@@ -233,7 +235,7 @@ def test_a_tick_after_a_loss_advances_only_the_stages_state():
     assert changed <= {"t", "ref", "int", "ftint", "kappa", "kr", "iscale_est", "yeff", "tau_act",
                        "nprev", "ndot", "gslow", "ftk"}
     assert {"t", "tau_act", "gslow"} <= changed
-    assert K_CACHE_N == L.S_FTK_END - L.S_FTK
+    assert ftl.K_CACHE_N == L.S_FTK_END - L.S_FTK
 
 
 # ------------------------------------------------------------------ the stages, one tick each
@@ -285,22 +287,24 @@ def _estimator_arrays():
             np.array([PRM[md.I_IXX], PRM[md.I_IYY], PRM[md.I_IZZ]]))
 
 
-def test_estimation_stage_rests_on_the_ground_and_runs_in_the_air():
+def test_estimation_stage_starts_at_rest_and_runs_in_the_air():
     meas = hover_meas()
     wrench = np.zeros(4); thrust = np.zeros(3)
     md.applied_wrench(meas[12:16], meas[6:9], 0, PRM, np.zeros(4), wrench, thrust)
     nde_b, smd_b, eff, inertia = _estimator_arrays()
+    nde_b[:] = 9.0; smd_b[:] = 9.0
+    estimators_start(meas, thrust, wrench, nde_b, smd_b, eff, inertia, PRM)
+    assert nde_b[NDE_THR + 2, 0] == pytest.approx(thrust[2])     # the filters rest on the signal
+    assert np.all(nde_b[:, 2] == 0.0) and np.all(smd_b[:, 1] == 0.0)
+    assert eff[E_TH] == pytest.approx(1.0 / inertia[0])          # the fit on the nominal model
     outs = [guarded(3) for _ in range(4)]
     acc = guarded(3)
-    started, eff_t, kappa = estimators_step(meas, thrust, wrench, False, 0, 0.0, PRM, DT, nde_b, smd_b,
-                                            eff, inertia, acc, False, 7.0, 1.4, *outs)
-    assert (started, eff_t, kappa) == (False, 0.0, 1.0)
-    assert all(np.all(o[:3] == 0.0) and untouched(o, 3) for o in outs)
-    assert nde_b[NDE_THR + 2, 0] == pytest.approx(thrust[2])     # the filters rest on the signal
+    kappa, eff_t = 1.0, 0.0
     for _ in range(100):
-        started, eff_t, kappa = estimators_step(meas, thrust, wrench, True, 0, 0.0, PRM, DT, nde_b, smd_b,
-                                                eff, inertia, acc, started, eff_t, kappa, *outs)
-    assert started and eff_t == pytest.approx(100 * DT) and 0.5 <= kappa <= 2.0
+        kappa = estimators_step(meas, thrust, wrench, 0, 0.0, PRM, DT, nde_b, smd_b, kappa, acc, *outs)
+        eff_t = eff_step(eff, eff_t, nde_b, PRM, DT)
+    assert eff_t == pytest.approx(100 * DT) and 0.5 <= kappa <= 2.0
+    assert np.all(np.isfinite(eff))
     # the exact hover of the nominal model: no disturbance to find (but the SMD's chattering,
     # about mu1 dt: 1.1e-3 measured)
     for o in outs:
@@ -346,21 +350,29 @@ def test_detection_stage_is_quiet_on_the_model_and_names_a_dead_rotor():
     assert found == 2 and untouched(work, fddm.FDD_WORK_N)
 
 
-def test_after_loss_stage_finds_the_drag_of_a_steady_spin():
-    bank = np.zeros((NDE_ROWS, 3))
+def test_after_loss_stages_find_the_drag_of_a_steady_spin_and_the_yaw_inertia():
     kr_true = 1.5 * KR
-    bank[NDE_OM + 2, 0] = 5.0                   # r [rad/s], steady (r' = 0)
-    bank[NDE_TAU + 2, 0] = kr_true * 5.0        # the yaw torque that holds it: tau_r = kr r
+    r, r_dot, tau_r = 5.0, 0.0, kr_true * 5.0       # steady spin: the yaw torque holds tau_r = kr r
+    kr_est = KR
+    for _ in range(int(20.0 / DT)):
+        kr_est = drag_step(kr_est, 1.0, tau_r, r, r_dot, PRM, DT)
+    assert kr_est == pytest.approx(kr_true, rel=1e-3)
+    assert drag_step(KR, 1.0, tau_r, 0.5, r_dot, PRM, DT) == KR        # not spinning: held
+    # the yaw-axis fit on a spin-up of a vehicle 30 % heavier in inertia than the model:
+    # Izz r' = tau - kr r
+    izz_true = 1.3 * IZZ
     yeff = guarded(E_AX)
     yaw_fit_reset(yeff, IZZ, KR)
-    iscale, kr_est = 1.0, KR
-    for _ in range(int(20.0 / DT)):
-        iscale, kr_est = after_loss_step(yeff, iscale, kr_est, bank, False, 10.0, PRM, DT)
-    assert kr_est == pytest.approx(kr_true, rel=1e-3) and iscale == 1.0
-    assert untouched(yeff, E_AX)
-    # the yaw-axis fit runs when fault-free flight gave no inertia: finite, clamped
-    iscale, kr_est = after_loss_step(yeff, 1.0, KR, bank, True, 10.0, PRM, DT)
-    assert 0.5 <= iscale <= 2.0 and np.all(np.isfinite(yeff[:E_AX])) and untouched(yeff, E_AX)
+    iscale, r = 1.0, 0.0
+    for k in range(int(4.0 / DT)):
+        tau = 0.02 * (1.0 + 0.5 * math.sin(3.0 * k * DT))
+        r_dot = (tau - KR * r) / izz_true
+        iscale = yaw_fit_step(yeff, iscale, tau, r, r_dot, k * DT, PRM, DT)
+        r += r_dot * DT
+        if k * DT < PRM[pp.I_FT_YEFF_T]:
+            assert iscale == 1.0                                            # not before FT_YEFF_T
+    assert iscale == pytest.approx(1.3, rel=0.02)
+    assert np.all(np.isfinite(yeff[:E_AX])) and untouched(yeff, E_AX)
 
 
 def test_fault_free_law_stages_and_allocation_give_finite_commands():
@@ -402,21 +414,38 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost):
     meas[11] = 4.0 if lost in (2, 4) else -4.0       # spinning the way the pair drives it
     ref = np.zeros(9); ref[2] = 2.5
     n_prev, n_dot, g_slow = np.zeros(3), np.zeros(3), np.zeros(2)
-    kcache = guarded(K_CACHE_N); kcache[:K_CACHE_N] = 0.0
-    kcache_clear(kcache)
-    t_vec, g_eq, work = guarded(3), guarded(2), guarded(FT_INNER_WORK_N)
+    kcache = guarded(ftl.K_CACHE_N); kcache[:ftl.K_CACHE_N] = 0.0
+    ftl.kcache_clear(kcache)
+    t_vec, g_eq, work = guarded(3), guarded(2), guarded(ftl.FT_INNER_WORK_N)
     int_e = np.zeros(3)
     for k in range(50):
-        uf, tau, f_idle = ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
+        uf, tau, f_idle = ftl.ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
                                   np.zeros(3), lost, 5.0 + k * DT, 0.0, n_prev, n_dot, g_slow, KR, 1.0,
                                   kcache, PRM, DT, t_vec, g_eq, work)
         assert all(math.isfinite(v) for v in (uf, tau, f_idle))
     assert uf == pytest.approx(PRM[md.I_M] * PRM[md.I_G], rel=0.05)      # hover thrust
-    assert np.all(np.isfinite(kcache[:K_CACHE_N])) and kcache[6] == KR
-    for a, n in ((kcache, K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, FT_INNER_WORK_N)):
+    assert np.all(np.isfinite(kcache[:ftl.K_CACHE_N])) and kcache[6] == KR
+    for a, n in ((kcache, ftl.K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, ftl.FT_INNER_WORK_N)):
         assert untouched(a, n)
     # the paper's law on the same state
     eul_cmd = np.zeros(9); z_ref = guarded(3); out = guarded(4)
     paper_ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, eul_cmd, np.zeros(3), lost, PRM,
                   z_ref, out)
     assert np.all(np.isfinite(out[:4])) and untouched(out, 4) and untouched(z_ref, 3)
+
+
+# ------------------------------------------------------------------ borrowed views
+def test_a_borrowed_view_is_the_same_memory_and_refuses_what_is_not_contiguous():
+    from numba import njit
+    from numba.core.errors import TypingError
+
+    @njit
+    def write_through(a, i, j, v):
+        b = borrow(a)
+        b[i, j] = v
+        return b.shape[0], b.shape[1], b[i, j]
+
+    a = np.zeros((12, 3))
+    assert write_through(a, 4, 2, 7.5) == (12, 3, 7.5) and a[4, 2] == 7.5
+    with pytest.raises(TypingError, match="C-contiguous"):
+        write_through(np.zeros((12, 6))[:, ::2], 0, 0, 1.0)
