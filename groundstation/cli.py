@@ -92,6 +92,11 @@ def _add_scenario(sub) -> None:
     r.set_defaults(func=_cmd_scenario_run)
 
 
+def _add_campaign(sub) -> None:
+    from .harness.campaign import register
+    register(sub)
+
+
 def _add_reproduce(sub) -> None:
     from .harness.reproduce import register
     register(sub)
@@ -136,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sitl(sub)
     _add_demo(sub)
     _add_reproduce(sub)
+    _add_campaign(sub)
     return parser
 
 

@@ -117,7 +117,7 @@ class Scenario:
             _choice("ft_law", ft_law, FT_LAWS)
             sc = replace(sc, ft_law=ft_law)
         if seed is not None:
-            sc = replace(sc, seed=_int("seed", seed))
+            sc = replace(sc, seed=_seed("--seed", seed))
         if duration is not None:
             sc = replace(sc, duration=_pos("duration", duration))
         if fail_motor is not None or fail_at is not None:
@@ -173,6 +173,14 @@ def _int(key, v) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise ScenarioError(f"{key}: expected an integer, got {v!r}")
     return int(v)
+
+
+def _seed(key, v) -> int:
+    """A plant seed: any integer >= 0, however large (np.random.SeedSequence takes it)."""
+    v = _int(key, v)
+    if v < 0:
+        raise ScenarioError(f"{key}: must be >= 0, got {v}")
+    return v
 
 
 def _choice(key, v, options):
@@ -248,7 +256,7 @@ def parse_scenario(data: dict, *, source: str = "<scenario>", base_dir: Path | N
     if "description" in data:
         kw["description"] = str(data["description"])
     if "seed" in data:
-        kw["seed"] = _int("seed", data["seed"])
+        kw["seed"] = _seed("seed", data["seed"])
     if "controller" in data:
         kw["controller"] = _choice("controller", data["controller"], CONTROLLERS)
     if "ft_law" in data:
