@@ -215,7 +215,7 @@ def parse_campaign(data: dict, *, source: str = "<campaign>") -> CampaignSpec:
     for k in ("runs", "seed"):
         if k not in data:
             raise CampaignError(f"{k}: missing")
-    name = data.get("name", Path(source).stem)
+    name = data.get("name", Path(source).stem if source != "<campaign>" else "campaign")
     if not isinstance(name, str) or not name:
         raise CampaignError(f"name: expected a non-empty string, got {name!r}")
     if not all(c.isalnum() or c in "-_." for c in name):

@@ -39,7 +39,8 @@ def wilson(k: int, n: int, z: float = Z95) -> list[float] | None:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return [max(0.0, centre - half), min(1.0, centre + half)]
+    # at k = 0 and k = n the bound is exactly 0 or 1 (rounding would leave it just inside)
+    return [0.0 if k == 0 else max(0.0, centre - half), 1.0 if k == n else min(1.0, centre + half)]
 
 
 def percentiles(values, qs: dict[str, float]) -> dict:

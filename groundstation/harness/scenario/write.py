@@ -54,7 +54,7 @@ def dump_scenario(sc: Scenario, comment: str = "") -> str:
         top.insert(1, ("description", sc.description))
     if sc.airframe != DEFAULT_AIRFRAME:
         top.append(("airframe", str(sc.airframe.resolve())))
-    if sc.waypoints:
+    if sc.mission_start != 0.0:
         top.append(("mission_start", sc.mission_start))
     out += [f"{k} = {_value(v)}" for k, v in top]
     out += ["", "[initial]", f"position = {_value(list(sc.initial_position))}",
