@@ -44,7 +44,8 @@ def test_judgement_of_a_detected_failure(failure_flight):
     j = judge(SPEC, d, res.report, res.log)
     rep = res.report
     assert rep["fdd_motor"] == d["rotor"] and rep["false_alarms"] == 0 and not rep["crashed"]
-    assert (j["fdd_switch_s"] - rep["injected_at_s"]) * 1000.0 == pytest.approx(rep["fdd_latency_ms"], abs=1e-6)
+    latency_ms = (j["fdd_switch_s"] - rep["injected_at_s"]) * 1000.0
+    assert latency_ms == pytest.approx(rep["fdd_latency_ms"], abs=1e-6)
     assert not j["early_switch"] and not j["wrong_rotor"]
     assert j["max_dev_m"] == rep["max_pos_err_after_fail_m"]
     # survival is the deviation bound's verdict once the rest is right

@@ -91,12 +91,14 @@ def test_local_cluster_writes_every_output(two_workers):
     s = json.loads((two_workers / "summary.json").read_text())
     assert {k: s[k] for k in counts(rows)} == counts(rows)
     assert s["workers"] == 2 and s["flights_this_session"] == RUNS and s["wall_time_s"] > 0
-    assert 0 < s["failure_runs"] < RUNS and s["survival_ci95"][0] <= s["survival_rate"] <= s["survival_ci95"][1]
+    assert 0 < s["failure_runs"] < RUNS
+    assert s["survival_ci95"][0] <= s["survival_rate"] <= s["survival_ci95"][1]
     lost = [r for r in rows if not r["survived"]]
     replays = sorted(p.name for p in (two_workers / "replay").glob("*.toml"))
     assert lost and replays == [f"run_{r['index']:04d}.toml" for r in lost]
     report = (two_workers / "report.md").read_text()
-    assert "## The 20 worst flights" in report and report.count("groundstation scenario run") == min(20, len(lost))
+    assert "## The 20 worst flights" in report
+    assert report.count("groundstation scenario run") == min(20, len(lost))
     for fig in ("fig_survival.png", "fig_deviation.png", "fig_latency.png"):
         assert (two_workers / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

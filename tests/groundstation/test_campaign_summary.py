@@ -59,7 +59,8 @@ def test_counts_follow_the_definitions():
     assert (c["runs"], c["failure_runs"], c["fault_free_runs"]) == (8, 6, 2)
     assert c["survived"] == 1 and c["survival_rate"] == pytest.approx(1 / 6)
     assert c["survival_ci95"] == wilson(1, 6)
-    assert (c["crashed"], c["false_alarms"], c["wrong_rotor"], c["missed"], c["fault_free_ok"]) == (1, 2, 1, 1, 1)
+    assert (c["crashed"], c["false_alarms"], c["wrong_rotor"]) == (1, 2, 1)
+    assert (c["missed"], c["fault_free_ok"]) == (1, 1)
     assert c["fdd_latency_ms"] == {"p50": 6.0, "p95": pytest.approx(7.8), "max": 8.0}
     assert c["max_dev_m"]["max"] == 7.0 and c["max_dev_m"]["p50"] == pytest.approx(2.25)
 

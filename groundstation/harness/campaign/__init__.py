@@ -17,24 +17,17 @@ from __future__ import annotations
 import argparse
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
+def _int_from(lo: int):
+    """An argparse type: an integer >= lo."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+    return parse
 
 
 def register(sub) -> None:
@@ -47,11 +40,11 @@ def register(sub) -> None:
     r.add_argument("--out", required=True, metavar="DIR",
                    help="output directory; an existing one with the same campaign is resumed")
     where = r.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, metavar="N",
+    where.add_argument("--workers", type=_int_from(1), metavar="N",
                        help="local Dask worker processes, one thread each (default: the cores)")
     where.add_argument("--scheduler", metavar="ADDR", help="use the Dask cluster at tcp://HOST:PORT")
-    r.add_argument("--runs", type=_positive_int, metavar="N", help="number of runs (replaces the spec's)")
-    r.add_argument("--seed", type=_nonneg_int, metavar="N", help="master seed (replaces the spec's)")
+    r.add_argument("--runs", type=_int_from(1), metavar="N", help="number of runs (replaces the spec's)")
+    r.add_argument("--seed", type=_int_from(0), metavar="N", help="master seed (replaces the spec's)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=cli_run)
 

@@ -20,8 +20,8 @@ from pathlib import Path
 
 from ..scenario.write import dump_scenario
 from .spec import draw, run_name, run_scenario
-from .summary import by_factor, outcome, worst
 from .store import write_atomic
+from .summary import by_factor, outcome, worst
 
 FIGURE_FACTORS = ("rotor", "model_error", "speed", "wind", "start")
 TABLE_FACTORS = FIGURE_FACTORS + ("torque", "noise_scale", "fail_at", "effectiveness")
@@ -31,7 +31,8 @@ FACTOR_TITLES = {"rotor": "failed rotor", "model_error": "model error e", "speed
 
 
 def replay_path(out: Path, spec, r: dict) -> Path:
-    return out / "replay" / f"{run_name(spec, r['index'], r['controller']).removeprefix(spec.name + '_')}.toml"
+    stem = run_name(spec, r["index"], r["controller"]).removeprefix(spec.name + "_")
+    return out / "replay" / f"{stem}.toml"
 
 
 def replay_command(out_label: str, out: Path, spec, r: dict) -> str:

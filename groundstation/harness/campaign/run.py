@@ -93,6 +93,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, workers: int | None = N
     done = store.done
     todo = [j for j in jobs(spec) if j not in done]
     threads = 0
+    t_fly = t_landed = time.perf_counter()
     if todo:
         from .cluster import Cluster
         from .flights import fly_runs
@@ -101,16 +102,18 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, workers: int | None = N
                 _Progress(len(wanted), [r for r in store.rows if (r["index"], r["controller"]) in wanted],
                           progress) as bar:
             threads = cl.threads()
+            t_fly = time.perf_counter()
             for _, rows in cl.map_batches(fly_runs, todo, spec):
                 store.append(rows)
                 bar.rows.extend(rows)
                 bar.update(len(rows))
+            t_landed = time.perf_counter()
     order = {c: i for i, c in enumerate(spec.controllers)}
     rows = sorted((r for r in RunStore(store.path, COLUMNS).open().rows
                    if r["index"] < spec.runs and r["controller"] in order),
                   key=lambda r: (r["index"], order[r["controller"]]))
     summary = summarize(spec, rows, wall_time_s=time.perf_counter() - t0, flown=len(todo),
-                        workers=threads)
+                        workers=threads, startup_s=t_fly - t0, flying_s=t_landed - t_fly)
     write_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     summary["replays"] = write_replays(out, spec, rows, out_label)
     write_report(out, spec, rows, summary, out_label=out_label, commit=code_commit())

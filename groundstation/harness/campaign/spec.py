@@ -49,13 +49,12 @@ t = 0 (none when 0); the rotor failure at fail_at with the drawn effectiveness.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..scenario.spec import CONTROLLERS, FT_LAWS, Event, Scenario, Waypoint
+from ..scenario.spec import CONTROLLERS, FT_LAWS, Event, Scenario, Waypoint, read_toml
 
 AIR_ALTITUDE_M = 2.5
 # s: the leg starts when the vehicle is settled: 1 s after an airborne start, 4 s after a
@@ -259,14 +258,7 @@ def parse_campaign(data: dict, *, source: str = "<campaign>") -> CampaignSpec:
 def load_campaign(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign TOML file; raises CampaignError naming the key."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise CampaignError(f"{path}: cannot read: {e.strerror or e}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise CampaignError(f"{path}: not valid TOML: {e}") from None
+    data = read_toml(path, CampaignError)
     try:
         return parse_campaign(data, source=str(path))
     except CampaignError as e:

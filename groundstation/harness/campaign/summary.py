@@ -71,22 +71,28 @@ def counts(rows: list[dict]) -> dict:
     }
 
 
-def summarize(spec, rows: list[dict], *, wall_time_s: float, flown: int, workers: int) -> dict:
+def summarize(spec, rows: list[dict], *, wall_time_s: float, flown: int, workers: int,
+              startup_s: float = 0.0, flying_s: float = 0.0) -> dict:
     """``summary.json``: the counts over all rows (and per controller when there are several),
-    plus this session's wall time, flights flown per second and worker threads."""
+    plus this session's wall time (all of it; ``startup_s``: to the first task, the cluster's
+    start and warm-up included; ``flying_s``: from there to the last result), flights flown
+    per second (over the whole wall time) and worker threads."""
     doc = {"name": spec.name, "seed": spec.seed, "controllers": list(spec.controllers)}
     doc.update(counts(rows))
     if len(spec.controllers) > 1:
         doc["by_controller"] = {c: counts([r for r in rows if r["controller"] == c])
                                 for c in spec.controllers}
     doc["wall_time_s"] = round(wall_time_s, 3)
+    doc["startup_s"] = round(startup_s, 3)
+    doc["flying_s"] = round(flying_s, 3)
     doc["flights_this_session"] = flown
     doc["flights_per_s"] = round(flown / wall_time_s, 3) if wall_time_s > 0 and flown else None
     doc["workers"] = workers
     return doc
 
 
-WALL_CLOCK_KEYS = ("wall_time_s", "flights_this_session", "flights_per_s", "workers")
+WALL_CLOCK_KEYS = ("wall_time_s", "startup_s", "flying_s", "flights_this_session", "flights_per_s",
+                   "workers")
 
 
 def groups(spec, factor: str) -> list[tuple[str, object]]:

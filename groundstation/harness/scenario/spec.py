@@ -335,17 +335,22 @@ def parse_scenario(data: dict, *, source: str = "<scenario>", base_dir: Path | N
     return Scenario(**kw)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file; raises ScenarioError naming the key."""
-    path = Path(path)
+def read_toml(path: Path, error: type[Exception] = ScenarioError) -> dict:
+    """A TOML file's table; raises ``error`` naming the file if it cannot be read or parsed."""
     try:
         text = path.read_text()
     except OSError as e:
-        raise ScenarioError(f"{path}: cannot read: {e.strerror or e}") from None
+        raise error(f"{path}: cannot read: {e.strerror or e}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{path}: not valid TOML: {e}") from None
+        raise error(f"{path}: not valid TOML: {e}") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file; raises ScenarioError naming the key."""
+    path = Path(path)
+    data = read_toml(path)
     try:
         return parse_scenario(data, source=str(path), base_dir=path.parent)
     except ScenarioError as e:
