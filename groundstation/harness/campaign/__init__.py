@@ -68,7 +68,7 @@ def cli_run(args) -> int:
     except CampaignError as e:
         return cli_fail(e)
     except OSError as e:
-        return cli_fail(f"{args.out}: {e.strerror or e}" + (f": {e.filename}" if e.filename else ""))
+        return cli_fail(f"{e.filename or args.out}: {e.strerror or e}")
     ci = s["survival_ci95"]
     rate = "-" if s["survival_rate"] is None else \
         f"{100 * s['survival_rate']:.1f} % (95 % CI {100 * ci[0]:.1f}-{100 * ci[1]:.1f} %)"
