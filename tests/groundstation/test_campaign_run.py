@@ -249,3 +249,14 @@ def test_fly_api_returns_reports_and_columns_in_order():
         cluster.fly(jobs + jobs[:1])
     with pytest.raises(CampaignError, match="not a log column"):
         cluster.fly(jobs, columns=("altitude",))
+
+
+@pytest.mark.parametrize("n, threads", [(1, 2), (60, 2), (1000, 2), (100_000, 200)])
+def test_batches_shrink_to_single_runs_at_the_end(n, threads):
+    sizes, left = [], n
+    while left:
+        sizes.append(cluster.batch_size(left, threads))
+        left -= sizes[-1]
+    assert sum(sizes) == n and sizes == sorted(sizes, reverse=True)
+    assert max(sizes) <= cluster.MAX_BATCH and sizes[-cluster.BATCHES_PER_THREAD * threads:] == \
+        [1] * min(n, cluster.BATCHES_PER_THREAD * threads)

@@ -11,12 +11,14 @@ Decisions (measured here, 2 cores, with another process loading them):
 
 * Batching.  A Dask task costs about 2.5-3.5 ms of scheduler and client time per task
   (1,000 empty tasks: 2.4 s submitted at once, 3.6 s through a window) and those
-  processes share the cores with the workers, while an envelope flight takes about 80 ms.
-  So a task flies a batch of up to :data:`MAX_BATCH` runs (8: about 0.6 s of work, under
-  0.5 % overhead), but never fewer than :data:`BATCHES_PER_THREAD` tasks per worker thread,
-  so small campaigns still spread over every worker and the tail is short.  Results come
-  back per batch; a kill loses only the batches in flight, which the resumed command flies
-  again.
+  processes share the cores with the workers, while an envelope flight takes about 90 ms.
+  So a task flies a batch of up to :data:`MAX_BATCH` runs (8: about 0.7 s of work, under
+  0.5 % overhead).  The batches shrink towards the end (guided self-scheduling: each new
+  batch is at most 1 / (:data:`BATCHES_PER_THREAD` x threads) of what is left, at least one
+  run), so the last ~30 runs go one by one and no worker idles for a whole batch at the end
+  (with fixed batches of 8, 200 envelope flights on 2 workers spent up to 0.7 s of their
+  9 s in such a tail).  Results come back per batch; a kill loses only the batches in
+  flight, which the resumed command flies again.
 * A window, not a flood.  At most ``2 x threads`` tasks are outstanding (topped up as they
   finish), so the scheduler holds a bounded graph whether the campaign has 100 runs or
   100,000, and each worker always has the next task queued.  The window follows workers
@@ -48,13 +50,9 @@ WORKER_WAIT_S = 60.0
 FlightResult = namedtuple("FlightResult", "key report columns")
 
 
-def batch_size(n_jobs: int, threads: int) -> int:
-    """Runs per task for n_jobs flights over ``threads`` worker threads (see module doc)."""
-    return max(1, min(MAX_BATCH, n_jobs // (BATCHES_PER_THREAD * max(1, threads))))
-
-
-def batches(items: Sequence, size: int) -> list[list]:
-    return [list(items[i:i + size]) for i in range(0, len(items), size)]
+def batch_size(remaining: int, threads: int) -> int:
+    """Runs in the next task when ``remaining`` are still to be handed out (see module doc)."""
+    return max(1, min(MAX_BATCH, remaining // (BATCHES_PER_THREAD * max(1, threads))))
 
 
 class WarmUp(WorkerPlugin):
@@ -120,15 +118,17 @@ class Cluster:
         finishes (any order).  Raises :class:`TaskError` if a task raised (the rest cancelled)."""
         from distributed import as_completed
 
-        todo = batches(items, batch_size(len(items), self.threads()))
-        todo.reverse()
+        items = list(items)
+        handed = 0
         pending = as_completed(with_results=True, raise_errors=False)
         owner = {}
 
         def top_up():
-            window = 2 * self.threads()
-            while todo and pending.count() < window:
-                b = todo.pop()
+            nonlocal handed
+            threads = self.threads()
+            while handed < len(items) and pending.count() < 2 * threads:
+                n = batch_size(len(items) - handed, threads)
+                b, handed = items[handed:handed + n], handed + n
                 fut = self.client.submit(fn, b, *args, pure=False)
                 owner[fut.key] = b
                 pending.add(fut)
