@@ -237,8 +237,12 @@ def test_fly_api_returns_reports_and_columns_in_order():
     base = parse_scenario({"name": "api", "duration": 1.5, "seed": 3, "model_error": 0.3,
                            "events": [{"t": 0.5, "kind": "fail", "rotor": 2}]})
     jobs = [(("s", seed), base.with_overrides(seed=seed)) for seed in (9, 4, 7)]
-    got = cluster.fly(jobs, workers=2, columns=("t", "true_z"))
-    assert [g.key for g in got] == [k for k, _ in jobs]
+    seen = []
+    with cluster.Cluster(workers=2) as cl:
+        got = cluster.fly(jobs, cluster=cl, columns=("t", "true_z"), progress=seen.append)
+        again = cluster.fly(jobs[:1], cluster=cl)                   # a second list, same cluster
+    assert [g.key for g in got] == [k for k, _ in jobs] and sorted(seen) == sorted(got)
+    assert again[0].report["pos_rmse_m"] == got[0].report["pos_rmse_m"] and again[0].columns == {}
     for g, (_, sc) in zip(got, jobs):
         ref = run_inproc(sc)
         assert {k: v for k, v in g.report.items() if k not in WALL_KEYS} == \
@@ -249,6 +253,7 @@ def test_fly_api_returns_reports_and_columns_in_order():
         cluster.fly(jobs + jobs[:1])
     with pytest.raises(CampaignError, match="not a log column"):
         cluster.fly(jobs, columns=("altitude",))
+    assert cluster.fly([]) == []
 
 
 @pytest.mark.parametrize("n, threads", [(1, 2), (60, 2), (1000, 2), (100_000, 200)])

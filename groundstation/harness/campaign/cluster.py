@@ -139,8 +139,9 @@ class Cluster:
                 b = owner.pop(fut.key)
                 if fut.status != "finished":
                     exc = result[1] if isinstance(result, tuple) and len(result) == 3 else result
-                    raise TaskError(f"flight {b[0][0]!r} (or another of its batch of {len(b)}) failed "
-                                    f"on a worker: {type(exc).__name__}: {exc}")
+                    which = f"flight {b[0][0]!r}" + (f" (or another of its batch of {len(b)})"
+                                                     if len(b) > 1 else "")
+                    raise TaskError(f"{which} failed on a worker: {type(exc).__name__}: {exc}")
                 fut.release()
                 top_up()
                 yield b, result
@@ -150,12 +151,15 @@ class Cluster:
 
 
 def fly(jobs: Iterable[tuple[object, object]], *, workers: int | None = None,
-        scheduler: str | None = None, columns: Sequence[str] = (),
+        scheduler: str | None = None, cluster: Cluster | None = None, columns: Sequence[str] = (),
         progress: Callable[[FlightResult], None] | None = None) -> list[FlightResult]:
     """Fly (key, Scenario) jobs on Dask; returns FlightResult(key, report, columns) in job order.
 
-    ``columns``: names of :data:`..scenario.inproc.COLUMNS` to return as arrays (one value per
-    control tick); ``progress`` is called with each result as it arrives.  Each flight is
+    Keys: anything hashable and unique (an index, (seed, controller), ...).  The flights run on
+    ``cluster`` (an open :class:`Cluster`, to fly several lists on one cluster), else on a
+    cluster opened for this call from ``workers`` / ``scheduler``.  ``columns``: names of
+    :data:`..scenario.inproc.COLUMNS` to return as arrays (one value per control tick);
+    ``progress`` is called with each result as it arrives.  Each flight is
     :func:`..scenario.inproc.run_inproc`, so a report equals the in-process one (wall time
     aside).  Raises :class:`TaskError` if a flight raised."""
     from ..scenario.inproc import COL
@@ -167,12 +171,16 @@ def fly(jobs: Iterable[tuple[object, object]], *, workers: int | None = None,
     for c in columns:
         if c not in COL:
             raise CampaignError(f"columns: {c!r} is not a log column")
+    if not jobs:
+        return []
+    if cluster is None:
+        with Cluster(workers, scheduler) as cl:
+            return fly(jobs, cluster=cl, columns=columns, progress=progress)
     by_key = {}
-    with Cluster(workers, scheduler) as cl:
-        for _, results in cl.map_batches(fly_scenarios, jobs, tuple(columns)):
-            for key, report, cols in results:
-                res = FlightResult(key, report, cols)
-                by_key[key] = res
-                if progress is not None:
-                    progress(res)
+    for _, results in cluster.map_batches(fly_scenarios, jobs, tuple(columns)):
+        for key, report, cols in results:
+            res = FlightResult(key, report, cols)
+            by_key[key] = res
+            if progress is not None:
+                progress(res)
     return [by_key[k] for k, _ in jobs]
