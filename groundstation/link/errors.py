@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.dialect import enum_name
 
 if TYPE_CHECKING:
     from ..mission.client import MissionOutcome
@@ -79,9 +80,7 @@ def command_error(res: "CommandResult", url: str) -> CommandError:
     """The exception for a command result other than ACCEPTED: CommandTimeout (no answer;
     the tries and the per-try timeout in the message), CommandDenied, CommandUnsupported or
     CommandFailed (with the vehicle's reason when it gave one)."""
-    from .values import command_name
-
-    what = f"{command_name(res.command)} ({res.command})"
+    what = f"{enum_name('MAV_CMD', res.command)} ({res.command})"
     who = f"{res.target[0]}/{res.target[1]}"
     if res.result is None:
         per_try = f"{res.timeout_s:g} s each, " if res.timeout_s is not None else ""

@@ -55,9 +55,8 @@ class ParamValue:
     count: int
     component: int
 
-    @property
-    def type_name(self) -> str:
-        return enum_name("MAV_PARAM_TYPE", self.type)
+    type_name = property(lambda self: enum_name("MAV_PARAM_TYPE", self.type),
+                         doc="MAV_PARAM_TYPE name without the prefix (REAL32, INT32, ...)")
 
 
 def command_name(command: int) -> str:
