@@ -30,7 +30,7 @@ def paper_ft_step(pos, vel, eul, omega, ref, eul_cmd, g_hat, lost, prm, z_ref, o
 
 @njit(cache=True)
 def paper_ft_inner(pos, vel, eul, omega, z_ref, eul_d, eul_d_dot, eul_d_acc, g_hat, lost, prm, out):
-    """The paper's eq. 9-18 for a lost rotor (any of the four, NOTES.md couplings).
+    """The paper's eq. 9-18 for a lost rotor (any of the four, the couplings of docs/paper_notes.md).
 
     Inputs u = (u_f, tau_free, tau_r), tau_free the torque of the two-sided
     pair (tq for rotors 2/4 lost, tp for 1/3); the torque about the other
@@ -94,7 +94,7 @@ def _ntsmc(e, ev, acc_d, beta, ratio, m_sw, alpha, eps):
 
 @njit(cache=True)
 def _paper_wrench(uf, tau_free, tr, lost, l, d, out):
-    """(u_f, tp, tq, tr) from the paper's three inputs for the lost rotor (NOTES.md)."""
+    """(u_f, tp, tq, tr) from the paper's three inputs for the lost rotor (docs/paper_notes.md)."""
     out[0] = uf; out[3] = tr
     if lost == 2:
         out[1] = 0.5 * l * (uf - tr / d); out[2] = tau_free
