@@ -24,8 +24,8 @@ def out(tmp_path_factory):
 
     def fly(specs, progress):
         flown.extend(specs)
-        return fly_runs(specs, progress, workers=2)
-    doc = rp.reproduce(d, seed=1, noise_levels=LEVELS, quick=True, workers=2, fly=fly)
+        return fly_runs(specs, progress)
+    doc = rp.reproduce(d, seed=1, noise_levels=LEVELS, quick=True, seeds=2, first_seed=1, fly=fly)
     return d, doc, json.loads((d / "results.json").read_text()), (d / "report.md").read_text(), flown
 
 
@@ -138,18 +138,26 @@ def test_claims(out):
     claims = res["claims"]
     assert [c["id"] for c in claims] == [1, 2, 3, 4, 5, 6]
     body = md.split("## Claims of section 4", 1)[1]
+    assert res["claim_seeds"] == [1, 2]
     for c in claims:
-        assert c["verdict"] in ("HELD", "NOT HELD")
+        assert c["verdict"] in ("HELD", "NOT HELD", "INCONCLUSIVE")
         assert c["line"] in body
         assert c["line"].startswith(f"- **({c['id']}) {c['verdict']}**")
-    W = res["scenarios"][rp.WIND]["runs"]
-    c5 = claims[4]["numbers"]
-    assert c5["f_nde"] == W["ntsmc-nde"]["f_rmse_nde_N"]
-    assert c5["g_smd"] == W["ntsmc-smd"]["g_rmse_smd"]
+    # the paired differences are the runs' own numbers: seed 1 is the example seed of the tables
     S = res["scenarios"][rp.SUDDEN]["runs"]
-    assert claims[0]["numbers"]["sudden"] == {cn: S[cn]["fdd_latency_ms"] for cn in rp.CONTROLLER_ORDER}
+    first = claims[1]["comparisons"][1]["per_seed"][0]
+    if not (S["ntsmc"]["crashed"] or S["ntsmc-nde"]["crashed"]):
+        assert first["seed"] == 1 and first["diff"] == pytest.approx(S["ntsmc"]["pos_rmse_m"]
+                                                                   - S["ntsmc-nde"]["pos_rmse_m"])
+    assert claims[0]["n"] == 2 * 3 * 2
+    # the example seed's own comparisons are shown, without a verdict of their own
+    ex = res["example_comparisons"]
+    W = res["scenarios"][rp.WIND]["runs"]
+    assert ex[4]["numbers"]["f_nde"] == W["ntsmc-nde"]["f_rmse_nde_N"]
+    assert ex[0]["numbers"]["sudden"] == {cn: S[cn]["fdd_latency_ms"] for cn in rp.CONTROLLER_ORDER}
+    assert "one seed gives no verdict" in body
     n_held = sum(c["verdict"] == "HELD" for c in claims)
-    assert f"{n_held} of 6 HELD" in md
+    assert f"over 2 seeds (1-2): {n_held} of 6 HELD" in md
 
 
 def test_figures_are_images(out):
@@ -188,13 +196,14 @@ def test_the_runs_flown_are_the_planned_ones(out):
     d, doc, res, md, flown = out
     keys = [spec.key for spec in flown]
     assert len(keys) == len(set(keys)) == res["meta"]["n_runs"]
-    own = {(name, cn, sd["parameters"]["noise_scale"]) for name, sd in res["scenarios"].items()
-           for cn in rp.CONTROLLER_ORDER}
-    sweep = {(rp.WIND, cn, lv) for lv in LEVELS for cn in rp.CONTROLLER_ORDER}
+    own = {(seed, name, cn, sd["parameters"]["noise_scale"]) for name, sd in res["scenarios"].items()
+           for cn in rp.CONTROLLER_ORDER for seed in (1, 2)}
+    sweep = {(seed, rp.WIND, cn, lv) for lv in LEVELS for cn in rp.CONTROLLER_ORDER for seed in (1, 2)}
     assert set(keys) == own | sweep
-    assert {spec.key for spec in flown if spec.keep_log} == own          # the figures' runs keep their logs
-    assert all(spec.scenario.controller == spec.key[1] and spec.scenario.noise_scale == spec.key[2]
-               for spec in flown)
+    # the figures' runs (the example seed's) keep their logs, the other seeds' do not
+    assert {spec.key for spec in flown if spec.keep_log} == {k for k in own if k[0] == 1}
+    assert all(spec.scenario.controller == spec.key[2] and spec.scenario.noise_scale == spec.key[3]
+               and spec.scenario.seed == spec.key[0] for spec in flown)
 
 
 def test_bad_options_are_refused_before_flying(tmp_path):
@@ -206,4 +215,6 @@ def test_bad_options_are_refused_before_flying(tmp_path):
         rp.reproduce(tmp_path, transport="carrier-pigeon")
     with pytest.raises(rp.ReproduceError, match="workers"):
         rp.reproduce(tmp_path, workers=0)
+    with pytest.raises(rp.ReproduceError, match="seeds"):
+        rp.reproduce(tmp_path, seeds=0)
     assert not any(tmp_path.iterdir())

@@ -12,6 +12,8 @@ EST_START_S = 1.0          # estimation RMSE: skip the first second (estimator s
 CHATTER_HP_HZ = 2.0        # chattering: high-pass corner [Hz]
 CHATTER_SETTLE_S = 2.0     # chattering: skip this long after the rotor failure [s]
 FDD_CLAIM_MS = 10.0        # claim 1: the switch must come within this many ms
+CLAIM_SEEDS = 20           # the claims are judged over this many seeds ...
+CLAIM_FIRST_SEED = 101     # ... from this one: draws no controller was tuned on (tests use 1-9)
 QUICK_WIND_WINDOW = (5.0, 10.0)   # quick mode: wind window moved here, run 12 s
 
 DEFINITIONS = {
@@ -55,10 +57,18 @@ DEFINITIONS = {
     "fdd_latency_ms": "time from the injection of the rotor failure to the switch to the "
                       "fault-tolerant controller (metrics.score).",
     "crashed runs": "the log stops at the crash; a crashed run's numbers are computed over the "
-                    "part that was flown and are marked with a dagger (†).  In a comparison of "
-                    "errors (claims 2, 3, 4) a crashed run counts as worse than any run that did "
-                    "not crash; if both compared runs crashed the claim cannot be shown and is "
-                    "NOT HELD.",
+                    "part that was flown and are marked with a dagger (†).  In the claims' paired "
+                    "comparisons a crashed run's number is replaced by the worst (largest) number "
+                    "of that comparison's runs that did not crash, and the crash is named.",
+    "claims over seeds": "every claim is judged over the claim seeds, each flown by every "
+                         "compared controller (paired: the same model-error draw and noise). "
+                         "For 'A has a smaller M than B' the per-seed difference M_B - M_A gets a "
+                         "Student-t 95 % interval of its mean: above 0 supports the claim, below "
+                         "0 contradicts it, across 0 is inconclusive. A claim is HELD when all "
+                         "its comparisons support it, NOT HELD when one contradicts it, "
+                         "INCONCLUSIVE otherwise, NO VERDICT with one seed. Claim (1) is a rate: "
+                         "the share of failure flights switched for M2 within 10 ms with no false "
+                         "alarm, with its Wilson 95 % interval against 90 %.",
 }
 
 DAGGER = "†"

@@ -45,7 +45,9 @@ def report_md(doc, scs) -> str:
           f"({meta['sim_time_s']:.0f} s of simulated flight) in {meta['run_wall_s']:.1f} s, "
           f"{TOTAL_WALL_MARK} s in all with the figures.",
           "Every number and figure below comes from the runs of that invocation.", "",
-          f"**Claims of section 4: {held} of {len(claims)} HELD** (details at the end).", ""]
+          f"**Claims of section 4, over {len(doc['claim_seeds'])} seeds "
+          f"({doc['claim_seeds'][0]}-{doc['claim_seeds'][-1]}): {held} of {len(claims)} HELD** "
+          "(details at the end).", ""]
     if meta.get("quick"):
         L += ["> QUICK MODE: shortened runs (sudden failure 11.5 s; wind run 12 s with the wind moved to "
               "5-10 s). The numbers are not those of the paper's scenarios.", ""]
@@ -145,10 +147,18 @@ def report_md(doc, scs) -> str:
     L += [md_t, "", "Figure: `fig_noise_sweep.png`.", ""]
     tables.append(rec)
     # ---- claims
+    seeds = doc["claim_seeds"]
     L += ["## Claims of section 4", "",
-          "One line per claim; HELD when the measured numbers support it. Where a claim does not "
-          "hold here, it says so.", ""]
+          f"Judged over the seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} model-error draws and noise "
+          "sequences, each flown by every controller): paired per-seed differences with the 95 % "
+          "interval of their mean (see the definition 'claims over seeds'). HELD: every comparison "
+          "of the claim supports it; NOT HELD: one contradicts it; INCONCLUSIVE: the intervals hold 0. "
+          "The per-seed differences are in results.json (`claims[].comparisons[].per_seed`).", ""]
     L += [c["line"] for c in claims]
+    L += ["", f"On the example seed of the tables above ({meta['seed']}) alone, for comparison (one "
+          "seed gives no verdict):", ""]
+    L += [f"- ({c['id']}) {'holds' if c['verdict'] == 'HELD' else 'does not hold'} on this seed: "
+          f"{c['detail']}" for c in doc["example_comparisons"]]
     L += ["", "## Figures", ""]
     L += [f"- `{f}`: {FIG_CAPTIONS.get(f, '')}" for f in doc["figures"]]
     L.append("")

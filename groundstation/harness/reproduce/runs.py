@@ -19,8 +19,8 @@ from .definitions import CONTROLLER_ORDER, QUICK_WIND_WINDOW, SCENARIO_FILES, WI
 from .metrics import analyse_run
 
 TRANSPORTS = ("inproc", "udp")
-RunKey = tuple[str, str, float]
-"""(scenario name, controller, noise scale) of one run."""
+RunKey = tuple[int, str, str, float]
+"""(seed, scenario name, controller, noise scale) of one run."""
 
 
 @dataclass(frozen=True)
@@ -79,20 +79,21 @@ def _shorten(sc: Scenario) -> Scenario:
     return dataclasses.replace(sc, duration=min(sc.duration, dur), score_window=w)
 
 
-def plan_runs(scs: dict[str, Scenario], levels, transport: str) -> list[RunSpec]:
-    """Every scenario with every controller (logs kept), then the wind scenario at every noise
-    level (the runs at the scenario's own noise are shared); long runs first, for a better
-    balance over the workers."""
+def plan_runs(scs: dict[str, Scenario], levels, transport: str, *, keep_logs: bool = True) -> list[RunSpec]:
+    """Every scenario with every controller (logs kept if ``keep_logs``: the figures' runs),
+    then the wind scenario at every noise level (the runs at the scenario's own noise are
+    shared); long runs first, for a better balance over the workers. The scenarios are one
+    seed's (:func:`paper_scenarios`); the keys carry it."""
     specs, keys = [], set()
     for name, sc in scs.items():
         for cn in CONTROLLER_ORDER:
-            key = (name, cn, sc.noise_scale)
+            key = (sc.seed, name, cn, sc.noise_scale)
             keys.add(key)
-            specs.append(RunSpec(key, sc.with_overrides(controller=cn), transport, True))
+            specs.append(RunSpec(key, sc.with_overrides(controller=cn), transport, keep_logs))
     wsc = scs[WIND]
     for lv in levels:
         for cn in CONTROLLER_ORDER:
-            key = (WIND, cn, lv)
+            key = (wsc.seed, WIND, cn, lv)
             if key not in keys:
                 keys.add(key)
                 sc = dataclasses.replace(wsc.with_overrides(controller=cn), noise_scale=lv)
@@ -130,35 +131,44 @@ def fly_one(spec: RunSpec) -> tuple[RunKey, RunOutcome]:
         raise
     except Exception as e:  # noqa: BLE001 - re-raised with the run named
         key = spec.key
-        raise ReproduceError(f"run {key[0]} / {key[1]} / noise {key[2]:g}x failed: "
+        raise ReproduceError(f"run {key[1]} / {key[2]} / noise {key[3]:g}x / seed {key[0]} failed: "
                              f"{type(e).__name__}: {e}") from e
     if spec.keep_log:
         return spec.key, RunOutcome(m, np.asarray(res.log, dtype=np.float32), g_true.astype(np.float32))
     return spec.key, RunOutcome(m, None, None)
 
 
-def fly_runs(specs: list[RunSpec], progress: Callable[[dict], None],
-             workers: int = 2) -> dict[RunKey, RunOutcome]:
-    """Fly the runs on ``workers`` local processes (forked; in this process for 1 worker or
-    one run). UDP runs are flown one at a time: each is already two processes in lockstep."""
-    if any(s.transport == "udp" for s in specs):
-        workers = 1
+def fly_runs(specs: list[RunSpec], progress: Callable[[dict], None]) -> dict[RunKey, RunOutcome]:
+    """Fly the runs one after the other in this process (UDP runs, one-worker runs, tests)."""
     results = {}
-    if workers <= 1 or len(specs) <= 1:
-        for spec in specs:
-            k, outcome = fly_one(spec)
-            results[k] = outcome
-            progress(outcome.metrics)
-        return results
-    import concurrent.futures as cf
-    import multiprocessing as mp
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = [ex.submit(fly_one, s) for s in specs]
-        for f in cf.as_completed(futs):
-            k, outcome = f.result()
-            results[k] = outcome
-            progress(outcome.metrics)
+    for spec in specs:
+        k, outcome = fly_one(spec)
+        results[k] = outcome
+        progress(outcome.metrics)
+    return results
+
+
+def fly_outcomes(batch: list[RunSpec]) -> list[tuple[RunKey, RunOutcome]]:
+    """One Dask task of :func:`fly_on_cluster`: the outcomes of a batch of runs."""
+    return [fly_one(spec) for spec in batch]
+
+
+def fly_on_cluster(specs: list[RunSpec], progress: Callable[[dict], None], *, workers: int | None = None,
+                   scheduler: str | None = None) -> dict[RunKey, RunOutcome]:
+    """Fly the runs on Dask, through the campaign runner's cluster (a LocalCluster of
+    ``workers`` single-threaded processes, or the cluster at ``scheduler``)."""
+    from ..campaign.cluster import Cluster, TaskError
+    from ..campaign.spec import CampaignError
+
+    results = {}
+    try:
+        with Cluster(workers, scheduler) as cl:
+            for _, outs in cl.map_batches(fly_outcomes, specs):
+                for key, outcome in outs:
+                    results[key] = outcome
+                    progress(outcome.metrics)
+    except (TaskError, CampaignError) as e:
+        raise ReproduceError(str(e)) from None
     return results
 
 
@@ -175,10 +185,12 @@ class RunSet:
 
     @classmethod
     def collect(cls, scs: dict[str, Scenario], levels, results: dict[RunKey, RunOutcome]) -> "RunSet":
+        """The outcomes of the seed of ``scs`` (one seed's :func:`paper_scenarios`)."""
         def per(name, sc, field):
-            return {cn: getattr(results[(name, cn, sc.noise_scale)], field) for cn in CONTROLLER_ORDER}
+            return {cn: getattr(results[(sc.seed, name, cn, sc.noise_scale)], field) for cn in CONTROLLER_ORDER}
+        seed = scs[WIND].seed
         return cls(runs={name: per(name, sc, "metrics") for name, sc in scs.items()},
                    logs={name: per(name, sc, "log") for name, sc in scs.items()},
                    g_true={name: per(name, sc, "g_true") for name, sc in scs.items()},
-                   sweep_runs={lv: {cn: results[(WIND, cn, lv)].metrics for cn in CONTROLLER_ORDER}
+                   sweep_runs={lv: {cn: results[(seed, WIND, cn, lv)].metrics for cn in CONTROLLER_ORDER}
                                for lv in levels})
