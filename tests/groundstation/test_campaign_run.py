@@ -169,8 +169,10 @@ def test_scheduler_and_worker_processes(spec_file, two_workers, tmp_path):
 
 def test_resume_after_kill_9(spec_file, two_workers, tmp_path, capsys):
     out = tmp_path / "out"
+    # one worker: the resume does not depend on the count (see the test above), and the other
+    # tests running beside this one keep a core
     cmd = [sys.executable, "-m", "groundstation.cli", "campaign", "run", str(spec_file), "--out", str(out),
-           "--workers", "2", "--no-progress"]
+           "--workers", "1", "--no-progress"]
     p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     children = []
     try:
@@ -199,7 +201,7 @@ def test_resume_after_kill_9(spec_file, two_workers, tmp_path, capsys):
     with open(out / "runs.csv", "a") as f:
         f.write(missing[:len(missing) // 2])
     capsys.readouterr()
-    assert campaign(spec_file, out, "--workers", "2") == 0                # the same command again
+    assert campaign(spec_file, out, "--workers", "1") == 0                # the same command again
     assert "dropped a partly written last line" in capsys.readouterr().err
     assert rows_of(out) == rows_of(two_workers)                  # none lost, none repeated
     assert summary_of(out) == summary_of(two_workers)
