@@ -7,7 +7,8 @@ Figures (matplotlib, Agg backend, PNG):
                          Wilson 95 % interval as the error bar, the group size on the bar; one
                          bar colour per controller;
 * ``fig_deviation.png``  histogram of max_dev_m of the failure runs, survivors and the rest
-                         stacked, with the success bound;
+                         stacked, with the success bound; the axis ends at 4 x that bound
+                         (larger deviations are counted in the last bin);
 * ``fig_latency.png``    histogram of the FDD latency of the correctly named failures.
 
 ``replay/<run name>.toml`` is written for every flight that did not survive: a plain
@@ -23,6 +24,7 @@ from .spec import draw, run_name, run_scenario
 from .store import write_atomic
 from .summary import by_factor, outcome, worst
 
+DEV_AXIS_X_BOUND = 4.0     # the deviation histogram ends at this many times max_deviation_m
 FIGURE_FACTORS = ("rotor", "model_error", "speed", "wind", "start")
 TABLE_FACTORS = FIGURE_FACTORS + ("torque", "noise_scale", "fail_at", "effectiveness")
 FACTOR_TITLES = {"rotor": "failed rotor", "model_error": "model error e", "speed": "speed [m/s]",
@@ -187,14 +189,15 @@ def write_figures(out: Path, spec, rows: list[dict]) -> list[str]:
 
     fail = [r for r in rows if r["failure"]]
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    dev_ok = [r["max_dev_m"] for r in fail if r["survived"]]
-    dev_bad = [r["max_dev_m"] for r in fail if not r["survived"] and r["max_dev_m"] is not None]
+    top = DEV_AXIS_X_BOUND * spec.max_deviation_m        # a flyaway would squeeze the rest
+    dev_ok = [min(r["max_dev_m"], top) for r in fail if r["survived"]]
+    dev_bad = [min(r["max_dev_m"], top) for r in fail if not r["survived"] and r["max_dev_m"] is not None]
     if dev_ok or dev_bad:
-        ax.hist([dev_ok, dev_bad], bins=30, stacked=True, label=["survived", "did not survive"],
-                color=[colours[0], colours[3]])
+        ax.hist([dev_ok, dev_bad], bins=32, range=(0.0, top), stacked=True,
+                label=["survived", "did not survive"], color=[colours[0], colours[3]])
         ax.legend(fontsize=8)
     ax.axvline(spec.max_deviation_m, color="k", ls="--", lw=1)
-    ax.set_xlabel("max deviation after the failure [m]")
+    ax.set_xlabel(f"max deviation after the failure [m] (the last bin: {top:g} m or more)")
     ax.set_ylabel("failure runs")
     fig.tight_layout()
     fig.savefig(out / "fig_deviation.png", dpi=90)
