@@ -47,6 +47,11 @@ torque = {{choice = [0.0, 0.01]}}
 max_deviation_m = 0.3
 """
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+NICE = 10            # the processes started here (and their workers) yield to the tests beside them
+
+
+def niced() -> None:
+    os.nice(NICE)
 WAIT_S = 120.0       # bound of every wait on a process here (simulated results, not timing)
 
 
@@ -154,9 +159,11 @@ def test_scheduler_and_worker_processes(spec_file, two_workers, tmp_path):
     procs = []
     try:
         procs.append(subprocess.Popen(dask_cli() + ["scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                                    "--no-dashboard"], env=ENV, stdout=log, stderr=log))
+                                                    "--no-dashboard"], env=ENV, stdout=log, stderr=log,
+                                      preexec_fn=niced))
         procs.append(subprocess.Popen(dask_cli() + ["worker", addr, "--nthreads", "1", "--host", "127.0.0.1",
-                                                    "--no-dashboard"], env=ENV, stdout=log, stderr=log))
+                                                    "--no-dashboard"], env=ENV, stdout=log, stderr=log,
+                                      preexec_fn=niced))
         out = tmp_path / "out"
         # 12 of the 60 runs: run i's draws do not depend on the run count
         assert campaign(spec_file, out, "--scheduler", addr, "--runs", "12") == 0
@@ -173,7 +180,8 @@ def test_resume_after_kill_9(spec_file, two_workers, tmp_path, capsys):
     # tests running beside this one keep a core
     cmd = [sys.executable, "-m", "groundstation.cli", "campaign", "run", str(spec_file), "--out", str(out),
            "--workers", "1", "--no-progress"]
-    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         preexec_fn=niced)
     children = []
     try:
         deadline = time.monotonic() + WAIT_S
