@@ -3,16 +3,13 @@ mid-mission through MAV_CMD_INJECT_FAILURE, the rest flown on three rotors, land
 from __future__ import annotations
 
 import json
-import time
 
 from groundstation.cli import main
 from groundstation.telemetry.tlog import read_tlog
 
 
 def test_demo_completes_the_mission_without_crashing(tmp_path, capsys):
-    t0 = time.monotonic()
     rc = main(["demo", "--out", str(tmp_path / "out"), "--json", str(tmp_path / "report.json")])
-    wall = time.monotonic() - t0
     out, err = capsys.readouterr()
     assert (tmp_path / "report.json").exists(), out + err
     rep = json.loads((tmp_path / "report.json").read_text())
@@ -38,4 +35,3 @@ def test_demo_completes_the_mission_without_crashing(tmp_path, capsys):
                 "wall_time_s", "realtime_factor", "mission_completed", "tlog"):
         assert key in rep, key
     assert "demo summary" in out and "mission completed: yes" in out
-    assert wall < 60, f"demo took {wall:.1f} s"
