@@ -1,7 +1,16 @@
-"""Fixtures every test folder may use."""
+"""Fixtures every test folder may use; the ftsitl pytest plugin (``sitl_vehicle``...)."""
+import os
 import socket
+from importlib.metadata import entry_points
 
 import pytest
+
+PLUGIN = "groundstation.harness.pytest_plugin"
+# An install made before the plugin's entry point existed (or with plugin autoload off) does
+# not load it: then this conftest does, once (twice would be an error).
+if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD") or not any(
+        ep.value == PLUGIN for ep in entry_points(group="pytest11")):
+    pytest_plugins = [PLUGIN]
 
 
 @pytest.fixture

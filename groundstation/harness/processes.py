@@ -9,6 +9,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import IO, Iterable
@@ -16,6 +17,18 @@ from typing import IO, Iterable
 REPO_ROOT = Path(__file__).resolve().parents[2]
 STOP_WAIT_S = 5.0
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
+
+# Run as ``python -c DIE_WITH_PARENT PARENT_PID CMD...``: on Linux, ask the kernel for SIGTERM
+# when the parent (the thread that started us) dies (prctl PR_SET_PDEATHSIG = 1), give up
+# if it is already gone, then become CMD (the setting survives the exec). Elsewhere: just
+# become CMD. No import beyond the standard library, no thread, no preexec_fn.
+DIE_WITH_PARENT = (
+    "import ctypes, os, signal, sys\n"
+    "if sys.platform.startswith('linux'):\n"
+    "    ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)\n"
+    "    if os.getppid() != int(sys.argv[1]):\n"
+    "        sys.exit(1)\n"
+    "os.execv(sys.argv[2], sys.argv[2:])\n")
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -34,9 +47,17 @@ def child_env() -> dict[str, str]:
     return env
 
 
-def spawn(cmd: list[str], stderr: IO | None = None, cwd: str | Path | None = None) -> subprocess.Popen:
+def spawn(cmd: list[str], stderr: IO | None = None, cwd: str | Path | None = None, *,
+          die_with_parent: bool = False) -> subprocess.Popen:
     """Start ``cmd`` in its own session (a Ctrl-C in the terminal reaches us only, and we stop
-    the children in order), stdin and stdout closed, stderr to ``stderr`` (None: ours)."""
+    the children in order), stdin and stdout closed, stderr to ``stderr`` (None: ours).
+
+    ``die_with_parent``: the child gets SIGTERM when this process dies without stopping it
+    (SIGKILL, ``os._exit``; Linux, through :data:`DIE_WITH_PARENT`). The kernel sends it
+    when the *thread* that called ``spawn`` ends, so only for children started by a thread
+    that lives as long as they should (the test session's main thread)."""
+    if die_with_parent:
+        cmd = [sys.executable, "-c", DIE_WITH_PARENT, str(os.getpid()), *cmd]
     return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr,
                             env=child_env(), cwd=str(cwd) if cwd is not None else None,
                             start_new_session=True)
@@ -63,4 +84,4 @@ def stop_processes(procs: Iterable[subprocess.Popen | None], timeout: float = ST
                 pass
 
 
-__all__ = ["REPO_ROOT", "STOP_WAIT_S", "free_udp_port", "child_env", "spawn", "stop_processes"]
+__all__ = ["DIE_WITH_PARENT", "REPO_ROOT", "STOP_WAIT_S", "free_udp_port", "child_env", "spawn", "stop_processes"]

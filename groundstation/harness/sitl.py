@@ -14,7 +14,11 @@
 
 An airframe file other than the paper's goes to the plant (``--airframe``) and, as the
 autopilot's nominal model, to the autopilot (``--param MDL_*=...``), as the scenario
-runner does. ``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (bounded).
+runner does. ``realtime`` paces the plant to ``speed`` x the wall clock instead of lockstep.
+``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (bounded).
+``start()`` starts both; ``start_autopilot()`` / ``start_plant()`` start one (again, after it
+was killed), its stderr to ``log_dir/<log>.log``. The vehicle a test or a user drives
+(readiness, helpers over MAVLink) is :class:`groundstation.harness.vehicle.SitlVehicle`.
 """
 from __future__ import annotations
 
@@ -59,6 +63,7 @@ class Sitl:
 
     ``log_dir``: where ``plant.log`` / ``autopilot.log`` (their stderr) go; None = inherit
     our stderr. ``plant_args`` / ``autopilot_args``: extra command-line flags.
+    ``die_with_parent``: see :func:`.processes.spawn` (the pytest plugin's vehicles).
     """
 
     instance: int = 0
@@ -75,6 +80,8 @@ class Sitl:
     plant_args: list[str] = field(default_factory=list)
     autopilot_args: list[str] = field(default_factory=list)
     log_dir: str | Path | None = None
+    realtime: bool = False
+    die_with_parent: bool = False
 
     def __post_init__(self):
         i = int(self.instance)
@@ -89,6 +96,7 @@ class Sitl:
         self.plant: subprocess.Popen | None = None
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
+        self._log_names = {"plant": "plant", "autopilot": "autopilot"}
 
     @classmethod
     def on_free_ports(cls, gcs_port: int, **kw) -> "Sitl":
@@ -103,7 +111,7 @@ class Sitl:
     def plant_command(self) -> list[str]:
         cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--instance", str(self.instance),
                "--host", self.host, "--port", str(self.plant_port), "--autopilot-port", str(self.sim_port),
-               "--seed", str(self.seed), "--lockstep"]
+               "--seed", str(self.seed), "--realtime" if self.realtime else "--lockstep"]
         if self.speed:
             cmd += ["--speed", f"{self.speed:g}"]
         if self.airframe:
@@ -118,6 +126,8 @@ class Sitl:
         for remote, local in self.gcs_ports:
             cmd += ["--gcs-port", f"{remote}:{local}"]
         cmd += ["--speed", f"{self.speed:g}" if self.speed else "1"]
+        if self.realtime:
+            cmd.append("--realtime")
         params = dict(model_params(self.airframe)) if self.airframe else {}
         params.update(self.params)
         for name, value in params.items():
@@ -127,24 +137,40 @@ class Sitl:
         return cmd + list(self.autopilot_args)
 
     # ------------------------------------------------------------ running
-    def _spawn(self, cmd: list[str], name: str) -> subprocess.Popen:
+    def _spawn(self, cmd: list[str], name: str, log: str) -> subprocess.Popen:
         stderr = None
         if self.log_dir is not None:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
-            stderr = open(Path(self.log_dir) / f"{name}.log", "w")
+            stderr = open(Path(self.log_dir) / f"{log}.log", "w")
             self._logs.append(stderr)
         try:
-            return spawn(cmd, stderr, cwd=ROOT)
+            return spawn(cmd, stderr, cwd=ROOT, die_with_parent=self.die_with_parent)
         except OSError as e:
             raise SitlError(f"cannot start the {name}: {e}") from None
 
-    def start(self) -> "Sitl":
-        """Spawn the autopilot, then the plant (the plant waits for the autopilot's answers)."""
+    def _check_airframe(self) -> None:
         if self.airframe and not Path(self.airframe).is_file():
             raise SitlError(f"airframe file {self.airframe} not found")
-        self.autopilot = self._spawn(self.autopilot_command(), "autopilot")
-        self.plant = self._spawn(self.plant_command(), "plant")
+
+    def start(self) -> "Sitl":
+        """Spawn the autopilot, then the plant (the plant waits for the autopilot's answers)."""
+        self.start_autopilot()
+        self.start_plant()
         return self
+
+    def start_autopilot(self, log: str = "autopilot") -> subprocess.Popen:
+        """Spawn the autopilot (stderr to ``log_dir/<log>.log``)."""
+        self._check_airframe()
+        self.autopilot = self._spawn(self.autopilot_command(), "autopilot", log)
+        self._log_names["autopilot"] = log
+        return self.autopilot
+
+    def start_plant(self, log: str = "plant") -> subprocess.Popen:
+        """Spawn the plant (stderr to ``log_dir/<log>.log``)."""
+        self._check_airframe()
+        self.plant = self._spawn(self.plant_command(), "plant", log)
+        self._log_names["plant"] = log
+        return self.plant
 
     def check(self) -> None:
         """Raise SitlError if a process has exited (with the tail of its log when there is one)."""
@@ -155,7 +181,7 @@ class Sitl:
     def _tail(self, name: str) -> str:
         if self.log_dir is None:
             return ""
-        path = Path(self.log_dir) / f"{name}.log"
+        path = Path(self.log_dir) / f"{self._log_names[name]}.log"
         try:
             lines = path.read_text(errors="replace").strip().splitlines()
         except OSError:
