@@ -84,4 +84,5 @@ def stop_processes(procs: Iterable[subprocess.Popen | None], timeout: float = ST
                 pass
 
 
-__all__ = ["DIE_WITH_PARENT", "REPO_ROOT", "STOP_WAIT_S", "free_udp_port", "child_env", "spawn", "stop_processes"]
+__all__ = ["DIE_WITH_PARENT", "REPO_ROOT", "STOP_WAIT_S", "free_udp_port", "child_env", "spawn",
+           "stop_processes"]

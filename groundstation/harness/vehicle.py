@@ -75,7 +75,8 @@ class Truth:
         lat, lon, alt = m.lat * 1e-7, m.lon * 1e-7, m.alt * 1e-3
         north = math.radians(lat - HOME_LAT_DEG) * EARTH_RADIUS_M
         east = math.radians(lon - HOME_LON_DEG) * EARTH_RADIUS_M * math.cos(math.radians(HOME_LAT_DEG))
-        return cls(m.time_usec * 1e-6, (north, east, HOME_ALT_M - alt), (m.vx * 0.01, m.vy * 0.01, m.vz * 0.01),
+        return cls(m.time_usec * 1e-6, (north, east, HOME_ALT_M - alt),
+                   (m.vx * 0.01, m.vy * 0.01, m.vz * 0.01),
                    tuple(float(q) for q in m.attitude_quaternion), (m.rollspeed, m.pitchspeed, m.yawspeed),
                    lat, lon, alt)
 
@@ -125,12 +126,12 @@ class SitlVehicle:
                              plant_port=free_udp_port(), sim_port=free_udp_port(),
                              gcs_ports=[(self.port, 0), (self.gcs.local_address[1], 0)], params=ap_params,
                              params_file=str(params_file or self.workdir / "params.json"), seed=int(seed),
-                             autopilot_args=ap + list(autopilot_args),
+                             plant_args=plant + list(plant_args), autopilot_args=ap + list(autopilot_args),
                              log_dir=self.workdir, realtime=realtime, die_with_parent=die_with_parent)
         except SitlError:
             self.gcs.close()
             raise
-        self._plant_args = plant + list(plant_args)
+        self._plant_args = list(self.sitl.plant_args)
         self.boots = 0
 
     # ------------------------------------------------------------ identity
@@ -225,15 +226,16 @@ class SitlVehicle:
             except LinkTimeout:
                 self.check()
                 if time.monotonic() > end:
-                    raise SitlError(f"no heartbeat from the autopilot within {timeout:g} s:\n" + self.logs()) \
-                        from None
+                    raise SitlError(f"no heartbeat from the autopilot within {timeout:g} s:\n"
+                                    + self.logs()) from None
         prearm = mavlink2.MAV_SYS_STATUS_PREARM_CHECK
         while self.gcs.wait_for(lambda m: m.get_type() == "SYS_STATUS" and m.get_srcComponent() == 1
                                 and m.onboard_control_sensors_health & prearm, 0.5,
                                 raise_on_timeout=False) is None:
             self.check()
             if time.monotonic() > end:
-                raise SitlError(f"the autopilot never had healthy sensors within {timeout:g} s:\n" + self.logs())
+                raise SitlError(f"the autopilot never had healthy sensors within {timeout:g} s:\n"
+                                + self.logs())
 
     def check(self) -> None:
         """SitlError (with the tail of its log) if the plant or the autopilot has exited."""
@@ -282,7 +284,8 @@ class SitlVehicle:
 
     def sim_param(self, name: str, tries: int = 6) -> float:
         """A plant parameter (PARAM_REQUEST_READ at the plant's port); ParamNotFound."""
-        return self.gcs.param_get(name, target_component=PLANT_COMPID, tries=tries, to=self.plant_address).value
+        return self.gcs.param_get(name, target_component=PLANT_COMPID, tries=tries,
+                                  to=self.plant_address).value
 
     def set_sim_param(self, name: str, value: float) -> float:
         """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``); returns
@@ -301,7 +304,8 @@ class SitlVehicle:
             raise ValueError(f"effectiveness {effectiveness!r}: expected 0..1")
         kind = (mavlink2.FAILURE_TYPE_OFF if eff == 0.0 else mavlink2.FAILURE_TYPE_OK if eff == 1.0
                 else mavlink2.FAILURE_TYPE_WRONG)
-        self.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [mavlink2.FAILURE_UNIT_SYSTEM_MOTOR, kind, r, eff],
+        self.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE,
+                              [mavlink2.FAILURE_UNIT_SYSTEM_MOTOR, kind, r, eff],
                               target_component=PLANT_COMPID, to=self.plant_address, tries=10)
 
     def set_wind(self, north: float = 0.0, east: float = 0.0, down: float = 0.0, *,
@@ -337,9 +341,9 @@ class SitlVehicle:
 
     def _truth_message(self, pred, timeout: float):
         sysid = self.sysid
-        return self.gcs.wait_for(lambda m: m.get_type() == "HIL_STATE_QUATERNION" and m.get_srcSystem() == sysid
-                                 and m.get_srcComponent() == PLANT_COMPID and pred(m), timeout,
-                                 raise_on_timeout=False)
+        return self.gcs.wait_for(lambda m: m.get_type() == "HIL_STATE_QUATERNION"
+                                 and m.get_srcSystem() == sysid and m.get_srcComponent() == PLANT_COMPID
+                                 and pred(m), timeout, raise_on_timeout=False)
 
     def wait_sim(self, seconds: float, timeout: float | None = None) -> float:
         """Wait until ``seconds`` of simulation time have passed; returns the simulation time
@@ -360,8 +364,8 @@ class SitlVehicle:
                 return now
             self.check()
             if time.monotonic() > end:
-                raise SitlError(f"simulation time {now:.3f} s after {timeout:g} s of waiting for {target:.3f} s"
-                                " (the plant held?)")
+                raise SitlError(f"simulation time {now:.3f} s after {timeout:g} s of waiting for "
+                                f"{target:.3f} s (the plant held?)")
 
     # ------------------------------------------------------------ diagnostics
     def logs(self, tail: int = 2500) -> str:

@@ -1,58 +1,53 @@
-"""Helpers for the integration tests: real plant and autopilot processes on free loopback
-ports, and the ground station's own Link to talk to them. Every wait is bounded."""
+"""The integration tests' vehicles: the public ones of the pytest plugin (``sitl_vehicle``,
+``sitl_vehicles``; :class:`groundstation.harness.vehicle.SitlVehicle`), and, for the tests
+that start, kill and restart the plant and the autopilot one at a time, ``link_factory``:
+the same vehicle with its processes left to the test. Every wait is bounded."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
 from ftsitl.mavlink.ports import PLANT_COMPID
-from groundstation.harness.processes import free_udp_port, spawn, stop_processes
-from groundstation.link import Link, ParamNotFound, ParamValue, StatusText
+from groundstation.harness.vehicle import SitlVehicle
+from groundstation.link import ParamNotFound, ParamValue, StatusText
 
 PARAM_TRIES = 6          # 6 x 0.5 s: a busy process answers within 3 s
 
 
-class ProcessPair:
-    """A plant and an autopilot process wired together, plus ``gcs``, a Link (no heartbeat,
-    as a bare tool that never announces itself) that receives the autopilot's telemetry and
-    reaches the plant at its own port."""
+class ProcessPair(SitlVehicle):
+    """A :class:`SitlVehicle` whose plant and autopilot the test starts itself
+    (``start_plant`` / ``start_autopilot``, again after a kill, each with its own log), with
+    ``gcs``, the vehicle's own Link (no heartbeat, as a bare tool that never announces
+    itself), receiving the autopilot's telemetry and reaching the plant at its own port."""
 
-    def __init__(self, tmp: Path, plant_args=(), autopilot_args=()):
+    def __init__(self, tmp: Path, plant_args=(), autopilot_args=(), **kw):
+        super().__init__(tmp, plant_args=plant_args, autopilot_args=autopilot_args, die_with_parent=True,
+                         **kw)
         self.tmp = Path(tmp)
-        self.plant_port = free_udp_port()
-        self.sim_port = free_udp_port()
-        self.gcs = Link("udpin:127.0.0.1:0", heartbeat_hz=0, target_system=1)
-        self.plant_args = list(plant_args)
-        self.autopilot_args = list(autopilot_args)
-        self.plant = None
-        self.autopilot = None
+
+    @property
+    def plant(self):
+        return self.sitl.plant
+
+    @property
+    def autopilot(self):
+        return self.sitl.autopilot
 
     @property
     def plant_addr(self):
-        return ("127.0.0.1", self.plant_port)
+        return self.plant_address
 
     @property
     def autopilot_addr(self):
         """Where the autopilot's telemetry comes from (None before it was heard)."""
         return self.gcs.addresses.get(self.gcs.vehicle)
 
-    def _start(self, cmd, tag):
-        with open(self.tmp / f"{tag}.err", "w") as err:
-            return spawn(cmd, err)
-
     def start_plant(self, tag="plant"):
-        cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--port", str(self.plant_port),
-               "--autopilot-port", str(self.sim_port)] + self.plant_args
-        self.plant = self._start(cmd, tag)
-        return self.plant
+        return self.sitl.start_plant(log=tag)
 
     def start_autopilot(self, tag="autopilot"):
-        cmd = [sys.executable, "-m", "autopilot.cli", "run", "--sim-port", str(self.sim_port),
-               "--plant-port", str(self.plant_port), "--gcs-port", f"{self.gcs.local_address[1]}:0"]
-        self.autopilot = self._start(cmd + self.autopilot_args, tag)
-        return self.autopilot
+        return self.sitl.start_autopilot(log=tag)
 
     def wait_sensors(self, timeout=60.0):
         """Until the autopilot reports healthy sensors (SYS_STATUS gyro health bit)."""
@@ -79,15 +74,12 @@ class ProcessPair:
     def texts(self) -> list[str]:
         return [s.text for s in self.gcs.statustexts]
 
-    def stderr(self):
-        out = []
-        for f in sorted(self.tmp.glob("*.err")):
-            out.append(f"--- {f.name}\n" + f.read_text()[-3000:])
-        return "\n".join(out)
+    def log(self, tag: str) -> str:
+        """The stderr of the process started with ``tag``."""
+        return (self.tmp / f"{tag}.log").read_text(errors="replace")
 
-    def stop(self):
-        stop_processes([self.plant, self.autopilot])
-        self.gcs.close()
+    def stderr(self):
+        return self.logs(3000)
 
 
 @pytest.fixture
@@ -95,7 +87,7 @@ def link_factory(tmp_path):
     pairs = []
 
     def make(**kw):
-        pair = ProcessPair(tmp_path, **kw)
+        pair = ProcessPair(tmp_path / f"pair{len(pairs)}", **kw)
         pairs.append(pair)
         return pair
 

@@ -24,25 +24,22 @@ from groundstation.cli import main  # noqa: E402
 from groundstation.link import Link, LinkTimeout  # noqa: E402
 from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E402
 from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2  # noqa: E402
-from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
+from groundstation.harness.sitl import free_udp_port  # noqa: E402
+from groundstation.harness.vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 from groundstation.telemetry.tlog import read_tlog  # noqa: E402
-from sitl_vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 HOME = (47.397742, 8.545594)
 
 
-class Vehicle(SitlVehicle):
-    def start(self):
-        super().start()
-        with self.link():
-            pass
-        return self
+def make_vehicle(workdir, **kw) -> SitlVehicle:
+    """The plugin's vehicle, not started (a module's, or one the test restarts)."""
+    return SitlVehicle(workdir, die_with_parent=True, **kw)
 
 
 @pytest.fixture(scope="module")
 def vehicle(tmp_path_factory):
-    v = Vehicle(tmp_path_factory.mktemp("gcs_cli"), speed=4.0).start()
+    v = make_vehicle(tmp_path_factory.mktemp("gcs_cli"), speed=4.0).start()
     yield v
     v.stop()
 
@@ -109,7 +106,7 @@ def test_bad_mission_file_names_line_and_field(capsys, tmp_path):
 
 # ---------------------------------------------------------------------------- parameters
 def test_param_get_set_list(capsys, vehicle):
-    u = ("--url", vehicle.url)
+    u = ("--url", vehicle.mavlink_url)
     assert "SYS_FAILURE_EN = 0 (INT32)" in ok(capsys, "param", "get", "SYS_FAILURE_EN", *u)
     assert "MIS_TAKEOFF_ALT = 3 (REAL32)" in ok(capsys, "param", "set", "MIS_TAKEOFF_ALT", 3, *u)
     err = fails(capsys, "param", "set", "MIS_TAKEOFF_ALT", 1000, *u)
@@ -131,7 +128,7 @@ def test_param_get_set_list(capsys, vehicle):
 
 # ---------------------------------------------------------------------------- missions
 def test_mission_upload_download_clear(capsys, vehicle, tmp_path):
-    u = ("--url", vehicle.url)
+    u = ("--url", vehicle.mavlink_url)
     items = square_mission(6.0, 2.5, *HOME, 1.0)
     home = MissionItem(0, mavlink2.MAV_FRAME_GLOBAL, mavlink2.MAV_CMD_NAV_WAYPOINT, current=1,
                        x=deg_to_e7(HOME[0]), y=deg_to_e7(HOME[1]), z=488.0)
@@ -159,7 +156,7 @@ def test_mission_upload_download_clear(capsys, vehicle, tmp_path):
 
 # ---------------------------------------------------------------------------- injection, wind
 def test_failure_injection_and_wind(capsys, vehicle):
-    u = ("--url", vehicle.url)
+    u = ("--url", vehicle.mavlink_url)
     err = fails(capsys, "fail", "motor", 1, *u)
     assert "denied" in err and "failure injection off" in err
     ok(capsys, "param", "set", "SYS_FAILURE_EN", 1, *u)
@@ -185,7 +182,7 @@ def test_failure_injection_and_wind(capsys, vehicle):
 
 # ---------------------------------------------------------------------------- flying
 def test_flight_commands(capsys, vehicle):
-    url = vehicle.url
+    url = vehicle.mavlink_url
     u = ("--url", url)
     assert "not armed" in fails(capsys, "takeoff", 2, *u)
     assert "arm: ACCEPTED" in ok(capsys, "arm", *u)
@@ -204,7 +201,7 @@ def test_flight_commands(capsys, vehicle):
     lat, lon = HOME[0] + math.degrees(1.0 / 6371000.0), HOME[1]
     wp = MissionItem(0, mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink2.MAV_CMD_NAV_WAYPOINT,
                      x=deg_to_e7(lat), y=deg_to_e7(lon), z=2.5)
-    f = vehicle.tmp / "one.waypoints"
+    f = vehicle.workdir / "one.waypoints"
     f.write_text(format_wpl([wp]))
     assert "1 items accepted" in ok(capsys, "mission", "upload", f, *u)
     assert "mode MISSION: ACCEPTED" in ok(capsys, "mode", "MISSION", *u)
@@ -221,7 +218,7 @@ def test_flight_commands(capsys, vehicle):
 
 def test_log_export_plot(capsys, vehicle, tmp_path):
     tlog = tmp_path / "rec.tlog"
-    out = ok(capsys, "log", vehicle.url, tlog, "--duration", 1.5)
+    out = ok(capsys, "log", vehicle.mavlink_url, tlog, "--duration", 1.5)
     assert "packets" in out and tlog.stat().st_size > 1000
     types = {m.get_type() for _, m in read_tlog(tlog)}
     assert {"HEARTBEAT", "ATTITUDE", "LOCAL_POSITION_NED"} <= types
@@ -237,15 +234,15 @@ def test_log_export_plot(capsys, vehicle, tmp_path):
 # ---------------------------------------------------------------------------- persistence, sitl
 def test_params_survive_an_autopilot_restart(capsys, tmp_path):
     pfile = tmp_path / "params.json"
-    v = Vehicle(tmp_path, speed=2.0, params_file=str(pfile)).start()
+    v = make_vehicle(tmp_path, speed=2.0, params_file=str(pfile)).start()
     try:
-        ok(capsys, "param", "set", "MIS_ACC_RAD", 0.45, "--url", v.url)
+        ok(capsys, "param", "set", "MIS_ACC_RAD", 0.45, "--url", v.mavlink_url)
     finally:
         v.stop()
-    v2 = Vehicle(tmp_path, speed=2.0, params_file=str(pfile))
+    v2 = make_vehicle(tmp_path, speed=2.0, params_file=str(pfile))
     v2.start()
     try:
-        assert "MIS_ACC_RAD = 0.45" in ok(capsys, "param", "get", "MIS_ACC_RAD", "--url", v2.url)
+        assert "MIS_ACC_RAD = 0.45" in ok(capsys, "param", "get", "MIS_ACC_RAD", "--url", v2.mavlink_url)
     finally:
         v2.stop()
 

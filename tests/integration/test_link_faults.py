@@ -65,10 +65,10 @@ def test_killing_the_autopilot_leaves_the_plant_serving(link_factory):
     assert ln.plant_param("SIM_ROT2_EFF").value == 1.0
     ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, 0, 2, 0], target_component=PLANT_COMPID,
                         to=ln.plant_addr, tries=10)   # raises unless ACCEPTED
-    assert "autopilot silent" in (ln.tmp / "plant.err").read_text()
+    assert "autopilot silent" in ln.log("plant")
     ln.start_autopilot(tag="autopilot2")
     deadline = time.monotonic() + 60
     while _tick(ln) <= k1:
         assert time.monotonic() < deadline, ln.stderr()
         ln.gcs.spin(0.2)
-    assert "autopilot is back" in (ln.tmp / "plant.err").read_text()
+    assert "autopilot is back" in ln.log("plant")

@@ -68,4 +68,4 @@ def test_failure_sent_to_the_autopilot_is_forwarded_only_when_enabled(link_facto
     assert routed.component == PLANT_COMPID and routed.value == 0.0
     _release(ln)
     _fdd_text(ln, 1)
-    assert "injected: rotor(s) 1 effectiveness 0" in (ln.tmp / "plant.err").read_text()
+    assert "injected: rotor(s) 1 effectiveness 0" in ln.log("plant")

@@ -14,9 +14,7 @@ def _tick(ln):
 
 
 def test_realtime_pacing_and_scaled_sensor_timeout(link_factory):
-    ln = link_factory(plant_args=["--realtime", "--speed", str(SPEED), "--airborne", "--initial-position", "0,0,2",
-                                  "--state-rate", "50"],
-                      autopilot_args=["--realtime", "--speed", str(SPEED), "--start-airborne", "0,0,2"])
+    ln = link_factory(realtime=True, speed=SPEED, airborne=2.0, plant_args=["--state-rate", "50"])
     ln.start_plant()
     ln.start_autopilot()
     ln.wait_sensors()

@@ -2,9 +2,10 @@
 ``wp load`` of a QGC WPL 110 file, ``long DO_SET_MODE 1 4 4`` (MAVProxy's ``mode NAME``
 fails on PX4-type vehicles, a MAVProxy bug), ``param set``.
 
-The real plant and autopilot run on free loopback ports at 2x real time; the autopilot streams
-to two ground-station ports: MAVProxy's (``--master udpin:127.0.0.1:PORT``, no ``ftp`` module)
-and an observer's (``groundstation.link.Link``) that checks what the vehicle did. Every wait is
+The real plant and autopilot (the plugin's ``sitl_vehicle``) run on free loopback ports at 2x
+real time; the autopilot streams to two ground-station ports: MAVProxy's (``--master
+sitl_vehicle.mavlink_url``, no ``ftp`` module) and the vehicle's own link (``sitl_vehicle.gcs``,
+a ``groundstation.link.Link``), the observer that checks what the vehicle did. Every wait is
 bounded; MAVProxy is stopped at the end.
 """
 from __future__ import annotations
@@ -22,9 +23,7 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from groundstation.link import Link, LinkTimeout, heartbeat_mode, is_armed  # noqa: E402
-from sitl_vehicle import wait_ready  # noqa: E402
-from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
+from groundstation.link import Link, heartbeat_mode, is_armed  # noqa: E402
 
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
 if not Path(MAVPROXY).exists():
@@ -52,10 +51,10 @@ def wpl_file(path: Path) -> Path:
 
 
 class MavProxy:
-    def __init__(self, port: int, cwd: Path):
+    def __init__(self, url: str, cwd: Path):
         self.out: list[str] = []
         self.proc = subprocess.Popen(
-            [MAVPROXY, f"--master=udpin:127.0.0.1:{port}", f"--default-modules={MODULES}",
+            [MAVPROXY, f"--master={url}", f"--default-modules={MODULES}",
              f"--state-basedir={cwd}", "--nowait"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd,
             start_new_session=True, env=dict(os.environ, TERM="dumb"))
@@ -95,51 +94,46 @@ def until(link: Link, pred, timeout: float, what: str, mp: MavProxy):
     raise AssertionError(f"vehicle never {what}; MAVProxy said:\n{mp.text()[-3000:]}")
 
 
-def test_mavproxy_session(tmp_path: Path):
-    mp_port, obs_port = free_udp_port(), free_udp_port()
-    sitl = Sitl(plant_port=free_udp_port(), sim_port=free_udp_port(), gcs_ports=[(mp_port, 0), (obs_port, 0)],
-                log_dir=tmp_path, speed=2.0)
-    sitl.start()
+@pytest.mark.sitl(speed=2.0)
+def test_mavproxy_session(sitl_vehicle, tmp_path: Path):
     mp = None
+    obs = sitl_vehicle.gcs            # ready: heartbeat and pre-arm health heard
     try:
-        with Link(f"udpin:127.0.0.1:{obs_port}") as obs:
-            wait_ready(obs, sitl, healthy=False)
-            texts = lambda: [s.text for s in obs.statustexts]  # noqa: E731
-            until(obs, lambda: any(t.startswith("Sensor data") for t in texts()) or obs.last.get("ATTITUDE"),
-                  20, "had sensor data", MavProxy.__new__(MavProxy))
-            mp = MavProxy(mp_port, tmp_path)
-            # MAVProxy is connected once it has fetched the parameters
-            end = time.monotonic() + 30
-            while "Received" not in mp.text() and "parameters" not in mp.text() and time.monotonic() < end:
-                obs.poll(0.1)
-            hb = lambda: obs.heartbeat_of()  # noqa: E731
+        texts = lambda: [s.text for s in obs.statustexts]  # noqa: E731
+        until(obs, lambda: any(t.startswith("Sensor data") for t in texts()) or obs.last.get("ATTITUDE"),
+              20, "had sensor data", MavProxy.__new__(MavProxy))
+        mp = MavProxy(sitl_vehicle.mavlink_url, tmp_path)
+        # MAVProxy is connected once it has fetched the parameters
+        end = time.monotonic() + 30
+        while "Received" not in mp.text() and "parameters" not in mp.text() and time.monotonic() < end:
+            obs.poll(0.1)
+        hb = lambda: obs.heartbeat_of()  # noqa: E731
 
-            mp.send("arm throttle")
-            until(obs, lambda: hb() is not None and is_armed(hb()), 10, "armed", mp)
-            mp.send("takeoff 2")
-            until(obs, lambda: obs.last.get("LOCAL_POSITION_NED") is not None
-                  and -obs.last["LOCAL_POSITION_NED"].z > 1.7, 30, "reached 2 m", mp)
+        mp.send("arm throttle")
+        until(obs, lambda: hb() is not None and is_armed(hb()), 10, "armed", mp)
+        mp.send("takeoff 2")
+        until(obs, lambda: obs.last.get("LOCAL_POSITION_NED") is not None
+              and -obs.last["LOCAL_POSITION_NED"].z > 1.7, 30, "reached 2 m", mp)
 
-            wp = wpl_file(tmp_path / "square.waypoints")
-            mp.send(f"wp load {wp}")
-            until(obs, lambda: any(t == "Mission: 5 items" or False for t in texts())
-                  or "Sent all" in mp.text() or "Loaded 5" in mp.text() and "Sent" in mp.text(), 15,
-                  "received the mission", mp)
-            items = obs.mission_download()
-            assert [i.command for i in items] == [16, 22, 16, 16, 21], items
+        wp = wpl_file(tmp_path / "square.waypoints")
+        mp.send(f"wp load {wp}")
+        until(obs, lambda: any(t == "Mission: 5 items" or False for t in texts())
+              or "Sent all" in mp.text() or "Loaded 5" in mp.text() and "Sent" in mp.text(), 15,
+              "received the mission", mp)
+        items = obs.mission_download()
+        assert [i.command for i in items] == [16, 22, 16, 16, 21], items
 
-            mp.send("param set MIS_ACC_RAD 0.35")
-            until(obs, lambda: abs(obs.param_get("MIS_ACC_RAD").value - 0.35) < 1e-6, 10, "took MIS_ACC_RAD", mp)
+        mp.send("param set MIS_ACC_RAD 0.35")
+        until(obs, lambda: abs(obs.param_get("MIS_ACC_RAD").value - 0.35) < 1e-6, 10, "took MIS_ACC_RAD", mp)
 
-            t_mode = time.monotonic()
-            mp.send("long DO_SET_MODE 1 4 4")
-            until(obs, lambda: any(s.time >= t_mode and s.text == "Mode: AUTO.MISSION" for s in obs.statustexts)
-                  or (hb() is not None and heartbeat_mode(hb()) == "AUTO.MISSION"), 10, "started the mission", mp)
-            until(obs, lambda: any(s.text == "Reached mission item 4" for s in obs.statustexts), 60,
-                  "finished the mission", mp)
-            until(obs, lambda: hb() is not None and not is_armed(hb()), 40, "landed and disarmed", mp)
-            assert "PreArm" not in mp.text() or "denied" not in mp.text().lower()
+        t_mode = time.monotonic()
+        mp.send("long DO_SET_MODE 1 4 4")
+        until(obs, lambda: any(s.time >= t_mode and s.text == "Mode: AUTO.MISSION" for s in obs.statustexts)
+              or (hb() is not None and heartbeat_mode(hb()) == "AUTO.MISSION"), 10, "started the mission", mp)
+        until(obs, lambda: any(s.text == "Reached mission item 4" for s in obs.statustexts), 60,
+              "finished the mission", mp)
+        until(obs, lambda: hb() is not None and not is_armed(hb()), 40, "landed and disarmed", mp)
+        assert "PreArm" not in mp.text() or "denied" not in mp.text().lower()
     finally:
         if mp is not None:
             mp.stop()
-        sitl.stop()

@@ -2,15 +2,15 @@
 unchanged: connect, telemetry (position, attitude, armed, flight mode, in air, health, home),
 params, arm, takeoff, mission upload / download / start / progress to the end, land.
 
-The real plant and autopilot run on free loopback ports at 2x real time; the autopilot streams
-to the port MAVSDK listens on (``udpin://0.0.0.0:PORT``). Every await is bounded.
+The real plant and autopilot (the plugin's ``sitl_vehicle``) run on free loopback ports at 2x
+real time; the autopilot streams to the port MAVSDK listens on (``sitl_vehicle.mavsdk_url``,
+``udpin://0.0.0.0:PORT``). Every await is bounded.
 """
 from __future__ import annotations
 
 import asyncio
 import math
 import time
-from pathlib import Path
 
 import pytest
 
@@ -23,8 +23,6 @@ try:
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 except ImportError as e:   # an older mavsdk (gRPC-based 1.x/2.x) has no mavsdk.asyncio
     pytest.skip(f"mavsdk without the 4.x asyncio API: {e}", allow_module_level=True)
-
-from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
 
 HOME = (47.397742, 8.545594)
 STARTUP_S = 50.0
@@ -61,9 +59,9 @@ def _item(lat, lon, alt, speed):
                        vehicle_action=MissionItem.VehicleAction.NONE)
 
 
-async def fly(port: int, log: list):
+async def fly(url: str, log: list):
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
+    await sdk.add_any_connection(url)
     system = await sdk.first_autopilot(timeout_s=STARTUP_S)
     assert system is not None, "MAVSDK found no autopilot"
     tel, action, mission, param = TelemetryAsync(system), ActionAsync(system), MissionAsync(system), ParamAsync(system)
@@ -122,19 +120,13 @@ async def fly(port: int, log: list):
     sdk.destroy() if hasattr(sdk, "destroy") else None
 
 
-def test_mavsdk_flies_a_mission(tmp_path: Path):
-    port = free_udp_port()
-    sitl = Sitl.on_free_ports(port, log_dir=tmp_path, speed=2.0)
-    sitl.start()
+@pytest.mark.sitl(speed=2.0)
+def test_mavsdk_flies_a_mission(sitl_vehicle):
     log: list = []
     t0 = time.monotonic()
     try:
-        asyncio.run(asyncio.wait_for(fly(port, log), 110))
+        asyncio.run(asyncio.wait_for(fly(sitl_vehicle.mavsdk_url, log), 110))
     except BaseException:
         print("\n".join(log))
-        for p in sorted(tmp_path.glob("*.log")):
-            print(f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}")
         raise
-    finally:
-        sitl.stop()
     assert time.monotonic() - t0 < 120

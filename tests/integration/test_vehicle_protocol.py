@@ -28,8 +28,6 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 from groundstation.link import (CommandDenied, CommandUnsupported, Link, LinkTimeout,  # noqa: E402
                                 MissionError, ParamRejected, heartbeat_mode, is_armed)
 from ftsitl.mavlink.mission import MissionItem, deg_to_e7  # noqa: E402
-from groundstation.harness.sitl import Sitl, free_udp_port  # noqa: E402
-from sitl_vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 
 R = mavlink2
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,21 +35,11 @@ HOME = (47.397742, 8.545594, 488.0)
 NAN = float("nan")
 
 
-Vehicle = SitlVehicle
-
-
 @pytest.fixture
-def vehicle(tmp_path):
-    made = []
-
-    def make(**kw):
-        v = Vehicle(tmp_path / f"v{len(made)}", **kw)
-        v.tmp.mkdir()
-        made.append(v)
-        return v.start()
-    yield make
-    for v in made:
-        v.stop()
+def vehicle(sitl_vehicles):
+    """The plugin's factory: ``vehicle(speed=..., params=...)`` is a ready SitlVehicle, instance 0
+    (sysid 1: the raw messages below address it)."""
+    return lambda **kw: sitl_vehicles(instance=0, **kw)
 
 
 def hb_of(link):
