@@ -11,7 +11,9 @@ silently). So the cache directory (numba's documented ``NUMBA_CACHE_DIR``, set h
 The kernel sources are the project's modules that define numba kernels (``@njit``,
 ``@numba.njit``...), plus every project module they import, transitively
 (:func:`kernel_sources`). An edit anywhere else (the CLI, the ground station, a node, a
-docstring in a test) leaves the hash, and so the compiled kernels, as they are.
+docstring in a test) leaves the hash, and so the compiled kernels, as they are. The hash is
+remembered per state of the tree (``sources/`` in the cache base), so a process start-up
+does not parse every module again.
 
 Directories of other hashes are left alone unless unused for ``PRUNE_DAYS`` days (another
 checkout of another version may be using one right now). ``FTSITL_NUMBA_CACHE=off`` leaves
@@ -104,15 +106,55 @@ def kernel_sources(root: Path | None = None) -> list[Path]:
     return sorted(seen)
 
 
-@lru_cache(maxsize=4)
-def source_hash(root: Path | None = None) -> str:
-    """sha1 of the kernel sources (relative paths and contents), first 16 hex digits."""
-    root = root or project_root()
+def _hash_sources(root: Path) -> str:
     h = hashlib.sha1()
     for path in kernel_sources(root):
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
+
+
+def _tree_signature(root: Path) -> str:
+    """sha1 of the root and of every module's path, size, inode, mtime and ctime: any write
+    to a module changes its ctime (which no tool can set back), so an equal signature means
+    the same texts, and so the same :func:`source_hash`."""
+    h = hashlib.sha1(str(root.resolve()).encode())
+    for pkg in PACKAGES:
+        for path in sorted((root / pkg).rglob("*.py")):
+            st = path.stat()
+            h.update(f"{path.relative_to(root)}\0{st.st_size}\0{st.st_ino}\0{st.st_mtime_ns}\0"
+                     f"{st.st_ctime_ns}\n".encode())
+    return h.hexdigest()
+
+
+@lru_cache(maxsize=4)
+def source_hash(root: Path | None = None) -> str:
+    """sha1 of the kernel sources (relative paths and contents), first 16 hex digits.
+
+    Finding the kernel sources parses every module (about 0.4 s, paid by every process at
+    start-up), so the result is kept in ``cache_base()/sources/<tree signature>`` and read
+    back while no module of the tree was written to (:func:`_tree_signature`)."""
+    root = root or project_root()
+    try:
+        memo = cache_base() / "sources" / _tree_signature(root)
+    except OSError:
+        memo = None                 # a module vanished while we looked: no memo this time
+    try:
+        known = memo.read_text().strip() if memo is not None else ""
+    except OSError:
+        known = ""
+    if len(known) == 16 and all(c in "0123456789abcdef" for c in known):
+        return known
+    value = _hash_sources(root)
+    if memo is not None:
+        try:
+            memo.parent.mkdir(parents=True, exist_ok=True)
+            tmp = memo.with_name(f"{memo.name}.{os.getpid()}.tmp")
+            tmp.write_text(value + "\n")
+            os.replace(tmp, memo)
+        except OSError:
+            pass                    # a read-only cache: computed again next time
+    return value
 
 
 def cache_base() -> Path:

@@ -49,6 +49,26 @@ def test_an_edit_outside_the_kernels_keeps_the_hash(tmp_path):
     assert kc.source_hash(tree) not in (h0, h1)
 
 
+def test_the_remembered_hash_is_used_until_a_module_is_written(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    tree = _copy_tree(tmp_path)
+    kc.source_hash.cache_clear()
+    h0 = kc.source_hash(tree)
+    memo = tmp_path / "cache" / "sources" / kc._tree_signature(tree)
+    assert memo.read_text().strip() == h0
+    memo.write_text("0123456789abcdef\n")           # what is remembered is what is used...
+    kc.source_hash.cache_clear()
+    assert kc.source_hash(tree) == "0123456789abcdef"
+    params = tree / "autopilot" / "params.py"       # ...until a module is written, even with its
+    st = params.stat()                               # size and mtime put back as they were
+    params.write_text(params.read_text().replace("_p(", "_q(", 1))
+    os.utime(params, ns=(st.st_atime_ns, st.st_mtime_ns))
+    kc.source_hash.cache_clear()
+    h1 = kc.source_hash(tree)
+    assert h1 not in (h0, "0123456789abcdef") and h1 == kc._hash_sources(tree)
+    kc.source_hash.cache_clear()
+
+
 def test_a_warm_process_loads_every_kernel_from_the_cache():
     code = ("import numpy as np; from autopilot.core import ControlCore, control_step; "
             "from autopilot.params import ParamStore; c = ControlCore(ParamStore()); c.step(np.zeros(16)); "

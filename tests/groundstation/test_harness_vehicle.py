@@ -1,0 +1,123 @@
+"""groundstation.harness.vehicle.SitlVehicle, through the plugin's ``sitl_vehicle`` fixture:
+real plant and autopilot processes on free loopback ports, every helper checked against what
+the vehicle says over MAVLink (pymavlink on the user's port, the plant's parameters, its
+ground truth). Every wait is bounded."""
+from __future__ import annotations
+
+import math
+import os
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from groundstation.harness.sitl import SitlError  # noqa: E402
+from groundstation.harness.vehicle import SitlVehicle, Truth  # noqa: E402
+from groundstation.link import ParamRejected  # noqa: E402
+
+R = mavutil.mavlink
+
+
+def _heartbeat(url):
+    """The autopilot's next HEARTBEAT heard by pymavlink on ``url``."""
+    m = mavutil.mavlink_connection(url, source_system=255)
+    try:
+        hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=10,
+                          condition="HEARTBEAT.get_srcComponent() == 1")
+        assert hb is not None, "no heartbeat on " + url
+        return hb
+    finally:
+        m.close()
+
+
+def test_a_ready_vehicle_speaks_on_its_url_with_its_sysid(sitl_vehicle):
+    v = sitl_vehicle
+    assert v.running() and len(set(v.ports.values())) == 4
+    assert v.mavlink_url == f"udpin:127.0.0.1:{v.ports['user']}"
+    assert v.mavsdk_url == f"udpin://0.0.0.0:{v.ports['user']}"
+    hb = _heartbeat(v.mavlink_url)
+    assert hb.get_srcSystem() == v.sysid == v.instance + 1
+    assert (hb.type, hb.autopilot) == (R.MAV_TYPE_QUADROTOR, R.MAV_AUTOPILOT_PX4)
+    # ready: the pre-arm bit was healthy before the test began
+    st = v.gcs.last["SYS_STATUS"]
+    assert st.onboard_control_sensors_health & R.MAV_SYS_STATUS_PREARM_CHECK
+
+
+@pytest.mark.sitl(params={"MIS_TAKEOFF_ALT": 1.5, "SIM_WIND_TURB": 0.03, "SIM_DIST_TQ": 0.01}, seed=7)
+def test_marker_params_and_seed_are_in_force_from_the_start(sitl_vehicle):
+    v = sitl_vehicle
+    assert v.params == {"MIS_TAKEOFF_ALT": 1.5, "SIM_WIND_TURB": 0.03, "SIM_DIST_TQ": 0.01}
+    assert v.gcs.param_get("MIS_TAKEOFF_ALT").value == pytest.approx(1.5)
+    assert v.sim_param("SIM_WIND_TURB") == pytest.approx(0.03)
+    assert v.sim_param("SIM_DIST_TQ") == pytest.approx(0.01)
+    assert v.sim_param("SIM_HOLD_TICK") == -1.0            # released after they were set
+    assert "--seed 7" in " ".join(v.sitl.plant_command())
+
+
+@pytest.mark.sitl(airborne=2.5)
+def test_truth_and_wait_sim_follow_the_simulation_clock(sitl_vehicle):
+    v = sitl_vehicle
+    t0 = v.sim_time()
+    truth = v.truth()
+    assert isinstance(truth, Truth) and truth.time_s >= t0
+    assert truth.height_m == pytest.approx(2.5, abs=0.3)            # hovering where it started
+    assert math.dist(truth.position_ned[:2], (0.0, 0.0)) < 0.3
+    assert sum(q * q for q in truth.attitude_q) == pytest.approx(1.0, abs=1e-5)
+    reached = v.wait_sim(1.5)
+    assert reached >= truth.time_s + 1.5 - 0.021                      # 50 Hz truth: one sample late at most
+    assert v.truth().time_s >= reached
+    with pytest.raises(ValueError):
+        v.wait_sim(-1.0)
+
+
+@pytest.mark.sitl(airborne=2.5)
+def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
+    v = sitl_vehicle
+    with pytest.raises(ValueError, match="rotor"):
+        v.inject_failure(5)
+    with pytest.raises(ValueError, match="effectiveness"):
+        v.inject_failure(1, effectiveness=1.5)
+    v.inject_failure(3, effectiveness=0.6)                           # partial: FAILURE_TYPE_WRONG
+    assert v.sim_param("SIM_ROT3_EFF") == pytest.approx(0.6)
+    v.inject_failure(3, effectiveness=1.0)                           # healthy again: FAILURE_TYPE_OK
+    assert v.sim_param("SIM_ROT3_EFF") == 1.0
+    v.inject_failure(3)
+    assert v.sim_param("SIM_ROT3_EFF") == 0.0
+    st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD:"), 20.0)
+    assert st is not None and st.text.startswith("FDD: rotor 3 lost"), v.logs()
+
+
+def test_set_wind_sets_the_plant_and_bad_values_are_refused(sitl_vehicle):
+    v = sitl_vehicle
+    v.set_wind(0.3, -0.2, 0.0, turbulence=0.05, correlation_time=2.0)
+    got = [v.sim_param(n) for n in ("SIM_WIND_FORM", "SIM_WIND_FX", "SIM_WIND_FY", "SIM_WIND_FZ",
+                                    "SIM_WIND_TURB", "SIM_WIND_TURB_TC", "SIM_WIND_T_OFF")]
+    assert got == pytest.approx([1.0, 0.3, -0.2, 0.0, 0.05, 2.0, -1.0])
+    v.set_wind()
+    assert v.sim_param("SIM_WIND_FORM") == 0.0 and v.sim_param("SIM_WIND_TURB") == 0.0
+    with pytest.raises(ValueError):
+        v.set_wind(float("nan"))
+    with pytest.raises(ParamRejected):
+        v.set_wind(500.0)                                            # outside the plant's range
+    v.check()                                                        # both processes still up
+
+
+def test_reboot_restarts_the_simulation_and_keeps_mavlink_params(sitl_vehicle):
+    v = sitl_vehicle
+    v.wait_sim(2.0)
+    v.gcs.param_set("MIS_ACC_RAD", 0.4)
+    old = v.pids
+    v.reboot()
+    assert set(v.pids).isdisjoint(old) and v.running() and v.boots == 2
+    assert v.sim_time() < 2.0                                        # started again at t = 0
+    assert v.gcs.param_get("MIS_ACC_RAD").value == pytest.approx(0.4)
+    assert _heartbeat(v.mavlink_url).get_srcSystem() == v.sysid   # the same port
+
+
+def test_a_bad_parameter_is_a_clear_error_and_nothing_stays_running(tmp_path):
+    v = SitlVehicle(tmp_path, params={"NO_SUCH_PARAM": 1.0}, die_with_parent=True)
+    with pytest.raises(SitlError, match="NO_SUCH_PARAM"):
+        v.start(timeout=60)
+    assert not any(p.poll() is None for p in (v.sitl.plant, v.sitl.autopilot) if p is not None)
+    v.stop()
