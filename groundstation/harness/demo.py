@@ -243,16 +243,11 @@ def run_demo(out_dir: str | Path = "demo_out", *, realtime: bool = False, speed:
 
 
 def _connect(d: _Demo, startup_s: float) -> None:
-    end = time.monotonic() + startup_s
-    while True:
-        try:
-            d.gcs.wait_heartbeat(0.5)
-            break
-        except LinkError:
-            d.sitl.check()
-            if time.monotonic() > end:
-                raise DemoError(f"no heartbeat from the autopilot within {startup_s:g} s "
-                                f"(see {d.out}/autopilot.log)") from None
+    try:
+        d.sitl.wait_heartbeat(d.gcs, startup_s)
+    except LinkError:
+        raise DemoError(f"no heartbeat from the autopilot within {startup_s:g} s "
+                        f"(see {d.out}/autopilot.log)") from None
     d.mark("connected")
     d.say(f"demo: connected to vehicle {d.gcs.target_system} after {d.phase_wall['connected']:.1f} s")
     d.plant = Link(f"udpout:127.0.0.1:{d.sitl.plant_port}", tlog=d.tlog, heartbeat_hz=1.0)

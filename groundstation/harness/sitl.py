@@ -31,6 +31,7 @@ from pathlib import Path
 
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
 
+from ..link import LinkTimeout
 from .processes import REPO_ROOT as ROOT
 from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
 
@@ -196,6 +197,19 @@ class Sitl:
             src = f" from {h}:{local}" if local else ""
             lines.append(f"telemetry  -> udp {h}:{remote}{src}  (connect with udpin:0.0.0.0:{remote})")
         return lines
+
+    def wait_heartbeat(self, link, timeout: float):
+        """The autopilot's first HEARTBEAT on ``link`` (a ``groundstation.link.Link``), waiting
+        up to ``timeout`` s: SitlError as soon as a process has exited, the link's
+        LinkTimeout after ``timeout``."""
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                return link.wait_heartbeat(min(0.5, max(0.05, end - time.monotonic())))
+            except LinkTimeout:
+                self.check()
+                if time.monotonic() > end:
+                    raise
 
     def running(self) -> bool:
         return all(p is not None and p.poll() is None for p in (self.plant, self.autopilot))

@@ -34,7 +34,13 @@ from pathlib import Path
 from typing import Sequence
 
 from ftsitl.mavlink import mavlink2
-from ftsitl.mavlink.ports import EARTH_RADIUS_M, HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG, PLANT_COMPID
+from ftsitl.mavlink.ports import (
+    EARTH_RADIUS_M,
+    HOME_ALT_M,
+    HOME_LAT_DEG,
+    HOME_LON_DEG,
+    PLANT_COMPID,
+)
 
 from ..link import Link, LinkTimeout, ParamNotFound
 from .processes import free_udp_port
@@ -219,15 +225,11 @@ class SitlVehicle:
         """Until the autopilot's HEARTBEAT and its pre-arm health (SYS_STATUS) are heard;
         SitlError (with the logs) if a process exits or ``timeout`` s pass."""
         end = time.monotonic() + timeout
-        while True:
-            try:
-                self.gcs.wait_heartbeat(0.5)
-                break
-            except LinkTimeout:
-                self.check()
-                if time.monotonic() > end:
-                    raise SitlError(f"no heartbeat from the autopilot within {timeout:g} s:\n"
-                                    + self.logs()) from None
+        try:
+            self.sitl.wait_heartbeat(self.gcs, timeout)
+        except LinkTimeout:
+            raise SitlError(f"no heartbeat from the autopilot within {timeout:g} s:\n"
+                            + self.logs()) from None
         prearm = mavlink2.MAV_SYS_STATUS_PREARM_CHECK
         while self.gcs.wait_for(lambda m: m.get_type() == "SYS_STATUS" and m.get_srcComponent() == 1
                                 and m.onboard_control_sensors_health & prearm, 0.5,
@@ -269,18 +271,11 @@ class SitlVehicle:
         autopilot's heartbeat came on it."""
         link = Link(self.mavlink_url, target_system=self.sysid, **kw)
         try:
-            end = time.monotonic() + timeout
-            while True:
-                try:
-                    link.wait_heartbeat(0.5)
-                    return link
-                except LinkTimeout:
-                    self.check()
-                    if time.monotonic() > end:
-                        raise
+            self.sitl.wait_heartbeat(link, timeout)
         except BaseException:
             link.close()
             raise
+        return link
 
     def sim_param(self, name: str, tries: int = 6) -> float:
         """A plant parameter (PARAM_REQUEST_READ at the plant's port); ParamNotFound."""

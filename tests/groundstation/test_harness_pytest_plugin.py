@@ -6,7 +6,11 @@ from __future__ import annotations
 
 import pytest
 
-from groundstation.harness.pytest_plugin import VehicleFactory, instance_for, worker_slot
+from groundstation.harness.pytest_plugin import (
+    VehicleFactory,
+    instance_for,
+    worker_slot,
+)
 
 pytest_plugins = ["pytester"]
 

@@ -20,12 +20,12 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from groundstation.cli import main  # noqa: E402
-from groundstation.link import Link, LinkTimeout  # noqa: E402
-from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E402
 from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2  # noqa: E402
+from groundstation.cli import main  # noqa: E402
 from groundstation.harness.sitl import free_udp_port  # noqa: E402
 from groundstation.harness.vehicle import STARTUP_S, SitlVehicle  # noqa: E402
+from groundstation.link import Link, LinkTimeout  # noqa: E402
+from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E402
 from groundstation.telemetry.tlog import read_tlog  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,6 +1,7 @@
 """Stock MAVSDK-Python (the ``mavsdk`` 4.x wheel, its ``mavsdk.asyncio`` API) flies the vehicle
 unchanged: connect, telemetry (position, attitude, armed, flight mode, in air, health, home),
-params, arm, takeoff, mission upload / download / start / progress to the end, land.
+params, arm, takeoff, mission upload / download / start / progress to the end, land; and the
+user's example ``examples/test_mavsdk_mission_rotor_loss.py`` (a rotor lost mid-mission).
 
 The real plant and autopilot (the plugin's ``sitl_vehicle``) run on free loopback ports at 2x
 real time; the autopilot streams to the port MAVSDK listens on (``sitl_vehicle.mavsdk_url``,
@@ -9,7 +10,7 @@ real time; the autopilot streams to the port MAVSDK listens on (``sitl_vehicle.m
 from __future__ import annotations
 
 import asyncio
-import math
+import importlib.util
 import time
 
 import pytest
@@ -18,45 +19,24 @@ mavsdk = pytest.importorskip("mavsdk", reason="mavsdk (MAVSDK-Python 4.x) is not
 try:
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
     from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
-    from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan  # noqa: E402
+    from mavsdk.asyncio.plugins.mission import MissionAsync, MissionPlan  # noqa: E402
     from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 except ImportError as e:   # an older mavsdk (gRPC-based 1.x/2.x) has no mavsdk.asyncio
     pytest.skip(f"mavsdk without the 4.x asyncio API: {e}", allow_module_level=True)
 
-HOME = (47.397742, 8.545594)
+from groundstation.harness.processes import REPO_ROOT  # noqa: E402
+
+# the MAVSDK example of examples/, whose helpers (first, waypoint) serve here too and whose test
+# runs here as it is (collected under the name below, its sitl marker with it)
+_EXAMPLE = REPO_ROOT / "examples" / "test_mavsdk_mission_rotor_loss.py"
+_spec = importlib.util.spec_from_file_location("ftsitl_example_mavsdk", _EXAMPLE)
+_example = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_example)
+first, waypoint, HOME = _example.first, _example.waypoint, _example.HOME
+test_the_users_example_mission_and_rotor_loss = _example.test_mavsdk_mission_goes_on_after_a_rotor_loss
+
 STARTUP_S = 50.0
-
-
-def north(m: float) -> float:
-    return HOME[0] + math.degrees(m / 6371000.0)
-
-
-def east(m: float) -> float:
-    return HOME[1] + math.degrees(m / (6371000.0 * math.cos(math.radians(HOME[0]))))
-
-
-async def first(gen, pred=lambda v: True, timeout=10.0, what="a value"):
-    """The first value of an async generator that satisfies pred, within timeout s."""
-    async def scan():
-        async for v in gen:
-            if pred(v):
-                return v
-    try:
-        return await asyncio.wait_for(scan(), timeout)
-    except asyncio.TimeoutError:
-        raise AssertionError(f"MAVSDK: no {what} within {timeout:g} s") from None
-    finally:
-        await gen.aclose()
-
-
-def _item(lat, lon, alt, speed):
-    return MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=alt, speed_m_s=speed,
-                       is_fly_through=True, gimbal_pitch_deg=float("nan"), gimbal_yaw_deg=float("nan"),
-                       camera_action=MissionItem.CameraAction.NONE, loiter_time_s=float("nan"),
-                       camera_photo_interval_s=float("nan"), acceptance_radius_m=float("nan"),
-                       yaw_deg=float("nan"), camera_photo_distance_m=float("nan"),
-                       vehicle_action=MissionItem.VehicleAction.NONE)
 
 
 async def fly(url: str, log: list):
@@ -98,13 +78,12 @@ async def fly(url: str, log: list):
     await first(tel.subscribe_position(), lambda p: p.relative_altitude_m > 1.7, 20, "2 m up")
 
     # a mission: three waypoints around home at 2.5 m, then back; upload, download, start, progress
-    items = [_item(north(2.0), HOME[1], 2.5, 1.5), _item(north(2.0), east(2.0), 2.5, 1.5),
-             _item(HOME[0], HOME[1], 2.5, 1.5)]
+    items = [waypoint(2.0, 0.0, 2.5), waypoint(2.0, 2.0, 2.5), waypoint(0.0, 0.0, 2.5)]
     await mission.set_return_to_launch_after_mission(False)
     await mission.upload_mission(MissionPlan(items))
     back = await mission.download_mission()
     assert len(back.mission_items) == 3
-    assert abs(back.mission_items[1].longitude_deg - east(2.0)) < 1e-6
+    assert abs(back.mission_items[1].longitude_deg - items[1].longitude_deg) < 1e-6
     await mission.start_mission()
     prog = await first(mission.subscribe_mission_progress(), lambda p: p.current == p.total and p.total == 3,
                        60, "the mission's end")
