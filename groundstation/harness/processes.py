@@ -28,7 +28,7 @@ DIE_WITH_PARENT = (
     "    ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)\n"
     "    if os.getppid() != int(sys.argv[1]):\n"
     "        sys.exit(1)\n"
-    "os.execv(sys.argv[2], sys.argv[2:])\n")
+    "os.execvp(sys.argv[2], sys.argv[2:])\n")
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:

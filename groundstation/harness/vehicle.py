@@ -277,14 +277,23 @@ class SitlVehicle:
             raise
         return link
 
+    def _drain(self) -> None:
+        """Read what queued up on the vehicle's link while no helper ran (telemetry keeps
+        coming): a full socket buffer would drop the answer to the next request."""
+        for _ in range(200):
+            if not self.gcs.poll(0.0):
+                return
+
     def sim_param(self, name: str, tries: int = 6) -> float:
         """A plant parameter (PARAM_REQUEST_READ at the plant's port); ParamNotFound."""
+        self._drain()
         return self.gcs.param_get(name, target_component=PLANT_COMPID, tries=tries,
                                   to=self.plant_address).value
 
     def set_sim_param(self, name: str, value: float) -> float:
         """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``); returns
         the value in force; ParamRejected (out of range...) or ParamNotFound."""
+        self._drain()
         return self.gcs.param_set(name, float(value), target_component=PLANT_COMPID, param_type=REAL32,
                                   tries=6, to=self.plant_address).value
 
@@ -299,6 +308,7 @@ class SitlVehicle:
             raise ValueError(f"effectiveness {effectiveness!r}: expected 0..1")
         kind = (mavlink2.FAILURE_TYPE_OFF if eff == 0.0 else mavlink2.FAILURE_TYPE_OK if eff == 1.0
                 else mavlink2.FAILURE_TYPE_WRONG)
+        self._drain()
         self.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE,
                               [mavlink2.FAILURE_UNIT_SYSTEM_MOTOR, kind, r, eff],
                               target_component=PLANT_COMPID, to=self.plant_address, tries=10)

@@ -82,9 +82,10 @@ def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
     assert v.sim_param("SIM_ROT3_EFF") == pytest.approx(0.6)
     v.inject_failure(3, effectiveness=1.0)                           # healthy again: FAILURE_TYPE_OK
     assert v.sim_param("SIM_ROT3_EFF") == 1.0
+    t0 = v.gcs.clock()
     v.inject_failure(3)
     assert v.sim_param("SIM_ROT3_EFF") == 0.0
-    st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD:"), 20.0)
+    st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD:"), 20.0, since=t0)
     assert st is not None and st.text.startswith("FDD: rotor 3 lost"), v.logs()
 
 
