@@ -12,9 +12,9 @@ import math
 import numpy as np
 
 from . import params as pp
-from .core import CONTROL_RATE_HZ, ControlCore, T_LOE, T_LOST, T_T_SWITCH
+from .core import CONTROL_RATE_HZ, T_LOE, T_LOST, T_T_SWITCH, ControlCore
 from .flight.geofence import GF_HOLD, GF_LAND, GF_RETURN, GF_TERMINATE, Geofence
-from .flight.navigator import NAV_RATE_HZ, CommandDenied, NavConfig, Navigator, NavItem, Mode
+from .flight.navigator import NAV_RATE_HZ, CommandDenied, Mode, NavConfig, Navigator, NavItem
 
 NAV_DIVIDER = int(round(CONTROL_RATE_HZ / NAV_RATE_HZ))
 

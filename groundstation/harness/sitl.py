@@ -14,7 +14,11 @@
 
 An airframe file other than the paper's goes to the plant (``--airframe``) and, as the
 autopilot's nominal model, to the autopilot (``--param MDL_*=...``), as the scenario
-runner does. ``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (bounded).
+runner does. ``realtime`` paces the plant to ``speed`` x the wall clock instead of lockstep.
+``stop()`` sends SIGINT to both, waits, then SIGTERM, then kills (bounded).
+``start()`` starts both; ``start_autopilot()`` / ``start_plant()`` start one (again, after it
+was killed), its stderr to ``log_dir/<log>.log``. The vehicle a test or a user drives
+(readiness, helpers over MAVLink) is :class:`groundstation.harness.vehicle.SitlVehicle`.
 
 Supervision (:meth:`Sitl.supervise`, what ``groundstation sitl`` runs): a process that dies
 (a signal, an error exit) is started again with the same command line, at once, up to
@@ -37,6 +41,7 @@ from pathlib import Path
 
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
 
+from ..link import LinkTimeout
 from .processes import REPO_ROOT as ROOT
 from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
 
@@ -84,6 +89,7 @@ class Sitl:
 
     ``log_dir``: where ``plant.log`` / ``autopilot.log`` (their stderr) go; None = inherit
     our stderr. ``plant_args`` / ``autopilot_args``: extra command-line flags.
+    ``die_with_parent``: see :func:`.processes.spawn` (the pytest plugin's vehicles).
     """
 
     instance: int = 0
@@ -102,6 +108,8 @@ class Sitl:
     log_dir: str | Path | None = None
     state_dir: str | Path | None = None
     max_restarts: int = MAX_RESTARTS
+    realtime: bool = False
+    die_with_parent: bool = False
 
     def __post_init__(self):
         i = int(self.instance)
@@ -117,6 +125,7 @@ class Sitl:
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
         self.restarts: dict[str, list[float]] = {"plant": [], "autopilot": []}
+        self._log_names = {"plant": "plant", "autopilot": "autopilot"}
 
     @classmethod
     def on_free_ports(cls, gcs_port: int, **kw) -> "Sitl":
@@ -131,7 +140,7 @@ class Sitl:
     def plant_command(self) -> list[str]:
         cmd = [sys.executable, "-m", "sitl_plant.cli", "run", "--instance", str(self.instance),
                "--host", self.host, "--port", str(self.plant_port), "--autopilot-port", str(self.sim_port),
-               "--seed", str(self.seed), "--lockstep"]
+               "--seed", str(self.seed), "--realtime" if self.realtime else "--lockstep"]
         if self.speed:
             cmd += ["--speed", f"{self.speed:g}"]
         if self.airframe:
@@ -148,6 +157,8 @@ class Sitl:
         for remote, local in self.gcs_ports:
             cmd += ["--gcs-port", f"{remote}:{local}"]
         cmd += ["--speed", f"{self.speed:g}" if self.speed else "1"]
+        if self.realtime:
+            cmd.append("--realtime")
         params = dict(model_params(self.airframe)) if self.airframe else {}
         params.update(self.params)
         for name, value in params.items():
@@ -159,23 +170,25 @@ class Sitl:
         return cmd + list(self.autopilot_args)
 
     # ------------------------------------------------------------ running
-    def _spawn(self, cmd: list[str], name: str) -> subprocess.Popen:
+    def _spawn(self, cmd: list[str], name: str, log: str) -> subprocess.Popen:
         stderr = None
         if self.log_dir is not None:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
-            stderr = open(Path(self.log_dir) / f"{name}.log", "a" if self.restarts[name] else "w")
+            stderr = open(Path(self.log_dir) / f"{log}.log", "a" if self.restarts[name] else "w")
             self._logs.append(stderr)
         try:
-            return spawn(cmd, stderr, cwd=ROOT)
+            return spawn(cmd, stderr, cwd=ROOT, die_with_parent=self.die_with_parent)
         except OSError as e:
             raise SitlError(f"cannot start the {name}: {e}") from None
 
-    def start(self) -> "Sitl":
-        """Spawn the autopilot, then the plant (the plant waits for the autopilot's answers)."""
+    def _check_airframe(self) -> None:
         if self.airframe and not Path(self.airframe).is_file():
             raise SitlError(f"airframe file {self.airframe} not found")
-        self.autopilot = self._spawn(self.autopilot_command(), "autopilot")
-        self.plant = self._spawn(self.plant_command(), "plant")
+
+    def start(self) -> "Sitl":
+        """Spawn the autopilot, then the plant (the plant waits for the autopilot's answers)."""
+        self.start_autopilot()
+        self.start_plant()
         return self
 
     def supervise(self, now: float | None = None) -> list[str]:
@@ -196,12 +209,25 @@ class Sitl:
                         else f", {len(recent)} restarts in {RESTART_WINDOW_S:g} s already")
                 raise SitlError(f"the {name} {why}{more}; not restarted, everything stopped" + tail)
             self.restarts[name] = recent + [now]
-            cmd = self.plant_command() if name == "plant" else self.autopilot_command()
-            setattr(self, name, self._spawn(cmd, name))
+            (self.start_plant if name == "plant" else self.start_autopilot)(self._log_names[name])
             resume = ", resuming from its saved state" if self.state_dir else ""
             lines.append(f"the {name} {why}; restarted ({len(recent) + 1} of {self.max_restarts} "
                          f"in {RESTART_WINDOW_S:g} s){resume}")
         return lines
+
+    def start_autopilot(self, log: str = "autopilot") -> subprocess.Popen:
+        """Spawn the autopilot (stderr to ``log_dir/<log>.log``)."""
+        self._check_airframe()
+        self.autopilot = self._spawn(self.autopilot_command(), "autopilot", log)
+        self._log_names["autopilot"] = log
+        return self.autopilot
+
+    def start_plant(self, log: str = "plant") -> subprocess.Popen:
+        """Spawn the plant (stderr to ``log_dir/<log>.log``)."""
+        self._check_airframe()
+        self.plant = self._spawn(self.plant_command(), "plant", log)
+        self._log_names["plant"] = log
+        return self.plant
 
     def check(self) -> None:
         """Raise SitlError if a process has exited (with the tail of its log when there is one)."""
@@ -212,7 +238,7 @@ class Sitl:
     def _tail(self, name: str) -> str:
         if self.log_dir is None:
             return ""
-        path = Path(self.log_dir) / f"{name}.log"
+        path = Path(self.log_dir) / f"{self._log_names[name]}.log"
         try:
             lines = path.read_text(errors="replace").strip().splitlines()
         except OSError:
@@ -227,6 +253,19 @@ class Sitl:
             src = f" from {h}:{local}" if local else ""
             lines.append(f"telemetry  -> udp {h}:{remote}{src}  (connect with udpin:0.0.0.0:{remote})")
         return lines
+
+    def wait_heartbeat(self, link, timeout: float):
+        """The autopilot's first HEARTBEAT on ``link`` (a ``groundstation.link.Link``), waiting
+        up to ``timeout`` s: SitlError as soon as a process has exited, the link's
+        LinkTimeout after ``timeout``."""
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                return link.wait_heartbeat(min(0.5, max(0.05, end - time.monotonic())))
+            except LinkTimeout:
+                self.check()
+                if time.monotonic() > end:
+                    raise
 
     def running(self) -> bool:
         return all(p is not None and p.poll() is None for p in (self.plant, self.autopilot))

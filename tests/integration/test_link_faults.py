@@ -69,10 +69,10 @@ def test_killing_the_autopilot_leaves_the_plant_serving(link_factory):
         ln.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE, [101, 1, 2, 0], target_component=PLANT_COMPID,
                             to=ln.plant_addr, tries=2, timeout=0.3)
     assert ln.plant_param("SIM_ROT2_EFF").value == 1.0
-    assert "autopilot silent" in (ln.tmp / "plant.err").read_text()
+    assert "autopilot silent" in ln.log("plant")
     ln.start_autopilot(tag="autopilot2")
     deadline = time.monotonic() + 60
     while _tick(ln) <= k1:
         assert time.monotonic() < deadline, ln.stderr()
         ln.gcs.spin(0.2)
-    assert "autopilot is back" in (ln.tmp / "plant.err").read_text()
+    assert "autopilot is back" in ln.log("plant")

@@ -117,7 +117,7 @@ class Scenario:
             _choice("ft_law", ft_law, FT_LAWS)
             sc = replace(sc, ft_law=ft_law)
         if seed is not None:
-            sc = replace(sc, seed=_int("seed", seed))
+            sc = replace(sc, seed=_seed("--seed", seed))
         if duration is not None:
             sc = replace(sc, duration=_pos("duration", duration))
         if fail_motor is not None or fail_at is not None:
@@ -173,6 +173,14 @@ def _int(key, v) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise ScenarioError(f"{key}: expected an integer, got {v!r}")
     return int(v)
+
+
+def _seed(key, v) -> int:
+    """A plant seed: any integer >= 0, however large (np.random.SeedSequence takes it)."""
+    v = _int(key, v)
+    if v < 0:
+        raise ScenarioError(f"{key}: must be >= 0, got {v}")
+    return v
 
 
 def _choice(key, v, options):
@@ -248,7 +256,7 @@ def parse_scenario(data: dict, *, source: str = "<scenario>", base_dir: Path | N
     if "description" in data:
         kw["description"] = str(data["description"])
     if "seed" in data:
-        kw["seed"] = _int("seed", data["seed"])
+        kw["seed"] = _seed("seed", data["seed"])
     if "controller" in data:
         kw["controller"] = _choice("controller", data["controller"], CONTROLLERS)
     if "ft_law" in data:
@@ -327,17 +335,22 @@ def parse_scenario(data: dict, *, source: str = "<scenario>", base_dir: Path | N
     return Scenario(**kw)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file; raises ScenarioError naming the key."""
-    path = Path(path)
+def read_toml(path: Path, error: type[Exception] = ScenarioError) -> dict:
+    """A TOML file's table; raises ``error`` naming the file if it cannot be read or parsed."""
     try:
         text = path.read_text()
     except OSError as e:
-        raise ScenarioError(f"{path}: cannot read: {e.strerror or e}") from None
+        raise error(f"{path}: cannot read: {e.strerror or e}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{path}: not valid TOML: {e}") from None
+        raise error(f"{path}: not valid TOML: {e}") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file; raises ScenarioError naming the key."""
+    path = Path(path)
+    data = read_toml(path)
     try:
         return parse_scenario(data, source=str(path), base_dir=path.parent)
     except ScenarioError as e:
