@@ -13,8 +13,11 @@ two ground-station ports:
   The readiness wait and every helper go through it, as a user's tool would:
   ``inject_failure`` (MAV_CMD_INJECT_FAILURE), ``set_wind`` / ``set_sim_param``
   (PARAM_SET of the plant's SIM_* parameters), ``truth`` / ``wait_sim`` (the plant's
-  HIL_STATE_QUATERNION ground truth and its SIM_TICK), all sent to the plant component
-  (sysid, compid 25) at the plant's own UDP port.
+  HIL_STATE_QUATERNION ground truth and its SIM_TICK), all addressed to the plant component
+  (sysid, compid 25). Reads go to the plant's own UDP port (it answers anyone); writes go
+  through the autopilot, which forwards them: the plant obeys only its autopilot (and signed
+  senders), and the autopilot forwards failure injection only with SYS_FAILURE_EN = 1, which
+  this test vehicle sets by default (as PX4's SITL tests do; ``params`` may set it to 0).
 
 Ready means: the autopilot's HEARTBEAT and the pre-arm bit of SYS_STATUS healthy (sensor data
 flows). ``params`` are applied before the simulation starts: SIM_* names to the plant (it
@@ -119,7 +122,8 @@ class SitlVehicle:
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.params = dict(params or {})
         self.sim_params = {k: float(v) for k, v in self.params.items() if _is_sim_param(k)}
-        ap_params = {k: float(v) for k, v in self.params.items() if not _is_sim_param(k)}
+        ap_params = {"SYS_FAILURE_EN": 1.0}        # failure injection on: a test vehicle
+        ap_params.update({k: float(v) for k, v in self.params.items() if not _is_sim_param(k)})
         plant, ap = ["--state-rate", f"{TRUTH_RATE_HZ:g}"], []
         if airborne is not None:
             at = f"0,0,{float(airborne):g}"
@@ -206,7 +210,8 @@ class SitlVehicle:
         self.wait_ready(max(1.0, end - time.monotonic()))
 
     def _apply_sim_params(self, end: float) -> None:
-        """The plant is held before tick 0: set the SIM_* params, then let it run."""
+        """The plant is held before tick 0: set the SIM_* params (through the autopilot, once
+        it is heard), then let it run."""
         while True:
             try:
                 self.sim_param("SIM_TICK", tries=1)
@@ -215,6 +220,10 @@ class SitlVehicle:
                 self.check()
                 if time.monotonic() > end:
                     raise SitlError("the plant never answered:\n" + self.logs()) from None
+        try:
+            self.sitl.wait_heartbeat(self.gcs, max(1.0, end - time.monotonic()))
+        except LinkTimeout:
+            raise SitlError("no heartbeat from the autopilot:\n" + self.logs()) from None
         release = self.sim_params.get("SIM_HOLD_TICK", -1.0)
         for name, value in self.sim_params.items():
             if name != "SIM_HOLD_TICK":
@@ -291,14 +300,15 @@ class SitlVehicle:
                                   to=self.plant_address).value
 
     def set_sim_param(self, name: str, value: float) -> float:
-        """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``); returns
-        the value in force; ParamRejected (out of range...) or ParamNotFound."""
+        """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``), through
+        the autopilot; returns the value in force; ParamRejected (out of range, a failure
+        parameter with SYS_FAILURE_EN = 0...) or ParamNotFound."""
         self._drain()
         return self.gcs.param_set(name, float(value), target_component=PLANT_COMPID, param_type=REAL32,
-                                  tries=6, to=self.plant_address).value
+                                  tries=6).value
 
     def inject_failure(self, rotor: int, effectiveness: float = 0.0) -> None:
-        """MAV_CMD_INJECT_FAILURE to the plant: rotor 1..4 (0 = all) at ``effectiveness``
+        """MAV_CMD_INJECT_FAILURE to the plant (through the autopilot): rotor 1..4 (0 = all) at ``effectiveness``
         (0 = the propeller is lost, 1 = healthy again, between: a partial loss). Applied at
         once; raises ValueError for bad values, a CommandError if the plant refuses."""
         r, eff = int(rotor), float(effectiveness)
@@ -311,7 +321,7 @@ class SitlVehicle:
         self._drain()
         self.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE,
                               [mavlink2.FAILURE_UNIT_SYSTEM_MOTOR, kind, r, eff],
-                              target_component=PLANT_COMPID, to=self.plant_address, tries=10)
+                              target_component=PLANT_COMPID, tries=10)
 
     def set_wind(self, north: float = 0.0, east: float = 0.0, down: float = 0.0, *,
                  turbulence: float = 0.0, correlation_time: float | None = None) -> None:

@@ -21,7 +21,7 @@ def _sitl(tmp_path, **kw):
     s = Sitl(plant_port=1, sim_port=2, gcs_ports=[(3, 0)], state_dir=tmp_path, **kw)
     s.spawned = []
 
-    def spawn(cmd, name):
+    def spawn(cmd, name, log):
         s.spawned.append((name, cmd))
         return Proc()
     s._spawn = spawn
