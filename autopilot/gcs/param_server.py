@@ -23,9 +23,10 @@ from ..params import INT, ParamError
 
 COMMIT_INTERVAL_S = 0.1
 """Shortest wall time between two saves of the parameter file (and gain refreshes)."""
-COMMIT_SHARE = 0.02
+COMMIT_SHARE = 0.1
 """Largest share of the wall time commits may take: after a commit that took c s the next one
-comes c / COMMIT_SHARE s later at the soonest (re-computing the gains can take 50 ms)."""
+comes c / COMMIT_SHARE s later at the soonest (re-computing the gains takes 15-100 ms: a
+flood of PARAM_SET costs the loop at most a tenth of its time, and the lockstep pacing catches up)."""
 
 
 def encode_value(spec, value: float) -> tuple[float, int]:
@@ -80,7 +81,8 @@ class ParamServer:
         self.saver = saver or SyncSaver(store)
         self.commit_interval_s = float(commit_interval_s)
         self._changed: dict[str, float] = {}
-        self._waiting: list = []          # [(requester, parameter index, save number or None)]
+        self._waiting: list = []          # [(requester, index, save number or None, value)]
+        self._saved_by: dict[int, int] = {}   # index -> the save that holds its last change
         self._next_commit = -float("inf")
         self.commits = 0
 
@@ -108,39 +110,50 @@ class ParamServer:
         try:
             value = decode_value(spec, msg.param_value, msg.param_type)
             if spec.check(value) == self.store.get(name) and name not in self._changed:
-                return [self._value(i)]           # no change: nothing to save or apply
+                return self._answer(requester, i, self._saved_by.get(i, 0))   # no change: nothing to do
             self._changed[name] = self.store.set(name, value, save=False)
         except ParamError as e:
             return [self._value(i)] + statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING, str(e))
         if now is not None and now < self._next_commit:
-            self._waiting.append((requester, i, None))
+            self._waiting.append((requester, i, None, None))
             return []
-        ticket = self._commit(now)
+        return self._answer(requester, i, self._commit(now))
+
+    def _answer(self, requester, i: int, ticket: int) -> list:
+        """The value in force of parameter ``i`` now if the save ``ticket`` is done, else held
+        (with that value) until it is."""
         if self.saver.saved >= ticket:
             return [self._value(i)]
-        self._waiting.append((requester, i, ticket))
+        self._waiting.append((requester, i, ticket, self.store.get(self.store.specs[i].name)))
         return []
 
     def tick(self, now: float) -> list[tuple[object, object]]:
         """Commit what is due; returns (requester, PARAM_VALUE) for the answers whose save is done."""
         if self._changed and now >= self._next_commit:
             ticket = self._commit(now)
-            self._waiting = [(r, i, ticket if t is None else t) for r, i, t in self._waiting]
+            get = self.store.get
+            self._waiting = [(r, i, ticket, get(self.store.specs[i].name)) if t is None else (r, i, t, v)
+                             for r, i, t, v in self._waiting]
         saved = self.saver.saved
-        done = [(r, i) for r, i, t in self._waiting if t is not None and t <= saved]
+        done = [(r, i, v) for r, i, t, v in self._waiting if t is not None and t <= saved]
         if done:
             self._waiting = [w for w in self._waiting if w[2] is None or w[2] > saved]
-        return [(requester, self._value(i)) for requester, i in done]
+        return [(requester, self._value(i, v)) for requester, i, v in done]
 
     def _commit(self, now) -> int:
+        """Apply and save what changed; returns the save's number (the values it holds are
+        the store's now, answered as such once it is done)."""
         changed, self._changed = self._changed, {}
         took = self.on_commit(changed) if self.on_commit and changed else None
         gap = max(self.commit_interval_s, (took or 0.0) / COMMIT_SHARE)
         self._next_commit = (now if now is not None else -float("inf")) + gap
         self.commits += 1
-        return self.saver.request()
+        ticket = self.saver.request()
+        self._saved_by.update((self.store.index[name], ticket) for name in changed)
+        return ticket
 
-    def _value(self, i: int):
+    def _value(self, i: int, value: float | None = None):
+        """PARAM_VALUE of parameter ``i``: ``value`` (what a save held), else the one in force."""
         spec = self.store.specs[i]
-        v, typ = encode_value(spec, self.store.get(spec.name))
+        v, typ = encode_value(spec, self.store.get(spec.name) if value is None else value)
         return self.mav.param_value_encode(spec.name.encode(), v, typ, len(self.store), i)

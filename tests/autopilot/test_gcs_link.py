@@ -287,3 +287,32 @@ def test_answers_wait_for_the_save_that_holds_them():
     saver.saved = 1
     (answer,) = srv.tick(0.02)
     assert answer[0] == "a" and answer[1].param_value == 0.5 and srv.tick(0.03) == []
+
+
+def test_an_answer_carries_the_value_its_save_holds_and_a_repeat_waits_for_that_save():
+    class SlowSaver:
+        def __init__(self):
+            self.requested = self.saved = 0
+
+        def request(self):
+            self.requested += 1
+            return self.requested
+    saver = SlowSaver()
+    store = ParamStore()
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, None, commit_interval_s=0.1, saver=saver)
+
+    def set_(value, now, who):
+        return srv.handle(R.MAVLink_param_set_message(1, 1, b"MIS_ACC_RAD", value, R.MAV_PARAM_TYPE_REAL32),
+                          now, who)
+    assert set_(0.5, 0.0, "a") == []               # save 1 holds 0.5
+    assert set_(0.5, 0.01, "b") == []              # the same value again: waits for save 1 too
+    assert set_(0.6, 0.02, "c") == []              # held for the next commit
+    assert srv.tick(0.05) == []
+    saver.saved = 1
+    answers = srv.tick(0.06)
+    assert sorted((who, round(m.param_value, 3)) for who, m in answers) == [("a", 0.5), ("b", 0.5)]
+    assert srv.tick(0.11) == [] and saver.requested == 2          # 0.6 committed: save 2
+    saver.saved = 2
+    ((who, m),) = srv.tick(0.12)
+    assert who == "c" and round(m.param_value, 3) == 0.6
+    assert [round(m.param_value, 3) for m in set_(0.6, 0.13, "d")] == [0.6]   # saved: answered at once
