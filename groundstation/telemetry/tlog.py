@@ -163,7 +163,8 @@ def _scan(data: bytes, accept, allow_truncated_tail: bool, resync: bool, skipped
     gives the record's value or None for a corrupt frame. With ``resync`` a bad record is
     skipped: the scan goes on at the next offset where a record with a plausible stamp, a
     frame the dialect knows with a right CRC, and an accepted value begins (``skipped`` gets
-    the (offset, reason) of what was jumped over); without, TlogError."""
+    the (offset, reason) of what was jumped over); without, TlogError. A file without one
+    valid record is no tlog: TlogError either way."""
     pos, n, last_t = 0, len(data), None
     while pos < n:
         rec = _record_at(data, pos)
@@ -184,6 +185,8 @@ def _scan(data: bytes, accept, allow_truncated_tail: bool, resync: bool, skipped
                 return
             if rec == "truncated" or not resync:
                 raise TlogError(rec if rec != "truncated" else "truncated record", pos)
+            if last_t is None:                    # not one valid record: not a tlog at all
+                raise TlogError(f"{rec}; no valid record in the file", pos)
             if skipped is not None:
                 skipped.append((pos, f"{rec}; nothing valid after it"))
             return

@@ -239,3 +239,12 @@ def test_csv_export_type_filter(tmp_path):
 def test_format_time_s():
     assert format_time_s(0) == "0.000000"
     assert format_time_s(1_700_000_000_000_001) == "1700000000.000001"
+
+
+def test_a_file_without_one_valid_record_is_no_tlog(tmp_path):
+    path = tmp_path / "x.csv"
+    path.write_text("time_s,time_boot_ms,roll\n0.1,100,0.0\n" * 20)
+    with pytest.raises(TlogError, match="no valid record") as err:
+        list(read_tlog(path))
+    assert err.value.offset == 0
+    assert list(read_tlog(_write(tmp_path / "a.tlog", _messages()[:1]))) != []   # one record is enough
