@@ -16,8 +16,8 @@ two ground-station ports:
   HIL_STATE_QUATERNION ground truth and its SIM_TICK), all addressed to the plant component
   (sysid, compid 25). Reads go to the plant's own UDP port (it answers anyone); writes go
   through the autopilot, which forwards them: the plant obeys only its autopilot (and signed
-  senders), and the autopilot forwards failure injection only with SYS_FAILURE_EN = 1, which
-  this test vehicle sets by default (as PX4's SITL tests do; ``params`` may set it to 0).
+  senders), and the autopilot forwards failure injection only with SYS_FAILURE_EN = 1: the
+  failure helpers set it first, as a user does before PX4's ``failure`` command.
 
 Ready means: the autopilot's HEARTBEAT and the pre-arm bit of SYS_STATUS healthy (sensor data
 flows). ``params`` are applied before the simulation starts: SIM_* names to the plant (it
@@ -44,6 +44,8 @@ from ftsitl.mavlink.ports import (
     HOME_LON_DEG,
     PLANT_COMPID,
 )
+
+from autopilot.node.router import FAILURE_PARAMS
 
 from ..link import Link, LinkTimeout, ParamNotFound
 from .processes import free_udp_port
@@ -122,8 +124,7 @@ class SitlVehicle:
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.params = dict(params or {})
         self.sim_params = {k: float(v) for k, v in self.params.items() if _is_sim_param(k)}
-        ap_params = {"SYS_FAILURE_EN": 1.0}        # failure injection on: a test vehicle
-        ap_params.update({k: float(v) for k, v in self.params.items() if not _is_sim_param(k)})
+        ap_params = {k: float(v) for k, v in self.params.items() if not _is_sim_param(k)}
         plant, ap = ["--state-rate", f"{TRUTH_RATE_HZ:g}"], []
         if airborne is not None:
             at = f"0,0,{float(airborne):g}"
@@ -302,7 +303,10 @@ class SitlVehicle:
     def set_sim_param(self, name: str, value: float) -> float:
         """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``), through
         the autopilot; returns the value in force; ParamRejected (out of range, a failure
-        parameter with SYS_FAILURE_EN = 0...) or ParamNotFound."""
+        parameter with SYS_FAILURE_EN = 0...) or ParamNotFound. A failure parameter
+        (SIM_ROTn_EFF, SIM_ENGINE_*) sets SYS_FAILURE_EN = 1 first."""
+        if name in FAILURE_PARAMS:
+            self._failure_injection_on()
         self._drain()
         return self.gcs.param_set(name, float(value), target_component=PLANT_COMPID, param_type=REAL32,
                                   tries=6).value
@@ -318,10 +322,16 @@ class SitlVehicle:
             raise ValueError(f"effectiveness {effectiveness!r}: expected 0..1")
         kind = (mavlink2.FAILURE_TYPE_OFF if eff == 0.0 else mavlink2.FAILURE_TYPE_OK if eff == 1.0
                 else mavlink2.FAILURE_TYPE_WRONG)
+        self._failure_injection_on()
         self._drain()
         self.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE,
                               [mavlink2.FAILURE_UNIT_SYSTEM_MOTOR, kind, r, eff],
                               target_component=PLANT_COMPID, tries=10)
+
+    def _failure_injection_on(self) -> None:
+        """SYS_FAILURE_EN = 1 on the autopilot, without which it forwards no failure."""
+        self._drain()
+        self.gcs.param_set("SYS_FAILURE_EN", 1, tries=6)
 
     def set_wind(self, north: float = 0.0, east: float = 0.0, down: float = 0.0, *,
                  turbulence: float = 0.0, correlation_time: float | None = None) -> None:

@@ -73,8 +73,8 @@ def _counters(path, key):
     raise AssertionError(f"no {key} in {path}")
 
 
-def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_factory, tmp_path):
-    ln = link_factory(autopilot_args=["--params", str(tmp_path / "params.json")])
+def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_factory):
+    ln = link_factory()                  # its parameter file holds the key
     ln.start_plant()
     ln.start_autopilot()
     ln.wait_sensors()
@@ -178,13 +178,13 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
     finally:
         s.close()
         ln.stop()
-    ap = _counters(tmp_path / "autopilot.err", "autopilot_stats")
+    ap = _counters(ln.tmp / "autopilot.log", "autopilot_stats")
     refused = ap["auth_refused_types"]
     for t in ("PARAM_SET", "SETUP_SIGNING", "MISSION_CLEAR_ALL", "MISSION_COUNT", "MISSION_SET_CURRENT",
               "COMMAND_LONG", "COMMAND_INT", "SET_POSITION_TARGET_LOCAL_NED"):
         for reason in ("unsigned", "bad_signature", "replayed"):
             assert refused.get(f"{t}:{reason}", 0) >= 1, (t, reason, refused)
-    plant = _counters(tmp_path / "plant.err", "plant_stats")
+    plant = _counters(ln.tmp / "plant.log", "plant_stats")
     for reason in ("unsigned", "bad_signature", "replayed"):
         assert plant.get(f"refused_{reason}", 0) >= 2, (reason, plant)
     assert len(checked) == 11 and ap["signing"]
