@@ -39,3 +39,18 @@ def test_a_stale_temp_file_is_removed_and_only_ever_has_one_name(tmp_path):
     temp_path(p).write_bytes(b"again")
     write_atomic(p, b"x")                                   # a write replaces it as well
     assert sorted(os.listdir(tmp_path)) == ["params.json"]
+
+
+@pytest.mark.parametrize("libc", [True, False])
+def test_link_and_rename_with_and_without_libc_and_their_errors(tmp_path, monkeypatch, libc):
+    if not libc:
+        monkeypatch.setattr(files, "_LIBC", None)          # os.link + os.replace
+    p = tmp_path / "params.json"
+    write_atomic(p, b"one")
+    write_atomic(p, b"two")
+    assert p.read_bytes() == b"two" and sorted(os.listdir(tmp_path)) == ["params.json"]
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "dir" / "inside").write_text("a directory where the file should be")
+    with pytest.raises(OSError):
+        write_atomic(tmp_path / "dir", b"x")               # rename over a non-empty directory
+    assert sorted(os.listdir(tmp_path)) == ["dir", "params.json"]
