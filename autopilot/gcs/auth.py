@@ -23,8 +23,10 @@ routed or handled (so a refused sender cannot even plant a route back to itself)
 The data-link failsafe watches the GCS the vehicle serves (:meth:`Authority.serves`): a
 MAV_TYPE_GCS HEARTBEAT counts only when it is signed (key set) and from a listed sysid (gate
 set). With neither, it counts only from the operator, the sender (sysid, compid, address) of
-the last accepted control message (:data:`CONTROL_TYPES`), once there is one; before that
-any GCS heartbeat counts (PX4's behaviour).
+the last accepted control message (:data:`CONTROL_TYPES`) that is a ground station (it was
+heard sending GCS heartbeats: a script that floods PARAM_SET without ever announcing itself
+does not take the failsafe over from the ground station flying the vehicle), once there is
+one; before that any GCS heartbeat counts (PX4's behaviour).
 
 Counters: ``counts`` (accepted, refused by reason) and ``refused_types`` ((type, reason) ->
 n), for the node's run report.
@@ -47,6 +49,8 @@ CONTROL_TYPES = frozenset({
     "SET_POSITION_TARGET_GLOBAL_INT", "SETUP_SIGNING",
 })
 """Messages that change the vehicle's state: their sender becomes the operator."""
+MAX_GROUND_STATIONS = 32
+"""Senders of GCS heartbeats remembered as ground stations (the oldest forgotten first)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,7 @@ class Authority:
         self.gcs_sysids = frozenset()
         self.set_gate(gcs_sysids)
         self.operator = None     # (sysid, compid, where) of the last accepted control message
+        self._ground_stations: dict = {}      # (sysid, compid, where) heard as a GCS, the newest last
         self.counts = dict(accepted=0, refused=0)
         self.refused_types: dict[tuple[str, str], int] = {}
 
@@ -110,14 +115,21 @@ class Authority:
     def note_control(self, m, where) -> None:
         """An accepted message ``m`` from ``where`` (an opaque address) was handled: a control
         message makes its sender the operator."""
-        if m.get_type() in CONTROL_TYPES:
-            self.operator = (m.get_srcSystem(), m.get_srcComponent(), where)
+        sender = (m.get_srcSystem(), m.get_srcComponent(), where)
+        if m.get_type() in CONTROL_TYPES and sender in self._ground_stations:
+            self.operator = sender
 
     def serves(self, m, verdict: Verdict, where) -> bool:
         """Whether an accepted HEARTBEAT ``m`` from ``where`` is from a GCS this vehicle serves
-        (it then feeds the data-link failsafe)."""
+        (it then feeds the data-link failsafe). Its sender is remembered as a ground station
+        (the last :data:`MAX_GROUND_STATIONS`) that may become the operator."""
         if m.get_type() != "HEARTBEAT" or m.type != mavlink2.MAV_TYPE_GCS:
             return False
+        sender = (m.get_srcSystem(), m.get_srcComponent(), where)
+        self._ground_stations.pop(sender, None)
+        self._ground_stations[sender] = True
+        if len(self._ground_stations) > MAX_GROUND_STATIONS:
+            del self._ground_stations[next(iter(self._ground_stations))]
         if self.key is not None and not verdict.signed:
             return False
         if self.gcs_sysids:

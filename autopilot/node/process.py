@@ -496,7 +496,9 @@ class AutopilotNode:
         self.ap.refresh_params()
         self.sim.w_max = self.params.get("MDL_W_MAX")
         self._refresh_config()
-        return time.perf_counter() - t0
+        took = time.perf_counter() - t0
+        self.stats["param_commit_max_s"] = round(max(self.stats.get("param_commit_max_s", 0.0), took), 4)
+        return took
 
     def _refresh_config(self):
         g = self.params.get

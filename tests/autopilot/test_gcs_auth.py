@@ -91,9 +91,12 @@ def test_an_open_vehicle_serves_the_operator_once_there_is_one():
     assert a.serves(stranger, a.judge(stranger), "stranger")       # nobody commands yet: any GCS
     cmd = _frame(STATE_CHANGING["COMMAND_LONG"])
     a.judge(cmd)
-    a.note_control(cmd, "gcs")
-    assert not a.serves(stranger, a.judge(stranger), "stranger")
+    a.note_control(cmd, "gcs")            # a sender never heard as a GCS: not the operator
+    assert a.operator is None and a.serves(stranger, a.judge(stranger), "stranger")
     mine = hb((255, 190))
+    assert a.serves(mine, a.judge(mine), "gcs")                     # heard as a GCS: ...
+    a.note_control(cmd, "gcs")                                      # ... now it is the operator
+    assert not a.serves(stranger, a.judge(stranger), "stranger")
     assert a.serves(mine, a.judge(mine), "gcs") and not a.serves(mine, a.judge(mine), "elsewhere")
     quad = _frame(lambda m: m.heartbeat_encode(R.MAV_TYPE_QUADROTOR, 12, 0, 0, 4))
     assert not a.serves(quad, a.judge(quad), "gcs")
