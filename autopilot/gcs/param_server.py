@@ -23,10 +23,12 @@ from ..params import INT, ParamError
 
 COMMIT_INTERVAL_S = 0.1
 """Shortest wall time between two saves of the parameter file (and gain refreshes)."""
-COMMIT_SHARE = 0.1
-"""Largest share of the wall time commits may take: after a commit that took c s the next one
-comes c / COMMIT_SHARE s later at the soonest (re-computing the gains takes 15-100 ms: a
-flood of PARAM_SET costs the loop at most a tenth of its time, and the lockstep pacing catches up)."""
+COMMIT_SHARE = 0.02
+"""Share of the wall time commits may take in the long run (re-computing the gains takes
+15-100 ms on the node's loop): the commit time credit refills at this many s per s."""
+COMMIT_BURST_S = 0.5
+"""Commit time credit when rested (wall s): a ground station's few PARAM_SETs in a row are
+committed at once; a flood is spaced to :data:`COMMIT_SHARE` once the credit is spent."""
 
 
 def encode_value(spec, value: float) -> tuple[float, int]:
@@ -60,17 +62,19 @@ class SyncSaver:
 class ParamServer:
     """``store``: the ParamStore; ``on_commit(changed)`` is called with {name: value} when
     the values set since the last commit are applied (the node re-reads its gains there) and
-    may return how long that took (wall s), which spaces the commits (:data:`COMMIT_SHARE`);
+    may return how long that took (wall s), which the commit time credit pays;
     ``saver``: what saves the file (:class:`SyncSaver` by default; the node's saves off its
     loop, and the answers wait until their save is done).
 
     Commits (one save of the parameter file and one ``on_commit``) come at most every
-    ``commit_interval_s`` (wall s), and spaced so that they take at most ``COMMIT_SHARE`` of
-    the wall time: a PARAM_SET in a quiet moment is saved, applied and
-    answered at once; a burst is applied to the store as it comes but saved, re-read and
-    answered together at the next commit (:meth:`tick`), so a flood of PARAM_SET costs at
-    most one save and one gain refresh per interval. A value is answered only once saved.
-    A PARAM_SET that does not change the value is answered at once without a commit.
+    ``commit_interval_s`` (wall s), and only while the commit time credit (wall s of
+    ``on_commit``: :data:`COMMIT_BURST_S` when rested, refilled at :data:`COMMIT_SHARE` s per
+    s) is not spent. A PARAM_SET in a quiet moment is saved, applied and answered at once; a
+    burst is applied to the store as it comes but saved, re-read and answered together at
+    the next commit (:meth:`tick`), so a flood of PARAM_SET costs at most one save and one
+    gain refresh per interval and, in the long run, :data:`COMMIT_SHARE` of the wall time. A
+    value is answered only once saved; a PARAM_SET that does not change the value commits
+    nothing and is answered once the value's save is done.
     """
 
     def __init__(self, mav, store, on_commit: Callable[[dict], None] | None = None,
@@ -84,6 +88,8 @@ class ParamServer:
         self._waiting: list = []          # [(requester, index, save number or None, value)]
         self._saved_by: dict[int, int] = {}   # index -> the save that holds its last change
         self._next_commit = -float("inf")
+        self._credit = COMMIT_BURST_S
+        self._credit_at = None
         self.commits = 0
 
     def handle(self, msg, now: float | None = None, requester=None) -> list:
@@ -145,8 +151,15 @@ class ParamServer:
         the store's now, answered as such once it is done)."""
         changed, self._changed = self._changed, {}
         took = self.on_commit(changed) if self.on_commit and changed else None
-        gap = max(self.commit_interval_s, (took or 0.0) / COMMIT_SHARE)
-        self._next_commit = (now if now is not None else -float("inf")) + gap
+        if now is None:
+            self._next_commit = -float("inf")
+        else:
+            if self._credit_at is not None:
+                self._credit = min(COMMIT_BURST_S, self._credit + (now - self._credit_at) * COMMIT_SHARE)
+            self._credit -= took or 0.0
+            self._credit_at = now
+            owed = max(0.0, -self._credit) / COMMIT_SHARE      # until the credit is back above 0
+            self._next_commit = now + max(self.commit_interval_s, owed)
         self.commits += 1
         ticket = self.saver.request()
         self._saved_by.update((self.store.index[name], ticket) for name in changed)

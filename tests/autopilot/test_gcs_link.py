@@ -316,3 +316,24 @@ def test_an_answer_carries_the_value_its_save_holds_and_a_repeat_waits_for_that_
     ((who, m),) = srv.tick(0.12)
     assert who == "c" and round(m.param_value, 3) == 0.6
     assert [round(m.param_value, 3) for m in set_(0.6, 0.13, "d")] == [0.6]   # saved: answered at once
+
+
+def test_a_few_commits_come_at_once_a_flood_of_them_is_spaced_to_its_share_of_time():
+    from autopilot.gcs.param_server import COMMIT_BURST_S, COMMIT_SHARE
+    store = ParamStore()
+    took = 0.1                                     # each commit: 100 ms of gain refresh
+    clock = [0.0]
+    commits = []                                   # when each commit came
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda changed: commits.append(clock[0]) or took,
+                      commit_interval_s=0.1)
+    answered = 0
+    while clock[0] < 60.0:                         # a new value every 10 ms for a minute
+        t = clock[0]
+        m = R.MAVLink_param_set_message(1, 1, b"MIS_ACC_RAD", 0.3 + (t % 1.0) * 0.1, R.MAV_PARAM_TYPE_REAL32)
+        answered += len(srv.handle(m, t, "a")) + len(srv.tick(t))
+        clock[0] = round(t + 0.01, 2)
+    burst = int(COMMIT_BURST_S / took) + 1
+    gaps = [round(b - a, 2) for a, b in zip(commits, commits[1:])]
+    assert all(g <= 0.11 for g in gaps[:burst - 1])                   # the credit: every interval
+    assert min(gaps[burst:]) >= took / COMMIT_SHARE - 0.01            # then spaced to 2 % of the time
+    assert len(commits) * took <= COMMIT_BURST_S + took + COMMIT_SHARE * 60.0 and answered >= len(commits)

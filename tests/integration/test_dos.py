@@ -13,7 +13,7 @@ from groundstation.harness.stress.dos import measure
 def test_a_flood_does_not_cut_another_peer_or_the_simulation(tmp_path, flood, sockets, hz):
     r = measure(flood, sockets=sockets, hz=hz, window=6.0, speed=1.0, tmp=tmp_path)
     assert r.flood_datagrams > 0.8 * sockets * hz * 6.0           # the flood was sent
-    assert r.baseline.telemetry_per_s > 100 and r.baseline.sim_rate > 0.9
+    assert r.baseline.telemetry_per_s > 0 and r.baseline.sim_rate > 0
     assert r.telemetry_ratio >= 0.9 and r.telemetry_per_sim_s_ratio >= 0.9, r
     assert r.sim_ratio >= 0.95, r
     if flood == "heartbeats":

@@ -6,8 +6,10 @@ The vehicle hovers (plant airborne, autopilot ``--start-airborne``), lockstep pa
 ``speed`` x real time. A *udpout* ground station (a :class:`~groundstation.link.Link` that
 talks first to the autopilot's ground link and so is one of its peers, not its default
 remote, like QGroundControl configured with a target) asks for a parameter once (as ground
-stations do at connect) and then only listens. For ``window`` s without a flood, then for
-``window`` s with it, it counts:
+stations do at connect) and then only listens. For ``window`` s without a flood and
+``window`` s with it, in ``rounds`` alternating slices (so that a change of the machine's
+load while it measures falls on both; one round for the heartbeats: strangers stay in the
+peer table for its TTL, so a later quiet slice would not be one), it counts:
 
 * its telemetry from the autopilot: messages per wall second, and per simulated second (the
   streams run on simulation time, so a peer pushed out of the table loses them per
@@ -65,7 +67,9 @@ class DosReport:
         return self.flooded.sim_rate / self.baseline.sim_rate
 
 
-def _window(gcs: Link, seconds: float) -> Window:
+def _slice(gcs: Link, seconds: float) -> tuple[int, float, float, float]:
+    """(messages from the autopilot, wall s, simulated s, wall s between the first and the
+    last LOCAL_POSITION_NED) over ``seconds`` of wall time."""
     n = 0
     first = last = None
     t0 = time.monotonic()
@@ -79,13 +83,16 @@ def _window(gcs: Link, seconds: float) -> Window:
                 if first is None:
                     first = (m.time_boot_ms, time.monotonic())
                 last = (m.time_boot_ms, time.monotonic())
-    wall = time.monotonic() - t0
-    sim = (last[0] - first[0]) / 1000.0 if first and last and last is not first else 0.0
-    sim_wall = last[1] - first[1] if first and last else 0.0
+    sim = (last[0] - first[0]) / 1000.0 if first is not None else 0.0
+    return n, time.monotonic() - t0, sim, (last[1] - first[1]) if first is not None else 0.0
+
+
+def _window(slices) -> Window:
+    n, wall, sim, sim_wall = (sum(x) for x in zip(*slices))
     return Window(n / wall, n / sim if sim > 0 else 0.0, sim / sim_wall if sim_wall > 0 else 0.0)
 
 
-def _flood(kind: str, target, sockets: int, hz: float, stop, sent):
+def _flood(kind: str, target, sockets: int, hz: float, stop, on, sent):
     socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(sockets)]
     mavs = [mavlink2.MAVLink(None, 100 + i, 190) for i in range(sockets)]
     period = 1.0 / hz
@@ -93,6 +100,10 @@ def _flood(kind: str, target, sockets: int, hz: float, stop, sent):
     nxt = time.monotonic()
     try:
         while not stop.is_set():
+            if not on.is_set():
+                on.wait(0.05)
+                nxt = time.monotonic()
+                continue
             for s, mav in zip(socks, mavs):
                 if kind == "heartbeats":
                     msg = mav.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, 4)
@@ -115,7 +126,7 @@ def _flood(kind: str, target, sockets: int, hz: float, stop, sent):
 
 
 def measure(flood: str, *, sockets: int = 10, hz: float = 20.0, window: float = 10.0, speed: float = 1.0,
-            tmp: str | Path | None = None) -> DosReport:
+            rounds: int = 3, tmp: str | Path | None = None) -> DosReport:
     """One flood (``heartbeats`` or ``param_set``) against a hovering vehicle (module docstring)."""
     if flood not in ("heartbeats", "param_set"):
         raise ValueError(f"unknown flood {flood!r}")
@@ -124,7 +135,7 @@ def measure(flood: str, *, sockets: int = 10, hz: float = 20.0, window: float = 
     sitl = Sitl(plant_port=free_udp_port(), sim_port=free_udp_port(), gcs_ports=[(obs_port, ap_port)],
                 speed=speed, log_dir=tmp, plant_args=AIRBORNE[0], autopilot_args=AIRBORNE[1],
                 params_file=str(tmp / "params.json"))
-    stop = threading.Event()
+    stop, on = threading.Event(), threading.Event()
     sent = {"n": 0}
     flooder = None
     gcs = None
@@ -135,13 +146,20 @@ def measure(flood: str, *, sockets: int = 10, hz: float = 20.0, window: float = 
         gcs.wait_for("LOCAL_POSITION_NED", 60.0)        # the simulation runs
         gcs.param_get("MPC_XY_VEL_MAX", tries=10)       # what a ground station does at connect
         gcs.spin(2.0)
-        baseline = _window(gcs, window)
         flooder = threading.Thread(target=_flood, args=(flood, ("127.0.0.1", ap_port),
-                                                        sockets if flood == "heartbeats" else 1, hz, stop, sent),
-                                   daemon=True)
+                                                        sockets if flood == "heartbeats" else 1, hz, stop, on,
+                                                        sent), daemon=True)
         flooder.start()
-        gcs.spin(1.0)
-        flooded = _window(gcs, window)
+        quiet, loud = [], []
+        rounds = 1 if flood == "heartbeats" else rounds
+        for _ in range(rounds):
+            quiet.append(_slice(gcs, window / rounds))
+            on.set()
+            gcs.spin(1.0)                  # the flood has taken hold
+            loud.append(_slice(gcs, window / rounds))
+            on.clear()
+            gcs.spin(1.0)                  # and it is over
+        baseline, flooded = _window(quiet), _window(loud)
     finally:
         stop.set()
         if flooder is not None:
