@@ -41,8 +41,9 @@ def main(argv=None) -> int:
         print(json.dumps(dict(dataclasses.asdict(r), autopilot=counters)))
         ok &= r.telemetry_ratio >= 0.9 and r.telemetry_per_sim_s_ratio >= 0.9 and r.sim_ratio >= 0.95
         lines.append(f"flood={flood} telemetry_ratio={r.telemetry_ratio:.3f} "
-                     f"telemetry_per_sim_s_ratio={r.telemetry_per_sim_s_ratio:.3f} sim_ratio={r.sim_ratio:.3f} "
-                     f"flood_datagrams={r.flood_datagrams} baseline_telemetry_per_s={r.baseline.telemetry_per_s:.1f} "
+                     f"telemetry_per_sim_s_ratio={r.telemetry_per_sim_s_ratio:.3f} "
+                     f"sim_ratio={r.sim_ratio:.3f} flood_datagrams={r.flood_datagrams} "
+                     f"baseline_telemetry_per_s={r.baseline.telemetry_per_s:.1f} "
                      f"flooded_telemetry_per_s={r.flooded.telemetry_per_s:.1f}")
     print("\n".join(lines))
     return 0 if ok else 1

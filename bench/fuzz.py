@@ -33,8 +33,8 @@ def main(argv=None) -> int:
     r = run(a.datagrams, seed=a.seed, tmp=a.out, speed=a.speed, loops=a.loops, rate=a.rate)
     print(json.dumps(dataclasses.asdict(r), indent=1))
     nan = sum(v for v in r.nan_found.values() if v > 0) + sum(1 for v in r.nan_found.values() if v < 0)
-    ok = (r.deaths == 0 and nan == 0 and not r.params_changed and r.mission_unchanged and r.stalls_over_0_5s == 0
-          and r.completed and r.still_flying_after_fuzz)
+    ok = (r.deaths == 0 and nan == 0 and not r.params_changed and r.mission_unchanged
+          and r.stalls_over_0_5s == 0 and r.completed and r.still_flying_after_fuzz)
     print(f"datagrams={r.datagrams} deaths={r.deaths} nan={nan} params_changed={len(r.params_changed)} "
           f"mission_unchanged={r.mission_unchanged} stalls_0_1s={r.stalls_over_0_1s} "
           f"stalls_0_5s={r.stalls_over_0_5s} max_wait_s={r.answer_wait_max_s} "

@@ -30,7 +30,8 @@ def main(argv=None) -> int:
     p.add_argument("--moments", type=int, default=20)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--speed", type=float, default=2.0, help="lockstep pace, x real time")
-    p.add_argument("--loops", type=int, default=6, help="squares in the mission (it must outlast the moments)")
+    p.add_argument("--loops", type=int, default=6,
+                   help="squares in the mission (it must outlast the moments)")
     p.add_argument("--out", help="keep the logs there (default: temporary directories)")
     a = p.parse_args(argv)
     ok = True
@@ -38,14 +39,16 @@ def main(argv=None) -> int:
     for i, (process, sig) in enumerate(CASES):
         name = signal.Signals(sig).name
         out = None if a.out is None else Path(a.out) / f"{process}-{name}"
-        cell = run_cell(process, sig, moments=a.moments, seed=a.seed + i, tmp=out, speed=a.speed, loops=a.loops)
+        cell = run_cell(process, sig, moments=a.moments, seed=a.seed + i, tmp=out, speed=a.speed,
+                        loops=a.loops)
         print(json.dumps(dataclasses.asdict(cell)))
         recover = [d.recover_s for d in cell.disturbances]
         detect = cell.detect_max_s
         ok &= (cell.completed and cell.hang is None and len(cell.disturbances) == a.moments
                and detect is not None and detect <= DETECT_S)
+        recover_max = None if None in recover else max(recover, default=None)
         lines.append(f"process={process} signal={name} disturbances={len(cell.disturbances)} "
-                     f"detect_max_s={detect} recover_max_s={None if None in recover else max(recover, default=None)} "
+                     f"detect_max_s={detect} recover_max_s={recover_max} "
                      f"restarts={cell.restarts} completed={cell.completed} hang={cell.hang}")
     print("\n".join(lines))
     return 0 if ok else 1

@@ -312,9 +312,10 @@ class SitlVehicle:
                                   tries=6).value
 
     def inject_failure(self, rotor: int, effectiveness: float = 0.0) -> None:
-        """MAV_CMD_INJECT_FAILURE to the plant (through the autopilot): rotor 1..4 (0 = all) at ``effectiveness``
-        (0 = the propeller is lost, 1 = healthy again, between: a partial loss). Applied at
-        once; raises ValueError for bad values, a CommandError if the plant refuses."""
+        """MAV_CMD_INJECT_FAILURE to the plant (through the autopilot): rotor 1..4 (0 = all) at
+        ``effectiveness`` (0 = the propeller is lost, 1 = healthy again, between: a partial
+        loss). Applied at once; raises ValueError for bad values, a CommandError if the plant
+        (or the autopilot) refuses."""
         r, eff = int(rotor), float(effectiveness)
         if r != rotor or not 0 <= r <= 4:
             raise ValueError(f"rotor {rotor!r}: expected 1..4, or 0 for all")

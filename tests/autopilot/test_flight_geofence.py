@@ -27,7 +27,8 @@ def test_one_set_of_limits():
 def test_latitude_and_longitude_must_be_places():
     assert global_position_error(47.4, 8.5) is None
     assert "longitude 214" in global_position_error(47.4, 214.0)
-    assert "latitude" in global_position_error(-91.0, 0.0) and "latitude" in global_position_error(math.nan, 0.0)
+    assert "latitude" in global_position_error(-91.0, 0.0)
+    assert "latitude" in global_position_error(math.nan, 0.0)
 
 
 def test_a_breach_is_reported_once_while_flying_and_rearmed_inside():

@@ -33,9 +33,11 @@ def _vehicle(name):
             ap.step(np.zeros(16))
         ap.start_airborne(0.0, 0.0, 2.5)
         mav = R.MAVLink(None, 1, 1)
-        _VEHICLES[name] = (ap, CommandHandler(mav, ap, ap.params, lambda: (0.0, 0.0, 2.5), sysid=1, plant=(1, 25)),
+        limits = validator(lambda: PositionLimits.from_params(ap.params.get))
+        _VEHICLES[name] = (ap, CommandHandler(mav, ap, ap.params, lambda: (0.0, 0.0, 2.5), sysid=1,
+                                              plant=(1, 25)),
                            ParamServer(mav, ap.params, lambda changed: ap.refresh_params()),
-                           MissionServer(1, 1, validate=validator(lambda: PositionLimits.from_params(ap.params.get))),
+                           MissionServer(1, 1, validate=limits),
                            Authority())
     return _VEHICLES[name]
 

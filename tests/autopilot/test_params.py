@@ -91,7 +91,8 @@ def test_sections_are_saved_with_the_params_but_are_not_parameters(tmp_path):
     s.set_section("signing", {"key": "ab" * 32, "timestamp": 7})
     s.set_section("mission", [{"seq": 0}])
     raw = json.loads(path.read_text())
-    assert raw["MIS_ACC_RAD"] == 0.4 and raw["_signing"]["key"] == "ab" * 32 and raw["_mission"] == [{"seq": 0}]
+    assert raw["MIS_ACC_RAD"] == 0.4 and raw["_signing"]["key"] == "ab" * 32
+    assert raw["_mission"] == [{"seq": 0}]
     back = pp.ParamStore(path=path)
     assert back.get("MIS_ACC_RAD") == 0.4 and back.section("signing") == {"key": "ab" * 32, "timestamp": 7}
     assert len(back) == pp.N_PARAMS and all(not sp.name.startswith("_") for sp, _ in back.items())

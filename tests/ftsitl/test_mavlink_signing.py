@@ -9,9 +9,9 @@ from MAVProxy.modules.mavproxy_signing import SigningModule  # noqa: E402
 
 from ftsitl.mavlink import mavlink2  # noqa: E402
 from ftsitl.mavlink.datagram import new_parser, parse_datagram  # noqa: E402
-from ftsitl.mavlink.signing import (BAD_SIGNATURE, NEW_STREAM_WINDOW, NO_KEY, REPLAYED, SIGNED, TOO_OLD,  # noqa: E402
-                                    UNSIGNED, UNSIGNED_ALLOWED, SignatureCheck, is_blank, passphrase_to_key,
-                                    sign_outgoing, signing_timestamp, trailer)
+from ftsitl.mavlink.signing import (BAD_SIGNATURE, NEW_STREAM_WINDOW, NO_KEY,  # noqa: E402
+                                    REPLAYED, SIGNED, TOO_OLD, UNSIGNED, UNSIGNED_ALLOWED, SignatureCheck,
+                                    is_blank, passphrase_to_key, sign_outgoing, signing_timestamp, trailer)
 
 KEY = passphrase_to_key("correct horse")
 NOW = 10**13
@@ -60,7 +60,8 @@ def test_why_a_frame_fails():
     assert check.check(_signed(stamp=NOW + 6), 255, 190) == SIGNED
     # a new stream (another link id) may be at most a minute behind the local clock
     assert check.check(_signed(stamp=NOW - NEW_STREAM_WINDOW - 1, link_id=3), 255, 190) == TOO_OLD
-    assert check.check(_signed(stamp=NOW + 6 - NEW_STREAM_WINDOW, link_id=3), 255, 190) == SIGNED   # clock: NOW + 6
+    # the clock is NOW + 6 by now
+    assert check.check(_signed(stamp=NOW + 6 - NEW_STREAM_WINDOW, link_id=3), 255, 190) == SIGNED
     assert SignatureCheck(None).check(unsigned, 255, 190) == NO_KEY
 
 

@@ -145,15 +145,16 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
         each_way("MISSION_SET_CURRENT", lambda m: m.mission_set_current_encode(1, 1, 2), at_item_2, item_0)
 
         # the plant, through the autopilot and at its own port
-        wind = lambda name: lambda: abs(ln.plant_param(name, via_autopilot=True).value - 0.5) < 1e-6  # noqa: E731
+        def wind(name):
+            return lambda: abs(ln.plant_param(name, via_autopilot=True).value - 0.5) < 1e-6
 
         def calm(name):
             return lambda: gcs.param_set(name, 0.0, target_component=PLANT_COMPID, param_type=REAL32)
         each_way("PARAM_SET to the plant", lambda m: m.param_set_encode(1, PLANT_COMPID, b"SIM_WIND_FX", 0.5,
                                                                          REAL32), wind("SIM_WIND_FX"),
                  calm("SIM_WIND_FX"))
-        each_way("PARAM_SET at the plant's port", lambda m: m.param_set_encode(1, PLANT_COMPID, b"SIM_WIND_FY", 0.5,
-                                                                                REAL32), wind("SIM_WIND_FY"),
+        each_way("PARAM_SET at the plant's port",
+                 lambda m: m.param_set_encode(1, PLANT_COMPID, b"SIM_WIND_FY", 0.5, REAL32), wind("SIM_WIND_FY"),
                  calm("SIM_WIND_FY"), to=ln.plant_addr)
         eff = lambda: ln.plant_param("SIM_ROT2_EFF", via_autopilot=True).value == 0.0  # noqa: E731
         restore = lambda: s.sock.sendto(bytes(s.right.command_long_encode(  # noqa: E731
@@ -163,12 +164,15 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
             to=ln.plant_addr)
         armed = lambda: _armed(gcs)  # noqa: E731
         disarm = lambda: gcs.command_long(R.MAV_CMD_COMPONENT_ARM_DISARM, [0])  # noqa: E731
-        each_way("COMMAND_LONG", lambda m: m.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0), armed, disarm)
+        each_way("COMMAND_LONG", lambda m: m.command_long_encode(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0),
+                 armed, disarm)
         each_way("COMMAND_INT", lambda m: m.command_int_encode(1, 1, 0, 400, 0, 0, 1, 0, 0, 0, 0, 0, 0.0),
                  armed, disarm)
 
         gcs.command_long(R.MAV_CMD_COMPONENT_ARM_DISARM, [1])
-        offboard = lambda: (_spin(gcs, 1.2), heartbeat_mode(gcs.heartbeat_of()) == "OFFBOARD")[1]  # noqa: E731
+        def offboard():
+            _spin(gcs, 1.2)
+            return heartbeat_mode(gcs.heartbeat_of()) == "OFFBOARD"
         hold = lambda: gcs.command_long(R.MAV_CMD_DO_SET_MODE, [1, 4, 3])  # noqa: E731
         each_way("SET_POSITION_TARGET_LOCAL_NED", lambda m: m.set_position_target_local_ned_encode(
             0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000, 0.0, 0.0, -1.0, 0, 0, 0, 0, 0, 0, 0, 0),

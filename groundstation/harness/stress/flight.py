@@ -68,7 +68,8 @@ class MissionFlight:
     """See the module docstring. ``passphrase``: sign (and key the vehicle) with it;
     ``autopilot_params``: extra ``--param`` values; ``tmp``: where logs and state go."""
 
-    def __init__(self, tmp: str | Path | None = None, *, speed: float = 2.0, loops: int = 1, side: float = 3.0,
+    def __init__(self, tmp: str | Path | None = None, *, speed: float = 2.0, loops: int = 1,
+                 side: float = 3.0,
                  passphrase: str | None = None, autopilot_params: dict | None = None, extra_gcs: int = 0,
                  max_restarts: int = 50):
         self.tmp = Path(tmp) if tmp is not None else Path(tempfile.mkdtemp(prefix="ftsitl-stress-"))
@@ -108,7 +109,8 @@ class MissionFlight:
 
     def _ready(self) -> bool:
         st = self.obs.last.get("SYS_STATUS")
-        return st is not None and bool(st.onboard_control_sensors_health & mavlink2.MAV_SYS_STATUS_PREARM_CHECK)
+        prearm = mavlink2.MAV_SYS_STATUS_PREARM_CHECK
+        return st is not None and bool(st.onboard_control_sensors_health & prearm)
 
     def launch(self) -> None:
         """Arm and start the mission (AUTO.MISSION); the clock of :meth:`fly` starts here."""
@@ -174,7 +176,9 @@ class MissionFlight:
             got = self.obs.mission_download()
         except Exception:
             return False
-        key = lambda it: (it.command, it.frame, round(float(it.x), 3), round(float(it.y), 3), round(it.z, 3))  # noqa: E731
+
+        def key(it):
+            return it.command, it.frame, round(float(it.x), 3), round(float(it.y), 3), round(it.z, 3)
         return [key(i) for i in got] == [key(i) for i in self.mission]
 
     def finish(self, completed: bool, check_mission: bool = True) -> FlightReport:
@@ -195,7 +199,8 @@ class MissionFlight:
                 self.obs.close()
 
     def logs(self) -> str:
-        return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-2000:]}" for p in sorted(self.tmp.glob("*.log")))
+        return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-2000:]}"
+                         for p in sorted(self.tmp.glob("*.log")))
 
 
 def counters(path: Path, key: str) -> dict:

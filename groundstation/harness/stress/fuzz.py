@@ -61,7 +61,8 @@ AUTHORISED_COMMANDS = tuple(c for c in COMMANDS if c not in (21, 20))
 PARAM_NAMES = (b"MPC_XY_VEL_MAX", b"SYS_FAILURE_EN", b"MIS_ALT_MAX", b"GF_MAX_HOR_DIST", b"MAV_GCS_SYSID1",
                b"COM_DL_LOSS_T", b"NAV_DLL_ACT", b"MDL_MASS", b"SIM_HOLD_TICK", b"SIM_ROT1_EFF",
                b"SIM_ENGINE_FAIL", b"SIM_SPEEDUP", b"SIM_WIND_FX", b"SIM_TICK", b"SIM_STATE_RATE")
-GCS_TYPES = ("HEARTBEAT", "COMMAND_LONG", "COMMAND_INT", "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET",
+GCS_TYPES = ("HEARTBEAT", "COMMAND_LONG", "COMMAND_INT", "PARAM_REQUEST_LIST", "PARAM_REQUEST_READ",
+             "PARAM_SET",
              "MISSION_COUNT", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_REQUEST_LIST", "MISSION_REQUEST",
              "MISSION_REQUEST_INT", "MISSION_ACK", "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT",
              "SET_POSITION_TARGET_LOCAL_NED", "SETUP_SIGNING", "RADIO_STATUS", "ADSB_VEHICLE", "COLLISION",
@@ -227,7 +228,8 @@ def datagrams(draw, packers: Packers):
         if framing == "oversize":
             return port, buf * r.randint(20, 60)
         # what the plant sends the autopilot, from a stranger
-        odo = R.MAVLink_odometry_message(r.getrandbits(40), 1, 1, *[_float("mixed", False, r) for _ in range(3)],
+        xyz = [_float("mixed", False, r) for _ in range(3)]
+        odo = R.MAVLink_odometry_message(r.getrandbits(40), 1, 1, *xyz,
                                          [1.0, 0, 0, 0], 0, 0, 0, 0, 0, 0, [NAN] * 21, [NAN] * 21, 0, 0, 0)
         rpm = [R.MAVLink_raw_rpm_message(i, _float("mixed", False, r)) for i in range(4)]
         return port, b"".join(packers.pack(m, packers.plain, (1, 25)) for m in [odo] + rpm)
@@ -260,7 +262,8 @@ def _ports(flight: MissionFlight) -> dict:
     text = (flight.tmp / "autopilot.log").read_text(errors="replace")
     links = re.search(r"ground-station links (.*?); speed", text).group(1)
     locals_ = [int(pair.split("->")[0]) for pair in links.split(", ")]
-    return {"gcs1": locals_[0], "gcs2": locals_[1], "sim": flight.sitl.sim_port, "plant": flight.sitl.plant_port}
+    return {"gcs1": locals_[0], "gcs2": locals_[1], "sim": flight.sitl.sim_port,
+            "plant": flight.sitl.plant_port}
 
 
 def _send_all(n: int, seed: int, key: bytes, ports: list[int], sockets: int, rate: float, sent: dict, stop):
@@ -305,8 +308,9 @@ def _log_nans(path: Path) -> int:
     return int(np.count_nonzero(~np.isfinite(log.rows))) if log.rows.size else 0
 
 
-def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, speed: float = 2.0, loops: int = 12,
-        sockets: int = 32, rate: float = 2500.0, timeout: float = 900.0, passphrase: str = "fuzz-key") -> FuzzReport:
+def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, speed: float = 2.0,
+        loops: int = 12, sockets: int = 32, rate: float = 2500.0, timeout: float = 900.0,
+        passphrase: str = "fuzz-key") -> FuzzReport:
     """See the module docstring."""
     flight = MissionFlight(tmp, speed=speed, loops=loops, passphrase=passphrase, extra_gcs=1, max_restarts=5)
     flight.sitl.autopilot_args += ["--log", str(flight.tmp / "flight.bin")]
@@ -323,7 +327,8 @@ def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, spee
         sender = threading.Thread(target=_send_all, args=(n, seed, flight.key, list(ports.values()), sockets,
                                                           rate, sent, stop), daemon=True)
         sender.start()
-        flight.until(lambda: sent["n"] >= n or flight.complete() or not sender.is_alive(), timeout, "the fuzz")
+        flight.until(lambda: sent["n"] >= n or flight.complete() or not sender.is_alive(), timeout,
+                     "the fuzz")
         still_flying = flight.flying_mission()
         stop.set()
         sender.join(timeout=60)
@@ -343,7 +348,8 @@ def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, spee
         datagrams=sent["n"], per_port={k: sent.get(v, 0) for k, v in ports.items()},
         deaths=len(report.restarts),
         nan_found={"telemetry": report.nan_in_state, "params": nan_params,
-                   "flight_log": _log_nans(flight.tmp / "flight.bin"), "state_log": _log_nans(flight.tmp / "state.bin")},
+                   "flight_log": _log_nans(flight.tmp / "flight.bin"),
+                   "state_log": _log_nans(flight.tmp / "state.bin")},
         params_changed=changed, mission_unchanged=report.mission_unchanged,
         stalls_over_0_1s=sum(p.get("stalls_0_1s", 0) for p in plants),
         stalls_over_0_5s=sum(p.get("stalls_0_5s", 0) for p in plants),
@@ -352,7 +358,8 @@ def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, spee
         wall_s=round(report.wall_s, 1),
         handler_errors={"autopilot": ap.get("handler_errors"), "plant": report.plant.get("handler_errors")},
         refused={k: v for k, v in ap.items() if k.startswith("auth_")},
-        plant_refused={k: v for k, v in report.plant.items() if k.startswith("refused") or k == "rate_limited"})
+        plant_refused={k: v for k, v in report.plant.items()
+                       if k.startswith("refused") or k == "rate_limited"})
 
 
 __all__ = ["run", "datagrams", "message", "Packers", "FuzzReport", "GCS_TYPES", "AUTHORISED_TYPES"]

@@ -82,7 +82,8 @@ class _Driver:
 
     def _detected(self) -> bool:
         if self.process == "plant":
-            return any(s.time >= self.t_mono and s.text.startswith("Sensor data lost") for s in self.f.obs.statustexts)
+            return any(s.time >= self.t_mono and s.text.startswith("Sensor data lost")
+                       for s in self.f.obs.statustexts)
         if self.sig == signal.SIGKILL:
             return any(t >= self.t_signal for t, _ in self.f.restarts)
         text = (self.f.tmp / "plant.log").read_text(errors="replace")
@@ -105,7 +106,8 @@ class _Driver:
             self.current = None
             self.next_at = now + self.rng.uniform(*self.gap)
         elif now - self.t_signal > RECOVER_S:
-            self.cell.hang = f"{self.process} {self.cell.signal} at {d.at_s:.1f} s: not recovered in {RECOVER_S:g} s"
+            self.cell.hang = (f"{self.process} {self.cell.signal} at {d.at_s:.1f} s: "
+                              f"not recovered in {RECOVER_S:g} s")
             raise _Hang(self.cell.hang)
 
     def _disturb(self, now):
