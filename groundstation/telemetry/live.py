@@ -159,9 +159,14 @@ def render_lines(view: VehicleView, stats: SeqTracker | None, now: float, url: s
     else:
         out.append("rotors        (not streamed)")
     lost = view.fdd_lost
-    loe = "  ".join(f"L{i + 1} {v:.2f}" if math.isfinite(v) else f"L{i + 1} -" for i, v in enumerate(view.fdd_loe))
-    state = "-" if lost is None else ("healthy" if lost == 0 else f"ROTOR {lost} LOST")
-    out.append(f"FDD           {state}   loss of effect. {loe}")
+    if lost:     # after the switch the opposite rotor idles on purpose: its estimate means nothing
+        out.append(f"FDD           ROTOR {lost} LOST   fault-tolerant law (loss estimates not shown "
+                   f"after the switch)")
+    else:
+        loe = "  ".join(f"L{i + 1} {v:.2f}" if math.isfinite(v) else f"L{i + 1} -"
+                        for i, v in enumerate(view.fdd_loe))
+        state = "-" if lost is None else "healthy"
+        out.append(f"FDD           {state}   loss of effect. {loe}")
     if view.fdd_text:
         out.append(f"              {view.fdd_text}")
     if view.sys_status is not None:

@@ -15,7 +15,14 @@
   are left out.
 
 Times are the vehicle's (``time_boot_ms`` / ``time_usec``, i.e. simulation time in SITL);
-messages without one are placed by interpolating the log stamps against it.
+messages without one (RAW_RPM, STATUSTEXT, MISSION_ITEM_REACHED) are placed by
+interpolating their log stamps against it.
+
+The FDD panel shows the loss-of-effectiveness estimates only while no rotor is judged lost.
+After the switch the fault-tolerant law idles the rotor opposite the lost one on purpose
+(paper sec. 3.2), so that rotor's "loss estimate" swings without meaning anything, and the
+lost rotor's is the latched decision: the panel shows the decision (the lost rotor, step
+line) instead, until a revert (FDD_LOST back to 0).
 """
 from __future__ import annotations
 
@@ -60,6 +67,7 @@ class FlightLog:
     def _read(self):
         pairs: dict[int, dict] = {}
         rpm = {}
+        rpm_rows = []               # (log stamp, rpm1..4): RAW_RPM carries no time
         for t_us, m in read_tlog(self.path):
             self.n_messages += 1
             stamp = t_us * 1e-6
@@ -85,7 +93,7 @@ class FlightLog:
             elif typ == "RAW_RPM":
                 rpm[m.index] = m.frequency
                 if len(rpm) >= 4 and m.index == 3:
-                    self.rotors["RAW_RPM rpm"].append((stamp, *[rpm.get(i, math.nan) for i in range(4)]))
+                    rpm_rows.append((stamp, *[rpm.get(i, math.nan) for i in range(4)]))
             elif typ == "SERVO_OUTPUT_RAW":
                 self.rotors["servo us"].append((m.time_usec * 1e-6, m.servo1_raw, m.servo2_raw,
                                                 m.servo3_raw, m.servo4_raw))
@@ -112,6 +120,10 @@ class FlightLog:
                 self.mission[m.seq] = m
             elif typ == "MISSION_ITEM_REACHED":
                 self.reached.append((stamp, m.seq))
+        if rpm_rows:
+            r = np.asarray(rpm_rows, dtype=float)
+            r[:, 0] = self.vehicle_times(r[:, 0])
+            self.rotors["RAW_RPM rpm"] = [tuple(row) for row in r]
         self.home = None
         for tb, p in pairs.items():
             if "L" in p and "G" in p:
@@ -122,11 +134,31 @@ class FlightLog:
                 break
 
     def vehicle_time(self, stamp_s: float) -> float:
-        """Vehicle time of a log stamp (interpolated against messages carrying time_boot_ms)."""
+        """Vehicle time [s] of a log stamp [s, Unix] (interpolated against the autopilot's
+        messages carrying time_boot_ms); the stamp itself when the log has none."""
+        return float(self.vehicle_times(np.asarray([stamp_s], dtype=float))[0])
+
+    def vehicle_times(self, stamps_s: np.ndarray) -> np.ndarray:
+        """:meth:`vehicle_time` of an array of log stamps."""
         if not self._clock:
-            return stamp_s
+            return np.asarray(stamps_s, dtype=float)
         c = np.asarray(self._clock)
-        return float(np.interp(stamp_s, c[:, 0], c[:, 1]))
+        return np.interp(stamps_s, c[:, 0], c[:, 1])
+
+    def fdd_before_switch(self) -> dict[int, np.ndarray]:
+        """rotor -> (n, 2) [t, loss of effectiveness] of the FDD estimates sent while no
+        rotor was judged lost (FDD_LOST = 0 at the latest FDD_LOST at or before t); samples
+        after a switch are NaN (see the module doc), so a line breaks there."""
+        lost = _arr(self.fdd_lost)
+        out = {}
+        for rotor, rows in self.fdd.items():
+            r = _arr(rows).copy()
+            if r.shape[0] and lost.shape[0]:
+                k = np.searchsorted(lost[:, 0], r[:, 0], side="right") - 1
+                after = (k >= 0) & (lost[np.clip(k, 0, None), 1] != 0)
+                r[after, 1] = np.nan
+            out[rotor] = r
+        return out
 
     def waypoints_ne(self) -> np.ndarray:
         """(n, 3) NED positions of the uploaded mission's positional items, in order."""
@@ -228,11 +260,12 @@ def plot_log(log_path: str | Path, out_png: str | Path, title: str | None = None
                 ax.plot(r[:, 0], r[:, j], lw=1, label=f"rotor {j}")
             ax.set_ylabel(label)
         elif kind == "fdd":
-            for rotor in sorted(fl.fdd):
-                r = _arr(fl.fdd[rotor])
+            shown = fl.fdd_before_switch()
+            for rotor in sorted(shown):
+                r = shown[rotor]
                 if r.shape[0]:
                     ax.plot(r[:, 0], r[:, 1], lw=1, label=f"loss of effectiveness {rotor}")
-            ax.set_ylabel("FDD loss of effectiveness")
+            ax.set_ylabel("FDD loss of effectiveness\n(until a rotor is judged lost)")
             ax.set_ylim(-0.1, 1.1)
             lost = _arr(fl.fdd_lost)
             if lost.shape[0]:

@@ -28,7 +28,8 @@ def test_live_view_renders_what_it_was_fed():
     text = "\n".join(render_lines(v, st, 10.5, "udpin:x:1"))
     assert "AUTO.MISSION" in text and "ARMED" in text and "in air" in text
     assert "+1.00 +2.00 -3.00" in text
-    assert "ROTOR 2 LOST" in text and "L2 0.97" in text and "FDD: rotor 2 lost" in text
+    assert "ROTOR 2 LOST" in text and "FDD: rotor 2 lost" in text
+    assert "L2 0.97" not in text and "L4" not in text   # no estimates after the switch (idle rotor 4)
     assert "rotors        (not streamed)" in text
     assert v.texts[-1] == ("CRITICAL", "FDD: rotor 2 lost, FT control from t=12.3s")
 
@@ -42,3 +43,13 @@ def test_other_systems_and_ground_stations_are_ignored():
     assert v.local is None and v.hb is None
     assert render_lines(v, None, 1.0, "udpin:x:1")[0] == "vehicle       no heartbeat yet (udpin:x:1)"
     assert math.isnan(v.fdd_loe[0])
+
+
+def test_live_view_shows_the_estimates_while_healthy():
+    v = VehicleView()
+    for m in (MAV.heartbeat_encode(2, 12, 29 | 128, 4 << 16 | 4 << 24, 4),
+              MAV.named_value_float_encode(1000, b"FDD_L2", 0.12),
+              MAV.named_value_int_encode(1000, b"FDD_LOST", 0)):
+        v.update(packed(m, MAV), 1.0)
+    text = "\n".join(render_lines(v, SeqTracker(), 1.0, "udpin:x:1"))
+    assert "healthy" in text and "L2 0.12" in text and "L1 -" in text
