@@ -168,6 +168,18 @@ def cache_dir() -> Path:
     return cache_base() / source_hash()
 
 
+def is_warm() -> bool:
+    """Whether the kernels of this version of the sources were compiled before (the cache
+    directory of :func:`source_hash` holds numba index files): a process start then loads
+    machine code instead of compiling for 20-40 s."""
+    if os.environ.get("FTSITL_NUMBA_CACHE", "").lower() == "off":
+        return False
+    try:
+        return any(cache_dir().rglob("*.nbi"))
+    except OSError:
+        return False
+
+
 def configure() -> None:
     """Point numba's cache at :func:`cache_dir` (once per process; before kernels are defined)."""
     global _configured

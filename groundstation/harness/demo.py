@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ftsitl import kernel_cache
 from ftsitl.mavlink.text import c_string
 
 from ..commands import arm, inject_motor, latlon_to_ne, set_mode, takeoff, vehicle_home
@@ -144,6 +145,7 @@ class _Demo:
         self.speed = speed
         self.budget_s = budget_s
         self.say = say
+        self.sim_at_connect: float | None = None    # vehicle time at the first heartbeat
         self.track = FlightTrack()
         self.sitl: Sitl | None = None
         self.gcs: Link | None = None
@@ -215,6 +217,9 @@ def run_demo(out_dir: str | Path = "demo_out", *, realtime: bool = False, speed:
                                     plant_args=["--state-rate", f"{STATE_RATE_HZ:g}"])
         say(f"demo: starting the plant and the autopilot (lockstep, {pace:g}x real time); "
             f"logs in {out}/")
+        if not kernel_cache.is_warm():
+            say("demo: first run of this version: compiling the flight kernels (numba, once, "
+                "about 40 s)")
         d.sitl.start()
         _connect(d, startup_s)
         report = _fly(d, side, alt, cruise, rotor)
@@ -249,6 +254,7 @@ def _connect(d: _Demo, startup_s: float) -> None:
         raise DemoError(f"no heartbeat from the autopilot within {startup_s:g} s "
                         f"(see {d.out}/autopilot.log)") from None
     d.mark("connected")
+    d.sim_at_connect = d.track.t
     d.say(f"demo: connected to vehicle {d.gcs.target_system} after {d.phase_wall['connected']:.1f} s")
     d.plant = Link(f"udpout:127.0.0.1:{d.sitl.plant_port}", tlog=d.tlog, heartbeat_hz=1.0)
 
@@ -390,7 +396,10 @@ def _analyse(d: _Demo, rep: dict, state_log: Path, wall: float) -> dict:
     out.update(score_window_s=[t0, t1], pos_rmse_m=None, max_pos_err_m=None, pos_rmse_5_20_m=None)
     out["sim_time_s"] = round(float(sim_time), 3)
     out["wall_time_s"] = round(wall, 3)
-    out["realtime_factor"] = round(sim_time / wall, 2) if wall > 0 else None
+    # the pace of the flight: from the first heartbeat (kernels compiled or loaded) to the end
+    flying_wall = wall - d.phase_wall.get("connected", 0.0)
+    flying_sim = sim_time - (d.sim_at_connect or 0.0)
+    out["realtime_factor"] = round(flying_sim / flying_wall, 2) if flying_wall > 0 else None
     out["phase_wall_s"] = d.phase_wall
     return out
 
@@ -413,7 +422,9 @@ def _print_summary(r: dict, say) -> None:
         f"{r['path_samples']} samples), {f(r['max_path_dev_true_m'], ' m')} (true state)")
     say(f"  crashed: {'yes (' + str(r['crash_reason']) + ')' if r['crashed'] else 'no'}   "
         f"mission completed: {'yes' if r['mission_completed'] else 'no'}   "
-        f"sim {r['sim_time_s']:.1f} s in {r['wall_time_s']:.1f} s wall")
+        f"sim {r['sim_time_s']:.1f} s in {r['wall_time_s']:.1f} s wall (start-up "
+        f"{r['phase_wall_s'].get('connected', 0.0):.1f} s, then "
+        f"{f(r['realtime_factor'], 'x', 1)} real time)")
     say(f"  tlog {r['tlog']}   plot {r.get('plot') or '-'}   json {r.get('json')}")
 
 

@@ -93,3 +93,17 @@ def test_other_caches_are_pruned_only_when_old(tmp_path, monkeypatch):
     os.utime(old, (past, past))
     kc._prune(keep)
     assert keep.exists() and fresh.exists() and not old.exists()
+
+
+def test_is_warm_once_this_versions_cache_holds_an_index(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not kc.is_warm()                                   # nothing compiled for this hash
+    (tmp_path / "0123456789abcdef" / "autopilot_x").mkdir(parents=True)
+    (tmp_path / "0123456789abcdef" / "autopilot_x" / "k.py311.nbi").write_bytes(b"")
+    assert not kc.is_warm()                                   # another version's cache
+    here = tmp_path / kc.source_hash() / "autopilot_x"
+    here.mkdir(parents=True)
+    (here / "k.py311.nbi").write_bytes(b"")
+    assert kc.is_warm()
+    monkeypatch.setenv("FTSITL_NUMBA_CACHE", "off")
+    assert not kc.is_warm()
