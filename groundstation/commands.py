@@ -42,15 +42,17 @@ from pathlib import Path
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.ports import PLANT_COMPID
 
-from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, ParamValue, command_name,
-                   heartbeat_mode, is_armed, mavlink2, px4_mode)
+from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, MissionError, ParamRejected,
+                   ParamValue, command_name, heartbeat_mode, is_armed, mavlink2, px4_mode)
 from .mission import MissionFileError, load_mission, save_plan, save_wpl
+from .mission.files import item_location
 
 FORCE_MAGIC = 21196
 FAILURE_TYPE_WRONG = 4  # the plant's partial failure: effectiveness = param4
 EARTH_RADIUS_M = 6371000.0  # PX4's (and the autopilot's) local-projection radius
 NAN = math.nan
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
+ROTORS = 4              # the airframe is a quadrotor (motor 0 = all of them)
 
 
 # ---------------------------------------------------------------------------- geometry
@@ -156,6 +158,9 @@ def goto(link: Link, north: float, east: float, down: float, *, setpoint: bool =
         return _goto_setpoint(link, north, east, down, timeout)
     home_lat, home_lon = vehicle_home(link)
     lat, lon = ne_to_latlon(home_lat, home_lon, north, east)
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise LinkError(f"goto: N {north:g} m, E {east:g} m from home is not a place on Earth "
+                        f"(latitude {lat:.4g}, longitude {lon:.4g} deg)")
     return link.command_int(mavlink2.MAV_CMD_DO_REPOSITION,
                             [-1, mavlink2.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, NAN],
                             frame=mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -191,8 +196,9 @@ def _goto_setpoint(link: Link, n: float, e: float, d: float, timeout: float):
 def inject_motor(link: Link, rotor: int, *, effectiveness: float | None = None, restore: bool = False,
                  to_plant: bool = False):
     """MAV_CMD_INJECT_FAILURE for a motor: off, partial (effectiveness 0..1) or restored."""
-    if not 0 <= int(rotor) <= 8:
-        raise LinkError(f"motor {rotor}: expected 1..4 (0 = all)")
+    if not 0 <= int(rotor) <= ROTORS:
+        raise LinkError(f"motor {rotor}: the vehicle is a quadrotor, its motors are 1..{ROTORS} "
+                        f"(0 = all)")
     p4 = 0.0
     if restore:
         ftype = mavlink2.FAILURE_TYPE_OK
@@ -208,8 +214,20 @@ def inject_motor(link: Link, rotor: int, *, effectiveness: float | None = None, 
 
 
 def _plant_set(link: Link, values: list[tuple[str, float]]) -> list[ParamValue]:
-    return [link.param_set(name, value, target_component=PLANT_COMPID, param_type=REAL32)
-            for name, value in values]
+    """Set several plant parameters as one change: the values in force are read first, and
+    when the plant refuses one (ParamRejected: out of its bounds...) the ones already set
+    are put back before the error is raised, so a refused change leaves nothing half done."""
+    before = [link.param_get(name, target_component=PLANT_COMPID) for name, _ in values]
+    done: list[ParamValue] = []
+    try:
+        for name, value in values:
+            done.append(link.param_set(name, value, target_component=PLANT_COMPID, param_type=REAL32))
+    except ParamRejected as e:
+        for old in reversed(before[:len(done)]):
+            link.param_set(old.name, old.value, target_component=PLANT_COMPID, param_type=REAL32)
+        kept = ", ".join(f"{pv.name} {pv.value:g}" for pv in before)
+        raise ParamRejected(f"{e}; nothing changed ({kept})", e.value, e.reason) from None
+    return done
 
 
 def wind_set(link: Link, fx: float, fy: float, fz: float) -> list[ParamValue]:
@@ -382,10 +400,40 @@ def _read_mission(a):
         raise LinkError(f"{a.file}: no mission items to upload")
 
 
+_POSITION_PARAMS = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: ("latitude / x", "GF_MAX_HOR_DIST"),
+                    mavlink2.MAV_MISSION_INVALID_PARAM6_Y: ("longitude / y", "GF_MAX_HOR_DIST"),
+                    mavlink2.MAV_MISSION_INVALID_PARAM7: ("altitude / z", "GF_MAX_VER_DIST")}
+
+
 def _c_mission_upload(link, a):
-    link.mission_upload(a.items)
+    try:
+        link.mission_upload(a.items)
+    except MissionError as e:
+        raise LinkError(_refused_item(link, a, e)) from None
     print(f"mission upload: {len(a.items)} items accepted")
     return 0
+
+
+def _refused_item(link: Link, a, e: MissionError) -> str:
+    """The vehicle's refusal of an uploaded item, told with the item's place in the file, its
+    value and, for a position, the vehicle's limit (its geofence parameter, when it has one)."""
+    seq, code = e.outcome.item, e.outcome.mav_result
+    if seq is None or not 0 <= seq < len(a.items):
+        return str(e)
+    it = a.items[seq]
+    where = item_location(a.file, seq)
+    text = f"{where}: item {seq} ({command_name(it.command)}) refused by the vehicle ({e.outcome.mav_result_name})"
+    if code in _POSITION_PARAMS:
+        what, limit = _POSITION_PARAMS[code]
+        value = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: it.x, mavlink2.MAV_MISSION_INVALID_PARAM6_Y: it.y,
+                 mavlink2.MAV_MISSION_INVALID_PARAM7: it.z}[code]
+        text += f": {what} {value:g}"
+        try:
+            pv = link.param_get(limit, tries=2)
+            text += f"; the vehicle's limit {limit} = {pv.value:g} m from home"
+        except LinkError:
+            pass
+    return text
 
 
 def _c_mission_download(link, a):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import select
 import socket
+import struct
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -140,7 +141,11 @@ class Connection:
     def send(self, msg, to: Address | None = None) -> None:
         """Pack (our sysid/compid, next sequence number) and send one message; a socket error
         (a peer gone, a full buffer) loses the message, nothing else."""
-        buf = pack_next(msg, self.mav)
+        try:
+            buf = pack_next(msg, self.mav)
+        except (struct.error, OverflowError, ValueError) as e:
+            raise LinkError(f"cannot encode {msg.get_type()}: a field is out of its MAVLink range "
+                            f"({e})") from None
         for addr in self.destinations(to):
             try:
                 self._sock.sendto(buf, addr)

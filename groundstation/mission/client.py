@@ -51,6 +51,8 @@ class MissionOutcome:
             ended the operation (always set for DENIED), else None.
         items: the downloaded mission (DOWNLOAD + SUCCESS only), else None.
         detail: a one-line human-readable explanation.
+        item: the mission seq the vehicle's refusal of an upload came at (the highest item
+            sent when its MISSION_ACK arrived), else None.
     """
 
     operation: Operation
@@ -58,6 +60,7 @@ class MissionOutcome:
     mav_result: int | None = None
     items: tuple[MissionItem, ...] | None = None
     detail: str = ""
+    item: int | None = None
 
     @property
     def ok(self) -> bool:
@@ -286,11 +289,12 @@ class MissionClient:
         items: tuple[MissionItem, ...] | None = None,
         notify_vehicle: bool = False,
         send: list[Outgoing] | None = None,
+        item: int | None = None,
     ) -> list[Outgoing]:
         out = list(send or [])
         if notify_vehicle:
             out.append(self._ack(mavlink2.MAV_MISSION_OPERATION_CANCELLED))
-        self._outcome = MissionOutcome(self._operation, result, mav_result, items, detail)
+        self._outcome = MissionOutcome(self._operation, result, mav_result, items, detail, item)
         self._phase = _Phase.IDLE
         self._last_sent = None
         if self._on_done is not None:
@@ -310,10 +314,10 @@ class MissionClient:
         entry = mavlink2.enums["MAV_MISSION_RESULT"].get(code)
         name = entry.name if entry is not None else str(code)
         result = MissionResult.CANCELLED if code == mavlink2.MAV_MISSION_OPERATION_CANCELLED else MissionResult.DENIED
-        where = ""
+        where, item = "", None
         if self._operation is Operation.UPLOAD and self._highest_sent >= 0:
-            where = f" at item {self._highest_sent}"
-        return self._finish(result, f"vehicle answered {name}{where}", mav_result=code)
+            where, item = f" at item {self._highest_sent}", self._highest_sent
+        return self._finish(result, f"vehicle answered {name}{where}", mav_result=code, item=item)
 
     def _on_request(self, msg, now: float) -> list[Outgoing]:
         seq = msg.seq

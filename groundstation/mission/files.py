@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ftsitl.mavlink.mission import MissionItem
 
+from .errors import MissionFileError
 from .qgc_plan import parse_plan
 from .qgc_wpl import parse_wpl
 
@@ -27,4 +28,28 @@ def load_mission(path: str | Path) -> tuple[MissionItem | None, list[MissionItem
     OSError / UnicodeDecodeError for unreadable files.
     """
     path = Path(path)
-    return parse_mission(path.read_text(encoding="utf-8"), source=path.name)
+    return parse_mission(_read_text(path), source=path.name)
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise MissionFileError(f"not a text file (byte 0x{e.object[e.start]:02x} at offset {e.start} is "
+                               f"not UTF-8): expected a QGC .plan (JSON) or QGC WPL 110 file",
+                               source=path.name) from None
+
+
+def item_location(path: str | Path, seq: int) -> str:
+    """Where mission item ``seq`` (0-based, as uploaded) is written in the file ``path``:
+    ``name:LINE`` for QGC WPL (the row after the home row), ``name:mission.items[j]`` for a
+    .plan (its SimpleItems in order); just the name when the file no longer says."""
+    path = Path(path)
+    try:
+        text = _read_text(path).lstrip("\ufeff")
+    except (OSError, MissionFileError):
+        return path.name
+    if text.lstrip(" \t\r\n").startswith("{"):
+        return f"{path.name}:mission.items[{seq}]"
+    rows = [n for n, raw in enumerate(text.splitlines()[1:], start=2) if raw.strip()]
+    return f"{path.name}:{rows[seq + 1]}" if 0 <= seq + 1 < len(rows) else path.name

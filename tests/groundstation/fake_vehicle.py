@@ -54,7 +54,12 @@ class FakeVehicle(threading.Thread):
         self.armed = False
         self.commands = []
         self.params = {"SYS_FAILURE_EN": [I32, 0, 0, 1], "MIS_TAKEOFF_ALT": [F32, 2.5, 0.5, 100.0]}
-        self.plant_params = {}
+        # the plant's wind parameters at their defaults, and bounds it refuses beyond (as the
+        # plant does: the value in force is echoed unchanged)
+        self.plant_params = {k: 0.0 for k in ("SIM_WIND_FX", "SIM_WIND_FY", "SIM_WIND_FZ", "SIM_WIND_T_ON",
+                                              "SIM_WIND_T_OFF", "SIM_WIND_FORM", "SIM_WIND_AMP",
+                                              "SIM_WIND_TURB")}
+        self.plant_bounds = {}      # name -> (lo, hi)
         self.stop = False
 
     def send(self, msg, mav=None):
@@ -101,7 +106,8 @@ class FakeVehicle(threading.Thread):
         t = m.get_type()
         if m.target_component == 25:
             if m.param_id in self.plant_params or t == "PARAM_SET":
-                if t == "PARAM_SET":
+                lo, hi = self.plant_bounds.get(m.param_id, (-math.inf, math.inf))
+                if t == "PARAM_SET" and lo <= m.param_value <= hi:
                     self.plant_params[m.param_id] = m.param_value
                 self._plant_value(m.param_id)
                 if t == "PARAM_SET" and m.param_id == "SIM_HOLD_TICK":     # held there at once

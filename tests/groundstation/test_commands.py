@@ -84,7 +84,8 @@ def test_wind_goes_to_the_plants_parameters(vehicle_link):
     link, veh = vehicle_link()
     commands.wind_set(link, 1.0, -2.0, 0.5)
     assert veh.plant_params == {"SIM_WIND_FX": 1.0, "SIM_WIND_FY": -2.0, "SIM_WIND_FZ": 0.5,
-                                "SIM_WIND_T_ON": 0.0, "SIM_WIND_T_OFF": -1.0, "SIM_WIND_FORM": 1.0}
+                                "SIM_WIND_T_ON": 0.0, "SIM_WIND_T_OFF": -1.0, "SIM_WIND_FORM": 1.0,
+                                "SIM_WIND_AMP": 0.0, "SIM_WIND_TURB": 0.0}
     commands.wind_profile(link, "paper", amplitude=2.0, t_on=5.0, t_off=9.0)
     paper = ("SIM_WIND_AMP", "SIM_WIND_T_ON", "SIM_WIND_T_OFF", "SIM_WIND_FORM")
     assert [veh.plant_params[k] for k in paper] == [2.0, 5.0, 9.0, 2.0]
@@ -106,6 +107,39 @@ def test_home_from_a_position_pair_and_goto_about_it(vehicle_link):
     assert n == pytest.approx(10.0, abs=0.02) and e == pytest.approx(20.0, abs=0.02)
     with pytest.raises(LinkError, match="finite"):
         commands.goto(link, math.nan, 0.0, -2.0)
+
+
+def test_a_refused_wind_component_leaves_the_wind_as_it_was(vehicle_link):
+    """wind set 1 1e6 0: the plant refuses FY; FX, already set, is put back (nothing half done)."""
+    link, veh = vehicle_link()
+    commands.wind_set(link, 0.2, 0.1, 0.0)
+    veh.plant_bounds["SIM_WIND_FY"] = (-10.0, 10.0)
+    before = dict(veh.plant_params)
+    with pytest.raises(LinkError, match="SIM_WIND_FY.*nothing changed"):
+        commands.wind_set(link, 1.0, 1e6, 0.0)
+    assert veh.plant_params == pytest.approx(before)
+
+
+def test_goto_far_off_the_earth_is_a_clear_error_not_a_struct_error(vehicle_link):
+    link, veh = vehicle_link(answers=ALL, stream=True)
+    n_before = len(veh.commands)
+    with pytest.raises(LinkError, match="not a place on Earth"):
+        commands.goto(link, 1e9, 0.0, -3.0)
+    assert len(veh.commands) == n_before
+
+
+def test_a_message_that_cannot_be_encoded_is_a_link_error(vehicle_link):
+    link, _ = vehicle_link()
+    msg = link.mav.command_int_encode(1, 1, 0, 192, 0, 0, 0, 0, 0, 0, 2**40, 0, 0.0)
+    with pytest.raises(LinkError, match="cannot encode COMMAND_INT"):
+        link.send(msg)
+
+
+def test_motor_5_is_refused_before_anything_is_sent(vehicle_link):
+    link, veh = vehicle_link(answers=ALL)
+    with pytest.raises(LinkError, match="quadrotor, its motors are 1..4"):
+        commands.inject_motor(link, 5)
+    assert veh.commands == []
 
 
 def test_home_unknown_is_a_timeout_naming_the_url(vehicle_link):
@@ -134,7 +168,7 @@ def test_cli_prints_the_result_and_errors_are_one_line(capsys):
         err = capsys.readouterr().err
         assert err == "groundstation: error: DO_SET_MODE (176) denied by 1/1: not now\n"
         assert cli.main(["fail", "motor", "12", "--url", url, "--timeout", "2"]) == 2
-        assert "motor 12: expected 1..4" in capsys.readouterr().err
+        assert "motor 12: the vehicle is a quadrotor, its motors are 1..4" in capsys.readouterr().err
     finally:
         veh.close()
     assert [m.command for m in veh.commands] == [400, 176]

@@ -80,7 +80,7 @@ def test_a_plant_parameter_at_the_plants_own_address():
             pv = link.param_set("SIM_WIND_FX", 1.5, target_component=25, param_type=F32,
                                 to=("127.0.0.1", plant.port))
             assert pv.value == 1.5 and pv.component == 25
-            assert plant.plant_params == {"SIM_WIND_FX": 1.5} and veh.plant_params == {}
+            assert plant.plant_params["SIM_WIND_FX"] == 1.5 and veh.plant_params["SIM_WIND_FX"] == 0.0
             assert link.addresses[(1, 25)] == ("127.0.0.1", plant.port)
         finally:
             veh.close()

@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -148,7 +149,14 @@ def test_mission_upload_download_clear(capsys, vehicle, tmp_path):
     bad = tmp_path / "bad.waypoints"
     save_wpl(bad, [items[0], MissionItem(1, mavlink2.MAV_FRAME_MISSION, 31000)], home)
     err = fails(capsys, "mission", "upload", bad, *u)
-    assert "MAV_MISSION_UNSUPPORTED" in err and "at item 1" in err
+    # the place in the file: line 1 the header, 2 the home row, 3 item 0, 4 item 1
+    assert "bad.waypoints:4: item 1" in err and "MAV_MISSION_UNSUPPORTED" in err
+    high = tmp_path / "high.waypoints"
+    wp = next(i for i in items if i.command == mavlink2.MAV_CMD_NAV_WAYPOINT)
+    save_wpl(high, [items[0], replace(wp, seq=1, z=50000.0)], home)
+    err = fails(capsys, "mission", "upload", high, *u)
+    assert "high.waypoints:4: item 1" in err and "MAV_MISSION_INVALID_PARAM7" in err
+    assert "altitude / z 50000" in err
     assert "4 items" in ok(capsys, "mission", "download", *u)
     assert "mission clear: done" in ok(capsys, "mission", "clear", *u)
     assert "0 items" in ok(capsys, "mission", "download", *u)
