@@ -64,9 +64,9 @@ def _print_report(r: dict) -> None:
     print(f"  crashed {r['crashed']}" + (f" ({r['crash_reason']})" if r.get("crash_reason") else ""))
     print(f"  failed motor {_fmt(r['failed_motor'])}  FDD motor {_fmt(r['fdd_motor'])}  "
           f"latency {_fmt(r['fdd_latency_ms'], ' ms', 1)}  false alarms {r['false_alarms']}")
-    print(f"  pos RMSE {_fmt(r['pos_rmse_m'], ' m')}  max err {_fmt(r['max_pos_err_m'], ' m')} "
-          f"(window {r['score_window_s'][0]:g}-{r['score_window_s'][1]:g} s)  "
-          f"alt loss {_fmt(r['alt_loss_m'], ' m')}")
+    w0, w1 = r['score_window_s']
+    print(f"  over the score window {w0:g}-{w1:g} s: pos RMSE {_fmt(r['pos_rmse_m'], ' m')}  "
+          f"max err {_fmt(r['max_pos_err_m'], ' m')}  alt loss {_fmt(r['alt_loss_m'], ' m')}")
     if r.get("max_pos_err_after_fail_m") is not None:
         print(f"  after the failure: max err {_fmt(r['max_pos_err_after_fail_m'], ' m')}  "
               f"RMSE 5-20 s {_fmt(r['pos_rmse_5_20_m'], ' m')}  "
@@ -77,7 +77,7 @@ def _print_report(r: dict) -> None:
 
 def _add_scenario(sub) -> None:
     p = sub.add_parser("scenario", help="run scenario files (in process or over the UDP link)")
-    ssub = p.add_subparsers(dest="scenario_cmd", required=True)
+    ssub = p.add_subparsers(dest="scenario_cmd", required=True, metavar="COMMAND")
     r = ssub.add_parser("run", help="fly one scenario file and print (and write) its report")
     r.add_argument("file", help="scenario TOML (see scenarios/)")
     r.add_argument("--controller", choices=["ntsmc", "ntsmc-smd", "ntsmc-nde"])
@@ -127,6 +127,15 @@ def _add_demo(sub) -> None:
     register(sub)
 
 
+def _version() -> str:
+    """The installed distribution's version (ftsitl)."""
+    from importlib import metadata
+    try:
+        return f"{metadata.version('ftsitl')} (ftsitl)"
+    except metadata.PackageNotFoundError:
+        return "(ftsitl, not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="groundstation",
@@ -134,7 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "break and record a quadrotor that survives the loss of a rotor.")
     parser.add_argument("--url", dest="global_url", metavar="URL",
                         help="vehicle connection for the vehicle commands (default udpin:0.0.0.0:14550)")
-    sub = parser.add_subparsers(dest="command")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_scenario(sub)
     _add_vehicle(sub)
     _add_telemetry(sub)

@@ -121,6 +121,14 @@ def hold(link: Link):
     return set_mode(link, "AUTO.LOITER")
 
 
+def mission_start(link: Link, first: int = 0):
+    """MAV_CMD_MISSION_START: fly the uploaded mission from item ``first`` (0: from the start
+    -- PX4 and this autopilot; the vehicle must be armed, as PX4 requires)."""
+    if first < 0:
+        raise LinkError(f"mission start: item {first}: expected >= 0")
+    return link.command_long(mavlink2.MAV_CMD_MISSION_START, [float(first), NAN])
+
+
 def vehicle_home(link: Link, timeout: float = 2.0) -> tuple[float, float]:
     """Home (lat, lon) in degrees: HOME_POSITION if the vehicle sent one, else the position
     minus the local offset from a GLOBAL_POSITION_INT and LOCAL_POSITION_NED of one instant."""
@@ -449,6 +457,10 @@ def _c_mission_download(link, a):
     return 0
 
 
+def _c_mission_start(link, a):
+    return _say_result("mission start", mission_start(link, a.first))
+
+
 def _c_mission_clear(link, a):
     link.mission_clear()
     print("mission clear: done")
@@ -502,7 +514,7 @@ def register(sub) -> None:
     for verb, fn, help_ in (("fail", _c_fail, "inject a motor failure (MAV_CMD_INJECT_FAILURE)"),
                             ("restore", _c_restore, "restore a failed motor (FAILURE_TYPE_OK)")):
         p = sub.add_parser(verb, help=help_)
-        vs = p.add_subparsers(dest=f"{verb}_what", required=True)
+        vs = p.add_subparsers(dest=f"{verb}_what", required=True, metavar="COMMAND")
         m = vs.add_parser("motor", parents=[c], help=help_)
         m.add_argument("motor", type=int, metavar="N", help="rotor 1..4 (0 = all)")
         if verb == "fail":
@@ -513,7 +525,7 @@ def register(sub) -> None:
         m.set_defaults(func=_with_link(fn))
 
     p = sub.add_parser("wind", help="the simulated wind (the plant's SIM_WIND_* parameters)")
-    ws = p.add_subparsers(dest="wind_cmd", required=True)
+    ws = p.add_subparsers(dest="wind_cmd", required=True, metavar="COMMAND")
     w = ws.add_parser("set", parents=[c], help="constant wind force, N, NED axes, from now on")
     for axis in ("fx", "fy", "fz"):
         w.add_argument(axis, type=_finite, metavar=axis.upper())
@@ -528,7 +540,7 @@ def register(sub) -> None:
     w.set_defaults(func=_with_link(_c_wind_off))
 
     p = sub.add_parser("param", help="vehicle parameters (the plant's SIM_* with --plant)")
-    ps = p.add_subparsers(dest="param_cmd", required=True)
+    ps = p.add_subparsers(dest="param_cmd", required=True, metavar="COMMAND")
     pc = argparse.ArgumentParser(add_help=False)
     pc.add_argument("--plant", action="store_true", help="the plant component (25): SIM_* parameters")
     q = ps.add_parser("list", parents=[c, pc], help="all parameters (optionally matching PATTERN)")
@@ -543,7 +555,7 @@ def register(sub) -> None:
     q.set_defaults(func=_with_link(_c_param_set))
 
     p = sub.add_parser("mission", help="upload, download or clear the vehicle's mission")
-    ms = p.add_subparsers(dest="mission_cmd", required=True)
+    ms = p.add_subparsers(dest="mission_cmd", required=True, metavar="COMMAND")
     q = ms.add_parser("upload", parents=[c], help="upload a QGC WPL 110 or .plan file")
     q.add_argument("file")
     q.set_defaults(func=_with_link(_c_mission_upload, prepare=_read_mission))
@@ -552,8 +564,11 @@ def register(sub) -> None:
     q.set_defaults(func=_with_link(_c_mission_download))
     q = ms.add_parser("clear", parents=[c], help="delete the vehicle's mission")
     q.set_defaults(func=_with_link(_c_mission_clear))
+    q = ms.add_parser("start", parents=[c], help="fly the uploaded mission (MAV_CMD_MISSION_START; armed)")
+    q.add_argument("--first", type=int, default=0, metavar="SEQ", help="start at item SEQ (default 0)")
+    q.set_defaults(func=_with_link(_c_mission_start))
 
 
 __all__ = ["open_link", "arm", "disarm", "takeoff", "land", "rtl", "hold", "set_mode", "goto",
-           "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
+           "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file", "mission_start",
            "vehicle_home", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID"]

@@ -1,4 +1,4 @@
-"""Live terminal view of a vehicle: ``groundstation connect URL [--once]``.
+"""Live terminal view of a vehicle: ``groundstation connect [--url URL] [--once]``.
 
 :class:`VehicleView` is a pure accumulator of telemetry (feed it messages, no socket or
 clock): mode and armed state (HEARTBEAT, PX4 custom modes), landed state, position
@@ -265,7 +265,7 @@ def cli_connect(args) -> int:
 
 def register(sub) -> None:
     p = sub.add_parser("connect", help="live terminal view of a vehicle (mode, position, attitude, FDD, link)")
-    p.add_argument("url", nargs="?", help=f"connection URL (default {DEFAULT_URL})")
+    p.add_argument("--url", help=f"vehicle connection (default {DEFAULT_URL}, as QGroundControl)")
     p.add_argument("--once", action="store_true", help="print one frame and exit")
     p.add_argument("--window", type=float, default=1.5, metavar="S",
                    help="--once: seconds of telemetry to collect first (default 1.5)")

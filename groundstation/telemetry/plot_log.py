@@ -1,9 +1,9 @@
 """Record, export and plot telemetry logs: ``groundstation log | export | plot``.
 
-* ``log URL OUT.tlog [--duration S]``: record every packet in and out of a ground-station
+* ``log OUT.tlog [--url URL] [--duration S]``: record every packet in and out of a ground-station
   link as a standard .tlog (8-byte big-endian microsecond stamp + raw packet, flushed per
   packet; pymavlink's mavlogdump reads it) until Ctrl-C or the duration.
-* ``export LOG --csv DIR [--types A,B]``: one CSV per message type
+* ``export LOG DIR [--types A,B]``: one CSV per message type
   (:func:`groundstation.telemetry.export.export_csv`).
 * ``plot LOG OUT.png``: a figure of whatever the log holds -- the path seen from above and
   the position against time (telemetry LOCAL_POSITION_NED, the plant's ground truth
@@ -26,6 +26,7 @@ line) instead, until a revert (FDD_LOST back to 0).
 """
 from __future__ import annotations
 
+import argparse
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -338,9 +339,10 @@ def _c_plot(args) -> int:
 
 
 def _c_log(args) -> int:
-    from ..link import LinkError
+    from ..link import DEFAULT_URL, LinkError
+    url = args.url or getattr(args, "global_url", None) or DEFAULT_URL
     try:
-        res = record(args.url, args.out, duration=args.duration, timeout=args.timeout)
+        res = record(url, args.out, duration=args.duration, timeout=args.timeout)
     except (LinkError, OSError) as e:
         return _fail(e)
     print(f"log: {res['records']} packets in {res['seconds']:.1f} s written to {res['path']}")
@@ -350,8 +352,11 @@ def _c_log(args) -> int:
 def _c_export(args) -> int:
     from .tlog import TlogError
     types = None if args.types is None else [t for t in args.types.split(",") if t]
+    out = args.out or args.csv
+    if not out:
+        return _fail("export: give the output directory (export LOG DIR)")
     try:
-        paths = export_csv(args.log, args.csv, types=types)
+        paths = export_csv(args.log, out, types=types)
     except (OSError, TlogError) as e:
         return _fail(e)
     for mtype, path in sorted(paths.items()):
@@ -365,14 +370,15 @@ def register(sub) -> None:
     p.add_argument("out", help="output PNG")
     p.set_defaults(func=_c_plot)
     p = sub.add_parser("log", help="record a link to a .tlog (until Ctrl-C or --duration)")
-    p.add_argument("url", help="connection URL, e.g. udpin:0.0.0.0:14550")
     p.add_argument("out", help="output .tlog")
+    p.add_argument("--url", help="vehicle connection (default udpin:0.0.0.0:14550, as QGroundControl)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--timeout", type=float, default=5.0, metavar="S", help="heartbeat wait (default 5 s)")
     p.set_defaults(func=_c_log)
     p = sub.add_parser("export", help="export a .tlog to one CSV per message type")
     p.add_argument("log", help=".tlog file")
-    p.add_argument("--csv", required=True, metavar="DIR", help="output directory")
+    p.add_argument("out", nargs="?", metavar="DIR", help="output directory")
+    p.add_argument("--csv", metavar="DIR", help=argparse.SUPPRESS)     # the older spelling of DIR
     p.add_argument("--types", help="comma-separated message names (default: all)")
     p.set_defaults(func=_c_export)
 

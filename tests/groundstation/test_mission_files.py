@@ -432,3 +432,19 @@ def test_plan_unknown_command_kept_and_nulls_are_nan():
     doc["mission"].pop("plannedHomePosition")
     home, items = parse_plan(json.dumps(doc))
     assert home is None and items[1].command == 999 and math.isnan(items[0].param4)
+
+
+def test_the_shipped_example_missions_load_and_agree():
+    """missions/square_6m.plan and .waypoints: the same 7 items (the demo's square), home the
+    SITL's home; both formats the README points users to."""
+    from pathlib import Path
+
+    from groundstation.mission import load_mission
+
+    root = Path(__file__).resolve().parents[2] / "missions"
+    home_p, plan = load_mission(root / "square_6m.plan")
+    home_w, wpl = load_mission(root / "square_6m.waypoints")
+    assert len(plan) == len(wpl) == 7
+    assert [(i.command, i.frame, i.x, i.y, i.z) for i in plan] == [(i.command, i.frame, i.x, i.y, i.z) for i in wpl]
+    assert plan[0].command == 22 and plan[-1].command == 21          # takeoff first, land last
+    assert (home_p.x, home_p.y) == (home_w.x, home_w.y) == (473977420, 85455940)

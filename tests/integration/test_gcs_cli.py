@@ -214,8 +214,13 @@ def test_flight_commands(capsys, vehicle):
     assert "1 items accepted" in ok(capsys, "mission", "upload", f, *u)
     assert "mode MISSION: ACCEPTED" in ok(capsys, "mode", "MISSION", *u)
     wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 0, -2.5)) < 0.35, 20, "the mission waypoint")
+    # away again, then the mission flown once more with MAV_CMD_MISSION_START
+    assert "ACCEPTED" in ok(capsys, "goto", -1, 0, -2.5, *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (-1, 0, -2.5)) < 0.3, 20, "the goto point")
+    assert "mission start: ACCEPTED" in ok(capsys, "mission", "start", *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 0, -2.5)) < 0.35, 20, "the waypoint again")
     # the live view, one frame
-    out = ok(capsys, "connect", url, "--once", "--window", "1.0")
+    out = ok(capsys, "connect", "--url", url, "--once", "--window", "1.0")
     assert "ARMED" in out and "position NED" in out and "FDD" in out and "msg/s" in out
     # home and down
     assert "rtl: ACCEPTED" in ok(capsys, "rtl", *u)
@@ -226,13 +231,13 @@ def test_flight_commands(capsys, vehicle):
 
 def test_log_export_plot(capsys, vehicle, tmp_path):
     tlog = tmp_path / "rec.tlog"
-    out = ok(capsys, "log", vehicle.mavlink_url, tlog, "--duration", 1.5)
+    out = ok(capsys, "log", tlog, "--url", vehicle.mavlink_url, "--duration", 1.5)
     assert "packets" in out and tlog.stat().st_size > 1000
     types = {m.get_type() for _, m in read_tlog(tlog)}
     assert {"HEARTBEAT", "ATTITUDE", "LOCAL_POSITION_NED"} <= types
     mlog = mavutil.mavlink_connection(str(tlog))          # pymavlink reads it as a standard .tlog
     assert mlog.recv_match(type="ATTITUDE") is not None
-    out = ok(capsys, "export", tlog, "--csv", tmp_path / "csv")
+    out = ok(capsys, "export", tlog, tmp_path / "csv")
     assert (tmp_path / "csv" / "ATTITUDE.csv").read_text().startswith("time_s,time_boot_ms,roll")
     out = ok(capsys, "plot", tlog, tmp_path / "rec.png")
     assert (tmp_path / "rec.png").stat().st_size > 10_000

@@ -33,7 +33,7 @@ def _int_from(lo: int):
 def register(sub) -> None:
     """Add ``campaign run`` to the ``groundstation`` subcommands."""
     p = sub.add_parser("campaign", help="fault campaigns: many randomized flights on Dask")
-    csub = p.add_subparsers(dest="campaign_cmd", required=True)
+    csub = p.add_subparsers(dest="campaign_cmd", required=True, metavar="COMMAND")
     r = csub.add_parser("run", help="fly (or finish) a campaign; writes runs.csv, summary.json, "
                                     "report.md, figures and replays into --out")
     r.add_argument("spec", help="campaign TOML (see campaigns/)")
