@@ -174,3 +174,15 @@ def test_names_and_jobs_with_several_controllers():
     # same draws for both controllers: only the controller differs
     a, b = (run_scenario(two, draw(two, 3), c) for c in two.controllers)
     assert replace(a, controller="x", name="n") == replace(b, controller="x", name="n")
+
+
+@pytest.mark.parametrize("name, seed, runs, fail_fraction", [("fdd_fault_free", 31415, 2000, 0.0),
+                                                             ("fdd_failures", 27182, 1000, 1.0),
+                                                             ("ft_law", 16180, 1000, 1.0)])
+def test_the_judging_specs_are_the_envelope_on_their_seeds(name, seed, runs, fail_fraction):
+    """campaigns/judge/*.toml (docs/evaluation.md): the envelope's draws, only the seed, the
+    number of runs and the failure share differ (a drift of either file shows here)."""
+    judge = load_campaign(ROOT / "campaigns" / "judge" / f"{name}.toml")
+    assert (judge.seed, judge.runs, judge.fail_fraction) == (seed, runs, fail_fraction)
+    env = replace(load_campaign(ENVELOPE), seed=seed, runs=runs, fail_fraction=fail_fraction)
+    assert replace(judge, name=env.name, description=env.description, source=env.source) == env
