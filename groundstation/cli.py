@@ -142,7 +142,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Ground station and scenario runner of the ftsitl MAVLink SITL stack: fly, "
                     "break and record a quadrotor that survives the loss of a rotor.")
     parser.add_argument("--url", dest="global_url", metavar="URL",
-                        help="vehicle connection for the vehicle commands (default udpin:0.0.0.0:14550)")
+                        help="vehicle connection for the vehicle commands (default udpout:127.0.0.1:18570, "
+                             "the autopilot's GCS port, as a peer)")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_scenario(sub)

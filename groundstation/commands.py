@@ -42,7 +42,7 @@ from pathlib import Path
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.ports import PLANT_COMPID
 
-from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, MissionError, ParamRejected,
+from .link import (AUTOPILOT_COMPID, PEER_URL, Link, LinkError, LinkTimeout, MissionError, ParamRejected,
                    ParamValue, command_name, heartbeat_mode, is_armed, mavlink2, px4_mode)
 from .mission import MissionFileError, load_mission, save_plan, save_wpl
 from .mission.files import item_location
@@ -71,7 +71,7 @@ def latlon_to_ne(home_lat: float, home_lon: float, lat: float, lon: float) -> tu
 
 
 # ---------------------------------------------------------------------------- link
-def open_link(url: str = DEFAULT_URL, timeout: float = 5.0, **kw) -> Link:
+def open_link(url: str = PEER_URL, timeout: float = 5.0, **kw) -> Link:
     """A Link that has heard the vehicle's heartbeat (LinkTimeout naming the URL if not)."""
     link = Link(url, **kw)
     try:
@@ -288,7 +288,7 @@ def cli_fail(e) -> int:
 
 
 def _url(args) -> str:
-    return getattr(args, "url", None) or getattr(args, "global_url", None) or DEFAULT_URL
+    return getattr(args, "url", None) or getattr(args, "global_url", None) or PEER_URL
 
 
 def _with_link(fn, prepare=None):
@@ -430,7 +430,8 @@ def _refused_item(link: Link, a, e: MissionError) -> str:
         return str(e)
     it = a.items[seq]
     where = item_location(a.file, seq)
-    text = f"{where}: item {seq} ({command_name(it.command)}) refused by the vehicle ({e.outcome.mav_result_name})"
+    text = (f"{where}: item {seq} ({command_name(it.command)}) refused by the vehicle "
+            f"({e.outcome.mav_result_name})")
     if code in _POSITION_PARAMS:
         what, limit = _POSITION_PARAMS[code]
         value = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: it.x, mavlink2.MAV_MISSION_INVALID_PARAM6_Y: it.y,
@@ -469,7 +470,8 @@ def _c_mission_clear(link, a):
 
 def _link_options() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--url", help=f"vehicle connection (default {DEFAULT_URL}, as QGroundControl)")
+    common.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
+                                      "as a peer)")
     common.add_argument("--timeout", type=float, default=5.0, metavar="S",
                         help="how long to wait for the vehicle's heartbeat (default 5 s)")
     return common
@@ -570,5 +572,6 @@ def register(sub) -> None:
 
 
 __all__ = ["open_link", "arm", "disarm", "takeoff", "land", "rtl", "hold", "set_mode", "goto",
-           "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file", "mission_start",
+           "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
+           "mission_start",
            "vehicle_home", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID"]

@@ -32,12 +32,12 @@ from .errors import (CommandDenied, CommandError, CommandFailed, CommandTimeout,
                      command_error)
 from .stats import RATE_WINDOW_S, SeqTracker
 from .transactions import COMMAND_TIMEOUT_S, COMMAND_TRIES, CommandTransaction
-from .urls import DEFAULT_URL, check_url, parse_url
+from .urls import DEFAULT_URL, PEER_URL, check_url, parse_url
 from .values import RESULT_NAMES, CommandResult, ParamValue, command_name, px4_mode
 from .vehicle import PARAM_TIMEOUT_S, PARAM_TRIES, REASON_WAIT_S, Link
 
 __all__ = [
-    "DEFAULT_URL", "GCS_SYSID", "GCS_COMPID", "AUTOPILOT_COMPID", "Link", "Connection", "Address",
+    "DEFAULT_URL", "PEER_URL", "GCS_SYSID", "GCS_COMPID", "AUTOPILOT_COMPID", "Link", "Connection", "Address",
     "LinkError", "LinkTimeout", "CommandError", "CommandDenied", "CommandUnsupported", "CommandFailed",
     "CommandTimeout", "ParamError", "ParamNotFound", "ParamRejected", "MissionError", "CommandResult",
     "ParamValue", "StatusText", "StatusTextAssembler", "CommandTransaction", "SeqTracker", "check_url",

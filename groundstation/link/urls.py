@@ -6,6 +6,12 @@ from __future__ import annotations
 from .errors import LinkError
 
 DEFAULT_URL = "udpin:0.0.0.0:14550"
+"""Where a ground station listens (QGroundControl's and MAVProxy's port): one program at a time."""
+PEER_URL = "udpout:127.0.0.1:18570"
+"""The autopilot's own GCS port (instance 0; 18570 + i): a client that sends there becomes one
+of its peers and gets the telemetry and every answer too (PX4 SITL's 18570), so any number of
+command clients, the logger and the live view can run next to QGroundControl or MAVProxy on
+14550 without taking its port or each other's messages. The CLI's default."""
 URL_KINDS = ("udpin", "udpout", "udp")
 
 

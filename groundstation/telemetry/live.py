@@ -22,7 +22,7 @@ from collections import deque
 from ftsitl.mavlink.dialect import enum_name
 from ftsitl.mavlink.text import c_string as _text
 
-from ..link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, SeqTracker, heartbeat_mode, is_armed,
+from ..link import (AUTOPILOT_COMPID, PEER_URL, Link, LinkError, SeqTracker, heartbeat_mode, is_armed,
                     mavlink2)
 
 LANDED = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
@@ -201,7 +201,7 @@ def _rich_renderable(lines: list[str], url: str):
                  title=f"groundstation connect {url}", expand=False)
 
 
-def run_live(url: str = DEFAULT_URL, *, once: bool = False, window: float = 1.5, refresh_hz: float = 4.0,
+def run_live(url: str = PEER_URL, *, once: bool = False, window: float = 1.5, refresh_hz: float = 4.0,
              timeout: float = 5.0, duration: float | None = None, out=None) -> int:
     """Connect, then show the view (refreshing in place) until Ctrl-C or ``duration``.
 
@@ -257,7 +257,7 @@ def cli_connect(args) -> int:
     from ..commands import cli_fail
 
     try:
-        return run_live(args.url or getattr(args, "global_url", None) or DEFAULT_URL, once=args.once,
+        return run_live(args.url or getattr(args, "global_url", None) or PEER_URL, once=args.once,
                         window=args.window, timeout=args.timeout, duration=args.duration)
     except LinkError as e:
         return cli_fail(e)
@@ -265,7 +265,8 @@ def cli_connect(args) -> int:
 
 def register(sub) -> None:
     p = sub.add_parser("connect", help="live terminal view of a vehicle (mode, position, attitude, FDD, link)")
-    p.add_argument("--url", help=f"vehicle connection (default {DEFAULT_URL}, as QGroundControl)")
+    p.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
+                                 "as a peer)")
     p.add_argument("--once", action="store_true", help="print one frame and exit")
     p.add_argument("--window", type=float, default=1.5, metavar="S",
                    help="--once: seconds of telemetry to collect first (default 1.5)")

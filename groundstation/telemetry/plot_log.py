@@ -339,8 +339,8 @@ def _c_plot(args) -> int:
 
 
 def _c_log(args) -> int:
-    from ..link import DEFAULT_URL, LinkError
-    url = args.url or getattr(args, "global_url", None) or DEFAULT_URL
+    from ..link import PEER_URL, LinkError
+    url = args.url or getattr(args, "global_url", None) or PEER_URL
     try:
         res = record(url, args.out, duration=args.duration, timeout=args.timeout)
     except (LinkError, OSError) as e:
@@ -371,7 +371,8 @@ def register(sub) -> None:
     p.set_defaults(func=_c_plot)
     p = sub.add_parser("log", help="record a link to a .tlog (until Ctrl-C or --duration)")
     p.add_argument("out", help="output .tlog")
-    p.add_argument("--url", help="vehicle connection (default udpin:0.0.0.0:14550, as QGroundControl)")
+    p.add_argument("--url", help="vehicle connection (default udpout:127.0.0.1:18570: the autopilot's GCS "
+                                 "port, as a peer)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--timeout", type=float, default=5.0, metavar="S", help="heartbeat wait (default 5 s)")
     p.set_defaults(func=_c_log)

@@ -172,3 +172,11 @@ def test_cli_prints_the_result_and_errors_are_one_line(capsys):
     finally:
         veh.close()
     assert [m.command for m in veh.commands] == [400, 176]
+
+
+def test_the_cli_connects_to_the_autopilots_gcs_port_as_a_peer_by_default():
+    """Not the ground-station port 14550 (QGroundControl's, MAVProxy's, the logger's): the
+    autopilot's own 18570, where any number of clients are peers (tests/integration/test_gcs_peers.py)."""
+    import argparse
+    assert commands._url(argparse.Namespace()) == "udpout:127.0.0.1:18570"
+    assert cli.build_parser().parse_args(["log", "x.tlog"]).url is None    # -> the same default
