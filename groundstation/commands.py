@@ -71,15 +71,44 @@ def latlon_to_ne(home_lat: float, home_lon: float, lat: float, lon: float) -> tu
 
 
 # ---------------------------------------------------------------------------- link
-def open_link(url: str = PEER_URL, timeout: float = 5.0, **kw) -> Link:
-    """A Link that has heard the vehicle's heartbeat (LinkTimeout naming the URL if not)."""
-    link = Link(url, **kw)
+def open_link(url: str = PEER_URL, timeout: float = 5.0, sysid: int | None = None, **kw) -> Link:
+    """A Link to one vehicle that has heard its heartbeat (LinkTimeout naming the URL if not).
+
+    ``sysid``: that vehicle (its MAV_SYS_ID); None = the only vehicle on the link. On a
+    listening URL (``udpin``, where several vehicles can stream, e.g. ``groundstation sitl
+    --count N`` to 14550) the link then listens for one heartbeat period of the first vehicle
+    (until its second heartbeat) and raises :class:`LinkError` naming the vehicles heard when
+    there are several."""
+    if sysid is not None and not 1 <= sysid <= 254:
+        raise LinkError(f"--sysid {sysid}: expected 1..254")
+    link = Link(url, target_system=sysid, **kw)
     try:
-        link.wait_heartbeat(timeout)
+        if sysid is not None:
+            try:
+                link.wait_heartbeat(timeout)
+            except LinkTimeout:
+                seen = vehicles_heard(link)
+                raise LinkTimeout(f"no heartbeat from vehicle {sysid} at {url} within {timeout:g} s"
+                                  + (f" (heard: {', '.join(map(str, seen))})" if seen else "")) from None
+        else:
+            first = link.wait_heartbeat(timeout).get_srcSystem()
+            if link.url.startswith(("udpin", "udp:")):
+                link.wait_for(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == first
+                              and m.get_srcComponent() == AUTOPILOT_COMPID, 2.0, raise_on_timeout=False)
+                seen = vehicles_heard(link)
+                if len(seen) > 1:
+                    raise LinkError(f"{len(seen)} vehicles at {url}: {', '.join(map(str, seen))}; "
+                                    f"say which with --sysid N")
     except BaseException:
         link.close()
         raise
     return link
+
+
+def vehicles_heard(link: Link) -> list[int]:
+    """Sysids of the vehicles (autopilots, not ground stations) whose heartbeat the link heard."""
+    return sorted({src for (src, comp), hb in link.heartbeats.items()
+                   if comp == AUTOPILOT_COMPID and hb.type != mavlink2.MAV_TYPE_GCS})
 
 
 def _armed(link: Link) -> bool:
@@ -298,7 +327,7 @@ def _with_link(fn, prepare=None):
         try:
             if prepare is not None:
                 prepare(args)
-            with open_link(_url(args), timeout=args.timeout) as link:
+            with open_link(_url(args), timeout=args.timeout, sysid=getattr(args, "sysid", None)) as link:
                 return fn(link, args)
         except (LinkError, MissionFileError, ValueError) as e:
             return cli_fail(e)
@@ -309,8 +338,16 @@ def _with_link(fn, prepare=None):
 
 
 def _say_result(what: str, res) -> int:
-    print(f"{what}: {res.result_name}" if hasattr(res, "result_name") else f"{what}: {res}")
+    """``what: RESULT (vehicle N)``: which vehicle answered, from the command's target."""
+    text = f"{what}: {res.result_name}" if hasattr(res, "result_name") else f"{what}: {res}"
+    target = getattr(res, "target", None)
+    print(text + (f" (vehicle {target[0]})" if target else ""))
     return 0
+
+
+def _on(link: Link) -> str:
+    """`` (vehicle N)``: which vehicle the command talked to."""
+    return f" (vehicle {link.target_system})" if link.target_system is not None else ""
 
 
 def _fmt_value(pv: ParamValue) -> str:
@@ -360,20 +397,20 @@ def _c_restore(link, a):
 
 def _c_wind_set(link, a):
     wind_set(link, a.fx, a.fy, a.fz)
-    print(f"wind: constant force N {a.fx:g} E {a.fy:g} D {a.fz:g} N, from now on")
+    print(f"wind: constant force N {a.fx:g} E {a.fy:g} D {a.fz:g} N, from now on{_on(link)}")
     return 0
 
 
 def _c_wind_profile(link, a):
     wind_profile(link, a.profile, amplitude=a.amp, t_on=a.t_on, t_off=a.t_off)
-    print("wind: off" if a.profile == "off" else
-          f"wind: paper profile x{a.amp:g}, sim time {a.t_on:g} s to {a.t_off:g} s")
+    print(("wind: off" if a.profile == "off" else
+           f"wind: paper profile x{a.amp:g}, sim time {a.t_on:g} s to {a.t_off:g} s") + _on(link))
     return 0
 
 
 def _c_wind_off(link, a):
     wind_profile(link, "off")
-    print("wind: off")
+    print(f"wind: off{_on(link)}")
     return 0
 
 
@@ -392,13 +429,13 @@ def _c_param_list(link, a):
 
 def _c_param_get(link, a):
     pv = link.param_get(a.name, target_component=_component(a))
-    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name})")
+    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name}){_on(link)}")
     return 0
 
 
 def _c_param_set(link, a):
     pv = link.param_set(a.name, a.value, target_component=_component(a))
-    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name})")
+    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name}){_on(link)}")
     return 0
 
 
@@ -418,7 +455,7 @@ def _c_mission_upload(link, a):
         link.mission_upload(a.items)
     except MissionError as e:
         raise LinkError(_refused_item(link, a, e)) from None
-    print(f"mission upload: {len(a.items)} items accepted")
+    print(f"mission upload: {len(a.items)} items accepted{_on(link)}")
     return 0
 
 
@@ -448,9 +485,9 @@ def _refused_item(link: Link, a, e: MissionError) -> str:
 def _c_mission_download(link, a):
     items = mission_download_file(link, a.file)
     if a.file:
-        print(f"mission download: {len(items)} items written to {a.file}")
+        print(f"mission download: {len(items)} items written to {a.file}{_on(link)}")
         return 0
-    print(f"mission download: {len(items)} items")
+    print(f"mission download: {len(items)} items{_on(link)}")
     for it in items:
         p = it.params
         print(f"  {it.seq:3d}  {command_name(it.command):<16} frame {it.frame}  "
@@ -464,7 +501,7 @@ def _c_mission_start(link, a):
 
 def _c_mission_clear(link, a):
     link.mission_clear()
-    print("mission clear: done")
+    print(f"mission clear: done{_on(link)}")
     return 0
 
 
@@ -472,6 +509,9 @@ def _link_options() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
                                       "as a peer)")
+    common.add_argument("--sysid", type=int, metavar="N",
+                        help="the vehicle to talk to (default: the only one heard; an error names them "
+                             "when there are several)")
     common.add_argument("--timeout", type=float, default=5.0, metavar="S",
                         help="how long to wait for the vehicle's heartbeat (default 5 s)")
     return common
@@ -574,4 +614,4 @@ def register(sub) -> None:
 __all__ = ["open_link", "arm", "disarm", "takeoff", "land", "rtl", "hold", "set_mode", "goto",
            "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
            "mission_start",
-           "vehicle_home", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID"]
+           "vehicle_home", "vehicles_heard", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID"]

@@ -202,14 +202,16 @@ def _rich_renderable(lines: list[str], url: str):
 
 
 def run_live(url: str = PEER_URL, *, once: bool = False, window: float = 1.5, refresh_hz: float = 4.0,
-             timeout: float = 5.0, duration: float | None = None, out=None) -> int:
+             timeout: float = 5.0, duration: float | None = None, out=None, sysid: int | None = None) -> int:
     """Connect, then show the view (refreshing in place) until Ctrl-C or ``duration``.
 
-    ``once``: collect ``window`` seconds after the first heartbeat and print one frame."""
+    ``once``: collect ``window`` seconds after the first heartbeat and print one frame.
+    ``sysid``: which vehicle (see :func:`groundstation.commands.open_link`)."""
+    from ..commands import open_link
+
     out = out or sys.stdout
-    link = Link(url)
+    link = open_link(url, timeout, sysid=sysid)
     try:
-        link.wait_heartbeat(timeout)
         view = VehicleView(link.target_system)
         hb = link.heartbeat_of()
         if hb is not None:
@@ -258,7 +260,7 @@ def cli_connect(args) -> int:
 
     try:
         return run_live(args.url or getattr(args, "global_url", None) or PEER_URL, once=args.once,
-                        window=args.window, timeout=args.timeout, duration=args.duration)
+                        window=args.window, timeout=args.timeout, duration=args.duration, sysid=args.sysid)
     except LinkError as e:
         return cli_fail(e)
 
@@ -267,6 +269,7 @@ def register(sub) -> None:
     p = sub.add_parser("connect", help="live terminal view of a vehicle (mode, position, attitude, FDD, link)")
     p.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
                                  "as a peer)")
+    p.add_argument("--sysid", type=int, metavar="N", help="the vehicle to show (default: the only one heard)")
     p.add_argument("--once", action="store_true", help="print one frame and exit")
     p.add_argument("--window", type=float, default=1.5, metavar="S",
                    help="--once: seconds of telemetry to collect first (default 1.5)")

@@ -299,15 +299,22 @@ def plot_log(log_path: str | Path, out_png: str | Path, title: str | None = None
 
 
 def record(url: str, out_tlog: str | Path, *, duration: float | None = None, timeout: float = 5.0,
-           quiet: bool = False) -> dict:
-    """Record a .tlog of the link until Ctrl-C or ``duration``; returns counts."""
-    from ..link import Link
+           quiet: bool = False, sysid: int | None = None) -> dict:
+    """Record a .tlog of the link until Ctrl-C or ``duration``; returns counts. Every vehicle
+    on the link is recorded (as QGroundControl's tlog); ``sysid``: start once that vehicle's
+    heartbeat is heard (default: any vehicle's)."""
+    from ..link import Link, LinkTimeout
 
     out_tlog = Path(out_tlog)
     out_tlog.parent.mkdir(parents=True, exist_ok=True)
-    link = Link(url, tlog=out_tlog)
+    link = Link(url, tlog=out_tlog, target_system=sysid)
     try:
-        link.wait_heartbeat(timeout)
+        try:
+            link.wait_heartbeat(timeout)
+        except LinkTimeout:
+            if sysid is None:
+                raise
+            raise LinkTimeout(f"no heartbeat from vehicle {sysid} at {url} within {timeout:g} s") from None
         if not quiet:
             print(f"log: recording {url} to {out_tlog} " +
                   (f"for {duration:g} s" if duration else "until Ctrl-C"), flush=True)
@@ -342,7 +349,7 @@ def _c_log(args) -> int:
     from ..link import PEER_URL, LinkError
     url = args.url or getattr(args, "global_url", None) or PEER_URL
     try:
-        res = record(url, args.out, duration=args.duration, timeout=args.timeout)
+        res = record(url, args.out, duration=args.duration, timeout=args.timeout, sysid=args.sysid)
     except (LinkError, OSError) as e:
         return _fail(e)
     print(f"log: {res['records']} packets in {res['seconds']:.1f} s written to {res['path']}")
@@ -373,6 +380,8 @@ def register(sub) -> None:
     p.add_argument("out", help="output .tlog")
     p.add_argument("--url", help="vehicle connection (default udpout:127.0.0.1:18570: the autopilot's GCS "
                                  "port, as a peer)")
+    p.add_argument("--sysid", type=int, metavar="N",
+                   help="wait for this vehicle's heartbeat before recording (all vehicles are recorded)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--timeout", type=float, default=5.0, metavar="S", help="heartbeat wait (default 5 s)")
     p.set_defaults(func=_c_log)

@@ -36,7 +36,7 @@ def packed(msg, mav):
 
 
 class FakeVehicle(threading.Thread):
-    def __init__(self, gcs_port=None, answers=None, drop=0, stream=False):
+    def __init__(self, gcs_port=None, answers=None, drop=0, stream=False, sysid=1):
         super().__init__(daemon=True)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
@@ -44,8 +44,8 @@ class FakeVehicle(threading.Thread):
         self.port = self.sock.getsockname()[1]
         self.gcs = ("127.0.0.1", gcs_port) if gcs_port else None
         self.follow = gcs_port is None   # then: answer whoever talked last
-        self.mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
-        self.plant_mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=25)
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1)
+        self.plant_mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=25)
         self.parser = mavlink2.MAVLink(None)
         self.answers = answers or {}
         self.drop = drop

@@ -163,7 +163,7 @@ def test_cli_prints_the_result_and_errors_are_one_line(capsys):
     try:
         url = f"udpout:127.0.0.1:{veh.port}"
         assert cli.main(["arm", "--url", url, "--timeout", "2"]) == 0
-        assert capsys.readouterr().out == "arm: ACCEPTED\n"
+        assert capsys.readouterr().out == "arm: ACCEPTED (vehicle 1)\n"
         assert cli.main(["--url", url, "mode", "AUTO.RTL", "--timeout", "2"]) == 2
         err = capsys.readouterr().err
         assert err == "groundstation: error: DO_SET_MODE (176) denied by 1/1: not now\n"
@@ -180,3 +180,25 @@ def test_the_cli_connects_to_the_autopilots_gcs_port_as_a_peer_by_default():
     import argparse
     assert commands._url(argparse.Namespace()) == "udpout:127.0.0.1:18570"
     assert cli.build_parser().parse_args(["log", "x.tlog"]).url is None    # -> the same default
+
+
+def test_several_vehicles_on_one_port_need_sysid_and_get_only_their_commands(capsys):
+    """Two vehicles streaming to one listening port (sitl --count N to 14550): without --sysid the
+    CLI names them and does nothing; with it, the command goes to that vehicle only."""
+    from groundstation.harness.sitl import free_udp_port
+    port = free_udp_port()
+    v2, v3 = (FakeVehicle(port, answers=ALL, sysid=n) for n in (2, 3))
+    v2.start()
+    v3.start()
+    try:
+        url = f"udpin:127.0.0.1:{port}"
+        assert cli.main(["arm", "--url", url, "--timeout", "2"]) == 2
+        assert "2 vehicles at udpin:127.0.0.1:" in capsys.readouterr().err
+        assert cli.main(["arm", "--url", url, "--sysid", "3", "--timeout", "2"]) == 0
+        assert capsys.readouterr().out == "arm: ACCEPTED (vehicle 3)\n"
+        assert cli.main(["arm", "--url", url, "--sysid", "7", "--timeout", "1"]) == 2
+        assert "no heartbeat from vehicle 7" in capsys.readouterr().err
+    finally:
+        v2.close()
+        v3.close()
+    assert [m.target_system for m in v3.commands] == [3] and v2.commands == []
