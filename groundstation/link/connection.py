@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import select
 import socket
+import struct
 import time
 from pathlib import Path
 from typing import Callable, Sequence
@@ -164,7 +165,11 @@ class Connection:
         (a peer gone, a full buffer) loses the message, nothing else."""
         if self.signing:   # the signing clock never lags the wall clock (a new stream's window)
             advance_timestamp(self.mav, signing_timestamp())
-        buf = pack_next(msg, self.mav)
+        try:
+            buf = pack_next(msg, self.mav)
+        except (struct.error, OverflowError, ValueError) as e:
+            raise LinkError(f"cannot encode {msg.get_type()}: a field is out of its MAVLink range "
+                            f"({e})") from None
         for addr in self.destinations(to):
             try:
                 self._sock.sendto(buf, addr)

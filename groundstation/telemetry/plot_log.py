@@ -1,9 +1,9 @@
 """Record, export and plot telemetry logs: ``groundstation log | export | plot``.
 
-* ``log URL OUT.tlog [--duration S]``: record every packet in and out of a ground-station
+* ``log OUT.tlog [--url URL] [--duration S]``: record every packet in and out of a ground-station
   link as a standard .tlog (8-byte big-endian microsecond stamp + raw packet, flushed per
   packet; pymavlink's mavlogdump reads it) until Ctrl-C or the duration.
-* ``export LOG --csv DIR [--types A,B]``: one CSV per message type
+* ``export LOG DIR [--types A,B]``: one CSV per message type
   (:func:`groundstation.telemetry.export.export_csv`).
 * ``plot LOG OUT.png``: a figure of whatever the log holds -- the path seen from above and
   the position against time (telemetry LOCAL_POSITION_NED, the plant's ground truth
@@ -15,10 +15,18 @@
   are left out.
 
 Times are the vehicle's (``time_boot_ms`` / ``time_usec``, i.e. simulation time in SITL);
-messages without one are placed by interpolating the log stamps against it.
+messages without one (RAW_RPM, STATUSTEXT, MISSION_ITEM_REACHED) are placed by
+interpolating their log stamps against it.
+
+The FDD panel shows the loss-of-effectiveness estimates only while no rotor is judged lost.
+After the switch the fault-tolerant law idles the rotor opposite the lost one on purpose
+(paper sec. 3.2), so that rotor's "loss estimate" swings without meaning anything, and the
+lost rotor's is the latched decision: the panel shows the decision (the lost rotor, step
+line) instead, until a revert (FDD_LOST back to 0).
 """
 from __future__ import annotations
 
+import argparse
 import math
 from collections import defaultdict
 from pathlib import Path
@@ -60,6 +68,7 @@ class FlightLog:
     def _read(self):
         pairs: dict[int, dict] = {}
         rpm = {}
+        rpm_rows = []               # (log stamp, rpm1..4): RAW_RPM carries no time
         for t_us, m in read_tlog(self.path):
             self.n_messages += 1
             stamp = t_us * 1e-6
@@ -85,7 +94,7 @@ class FlightLog:
             elif typ == "RAW_RPM":
                 rpm[m.index] = m.frequency
                 if len(rpm) >= 4 and m.index == 3:
-                    self.rotors["RAW_RPM rpm"].append((stamp, *[rpm.get(i, math.nan) for i in range(4)]))
+                    rpm_rows.append((stamp, *[rpm.get(i, math.nan) for i in range(4)]))
             elif typ == "SERVO_OUTPUT_RAW":
                 self.rotors["servo us"].append((m.time_usec * 1e-6, m.servo1_raw, m.servo2_raw,
                                                 m.servo3_raw, m.servo4_raw))
@@ -112,6 +121,10 @@ class FlightLog:
                 self.mission[m.seq] = m
             elif typ == "MISSION_ITEM_REACHED":
                 self.reached.append((stamp, m.seq))
+        if rpm_rows:
+            r = np.asarray(rpm_rows, dtype=float)
+            r[:, 0] = self.vehicle_times(r[:, 0])
+            self.rotors["RAW_RPM rpm"] = [tuple(row) for row in r]
         self.home = None
         for tb, p in pairs.items():
             if "L" in p and "G" in p:
@@ -122,11 +135,31 @@ class FlightLog:
                 break
 
     def vehicle_time(self, stamp_s: float) -> float:
-        """Vehicle time of a log stamp (interpolated against messages carrying time_boot_ms)."""
+        """Vehicle time [s] of a log stamp [s, Unix] (interpolated against the autopilot's
+        messages carrying time_boot_ms); the stamp itself when the log has none."""
+        return float(self.vehicle_times(np.asarray([stamp_s], dtype=float))[0])
+
+    def vehicle_times(self, stamps_s: np.ndarray) -> np.ndarray:
+        """:meth:`vehicle_time` of an array of log stamps."""
         if not self._clock:
-            return stamp_s
+            return np.asarray(stamps_s, dtype=float)
         c = np.asarray(self._clock)
-        return float(np.interp(stamp_s, c[:, 0], c[:, 1]))
+        return np.interp(stamps_s, c[:, 0], c[:, 1])
+
+    def fdd_before_switch(self) -> dict[int, np.ndarray]:
+        """rotor -> (n, 2) [t, loss of effectiveness] of the FDD estimates sent while no
+        rotor was judged lost (FDD_LOST = 0 at the latest FDD_LOST at or before t); samples
+        after a switch are NaN (see the module doc), so a line breaks there."""
+        lost = _arr(self.fdd_lost)
+        out = {}
+        for rotor, rows in self.fdd.items():
+            r = _arr(rows).copy()
+            if r.shape[0] and lost.shape[0]:
+                k = np.searchsorted(lost[:, 0], r[:, 0], side="right") - 1
+                after = (k >= 0) & (lost[np.clip(k, 0, None), 1] != 0)
+                r[after, 1] = np.nan
+            out[rotor] = r
+        return out
 
     def waypoints_ne(self) -> np.ndarray:
         """(n, 3) NED positions of the uploaded mission's positional items, in order."""
@@ -228,11 +261,12 @@ def plot_log(log_path: str | Path, out_png: str | Path, title: str | None = None
                 ax.plot(r[:, 0], r[:, j], lw=1, label=f"rotor {j}")
             ax.set_ylabel(label)
         elif kind == "fdd":
-            for rotor in sorted(fl.fdd):
-                r = _arr(fl.fdd[rotor])
+            shown = fl.fdd_before_switch()
+            for rotor in sorted(shown):
+                r = shown[rotor]
                 if r.shape[0]:
                     ax.plot(r[:, 0], r[:, 1], lw=1, label=f"loss of effectiveness {rotor}")
-            ax.set_ylabel("FDD loss of effectiveness")
+            ax.set_ylabel("FDD loss of effectiveness\n(until a rotor is judged lost)")
             ax.set_ylim(-0.1, 1.1)
             lost = _arr(fl.fdd_lost)
             if lost.shape[0]:
@@ -265,15 +299,22 @@ def plot_log(log_path: str | Path, out_png: str | Path, title: str | None = None
 
 
 def record(url: str, out_tlog: str | Path, *, duration: float | None = None, timeout: float = 5.0,
-           quiet: bool = False) -> dict:
-    """Record a .tlog of the link until Ctrl-C or ``duration``; returns counts."""
-    from ..link import Link
+           quiet: bool = False, sysid: int | None = None) -> dict:
+    """Record a .tlog of the link until Ctrl-C or ``duration``; returns counts. Every vehicle
+    on the link is recorded (as QGroundControl's tlog); ``sysid``: start once that vehicle's
+    heartbeat is heard (default: any vehicle's)."""
+    from ..link import Link, LinkTimeout
 
     out_tlog = Path(out_tlog)
     out_tlog.parent.mkdir(parents=True, exist_ok=True)
-    link = Link(url, tlog=out_tlog)
+    link = Link(url, tlog=out_tlog, target_system=sysid)
     try:
-        link.wait_heartbeat(timeout)
+        try:
+            link.wait_heartbeat(timeout)
+        except LinkTimeout:
+            if sysid is None:
+                raise
+            raise LinkTimeout(f"no heartbeat from vehicle {sysid} at {url} within {timeout:g} s") from None
         if not quiet:
             print(f"log: recording {url} to {out_tlog} " +
                   (f"for {duration:g} s" if duration else "until Ctrl-C"), flush=True)
@@ -305,9 +346,10 @@ def _c_plot(args) -> int:
 
 
 def _c_log(args) -> int:
-    from ..link import LinkError
+    from ..link import PEER_URL, LinkError
+    url = args.url or getattr(args, "global_url", None) or PEER_URL
     try:
-        res = record(args.url, args.out, duration=args.duration, timeout=args.timeout)
+        res = record(url, args.out, duration=args.duration, timeout=args.timeout, sysid=args.sysid)
     except (LinkError, OSError) as e:
         return _fail(e)
     print(f"log: {res['records']} packets in {res['seconds']:.1f} s written to {res['path']}")
@@ -317,8 +359,11 @@ def _c_log(args) -> int:
 def _c_export(args) -> int:
     from .tlog import TlogError
     types = None if args.types is None else [t for t in args.types.split(",") if t]
+    out = args.out or args.csv
+    if not out:
+        return _fail("export: give the output directory (export LOG DIR)")
     try:
-        paths = export_csv(args.log, args.csv, types=types)
+        paths = export_csv(args.log, out, types=types)
     except (OSError, TlogError) as e:
         return _fail(e)
     for mtype, path in sorted(paths.items()):
@@ -332,14 +377,18 @@ def register(sub) -> None:
     p.add_argument("out", help="output PNG")
     p.set_defaults(func=_c_plot)
     p = sub.add_parser("log", help="record a link to a .tlog (until Ctrl-C or --duration)")
-    p.add_argument("url", help="connection URL, e.g. udpin:0.0.0.0:14550")
     p.add_argument("out", help="output .tlog")
+    p.add_argument("--url", help="vehicle connection (default udpout:127.0.0.1:18570: the autopilot's GCS "
+                                 "port, as a peer)")
+    p.add_argument("--sysid", type=int, metavar="N",
+                   help="wait for this vehicle's heartbeat before recording (all vehicles are recorded)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--timeout", type=float, default=5.0, metavar="S", help="heartbeat wait (default 5 s)")
     p.set_defaults(func=_c_log)
     p = sub.add_parser("export", help="export a .tlog to one CSV per message type")
     p.add_argument("log", help=".tlog file")
-    p.add_argument("--csv", required=True, metavar="DIR", help="output directory")
+    p.add_argument("out", nargs="?", metavar="DIR", help="output directory")
+    p.add_argument("--csv", metavar="DIR", help=argparse.SUPPRESS)     # the older spelling of DIR
     p.add_argument("--types", help="comma-separated message names (default: all)")
     p.set_defaults(func=_c_export)
 

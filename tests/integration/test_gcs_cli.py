@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -148,7 +149,14 @@ def test_mission_upload_download_clear(capsys, vehicle, tmp_path):
     bad = tmp_path / "bad.waypoints"
     save_wpl(bad, [items[0], MissionItem(1, mavlink2.MAV_FRAME_MISSION, 31000)], home)
     err = fails(capsys, "mission", "upload", bad, *u)
-    assert "MAV_MISSION_UNSUPPORTED" in err and "at item 1" in err
+    # the place in the file: line 1 the header, 2 the home row, 3 item 0, 4 item 1
+    assert "bad.waypoints:4: item 1" in err and "MAV_MISSION_UNSUPPORTED" in err
+    high = tmp_path / "high.waypoints"
+    wp = next(i for i in items if i.command == mavlink2.MAV_CMD_NAV_WAYPOINT)
+    save_wpl(high, [items[0], replace(wp, seq=1, z=50000.0)], home)
+    err = fails(capsys, "mission", "upload", high, *u)
+    assert "high.waypoints:4: item 1" in err and "MAV_MISSION_INVALID_PARAM7" in err
+    assert "altitude / z 50000" in err
     assert "4 items" in ok(capsys, "mission", "download", *u)
     assert "mission clear: done" in ok(capsys, "mission", "clear", *u)
     assert "0 items" in ok(capsys, "mission", "download", *u)
@@ -206,8 +214,13 @@ def test_flight_commands(capsys, vehicle):
     assert "1 items accepted" in ok(capsys, "mission", "upload", f, *u)
     assert "mode MISSION: ACCEPTED" in ok(capsys, "mode", "MISSION", *u)
     wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 0, -2.5)) < 0.35, 20, "the mission waypoint")
+    # away again, then the mission flown once more with MAV_CMD_MISSION_START
+    assert "ACCEPTED" in ok(capsys, "goto", -1, 0, -2.5, *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (-1, 0, -2.5)) < 0.3, 20, "the goto point")
+    assert "mission start: ACCEPTED" in ok(capsys, "mission", "start", *u)
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 0, -2.5)) < 0.35, 20, "the waypoint again")
     # the live view, one frame
-    out = ok(capsys, "connect", url, "--once", "--window", "1.0")
+    out = ok(capsys, "connect", "--url", url, "--once", "--window", "1.0")
     assert "ARMED" in out and "position NED" in out and "FDD" in out and "msg/s" in out
     # home and down
     assert "rtl: ACCEPTED" in ok(capsys, "rtl", *u)
@@ -218,13 +231,13 @@ def test_flight_commands(capsys, vehicle):
 
 def test_log_export_plot(capsys, vehicle, tmp_path):
     tlog = tmp_path / "rec.tlog"
-    out = ok(capsys, "log", vehicle.mavlink_url, tlog, "--duration", 1.5)
+    out = ok(capsys, "log", tlog, "--url", vehicle.mavlink_url, "--duration", 1.5)
     assert "packets" in out and tlog.stat().st_size > 1000
     types = {m.get_type() for _, m in read_tlog(tlog)}
     assert {"HEARTBEAT", "ATTITUDE", "LOCAL_POSITION_NED"} <= types
     mlog = mavutil.mavlink_connection(str(tlog))          # pymavlink reads it as a standard .tlog
     assert mlog.recv_match(type="ATTITUDE") is not None
-    out = ok(capsys, "export", tlog, "--csv", tmp_path / "csv")
+    out = ok(capsys, "export", tlog, tmp_path / "csv")
     assert (tmp_path / "csv" / "ATTITUDE.csv").read_text().startswith("time_s,time_boot_ms,roll")
     out = ok(capsys, "plot", tlog, tmp_path / "rec.png")
     assert (tmp_path / "rec.png").stat().st_size > 10_000
