@@ -49,10 +49,12 @@ class Peers:
     the table change) while it iterates.
 
     A peer is *trusted* once the node says so (it sent an authorised request, not just a
-    heartbeat) and stays so until it expires. A full table keeps its peers: a newcomer is
-    refused (``refused`` counts it), except that a trusted newcomer replaces the longest
-    silent untrusted peer. So a crowd of strangers heartbeating fast can neither push out a
-    ground station nor churn the table; a silent peer leaves after ``ttl_s``."""
+    heartbeat) and stays so until it expires. A full table keeps its peers against untrusted
+    newcomers: they are refused (``refused`` counts them). A trusted newcomer replaces the
+    longest silent untrusted peer, or if all are trusted the longest silent one (a ground
+    station's command-line tool that came and went). So a crowd of strangers heartbeating
+    fast can neither push out a ground station nor churn the table; a silent peer leaves
+    after ``ttl_s``."""
 
     def __init__(self, max_peers: int = MAX_PEERS, ttl_s: float = PEER_TTL_S):
         self.max_peers = int(max_peers)
@@ -69,7 +71,9 @@ class Peers:
         if addr in seen or len(seen) < self.max_peers:
             seen[addr] = now
             return True
-        pool = [a for a in seen if a not in self._trusted] if addr in self._trusted else []
+        pool = []
+        if addr in self._trusted:      # the longest silent untrusted peer, else the longest silent one
+            pool = [a for a in seen if a not in self._trusted] or list(seen)
         if not pool:
             self.refused += 1
             return False

@@ -87,7 +87,9 @@ def test_strangers_heartbeating_fast_cannot_push_a_peer_out():
     assert p.heard("op", 2.0, trusted=True) and list(p) == ["s0", "s1", "op"] and p.trusted("op")
     assert p.heard("op2", 3.0, trusted=True) and p.heard("op3", 4.0, trusted=True)
     assert list(p) == ["op", "op2", "op3"]
-    assert not p.heard("op4", 5.0, trusted=True)          # all trusted: refused, nobody pushed out
+    assert p.heard("op4", 5.0, trusted=True)              # all trusted: the longest silent goes
+    assert list(p) == ["op2", "op3", "op4"]
+    assert not p.heard("s99", 6.0) and "s99" not in p     # a stranger cannot replace a trusted one
     p.expire(100.0)
     assert len(p) == 0 and not p.trusted("op")
 
