@@ -24,7 +24,7 @@ from groundstation.harness.stress.fuzz import run  # noqa: E402
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--datagrams", type=int, default=100_000)
-    p.add_argument("--loops", type=int, default=16, help="squares in the mission (it must outlast the fuzz)")
+    p.add_argument("--loops", type=int, default=40, help="squares in the mission (it must outlast the fuzz)")
     p.add_argument("--speed", type=float, default=2.0, help="lockstep pace, x real time")
     p.add_argument("--rate", type=float, default=2500.0, help="datagrams per second at most")
     p.add_argument("--seed", type=int, default=14)
