@@ -270,14 +270,18 @@ def test_param_set_bursts_are_saved_and_applied_together_and_answered_once_saved
     assert same.param_value == store.get("MPC_XY_VEL_MAX") and len(commits) == 2 and srv.commits == 2
 
 
-def test_answers_wait_for_the_save_that_holds_them():
-    class SlowSaver:                     # the node's background saver: done later
-        def __init__(self):
-            self.requested = self.saved = 0
+class SlowSaver:
+    """The node's background saver, done when the test says so (``saved``)."""
 
-        def request(self):
-            self.requested += 1
-            return self.requested
+    def __init__(self):
+        self.requested = self.saved = 0
+
+    def request(self):
+        self.requested += 1
+        return self.requested
+
+
+def test_answers_wait_for_the_save_that_holds_them():
     saver = SlowSaver()
     store = ParamStore()
     srv = ParamServer(R.MAVLink(None, 1, 1), store, None, commit_interval_s=0.1, saver=saver)
@@ -290,13 +294,6 @@ def test_answers_wait_for_the_save_that_holds_them():
 
 
 def test_an_answer_carries_the_value_its_save_holds_and_a_repeat_waits_for_that_save():
-    class SlowSaver:
-        def __init__(self):
-            self.requested = self.saved = 0
-
-        def request(self):
-            self.requested += 1
-            return self.requested
     saver = SlowSaver()
     store = ParamStore()
     srv = ParamServer(R.MAVLink(None, 1, 1), store, None, commit_interval_s=0.1, saver=saver)
