@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     p.add_argument("--moments", type=int, default=20)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--speed", type=float, default=2.0, help="lockstep pace, x real time")
-    p.add_argument("--loops", type=int, default=6,
+    p.add_argument("--loops", type=int, default=12,
                    help="squares in the mission (it must outlast the moments)")
     p.add_argument("--out", help="keep the logs there (default: temporary directories)")
     a = p.parse_args(argv)
