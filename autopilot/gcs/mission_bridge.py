@@ -18,8 +18,10 @@ Other commands raise ValueError (the server's validation refuses them before thi
 protocol checks of ``default_validate`` (command, frame, NaN / out-of-range coordinates),
 then the vehicle's position limits (:class:`autopilot.flight.geofence.PositionLimits`, the
 same check as for commands and setpoints): a WAYPOINT / LOITER_TIME / TAKEOFF whose altitude
-above home is below 0 (under the ground), above MIS_ALT_MAX (or GF_MAX_VER_DIST), or a TAKEOFF
-below 0.3 m, is refused with MAV_MISSION_INVALID_PARAM7, one beyond GF_MAX_HOR_DIST with
+above home is below 0.3 m (at or under the ground: a waypoint there flies the vehicle into
+it, e.g. the home row of a QGC WPL file that MAVProxy's ``wp load`` uploads as item 0) or
+above MIS_ALT_MAX (or GF_MAX_VER_DIST) is refused with MAV_MISSION_INVALID_PARAM7 and the
+reason in a STATUSTEXT ("Mission item N rejected: ..."), one beyond GF_MAX_HOR_DIST with
 MAV_MISSION_INVALID_PARAM5_X, a non-finite hold time (param1) or speed (DO_CHANGE_SPEED
 param2) with INVALID_PARAM1 / PARAM2 (the previous mission is kept). A NAV_LAND in
 MAV_FRAME_MISSION is accepted: land where the vehicle is.
@@ -86,11 +88,15 @@ def validator(limits, home=None):
                 lim = limits()
                 x = 0.0 if math.isnan(nav.x) else nav.x      # NaN x, y: "where the vehicle is"
                 y = 0.0 if math.isnan(nav.y) else nav.y
-                if lim.check(x, y, nav.z) is not None:
+                why = lim.check(x, y, nav.z)
+                if why is not None:
                     horizontal_ok = lim.check(x, y, min(max(nav.z, 0.0), lim.top)) is None
-                    return mavlink2.MAV_MISSION_INVALID_PARAM7 if horizontal_ok \
-                        else mavlink2.MAV_MISSION_INVALID_PARAM5_X
-                if nav.kind == ItemKind.TAKEOFF and nav.z < TAKEOFF_MIN_M:
-                    return mavlink2.MAV_MISSION_INVALID_PARAM7
+                    return (mavlink2.MAV_MISSION_INVALID_PARAM7 if horizontal_ok
+                            else mavlink2.MAV_MISSION_INVALID_PARAM5_X), why
+                if nav.z < TAKEOFF_MIN_M:
+                    # a waypoint at ground level flies the vehicle into the ground (MAVProxy's
+                    # `wp load` sends a QGC WPL file's home row as item 0: home at 0 m)
+                    return mavlink2.MAV_MISSION_INVALID_PARAM7, \
+                        f"{nav.z:.2f} m above home: into the ground (min {TAKEOFF_MIN_M:g} m; land with NAV_LAND)"
         return mavlink2.MAV_MISSION_ACCEPTED
     return validate

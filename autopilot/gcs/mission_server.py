@@ -198,7 +198,7 @@ class MissionServer:
         sysid: int = 1,
         compid: int = mavlink2.MAV_COMP_ID_AUTOPILOT1,
         *,
-        validate: Callable[[StoredItem], int] = default_validate,
+        validate: Callable[[StoredItem], int | tuple[int, str]] = default_validate,
         on_mission_changed: Callable[[tuple[StoredItem, ...]], None] | None = None,
         on_set_current: Callable[[int], None] | None = None,
         item_timeout_s: float = 0.25,
@@ -362,11 +362,18 @@ class MissionServer:
             up.deadline = now + self.item_timeout_s
             return [self._request(sender, up.expected)]  # out of sequence: dropped
         item = item_from_message(msg)
-        result = encodable(item)
+        result, reason = encodable(item), None
         if result == mavlink2.MAV_MISSION_ACCEPTED:
             result = self._validate(item)
+            if isinstance(result, tuple):          # (MAV_MISSION_RESULT, why) from the vehicle's check
+                result, reason = result
         if result != mavlink2.MAV_MISSION_ACCEPTED:
-            return [self._end_upload(msg.seq, result, now)]
+            out = [self._end_upload(msg.seq, result, now)]
+            if reason:                             # PX4 says why a mission is rejected, too
+                text = f"Mission item {msg.seq} rejected: {reason}"
+                out.insert(0, Outgoing(mavlink2.MAVLink_statustext_message(
+                    mavlink2.MAV_SEVERITY_WARNING, text.encode()[:50], 0, 0), sender))
+            return out
         up.received.append(item)
         up.expected += 1
         up.retries = 0

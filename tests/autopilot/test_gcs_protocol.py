@@ -103,15 +103,24 @@ def _item(cmd, frame, x=0, y=0, z=0.0, **kw):
 
 
 def test_mission_validator_refuses_unreachable_altitudes():
-    v = validator(lambda: PositionLimits(alt_max=50.0), lambda: (47.0, 8.0, 500.0))
+    lim = validator(lambda: PositionLimits(alt_max=50.0), lambda: (47.0, 8.0, 500.0))
+
+    def v(item):                  # the result alone; a refusal of a position says why
+        res = lim(item)
+        return res[0] if isinstance(res, tuple) else res
     G, L, M = R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, R.MAV_FRAME_LOCAL_NED, R.MAV_FRAME_MISSION
     ok = R.MAV_MISSION_ACCEPTED
     assert v(_item(16, G, 470000100, 80000000, 10.0)) == ok
-    assert v(_item(16, G, 470000100, 80000000, 60.0)) == R.MAV_MISSION_INVALID_PARAM7
+    assert lim(_item(16, G, 470000100, 80000000, 60.0)) == (R.MAV_MISSION_INVALID_PARAM7,
+                                                            "height 60.0 m above home is over the 50 m limit")
     assert v(_item(16, L, 1.0, 1.0, 2.0)) == R.MAV_MISSION_INVALID_PARAM7          # NED z > 0: underground
     assert v(_item(16, R.MAV_FRAME_GLOBAL, 470000100, 80000000, 510.0)) == ok       # AMSL, 10 m above home
     assert v(_item(16, R.MAV_FRAME_GLOBAL, 470000100, 80000000, 490.0)) == R.MAV_MISSION_INVALID_PARAM7
     assert v(_item(22, G, 0, 0, 0.1)) == R.MAV_MISSION_INVALID_PARAM7               # takeoff too low
+    # a waypoint at home level (MAVProxy's `wp load` of a WPL file's home row, AMSL = home) would
+    # fly into the ground
+    res = lim(_item(16, R.MAV_FRAME_GLOBAL, 470000000, 80000000, 500.0))
+    assert res[0] == R.MAV_MISSION_INVALID_PARAM7 and "into the ground" in res[1]
     assert v(_item(21, M)) == ok                                                     # land here
     assert v(_item(178, M, param1=1, param2=2.0)) == ok
     assert v(_item(31000, M)) == R.MAV_MISSION_UNSUPPORTED
