@@ -422,41 +422,35 @@ def _read_mission(a):
         raise LinkError(f"{a.file}: no mission items to upload")
 
 
-_POSITION_PARAMS = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: ("latitude / x", "GF_MAX_HOR_DIST"),
-                    mavlink2.MAV_MISSION_INVALID_PARAM6_Y: ("longitude / y", "GF_MAX_HOR_DIST"),
-                    mavlink2.MAV_MISSION_INVALID_PARAM7: ("altitude / z", "GF_MAX_VER_DIST")}
+_POSITION_PARAMS = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: ("latitude / x", "x"),
+                    mavlink2.MAV_MISSION_INVALID_PARAM6_Y: ("longitude / y", "y"),
+                    mavlink2.MAV_MISSION_INVALID_PARAM7: ("altitude / z", "z")}
 
 
 def _c_mission_upload(link, a):
+    t0 = link.clock()
     try:
         link.mission_upload(a.items)
     except MissionError as e:
-        raise LinkError(_refused_item(link, a, e)) from None
+        raise LinkError(_refused_item(link, a, e, t0)) from None
     print(f"mission upload: {len(a.items)} items accepted{_on(link)}")
     return 0
 
 
-def _refused_item(link: Link, a, e: MissionError) -> str:
-    """The vehicle's refusal of an uploaded item, told with the item's place in the file, its
-    value and, for a position, the vehicle's limit (its geofence parameter, when it has one)."""
+def _refused_item(link: Link, a, e: MissionError, since: float) -> str:
+    """The vehicle's refusal of an uploaded item: its place in the file, its value and the
+    vehicle's reason (its STATUSTEXT "Mission item N rejected: ...", e.g. the limit)."""
     seq, code = e.outcome.item, e.outcome.mav_result
     if seq is None or not 0 <= seq < len(a.items):
         return str(e)
     it = a.items[seq]
-    where = item_location(a.file, seq)
-    text = (f"{where}: item {seq} ({command_name(it.command)}) refused by the vehicle "
+    text = (f"{item_location(a.file, seq)}: item {seq} ({command_name(it.command)}) refused by the vehicle "
             f"({e.outcome.mav_result_name})")
     if code in _POSITION_PARAMS:
-        what, limit = _POSITION_PARAMS[code]
-        value = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: it.x, mavlink2.MAV_MISSION_INVALID_PARAM6_Y: it.y,
-                 mavlink2.MAV_MISSION_INVALID_PARAM7: it.z}[code]
-        text += f": {what} {value:g}"
-        try:
-            pv = link.param_get(limit, tries=2)
-            text += f"; the vehicle's limit {limit} = {pv.value:g} m from home"
-        except LinkError:
-            pass
-    return text
+        what, field = _POSITION_PARAMS[code]
+        text += f": {what} {getattr(it, field):g}"
+    why = link.wait_statustext(lambda st: st.text.startswith(f"Mission item {seq} rejected:"), 0.3, since=since)
+    return text + (f": {why.text.split(':', 1)[1].strip()}" if why is not None else "")
 
 
 def _c_mission_download(link, a):

@@ -41,6 +41,9 @@ from typing import Callable, NamedTuple
 
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.mission import GLOBAL_FRAMES, MissionItem, encode_xy
+from ftsitl.mavlink.text import statustexts
+
+_ENCODER = mavlink2.MAVLink(None)   # builds messages only; the node packs them with its identity
 
 BROADCAST = (0, 0)
 """``dest`` of messages meant for every listener (MISSION_CURRENT, STATUSTEXT)."""
@@ -370,9 +373,9 @@ class MissionServer:
         if result != mavlink2.MAV_MISSION_ACCEPTED:
             out = [self._end_upload(msg.seq, result, now)]
             if reason:                             # PX4 says why a mission is rejected, too
-                text = f"Mission item {msg.seq} rejected: {reason}"
-                out.insert(0, Outgoing(mavlink2.MAVLink_statustext_message(
-                    mavlink2.MAV_SEVERITY_WARNING, text.encode()[:50], 0, 0), sender))
+                texts = statustexts(_ENCODER, mavlink2.MAV_SEVERITY_WARNING,
+                                    f"Mission item {msg.seq} rejected: {reason}")
+                out[:0] = [Outgoing(t, sender) for t in texts]
             return out
         up.received.append(item)
         up.expected += 1

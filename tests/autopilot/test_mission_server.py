@@ -97,6 +97,23 @@ def _square(gcs, n=7):
 # ---------------------------------------------------------------- upload
 
 
+def test_a_refusal_with_a_reason_tells_the_uploader_why():
+    """validate -> (result, why): the uploader gets the reason as STATUSTEXT (chunked when over
+    50 bytes) before the MISSION_ACK; a plain result sends no text."""
+    why = "height 50000.0 m above home is over the 120 m limit"
+    server = MissionServer(1, 1, validate=lambda it: (mavlink2.MAV_MISSION_INVALID_PARAM7, why)
+                           if it.seq == 1 else mavlink2.MAV_MISSION_ACCEPTED)
+    gcs = Gcs()
+    out = _upload(server, gcs, _square(gcs, 2))
+    texts = [o for o in out if o.msg.get_type() == "STATUSTEXT"]
+    assert texts and all(o.dest == GCS for o in texts)
+    whole = b"".join(bytes(o.msg.text, "latin-1") if isinstance(o.msg.text, str) else o.msg.text for o in texts)
+    assert whole.rstrip(b"\0").decode() == f"Mission item 1 rejected: {why}"
+    acks = [o.msg.type for o in out if o.msg.get_type() == "MISSION_ACK"]
+    assert acks == [mavlink2.MAV_MISSION_INVALID_PARAM7] and server.items == ()
+    assert _types(out).index("MISSION_ACK") > _types(out).index("STATUSTEXT")
+
+
 def test_upload_sequence_and_atomic_commit():
     server, changes = _server()
     gcs = Gcs()

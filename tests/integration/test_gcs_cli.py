@@ -156,7 +156,12 @@ def test_mission_upload_download_clear(capsys, vehicle, tmp_path):
     save_wpl(high, [items[0], replace(wp, seq=1, z=50000.0)], home)
     err = fails(capsys, "mission", "upload", high, *u)
     assert "high.waypoints:4: item 1" in err and "MAV_MISSION_INVALID_PARAM7" in err
-    assert "altitude / z 50000" in err
+    assert "altitude / z 50000" in err and "height 50000.0 m above home is over the" in err
+    # MAVProxy's trap: a waypoint at home level (a WPL file's home row sent as item 0)
+    low = tmp_path / "low.waypoints"
+    save_wpl(low, [items[0], replace(wp, seq=1, z=0.0)], home)
+    err = fails(capsys, "mission", "upload", low, *u)
+    assert "low.waypoints:4: item 1" in err and "into the ground" in err
     assert "4 items" in ok(capsys, "mission", "download", *u)
     assert "mission clear: done" in ok(capsys, "mission", "clear", *u)
     assert "0 items" in ok(capsys, "mission", "download", *u)
