@@ -36,6 +36,29 @@ class Autopilot:
         self.events: list = []
         self._last_meas = np.zeros(16)
         self._fdd_reported = False
+        self.crashed: str | None = None    # set by the node when the plant reports a crash
+
+    def on_crash(self, reason: str) -> None:
+        """The plant reports a crash: the motors off (a forced disarm, as PX4 locks down after a
+        crash) and arming refused with the reason until the simulator starts again (the node
+        sets ``crashed`` back to None then)."""
+        self.crashed = reason
+        if self.nav.armed:
+            self.nav.disarm(force=True)
+            self.core.arm(False)
+
+    def reboot(self) -> None:
+        """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (PX4's reboot, in SITL): the flight software
+        starts again with its parameters: a new control core (the FDD's latched decision
+        cleared, the fault-free law), navigator and geofence; the vehicle disarmed. The tick
+        count (the autopilot's clock) goes on. ``crashed`` stays: the plant says when the
+        vehicle is whole again (a simulator reboot)."""
+        self.core = ControlCore(self.params)
+        self.nav = Navigator(self._nav_config())
+        self.fence = Geofence()
+        self._configure_fence()
+        self.events = [("rebooted",)]
+        self._fdd_reported = False
 
     def _nav_config(self) -> NavConfig:
         g = self.params.get
@@ -147,8 +170,10 @@ class Autopilot:
         tilt = math.acos(max(-1.0, min(1.0, math.cos(m[6]) * math.cos(m[7]))))
         if tilt > math.radians(30):
             return False, f"tilted {math.degrees(tilt):.0f} deg"
+        if self.crashed:
+            return False, f"crashed ({self.crashed}): reboot the vehicle first"
         if self.core.lost_rotor:
-            return False, f"rotor {self.core.lost_rotor} lost"
+            return False, f"rotor {self.core.lost_rotor} lost: reboot the vehicle first"
         return True, ""
 
     def start_airborne(self, x: float, y: float, z: float) -> None:

@@ -104,9 +104,11 @@ def _add_reproduce(sub) -> None:
 
 # ------------------------------------------------------------------ ground station
 def _add_vehicle(sub) -> None:
-    """arm, disarm, takeoff, land, rtl, hold, mode, goto, fail, restore, wind, param, mission."""
+    """arm, disarm, takeoff, land, reboot, rtl, hold, mode, goto, fail, restore, wind, param, mission."""
     from .commands import register
+    from .mission_commands import register as register_mission
     register(sub)
+    register_mission(sub)
 
 
 def _add_telemetry(sub) -> None:

@@ -42,11 +42,10 @@ from pathlib import Path
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.ports import PLANT_COMPID
 
-from .link import (AUTOPILOT_COMPID, PEER_URL, Link, LinkError, LinkTimeout, MissionError, ParamRejected,
-                   ParamValue, command_name, heartbeat_mode, is_armed, mavlink2, px4_mode)
+from .link import (AUTOPILOT_COMPID, PEER_URL, Link, LinkError, LinkTimeout, ParamRejected, ParamValue,
+                   heartbeat_mode, is_armed, mavlink2, px4_mode)
 from .link.open import open_link, vehicles_heard
 from .mission import MissionFileError, load_mission, save_plan, save_wpl
-from .mission.files import item_location
 
 FORCE_MAGIC = 21196
 FAILURE_TYPE_WRONG = 4  # the plant's partial failure: effectiveness = param4
@@ -109,6 +108,15 @@ def set_mode(link: Link, name: str):
 
 def hold(link: Link):
     return set_mode(link, "AUTO.LOITER")
+
+
+def reboot(link: Link):
+    """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN to the autopilot (PX4: refused while armed, unless it
+    crashed), then to the simulated plant (compid 25, through the autopilot): the vehicle
+    starts again on the ground at home, whole, flight software fresh (SITL's reset)."""
+    res = link.command_long(mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, [1, 0, 0, 0])
+    link.command_long(mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, [1, 0, 0, 0], target_component=PLANT_COMPID)
+    return res
 
 
 def mission_start(link: Link, first: int = 0):
@@ -359,6 +367,10 @@ def _c_mode(link, a):
     return _say_result(f"mode {a.name}", set_mode(link, a.name))
 
 
+def _c_reboot(link, a):
+    return _say_result("reboot", reboot(link))
+
+
 def _c_goto(link, a):
     return _say_result(f"goto N {a.n:g} E {a.e:g} D {a.d:g}", goto(link, a.n, a.e, a.d, setpoint=a.setpoint))
 
@@ -416,66 +428,6 @@ def _c_param_set(link, a):
     return 0
 
 
-def _read_mission(a):
-    _home, a.items = load_mission(a.file)
-    if not a.items:
-        raise LinkError(f"{a.file}: no mission items to upload")
-
-
-_POSITION_PARAMS = {mavlink2.MAV_MISSION_INVALID_PARAM5_X: ("latitude / x", "x"),
-                    mavlink2.MAV_MISSION_INVALID_PARAM6_Y: ("longitude / y", "y"),
-                    mavlink2.MAV_MISSION_INVALID_PARAM7: ("altitude / z", "z")}
-
-
-def _c_mission_upload(link, a):
-    t0 = link.clock()
-    try:
-        link.mission_upload(a.items)
-    except MissionError as e:
-        raise LinkError(_refused_item(link, a, e, t0)) from None
-    print(f"mission upload: {len(a.items)} items accepted{_on(link)}")
-    return 0
-
-
-def _refused_item(link: Link, a, e: MissionError, since: float) -> str:
-    """The vehicle's refusal of an uploaded item: its place in the file, its value and the
-    vehicle's reason (its STATUSTEXT "Mission item N rejected: ...", e.g. the limit)."""
-    seq, code = e.outcome.item, e.outcome.mav_result
-    if seq is None or not 0 <= seq < len(a.items):
-        return str(e)
-    it = a.items[seq]
-    text = (f"{item_location(a.file, seq)}: item {seq} ({command_name(it.command)}) refused by the vehicle "
-            f"({e.outcome.mav_result_name})")
-    if code in _POSITION_PARAMS:
-        what, field = _POSITION_PARAMS[code]
-        text += f": {what} {getattr(it, field):g}"
-    why = link.wait_statustext(lambda st: st.text.startswith(f"Mission item {seq} rejected:"), 0.3, since=since)
-    return text + (f": {why.text.split(':', 1)[1].strip()}" if why is not None else "")
-
-
-def _c_mission_download(link, a):
-    items = mission_download_file(link, a.file)
-    if a.file:
-        print(f"mission download: {len(items)} items written to {a.file}{_on(link)}")
-        return 0
-    print(f"mission download: {len(items)} items{_on(link)}")
-    for it in items:
-        p = it.params
-        print(f"  {it.seq:3d}  {command_name(it.command):<16} frame {it.frame}  "
-              + " ".join(f"{v:.7g}" for v in p))
-    return 0
-
-
-def _c_mission_start(link, a):
-    return _say_result("mission start", mission_start(link, a.first))
-
-
-def _c_mission_clear(link, a):
-    link.mission_clear()
-    print(f"mission clear: done{_on(link)}")
-    return 0
-
-
 def _link_options() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
@@ -516,6 +468,7 @@ def register(sub) -> None:
     p = add("takeoff", _c_takeoff, "take off (AUTO.TAKEOFF) to ALT m above home")
     p.add_argument("alt", nargs="?", type=_finite, help="metres above home (default: MIS_TAKEOFF_ALT)")
     add("land", _c_land, "land where you are (AUTO.LAND)")
+    add("reboot", _c_reboot, "reboot the vehicle: the autopilot, then the simulator (after a loss or a crash)")
     add("rtl", _c_rtl, "return home and land (AUTO.RTL)")
     add("hold", _c_hold, "hold position (AUTO.LOITER)")
     p = add("mode", _c_mode, "switch to a PX4 mode (AUTO.MISSION, AUTO.LOITER, OFFBOARD, ...)")
@@ -569,22 +522,9 @@ def register(sub) -> None:
     q.add_argument("value", type=float)
     q.set_defaults(func=_with_link(_c_param_set))
 
-    p = sub.add_parser("mission", help="upload, download or clear the vehicle's mission")
-    ms = p.add_subparsers(dest="mission_cmd", required=True, metavar="COMMAND")
-    q = ms.add_parser("upload", parents=[c], help="upload a QGC WPL 110 or .plan file")
-    q.add_argument("file")
-    q.set_defaults(func=_with_link(_c_mission_upload, prepare=_read_mission))
-    q = ms.add_parser("download", parents=[c], help="download (and write FILE: .plan or WPL)")
-    q.add_argument("file", nargs="?")
-    q.set_defaults(func=_with_link(_c_mission_download))
-    q = ms.add_parser("clear", parents=[c], help="delete the vehicle's mission")
-    q.set_defaults(func=_with_link(_c_mission_clear))
-    q = ms.add_parser("start", parents=[c], help="fly the uploaded mission (MAV_CMD_MISSION_START; armed)")
-    q.add_argument("--first", type=int, default=0, metavar="SEQ", help="start at item SEQ (default 0)")
-    q.set_defaults(func=_with_link(_c_mission_start))
 
 
 __all__ = ["open_link", "arm", "disarm", "takeoff", "land", "rtl", "hold", "set_mode", "goto",
-           "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
+           "reboot", "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
            "mission_start", "vehicle_home", "vehicles_heard", "ne_to_latlon", "latlon_to_ne", "register",
            "cli_fail", "PLANT_COMPID", "signing_key"]

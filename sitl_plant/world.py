@@ -321,6 +321,19 @@ class World:
         self._step_index = step
         self._turb_on = bool(turbulence_active(self._wind))
 
+    def reboot(self, snap: dict) -> None:
+        """The simulator's reboot (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN to the plant): the vehicle,
+        its rotors (effectiveness too) and the ground contact back as in ``snap`` (the
+        :meth:`snapshot` taken at start: no crash), time back to 0; the configuration set
+        since (airframe parameters, wind, disturbance torque: the SIM_* parameters) stays."""
+        keep = {name: getattr(self, name).copy() for name in ("_params", "_wind", "_torque")}
+        self.restore(snap)
+        for name, a in keep.items():
+            getattr(self, name)[:] = a
+        self._step_index = 0
+        self._turb_force[:] = 0.0
+        self._turb_on = bool(turbulence_active(self._wind))
+
     @property
     def t(self) -> float:
         """Simulation time, s (= step_index * dt, no accumulated rounding)."""

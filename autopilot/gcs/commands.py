@@ -20,6 +20,9 @@ Commands (accepted with target_component 0 or 1; others are not ours):
     178 DO_CHANGE_SPEED        p1 speed type 0 air / 1 ground (horizontal; 2, 3 climb/descent:
                                DENIED), p2 m/s (> 0; -1 no change; -2 back to MPC_XY_VEL_MAX)
     300 MISSION_START          p1 first item (0 or NaN: from the current one), p2 ignored
+    246 PREFLIGHT_REBOOT_SHUTDOWN  p1 1: reboot (the flight software starts again, see
+                               Autopilot.reboot), 0: nothing; 2, 3 (shutdown, bootloader):
+                               UNSUPPORTED. DENIED while armed, unless the vehicle crashed
     510 GET_MESSAGE_INTERVAL   \
     511 SET_MESSAGE_INTERVAL    | answered by the node's ``services`` (telemetry rates, one-shot
     512 REQUEST_MESSAGE         | messages: see node/telemetry.py); never treated as duplicates
@@ -169,6 +172,13 @@ class CommandHandler:
                 self._reposition(msg, is_int)
             elif c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
                 self._change_speed(p1, p2)
+            elif c == mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
+                if p1 not in (0, 1):
+                    return mavlink2.MAV_RESULT_UNSUPPORTED
+                if p1 == 1:
+                    if self.ap.armed and not self.ap.crashed:
+                        raise CommandDenied("reboot: armed, disarm first")
+                    self.ap.reboot()
             elif c == mavlink2.MAV_CMD_MISSION_START:
                 if math.isfinite(p1) and p1 > 0:
                     self.ap.nav.set_current(int(p1))

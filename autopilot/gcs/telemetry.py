@@ -254,6 +254,8 @@ def event_texts(events) -> list[tuple[int, str]]:
             out.append((mavlink2.MAV_SEVERITY_INFO, "Takeoff complete"))
         elif kind == "landed":
             out.append((mavlink2.MAV_SEVERITY_INFO, "Landed"))
+        elif kind == "rebooted":
+            out.append((mavlink2.MAV_SEVERITY_NOTICE, "Rebooted: flight software started again"))
         elif kind == "mission_finished":
             out.append((mavlink2.MAV_SEVERITY_INFO, "Mission finished"))
         elif kind == "item_reached":

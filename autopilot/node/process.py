@@ -261,6 +261,7 @@ class AutopilotNode:
             self.say(f"simulator time went back ({sim.last_usec} -> {t_usec} us): simulator restarted")
             self.text(mavlink2.MAV_SEVERITY_WARNING, "Simulator restarted (its time went back)")
             self.plant_crashed = False
+            self.ap.crashed = None          # the simulator started again: the vehicle is whole
             self.telemetry.scheduler.restart(t_usec)
             if self.security.key is not None:
                 self.security.provision_plant()
@@ -329,6 +330,7 @@ class AutopilotNode:
         if m.id == mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_INT and m.value and not self.plant_crashed \
                 and c_string(m.name) == "SIM_CRASH":
             self.plant_crashed = True
+            self.ap.on_crash("the plant reports a crash")
             self.say("the plant reports a crash")
             self._send_status()
             self._send_heartbeat()
@@ -365,7 +367,8 @@ class AutopilotNode:
         ln.peers.heard(addr, now, self.security.trusted(m, verdict))
         decision = self.router.from_gcs(m, ln, addr)
         if decision == rt.TO_PLANT:
-            why = rt.plant_refusal(m, self.params.get("SYS_FAILURE_EN") == 1)
+            why = rt.plant_refusal(m, self.params.get("SYS_FAILURE_EN") == 1,
+                                   flying=self.ap.armed and not self.ap.crashed)
             if why is not None:
                 self._refuse_for_plant(m, ln, addr, why)
                 return

@@ -26,6 +26,7 @@ and (host, port) tuples); nothing is sent. The rules (MAVLink routing, one vehic
 
 from __future__ import annotations
 
+from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.text import c_string
 
 TO_PLANT = "to_plant"
@@ -39,11 +40,17 @@ FAILURE_PARAMS = frozenset({"SIM_ROT1_EFF", "SIM_ROT2_EFF", "SIM_ROT3_EFF", "SIM
 """The plant's parameters that fail rotors: written through here only with SYS_FAILURE_EN = 1."""
 
 
-def plant_refusal(m, failure_enabled: bool) -> str | None:
-    """Why the message ``m`` for the plant is not forwarded to it, or None (forward it)."""
+def plant_refusal(m, failure_enabled: bool, flying: bool = False) -> str | None:
+    """Why the message ``m`` for the plant is not forwarded to it, or None (forward it).
+
+    The simulator's reboot (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN) is no failure injection: it goes
+    through whatever SYS_FAILURE_EN says, but not while the vehicle flies (``flying``: armed
+    and not crashed), as PX4 refuses a reboot then."""
     t = m.get_type()
     if t == "SETUP_SIGNING":
         return "SETUP_SIGNING is never forwarded"
+    if t in ("COMMAND_LONG", "COMMAND_INT") and m.command == mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
+        return "reboot: armed, disarm first" if flying else None
     if failure_enabled:
         return None
     if t in ("COMMAND_LONG", "COMMAND_INT"):

@@ -22,8 +22,9 @@ two ground-station ports:
 Ready means: the autopilot's HEARTBEAT and the pre-arm bit of SYS_STATUS healthy (sensor data
 flows). ``params`` are applied before the simulation starts: SIM_* names to the plant (it
 starts held before its first tick, gets them by PARAM_SET, then runs), the others to the
-autopilot (``--param``). ``reboot()`` restarts both processes on the same ports (there is no
-MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN yet): the simulation starts again at t = 0 from the initial
+autopilot (``--param``). ``reboot()`` restarts both processes on the same ports (a harder
+reset than MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, which ``groundstation reboot`` sends to both
+components over MAVLink): the simulation starts again at t = 0 from the initial
 state; the autopilot's parameters set over MAVLink persist (its parameter file), the plant's
 SIM_* are those of ``params`` again. Every wait is bounded; ``stop()`` always ends both
 processes (SIGINT, SIGTERM, SIGKILL) and closes the link.

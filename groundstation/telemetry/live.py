@@ -22,7 +22,7 @@ from collections import deque
 from ftsitl.mavlink.dialect import enum_name
 from ftsitl.mavlink.text import c_string as _text
 
-from ..link import (AUTOPILOT_COMPID, PEER_URL, Link, LinkError, SeqTracker, heartbeat_mode, is_armed,
+from ..link import (AUTOPILOT_COMPID, PEER_URL, LinkError, SeqTracker, heartbeat_mode, is_armed,
                     mavlink2)
 
 LANDED = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}

@@ -94,6 +94,7 @@ class PlantNode:
         self.budget = Budget(BUDGET_RATE, BUDGET_BURST)
         self._checkpoint_path = checkpoint
         self._checkpoint_failed = False
+        self._reboot_pending = False
 
     # ------------------------------------------------------------------ running
     def stop(self, *_):
@@ -115,6 +116,7 @@ class PlantNode:
         self.sock = self.link.sock = udp_socket(self.host, self.port, RCVBUF_BYTES)
         self.port = self.sock.getsockname()[1]
         self.param_protocol = ParamProtocol(self.params, self.mav, self.stats)
+        self._boot_snapshot = self.world.snapshot()     # what a reboot goes back to
         if self._checkpoint_path:
             self._resume()
         mode = "lockstep" if self.lockstep else "real time"
@@ -164,6 +166,8 @@ class PlantNode:
         tick_dt = 1.0 / CONTROL_RATE_HZ
         link = self.link
         while not self._stop:
+            if self._reboot_pending:
+                self._reboot()
             if self.max_tick is not None and self.tick >= self.max_tick:
                 self._say(f"duration reached at t = {self.tick * tick_dt:.3f} s")
                 return
@@ -415,6 +419,13 @@ class PlantNode:
         self._say("signing " + ("on: the autopilot's key" if key is not None else "off"))
 
     def _on_command(self, m, addr, broadcast):
+        if m.command == mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and not broadcast:
+            # p1 1 reboot (at the next tick: the world as at start, time 0), 0 nothing
+            result = mavlink2.MAV_RESULT_ACCEPTED if m.param1 in (0, 1) else mavlink2.MAV_RESULT_UNSUPPORTED
+            self._reboot_pending = self._reboot_pending or (m.param1 == 1)
+            self._send(self.mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(),
+                                                   m.get_srcComponent()), addr)
+            return
         inj = injection(m.command, m.param1, m.param2, m.param3, m.param4, broadcast)
         if inj.result is None:
             return
@@ -426,6 +437,19 @@ class PlantNode:
                       f"(from {addr[0]}:{addr[1]})")
         self._send(self.mav.command_ack_encode(m.command, inj.result, 0, 0, m.get_srcSystem(),
                                                m.get_srcComponent()), addr)
+
+    def _reboot(self):
+        """The simulator starts again: the vehicle on the ground at home, whole, t = 0 (the
+        autopilot sees its time go back: "simulator restarted"); SIM_* settings stay, the
+        scheduled events of the command line do not run again."""
+        self._reboot_pending = False
+        self.world.reboot(self._boot_snapshot)
+        self.tick = 0
+        self.events = EventSchedule(())
+        self._crash_logged = False
+        self._anchor = (time.monotonic(), 0)
+        self._say("rebooted: the world as at start, t = 0")
+        self._send_all(statustexts(self.mav, mavlink2.MAV_SEVERITY_NOTICE, "Plant: rebooted (t = 0)"))
 
     # ------------------------------------------------------------------ output
     def _send(self, msg, addr):

@@ -158,3 +158,17 @@ def test_change_speed_mission_start_and_services():
     long_denial = h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 9999.0), "gcs", 2.0)
     texts = [o.msg for o in long_denial if o.msg.get_type() == "STATUSTEXT"]
     assert len(texts) >= 2 and texts[0].id != 0                                          # chunked reason
+
+
+def test_reboot_is_refused_while_armed_unless_crashed():
+    ap = vehicle()
+    h = CommandHandler(MAV, ap, ap.params, lambda: (0.0, 0.0, 0.0), sysid=1)
+
+    def result(*p):
+        out = h.handle(cmd(R.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, *p), "gcs", 0.0)
+        return [o.msg.result for o in out if o.msg.get_type() == "COMMAND_ACK"][0]
+    ap.start_airborne(0.0, 0.0, 2.0)
+    assert result(1, 0, 0, 0) == R.MAV_RESULT_DENIED and ap.armed
+    ap.crashed = "the plant reports a crash"
+    assert result(1, 0, 0, 0, 0, 0, 1) == R.MAV_RESULT_ACCEPTED and not ap.armed
+    assert result(2, 0, 0, 0, 0, 0, 2) == R.MAV_RESULT_UNSUPPORTED          # shutdown: not in SITL

@@ -83,3 +83,9 @@ def test_what_may_reach_the_plant():
     assert rt.plant_refusal(msg(R.MAVLink_param_request_list_message(1, 25)), failure_enabled=False) is None
     for enabled in (False, True):
         assert "never forwarded" in rt.plant_refusal(setup, failure_enabled=enabled)
+
+
+def test_the_simulators_reboot_goes_through_but_not_in_flight():
+    reboot = msg(R.MAVLink_command_long_message(1, 25, R.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0, 1, 0, 0, 0, 0, 0, 0))
+    assert rt.plant_refusal(reboot, failure_enabled=False) is None          # not a failure injection
+    assert "disarm first" in rt.plant_refusal(reboot, failure_enabled=True, flying=True)

@@ -76,7 +76,30 @@ def test_a_lost_rotor_refuses_arming():
     ap.step(meas(0.0))
     ap.core.st[L.S_LOST] = 4
     ok, reason = ap.prearm_check()
-    assert not ok and reason == "rotor 4 lost"
+    assert not ok and reason == "rotor 4 lost: reboot the vehicle first"
+
+
+def test_a_reboot_clears_the_latched_loss_and_a_crash_stays_until_the_plant_says():
+    """After a loss the vehicle cannot arm until a reboot (PX4 behaves so too); a crash
+    refuses arming with the reason, and the autopilot's reboot does not clear it (the node
+    clears it when the simulator starts again)."""
+    ap = Autopilot(ParamStore())
+    ap.step(meas(0.0))
+    ap.core.st[L.S_LOST] = 2
+    assert not ap.prearm_check()[0]
+    old_core = ap.core
+    ap.reboot()
+    assert ap.core is not old_core and ap.lost_rotor == 0 and not ap.armed
+    assert ap.pop_events() == [("rebooted",)]
+    ap.step(meas(0.0))
+    assert ap.prearm_check() == (True, "")
+    ap.start_airborne(0.0, 0.0, 2.0)
+    ap.on_crash("the plant reports a crash")
+    assert not ap.armed and not ap.core.armed                   # motors off
+    ok, reason = ap.prearm_check()
+    assert not ok and reason == "crashed (the plant reports a crash): reboot the vehicle first"
+    ap.reboot()
+    assert not ap.prearm_check()[0]
 
 
 def test_start_airborne_holds_armed_in_the_air():

@@ -95,3 +95,19 @@ def test_position_is_kept_on_touchdown():
     world = World(AF, seed=0, noise_scale=0.0, initial_state=s)
     world.advance([0.0] * 4, 1000)
     assert world.state[S_X] == pytest.approx(2.0) and world.state[S_Y] == pytest.approx(-1.0)
+
+
+def test_a_reboot_puts_the_crashed_vehicle_back_whole_and_keeps_the_sim_settings():
+    world = World(AF, seed=0, noise_scale=0.0)                  # at rest on the ground, as at start
+    boot = world.snapshot()
+    world.reset(state_at(3.0))
+    world.set_rotor_effectiveness(2, 0.0)
+    world.set_wind_constant((0.3, -0.2, 0.0))
+    world.advance([0.0] * 4, 1000)
+    assert world.crashed
+    wind = world.wind_params.copy()
+    world.reboot(boot)
+    assert not world.crashed and world.on_ground and world.t == 0.0
+    np.testing.assert_array_equal(world.state, np.zeros(12))
+    assert world.kernel_arrays()["eff"].tolist() == [1.0, 1.0, 1.0, 1.0]      # rotors whole again
+    np.testing.assert_array_equal(world.wind_params, wind)                    # SIM_* settings stay
