@@ -86,7 +86,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("MDL_TAU", FLOAT, 0.02, 0.001, 1.0, "s", "Rotor time constant tau (eq. 4)"),
     # Controller selection
     _p("CTL_EST", INT, 2, 0, 2, "", "Estimator used: 0 ntsmc (none), 1 ntsmc-smd, 2 ntsmc-nde"),
-    _p("CTL_FT_LAW", INT, 0, 0, 1, "", "Fault-tolerant law: 0 reduced-attitude NTSMC (default), 1 the paper's eq. 9-31"),
+    _p("CTL_FT_LAW", INT, 0, 0, 2, "", "Fault-tolerant law: 0 nonsingular terminal sliding mode on the reduced attitude (default, FT_NT_*), 1 the paper's eq. 9-31, 2 linear reduced-attitude state feedback (FT_P_*, FT_TAB_*)"),
     # Fault-free NTSMC: position outer loop (eq. 30-31)
     _p("NT_XY_BETA", FLOAT, 1.2, 0.01, 100.0, "1/s", "Outer-loop surface beta~ (eq. 30)"),
     _p("NT_XY_P", INT, 7, 1, 99, "", "Outer-loop odd p~ (eq. 30), 1 < p/q < 2"),
@@ -117,13 +117,13 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("NT_SGM_ALPHA", FLOAT, 20.0, 0.1, 1e4, "", "Sigmoid slope alpha (eq. 68)"),
     _p("NT_SGM_EPS", FLOAT, 0.2, 0.0, 100.0, "", "Boundary |S| < eps where the sigmoid replaces sign (eq. 68)"),
     # Fault-tolerant reduced-attitude law
-    _p("FT_P_TILT", FLOAT, 1.2, 0.1, 50.0, "1/s", "FT surface: damping (-real part) given to the tilt mode, poles -a +- j r"),
-    _p("FT_P_RATE", FLOAT, 15.0, 0.5, 200.0, "1/s", "FT surface: -real part of the body-rate pole pair"),
-    _p("FT_P_RATE_I", FLOAT, 4.0, 0.0, 200.0, "rad/s", "FT surface: imaginary part of the body-rate pole pair"),
-    _p("FT_P_ACT", FLOAT, 50.0, 1.0, 1000.0, "1/s", "FT surface: actuator pole"),
-    _p("FT_REACH_K", FLOAT, 0.0, 0.0, 1e4, "1/s", "FT linear reaching gain on S (0: plain LQR feedback)"),
-    _p("FT_REACH_M", FLOAT, 0.0, 0.0, 1e4, "", "FT terminal reaching gain (|S|^gamma sgmf(S))"),
-    _p("FT_REACH_GAM", FLOAT, 0.5, 0.05, 1.0, "", "FT terminal reaching exponent gamma"),
+    _p("FT_P_TILT", FLOAT, 1.2, 0.1, 50.0, "1/s", "FT linear law (CTL_FT_LAW 2), spin-up pole placement: damping (-real part) given to the tilt mode, poles -a +- j r"),
+    _p("FT_P_RATE", FLOAT, 15.0, 0.5, 200.0, "1/s", "FT linear law, pole placement: -real part of the body-rate pole pair"),
+    _p("FT_P_RATE_I", FLOAT, 4.0, 0.0, 200.0, "rad/s", "FT linear law, pole placement: imaginary part of the body-rate pole pair"),
+    _p("FT_P_ACT", FLOAT, 50.0, 1.0, 1000.0, "1/s", "FT linear law, pole placement: actuator pole"),
+    _p("FT_REACH_K", FLOAT, 0.0, 0.0, 1e4, "1/s", "FT linear law: reaching gain k on S = K xi (0: the plain state feedback tau = -K xi; > 0: S driven by S' = -k S - M |S|^gamma sgmf(S))"),
+    _p("FT_REACH_M", FLOAT, 0.0, 0.0, 1e4, "", "FT linear law, reaching form: gain M of |S|^gamma sgmf(S) (S in N m)"),
+    _p("FT_REACH_GAM", FLOAT, 0.5, 0.05, 1.0, "", "FT linear law, reaching form: exponent gamma"),
     _p("FT_R_MIN", FLOAT, 1.0, 0.1, 50.0, "rad/s", "Smallest |yaw rate| the FT gain schedule uses"),
     _p("FT_KR_TC", FLOAT, 0.3, 0.01, 100.0, "s", "FT: time constant of the on-line rotational drag estimate"),
     _p("FT_NDOT_TC", FLOAT, 0.05, 0.002, 5.0, "s", "FT: filter time constant of the desired thrust-direction rate"),
@@ -140,8 +140,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_I_HOLD", FLOAT, 3.0, 0.0, 60.0, "s", "FT position integrator held off this long after the switch"),
     _p("FT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for"),
     _p("FT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for"),
-    _p("FT_TAB_R0", FLOAT, 2.0, 0.0, 50.0, "rad/s", "FT: spin from which the robust gain table takes over from pole placement (0: pole placement only)"),
-    _p("FT_TAB_DR", FLOAT, 1.0, 0.01, 50.0, "rad/s", "FT: spin band over which the gains blend from pole placement into the robust table"),
+    _p("FT_TAB_R0", FLOAT, 2.0, 0.0, 50.0, "rad/s", "FT linear law: spin from which the robust gain table takes over from pole placement (0: pole placement only)"),
+    _p("FT_TAB_DR", FLOAT, 1.0, 0.01, 50.0, "rad/s", "FT linear law: spin band over which the gains blend from pole placement into the robust table"),
     # Paper's printed FT law (eq. 9-31), for comparison only
     _p("PFT_BETA", FLOAT, 8.0, 0.01, 500.0, "1/s", "Paper FT inner surface beta (eq. 17)"),
     _p("PFT_M", FLOAT, 10.0, 0.0, 5000.0, "", "Paper FT inner gain M_I (eq. 18)"),
@@ -198,6 +198,18 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
+    # Fault-tolerant NTSMC (CTL_FT_LAW 0, laws/ft_ntsmc.py; appended: indices above are stable)
+    _p("FT_NT_BETA", FLOAT, 4.0, 0.01, 500.0, "", "FT NTSMC surface s = y + (1/beta) y'^(p/q): beta (as eq. 17, y in rad, y' in rad/s)"),
+    _p("FT_NT_P", INT, 7, 1, 99, "", "FT NTSMC surface: odd p, 1 < p/q < 2"),
+    _p("FT_NT_Q", INT, 5, 1, 99, "", "FT NTSMC surface: odd q"),
+    _p("FT_NT_KS", FLOAT, 60.0, 0.0, 1e4, "1/s^2", "FT NTSMC: linear reaching gain k_s on s"),
+    _p("FT_NT_M", FLOAT, 4.0, 0.0, 1e4, "rad/s^2", "FT NTSMC: switching gain M (eq. 18)"),
+    _p("FT_NT_MBAR", FLOAT, 0.5, 0.0, 100.0, "", "FT NTSMC: switching gain per unit |g_hat| (eq. 18 Mbar)"),
+    _p("FT_NT_ALPHA", FLOAT, 100.0, 0.1, 1e5, "1/rad", "FT NTSMC: sigmoid slope alpha of eq. 68, in the surface's units"),
+    _p("FT_NT_EPS", FLOAT, 0.05, 0.0, 10.0, "rad", "FT NTSMC: boundary |s| < eps where the sigmoid replaces sign (eq. 68)"),
+    _p("FT_NT_LEAD", FLOAT, 1.0, 0.0, 10.0, "", "FT NTSMC: lead on the internal pair-torque model, tau_cmd = tau_des + lead (tau_des - tau_act)"),
+    _p("FT_NT_KR", INT, 0, 0, 1, "", "FT NTSMC model drag: 0 the nominal kr, 1 the on-line estimate"),
+    _p("FT_NT_R_ON", FLOAT, 1.0, 0.0, 50.0, "rad/s", "FT NTSMC: below this spin the output's schedule fades (in proportion to the spin) to y = e_nx, the tilt about the actuated axis"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -24,6 +24,7 @@ from ..estimation import fdd as fddm
 from ..laws import allocation as alloc
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
+from ..laws import ft_ntsmc as ftn
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ SIZES: dict[str, int] = {
     "E_N": effm.E_N, "E_AX": effm.E_AX, "CF_N": ff.CF_N, "K_CACHE_N": ft.K_CACHE_N,
     "FDD_WORK_N": fddm.FDD_WORK_N, "OUTER_N": ff.OUTER_N, "ATT_WORK_N": ff.ATT_WORK_N,
     "FT_INNER_WORK_N": ft.FT_INNER_WORK_N, "ALLOC4_WORK_N": alloc.ALLOC4_WORK_N,
+    "NTSMC_WORK_N": ftn.NTSMC_WORK_N, "NTSMC_TEL_N": ftn.NTSMC_TEL_N,
 }
 
 
@@ -124,6 +126,7 @@ TELEMETRY = table("""
     res        | 3         | N m           | FDD torque residual
     kr         | 1         | N m s         | rotational drag in use (the estimate after a loss)
     iscale     | 1         |               | inertia scale estimate (the FT law's after a loss)
+    ft_nt      | NTSMC_TEL_N | rad, rad, N m | FT NTSMC: surface s, output y, torque of the terminal terms
 """)
 
 SCRATCH = table("""
@@ -146,6 +149,7 @@ SCRATCH = table("""
     ft_t       | 3               | m/s^2         | FT required thrust per unit mass t, world frame
     g_eq       | 2               | rad/s^2       | disturbance left to the FT equilibrium
     ft_inner   | FT_INNER_WORK_N |               | work of laws/fault_tolerant.py ft_inner
+    ft_ntsmc   | NTSMC_WORK_N    |               | work of laws/ft_ntsmc.py ntsmc_inner
     cmd        | 4               | N, N m        | wrench the law asks for (uf, tp, tq, tr)
     # allocation (laws/allocation.py)
     alloc      | ALLOC4_WORK_N   |               | work of allocate4

@@ -22,7 +22,8 @@ the switch's bookkeeping; the arrays' layout is :mod:`autopilot.core.layout`):
    fault-tolerant controller (switch_to_ft)
 5. after-loss estimates: estimation/after_loss.py (yaw-axis inertia fit, kr)
 6. laws: laws/fault_free.py (NTSMC, eq. 30-31, 46-48, 54-55, and its command filter),
-   laws/fault_tolerant.py ft_step (default FT law), laws/paper_ft.py (the paper's FT law)
+   laws/ft_stage.py ft_step (the FT stage: laws/ft_ntsmc.py, the default NTSMC, or the linear law
+   of laws/fault_tolerant.py), laws/paper_ft.py (the paper's FT law)
 7. allocation: laws/allocation.py allocate4, allocate_pair, allocate3, thrust_to_speed
 8. integrators: laws/fault_free.py integrate_error (both laws' position integrals)
 
@@ -44,6 +45,7 @@ from ..estimation import fdd as fddm
 from ..estimation.estimators import compensated_disturbance, estimators_start, estimators_step
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
+from ..laws.ft_stage import ft_step
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
 from ..laws.paper_ft import paper_ft_step
 from ..laws.reference import reference_step
@@ -194,12 +196,13 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             allocate3(cmd, lost, l, d, fmin, fmax, f)
     else:
         t_vec = scratch[L.W_FT_T:L.W_FT_T_END]
-        uf, tau_cmd, f_idle = ft.ft_step(
+        uf, tau_cmd, f_idle = ft_step(
             pos, vel, eul, om, ref, st[L.S_FTINT:L.S_FTINT_END], fhat, ghat, lost,
             st[L.S_T] - st[L.S_T_SWITCH], st[L.S_TAU_ACT], st[L.S_NPREV:L.S_NPREV_END],
             st[L.S_NDOT:L.S_NDOT_END], st[L.S_GSLOW:L.S_GSLOW_END], st[L.S_KR], st[L.S_ISCALE_EST],
             st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
-            scratch[L.W_FT_INNER:L.W_FT_INNER_END])
+            scratch[L.W_FT_INNER:L.W_FT_INNER_END], scratch[L.W_FT_NTSMC:L.W_FT_NTSMC_END],
+            tel[L.T_FT_NT:L.T_FT_NT_END])
         axis, pa, pb, idle = ft.pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
         st[L.S_TAU_ACT] = ft.pair_torque_model(st[L.S_TAU_ACT], tau_alloc, prm, dt)

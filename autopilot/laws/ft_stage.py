@@ -1,0 +1,79 @@
+"""The fault-tolerant stage of the control core: one tick of the reduced-attitude laws.
+
+:func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, the
+horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
+thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
+filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
+from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 the NTSMC
+(laws/ft_ntsmc.py ntsmc_inner, the default), 2 the linear reduced-attitude state feedback
+(laws/fault_tolerant.py ft_inner).  The paper's law (CTL_FT_LAW = 1) is not run here
+(laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair).
+"""
+import math
+
+from numba import njit
+
+from .. import model as md
+from .. import params as pp
+from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout
+from .ft_ntsmc import ntsmc_inner
+
+FT_LAW_NTSMC = 0            # CTL_FT_LAW values run by ft_step
+FT_LAW_LINEAR = 2
+
+
+@njit(cache=True, inline="always")
+def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
+            n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ft_tel):
+    """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N]).
+
+    pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
+    integral [m s] (its horizontal part held at zero for FT_I_HOLD s after the switch);
+    f_hat [N] and g_hat [rad/s^2] the compensated disturbances; t_since_switch [s];
+    tau_act: internal model of the pair torque [N m]; n_prev, n_dot (3): previous desired
+    direction and its filtered rate (FT_NDOT_TC), g_slow (2): filtered g_hat (FT_G_TC),
+    all updated here; kr_est, iscale: the drag and inertia-scale estimates the design uses;
+    kcache (K_CACHE_N): the linear law's gain cache. Writes t_vec (3, ft_outer's required
+    thrust per unit mass, world) and g_eq (2, the disturbance left to the equilibrium of the
+    inner law after the idle rotor's share); work: FT_INNER_WORK_N (linear law), work_nt:
+    NTSMC_WORK_N; ft_tel (NTSMC_TEL_N): the NTSMC's s, y and terminal torque (zeros for the
+    linear law).  f_idle: the thrust asked of the idle rotor on top of its floor.
+    """
+    if t_since_switch < prm[pp.I_FT_I_HOLD]:
+        int_e[0] = 0.0; int_e[1] = 0.0
+    ft_outer(pos, vel, ref, int_e, f_hat, prm, t_vec)
+    tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
+    if t_since_switch < 1.5 * dt:
+        for k in range(3):
+            n_prev[k] = t_vec[k] / tn
+            n_dot[k] = 0.0
+    kf = min(1.0, dt / prm[pp.I_FT_NDOT_TC])
+    for k in range(3):
+        nk = t_vec[k] / tn
+        n_dot[k] += kf * ((nk - n_prev[k]) / dt - n_dot[k])
+        n_prev[k] = nk
+    # the desired-direction rate feedforward waits for the spin-up (FT_NDOT_T)
+    kffs = 1.0
+    if prm[pp.I_FT_NDOT_T] > 0.0:
+        kffs = min(1.0, max(0.0, (t_since_switch - prm[pp.I_FT_NDOT_T]) / 0.5))
+    kg = min(1.0, dt / prm[pp.I_FT_G_TC])
+    for k in range(2):
+        g_slow[k] += kg * (g_hat[k] - g_slow[k])
+    # the idle rotor cancels what it can of the disturbance on the axis the pair cannot
+    # torque (after the spin-up); the rest goes to the equilibrium of the inner law
+    axis, pa, pb, idle = pair_layout(lost)
+    g_eq[0] = g_slow[0]; g_eq[1] = g_slow[1]
+    f_idle = 0.0
+    if t_since_switch >= prm[pp.I_FT_IDLE_T]:
+        i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
+        f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
+    if int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_LINEAR:
+        for k in range(ft_tel.shape[0]):
+            ft_tel[k] = 0.0
+        # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
+        uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
+                               kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
+    else:
+        uf, tau_cmd = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale, prm,
+                                  work_nt, kffs, ft_tel)
+    return uf, tau_cmd, f_idle
