@@ -86,7 +86,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("MDL_TAU", FLOAT, 0.02, 0.001, 1.0, "s", "Rotor time constant tau (eq. 4)"),
     # Controller selection
     _p("CTL_EST", INT, 2, 0, 2, "", "Estimator used: 0 ntsmc (none), 1 ntsmc-smd, 2 ntsmc-nde"),
-    _p("CTL_FT_LAW", INT, 0, 0, 2, "", "Fault-tolerant law: 0 nonsingular terminal sliding mode on the reduced attitude (default, FT_NT_*), 1 the paper's eq. 9-31, 2 linear reduced-attitude state feedback (FT_P_*, FT_TAB_*)"),
+    _p("CTL_FT_LAW", INT, 0, 0, 3, "", "Fault-tolerant law: 0 nonsingular terminal sliding mode on a reduced-attitude output (FT_NT_*), 1 the paper's eq. 9-31, 2 linear reduced-attitude state feedback (FT_P_*, FT_TAB_*), 3 that linear law with an integral sliding mode and terminal reaching law (FT_ISM_*)"),
     # Fault-free NTSMC: position outer loop (eq. 30-31)
     _p("NT_XY_BETA", FLOAT, 1.2, 0.01, 100.0, "1/s", "Outer-loop surface beta~ (eq. 30)"),
     _p("NT_XY_P", INT, 7, 1, 99, "", "Outer-loop odd p~ (eq. 30), 1 < p/q < 2"),
@@ -209,6 +209,12 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_NT_EPS", FLOAT, 0.05, 0.0, 10.0, "rad", "FT NTSMC: boundary |s| < eps where the sigmoid replaces sign (eq. 68)"),
     _p("FT_NT_LEAD", FLOAT, 1.0, 0.0, 10.0, "", "FT NTSMC: lead on the internal pair-torque model, tau_cmd = tau_des + lead (tau_des - tau_act)"),
     _p("FT_NT_KR", INT, 0, 0, 1, "", "FT NTSMC model drag: 0 the nominal kr, 1 the on-line estimate"),
+    _p("FT_ISM_K", FLOAT, 8.0, 0.0, 1e4, "1/s", "FT integral sliding mode (CTL_FT_LAW 3, laws/ft_ism.py): linear reaching gain k on sigma"),
+    _p("FT_ISM_M", FLOAT, 0.6, 0.0, 1e4, "rad/s^2", "FT ISM: terminal reaching gain M of M |sigma|^gamma sgmf(sigma), sigma in rad/s"),
+    _p("FT_ISM_GAM", FLOAT, 0.5, 0.05, 0.99, "", "FT ISM: terminal reaching exponent gamma, 0 < gamma < 1"),
+    _p("FT_ISM_ALPHA", FLOAT, 60.0, 0.1, 1e5, "s/rad", "FT ISM: sigmoid slope alpha of eq. 68 (sigma in rad/s)"),
+    _p("FT_ISM_EPS", FLOAT, 0.05, 0.0, 10.0, "rad/s", "FT ISM: boundary |sigma| < eps where the sigmoid replaces sign (eq. 68)"),
+    _p("FT_ISM_TMAX", FLOAT, 0.1, 0.0, 10.0, "N m", "FT ISM: largest switching torque |tau_s| added to the linear law"),
     _p("FT_NT_R_ON", FLOAT, 1.0, 0.0, 50.0, "rad/s", "FT NTSMC: below this spin the output's schedule fades (in proportion to the spin) to y = e_nx, the tilt about the actuated axis"),
 )
 

@@ -24,6 +24,7 @@ from ..estimation import fdd as fddm
 from ..laws import allocation as alloc
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
+from ..laws import ft_ism as fti
 from ..laws import ft_ntsmc as ftn
 
 
@@ -42,7 +43,7 @@ SIZES: dict[str, int] = {
     "E_N": effm.E_N, "E_AX": effm.E_AX, "CF_N": ff.CF_N, "K_CACHE_N": ft.K_CACHE_N,
     "FDD_WORK_N": fddm.FDD_WORK_N, "OUTER_N": ff.OUTER_N, "ATT_WORK_N": ff.ATT_WORK_N,
     "FT_INNER_WORK_N": ft.FT_INNER_WORK_N, "ALLOC4_WORK_N": alloc.ALLOC4_WORK_N,
-    "NTSMC_WORK_N": ftn.NTSMC_WORK_N, "NTSMC_TEL_N": ftn.NTSMC_TEL_N,
+    "NTSMC_WORK_N": ftn.NTSMC_WORK_N, "NTSMC_TEL_N": ftn.NTSMC_TEL_N, "ISM_N": fti.ISM_N,
 }
 
 
@@ -107,6 +108,7 @@ STATE = table("""
     ndot       | 3         | 1/s           | FT: filtered rate of the desired thrust direction (world)
     gslow      | 2         | rad/s^2       | FT: filtered inner-loop disturbance (p, q), equilibrium
     ftk        | K_CACHE_N |               | FT gain cache: K and the spin r, kr, inertia scale of K
+    ftism      | ISM_N     | rad/s, N m    | FT integral sliding mode (laws/ft_ism.py): integral, w_a0, tau_s,act
 """)
 
 TELEMETRY = table("""
@@ -126,7 +128,7 @@ TELEMETRY = table("""
     res        | 3         | N m           | FDD torque residual
     kr         | 1         | N m s         | rotational drag in use (the estimate after a loss)
     iscale     | 1         |               | inertia scale estimate (the FT law's after a loss)
-    ft_nt      | NTSMC_TEL_N | rad, rad, N m | FT NTSMC: surface s, output y, torque of the terminal terms
+    ft_nt      | NTSMC_TEL_N | rad, rad, N m | FT NTSMC: s, y / ISM: sigma, tau_s; then the terminal torque, tau_cmd
 """)
 
 SCRATCH = table("""

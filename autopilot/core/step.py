@@ -202,7 +202,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[L.S_NDOT:L.S_NDOT_END], st[L.S_GSLOW:L.S_GSLOW_END], st[L.S_KR], st[L.S_ISCALE_EST],
             st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
             scratch[L.W_FT_INNER:L.W_FT_INNER_END], scratch[L.W_FT_NTSMC:L.W_FT_NTSMC_END],
-            tel[L.T_FT_NT:L.T_FT_NT_END])
+            st[L.S_FTISM:L.S_FTISM_END], tel[L.T_FT_NT:L.T_FT_NT_END])
         axis, pa, pb, idle = ft.pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
         st[L.S_TAU_ACT] = ft.pair_torque_model(st[L.S_TAU_ACT], tau_alloc, prm, dt)

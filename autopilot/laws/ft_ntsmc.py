@@ -55,7 +55,7 @@ from .fault_tolerant import ft_disturbance_equilibrium, pair_layout
 from .odd import opow, sgmf
 
 NTSMC_WORK_N = 12           # work of ntsmc_inner
-NTSMC_TEL_N = 3             # what ntsmc_inner reports: s [rad], y [rad], tau_terminal [N m]
+NTSMC_TEL_N = 4             # what ntsmc_inner reports: s [rad], y [rad], tau_terminal, tau_cmd [N m]
 
 # The output's schedule on the canonical spin r [rad/s] (docs/fault_tolerant_law.md, from
 # tools/design_ft_ntsmc.py): angle a [rad] and rate weight c [s]; linear in between, held
@@ -144,7 +144,7 @@ def ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, is
     g_hat (3): inner-loop disturbance estimate [rad/s^2] (zeros for pure NTSMC); g_eq (2):
     the filtered part left to the equilibrium (after the idle rotor's share); kr_est, iscale:
     the drag and inertia-scale estimates (used as FT_NT_KR and FT_I_DESIGN say).  work:
-    NTSMC_WORK_N floats; tel (NTSMC_TEL_N): s, y and the terminal terms' torque.
+    NTSMC_WORK_N floats; tel (NTSMC_TEL_N): s, y, the terminal terms' torque and tau_cmd.
     """
     axis, pa, pb, idle = pair_layout(lost)
     m = prm[md.I_M]
@@ -199,4 +199,5 @@ def ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, is
     tel[0] = s
     tel[1] = y
     tel[2] = sgn * term / b
+    tel[3] = sgn * tau_cmd
     return uf, sgn * tau_cmd

@@ -5,8 +5,9 @@ horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of t
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
 from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 the NTSMC
-(laws/ft_ntsmc.py ntsmc_inner, the default), 2 the linear reduced-attitude state feedback
-(laws/fault_tolerant.py ft_inner).  The paper's law (CTL_FT_LAW = 1) is not run here
+(laws/ft_ntsmc.py ntsmc_inner), 2 the linear reduced-attitude state feedback
+(laws/fault_tolerant.py ft_inner), 3 that linear law with the integral sliding mode and
+terminal reaching law of laws/ft_ism.py added (ism_step).  The paper's law (CTL_FT_LAW = 1) is not run here
 (laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair).
 """
 import math
@@ -16,15 +17,18 @@ from numba import njit
 from .. import model as md
 from .. import params as pp
 from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout
+from .ft_ism import ism_step
 from .ft_ntsmc import ntsmc_inner
 
 FT_LAW_NTSMC = 0            # CTL_FT_LAW values run by ft_step
 FT_LAW_LINEAR = 2
+FT_LAW_ISM = 3
 
 
 @njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
-            n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ft_tel):
+            n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
+            ft_tel):
     """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N]).
 
     pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
@@ -36,8 +40,9 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     kcache (K_CACHE_N): the linear law's gain cache. Writes t_vec (3, ft_outer's required
     thrust per unit mass, world) and g_eq (2, the disturbance left to the equilibrium of the
     inner law after the idle rotor's share); work: FT_INNER_WORK_N (linear law), work_nt:
-    NTSMC_WORK_N; ft_tel (NTSMC_TEL_N): the NTSMC's s, y and terminal torque (zeros for the
-    linear law).  f_idle: the thrust asked of the idle rotor on top of its floor.
+    NTSMC_WORK_N; ism (ISM_N): the integral sliding mode's state; ft_tel (NTSMC_TEL_N): the
+    NTSMC's s, y or the ISM's sigma, tau_s, then the terminal terms' torque and tau_cmd
+    [N m] (zeros for the linear law).  f_idle: the thrust asked of the idle rotor on top of its floor.
     """
     if t_since_switch < prm[pp.I_FT_I_HOLD]:
         int_e[0] = 0.0; int_e[1] = 0.0
@@ -67,12 +72,18 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     if t_since_switch >= prm[pp.I_FT_IDLE_T]:
         i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
         f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
-    if int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_LINEAR:
+    law = int(prm[pp.I_CTL_FT_LAW])
+    if law == FT_LAW_LINEAR or law == FT_LAW_ISM:
         for k in range(ft_tel.shape[0]):
             ft_tel[k] = 0.0
         # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
         uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
                                kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
+        if law == FT_LAW_ISM:
+            s_i = iscale if prm[pp.I_FT_I_DESIGN] >= 1.0 else 1.0
+            tau_cmd += ism_step(omega, tau_act, g_hat, axis, kr_est, s_i, t_since_switch, ism, prm, dt,
+                                ft_tel)
+            ft_tel[3] = tau_cmd
     else:
         uf, tau_cmd = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale, prm,
                                   work_nt, kffs, ft_tel)

@@ -58,7 +58,7 @@ from pathlib import Path
 from sitl_plant.events import Event
 
 CONTROLLERS = {"ntsmc": 0, "ntsmc-smd": 1, "ntsmc-nde": 2}
-FT_LAWS = {"default": 0, "paper": 1, "linear": 2}   # CTL_FT_LAW: 0 the NTSMC
+FT_LAWS = {"default": 0, "paper": 1, "linear": 2, "ism": 3}   # CTL_FT_LAW values
 EVENT_KINDS = ("fail", "restore", "wind", "torque")
 WIND_FORMS = ("off", "constant", "paper")
 TORQUE_FORMS = ("paper", "sine")
