@@ -1,7 +1,10 @@
-"""Fault-tolerant control after the loss of one rotor.
+"""Fault-tolerant control after the loss of one rotor: the linear reduced-attitude law and
+the pieces every FT law of laws/ft_stage.py shares (ft_outer, pair_layout, ft_idle_rotor,
+ft_disturbance_equilibrium, pair_torque_model).
 
-Default law (CTL_FT_LAW = 0): reduced-attitude sliding mode control on the
-thrust direction.  Yaw is given up; the vehicle spins at r ~ d u_f / kr.
+The linear law (CTL_FT_LAW = 2; also the spin-up and the nominal part of the other
+reduced-attitude laws): linear state feedback on the reduced attitude, the thrust
+direction.  Yaw is given up; the vehicle spins at r ~ d u_f / kr.
 Only the two-sided rotor pair is used (rotors 1 and 3 when 2 or 4 is lost,
 2 and 4 when 1 or 3 is lost); the rotor opposite the lost one idles at its
 minimum.  The pair sets the collective thrust and ONE body torque tau_a
@@ -17,8 +20,8 @@ xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
     tau_act' = (tau_cmd - tau_act) / tau_rotor
 
 which is controllable for any r != 0: the spin couples the two tilt axes and
-sweeps the single torque through every horizontal direction.  The sliding
-variable is S = K(r, kr) xi.  While the spin builds up (|r| < FT_TAB_R0) K
+sweeps the single torque through every horizontal direction.  The feedback
+is S = K(r, kr) xi (a linear combination, not a terminal surface).  While the spin builds up (|r| < FT_TAB_R0) K
 is the pole-placement gain of this model (ft_gains) on the measured spin
 (|r| >= FT_R_MIN) and the on-line estimate of kr (yaw balance
 Izz r' = -kr r + tau_r).  Pole placement is fragile once spinning (a 30 %
@@ -33,18 +36,20 @@ disturbance on the axis the pair cannot torque (ft_disturbance_equilibrium,
 FT_G_EQ; zero for pure NTSMC, whose g_hat is zero), and the table scaled by the
 estimated inertia (FT_I_DESIGN; fault-free RLS, or the yaw-axis fit after a
 loss that came first).
-or, with a reaching law (FT_REACH_K > 0), the sliding mode form
-    tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)].
+or, with a reaching law (FT_REACH_K > 0), S driven to zero by
+    tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)]
+(S in N m, so eq. 68's smoothing sized for radians makes that term weaker than the
+linear one near S = 0; the integral sliding mode of laws/ft_ism.py is the sized form).
 The desired-direction rate feedforward is off for the first FT_NDOT_T s (the
 spin-up).  K is cached in the kernel state and recomputed only when the scheduled
 r or kr moved (K_CACHE_DR, K_CACHE_DKR).
 The outer loop is a PID on position with the wind estimate, the position
 integrator held for FT_I_HOLD s after the switch, vertical force first:
     u_f = m t_z / (n_B . e_z),   t = a_cmd + g e_z + (kt v - F_hat)/m.
-:func:`ft_step` is the law's tick as the control core runs it (outer loop, desired-direction
-rate, filtered disturbance, idle rotor, inner loop); the three-rotor allocation follows
-(laws/allocation.py allocate_pair) and :func:`pair_torque_model` closes the internal torque
-model.  The paper's law (CTL_FT_LAW = 1) is in laws/paper_ft.py.
+laws/ft_stage.py ft_step is the FT tick as the control core runs it (outer loop,
+desired-direction rate, filtered disturbance, idle rotor, the inner law CTL_FT_LAW selects);
+the three-rotor allocation follows (laws/allocation.py allocate_pair) and
+:func:`pair_torque_model` closes the internal torque model.  The paper's law (CTL_FT_LAW = 1) is in laws/paper_ft.py.
 """
 import math
 

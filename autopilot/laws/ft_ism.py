@@ -29,7 +29,8 @@ Reaching law (terminal, eq. 18 form, 0 < gamma < 1):
 with sgmf of eq. 68 (FT_ISM_ALPHA [s/rad], FT_ISM_EPS [rad/s]): the boundary layer sits in
 rad/s, the variable's own unit (the old FT_REACH_M form applied eq. 68 to N m).  The
 terminal term M |sigma|^gamma is the stronger one for |sigma| < (M / k)^(1 / (1 - gamma))
-(about 0.02 rad/s at the defaults), i.e. it sets the finite-time convergence close to the
+(0.06 rad/s at the defaults; the eq. 68 layer is 0.01 rad/s, alpha eps = 5, so that
+sgmf reaches 0.99 at its edge), i.e. it sets the finite-time convergence close to the
 surface.  Pure: arrays and values in, values out.
 """
 from numba import njit

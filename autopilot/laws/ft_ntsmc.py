@@ -21,10 +21,14 @@ when FT_G_EQ = 0 or for pure NTSMC), and
 
     y = cos(a) e_nx + sin(a) e_ny + c e_p        [rad; c in s]
 
-with (a, c) scheduled on the measured spin (FT_NT_R, FT_NT_A, FT_NT_C: off-line design
-on the whole-loop linear model over the whole 70 % error set, laws/ft_design.py; at r = 0
-y = e_nx, the tilt about the actuated axis, the only one the pair moves before the spin
-couples the axes).  Then y' = C1 e and y'' = f(e) + b (tau_act - tau*), b = -(cos a + c w1)
+with (a, c) scheduled on the measured spin (FT_NT_R, FT_NT_A, FT_NT_C; at r = 0 y = e_nx,
+the tilt about the actuated axis, the only one the pair moves before the spin couples the
+axes).  The rows were chosen by hand on the nominal model; what makes them a design is that
+the output's zero dynamics (the motion left once y = 0, two zeros) are stable over the whole
+error set with no estimate: worst real part -0.17 ... -0.29 1/s at every row over 200 draws
+of inertia x(1 +- 0.7) x(1 +- 0.1) per axis and kr x(1 +- 0.7), -0.8 ... -1.1 1/s nominal
+(tests/autopilot/test_ft_ntsmc.py; inner loop only, the whole loop is not proven).
+Then y' = C1 e and y'' = f(e) + b (tau_act - tau*), b = -(cos a + c w1)
 / Iyy, from the model with the design inertia (FT_I_DESIGN) and drag (FT_NT_KR).
 
 Nonsingular terminal surface (as eq. 17 and 47), with odd p, q, 1 < p/q < 2:
@@ -41,7 +45,7 @@ gain growing with the disturbance estimate) with eq. 68 smoothing, in the surfac
 The first and third terms of y''_cmd are the terminal terms (their torque is reported as
 ``tau_terminal``).  The pair's rotor lag (eq. 4, MDL_TAU) is shortened by a lead on the
 internal torque model: tau_cmd = tau_des + FT_NT_LEAD (tau_des - tau_act).  A rate guard
-on the actuated axis (FT_W_MAX, FT_W_GUARD) keeps the law from spinning the vehicle up about
+on the actuated axis (FT_NT_W_MAX, FT_NT_W_GUARD) keeps the law from spinning the vehicle up about
 its own tilt axis.  Pure: arrays and values in, values out.
 """
 import math
@@ -57,9 +61,8 @@ from .odd import opow, sgmf
 NTSMC_WORK_N = 12           # work of ntsmc_inner
 NTSMC_TEL_N = 4             # what ntsmc_inner reports: s [rad], y [rad], tau_terminal, tau_cmd [N m]
 
-# The output's schedule on the canonical spin r [rad/s] (docs/fault_tolerant_law.md, from
-# tools/design_ft_ntsmc.py): angle a [rad] and rate weight c [s]; linear in between, held
-# beyond the last row.
+# The output's schedule on the canonical spin r [rad/s] (docs/fault_tolerant_law.md): angle
+# a [rad] and rate weight c [s]; linear in between, held beyond the last row.
 FT_NT_R = np.array([0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 13.0])
 FT_NT_A = np.radians(np.array([-30.0, -30.0, -10.0, -10.0, -5.0, -5.0, -5.0, 0.0, 0.0, 0.0]))
 FT_NT_C = np.array([-0.9, -0.9, -0.45, -0.35, -0.28, -0.17, -0.14, -0.085, -0.067, -0.042])
@@ -190,11 +193,11 @@ def ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, is
     tau_cmd = tau_des + prm[pp.I_FT_NT_LEAD] * (tau_des - ta)
     # rate guard on the actuated axis (the measured rate, canonical)
     wa = omega[1] if axis == 1 else -omega[0]
-    wmax = prm[pp.I_FT_W_MAX]
+    wmax = prm[pp.I_FT_NT_W_MAX]
     if wa > wmax:
-        tau_cmd -= iy * prm[pp.I_FT_W_GUARD] * (wa - wmax)
+        tau_cmd -= iy * prm[pp.I_FT_NT_W_GUARD] * (wa - wmax)
     elif wa < -wmax:
-        tau_cmd -= iy * prm[pp.I_FT_W_GUARD] * (wa + wmax)
+        tau_cmd -= iy * prm[pp.I_FT_NT_W_GUARD] * (wa + wmax)
     sgn = 1.0 if axis == 1 else -1.0
     tel[0] = s
     tel[1] = y

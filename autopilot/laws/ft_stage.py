@@ -85,6 +85,19 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
                                 ft_tel)
             ft_tel[3] = tau_cmd
     else:
+        # the NTSMC; for FT_NT_LIN_T s after the switch the linear law's spin-up (pole
+        # placement) flies instead, handed over to the NTSMC linearly over FT_NT_LIN_DT s
+        w_lin = 0.0
+        if prm[pp.I_FT_NT_LIN_T] > 0.0:
+            w_lin = min(1.0, max(0.0, (prm[pp.I_FT_NT_LIN_T] + prm[pp.I_FT_NT_LIN_DT] - t_since_switch)
+                                 / prm[pp.I_FT_NT_LIN_DT]))
         uf, tau_cmd = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale, prm,
                                   work_nt, kffs, ft_tel)
+        if w_lin > 0.0:
+            uf_l, tau_l = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
+                                   kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
+            uf = w_lin * uf_l + (1.0 - w_lin) * uf
+            tau_cmd = w_lin * tau_l + (1.0 - w_lin) * tau_cmd
+            ft_tel[2] *= 1.0 - w_lin
+            ft_tel[3] = tau_cmd
     return uf, tau_cmd, f_idle

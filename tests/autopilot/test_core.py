@@ -19,7 +19,10 @@ from autopilot.estimation.nde import NDE_ROWS, NDE_THR
 from autopilot.estimation.smd import SMD_ROWS
 from autopilot.laws import fault_free as ff
 from autopilot.laws import fault_tolerant as ftl
+from autopilot.laws import ft_ism as fti
+from autopilot.laws import ft_ntsmc as ftn
 from autopilot.laws.allocation import ALLOC4_WORK_N, allocate4
+from autopilot.laws.ft_stage import ft_step
 from autopilot.laws.paper_ft import paper_ft_step
 from autopilot.laws.reference import reference_step
 
@@ -233,7 +236,7 @@ def test_a_tick_after_a_loss_advances_only_the_stages_state():
                if np.any(c.st[getattr(L, "S_" + r.name.upper()):][:r.size]
                          != before[getattr(L, "S_" + r.name.upper()):][:r.size])}
     assert changed <= {"t", "ref", "int", "ftint", "kappa", "kr", "iscale_est", "yeff", "tau_act",
-                       "nprev", "ndot", "gslow", "ftk"}
+                       "nprev", "ndot", "gslow", "ftk", "ftism"}
     assert {"t", "tau_act", "gslow"} <= changed
     assert ftl.K_CACHE_N == L.S_FTK_END - L.S_FTK
 
@@ -408,8 +411,10 @@ def test_integrator_stage_clamps_and_is_zero_on_the_ground():
     assert np.all(int_e[:3] == 0.0) and untouched(int_e, 3)
 
 
+@pytest.mark.parametrize("law", [0, 2, 3], ids=["ntsmc", "linear", "ism"])
 @pytest.mark.parametrize("lost", [1, 2, 3, 4])
-def test_fault_tolerant_law_stages_give_finite_commands(lost):
+def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
+    prm = PRM.copy(); prm[pp.I_CTL_FT_LAW] = law
     meas = hover_meas()
     meas[11] = 4.0 if lost in (2, 4) else -4.0       # spinning the way the pair drives it
     ref = np.zeros(9); ref[2] = 2.5
@@ -417,16 +422,21 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost):
     kcache = guarded(ftl.K_CACHE_N); kcache[:ftl.K_CACHE_N] = 0.0
     ftl.kcache_clear(kcache)
     t_vec, g_eq, work = guarded(3), guarded(2), guarded(ftl.FT_INNER_WORK_N)
+    work_nt, ism, tel = guarded(ftn.NTSMC_WORK_N), guarded(fti.ISM_N), guarded(ftn.NTSMC_TEL_N)
     int_e = np.zeros(3)
     for k in range(50):
-        uf, tau, f_idle = ftl.ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
+        uf, tau, f_idle = ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
                                   np.zeros(3), lost, 5.0 + k * DT, 0.0, n_prev, n_dot, g_slow, KR, 1.0,
-                                  kcache, PRM, DT, t_vec, g_eq, work)
+                                  kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel)
         assert all(math.isfinite(v) for v in (uf, tau, f_idle))
     assert uf == pytest.approx(PRM[md.I_M] * PRM[md.I_G], rel=0.05)      # hover thrust
-    assert np.all(np.isfinite(kcache[:ftl.K_CACHE_N])) and kcache[6] == KR
-    for a, n in ((kcache, ftl.K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, ftl.FT_INNER_WORK_N)):
+    if law != 0:
+        assert np.all(np.isfinite(kcache[:ftl.K_CACHE_N])) and kcache[6] == KR
+    assert np.all(np.isfinite(tel[:ftn.NTSMC_TEL_N]))
+    for a, n in ((kcache, ftl.K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, ftl.FT_INNER_WORK_N),
+                 (work_nt, ftn.NTSMC_WORK_N), (tel, ftn.NTSMC_TEL_N)):
         assert untouched(a, n)
+    assert untouched(ism, fti.ISM_N if law == 3 else 0)
     # the paper's law on the same state
     eul_cmd = np.zeros(9); z_ref = guarded(3); out = guarded(4)
     paper_ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, eul_cmd, np.zeros(3), lost, PRM,

@@ -10,6 +10,7 @@ from autopilot import params as pp
 from autopilot.laws.ft_ism import ISM_N, ism_reaching, ism_step
 
 DT = 0.002
+KP = 3.0            # 1/s, the nominal rate loop: slower than the ISM (FT_ISM_K), as the FT tilt modes are
 
 
 def prm(**kw):
@@ -18,7 +19,7 @@ def prm(**kw):
     return ps.pack()
 
 
-def fly_axis(p, i_scale, kr_scale, t_end=2.0, ism_on=True, axis=1):
+def fly_axis(p, i_scale, kr_scale, t_end=3.0, ism_on=True, axis=1):
     """The actuated axis alone (spin r = 0, the other axis at rest): w' = (-kr w + tau) / I, a
     PD-like nominal torque toward w = 0.5 rad/s and the ISM's torque, through the rotor lag.
     Returns (w, w of the design model under the nominal law, sigma) per tick."""
@@ -32,14 +33,15 @@ def fly_axis(p, i_scale, kr_scale, t_end=2.0, ism_on=True, axis=1):
     for k in range(int(t_end / DT)):
         omega = np.zeros(3)
         omega[axis] = w
-        t_lin = -ia_nom * 20.0 * (w - 0.5)
+        t_lin = -ia_nom * KP * (w - 0.5)
         t_s = ism_step(omega, tau_act, np.zeros(3), axis, p[md.I_KR], 1.0, k * DT, ism, p, DT, tel) \
             if ism_on else 0.0
+        w += DT * (-kr * w + tau_act) / ia                     # explicit Euler, as the ISM's model
         tau_act += DT / p[md.I_TAU] * (t_lin + t_s - tau_act)
-        w += DT * (-kr * w + tau_act) / ia
         # the design model under its own nominal law
-        tau_nom += DT / p[md.I_TAU] * (-ia_nom * 20.0 * (w_nom - 0.5) - tau_nom)
+        t_lin_nom = -ia_nom * KP * (w_nom - 0.5)
         w_nom += DT * (-p[md.I_KR] * w_nom + tau_nom) / ia_nom
+        tau_nom += DT / p[md.I_TAU] * (t_lin_nom - tau_nom)
         out.append((w, w_nom, tel[0]))
     return np.array(out)
 
@@ -47,8 +49,8 @@ def fly_axis(p, i_scale, kr_scale, t_end=2.0, ism_on=True, axis=1):
 @pytest.mark.parametrize("axis", [0, 1])
 def test_sigma_stays_zero_on_the_design_model(axis):
     a = fly_axis(prm(), 1.0, 1.0, axis=axis)
-    assert np.abs(a[:, 2]).max() < 2e-3               # only the rotor-lag discretisation is left
-    assert np.abs(a[:, 0] - a[:, 1]).max() < 2e-3
+    assert np.abs(a[:, 2]).max() < 1e-9
+    assert np.abs(a[:, 0] - a[:, 1]).max() < 1e-9
 
 
 @pytest.mark.parametrize("i_scale,kr_scale", [(0.4, 1.7), (1.7, 0.3), (0.3, 0.3)])
@@ -63,7 +65,9 @@ def test_the_switching_torque_restores_the_design_response(i_scale, kr_scale):
 
 def test_the_terminal_term_dominates_close_to_the_surface():
     p = prm()
-    lin, term = ism_reaching(1e-3, p)
+    lin, term = ism_reaching(0.5 * p[pp.I_FT_ISM_EPS], p)     # inside the eq. 68 layer
+    assert term > lin > 0.0
+    lin, term = ism_reaching(2.0 * p[pp.I_FT_ISM_EPS], p)
     assert term > lin > 0.0
     lin, term = ism_reaching(1.0, p)
     assert lin > term > 0.0
