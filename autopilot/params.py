@@ -86,7 +86,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("MDL_TAU", FLOAT, 0.02, 0.001, 1.0, "s", "Rotor time constant tau (eq. 4)"),
     # Controller selection
     _p("CTL_EST", INT, 2, 0, 2, "", "Estimator used: 0 ntsmc (none), 1 ntsmc-smd, 2 ntsmc-nde"),
-    _p("CTL_FT_LAW", INT, 0, 0, 3, "", "Fault-tolerant law: 0 nonsingular terminal sliding mode on a reduced-attitude output (FT_NT_*), 1 the paper's eq. 9-31, 2 linear reduced-attitude state feedback (FT_P_*, FT_TAB_*), 3 that linear law with an integral sliding mode and terminal reaching law (FT_ISM_*)"),
+    _p("CTL_FT_LAW", INT, 0, 0, 3, "", "Fault-tolerant law: 0 linear reduced-attitude state feedback with an integral sliding mode and terminal reaching law (default, FT_ISM_*), 1 the paper's eq. 9-31, 2 the linear state feedback alone (FT_P_*, FT_TAB_*), 3 nonsingular terminal sliding mode on a reduced-attitude output (FT_NT_*)"),
     # Fault-free NTSMC: position outer loop (eq. 30-31)
     _p("NT_XY_BETA", FLOAT, 1.2, 0.01, 100.0, "1/s", "Outer-loop surface beta~ (eq. 30)"),
     _p("NT_XY_P", INT, 7, 1, 99, "", "Outer-loop odd p~ (eq. 30), 1 < p/q < 2"),
@@ -198,7 +198,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
-    # Fault-tolerant NTSMC (CTL_FT_LAW 0, laws/ft_ntsmc.py; appended: indices above are stable)
+    # Fault-tolerant NTSMC (CTL_FT_LAW 3, laws/ft_ntsmc.py; appended: indices above are stable)
     _p("FT_NT_BETA", FLOAT, 10.0, 0.01, 500.0, "", "FT NTSMC surface s = y + (1/beta) y'^(p/q): beta (as eq. 17, y in rad, y' in rad/s)"),
     _p("FT_NT_P", INT, 7, 1, 99, "", "FT NTSMC surface: odd p, 1 < p/q < 2"),
     _p("FT_NT_Q", INT, 5, 1, 99, "", "FT NTSMC surface: odd q"),
@@ -213,7 +213,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_NT_W_GUARD", FLOAT, 30.0, 0.0, 1000.0, "1/s", "FT NTSMC: gain of its rate guard"),
     _p("FT_NT_LIN_T", FLOAT, 0.0, 0.0, 60.0, "s", "FT NTSMC: the linear law's spin-up flies this long after the switch (0: the NTSMC from the switch)"),
     _p("FT_NT_LIN_DT", FLOAT, 0.5, 0.01, 60.0, "s", "FT NTSMC: hand-over from the linear spin-up to the NTSMC, linear over this long"),
-    _p("FT_ISM_K", FLOAT, 8.0, 0.0, 1e4, "1/s", "FT integral sliding mode (CTL_FT_LAW 3, laws/ft_ism.py): linear reaching gain k on sigma"),
+    _p("FT_ISM_K", FLOAT, 8.0, 0.0, 1e4, "1/s", "FT integral sliding mode (CTL_FT_LAW 0, laws/ft_ism.py): linear reaching gain k on sigma"),
     _p("FT_ISM_M", FLOAT, 2.0, 0.0, 1e4, "rad/s^2", "FT ISM: terminal reaching gain M of M |sigma|^gamma sgmf(sigma), sigma in rad/s"),
     _p("FT_ISM_GAM", FLOAT, 0.5, 0.05, 0.99, "", "FT ISM: terminal reaching exponent gamma, 0 < gamma < 1"),
     _p("FT_ISM_ALPHA", FLOAT, 500.0, 0.1, 1e5, "s/rad", "FT ISM: sigmoid slope alpha of eq. 68 (sigma in rad/s)"),

@@ -81,8 +81,9 @@ def _add_scenario(sub) -> None:
     r = ssub.add_parser("run", help="fly one scenario file and print (and write) its report")
     r.add_argument("file", help="scenario TOML (see scenarios/)")
     r.add_argument("--controller", choices=["ntsmc", "ntsmc-smd", "ntsmc-nde"])
-    r.add_argument("--ft-law", choices=["default", "paper", "linear", "ism"],
-                   help="fault-tolerant law: default (the NTSMC), paper (eq. 9-31), linear (state feedback)")
+    r.add_argument("--ft-law", choices=["default", "paper", "linear", "ntsmc"],
+                   help="fault-tolerant law: default (linear + integral sliding mode), paper (eq. 9-31), "
+                        "linear (state feedback alone), ntsmc (terminal surface)")
     r.add_argument("--fail-motor", type=int, metavar="N", help="rotor 1..4 to fail (replaces the file's)")
     r.add_argument("--fail-at", type=float, metavar="SECONDS", help="failure time (replaces the file's)")
     r.add_argument("--seed", type=int)

@@ -40,10 +40,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from groundstation.harness.campaign.flights import judge                     # noqa: E402
+from groundstation.harness.campaign.flights import judge  # noqa: E402
 from groundstation.harness.campaign.spec import draw, load_campaign, run_scenario  # noqa: E402
-from groundstation.harness.campaign.summary import wilson                   # noqa: E402
-from groundstation.harness.scenario import inproc                           # noqa: E402
+from groundstation.harness.campaign.summary import wilson  # noqa: E402
+from groundstation.harness.scenario import inproc  # noqa: E402
 
 FLYAWAY_M = 10.0
 HF_WINDOW_S = 0.05

@@ -45,8 +45,8 @@ from ..estimation import fdd as fddm
 from ..estimation.estimators import compensated_disturbance, estimators_start, estimators_step
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
-from ..laws.ft_stage import ft_step
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
+from ..laws.ft_stage import ft_step
 from ..laws.paper_ft import paper_ft_step
 from ..laws.reference import reference_step
 from . import layout as L

@@ -1,4 +1,5 @@
-"""Integral sliding mode with a terminal reaching law around the linear FT law (CTL_FT_LAW 3).
+"""Integral sliding mode with a terminal reaching law around the linear FT law (CTL_FT_LAW 0,
+the default).
 
 The issue-13 fallback (docs/fault_tolerant_law.md): the linear reduced-attitude law of
 laws/fault_tolerant.py (ft_inner, tau_lin) is the nominal control; an integral sliding

@@ -1,5 +1,5 @@
-"""The default fault-tolerant law (CTL_FT_LAW = 0): nonsingular terminal sliding mode on the
-reduced attitude, scheduled on the measured spin (docs/fault_tolerant_law.md).
+"""Nonsingular terminal sliding mode on the reduced attitude (CTL_FT_LAW = 3), scheduled on the
+measured spin (docs/fault_tolerant_law.md).
 
 Yaw is given up; the two-sided pair sets the collective thrust and one body torque (the
 pair's axis), the rotor opposite the lost one idles (laws/fault_tolerant.py pair_layout,

@@ -4,10 +4,10 @@
 horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
-from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 the NTSMC
-(laws/ft_ntsmc.py ntsmc_inner), 2 the linear reduced-attitude state feedback
-(laws/fault_tolerant.py ft_inner), 3 that linear law with the integral sliding mode and
-terminal reaching law of laws/ft_ism.py added (ism_step).  The paper's law (CTL_FT_LAW = 1) is not run here
+from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 (the default)
+the linear reduced-attitude state feedback (laws/fault_tolerant.py ft_inner) with the
+integral sliding mode and terminal reaching law of laws/ft_ism.py added (ism_step), 2 the
+linear law alone, 3 the nonsingular terminal sliding mode (laws/ft_ntsmc.py ntsmc_inner).  The paper's law (CTL_FT_LAW = 1) is not run here
 (laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair).
 """
 import math
@@ -20,9 +20,9 @@ from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout
 from .ft_ism import ism_step
 from .ft_ntsmc import ntsmc_inner
 
-FT_LAW_NTSMC = 0            # CTL_FT_LAW values run by ft_step
+FT_LAW_ISM = 0              # CTL_FT_LAW values run by ft_step (1 is the paper's, laws/paper_ft.py)
 FT_LAW_LINEAR = 2
-FT_LAW_ISM = 3
+FT_LAW_NTSMC = 3
 
 
 @njit(cache=True, inline="always")

@@ -52,7 +52,7 @@ FAST_SPEED = 5.0          # lockstep pace of the default (fast) run, x real time
 STATE_RATE_HZ = 25.0      # plant ground truth to the ground station, Hz of sim time
 STARTUP_S = 90.0          # first run from a fresh clone compiles the numba kernels
 CONTROLLERS = {0: "ntsmc", 1: "ntsmc-smd", 2: "ntsmc-nde"}
-FT_LAWS = {0: "default", 1: "paper", 2: "linear", 3: "ism"}
+FT_LAWS = {0: "default", 1: "paper", 2: "linear", 3: "ntsmc"}
 _FDD_RE = re.compile(r"FDD: rotor (\d+) lost.*t=([-+0-9.eE]+)s")
 _INJECT_RE = re.compile(r"injected: rotor\(s\) ([0-9,]+) effectiveness ([-+0-9.eE]+) at t = ([-+0-9.eE]+) s")
 _CRASH_RE = re.compile(r"crashed: (.*)")

@@ -80,8 +80,8 @@ def test_regression_seeds_0_9_no_false_alarm_with_the_extra_inner_loop_torque():
 
 @pytest.mark.parametrize("cruise", [False, True], ids=["hover", "cruise"])
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
-def test_regression_seed_1_sudden_loss_of_any_rotor_is_survived(rotor, cruise):
-    kw = dict(duration=26.0, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
+def test_regression_seed_1_linear_law_survives_the_sudden_loss_of_any_rotor(rotor, cruise):
+    kw = dict(duration=26.0, ft_law="linear", events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
     if cruise:
         # 1 m/s leg along x; the rotor goes at 5 s, mid-leg; the mission goes on
         kw.update(waypoints=[{"position": [20.0, 0.0, 2.5], "speed": 1.0}], mission_start=0.5)
@@ -115,14 +115,15 @@ PAPER_WIND = Path(__file__).resolve().parents[2] / "scenarios" / "paper_wind.tom
 
 def test_regression_seeds_1_9_wind_estimators_lower_the_position_error():
     """paper_wind (70 % error, M2 lost from the start, extra inner-loop torque, wind
-    40-50 s) over the seeds 1-9: the estimator variants hold position better in the
+    40-50 s) over the seeds 1-9, with the linear FT law (the one these figures were measured on): the estimator variants hold position better in the
     wind window than pure NTSMC, on average and on most draws.  Measured: RMSE ntsmc
     0.27-1.19 m (mean 0.52), smd lower on 8 seeds (mean ratio 0.61), nde on 9 (0.57)."""
     seeds = range(1, 10)
     rm = {}
     for ctl in ("ntsmc", "ntsmc-smd", "ntsmc-nde"):
         for seed in seeds:
-            res = run_inproc(load_scenario(PAPER_WIND).with_overrides(controller=ctl, seed=seed))
+            res = run_inproc(load_scenario(PAPER_WIND).with_overrides(controller=ctl, seed=seed,
+                                                                      ft_law="linear"))
             assert not res.report["crashed"], (ctl, seed)
             assert res.report["fdd_motor"] == 2
             rm[ctl, seed] = _wind_window_rmse(res)
@@ -164,15 +165,15 @@ def test_regression_seeds_1_9_nde_wind_estimate_beats_the_smd_with_70_percent_mo
     assert sum(lower.values()) >= 8, lower
 
 
-def test_regression_seeds_1_9_sudden_loss_with_70_percent_model_error():
-    """Seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % model error: every draw survives
+def test_regression_seeds_1_9_linear_law_sudden_loss_with_70_percent_model_error():
+    """The linear FT law; seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % model error: every draw survives
     and names the right rotor; almost all of them fly well.  Measured, worst of the 36:
     latency 10 ms, altitude loss 0.071 m, largest position error 3.93 m (seed 2, rotor 2),
     RMSE 5-20 s 0.22 m (none poor)."""
     poor = []
     for seed in range(1, 10):
         for rotor in (1, 2, 3, 4):
-            sc = scenario(duration=22.0, seed=seed, model_error=0.7,
+            sc = scenario(duration=22.0, seed=seed, model_error=0.7, ft_law="linear",
                           events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
             r = run_inproc(sc).report
             assert not r["crashed"], (seed, rotor, r)
@@ -185,11 +186,11 @@ def test_regression_seeds_1_9_sudden_loss_with_70_percent_model_error():
 
 
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
-def test_regression_seed_1_sliding_mode_form_of_the_ft_law_survives_the_loss_of_any_rotor(rotor):
-    """FT_REACH_K > 0: the same surface S = K (xi - xi*) driven by the reaching law
+def test_regression_seed_1_reaching_form_of_the_linear_law_survives_the_loss_of_any_rotor(rotor):
+    """The linear law with FT_REACH_K > 0: the same surface S = K (xi - xi*) driven by the reaching law
     S' = -k S - M |S|^gamma sgmf(S) (eq. 68 smoothing) through the model's equivalent control.
     Measured, worst of the four: altitude loss 0.13 m, position error 1.25 m, RMSE 0.068 m."""
-    sc = scenario(duration=26.0, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}],
+    sc = scenario(duration=26.0, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}], ft_law="linear",
                   params={"FT_REACH_K": 50.0, "FT_REACH_M": 2.0})
     r = run_inproc(sc).report
     assert not r["crashed"] and r["fdd_motor"] == rotor, r

@@ -411,7 +411,7 @@ def test_integrator_stage_clamps_and_is_zero_on_the_ground():
     assert np.all(int_e[:3] == 0.0) and untouched(int_e, 3)
 
 
-@pytest.mark.parametrize("law", [0, 2, 3], ids=["ntsmc", "linear", "ism"])
+@pytest.mark.parametrize("law", [0, 2, 3], ids=["ism", "linear", "ntsmc"])
 @pytest.mark.parametrize("lost", [1, 2, 3, 4])
 def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
     prm = PRM.copy(); prm[pp.I_CTL_FT_LAW] = law
@@ -430,13 +430,13 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
                                   kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel)
         assert all(math.isfinite(v) for v in (uf, tau, f_idle))
     assert uf == pytest.approx(PRM[md.I_M] * PRM[md.I_G], rel=0.05)      # hover thrust
-    if law != 0:
+    if law != 3:
         assert np.all(np.isfinite(kcache[:ftl.K_CACHE_N])) and kcache[6] == KR
     assert np.all(np.isfinite(tel[:ftn.NTSMC_TEL_N]))
     for a, n in ((kcache, ftl.K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, ftl.FT_INNER_WORK_N),
                  (work_nt, ftn.NTSMC_WORK_N), (tel, ftn.NTSMC_TEL_N)):
         assert untouched(a, n)
-    assert untouched(ism, fti.ISM_N if law == 3 else 0)
+    assert untouched(ism, fti.ISM_N if law == 0 else 0)
     # the paper's law on the same state
     eul_cmd = np.zeros(9); z_ref = guarded(3); out = guarded(4)
     paper_ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, eul_cmd, np.zeros(3), lost, PRM,

@@ -5,8 +5,15 @@ import numpy as np
 import pytest
 
 from autopilot import params as pp
-from autopilot.laws.ft_ntsmc import (FT_NT_A, FT_NT_C, FT_NT_R, ntsmc_canonical, ntsmc_output,
-                                     ntsmc_reaching, ntsmc_schedule)
+from autopilot.laws.ft_ntsmc import (
+    FT_NT_A,
+    FT_NT_C,
+    FT_NT_R,
+    ntsmc_canonical,
+    ntsmc_output,
+    ntsmc_reaching,
+    ntsmc_schedule,
+)
 from autopilot.laws.odd import opow
 
 IXX, IYY, IZZ, KR = 6.4e-3, 6.9e-3, 1.3e-2, 8e-3

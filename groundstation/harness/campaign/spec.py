@@ -8,7 +8,7 @@ A campaign is pure data; :func:`load_campaign` validates a file and returns a
     runs = 1000
     seed = 100                      # master seed (integer >= 0)
     controller = "ntsmc-nde"        # or a list: every run flown by each, on the same draws
-    ft_law = "default"              # optional: default (the NTSMC) | paper | linear
+    ft_law = "default"              # optional: default | paper | linear | ntsmc (docs/fault_tolerant_law.md)
     fail_fraction = 0.8             # share of runs with a rotor failure; the rest fly fault-free
     after_failure = 15.0            # s flown after fail_at (fault-free runs: the same duration)
     [sample]                        # each: a fixed value, {choice = [...]}, or {uniform = [lo, hi]}

@@ -10,7 +10,7 @@ Example::
     duration = 20.0            # s of simulated time
     seed = 1
     controller = "ntsmc-nde"   # ntsmc | ntsmc-smd | ntsmc-nde
-    ft_law = "default"         # default (the NTSMC) | paper | linear
+    ft_law = "default"         # default (linear + ISM) | paper | linear | ntsmc
     model_error = 0.7          # e of the plant's seeded draw (0.7 = the paper's 70 %)
     noise_scale = 1.0          # x the default sensor noise
     airframe = "../airframes/paper_quad.toml"   # relative to this file; optional
@@ -58,7 +58,7 @@ from pathlib import Path
 from sitl_plant.events import Event
 
 CONTROLLERS = {"ntsmc": 0, "ntsmc-smd": 1, "ntsmc-nde": 2}
-FT_LAWS = {"default": 0, "paper": 1, "linear": 2, "ism": 3}   # CTL_FT_LAW values
+FT_LAWS = {"default": 0, "paper": 1, "linear": 2, "ntsmc": 3}   # CTL_FT_LAW values
 EVENT_KINDS = ("fail", "restore", "wind", "torque")
 WIND_FORMS = ("off", "constant", "paper")
 TORQUE_FORMS = ("paper", "sine")
