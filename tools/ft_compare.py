@@ -173,7 +173,7 @@ def summary_lines(rows, law) -> list[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default=str(ROOT / "campaigns" / "envelope.toml"))
-    ap.add_argument("--seed", type=int, required=True)
+    ap.add_argument("--seed", type=int, help="campaign seed (required without --cases)")
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--laws", default="default,linear,paper")
     ap.add_argument("--model-error", type=float, help="only the draws with this model error")
@@ -199,6 +199,8 @@ def main(argv=None) -> int:
             dev = [x[5] for x in r]; rm = [x[6] for x in r if x[6] is not None]
             print(f"{law:8s} worst max dev {max(dev):.3f} m  worst RMSE5-20 {max(rm, default=float('nan')):.4f} m")
         return 0
+    if a.seed is None:
+        ap.error("--seed is required without --cases")
     spec = replace(load_campaign(a.spec), seed=a.seed, fail_fraction=1.0, runs=a.runs)
     draws = [draw(spec, i) for i in range(a.runs)]
     if a.model_error is not None:

@@ -78,10 +78,12 @@ def test_regression_seeds_0_9_no_false_alarm_with_the_extra_inner_loop_torque():
         assert r["false_alarms"] == 0 and r["fdd_motor"] is None, (seed, r)
 
 
+@pytest.mark.parametrize("law", ["default", "linear"])
 @pytest.mark.parametrize("cruise", [False, True], ids=["hover", "cruise"])
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
-def test_regression_seed_1_linear_law_survives_the_sudden_loss_of_any_rotor(rotor, cruise):
-    kw = dict(duration=26.0, ft_law="linear", events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
+def test_regression_seed_1_sudden_loss_of_any_rotor_is_survived(rotor, cruise, law):
+    """The default law (the linear law with the integral sliding mode) and the linear law alone."""
+    kw = dict(duration=26.0, ft_law=law, events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
     if cruise:
         # 1 m/s leg along x; the rotor goes at 5 s, mid-leg; the mission goes on
         kw.update(waypoints=[{"position": [20.0, 0.0, 2.5], "speed": 1.0}], mission_start=0.5)
@@ -94,6 +96,42 @@ def test_regression_seed_1_linear_law_survives_the_sudden_loss_of_any_rotor(roto
     assert r["max_pos_err_after_fail_m"] < 1.5, r
     assert r["pos_rmse_5_20_m"] < 0.15, r
     assert abs(r["yaw_rate_mean_rad_s"]) > 2.5        # yaw is given up: it spins at ~ d u_f / kr
+
+
+@pytest.mark.parametrize("cruise", [False, True], ids=["hover", "cruise"])
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+def test_regression_seed_1_ntsmc_law_survives_the_sudden_loss_of_any_rotor(rotor, cruise):
+    """The terminal-surface law (CTL_FT_LAW 3), nominal vehicle: it survives, but its spin-up
+    transient is larger than the linear law's (docs/fault_tolerant_law.md).  Measured, worst
+    of the eight: latency 8 ms, altitude loss 0.031 m, max deviation 3.99 m (best 1.94 m),
+    RMSE 5-20 s 0.253 m, |r| >= 3.74 rad/s."""
+    kw = dict(duration=26.0, ft_law="ntsmc", events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
+    if cruise:
+        kw.update(waypoints=[{"position": [20.0, 0.0, 2.5], "speed": 1.0}], mission_start=0.5)
+    r = run_inproc(scenario(**kw)).report
+    assert not r["crashed"] and r["fdd_motor"] == rotor and r["false_alarms"] == 0, r
+    assert r["alt_loss_m"] < 0.1, r
+    assert r["max_pos_err_after_fail_m"] < 4.8, r
+    assert r["pos_rmse_5_20_m"] < 0.32, r
+    assert abs(r["yaw_rate_mean_rad_s"]) > 3.0
+
+
+def test_regression_seeds_1_9_ntsmc_law_sudden_loss_with_70_percent_model_error():
+    """The terminal-surface law, seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % error: none
+    crashes and the right rotor is named, but many fly poorly.  Measured: 0 crashes, altitude
+    loss <= 1.37 m, 10 of 36 with an RMSE 5-20 s above 1 m (the worst 12.3 m, seed 4 rotor 4)."""
+    poor = []
+    for seed in range(1, 10):
+        for rotor in (1, 2, 3, 4):
+            sc = scenario(duration=22.0, seed=seed, model_error=0.7, ft_law="ntsmc",
+                          events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
+            r = run_inproc(sc).report
+            assert not r["crashed"], (seed, rotor, r)
+            assert r["fdd_motor"] == rotor and r["false_alarms"] == 0, (seed, rotor, r)
+            assert r["alt_loss_m"] < 1.8, (seed, rotor, r)
+            if r["pos_rmse_5_20_m"] > 1.0:
+                poor.append((seed, rotor, r["pos_rmse_5_20_m"]))
+    assert len(poor) <= 13, poor
 
 
 def _wind_window_rmse(res, t0=40.0, t1=50.0):
@@ -165,15 +203,16 @@ def test_regression_seeds_1_9_nde_wind_estimate_beats_the_smd_with_70_percent_mo
     assert sum(lower.values()) >= 8, lower
 
 
-def test_regression_seeds_1_9_linear_law_sudden_loss_with_70_percent_model_error():
-    """The linear FT law; seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % model error: every draw survives
-    and names the right rotor; almost all of them fly well.  Measured, worst of the 36:
-    latency 10 ms, altitude loss 0.071 m, largest position error 3.93 m (seed 2, rotor 2),
-    RMSE 5-20 s 0.22 m (none poor)."""
+@pytest.mark.parametrize("law", ["default", "linear"])
+def test_regression_seeds_1_9_sudden_loss_with_70_percent_model_error(law):
+    """The default law and the linear law alone; seeds 1-9 x rotors 1-4, hover, loss at 5 s,
+    70 % model error: every draw survives and names the right rotor; almost all of them fly
+    well.  Measured (linear law), worst of the 36: latency 10 ms, altitude loss 0.071 m,
+    largest position error 3.93 m (seed 2, rotor 2), RMSE 5-20 s 0.22 m (none poor)."""
     poor = []
     for seed in range(1, 10):
         for rotor in (1, 2, 3, 4):
-            sc = scenario(duration=22.0, seed=seed, model_error=0.7, ft_law="linear",
+            sc = scenario(duration=22.0, seed=seed, model_error=0.7, ft_law=law,
                           events=[{"t": 5.0, "kind": "fail", "rotor": rotor}])
             r = run_inproc(sc).report
             assert not r["crashed"], (seed, rotor, r)
