@@ -18,7 +18,7 @@ from .. import model as md
 from .. import params as pp
 from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout
 from .ft_ism import ism_step
-from .ft_ntsmc import ntsmc_inner
+from .ft_ntsmc import NTSMC_TEL_N, ntsmc_inner
 
 FT_LAW_ISM = 0              # CTL_FT_LAW values run by ft_step (1 is the paper's, laws/paper_ft.py)
 FT_LAW_LINEAR = 2
@@ -74,7 +74,7 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
     law = int(prm[pp.I_CTL_FT_LAW])
     if law == FT_LAW_LINEAR or law == FT_LAW_ISM:
-        for k in range(ft_tel.shape[0]):
+        for k in range(NTSMC_TEL_N):
             ft_tel[k] = 0.0
         # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
         uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,

@@ -423,6 +423,7 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
     ftl.kcache_clear(kcache)
     t_vec, g_eq, work = guarded(3), guarded(2), guarded(ftl.FT_INNER_WORK_N)
     work_nt, ism, tel = guarded(ftn.NTSMC_WORK_N), guarded(fti.ISM_N), guarded(ftn.NTSMC_TEL_N)
+    ism[:fti.ISM_N] = 0.0                              # the state as the switch leaves it
     int_e = np.zeros(3)
     for k in range(50):
         uf, tau, f_idle = ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
@@ -436,7 +437,7 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
     for a, n in ((kcache, ftl.K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, ftl.FT_INNER_WORK_N),
                  (work_nt, ftn.NTSMC_WORK_N), (tel, ftn.NTSMC_TEL_N)):
         assert untouched(a, n)
-    assert untouched(ism, fti.ISM_N if law == 0 else 0)
+    assert untouched(ism, fti.ISM_N) and (law == 0 or np.all(ism[:fti.ISM_N] == 0.0))
     # the paper's law on the same state
     eul_cmd = np.zeros(9); z_ref = guarded(3); out = guarded(4)
     paper_ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, eul_cmd, np.zeros(3), lost, PRM,
