@@ -197,7 +197,8 @@ def main(argv=None) -> int:
                       f" {x[5]:.3f} m  RMSE5-20 {x[6] if x[6] is None else round(x[6], 4)} m"
                       f"  chatter {x[7] if x[7] is None else round(x[7], 4)}")
             dev = [x[5] for x in r]; rm = [x[6] for x in r if x[6] is not None]
-            print(f"{law:8s} worst max dev {max(dev):.3f} m  worst RMSE5-20 {max(rm, default=float('nan')):.4f} m")
+            print(f"{law:8s} worst max dev {max(dev):.3f} m"
+                  f"  worst RMSE5-20 {max(rm, default=float('nan')):.4f} m")
         return 0
     if a.seed is None:
         ap.error("--seed is required without --cases")

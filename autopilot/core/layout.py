@@ -108,7 +108,7 @@ STATE = table("""
     ndot       | 3         | 1/s           | FT: filtered rate of the desired thrust direction (world)
     gslow      | 2         | rad/s^2       | FT: filtered inner-loop disturbance (p, q), equilibrium
     ftk        | K_CACHE_N |               | FT gain cache: K and the spin r, kr, inertia scale of K
-    ftism      | ISM_N     | rad/s, N m    | FT integral sliding mode (laws/ft_ism.py): integral, w_a0, tau_s,act
+    ftism      | ISM_N     | rad/s, N m    | FT ISM (laws/ft_ism.py): integral, w_a0, tau_s,act
 """)
 
 TELEMETRY = table("""
@@ -128,7 +128,7 @@ TELEMETRY = table("""
     res        | 3         | N m           | FDD torque residual
     kr         | 1         | N m s         | rotational drag in use (the estimate after a loss)
     iscale     | 1         |               | inertia scale estimate (the FT law's after a loss)
-    ft_nt      | NTSMC_TEL_N | rad, rad, N m | FT NTSMC: s, y / ISM: sigma, tau_s; then the terminal torque, tau_cmd
+    ft_nt      | NTSMC_TEL_N | rad, rad, N m | NTSMC s, y / ISM sigma, tau_s; terminal torque; tau_cmd
 """)
 
 SCRATCH = table("""

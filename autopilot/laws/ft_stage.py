@@ -7,7 +7,8 @@ filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle
 from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 (the default)
 the linear reduced-attitude state feedback (laws/fault_tolerant.py ft_inner) with the
 integral sliding mode and terminal reaching law of laws/ft_ism.py added (ism_step), 2 the
-linear law alone, 3 the nonsingular terminal sliding mode (laws/ft_ntsmc.py ntsmc_inner).  The paper's law (CTL_FT_LAW = 1) is not run here
+linear law alone, 3 the nonsingular terminal sliding mode (laws/ft_ntsmc.py ntsmc_inner).
+The paper's law (CTL_FT_LAW = 1) is not run here
 (laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair).
 """
 import math

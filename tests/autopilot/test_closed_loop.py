@@ -153,7 +153,8 @@ PAPER_WIND = Path(__file__).resolve().parents[2] / "scenarios" / "paper_wind.tom
 
 def test_regression_seeds_1_9_wind_estimators_lower_the_position_error():
     """paper_wind (70 % error, M2 lost from the start, extra inner-loop torque, wind
-    40-50 s) over the seeds 1-9, with the linear FT law (the one these figures were measured on): the estimator variants hold position better in the
+    40-50 s) over the seeds 1-9, with the linear FT law (the one these figures were measured
+    on): the estimator variants hold position better in the
     wind window than pure NTSMC, on average and on most draws.  Measured: RMSE ntsmc
     0.27-1.19 m (mean 0.52), smd lower on 8 seeds (mean ratio 0.61), nde on 9 (0.57)."""
     seeds = range(1, 10)
