@@ -64,6 +64,7 @@ def test_reboot_after_a_rotor_loss_and_after_a_crash(capsys, vehicle):
     vehicle.inject_failure(2, effectiveness=1.0)    # the rotor repaired
     rc, text = gs(capsys, "arm", *u)
     assert rc == 2 and "rotor 2 lost" in text       # the FDD's decision stays until a reboot
+    vehicle.gcs.spin(0.2)                           # read what queued up (a full buffer drops texts)
     t0 = vehicle.gcs.clock()
     assert "reboot: ACCEPTED" in ok(capsys, "reboot", *u)
     st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("Rebooted"), 10.0, since=t0)
@@ -81,6 +82,7 @@ def test_reboot_after_a_rotor_loss_and_after_a_crash(capsys, vehicle):
     assert rc == 2 and "crashed" in text, text
     rc, text = gs(capsys, "takeoff", 3, *u)
     assert rc == 2 and "not armed" in text, text
+    vehicle.gcs.spin(0.2)                           # read what queued up (a full buffer drops texts)
     t0 = vehicle.gcs.clock()
     assert "reboot: ACCEPTED" in ok(capsys, "reboot", *u)
     st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("Plant: rebooted"), 10.0, since=t0)
