@@ -198,6 +198,14 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
+    # zenoh topics (autopilot/node/topics.py), Hz of simulation time; 0 off, 500 every control tick
+    _p("ZEN_RATE_ODOM", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_odometry (NED position, velocity, attitude, FRD rates)"),
+    _p("ZEN_RATE_ANGVEL", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_angular_velocity (FRD body rates)"),
+    _p("ZEN_RATE_SETPT", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_local_position_setpoint (the reference)"),
+    _p("ZEN_RATE_MOTORS", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic actuator_motors (rotor speed commands and ESC speeds)"),
+    _p("ZEN_RATE_FDD", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic failure_detector_status (FDD residual, loss of effectiveness, decision)"),
+    _p("ZEN_RATE_EST", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic disturbance_estimates (NDE and SMD force and torque estimates)"),
+    _p("ZEN_RATE_LAW", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic controller_status (active law, its commands and estimates in use)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -4,6 +4,8 @@
   the frame are the option's).
 * :func:`add_node_options`: the options every node has (``--instance``, ``--host``,
   ``--spin-us``).
+* :func:`add_zenoh_options` / :func:`zenoh_spec`: the zenoh session of a node
+  (``--zenoh-listen``, ``--zenoh-connect``, ``--zenoh-config``; off when none is given).
 * :func:`dispatch`: parse, then run the chosen subcommand's ``func`` (help without one).
 * :func:`serve`: build a node, stop it on SIGINT/SIGTERM, run it; a ``ValueError`` while
   building (bad option, parameter, events file, instance...) is one line on stderr and exit
@@ -36,6 +38,34 @@ def add_node_options(p: argparse.ArgumentParser, *, host_help: str, spin_help: s
     p.add_argument("--instance", type=int, default=0, help="vehicle instance i: sysid i+1, ports +i")
     p.add_argument("--host", default="127.0.0.1", help=host_help)
     p.add_argument("--spin-us", type=float, default=300.0, help=spin_help)
+
+
+def _endpoint(text: str) -> str:
+    from .topics.bus import check_endpoint
+
+    try:
+        return check_endpoint(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def add_zenoh_options(p: argparse.ArgumentParser, what: str = "publish the topics") -> None:
+    """``--zenoh-listen EP`` / ``--zenoh-connect EP`` (repeatable) and ``--zenoh-config FILE``."""
+    p.add_argument("--zenoh-listen", action="append", default=[], type=_endpoint, metavar="EP",
+                   help=f"zenoh: listen on this endpoint (e.g. tcp/127.0.0.1:7447) and {what}; repeatable")
+    p.add_argument("--zenoh-connect", action="append", default=[], type=_endpoint, metavar="EP",
+                   help=f"zenoh: connect to this endpoint (a router) and {what}; repeatable")
+    p.add_argument("--zenoh-config", metavar="FILE",
+                   help="zenoh configuration file (default $ZENOH_CONFIG); the endpoints given override it")
+
+
+def zenoh_spec(args: argparse.Namespace, mode: str = "peer"):
+    """The :class:`ftsitl.topics.bus.ZenohSpec` of the zenoh options, None when none is given."""
+    from .topics.bus import ZenohSpec
+
+    if not (args.zenoh_listen or args.zenoh_connect or args.zenoh_config):
+        return None
+    return ZenohSpec(mode, tuple(args.zenoh_listen), tuple(args.zenoh_connect), args.zenoh_config)
 
 
 def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:

@@ -28,6 +28,11 @@ MAVLink NED (north, east, down) and converted to the paper frame in ``wire.py``.
                                            tick (500 Hz) until changed; -1 = never
     SIM_TICK          tick  read only      the current control tick
     SIM_STATE_RATE    Hz    0..500         HIL_STATE_QUATERNION ground truth to ground stations (sim time)
+    SIM_ZEN_TRUTH     Hz    0..500         zenoh topic ground_truth (sitl_plant/node/topics.py), sim time
+    SIM_ZEN_ROTORS    Hz    0..500         zenoh topic rotor_speeds
+    SIM_ZEN_DIST      Hz    0..500         zenoh topic disturbances
+    SIM_ZEN_STATUS    Hz    0..500         zenoh topic plant_status (crashed, on the ground, effectiveness)
+                                           (each default 50; 0 off, 500 every control tick)
 """
 
 from __future__ import annotations
@@ -42,6 +47,10 @@ from .disturbances import (TORQUE_AMP, TORQUE_T_OFF, TORQUE_T_ON, TURB_SIGMA_X, 
 from .wire import force_ned_to_paper, force_paper_to_ned
 
 MAX_TICK_PARAM = 2 ** 24   # largest integer a float32 holds exactly
+ZENOH_RATE_PARAMS = {"SIM_ZEN_TRUTH": "ground_truth", "SIM_ZEN_ROTORS": "rotor_speeds",
+                     "SIM_ZEN_DIST": "disturbances", "SIM_ZEN_STATUS": "plant_status"}
+"""Parameter -> the zenoh topic whose rate (Hz of simulation time) it sets."""
+ZENOH_RATE_DEFAULT_HZ = 50.0
 
 
 @dataclass(frozen=True)
@@ -104,6 +113,10 @@ class SimParams:
             SimParam("SIM_STATE_RATE", 0, 500, "Hz", lambda: node.state_rate,
                      lambda v: setattr(node, "state_rate", v)),
         ]
+        self.zenoh_rates = {topic: ZENOH_RATE_DEFAULT_HZ for topic in ZENOH_RATE_PARAMS.values()}
+        for name, topic in ZENOH_RATE_PARAMS.items():
+            specs.append(SimParam(name, 0, 500, "Hz", lambda t=topic: self.zenoh_rates[t],
+                                  lambda v, t=topic: self._zenoh_rate(t, v)))
         self.specs = specs
         self.index = {s.name: i for i, s in enumerate(specs)}
 
@@ -131,6 +144,12 @@ class SimParams:
         return self.get(name)
 
     # ------------------------------------------------------------------ helpers
+    def _zenoh_rate(self, topic, v):
+        self.zenoh_rates[topic] = float(v)
+        topics = getattr(self.node, "topics", None)   # the node's publisher, when zenoh is on
+        if topics is not None:
+            topics.set_rate(topic, v)
+
     def _wind_set(self, i, v):
         p = self.world.wind_params
         p[i] = v

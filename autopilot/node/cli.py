@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ftsitl.cli import add_node_options, dispatch, serve, vec3
+from ftsitl.cli import add_node_options, add_zenoh_options, dispatch, serve, vec3, zenoh_spec
 
 
 def _gcs_port(text: str) -> tuple[int, int]:
@@ -40,7 +40,8 @@ def _build(args: argparse.Namespace):
         ap.start_airborne(*args.start_airborne)
     return AutopilotNode(ap, instance=args.instance, host=args.host, sim_port=args.sim_port,
                          plant_port=args.plant_port, gcs=args.gcs_port or None, speed=args.speed,
-                         lockstep=not args.realtime, spin_us=args.spin_us, flight_log=args.log)
+                         lockstep=not args.realtime, spin_us=args.spin_us, flight_log=args.log,
+                         zenoh=zenoh_spec(args))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -76,6 +77,7 @@ def main(argv=None) -> int:
                        help="begin armed and hovering at this local point (paper frame, z up, m), "
                             "for simulations that start in flight")
     p_run.add_argument("--log", metavar="FILE", help="flight log: sample time + core telemetry per step")
+    add_zenoh_options(p_run, "publish the topics ftsitl/<sysid>/autopilot/* (docs/zenoh.md)")
     p_run.set_defaults(func=_run)
     return dispatch(parser, argv)
 

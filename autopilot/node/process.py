@@ -36,6 +36,7 @@ from .flight_log import FlightLog
 from .gcs_link import GCS_BATCH, GcsLink
 from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, starts_sensor_set
 from .telemetry import NodeTelemetry
+from .topics import AutopilotTopics
 
 HOUSEKEEPING_S = 0.002
 MAX_WAIT_S = 0.05
@@ -47,7 +48,7 @@ class AutopilotNode:
 
     def __init__(self, ap, *, instance: int = 0, host: str = "127.0.0.1", sim_port: int | None = None,
                  plant_port: int | None = None, gcs=None, speed: float = 1.0, lockstep: bool = True,
-                 spin_us: float = 300.0, log=None, flight_log=None):
+                 spin_us: float = 300.0, log=None, flight_log=None, zenoh=None):
         if not speed > 0:
             raise ValueError("--speed must be > 0")
         check_instance(instance)
@@ -85,6 +86,7 @@ class AutopilotNode:
         self._flight_log = None
         self.commands = None
         self._refresh_config()
+        self.topics = AutopilotTopics.open(zenoh, self.sysid, ap, lambda: self.last_meas) if zenoh else None
 
     def stop(self, *_):
         self._stop = True
@@ -122,6 +124,8 @@ class AutopilotNode:
             finally:
                 if self._flight_log:
                     self._flight_log.close()
+                if self.topics is not None:
+                    self.topics.close()
                 self.sim.close()
                 for ln in self.links:
                     ln.close()
@@ -217,6 +221,8 @@ class AutopilotNode:
             self.text(mavlink2.MAV_SEVERITY_WARNING, "Simulator restarted (its time went back)")
             self.plant_crashed = False
             self.telemetry.scheduler.restart(t_usec)
+            if self.topics is not None:
+                self.topics.restart(t_usec)
         sim.last_usec = t_usec
         meas = sim.measurements()
         ap = self.ap
@@ -225,6 +231,8 @@ class AutopilotNode:
         if self._flight_log is not None:
             self._flight_log.write(t_usec, ap.core.tel)
         sim.answer(t_usec, w, ap.core.armed, addr)
+        if self.topics is not None:   # after the answer: the lockstep never waits on zenoh
+            self.topics.publish(t_usec)
         self.stats["sensor_steps"] += 1
         back = self.sensors.stepped()
         if back is not None:
@@ -370,6 +378,8 @@ class AutopilotNode:
         """STATUSTEXT to every ground station (chunked when longer than 50 bytes)."""
         for msg in tm.statustexts(self.mav, severity, text):
             self.broadcast(msg)
+        if self.topics is not None:
+            self.topics.log(severity, text)
 
     def _send_heartbeat(self):
         now = time.monotonic()
@@ -395,6 +405,8 @@ class AutopilotNode:
         self.ap.refresh_params()
         self.sim.w_max = self.params.get("MDL_W_MAX")
         self._refresh_config()
+        if self.topics is not None:
+            self.topics.refresh_params()
 
     def _refresh_config(self):
         g = self.params.get

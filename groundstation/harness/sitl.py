@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
+from ftsitl.topics.bus import ZenohSpec
 
 from ..link import LinkTimeout
 from .processes import REPO_ROOT as ROOT
@@ -65,6 +66,7 @@ class Sitl:
     ``log_dir``: where ``plant.log`` / ``autopilot.log`` (their stderr) go; None = inherit
     our stderr. ``plant_args`` / ``autopilot_args``: extra command-line flags.
     ``die_with_parent``: see :func:`.processes.spawn` (the pytest plugin's vehicles).
+``zenoh``: the vehicles' zenoh session (both publish their topics), None: no zenoh.
     """
 
     instance: int = 0
@@ -83,6 +85,7 @@ class Sitl:
     log_dir: str | Path | None = None
     realtime: bool = False
     die_with_parent: bool = False
+    zenoh: ZenohSpec | None = None
 
     def __post_init__(self):
         i = int(self.instance)
@@ -119,7 +122,7 @@ class Sitl:
             cmd += ["--airframe", _abs(self.airframe)]
         if self.state_log:
             cmd += ["--state-log", _abs(self.state_log)]
-        return cmd + list(self.plant_args)
+        return cmd + (self.zenoh.args() if self.zenoh else []) + list(self.plant_args)
 
     def autopilot_command(self) -> list[str]:
         cmd = [sys.executable, "-m", "autopilot.cli", "run", "--instance", str(self.instance),
@@ -135,7 +138,7 @@ class Sitl:
             cmd += ["--param", f"{name}={value!r}"]
         if self.params_file:
             cmd += ["--params", _abs(self.params_file)]
-        return cmd + list(self.autopilot_args)
+        return cmd + (self.zenoh.args() if self.zenoh else []) + list(self.autopilot_args)
 
     # ------------------------------------------------------------ running
     def _spawn(self, cmd: list[str], name: str, log: str) -> subprocess.Popen:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ftsitl.cli import add_node_options, dispatch, serve, vec3
+from ftsitl.cli import add_node_options, add_zenoh_options, dispatch, serve, vec3, zenoh_spec
 
 
 def _selftest(args: argparse.Namespace) -> int:
@@ -54,7 +54,8 @@ def _build(args: argparse.Namespace):
                      host=args.host, lockstep=not args.realtime, speed=args.speed, events=events,
                      hold_tick=args.hold_tick, state_log=args.state_log,
                      state_log_every=args.state_log_every, state_rate=args.state_rate,
-                     ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us)
+                     ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us,
+                     zenoh=zenoh_spec(args))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -114,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
                        help="HIL_STATE_QUATERNION ground truth to peers, Hz of sim time (0 = off)")
     p_run.add_argument("--ap-timeout", type=float, default=0.5,
                        help="wall s without answers = autopilot silent")
+    add_zenoh_options(p_run, "publish the topics ftsitl/<sysid>/plant/* (docs/zenoh.md)")
     p_run.set_defaults(func=_run)
     return dispatch(parser, argv)
 

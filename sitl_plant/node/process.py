@@ -27,6 +27,7 @@ from .events import EventSchedule, injection
 from .params_protocol import PARAM_MESSAGES, ParamProtocol
 from .sim_link import TICK_US, SensorLink
 from .state_log import StateLog
+from .topics import PlantTopics
 
 CONTROL_RATE_HZ = 500.0
 RESEND_S = 0.1
@@ -43,7 +44,7 @@ class PlantNode:
                  autopilot_port: int | None = None, host: str = "127.0.0.1", lockstep: bool = True,
                  speed: float | None = None, events=(), hold_tick: int = -1, state_log=None,
                  state_log_every: int = 1, state_rate: float = 0.0, ap_timeout: float = 0.5,
-                 duration: float | None = None, spin_us: float = 300.0, log=None):
+                 duration: float | None = None, spin_us: float = 300.0, log=None, zenoh=None):
         ratio = world.physics_rate_hz / CONTROL_RATE_HZ
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError("the physics rate must be a whole multiple of the 500 Hz control rate")
@@ -70,6 +71,7 @@ class PlantNode:
         self.log = log or sys.stderr
         self.tick = 0
         self.params = SimParams(world, self)
+        self.topics = PlantTopics.open(zenoh, self.sysid, world, self.params) if zenoh else None
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, foreign_actuators=0,
                           stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
                           sensor_sends=0, resends=0, ticks=0, handler_errors=0)
@@ -114,6 +116,8 @@ class PlantNode:
             finally:
                 if self._state_log:
                     self._state_log.close()
+                if self.topics is not None:
+                    self.topics.close()
                 self.sock.close()
                 self.stats["ticks"] = self.tick
                 self.stats["crashed"] = self.world.crashed
@@ -143,6 +147,8 @@ class PlantNode:
             if self._state_log:
                 self._state_log.at_tick(self.world, self.tick)
             link.send_sample(self.world.measure(), self.tick)
+            if self.topics is not None:   # while the autopilot steps; never waits (DROP)
+                self.topics.publish(self.tick)
             if (self.lockstep or link.last_answer is None) and not self._await_actuator():
                 return   # stopped
             self.world.advance(link.command, self.steps_per_tick)

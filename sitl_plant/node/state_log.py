@@ -19,6 +19,23 @@ from ..events import CONTROL_RATE_HZ
 STATE_LOG_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
                      "w1", "w2", "w3", "w4", "wind_x", "wind_y", "wind_z", "dist_p", "dist_q", "dist_r",
                      "crashed")
+STATE_LOG_UNITS = ("s", "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad", "rad/s", "rad/s", "rad/s",
+                   "rad/s", "rad/s", "rad/s", "rad/s", "N", "N", "N", "N m", "N m", "N m", "")
+"""Unit of each column (paper frame, z up)."""
+
+
+def state_row(world, tick: int, row, wind, dist) -> None:
+    """The :data:`STATE_LOG_COLUMNS` row of ``tick`` into ``row`` (``wind``, ``dist``: work
+    arrays of 3)."""
+    arr = world.kernel_arrays()
+    row[0] = tick * (1.0 / CONTROL_RATE_HZ)   # the tick's nominal time (world.t up to rounding)
+    row[1:13] = arr["state"]
+    row[13:17] = arr["rotor_w"]
+    wind_force(arr["wind"], row[0], wind)
+    disturbance_torque(arr["torque"], row[0], dist)
+    row[17:20] = wind
+    row[20:23] = dist
+    row[23] = 1.0 if world.crashed else 0.0
 
 
 class StateLog:
@@ -37,17 +54,8 @@ class StateLog:
             self.write(world, tick)
 
     def write(self, world, tick: int) -> None:
-        r = self._row
-        arr = world.kernel_arrays()
-        r[0] = tick * (1.0 / CONTROL_RATE_HZ)   # the tick's nominal time (world.t up to rounding)
-        r[1:13] = arr["state"]
-        r[13:17] = arr["rotor_w"]
-        wind_force(arr["wind"], r[0], self._wind)
-        disturbance_torque(arr["torque"], r[0], self._dist)
-        r[17:20] = self._wind
-        r[20:23] = self._dist
-        r[23] = 1.0 if world.crashed else 0.0
-        self._file.write(r.tobytes())
+        state_row(world, tick, self._row, self._wind, self._dist)
+        self._file.write(self._row.tobytes())
 
     def close(self) -> None:
         self._file.close()

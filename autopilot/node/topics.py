@@ -1,0 +1,150 @@
+"""What the autopilot publishes on zenoh (``docs/zenoh.md``), under
+``ftsitl/<sysid>/autopilot/<topic>``, each topic at its ZEN_RATE_* parameter (Hz of
+simulation time; the sample's ``timestamp_us`` is the sensor sample's time).
+
+The fields of the control core's topics are the core's telemetry regions themselves
+(``autopilot/core/layout.py`` ``TELEMETRY``: names, units, descriptions; paper frame, z up,
+float64): a topic lists the regions it carries, nothing is declared twice. The measurement
+topics are in MAVLink's frames (NED, body FRD; float32, the values the MAVLink telemetry
+carries), converted by ``autopilot/wire.py``:
+
+==================================  ===============  ==========================================
+topic                               rate parameter   fields
+==================================  ===============  ==========================================
+vehicle_odometry                    ZEN_RATE_ODOM    x y z (m), vx vy vz (m/s) NED; roll pitch
+                                                     yaw (rad); rollspeed.. (rad/s, FRD)
+vehicle_angular_velocity            ZEN_RATE_ANGVEL  xyz_0..2 (rad/s, FRD)
+vehicle_local_position_setpoint     ZEN_RATE_SETPT   tel ``ref``
+actuator_motors                     ZEN_RATE_MOTORS  w_cmd_0..3, w_meas_0..3 (rad/s)
+failure_detector_status             ZEN_RATE_FDD     tel ``lost t_switch loe res``
+disturbance_estimates               ZEN_RATE_EST     tel ``fhat fnde fsmd gnde gsmd``
+controller_status                   ZEN_RATE_LAW     active_law, tel ``att_d uf tau kr iscale``
+log_message                         (each text)      severity, text: the STATUSTEXTs
+==================================  ===============  ==========================================
+
+The queryable ``ftsitl/<sysid>/autopilot/parameters`` answers the parameters in force
+(JSON ``{name: value}``, integers as integers).
+"""
+
+from __future__ import annotations
+
+from ftsitl.topics.bus import TopicSet, open_session
+from ftsitl.topics.schema import Field, Schema, fields_from_regions
+
+from .. import params as pp
+from ..core import layout as L
+from ..wire import ned_state
+
+COMPONENT = "autopilot"
+TEXT_BYTES = 127   # PX4 log_message.text
+_TEL = {r.name: r for r in L.TELEMETRY}
+_NED = (("x", "m", "north"), ("y", "m", "east"), ("z", "m", "down"),
+        ("vx", "m/s", "north velocity"), ("vy", "m/s", "east velocity"), ("vz", "m/s", "down velocity"),
+        ("roll", "rad", "roll (NED)"), ("pitch", "rad", "pitch (NED)"), ("yaw", "rad", "yaw (NED)"),
+        ("rollspeed", "rad/s", "body rate, FRD x"), ("pitchspeed", "rad/s", "body rate, FRD y"),
+        ("yawspeed", "rad/s", "body rate, FRD z"))
+
+
+def _tel_fields(*names: str) -> list[Field]:
+    return fields_from_regions([_TEL[n] for n in names], "double")
+
+
+def _tel_index(*names: str) -> list[int]:
+    return [L.OFFSETS["T_" + n.upper()] + i for n in names for i in range(_TEL[n].size)]
+
+
+# (topic, rate parameter, description, fields, tel regions or None)
+TOPICS = (
+    ("vehicle_odometry", "ZEN_RATE_ODOM", "measured state, MAVLink frames (NED, body FRD)",
+     [Field(n, "float", u, d) for n, u, d in _NED], None),
+    ("vehicle_angular_velocity", "ZEN_RATE_ANGVEL", "measured body rates, FRD",
+     [Field(f"xyz_{i}", "float", "rad/s", f"body rate, FRD axis {i}") for i in range(3)], None),
+    ("vehicle_local_position_setpoint", "ZEN_RATE_SETPT", "the reference (paper frame, z up)",
+     _tel_fields("ref"), ("ref",)),
+    ("actuator_motors", "ZEN_RATE_MOTORS", "rotor speed commands and the ESC-reported speeds",
+     [Field(f"w_cmd_{i}", "float", "rad/s", f"speed command, rotor {i + 1}") for i in range(4)]
+     + [Field(f"w_meas_{i}", "float", "rad/s", f"reported speed, rotor {i + 1}") for i in range(4)], None),
+    ("failure_detector_status", "ZEN_RATE_FDD", "the FDD: decision, switch time, statistic, residual",
+     _tel_fields("lost", "t_switch", "loe", "res"), ("lost", "t_switch", "loe", "res")),
+    ("disturbance_estimates", "ZEN_RATE_EST", "the estimators' force and torque estimates (paper frame)",
+     _tel_fields("fhat", "fnde", "fsmd", "gnde", "gsmd"), ("fhat", "fnde", "fsmd", "gnde", "gsmd")),
+    ("controller_status", "ZEN_RATE_LAW", "the law in force and its commands",
+     [Field("active_law", "uint8_t", "", "0 fault-free NTSMC, 1 fault-tolerant NTSMC, 2 the paper's FT law (CTL_FT_LAW 1)")]
+     + _tel_fields("att_d", "uf", "tau", "kr", "iscale"), ("att_d", "uf", "tau", "kr", "iscale")),
+)
+LOG_MESSAGE = Schema("log_message", COMPONENT,
+                     [Field("severity", "uint8_t", "", "MAV_SEVERITY (0 emergency .. 7 debug)"),
+                      Field("text", f"char[{TEXT_BYTES}]", "", "STATUSTEXT sent to the ground stations")],
+                     "the autopilot's STATUSTEXTs")
+SCHEMAS = {name: Schema(name, COMPONENT, fields, desc) for name, _, desc, fields, _ in TOPICS}
+
+
+def param_values(params: pp.ParamStore) -> dict:
+    """{name: value} of the parameters in force (INT32 ones as int)."""
+    return {s.name: int(params.get(s.name)) if s.type == pp.INT else params.get(s.name)
+            for s in params.specs}
+
+
+class AutopilotTopics:
+    """The autopilot's topics over an open zenoh ``session``; ``ap`` is the
+    :class:`autopilot.vehicle.Autopilot`, ``meas()`` the last measurement (paper frame, 16)."""
+
+    def __init__(self, session, sysid: int, ap, meas):
+        self.ap = ap
+        self._meas = meas
+        tel = ap.core.tel
+        core = ap.core
+
+        def tel_values(names):
+            idx = _tel_index(*names)
+            return lambda: tel[idx].tolist()
+
+        def odometry():
+            s = ned_state(meas())
+            return (*s["pos"], *s["vel"], *s["att"], *s["rates"])
+
+        def motors():
+            return (*core.w_cmd.tolist(), *meas()[12:16].tolist())
+
+        def law():
+            active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
+            return (active, *tel[law_idx].tolist())
+
+        law_idx = _tel_index("att_d", "uf", "tau", "kr", "iscale")
+        special = {"vehicle_odometry": odometry, "actuator_motors": motors, "controller_status": law,
+                   "vehicle_angular_velocity": lambda: ned_state(meas())["rates"]}
+        topics = [(SCHEMAS[name], ap.params.get(rate), special.get(name) or tel_values(regions))
+                  for name, rate, _, _, regions in TOPICS]
+        topics.append((LOG_MESSAGE, 0.0, None))
+        self.set = TopicSet(session, sysid, COMPONENT, topics,
+                            {"parameters": lambda: param_values(ap.params)})
+        self.rates = self.set.rates
+        self.last_us = 0
+
+    @classmethod
+    def open(cls, spec, sysid: int, ap, meas) -> "AutopilotTopics":
+        """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open."""
+        return cls(open_session(spec), sysid, ap, meas)
+
+    def publish(self, t_us: int) -> None:
+        """After the step of the sample at ``t_us``: the topics due."""
+        self.last_us = t_us
+        if t_us >= self.rates.next_due:
+            self.set.publish_due(t_us)
+
+    def restart(self, t_us: int) -> None:
+        self.rates.restart(t_us)
+
+    def log(self, severity: int, text: str) -> None:
+        """A STATUSTEXT as a log_message sample (at the last sample's time)."""
+        self.set.put("log_message", self.last_us, (int(severity), text.encode("utf-8")[:TEXT_BYTES]))
+
+    def refresh_params(self) -> None:
+        """Re-read the ZEN_RATE_* parameters (after a PARAM_SET)."""
+        for name, rate, *_ in TOPICS:
+            hz = self.ap.params.get(rate)
+            if hz != self.rates.rate_hz(name):
+                self.rates.set_rate(name, hz, self.last_us)
+
+    def close(self) -> None:
+        self.set.close()

@@ -1,0 +1,172 @@
+"""A topic's schema and its packed little-endian encoding (pure: no zenoh here).
+
+A sample of a topic is one packed little-endian struct: ``uint64_t timestamp_us`` (the
+simulation time of the sample, us) and then the topic's fields in order, with no padding.
+The field types are ULog's (``uint8_t``, ``int32_t``, ``uint64_t``, ``float``, ``double``,
+``char[N]``), so a sample is also the body of a ULog data message of that topic's format
+(``groundstation record`` writes the payload as it arrives).
+
+The schema (:meth:`Schema.to_json`) is what the ``<key>/schema`` queryable answers: the
+topic, its key, the ``struct`` format string (Python's :mod:`struct` notation), the size in
+bytes and each field's name, type, unit and description; :func:`decode` needs nothing else,
+so any client decodes a sample from the schema alone.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import struct
+from dataclasses import dataclass
+
+KEY_ROOT = "ftsitl"
+TIMESTAMP = "timestamp_us"
+ENCODING = "packed little-endian struct (ULog field types), first field uint64_t timestamp_us"
+COMPONENTS = ("autopilot", "plant")
+
+# ULog type -> struct code
+TYPES = {"uint8_t": "B", "int8_t": "b", "uint16_t": "H", "int16_t": "h", "uint32_t": "I",
+         "int32_t": "i", "uint64_t": "Q", "int64_t": "q", "float": "f", "double": "d", "bool": "?"}
+_CHAR = re.compile(r"^char\[(\d+)\]$")
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+class SchemaError(ValueError):
+    """A schema that cannot be built or read, or a sample that does not match its schema."""
+
+
+def struct_code(type_name: str) -> str:
+    """The struct code of a ULog field type (``char[N]`` -> ``Ns``); SchemaError otherwise."""
+    m = _CHAR.match(type_name)
+    if m and int(m.group(1)) > 0:
+        return m.group(1) + "s"
+    try:
+        return TYPES[type_name]
+    except KeyError:
+        raise SchemaError(f"field type {type_name!r}: want one of {sorted(TYPES)} or char[N]") from None
+
+
+def topic_key(sysid: int, component: str, topic: str) -> str:
+    """``ftsitl/<sysid>/<component>/<topic>``: where the samples are published."""
+    return f"{KEY_ROOT}/{int(sysid)}/{component}/{topic}"
+
+
+def schema_key(sysid: int, component: str, topic: str) -> str:
+    """``ftsitl/<sysid>/<component>/<topic>/schema``: the schema queryable (JSON)."""
+    return topic_key(sysid, component, topic) + "/schema"
+
+
+def parse_key(key: str) -> tuple[int, str, str]:
+    """(sysid, component, topic) of a sample or schema key; SchemaError for another key."""
+    parts = str(key).split("/")
+    if parts and parts[-1] == "schema":
+        parts = parts[:-1]
+    if len(parts) != 4 or parts[0] != KEY_ROOT or not parts[1].isdigit():
+        raise SchemaError(f"{key!r} is not a key {KEY_ROOT}/<sysid>/<component>/<topic>[/schema]")
+    return int(parts[1]), parts[2], parts[3]
+
+
+@dataclass(frozen=True)
+class Field:
+    """One field of a topic: name, ULog type, unit ("" when none) and meaning."""
+
+    name: str
+    type: str = "float"
+    unit: str = ""
+    description: str = ""
+
+
+def fields_from_regions(regions, type_name: str = "float") -> list[Field]:
+    """Fields of declared array regions (objects with ``name``, ``size``, ``unit``,
+    ``description``, e.g. :class:`autopilot.core.layout.Region`): ``name`` for a region of
+    one, ``name_0``.. for a larger one. A unit listing k comma-separated units for a region
+    whose size is a multiple of k gives each consecutive size/k entries their own."""
+    out = []
+    for r in regions:
+        units = [u.strip() for u in r.unit.split(",")] if "," in r.unit else [r.unit]
+        per = r.size // len(units) if r.size % len(units) == 0 else 0
+        for i in range(r.size):
+            unit = units[i // per] if per else r.unit
+            name = r.name if r.size == 1 else f"{r.name}_{i}"
+            desc = r.description if r.size == 1 else f"{r.description} [{i}]"
+            out.append(Field(name, type_name, unit, desc))
+    return out
+
+
+class Schema:
+    """A topic of ``component`` named ``name`` (lower case, ULog-style) with ``fields``
+    after the timestamp; ``description`` says what it is (and its frame)."""
+
+    def __init__(self, name: str, component: str, fields, description: str = ""):
+        if not _NAME.match(name):
+            raise SchemaError(f"topic name {name!r}: want lower case letters, digits and _")
+        self.name = name
+        self.component = component
+        self.fields = tuple(fields)
+        self.description = description
+        names = [f.name for f in self.fields]
+        if TIMESTAMP in names or len(set(names)) != len(names):
+            raise SchemaError(f"topic {name}: field names repeat or use {TIMESTAMP}: {names}")
+        self.format = "<Q" + "".join(struct_code(f.type) for f in self.fields)
+        self.struct = struct.Struct(self.format)
+        self.size = self.struct.size
+
+    def encode(self, t_us: int, values) -> bytes:
+        """One sample: ``t_us`` (simulation us) and the field values in order."""
+        return self.struct.pack(t_us, *values)
+
+    def to_dict(self, sysid: int) -> dict:
+        return {"topic": self.name, "component": self.component, "sysid": int(sysid),
+                "key": topic_key(sysid, self.component, self.name), "description": self.description,
+                "encoding": ENCODING, "struct": self.format, "size": self.size,
+                "fields": [{"name": TIMESTAMP, "type": "uint64_t", "unit": "us",
+                            "description": "simulation time of the sample"}]
+                + [{"name": f.name, "type": f.type, "unit": f.unit, "description": f.description}
+                   for f in self.fields]}
+
+    def to_json(self, sysid: int) -> str:
+        return json.dumps(self.to_dict(sysid))
+
+
+class Decoder:
+    """Decodes the samples of one topic from its schema (the JSON text or the parsed dict)
+    alone. Raises SchemaError for a schema without fields, types or a consistent size."""
+
+    def __init__(self, schema):
+        try:
+            d = json.loads(schema) if isinstance(schema, (str, bytes, bytearray)) else dict(schema)
+            fields = d["fields"]
+            self.names = [f["name"] for f in fields]
+            self.types = [f["type"] for f in fields]
+            self.units = [f.get("unit", "") for f in fields]
+            self.topic = d["topic"]
+            self.key = d.get("key", "")
+        except (ValueError, KeyError, TypeError) as e:
+            raise SchemaError(f"not a topic schema: {type(e).__name__}: {e}") from None
+        if not self.names or self.names[0] != TIMESTAMP or self.types[0] != "uint64_t":
+            raise SchemaError(f"topic {self.topic}: the first field must be uint64_t {TIMESTAMP}")
+        self.struct = struct.Struct("<" + "".join(struct_code(t) for t in self.types))
+        if d.get("size", self.struct.size) != self.struct.size:
+            raise SchemaError(f"topic {self.topic}: size {d.get('size')} but the fields take "
+                              f"{self.struct.size} bytes")
+        self.size = self.struct.size
+        self.schema = d
+
+    def values(self, payload) -> tuple:
+        """The field values (timestamp_us first); SchemaError when the size does not match."""
+        payload = bytes(payload)
+        if len(payload) != self.size:
+            raise SchemaError(f"topic {self.topic}: sample of {len(payload)} bytes, the schema "
+                              f"says {self.size}")
+        vals = self.struct.unpack(payload)
+        return tuple(v.rstrip(b"\0").decode("utf-8", "replace") if isinstance(v, bytes) else v
+                     for v in vals)
+
+    def decode(self, payload) -> dict:
+        """{field name: value} of one sample (``char[N]`` fields as str)."""
+        return dict(zip(self.names, self.values(payload)))
+
+
+def decode(schema, payload) -> dict:
+    """One sample decoded with a schema (JSON text or dict); see :class:`Decoder`."""
+    return Decoder(schema).decode(payload)

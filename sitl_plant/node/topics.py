@@ -1,0 +1,99 @@
+"""What the plant publishes on zenoh (``docs/zenoh.md``), under ``ftsitl/<sysid>/plant/<topic>``:
+the true world, each topic at its SIM_ZEN_* parameter (Hz of simulation time, see
+``sitl_plant/sim_params.py``). ``timestamp_us`` is the control tick's sample time (the
+``time_usec`` of the sensor sample sent at that tick); the values are the state before the
+tick's step, as the state log's rows (``state_log.py``, whose columns and units name the
+fields; paper frame, z up, float64):
+
+=============  ==============  ===========================================================
+topic          parameter       fields
+=============  ==============  ===========================================================
+ground_truth   SIM_ZEN_TRUTH   x y z, vx vy vz, phi theta psi, p q r
+rotor_speeds   SIM_ZEN_ROTORS  w1..w4 (true speeds), cmd1..cmd4 (the command in force), rad/s
+disturbances   SIM_ZEN_DIST    wind_x.. (N, deterministic form), dist_p.. (N m)
+plant_status   SIM_ZEN_STATUS  crashed, on_ground, eff1..eff4 (rotor effectiveness, 1 healthy)
+=============  ==============  ===========================================================
+
+The queryable ``ftsitl/<sysid>/plant/parameters`` answers the SIM_* parameters (JSON).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ftsitl.topics.bus import TopicSet, open_session
+from ftsitl.topics.schema import Field, Schema
+
+from .state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS, state_row
+
+COMPONENT = "plant"
+TICK_US = 2000
+_COL = {c: i for i, c in enumerate(STATE_LOG_COLUMNS)}
+
+
+def _columns(*names: str) -> list[Field]:
+    return [Field(n, "double", STATE_LOG_UNITS[_COL[n]], f"true {n} (paper frame)") for n in names]
+
+
+_TRUTH = STATE_LOG_COLUMNS[1:13]
+_DIST = STATE_LOG_COLUMNS[17:23]
+SCHEMAS = {
+    "ground_truth": Schema("ground_truth", COMPONENT, _columns(*_TRUTH), "the true state, paper frame (z up)"),
+    "rotor_speeds": Schema("rotor_speeds", COMPONENT, _columns("w1", "w2", "w3", "w4") + [
+        Field(f"cmd{i}", "double", "rad/s", f"speed command in force, rotor {i}") for i in range(1, 5)],
+        "true rotor speeds and the commands"),
+    "disturbances": Schema("disturbances", COMPONENT, _columns(*_DIST),
+                           "wind force (deterministic form) and disturbance torque, paper frame"),
+    "plant_status": Schema("plant_status", COMPONENT, [
+        Field("crashed", "uint8_t", "", "1 once crashed"), Field("on_ground", "uint8_t", "", "1 on the ground")]
+        + [Field(f"eff{i}", "double", "", f"effectiveness of rotor {i} (1 healthy, 0 lost)") for i in range(1, 5)],
+        "crash, ground contact and the rotors' effectiveness (the injected faults)"),
+}
+
+
+class PlantTopics:
+    """The plant's topics over an open zenoh ``session``; ``params`` is the node's
+    :class:`sitl_plant.sim_params.SimParams` (the rates and the parameters queryable)."""
+
+    def __init__(self, session, sysid: int, world, params):
+        self.world = world
+        self._row = np.empty(len(STATE_LOG_COLUMNS))
+        self._wind = np.zeros(3)
+        self._dist = np.zeros(3)
+        self._row_tick = -1
+        values = {
+            "ground_truth": lambda: self._state()[1:13].tolist(),
+            "rotor_speeds": lambda: self._state()[13:17].tolist() + world.rotor_speed_cmd.tolist(),
+            "disturbances": lambda: self._state()[17:23].tolist(),
+            "plant_status": lambda: [int(world.crashed), int(world.on_ground),
+                                     *world.rotor_effectiveness.tolist()],
+        }
+        topics = [(s, params.zenoh_rates[name], values[name]) for name, s in SCHEMAS.items()]
+        self.set = TopicSet(session, sysid, COMPONENT, topics,
+                            {"parameters": lambda: {n: params.get(n) for n in params.names()}})
+        self.rates = self.set.rates
+        self._tick = 0
+
+    @classmethod
+    def open(cls, spec, sysid: int, world, params) -> "PlantTopics":
+        """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open."""
+        return cls(open_session(spec), sysid, world, params)
+
+    def _state(self):
+        if self._row_tick != self._tick:
+            state_row(self.world, self._tick, self._row, self._wind, self._dist)
+            self._row_tick = self._tick
+        return self._row
+
+    def publish(self, tick: int) -> None:
+        """The topics due at control tick ``tick`` (before its step)."""
+        t_us = tick * TICK_US
+        if t_us >= self.rates.next_due:
+            self._tick = tick
+            self.set.publish_due(t_us)
+
+    def set_rate(self, topic: str, hz: float) -> None:
+        self.rates.set_rate(topic, hz, self._tick * TICK_US)
+
+    def close(self) -> None:
+        self.set.close()
