@@ -117,6 +117,16 @@ def _add_telemetry(sub) -> None:
     register_logs(sub)
 
 
+def _add_record(sub) -> None:
+    from .telemetry.record import register
+    register(sub)
+
+
+def _add_watch(sub) -> None:
+    from .telemetry.watch import register
+    register(sub)
+
+
 def _add_sitl(sub) -> None:
     from .harness.sitl import register
     register(sub)
@@ -138,6 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario(sub)
     _add_vehicle(sub)
     _add_telemetry(sub)
+    _add_watch(sub)
+    _add_record(sub)
     _add_sitl(sub)
     _add_demo(sub)
     _add_reproduce(sub)

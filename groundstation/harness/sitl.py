@@ -29,8 +29,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ftsitl.cli import add_zenoh_options
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
-from ftsitl.topics.bus import ZenohSpec
+from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 
 from ..link import LinkTimeout
 from .processes import REPO_ROOT as ROOT
@@ -238,8 +239,9 @@ def run_sitl(args) -> int:
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
+    router, vehicles = open_router(args)
     sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
-                params_file=getattr(args, "params", None))
+                params_file=getattr(args, "params", None), zenoh=vehicles)
     stop = {"now": False}
 
     def on_signal(*_):
@@ -250,16 +252,39 @@ def run_sitl(args) -> int:
         print(f"groundstation sitl: instance {args.instance}, lockstep at {sitl.speed:g}x real time")
         for line in sitl.endpoints():
             print("  " + line)
+        if vehicles is not None:
+            print(f"  zenoh      topics ftsitl/{sitl.sysid}/{{autopilot,plant}}/* via "
+                  f"{', '.join(vehicles.connect)} (groundstation watch / record)")
         print("Ctrl-C stops both.", flush=True)
         while not stop["now"]:
             sitl.check()
             time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
     finally:
         codes = sitl.stop()
+        if router is not None:
+            router.close()
         for s, h in old.items():
             signal.signal(s, h)
     print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
     return 0
+
+
+def open_router(args):
+    """``groundstation sitl``'s zenoh: (the router session or None, the vehicles' ZenohSpec or
+    None with --no-zenoh). The router listens on --zenoh-listen (default tcp/127.0.0.1:7447)
+    and connects to --zenoh-connect; the vehicles connect to where it listens. When it cannot
+    listen (another router there), it says so and the vehicles connect there all the same."""
+    if args.no_zenoh:
+        return None, None
+    listen = tuple(args.zenoh_listen) or (DEFAULT_ENDPOINT,)
+    vehicles = ZenohSpec("peer", connect=tuple(ep.replace("0.0.0.0", "127.0.0.1") for ep in listen))
+    try:
+        router = open_session(ZenohSpec("router", listen, tuple(args.zenoh_connect), args.zenoh_config))
+    except ValueError as e:
+        print(f"groundstation sitl: zenoh router not started ({e}); the vehicles connect to "
+              f"{', '.join(vehicles.connect)} all the same", flush=True)
+        router = None
+    return router, vehicles
 
 
 def _cli_sitl(args) -> int:
@@ -278,7 +303,9 @@ def register(sub) -> None:
     p.add_argument("--instance", type=int, default=0, metavar="N",
                    help="vehicle instance: sysid N+1, ports +N (default 0)")
     p.add_argument("--params", metavar="FILE", help="the autopilot's parameter file (loaded, saved on PARAM_SET)")
+    add_zenoh_options(p, "route the vehicles' topics (default: listen on tcp/127.0.0.1:7447)")
+    p.add_argument("--no-zenoh", action="store_true", help="no zenoh: the vehicles publish no topics")
     p.set_defaults(func=_cli_sitl)
 
 
-__all__ = ["Sitl", "SitlError", "free_udp_port", "model_params", "run_sitl", "register"]
+__all__ = ["Sitl", "SitlError", "free_udp_port", "model_params", "open_router", "run_sitl", "register"]
