@@ -1,0 +1,98 @@
+"""ftsitl.topics.bus: the session spec (pure) and the publisher over loopback zenoh sessions
+(tcp/127.0.0.1 on a port picked free at run time, multicast scouting off)."""
+import json
+import socket
+import time
+
+import pytest
+
+from ftsitl.topics.bus import TopicSet, ZenohSpec, check_endpoint, open_session
+from ftsitl.topics.schema import Decoder, Field, Schema
+
+
+def free_tcp_endpoint() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def test_spec_overrides_and_args():
+    spec = ZenohSpec("peer", connect=("tcp/127.0.0.1:1234",))
+    o = spec.overrides()
+    assert o["mode"] == "peer" and o["scouting"]["multicast"]["enabled"] is False
+    assert o["connect"]["endpoints"] == ["tcp/127.0.0.1:1234"] and o["connect"]["exit_on_failure"] is False
+    assert "listen" not in o
+    assert spec.args() == ["--zenoh-connect", "tcp/127.0.0.1:1234"]
+    r = ZenohSpec("router", listen=("tcp/127.0.0.1:1",), config_file="z.json5")
+    assert r.overrides()["listen"] == {"endpoints": ["tcp/127.0.0.1:1"]}
+    assert r.args() == ["--zenoh-listen", "tcp/127.0.0.1:1", "--zenoh-config", "z.json5"]
+
+
+@pytest.mark.parametrize("bad", ["127.0.0.1:7447", "tcp/", "/x", ""])
+def test_bad_endpoints_and_modes(bad):
+    with pytest.raises(ValueError, match="PROTO/ADDRESS"):
+        check_endpoint(bad)
+    with pytest.raises(ValueError):
+        ZenohSpec("peer", connect=(bad,))
+    with pytest.raises(ValueError, match="mode"):
+        ZenohSpec("broker")
+
+
+def test_a_client_with_no_router_is_a_clear_error():
+    with pytest.raises(ValueError, match="zenoh session"):
+        open_session(ZenohSpec("client", connect=(free_tcp_endpoint(),)))
+
+
+def test_a_peer_opens_with_no_router_and_puts_without_blocking():
+    session = open_session(ZenohSpec("peer", connect=(free_tcp_endpoint(),)))
+    s = Schema("lonely", "plant", [Field("x")])
+    ts = TopicSet(session, 1, "plant", [(s, 500.0, lambda: (1.0,))])
+    try:
+        for k in range(200):
+            ts.publish_due(k * 2000)
+        assert ts.stats["published"] == 200 and ts.stats["put_errors"] == 0
+    finally:
+        ts.close()
+
+
+def test_topics_schemas_and_documents_reach_a_client():
+    ep = free_tcp_endpoint()
+    router = open_session(ZenohSpec("router", listen=(ep,)))
+    s = Schema("probe", "autopilot", [Field("x", "double", "m"), Field("k", "int32_t")])
+    counter = {"k": 0}
+
+    def values():
+        counter["k"] += 1
+        return (0.5 * counter["k"], counter["k"])
+    pub = TopicSet(open_session(ZenohSpec("peer", connect=(ep,))), 7, "autopilot", [(s, 100.0, values)],
+                   {"parameters": lambda: {"A": 1, "B": 2.5}})
+    client = open_session(ZenohSpec("client", connect=(ep,)))
+    try:
+        got = []
+        sub = client.declare_subscriber("ftsitl/7/autopilot/probe", lambda smp: got.append(smp.payload.to_bytes()))
+        deadline = time.monotonic() + 10
+        schema = None
+        while schema is None and time.monotonic() < deadline:
+            for rep in client.get("ftsitl/7/autopilot/probe/schema", timeout=1.0):
+                schema = rep.ok.payload.to_bytes()
+        assert schema is not None, "no schema answer"
+        params = [json.loads(r.ok.payload.to_bytes()) for r in client.get("ftsitl/7/autopilot/parameters",
+                                                                         timeout=2.0)]
+        assert params == [{"A": 1, "B": 2.5}]
+        t = 0
+        while len(got) < 20 and time.monotonic() < deadline:
+            pub.publish_due(t)
+            t += 2000
+            time.sleep(0.001)
+        dec = Decoder(schema)
+        rows = [dec.decode(raw) for raw in got]
+        assert len(rows) >= 20
+        ts = [r["timestamp_us"] for r in rows]
+        assert ts == sorted(ts) and len(set(ts)) == len(ts)
+        assert all(t % 10000 == 0 for t in ts)        # 100 Hz on 2000 us ticks: every 5th
+        assert all(r["x"] == 0.5 * r["k"] for r in rows)
+        sub.undeclare()
+    finally:
+        pub.close()
+        client.close()
+        router.close()
