@@ -29,3 +29,49 @@ def loopback_udp():
     yield make
     for s in socks:
         s.close()
+
+
+class FakeZenohSession:
+    """Stands for a zenoh session in the publishers' unit tests: ``puts[key]`` the payloads
+    put, ``queryables[key]`` the query callbacks (:meth:`query` calls one, returning the
+    reply's (key, payload))."""
+
+    class _Entity:
+        def __init__(self, owner, key):
+            self.owner, self.key = owner, key
+
+        def put(self, payload):
+            self.owner.puts.setdefault(self.key, []).append(bytes(payload))
+
+        def undeclare(self):
+            self.owner.undeclared.append(self.key)
+
+    def __init__(self):
+        self.puts, self.queryables, self.undeclared, self.closed = {}, {}, [], False
+
+    def declare_publisher(self, key, **kw):
+        assert kw.get("congestion_control") is not None, "publishers must not block (DROP)"
+        return self._Entity(self, key)
+
+    def declare_queryable(self, key, callback):
+        self.queryables[key] = callback
+        return self._Entity(self, key)
+
+    def query(self, key):
+        replies = []
+
+        class Query:
+            key_expr = key
+
+            def reply(self, k, payload):
+                replies.append((k, payload))
+        self.queryables[key](Query())
+        return replies
+
+    def close(self):
+        self.closed = True
+
+
+@pytest.fixture
+def fake_zenoh():
+    return FakeZenohSession()

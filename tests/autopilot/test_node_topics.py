@@ -1,0 +1,111 @@
+"""autopilot.node.topics: the autopilot's zenoh topics, their schemas from the core's tel
+declaration, their rates (ZEN_RATE_*), the values they carry (a fake session records them)."""
+import json
+
+import numpy as np
+import pytest
+
+from autopilot.core import layout as L
+from autopilot.node.topics import LOG_MESSAGE, SCHEMAS, TEXT_BYTES, TOPICS, AutopilotTopics
+from autopilot.params import ParamStore
+from autopilot.vehicle import Autopilot
+from autopilot.wire import ned_state
+from ftsitl.topics.schema import Decoder
+
+MEAS = np.array([0.3, -0.2, 1.5, 0.1, 0.2, -0.3, 0.05, -0.04, 0.7, 0.01, -0.02, 0.03, 600, 610, 620, 630.0])
+
+
+@pytest.fixture
+def flying():
+    ap = Autopilot(ParamStore())
+    ap.start_airborne(0.3, -0.2, 1.5)
+    for _ in range(50):
+        ap.step(MEAS.copy())
+    return ap
+
+
+def decoded(session, name, sysid=4):
+    key = f"ftsitl/{sysid}/autopilot/{name}"
+    dec = Decoder((SCHEMAS.get(name) or LOG_MESSAGE).to_json(sysid))
+    return [dec.decode(raw) for raw in session.puts.get(key, [])]
+
+
+def test_tel_topics_declare_the_tel_regions_fields():
+    tel = {r.name: r for r in L.TELEMETRY}
+    cols = L.telemetry_columns()
+    for name, _, _, fields, regions in TOPICS:
+        if regions is None:
+            continue
+        tel_fields = [f for f in fields if f.type == "double"]
+        assert [f.name for f in tel_fields] == [c for r in regions for c in cols if c == r or
+                                                c.startswith(r + "_") and c[len(r) + 1:].isdigit()]
+        for f in tel_fields:
+            region = tel[f.name.rsplit("_", 1)[0] if f.name not in tel else f.name]
+            assert f.unit in [u.strip() for u in region.unit.split(",")]
+
+
+def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
+    t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
+    t.publish(100_000)
+    tel = flying.core.tel
+    fdd = decoded(fake_zenoh, "failure_detector_status")[0]
+    assert fdd["timestamp_us"] == 100_000
+    assert fdd["loe_2"] == tel[L.T_LOE + 2] and fdd["res_1"] == tel[L.T_RES + 1] and fdd["lost"] == tel[L.T_LOST]
+    est = decoded(fake_zenoh, "disturbance_estimates")[0]
+    assert [est[f"fnde_{i}"] for i in range(3)] == tel[L.T_FNDE:L.T_FNDE + 3].tolist()
+    sp = decoded(fake_zenoh, "vehicle_local_position_setpoint")[0]
+    assert [sp[f"ref_{i}"] for i in range(9)] == tel[L.T_REF:L.T_REF_END].tolist()
+    law = decoded(fake_zenoh, "controller_status")[0]
+    assert law["active_law"] == 0 and law["uf"] == tel[L.T_UF] and law["uf"] > 0
+    odo = decoded(fake_zenoh, "vehicle_odometry")[0]
+    s = ned_state(MEAS)
+    assert [odo[k] for k in ("x", "y", "z")] == pytest.approx(s["pos"], rel=1e-6)
+    assert odo["z"] < 0   # NED: 1.5 m up is z = -1.5
+    assert [odo[k] for k in ("roll", "pitch", "yaw")] == pytest.approx(s["att"], rel=1e-6)
+    mot = decoded(fake_zenoh, "actuator_motors")[0]
+    assert [mot[f"w_cmd_{i}"] for i in range(4)] == pytest.approx(flying.core.w_cmd.tolist(), rel=1e-6)
+    assert mot["w_meas_3"] == 630.0
+    assert decoded(fake_zenoh, "vehicle_angular_velocity")[0]["xyz_1"] == pytest.approx(0.02)
+
+
+def test_rates_follow_the_parameters(fake_zenoh, flying):
+    t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
+    for k in range(50):
+        t.publish(k * 2000)
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 5   # 50 Hz default over 0.1 s
+    flying.params.set("ZEN_RATE_FDD", 0.0, save=False)
+    flying.params.set("ZEN_RATE_ODOM", 500.0, save=False)
+    t.refresh_params()
+    before = len(decoded(fake_zenoh, "failure_detector_status"))
+    for k in range(50, 100):
+        t.publish(k * 2000)
+    assert len(decoded(fake_zenoh, "failure_detector_status")) == before
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 5 + 50
+    t.restart(0)   # the simulator restarted: due again from its new time
+    t.publish(0)
+    assert decoded(fake_zenoh, "vehicle_odometry")[-1]["timestamp_us"] == 0
+
+
+def test_texts_schemas_and_parameters(fake_zenoh, flying):
+    t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
+    t.publish(40_000)
+    t.log(2, "Rotor 3 lost")
+    t.log(6, "x" * 300)
+    logs = decoded(fake_zenoh, "log_message")
+    assert logs[0] == {"timestamp_us": 40_000, "severity": 2, "text": "Rotor 3 lost"}
+    assert logs[1]["text"] == "x" * TEXT_BYTES
+    (key, payload), = fake_zenoh.query("ftsitl/4/autopilot/vehicle_odometry/schema")
+    assert key == "ftsitl/4/autopilot/vehicle_odometry/schema"
+    assert json.loads(payload)["fields"][1] == {"name": "x", "type": "float", "unit": "m", "description": "north"}
+    (_, payload), = fake_zenoh.query("ftsitl/4/autopilot/parameters")
+    params = json.loads(payload)
+    assert params["CTL_EST"] == 2 and isinstance(params["CTL_EST"], int) and params["ZEN_RATE_LAW"] == 50.0
+    t.close()
+    assert fake_zenoh.closed
+
+
+def test_a_failing_document_never_reaches_the_loop(fake_zenoh, flying):
+    t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
+    flying.params = None   # the parameters document now raises
+    assert fake_zenoh.query("ftsitl/4/autopilot/parameters") == []
+    assert t.set.stats["query_errors"] == 1
