@@ -12,7 +12,14 @@ Runs, in one go on this machine:
    end of three windows over ``--seconds``. step_us = wall us per control step in the best
    window, lockstep_rtf = sim s per wall s in that window (2000 us of sim time per step).
 
-Prints (last line): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us``.
+3. the same lockstep with zenoh: both nodes publish their topics at the default rates
+   (``--zenoh-connect`` to a router this script runs on a free loopback TCP port, with a
+   subscriber that receives every sample), alternating with runs without zenoh
+   (``--pairs``, best of each kept). step_us_zenoh / step_us = the cost of the topics.
+
+Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
+``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=...`` (the samples
+the subscriber received per wall second of the zenoh runs, start-up included).
 """
 
 from __future__ import annotations
@@ -171,14 +178,16 @@ def read_tick(gcs, plant):
     return int(m.param_value), time.monotonic()
 
 
-def lockstep(seconds: float, spin_us: float):
+def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
     pp, ap, gp = free_port(), free_port(), free_port()
     gcs = Gcs(gp)
     env = dict(os.environ)
+    extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
-                              "--seed", "1", "--spin-us", str(spin_us)], stderr=subprocess.PIPE, text=True, env=env)
+                              "--seed", "1", "--spin-us", str(spin_us)] + extra,
+                             stderr=subprocess.PIPE, text=True, env=env)
     pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port", str(pp),
-                              "--gcs-port", str(gp), "--spin-us", str(spin_us)],
+                              "--gcs-port", str(gp), "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
     try:
         gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
@@ -207,11 +216,33 @@ def lockstep(seconds: float, spin_us: float):
                 p.kill()
 
 
+class Router:
+    """A zenoh router on a free loopback TCP port and a subscriber counting every sample."""
+
+    def __init__(self):
+        from ftsitl.topics.bus import ZenohSpec, open_session
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+        self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
+        self.samples = 0
+        self.sub = self.session.declare_subscriber("ftsitl/*/*/*", self._count)
+
+    def _count(self, sample):
+        self.samples += 1
+
+    def close(self):
+        self.sub.undeclare()
+        self.session.close()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=5.0, help="wall seconds of lockstep measurement")
     ap.add_argument("--round-trips", type=int, default=5000, help="floor round trips per repetition")
     ap.add_argument("--spin-us", type=float, default=300.0, help="poll window of both measurements")
+    ap.add_argument("--pairs", type=int, default=2, help="lockstep runs without / with zenoh, alternating")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -219,10 +250,27 @@ def main(argv=None):
         return 0
     floor_us = floor(args.round_trips, args.spin_us * 1e-6)
     blocking_us = floor(args.round_trips // 2, 0.0)
-    rtf, step_us, alt = lockstep(args.seconds, args.spin_us)
+    runs = {False: [], True: []}
+    router = Router()
+    try:
+        for _ in range(max(1, args.pairs)):
+            for with_zenoh in (False, True):
+                n0, t0 = router.samples, time.monotonic()
+                res = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None)
+                runs[with_zenoh].append((res, (router.samples - n0) / (time.monotonic() - t0)))
+    finally:
+        router.close()
+    (rtf, step_us, alt), _ = min(runs[False], key=lambda r: r[0][1])
+    (_, step_z, _), rate = min(runs[True], key=lambda r: r[0][1])
     print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
-    print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus")
-    print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} ratio={step_us / floor_us:.2f}")
+    print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus; "
+          f"best of {len(runs[False])} runs each, without and with zenoh")
+    print("step_us without zenoh: " + " ".join(f"{r[0][1]:.1f}" for r in runs[False])
+          + "; with zenoh: " + " ".join(f"{r[0][1]:.1f}" for r in runs[True]))
+    print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} "
+          f"ratio={step_us / floor_us:.2f}")
+    print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
+          f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f}")
     return 0
 
 

@@ -27,6 +27,9 @@ def _cmd_scenario_run(args) -> int:
     except ScenarioError as e:
         raise CliError(str(e)) from None
     if args.transport == "udp":
+        if args.zenoh:
+            raise CliError("--zenoh needs the in-process transport (groundstation sitl publishes the topics "
+                           "of processes)")
         try:
             from .harness.scenario.udp import run_udp
         except ImportError as e:  # pragma: no cover - present once the link lands
@@ -35,7 +38,10 @@ def _cmd_scenario_run(args) -> int:
         log = None
     else:
         from .harness.scenario.inproc import run_inproc
-        res = run_inproc(sc)
+        try:
+            res = run_inproc(sc, zenoh=_scenario_zenoh(args), sysid=args.sysid)
+        except ValueError as e:   # the zenoh session could not open
+            raise CliError(str(e)) from None
         report, log = res.report, res
     _print_report(report)
     if args.json:
@@ -48,6 +54,19 @@ def _cmd_scenario_run(args) -> int:
         plot_run(log, args.plot, title=f"{sc.name} ({sc.controller}, seed {sc.seed})")
         print(f"plot: {args.plot}")
     return 0
+
+
+def _scenario_zenoh(args):
+    """``--zenoh`` (with ``--zenoh-connect`` / ``--zenoh-listen``; default: connect to
+    tcp/127.0.0.1:7447): the in-process runner publishes the topics; None without it."""
+    from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec
+
+    if not args.zenoh:
+        if args.zenoh_connect or args.zenoh_listen:
+            raise CliError("--zenoh-connect / --zenoh-listen need --zenoh")
+        return None
+    connect = tuple(args.zenoh_connect) or (() if args.zenoh_listen else (DEFAULT_ENDPOINT,))
+    return ZenohSpec("peer", tuple(args.zenoh_listen), connect, args.zenoh_config)
 
 
 def _fmt(v, unit="", nd=3):
@@ -76,6 +95,8 @@ def _print_report(r: dict) -> None:
 
 
 def _add_scenario(sub) -> None:
+    from ftsitl.cli import add_zenoh_options
+
     p = sub.add_parser("scenario", help="run scenario files (in process or over the UDP link)")
     ssub = p.add_subparsers(dest="scenario_cmd", required=True)
     r = ssub.add_parser("run", help="fly one scenario file and print (and write) its report")
@@ -89,6 +110,11 @@ def _add_scenario(sub) -> None:
     r.add_argument("--transport", choices=["inproc", "udp"], default="inproc")
     r.add_argument("--json", metavar="PATH", help="write the report as JSON")
     r.add_argument("--plot", metavar="PATH.png", help="write a PNG of the flight")
+    r.add_argument("--zenoh", action="store_true",
+                   help="in process: publish the vehicle's zenoh topics (docs/zenoh.md), by default "
+                        "through the router at tcp/127.0.0.1:7447")
+    r.add_argument("--sysid", type=int, default=1, metavar="N", help="--zenoh: the topics' sysid (default 1)")
+    add_zenoh_options(r, "publish the topics (with --zenoh)")
     r.set_defaults(func=_cmd_scenario_run)
 
 

@@ -152,12 +152,14 @@ class TopicSet:
         except Exception:
             self.stats["put_errors"] += 1
 
-    def close(self) -> None:
+    def close(self, session: bool = True) -> None:
+        """Undeclare everything, and close the session unless ``session`` is False."""
         try:
             for q in self._queryables:
                 q.undeclare()
             for p in self._pubs.values():
                 p.undeclare()
-            self.session.close()
+            if session:
+                self.session.close()
         except Exception:
             pass

@@ -24,6 +24,7 @@ import numpy as np
 from ftsitl.topics.bus import TopicSet, open_session
 from ftsitl.topics.schema import Field, Schema
 
+from ..sim_params import ZENOH_RATE_DEFAULT_HZ
 from .state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS, state_row
 
 COMPONENT = "plant"
@@ -53,9 +54,11 @@ SCHEMAS = {
 
 class PlantTopics:
     """The plant's topics over an open zenoh ``session``; ``params`` is the node's
-    :class:`sitl_plant.sim_params.SimParams` (the rates and the parameters queryable)."""
+    :class:`sitl_plant.sim_params.SimParams` (the rates and the parameters queryable), or
+    None (a world stepped by another loop, e.g. the in-process runner): the default rates,
+    no parameters queryable."""
 
-    def __init__(self, session, sysid: int, world, params):
+    def __init__(self, session, sysid: int, world, params=None):
         self.world = world
         self._row = np.empty(len(STATE_LOG_COLUMNS))
         self._wind = np.zeros(3)
@@ -68,14 +71,15 @@ class PlantTopics:
             "plant_status": lambda: [int(world.crashed), int(world.on_ground),
                                      *world.rotor_effectiveness.tolist()],
         }
-        topics = [(s, params.zenoh_rates[name], values[name]) for name, s in SCHEMAS.items()]
-        self.set = TopicSet(session, sysid, COMPONENT, topics,
-                            {"parameters": lambda: {n: params.get(n) for n in params.names()}})
+        rates = params.zenoh_rates if params is not None else {}
+        topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
+        docs = {"parameters": lambda: {n: params.get(n) for n in params.names()}} if params is not None else {}
+        self.set = TopicSet(session, sysid, COMPONENT, topics, docs)
         self.rates = self.set.rates
         self._tick = 0
 
     @classmethod
-    def open(cls, spec, sysid: int, world, params) -> "PlantTopics":
+    def open(cls, spec, sysid: int, world, params=None) -> "PlantTopics":
         """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open."""
         return cls(open_session(spec), sysid, world, params)
 

@@ -86,13 +86,15 @@ def make_world(sc: Scenario) -> World:
                  physics_rate_hz=PHYSICS_RATE_HZ, initial_state=state, initial_rotor_speed=w0)
 
 
-def run_inproc(sc: Scenario, *, step_by_step: bool = False) -> RunResult:
+def run_inproc(sc: Scenario, *, step_by_step: bool = False, zenoh=None, sysid: int = 1) -> RunResult:
     """Fly a scenario in one process; returns the report (see metrics.score) and the log.
 
     The default path runs the compiled loop of :mod:`.fastloop` between navigator
     ticks; ``step_by_step=True`` runs the same kernels one Python call at a time
     through the public ``World.measure/advance`` and ``Autopilot.step`` (the
-    reference the fast path is tested against: both give the same log).
+    reference the fast path is tested against: both give the same log). ``zenoh``: a
+    :class:`ftsitl.topics.bus.ZenohSpec` to publish the topics of vehicle ``sysid`` on
+    (:mod:`.live`); the flight is the same with or without.
     """
     world = make_world(sc)
     ap = Autopilot(build_params(sc, world.nominal_airframe))
@@ -121,12 +123,20 @@ def run_inproc(sc: Scenario, *, step_by_step: bool = False) -> RunResult:
             ap.set_mission(mission)
             ap.start_mission()
 
+    topics = None
+    if zenoh is not None:
+        from .live import InprocTopics
+        topics = InprocTopics(zenoh, sysid, ap, world)
     t0 = time.perf_counter()
-    if step_by_step:
-        k_done = _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due)
-    else:
-        k_done = _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due,
-                                boundaries=set(ev_ticks) | {mission_tick})
+    try:
+        if step_by_step:
+            k_done = _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, topics)
+        else:
+            k_done = _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due,
+                                    boundaries=set(ev_ticks) | {mission_tick}, topics=topics)
+    finally:
+        if topics is not None:
+            topics.close()
     wall = time.perf_counter() - t0
     log = log[:k_done]
     report = score(sc, log, COL, crashed=world.crashed, crash_reason=world.crash_reason if world.crashed else None,
@@ -136,7 +146,7 @@ def run_inproc(sc: Scenario, *, step_by_step: bool = False) -> RunResult:
     return RunResult(report, log)
 
 
-def _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, boundaries) -> int:
+def _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, boundaries, topics=None) -> int:
     from autopilot.vehicle import NAV_DIVIDER
     from .fastloop import run_ticks
 
@@ -168,6 +178,8 @@ def _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, bounda
         world.commit(done * spt, turb_index, sensor_index)
         ap.ticks_done(done, bufs[16:32].copy())
         k += done
+        if topics is not None:
+            topics.after(k, bufs[16:32].copy())
         if takeoff_pending:
             ap.arm()
             ap.takeoff(None)
@@ -177,7 +189,7 @@ def _loop_compiled(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, bounda
     return k
 
 
-def _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due) -> int:
+def _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due, topics=None) -> int:
     wire_s = np.zeros(plant_wire.N_WIRE_SENSORS, dtype=np.float32)
     meas_ap = np.zeros(16)
     ctl = np.zeros(plant_wire.N_WIRE_ACTUATORS, dtype=np.float32)
@@ -221,6 +233,8 @@ def _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due) ->
         disturbance_torque(torque_arr, t, vec3)
         row[49:52] = vec3
         world.advance(w_plant, STEPS_PER_TICK)
+        if topics is not None:
+            topics.after(k + 1, meas_ap)
         if world.crashed:
             return k + 1
     return n_ticks
