@@ -120,7 +120,8 @@ class TopicSet:
         self.rates = RateDivider({s.name: hz for s, hz, _ in topics})
         self.stats = dict(published=0, put_errors=0, query_errors=0)
         drop = zenoh.CongestionControl.DROP
-        self._pubs = {name: session.declare_publisher(topic_key(sysid, component, name), congestion_control=drop)
+        self._pubs = {name: session.declare_publisher(topic_key(sysid, component, name),
+                                                      congestion_control=drop)
                       for name in self.schemas}
         self._queryables = [session.declare_queryable(schema_key(sysid, component, name),
                                                       self._answer(schema_key(sysid, component, name),

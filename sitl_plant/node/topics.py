@@ -39,15 +39,18 @@ def _columns(*names: str) -> list[Field]:
 _TRUTH = STATE_LOG_COLUMNS[1:13]
 _DIST = STATE_LOG_COLUMNS[17:23]
 SCHEMAS = {
-    "ground_truth": Schema("ground_truth", COMPONENT, _columns(*_TRUTH), "the true state, paper frame (z up)"),
+    "ground_truth": Schema("ground_truth", COMPONENT, _columns(*_TRUTH),
+                           "the true state, paper frame (z up)"),
     "rotor_speeds": Schema("rotor_speeds", COMPONENT, _columns("w1", "w2", "w3", "w4") + [
         Field(f"cmd{i}", "double", "rad/s", f"speed command in force, rotor {i}") for i in range(1, 5)],
         "true rotor speeds and the commands"),
     "disturbances": Schema("disturbances", COMPONENT, _columns(*_DIST),
                            "wind force (deterministic form) and disturbance torque, paper frame"),
     "plant_status": Schema("plant_status", COMPONENT, [
-        Field("crashed", "uint8_t", "", "1 once crashed"), Field("on_ground", "uint8_t", "", "1 on the ground")]
-        + [Field(f"eff{i}", "double", "", f"effectiveness of rotor {i} (1 healthy, 0 lost)") for i in range(1, 5)],
+        Field("crashed", "uint8_t", "", "1 once crashed"),
+        Field("on_ground", "uint8_t", "", "1 on the ground")]
+        + [Field(f"eff{i}", "double", "", f"effectiveness of rotor {i} (1 healthy, 0 lost)")
+           for i in range(1, 5)],
         "crash, ground contact and the rotors' effectiveness (the injected faults)"),
 }
 
@@ -73,7 +76,7 @@ class PlantTopics:
         }
         rates = params.zenoh_rates if params is not None else {}
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
-        docs = {"parameters": lambda: {n: params.get(n) for n in params.names()}} if params is not None else {}
+        docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
         self.set = TopicSet(session, sysid, COMPONENT, topics, docs)
         self.rates = self.set.rates
         self._tick = 0
