@@ -50,7 +50,8 @@ def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
     tel = flying.core.tel
     fdd = decoded(fake_zenoh, "failure_detector_status")[0]
     assert fdd["timestamp_us"] == 100_000
-    assert fdd["loe_2"] == tel[L.T_LOE + 2] and fdd["res_1"] == tel[L.T_RES + 1] and fdd["lost"] == tel[L.T_LOST]
+    assert fdd["loe_2"] == tel[L.T_LOE + 2] and fdd["res_1"] == tel[L.T_RES + 1]
+    assert fdd["lost"] == tel[L.T_LOST]
     est = decoded(fake_zenoh, "disturbance_estimates")[0]
     assert [est[f"fnde_{i}"] for i in range(3)] == tel[L.T_FNDE:L.T_FNDE + 3].tolist()
     sp = decoded(fake_zenoh, "vehicle_local_position_setpoint")[0]
@@ -96,7 +97,8 @@ def test_texts_schemas_and_parameters(fake_zenoh, flying):
     assert logs[1]["text"] == "x" * TEXT_BYTES
     (key, payload), = fake_zenoh.query("ftsitl/4/autopilot/vehicle_odometry/schema")
     assert key == "ftsitl/4/autopilot/vehicle_odometry/schema"
-    assert json.loads(payload)["fields"][1] == {"name": "x", "type": "float", "unit": "m", "description": "north"}
+    field = json.loads(payload)["fields"][1]
+    assert field == {"name": "x", "type": "float", "unit": "m", "description": "north"}
     (_, payload), = fake_zenoh.query("ftsitl/4/autopilot/parameters")
     params = json.loads(payload)
     assert params["CTL_EST"] == 2 and isinstance(params["CTL_EST"], int) and params["ZEN_RATE_LAW"] == 50.0

@@ -69,7 +69,8 @@ def test_topics_schemas_and_documents_reach_a_client():
     client = open_session(ZenohSpec("client", connect=(ep,)))
     try:
         got = []
-        sub = client.declare_subscriber("ftsitl/7/autopilot/probe", lambda smp: got.append(smp.payload.to_bytes()))
+        sub = client.declare_subscriber("ftsitl/7/autopilot/probe",
+                                        lambda smp: got.append(smp.payload.to_bytes()))
         deadline = time.monotonic() + 10
         schema = None
         while schema is None and time.monotonic() < deadline:

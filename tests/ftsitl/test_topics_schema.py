@@ -5,8 +5,18 @@ from dataclasses import dataclass
 
 import pytest
 
-from ftsitl.topics.schema import (Decoder, Field, Schema, SchemaError, decode, fields_from_regions, parse_key,
-                                  schema_key, struct_code, topic_key)
+from ftsitl.topics.schema import (
+    Decoder,
+    Field,
+    Schema,
+    SchemaError,
+    decode,
+    fields_from_regions,
+    parse_key,
+    schema_key,
+    struct_code,
+    topic_key,
+)
 
 
 @dataclass
@@ -64,8 +74,8 @@ def test_schema_checks_names_and_types():
 
 
 def test_fields_from_regions_split_listed_units():
-    fields = fields_from_regions([Region("ref", 9, "m, m/s, m/s^2", "reference"), Region("lost", 1, "", "rotor"),
-                                  Region("loe", 4, "", "loss")], "double")
+    fields = fields_from_regions([Region("ref", 9, "m, m/s, m/s^2", "reference"),
+                                  Region("lost", 1, "", "rotor"), Region("loe", 4, "", "loss")], "double")
     assert [f.name for f in fields][:3] == ["ref_0", "ref_1", "ref_2"]
     assert [f.unit for f in fields[:9]] == ["m"] * 3 + ["m/s"] * 3 + ["m/s^2"] * 3
     assert fields[9].name == "lost" and fields[9].description == "rotor"

@@ -128,8 +128,8 @@ def test_record_matches_the_tlog_of_the_same_span(router, vehicles, tmp_path):
     ep, _ = router
     one, _ = vehicles
     ulg, tlog = tmp_path / "flight.ulg", tmp_path / "flight.tlog"
-    rec = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "record", "--connect", ep, "--sysid", "1",
-                            "--duration", "4", "--out", str(ulg)], stdout=subprocess.PIPE,
+    rec = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "record", "--connect", ep,
+                            "--sysid", "1", "--duration", "4", "--out", str(ulg)], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
     try:
         first = rec.stdout.readline()
@@ -178,15 +178,16 @@ def test_record_matches_the_tlog_of_the_same_span(router, vehicles, tmp_path):
 def test_watch_and_its_errors(router, vehicles, capsys, tmp_path):
     ep, _ = router
     png = tmp_path / "watch.png"
-    rc = main(["watch", "--connect", ep, "--sysid", "2", "--duration", "1", "--every", "0.2", "--plot", str(png),
-               "ground_truth", "autopilot/failure_detector_status"])
+    rc = main(["watch", "--connect", ep, "--sysid", "2", "--duration", "1", "--every", "0.2",
+               "--plot", str(png), "ground_truth", "autopilot/failure_detector_status"])
     out, err = capsys.readouterr()
     assert rc == 0, err
     assert "watching vehicle 2: 2 topics" in out and "plant/ground_truth t=" in out
     assert "autopilot/failure_detector_status t=" in out and png.stat().st_size > 1000
     for argv, want in ((["watch", "--connect", ep], "several vehicles: sysid 1, 2"),
                        (["watch", "--connect", ep, "--sysid", "9"], "no vehicle with sysid 9"),
-                       (["watch", "--connect", ep, "--sysid", "1", "no_such_topic"], "has no topic 'no_such_topic'"),
+                       (["watch", "--connect", ep, "--sysid", "1", "no_such_topic"],
+                        "has no topic 'no_such_topic'"),
                        (["record", "--connect", free_endpoint(), "--out", str(tmp_path / "x.ulg")],
                         "no zenoh router reached")):
         assert main(argv) == 2

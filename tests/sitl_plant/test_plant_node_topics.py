@@ -18,7 +18,8 @@ def make(fake_zenoh):
     world = World(af, seed=1, initial_state=np.r_[0.0, 0.0, 2.0, np.zeros(9)],
                   initial_rotor_speed=[af.hover_rotor_speed] * 4)
     world.set_paper_wind(1.0, t_on=0.0)
-    node = SimpleNamespace(tick=0, speed=0.0, hold_tick=-1, state_rate=0.0, set_speed=None, set_hold_tick=None)
+    node = SimpleNamespace(tick=0, speed=0.0, hold_tick=-1, state_rate=0.0, set_speed=None,
+                           set_hold_tick=None)
     params = SimParams(world, node)
     node.topics = PlantTopics(fake_zenoh, 2, world, params)
     return world, params, node.topics
