@@ -15,8 +15,10 @@ documents the component offers (``parameters``). Its rates are a
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
+import threading
 from dataclasses import dataclass
 
 from .rate import RateDivider
@@ -83,11 +85,26 @@ def open_session(spec: ZenohSpec):
         cfg = zenoh.Config.from_file(path) if path else zenoh.Config()
         for key, value in _flatten(spec.overrides()):
             cfg.insert_json5(key, json.dumps(value))
-        return zenoh.open(cfg)
+        session = zenoh.open(cfg)
     except (zenoh.ZError, OSError, ValueError) as e:
         where = f" (config {path})" if path else ""
         raise ValueError(f"zenoh session ({spec.mode}, listen {list(spec.listen)}, connect "
                          f"{list(spec.connect)}){where}: {e}") from None
+    # zenoh runs callbacks on a non-daemon Python thread: a session left open at exit would
+    # hang the interpreter in threading's shutdown, which runs before atexit; so close there
+    register = getattr(threading, "_register_atexit", None)
+    try:
+        register(_close_quietly, session)
+    except Exception:   # no such hook (or shutting down already): atexit is the best left
+        atexit.register(_close_quietly, session)
+    return session
+
+
+def _close_quietly(session) -> None:
+    try:
+        session.close()
+    except Exception:
+        pass
 
 
 def _flatten(d: dict, prefix: str = ""):

@@ -2,7 +2,10 @@
 (tcp/127.0.0.1 on a port picked free at run time, multicast scouting off)."""
 import json
 import socket
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -97,3 +100,18 @@ def test_topics_schemas_and_documents_reach_a_client():
         pub.close()
         client.close()
         router.close()
+
+
+def test_a_process_that_leaves_its_sessions_open_still_exits():
+    """zenoh's callback thread is not a daemon: without the close at shutdown the interpreter
+    would wait for it forever (a node failing before its finally, a script without close)."""
+    code = ("import sys\nfrom ftsitl.topics.bus import ZenohSpec, open_session\n"
+            f"ep = {free_tcp_endpoint()!r}\n"
+            "r = open_session(ZenohSpec('router', listen=(ep,)))\n"
+            "s = open_session(ZenohSpec('peer', connect=(ep,)))\n"
+            "q = s.declare_queryable('ftsitl/1/plant/x/schema', lambda q: None)\n"
+            "sys.exit(3)\n")
+    root = str(Path(__file__).resolve().parents[2])
+    r = subprocess.run([sys.executable, "-c", code], cwd=root, env={"PYTHONPATH": root, "PATH": ""},
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3, r.stderr
