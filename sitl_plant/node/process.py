@@ -392,3 +392,5 @@ class PlantNode:
 
     def _say(self, text: str):
         print(f"sitl-plant[{self.instance}]: {text}", file=self.log, flush=True)
+        if self.topics is not None:
+            self.topics.log(text)

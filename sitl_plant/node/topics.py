@@ -12,6 +12,7 @@ ground_truth   SIM_ZEN_TRUTH   x y z, vx vy vz, phi theta psi, p q r
 rotor_speeds   SIM_ZEN_ROTORS  w1..w4 (true speeds), cmd1..cmd4 (the command in force), rad/s
 disturbances   SIM_ZEN_DIST    wind_x.. (N, deterministic form), dist_p.. (N m)
 plant_status   SIM_ZEN_STATUS  crashed, on_ground, eff1..eff4 (rotor effectiveness, 1 healthy)
+log_message    (each event)    severity, text: what the plant reports (injections, crash, holds)
 =============  ==============  ===========================================================
 
 The queryable ``ftsitl/<sysid>/plant/parameters`` answers the SIM_* parameters (JSON).
@@ -55,6 +56,14 @@ SCHEMAS = {
 }
 
 
+TEXT_BYTES = 127
+LOG_MESSAGE = Schema("log_message", COMPONENT,
+                     [Field("severity", "uint8_t", "", "MAV_SEVERITY (0 emergency .. 7 debug)"),
+                      Field("text", f"char[{TEXT_BYTES}]", "", "the plant's report (its log line)")],
+                     "the plant's events as text: injections, crash, holds")
+SEVERITY_INFO = 6
+
+
 class PlantTopics:
     """The plant's topics over an open zenoh ``session``; ``params`` is the node's
     :class:`sitl_plant.sim_params.SimParams` (the rates and the parameters queryable), or
@@ -76,10 +85,11 @@ class PlantTopics:
         }
         rates = params.zenoh_rates if params is not None else {}
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
+        topics.append((LOG_MESSAGE, 0.0, None))
         docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
         self.set = TopicSet(session, sysid, COMPONENT, topics, docs)
         self.rates = self.set.rates
-        self._tick = 0
+        self.tick = 0   # the last tick published at (or due)
 
     @classmethod
     def open(cls, spec, sysid: int, world, params=None) -> "PlantTopics":
@@ -87,20 +97,24 @@ class PlantTopics:
         return cls(open_session(spec), sysid, world, params)
 
     def _state(self):
-        if self._row_tick != self._tick:
-            state_row(self.world, self._tick, self._row, self._wind, self._dist)
-            self._row_tick = self._tick
+        if self._row_tick != self.tick:
+            state_row(self.world, self.tick, self._row, self._wind, self._dist)
+            self._row_tick = self.tick
         return self._row
 
     def publish(self, tick: int) -> None:
         """The topics due at control tick ``tick`` (before its step)."""
+        self.tick = tick
         t_us = tick * TICK_US
         if t_us >= self.rates.next_due:
-            self._tick = tick
             self.set.publish_due(t_us)
 
+    def log(self, text: str, severity: int = SEVERITY_INFO) -> None:
+        """An event of the plant as a log_message sample, at the time of the last tick."""
+        self.set.put("log_message", self.tick * TICK_US, (int(severity), text.encode("utf-8")[:TEXT_BYTES]))
+
     def set_rate(self, topic: str, hz: float) -> None:
-        self.rates.set_rate(topic, hz, self._tick * TICK_US)
+        self.rates.set_rate(topic, hz, self.tick * TICK_US)
 
     def close(self) -> None:
         self.set.close()

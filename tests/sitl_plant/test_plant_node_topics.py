@@ -8,7 +8,7 @@ import numpy as np
 from ftsitl.topics.schema import Decoder
 from sitl_plant.airframe import default_airframe
 from sitl_plant.node.state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS
-from sitl_plant.node.topics import SCHEMAS, PlantTopics
+from sitl_plant.node.topics import LOG_MESSAGE, SCHEMAS, TEXT_BYTES, PlantTopics
 from sitl_plant.sim_params import ZENOH_RATE_PARAMS, SimParams
 from sitl_plant.world import World
 
@@ -70,3 +70,15 @@ def test_rates_are_sim_params(fake_zenoh):
     assert len(decoded(fake_zenoh, "disturbances")) == 5
     (_, payload), = fake_zenoh.query("ftsitl/2/plant/parameters")
     assert json.loads(payload)["SIM_ZEN_TRUTH"] == 500.0
+
+
+def test_events_as_texts(fake_zenoh):
+    _, _, topics = make(fake_zenoh)
+    topics.publish(13)
+    topics.log("injected: rotor(s) 2 effectiveness 0 at t = 0.026 s")
+    topics.log("y" * 200, severity=2)
+    dec = Decoder(LOG_MESSAGE.to_json(2))
+    rows = [dec.decode(r) for r in fake_zenoh.puts["ftsitl/2/plant/log_message"]]
+    assert rows[0] == {"timestamp_us": 13 * 2000, "severity": 6,
+                       "text": "injected: rotor(s) 2 effectiveness 0 at t = 0.026 s"}
+    assert rows[1]["severity"] == 2 and rows[1]["text"] == "y" * TEXT_BYTES
