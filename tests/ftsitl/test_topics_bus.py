@@ -115,3 +115,20 @@ def test_a_process_that_leaves_its_sessions_open_still_exits():
     r = subprocess.run([sys.executable, "-c", code], cwd=root, env={"PYTHONPATH": root, "PATH": ""},
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 3, r.stderr
+
+
+def test_zenoh_config_file_and_its_environment_variable(tmp_path, monkeypatch):
+    ep = free_tcp_endpoint()
+    conf = tmp_path / "zenoh.json5"
+    conf.write_text('{ // a zenoh configuration file\n  listen: { endpoints: ["%s"] },\n}\n' % ep)
+    monkeypatch.setenv("ZENOH_CONFIG", str(conf))
+    router = open_session(ZenohSpec("router"))              # the listen endpoint from $ZENOH_CONFIG
+    monkeypatch.delenv("ZENOH_CONFIG")
+    try:
+        open_session(ZenohSpec("client", connect=(ep,))).close()
+    finally:
+        router.close()
+    bad = tmp_path / "bad.json5"
+    bad.write_text("{ listen: ")
+    with pytest.raises(ValueError, match="bad.json5"):
+        open_session(ZenohSpec("client", connect=(ep,), config_file=str(bad)))
