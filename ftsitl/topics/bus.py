@@ -123,10 +123,12 @@ class TopicSet:
     ``topics``: (schema, rate in Hz, values) triples, ``values()`` returning the field
     values of a sample now; ``documents``: name -> function returning a JSON-able value,
     answered at ``ftsitl/<sysid>/<component>/<name>``. ``session``: an open zenoh session
-    (closed by :meth:`close`).
+    (closed by :meth:`close`); ``phase_us``: the rates' start offset between topics (one
+    control tick: one topic per step at equal rates).
     """
 
-    def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None):
+    def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
+                 phase_us: int = 2000):
         import zenoh
 
         self.session = session
@@ -134,7 +136,7 @@ class TopicSet:
         self.component = component
         self.schemas: dict[str, Schema] = {s.name: s for s, _, _ in topics}
         self._values = {s.name: fn for s, _, fn in topics}
-        self.rates = RateDivider({s.name: hz for s, hz, _ in topics})
+        self.rates = RateDivider({s.name: hz for s, hz, _ in topics}, phase_us)
         self.stats = dict(published=0, put_errors=0, query_errors=0)
         drop = zenoh.CongestionControl.DROP
         self._pubs = {name: session.declare_publisher(topic_key(sysid, component, name),

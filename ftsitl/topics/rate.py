@@ -4,7 +4,9 @@ Each topic has a rate in Hz of simulation time (its parameter); 0 is off and any
 or above the control rate publishes every control tick. A topic is due when the sample's
 time reaches its next time; the next time is one interval on (a topic far behind, after
 a restart or a rate change, is not sent in a burst), and :attr:`RateDivider.next_due` is
-the earliest of them, cheap to compare after every step.
+the earliest of them, cheap to compare after every step. The k-th topic starts k x
+``phase_us`` late, so that one step does not pay for every topic at once (the nodes publish
+while the other side computes: a cost spread over the steps hides behind it).
 """
 
 from __future__ import annotations
@@ -22,12 +24,15 @@ def interval_us(rate_hz: float) -> int:
 
 
 class RateDivider:
-    """``rates_hz``: topic -> rate (Hz of simulation time, 0 off)."""
+    """``rates_hz``: topic -> rate (Hz of simulation time, 0 off); ``phase_us``: the start
+    offset between consecutive topics (a control tick; 0: all start together)."""
 
-    def __init__(self, rates_hz: dict):
-        self._slots: dict = {}   # topic -> [interval us (0 off), next due us]
-        for name, hz in rates_hz.items():
-            self._slots[name] = [interval_us(hz), 0]
+    def __init__(self, rates_hz: dict, phase_us: int = 0):
+        self._slots: dict = {}   # topic -> [interval us (0 off), next due us, phase us]
+        for k, (name, hz) in enumerate(rates_hz.items()):
+            iv = interval_us(hz)
+            phase = k * int(phase_us) % iv if iv else 0
+            self._slots[name] = [iv, phase, phase]
         self._update()
 
     def _update(self) -> None:
@@ -43,6 +48,7 @@ class RateDivider:
         s = self._slots[name]
         s[0] = interval_us(rate_hz)
         s[1] = max(0, int(now_us))
+        s[2] = s[2] % s[0] if s[0] else 0
         self._update()
 
     def due(self, t_us: int) -> list:
@@ -58,7 +64,8 @@ class RateDivider:
         return out
 
     def restart(self, t_us: int) -> None:
-        """The simulation clock went back to ``t_us``: every topic is due there."""
+        """The simulation clock went back to ``t_us``: every topic is due from there (each
+        after its phase)."""
         for s in self._slots.values():
-            s[1] = int(t_us)
+            s[1] = int(t_us) + s[2]
         self._update()

@@ -45,3 +45,15 @@ def test_set_rate_and_restart_without_a_burst():
 def test_interval():
     assert interval_us(50) == 20000 and interval_us(0) == 0 and interval_us(-1) == 0
     assert interval_us(float("nan")) == 0 and interval_us(float("inf")) == 0
+
+
+def test_phases_spread_the_topics_over_the_ticks():
+    div = RateDivider({"a": 50.0, "b": 50.0, "c": 50.0, "d": 500.0}, phase_us=TICK)
+    per_tick = [sorted(div.due(k * TICK)) for k in range(30)]
+    assert [k for k, d in enumerate(per_tick) if "a" in d] == [0, 10, 20]
+    assert [k for k, d in enumerate(per_tick) if "b" in d] == [1, 11, 21]
+    assert [k for k, d in enumerate(per_tick) if "c" in d] == [2, 12, 22]
+    assert all("d" in d for d in per_tick)                        # every tick: its phase wraps to 0
+    assert max(len([n for n in d if n != "d"]) for d in per_tick) == 1
+    div.restart(0)
+    assert [k for k in range(12) if "b" in div.due(k * TICK)] == [1, 11]
