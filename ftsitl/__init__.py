@@ -11,5 +11,3 @@
 No physics and no control live here: the plant (``sitl_plant``) and the autopilot
 (``autopilot``) each keep their own model and their own frame conversion.
 """
-
-__version__ = "0.1.0"   # pyproject.toml's

@@ -13,13 +13,22 @@ from __future__ import annotations
 
 import signal
 
-from ftsitl import __version__
 from ftsitl.topics.schema import TIMESTAMP, parse_key
 
 from .topics import Samples, TopicsError, discover, open_client
 from .ulog import ULogWriter
 
 LOG_TOPIC = "log_message"
+
+
+def software_version() -> str:
+    """The installed ftsitl's version (pyproject.toml), "unknown" when not installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ftsitl")
+    except PackageNotFoundError:
+        return "unknown"
 
 
 def format_names(decoders: dict) -> dict:
@@ -32,7 +41,7 @@ def format_names(decoders: dict) -> dict:
 def write_definitions(w: ULogWriter, vehicle, decoders: dict) -> dict:
     """Formats, info and parameters; returns key -> msg_id of the data topics."""
     w.info("sys_name", "ftsitl")
-    w.info("ver_sw", __version__)
+    w.info("ver_sw", software_version())
     w.info("ver_hw", "SITL")
     w.info("sys_id", int(vehicle.sysid))
     names = format_names(decoders)

@@ -3,12 +3,14 @@
 flies the same flight to the bit as without."""
 import socket
 import threading
+from pathlib import Path
 
 import numpy as np
 
 from autopilot.node.topics import SCHEMAS as AP
 from ftsitl.topics.bus import ZenohSpec, open_session
 from ftsitl.topics.schema import Decoder
+from groundstation.cli import main
 from groundstation.harness.scenario.inproc import run_inproc
 from groundstation.harness.scenario.spec import parse_scenario
 from sitl_plant.node.topics import SCHEMAS as PLANT
@@ -52,3 +54,11 @@ def test_inproc_publishes_the_topics_and_flies_the_same(tmp_path):
         assert ts == sorted(ts) and len(set(ts)) == len(ts) and len(ts) >= 100   # 50 Hz over 3 s
     assert fdd[-1]["lost"] == 2.0 and fdd[0]["lost"] == 0.0   # the FDD's decision came through
     assert abs(truth[0]["z"] - 2.0) < 0.1
+
+
+def test_cli_zenoh_options_are_checked(capsys):
+    hover = str(Path(__file__).resolve().parents[2] / "scenarios" / "hover.toml")
+    assert main(["scenario", "run", hover, "--zenoh", "--transport", "udp"]) == 2
+    assert "--zenoh needs the in-process transport" in capsys.readouterr().err
+    assert main(["scenario", "run", hover, "--zenoh-connect", "tcp/127.0.0.1:1"]) == 2
+    assert "need --zenoh" in capsys.readouterr().err
