@@ -18,9 +18,15 @@ vehicle_local_position_setpoint     ZEN_RATE_SETPT   tel ``ref``
 actuator_motors                     ZEN_RATE_MOTORS  w_cmd_0..3, w_meas_0..3 (rad/s)
 failure_detector_status             ZEN_RATE_FDD     tel ``lost t_switch loe res``
 disturbance_estimates               ZEN_RATE_EST     tel ``fhat fnde fsmd gnde gsmd``
-controller_status                   ZEN_RATE_LAW     active_law, tel ``att_d uf tau kr iscale``
+controller_status                   ZEN_RATE_LAW     active_law, tel ``att_d uf tau kr iscale``,
+                                                     s_o_0 s_o_1 s_z (the outer-loop surfaces)
 log_message                         (each text)      severity, text: the STATUSTEXTs
 ==================================  ===============  ==========================================
+
+The surfaces of ``controller_status`` are the outer loop's outputs S_O (eq. 30) and S_z
+(eq. 54), read from its scratch region (``outer``, ``laws/fault_free.py`` ``outer_loop``:
+out[6:9]) after the step; NaN while that loop does not run (disarmed, or the default
+fault-tolerant law in force).
 
 The queryable ``ftsitl/<sysid>/autopilot/parameters`` answers the parameters in force
 (JSON ``{name: value}``, integers as integers).
@@ -36,6 +42,7 @@ from ..core import layout as L
 from ..wire import ned_state
 
 COMPONENT = "autopilot"
+_NAN3 = (float("nan"),) * 3
 TEXT_BYTES = 127   # PX4 log_message.text
 _TEL = {r.name: r for r in L.TELEMETRY}
 _NED = (("x", "m", "north"), ("y", "m", "east"), ("z", "m", "down"),
@@ -69,8 +76,13 @@ TOPICS = (
     ("disturbance_estimates", "ZEN_RATE_EST", "the estimators' force and torque estimates (paper frame)",
      _tel_fields("fhat", "fnde", "fsmd", "gnde", "gsmd"), ("fhat", "fnde", "fsmd", "gnde", "gsmd")),
     ("controller_status", "ZEN_RATE_LAW", "the law in force and its commands",
-     [Field("active_law", "uint8_t", "", "0 fault-free NTSMC, 1 fault-tolerant NTSMC, 2 the paper's FT law (CTL_FT_LAW 1)")]
-     + _tel_fields("att_d", "uf", "tau", "kr", "iscale"), ("att_d", "uf", "tau", "kr", "iscale")),
+     [Field("active_law", "uint8_t", "",
+            "0 fault-free NTSMC, 1 fault-tolerant NTSMC, 2 the paper's FT law (CTL_FT_LAW 1)")]
+     + _tel_fields("att_d", "uf", "tau", "kr", "iscale")
+     + [Field("s_o_0", "double", "m", "outer-loop surface S_O, x (eq. 30); NaN when not running"),
+        Field("s_o_1", "double", "m", "outer-loop surface S_O, y (eq. 30); NaN when not running"),
+        Field("s_z", "double", "m", "height surface S_z (eq. 54); NaN when not running")],
+     ("att_d", "uf", "tau", "kr", "iscale")),
 )
 LOG_MESSAGE = Schema("log_message", COMPONENT,
                      [Field("severity", "uint8_t", "", "MAV_SEVERITY (0 emergency .. 7 debug)"),
@@ -106,9 +118,12 @@ class AutopilotTopics:
         def motors():
             return (*core.w_cmd.tolist(), *meas()[12:16].tolist())
 
+        outer = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9]   # outer_loop's out[6:9]: S_O x, y, S_z
+
         def law():
             active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
-            return (active, *tel[law_idx].tolist())
+            surfaces = outer.tolist() if core.armed and active != 1 else _NAN3
+            return (active, *tel[law_idx].tolist(), *surfaces)
 
         law_idx = _tel_index("att_d", "uf", "tau", "kr", "iscale")
         special = {"vehicle_odometry": odometry, "actuator_motors": motors, "controller_status": law,

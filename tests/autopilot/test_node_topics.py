@@ -36,7 +36,7 @@ def test_tel_topics_declare_the_tel_regions_fields():
     for name, _, _, fields, regions in TOPICS:
         if regions is None:
             continue
-        tel_fields = [f for f in fields if f.type == "double"]
+        tel_fields = [f for f in fields if f.type == "double" and f.name not in ("s_o_0", "s_o_1", "s_z")]
         assert [f.name for f in tel_fields] == [c for r in regions for c in cols if c == r or
                                                 c.startswith(r + "_") and c[len(r) + 1:].isdigit()]
         for f in tel_fields:
@@ -58,6 +58,9 @@ def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
     assert [sp[f"ref_{i}"] for i in range(9)] == tel[L.T_REF:L.T_REF_END].tolist()
     law = decoded(fake_zenoh, "controller_status")[0]
     assert law["active_law"] == 0 and law["uf"] == tel[L.T_UF] and law["uf"] > 0
+    outer = flying.core.scratch[L.W_OUTER:L.W_OUTER_END]
+    assert [law["s_o_0"], law["s_o_1"], law["s_z"]] == outer[6:9].tolist()
+    assert law["s_z"] != 0.0   # 1.5 m measured against a 1.5 m reference moving: not exactly on the surface
     odo = decoded(fake_zenoh, "vehicle_odometry")[0]
     s = ned_state(MEAS)
     assert [odo[k] for k in ("x", "y", "z")] == pytest.approx(s["pos"], rel=1e-6)
@@ -111,3 +114,11 @@ def test_a_failing_document_never_reaches_the_loop(fake_zenoh, flying):
     flying.params = None   # the parameters document now raises
     assert fake_zenoh.query("ftsitl/4/autopilot/parameters") == []
     assert t.set.stats["query_errors"] == 1
+
+
+def test_surfaces_are_nan_while_the_outer_loop_does_not_run(fake_zenoh):
+    ap = Autopilot(ParamStore())   # on the ground, disarmed
+    ap.step(MEAS.copy())
+    AutopilotTopics(fake_zenoh, 4, ap, lambda: MEAS).publish(100_000)
+    law = decoded(fake_zenoh, "controller_status")[0]
+    assert all(np.isnan(law[k]) for k in ("s_o_0", "s_o_1", "s_z"))
