@@ -19,12 +19,16 @@ Runs, in one go on this machine:
 
 Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
 ``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=...`` (the samples
-the subscriber received per wall second of the zenoh runs, start-up included).
+the subscriber received per wall second of the zenoh runs, start-up included), then
+``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent in its
+publish calls per step over the best zenoh run (the zenoh_publish_us of its exit counters,
+thread CPU time), a figure the load of a shared machine disturbs far less than the step time.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import select
@@ -183,6 +187,7 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
     gcs = Gcs(gp)
     env = dict(os.environ)
     extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
+    costs = {}   # node -> CPU us spent publishing per step, over the whole run (from its stats)
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
                               "--seed", "1", "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
@@ -205,15 +210,27 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
             best = min(best, (w2 - w1) / (k2 - k1) * 1e6)
             k1, w1 = k2, w2
         pos = gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2)
-        return 2000.0 / best, best, -pos.z
+        return 2000.0 / best, best, -pos.z, costs
     finally:
         for p in (plant, pilot):
             p.send_signal(2)
-        for p in (plant, pilot):
+        for name, p, steps in (("plant", plant, "ticks"), ("autopilot", pilot, "sensor_steps")):
             try:
-                p.communicate(timeout=5)
+                err = p.communicate(timeout=5)[1]
             except subprocess.TimeoutExpired:
                 p.kill()
+                continue
+            stats = node_stats(err, name)
+            if stats.get(steps):
+                costs[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
+
+
+def node_stats(stderr: str, name: str) -> dict:
+    """The ``{"<name>_stats": {...}}`` line a node prints at exit (empty when absent)."""
+    for line in reversed(stderr.splitlines()):
+        if line.startswith('{"' + name + '_stats"'):
+            return json.loads(line)[name + "_stats"]
+    return {}
 
 
 class Router:
@@ -260,8 +277,8 @@ def main(argv=None):
                 runs[with_zenoh].append((res, (router.samples - n0) / (time.monotonic() - t0)))
     finally:
         router.close()
-    (rtf, step_us, alt), _ = min(runs[False], key=lambda r: r[0][1])
-    (_, step_z, _), rate = min(runs[True], key=lambda r: r[0][1])
+    (rtf, step_us, alt, _), _ = min(runs[False], key=lambda r: r[0][1])
+    (_, step_z, _, costs), rate = min(runs[True], key=lambda r: r[0][1])
     print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
     print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus; "
           f"best of {len(runs[False])} runs each, without and with zenoh")
@@ -271,6 +288,8 @@ def main(argv=None):
           f"ratio={step_us / floor_us:.2f}")
     print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
           f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f}")
+    print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(costs.items()))
+          + f" (of step_us={step_us:.1f}: {100 * sum(costs.values()) / step_us:.1f} %)")
     return 0
 
 

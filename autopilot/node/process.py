@@ -86,7 +86,8 @@ class AutopilotNode:
         self._flight_log = None
         self.commands = None
         self._refresh_config()
-        self.topics = AutopilotTopics.open(zenoh, self.sysid, ap, lambda: self.last_meas) if zenoh else None
+        self.topics = AutopilotTopics.open(zenoh, self.sysid, ap, lambda: self.last_meas,
+                                           self.stats) if zenoh else None
 
     def stop(self, *_):
         self._stop = True

@@ -99,9 +99,10 @@ def param_values(params: pp.ParamStore) -> dict:
 
 class AutopilotTopics:
     """The autopilot's topics over an open zenoh ``session``; ``ap`` is the
-    :class:`autopilot.vehicle.Autopilot`, ``meas()`` the last measurement (paper frame, 16)."""
+    :class:`autopilot.vehicle.Autopilot`, ``meas()`` the last measurement (paper frame, 16);
+    ``stats``: the dict the zenoh counters go to (see :class:`ftsitl.topics.bus.TopicSet`)."""
 
-    def __init__(self, session, sysid: int, ap, meas):
+    def __init__(self, session, sysid: int, ap, meas, stats: dict | None = None):
         self.ap = ap
         self._meas = meas
         tel = ap.core.tel
@@ -132,14 +133,15 @@ class AutopilotTopics:
                   for name, rate, _, _, regions in TOPICS]
         topics.append((LOG_MESSAGE, 0.0, None))
         self.set = TopicSet(session, sysid, COMPONENT, topics,
-                            {"parameters": lambda: param_values(ap.params)})
+                            {"parameters": lambda: param_values(ap.params)}, stats=stats)
         self.rates = self.set.rates
         self.last_us = 0
 
     @classmethod
-    def open(cls, spec, sysid: int, ap, meas) -> "AutopilotTopics":
-        """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open."""
-        return cls(open_session(spec), sysid, ap, meas)
+    def open(cls, spec, sysid: int, ap, meas, stats: dict | None = None) -> "AutopilotTopics":
+        """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open. ``stats``:
+        the node's counters (the zenoh_* ones are added)."""
+        return cls(open_session(spec), sysid, ap, meas, stats)
 
     def publish(self, t_us: int) -> None:
         """After the step of the sample at ``t_us``: the topics due."""

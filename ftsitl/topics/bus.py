@@ -20,6 +20,7 @@ import json
 import os
 import threading
 from dataclasses import dataclass
+from time import thread_time
 
 from .rate import RateDivider
 from .schema import KEY_ROOT, Schema, schema_key, topic_key
@@ -27,6 +28,9 @@ from .schema import KEY_ROOT, Schema, schema_key, topic_key
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 CONFIG_ENV = "ZENOH_CONFIG"
 MODES = ("peer", "client", "router")
+TIMED_MASK = 15
+"""One publish_due call in TIMED_MASK + 1 is timed (thread CPU time, scaled up): the
+``zenoh_publish_us`` estimate costs next to nothing."""
 
 
 def check_endpoint(text: str) -> str:
@@ -124,11 +128,13 @@ class TopicSet:
     values of a sample now; ``documents``: name -> function returning a JSON-able value,
     answered at ``ftsitl/<sysid>/<component>/<name>``. ``session``: an open zenoh session
     (closed by :meth:`close`); ``phase_us``: the rates' start offset between topics (one
-    control tick: one topic per step at equal rates).
+    control tick: one topic per step at equal rates); ``stats``: the counter dict to add
+    ``zenoh_published``, ``zenoh_put_errors``, ``zenoh_query_errors`` and ``zenoh_publish_us``
+    (estimated CPU us this thread spent publishing) to (the node's, printed at its exit).
     """
 
     def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
-                 phase_us: int = 2000):
+                 phase_us: int = 2000, stats: dict | None = None):
         import zenoh
 
         self.session = session
@@ -137,7 +143,9 @@ class TopicSet:
         self.schemas: dict[str, Schema] = {s.name: s for s, _, _ in topics}
         self._values = {s.name: fn for s, _, fn in topics}
         self.rates = RateDivider({s.name: hz for s, hz, _ in topics}, phase_us)
-        self.stats = dict(published=0, put_errors=0, query_errors=0)
+        self.stats = stats if stats is not None else {}
+        self.stats.update(zenoh_published=0, zenoh_put_errors=0, zenoh_query_errors=0, zenoh_publish_us=0.0)
+        self._calls = -1
         drop = zenoh.CongestionControl.DROP
         self._pubs = {name: session.declare_publisher(topic_key(sysid, component, name),
                                                       congestion_control=drop)
@@ -155,22 +163,29 @@ class TopicSet:
             try:
                 query.reply(key, json.dumps(document()))
             except Exception:   # a query must never reach the node loop
-                self.stats["query_errors"] += 1
+                self.stats["zenoh_query_errors"] += 1
         return on_query
 
     def publish_due(self, t_us: int) -> None:
         """Publish the topics due at simulation time ``t_us`` (call when ``t_us >=
         self.rates.next_due``)."""
+        self._calls += 1
+        if self._calls & TIMED_MASK:
+            for name in self.rates.due(t_us):
+                self.put(name, t_us, self._values[name]())
+            return
+        t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
         for name in self.rates.due(t_us):
             self.put(name, t_us, self._values[name]())
+        self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * (TIMED_MASK + 1)
 
     def put(self, name: str, t_us: int, values) -> None:
         """One sample of ``name`` now, whatever its rate (non-blocking; errors are counted)."""
         try:
             self._pubs[name].put(self.schemas[name].encode(t_us, values))
-            self.stats["published"] += 1
+            self.stats["zenoh_published"] += 1
         except Exception:
-            self.stats["put_errors"] += 1
+            self.stats["zenoh_put_errors"] += 1
 
     def close(self, session: bool = True) -> None:
         """Undeclare everything, and close the session unless ``session`` is False."""

@@ -71,10 +71,10 @@ class PlantNode:
         self.log = log or sys.stderr
         self.tick = 0
         self.params = SimParams(world, self)
-        self.topics = PlantTopics.open(zenoh, self.sysid, world, self.params) if zenoh else None
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, foreign_actuators=0,
                           stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
                           sensor_sends=0, resends=0, ticks=0, handler_errors=0)
+        self.topics = PlantTopics.open(zenoh, self.sysid, world, self.params, self.stats) if zenoh else None
         self.link = SensorLink(self.ap_addr, self.sysid, self.compid, self.lockstep,
                                world.nominal_airframe.w_max, self.stats)
         self._state_log_path = state_log

@@ -68,9 +68,9 @@ class PlantTopics:
     """The plant's topics over an open zenoh ``session``; ``params`` is the node's
     :class:`sitl_plant.sim_params.SimParams` (the rates and the parameters queryable), or
     None (a world stepped by another loop, e.g. the in-process runner): the default rates,
-    no parameters queryable."""
+    no parameters queryable. ``stats``: the dict the zenoh counters go to."""
 
-    def __init__(self, session, sysid: int, world, params=None):
+    def __init__(self, session, sysid: int, world, params=None, stats: dict | None = None):
         self.world = world
         self._row = np.empty(len(STATE_LOG_COLUMNS))
         self._wind = np.zeros(3)
@@ -87,14 +87,15 @@ class PlantTopics:
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
         topics.append((LOG_MESSAGE, 0.0, None))
         docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
-        self.set = TopicSet(session, sysid, COMPONENT, topics, docs)
+        self.set = TopicSet(session, sysid, COMPONENT, topics, docs, stats=stats)
         self.rates = self.set.rates
         self.tick = 0   # the last tick published at (or due)
 
     @classmethod
-    def open(cls, spec, sysid: int, world, params=None) -> "PlantTopics":
-        """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open."""
-        return cls(open_session(spec), sysid, world, params)
+    def open(cls, spec, sysid: int, world, params=None, stats: dict | None = None) -> "PlantTopics":
+        """Open a session for the ZenohSpec ``spec``; ValueError when it cannot open. ``stats``:
+        the node's counters (the zenoh_* ones are added)."""
+        return cls(open_session(spec), sysid, world, params, stats)
 
     def _state(self):
         if self._row_tick != self.tick:

@@ -113,7 +113,7 @@ def test_a_failing_document_never_reaches_the_loop(fake_zenoh, flying):
     t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
     flying.params = None   # the parameters document now raises
     assert fake_zenoh.query("ftsitl/4/autopilot/parameters") == []
-    assert t.set.stats["query_errors"] == 1
+    assert t.set.stats["zenoh_query_errors"] == 1
 
 
 def test_surfaces_are_nan_while_the_outer_loop_does_not_run(fake_zenoh):

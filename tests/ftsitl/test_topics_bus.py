@@ -53,7 +53,8 @@ def test_a_peer_opens_with_no_router_and_puts_without_blocking():
     try:
         for k in range(200):
             ts.publish_due(k * 2000)
-        assert ts.stats["published"] == 200 and ts.stats["put_errors"] == 0
+        assert ts.stats["zenoh_published"] == 200 and ts.stats["zenoh_put_errors"] == 0
+        assert ts.stats["zenoh_publish_us"] > 0
     finally:
         ts.close()
 
