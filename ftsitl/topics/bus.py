@@ -18,12 +18,13 @@ from __future__ import annotations
 import atexit
 import json
 import os
+import struct
 import threading
 from dataclasses import dataclass
 from time import thread_time
 
 from .rate import RateDivider
-from .schema import KEY_ROOT, Schema, schema_key, topic_key
+from .schema import KEY_ROOT, Schema, SchemaError, schema_key, topic_key
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 CONFIG_ENV = "ZENOH_CONFIG"
@@ -143,6 +144,12 @@ class TopicSet:
         self.schemas: dict[str, Schema] = {s.name: s for s, _, _ in topics}
         self._values = {s.name: fn for s, _, fn in topics}
         self.rates = RateDivider({s.name: hz for s, hz, _ in topics}, phase_us)
+        for s, _, fn in topics:   # once now: loads what the values need (numba caches) before the
+            if fn is not None:    # loop, and a declaration that does not match fails here, clearly
+                try:
+                    s.encode(0, fn())
+                except struct.error as e:
+                    raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_put_errors=0, zenoh_query_errors=0, zenoh_publish_us=0.0)
         self._calls = -1

@@ -76,6 +76,7 @@ class PlantTopics:
         self._wind = np.zeros(3)
         self._dist = np.zeros(3)
         self._row_tick = -1
+        self.tick = 0   # the last tick published at (or due)
         values = {
             "ground_truth": lambda: self._state()[1:13].tolist(),
             "rotor_speeds": lambda: self._state()[13:17].tolist() + world.rotor_speed_cmd.tolist(),
@@ -89,7 +90,6 @@ class PlantTopics:
         docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
         self.set = TopicSet(session, sysid, COMPONENT, topics, docs, stats=stats)
         self.rates = self.set.rates
-        self.tick = 0   # the last tick published at (or due)
 
     @classmethod
     def open(cls, spec, sysid: int, world, params=None, stats: dict | None = None) -> "PlantTopics":

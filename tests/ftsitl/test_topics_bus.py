@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from ftsitl.topics.bus import TopicSet, ZenohSpec, check_endpoint, open_session
-from ftsitl.topics.schema import Decoder, Field, Schema
+from ftsitl.topics.schema import Decoder, Field, Schema, SchemaError
 
 
 def free_tcp_endpoint() -> str:
@@ -133,3 +133,9 @@ def test_zenoh_config_file_and_its_environment_variable(tmp_path, monkeypatch):
     bad.write_text("{ listen: ")
     with pytest.raises(ValueError, match="bad.json5"):
         open_session(ZenohSpec("client", connect=(ep,), config_file=str(bad)))
+
+
+def test_values_that_do_not_match_the_fields_fail_at_the_declaration(fake_zenoh):
+    s = Schema("two", "plant", [Field("x"), Field("y")])
+    with pytest.raises(SchemaError, match="topic two: its values do not match its fields"):
+        TopicSet(fake_zenoh, 1, "plant", [(s, 50.0, lambda: (1.0,))])

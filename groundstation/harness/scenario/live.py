@@ -12,6 +12,8 @@ The runner does not pace itself: the flight is seen as fast as it is computed.
 
 from __future__ import annotations
 
+import numpy as np
+
 from autopilot.node.topics import AutopilotTopics
 from ftsitl.topics.bus import open_session
 from sitl_plant.node.topics import PlantTopics
@@ -25,7 +27,7 @@ class InprocTopics:
 
     def __init__(self, spec, sysid: int, ap, world):
         self.session = open_session(spec)
-        self._meas = None
+        self._meas = np.zeros(16)
         self.autopilot = AutopilotTopics(self.session, sysid, ap, lambda: self._meas)
         self.plant = PlantTopics(self.session, sysid, world)
 
