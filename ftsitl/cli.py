@@ -56,16 +56,19 @@ def add_zenoh_options(p: argparse.ArgumentParser, what: str = "publish the topic
     p.add_argument("--zenoh-connect", action="append", default=[], type=_endpoint, metavar="EP",
                    help=f"zenoh: connect to this endpoint (a router) and {what}; repeatable")
     p.add_argument("--zenoh-config", metavar="FILE",
-                   help="zenoh configuration file (default $ZENOH_CONFIG); the endpoints given override it")
+                   help="zenoh configuration file; the endpoints given override it")
 
 
 def zenoh_spec(args: argparse.Namespace, mode: str = "peer"):
-    """The :class:`ftsitl.topics.bus.ZenohSpec` of the zenoh options, None when none is given."""
+    """The :class:`ftsitl.topics.bus.ZenohSpec` of a node's zenoh options, None when none is
+    given. A node reads no ZENOH_CONFIG from its environment (``groundstation sitl``'s router
+    does), only the file of ``--zenoh-config``."""
     from .topics.bus import ZenohSpec
 
     if not (args.zenoh_listen or args.zenoh_connect or args.zenoh_config):
         return None
-    return ZenohSpec(mode, tuple(args.zenoh_listen), tuple(args.zenoh_connect), args.zenoh_config)
+    return ZenohSpec(mode, tuple(args.zenoh_listen), tuple(args.zenoh_connect), args.zenoh_config,
+                     use_env=False)
 
 
 def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:

@@ -45,12 +45,14 @@ def check_endpoint(text: str) -> str:
 @dataclass(frozen=True)
 class ZenohSpec:
     """How to open a session (see the module docstring); ``config_file`` None reads
-    ``ZENOH_CONFIG`` when it is set."""
+    ``ZENOH_CONFIG`` when it is set, unless ``use_env`` is False (the vehicles: a router's
+    configuration in the environment of ``groundstation sitl`` is not theirs)."""
 
     mode: str = "peer"
     listen: tuple = ()
     connect: tuple = ()
     config_file: str | None = None
+    use_env: bool = True
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -85,7 +87,7 @@ def open_session(spec: ZenohSpec):
     """A zenoh session for ``spec``; ValueError (with zenoh's reason) when it cannot open."""
     import zenoh
 
-    path = spec.config_file or os.environ.get(CONFIG_ENV)
+    path = spec.config_file or (os.environ.get(CONFIG_ENV) if spec.use_env else None)
     try:
         cfg = zenoh.Config.from_file(path) if path else zenoh.Config()
         for key, value in _flatten(spec.overrides()):

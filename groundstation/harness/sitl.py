@@ -277,7 +277,8 @@ def open_router(args):
     if args.no_zenoh:
         return None, None
     listen = tuple(args.zenoh_listen) or (DEFAULT_ENDPOINT,)
-    vehicles = ZenohSpec("peer", connect=tuple(ep.replace("0.0.0.0", "127.0.0.1") for ep in listen))
+    vehicles = ZenohSpec("peer", connect=tuple(ep.replace("0.0.0.0", "127.0.0.1") for ep in listen),
+                         use_env=False)
     try:
         router = open_session(ZenohSpec("router", listen, tuple(args.zenoh_connect), args.zenoh_config))
     except ValueError as e:

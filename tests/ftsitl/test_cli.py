@@ -4,7 +4,7 @@ import signal
 
 import pytest
 
-from ftsitl.cli import add_node_options, dispatch, serve, vec3
+from ftsitl.cli import add_node_options, add_zenoh_options, dispatch, serve, vec3, zenoh_spec
 
 
 def test_vec3_takes_three_finite_numbers():
@@ -61,3 +61,14 @@ def test_serve_turns_a_bad_build_into_exit_status_2(capsys):
 
     assert serve("prog", build) == 2
     assert capsys.readouterr().err == "prog: --instance 255: expected 0..254\n"
+
+
+def test_zenoh_options():
+    p = argparse.ArgumentParser()
+    add_zenoh_options(p)
+    assert zenoh_spec(p.parse_args([])) is None
+    spec = zenoh_spec(p.parse_args(["--zenoh-connect", "tcp/127.0.0.1:9",
+                                    "--zenoh-connect", "tcp/127.0.0.1:8"]))
+    assert spec.connect == ("tcp/127.0.0.1:9", "tcp/127.0.0.1:8") and spec.mode == "peer" and not spec.use_env
+    with pytest.raises(SystemExit):
+        p.parse_args(["--zenoh-listen", "127.0.0.1:7447"])

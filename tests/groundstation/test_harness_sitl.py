@@ -29,7 +29,7 @@ def test_the_router_listens_and_the_vehicles_connect_there(capsys):
     router, vehicles = open_router(args(zenoh_listen=[ep]))
     try:
         assert router is not None
-        assert vehicles == ZenohSpec("peer", connect=(ep,))
+        assert vehicles == ZenohSpec("peer", connect=(ep,), use_env=False)
         client = open_session(ZenohSpec("client", connect=(ep,)))   # it is there
         client.close()
         again, vehicles2 = open_router(args(zenoh_listen=[ep]))     # the port is taken
