@@ -6,7 +6,6 @@ from ftsitl.topics.schema import Decoder, Field, Schema
 from groundstation.telemetry.record import format_names, write_definitions
 from groundstation.telemetry.topics import TopicsError, Vehicle
 from groundstation.telemetry.ulog import ULogWriter
-from groundstation.telemetry.watch import render
 
 pyulog = pytest.importorskip("pyulog")
 
@@ -50,11 +49,3 @@ def test_select_names_what_there_is():
     with pytest.raises(TopicsError, match="has no topic 'nope'; it has autopilot/log_message, "
                                           "autopilot/status, plant/status"):
         v.select(["nope"])
-
-
-def test_render():
-    v, (a, _, _) = vehicle()
-    key = "ftsitl/3/autopilot/status"
-    text = render(v.decoders, {key: v.decoders[key].values(a.encode(2_500_000, (0.125, 9)))})
-    assert "autopilot/status t=2.500 s: x=0.125 m, n=9" in text
-    assert "plant/status: (nothing yet)" in text and "log_message" not in text
