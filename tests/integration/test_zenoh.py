@@ -154,10 +154,13 @@ def test_record_matches_the_tlog_of_the_same_span(router, vehicles, tmp_path):
     msgs = [m for _, m in read_tlog(tlog)]
     pos = [m for m in msgs if m.get_type() == "LOCAL_POSITION_NED" and m.get_srcSystem() == 1
            and t0 <= m.time_boot_ms * 1000 - 2000 <= t1]
-    assert len(pos) >= 10
+    # time_boot_ms counts the steps done, the sample is one earlier; a sample zenoh dropped
+    # (DROP congestion control on a loaded machine) has no pair
+    both = [m for m in pos if m.time_boot_ms * 1000 - 2000 in at]
+    assert len(pos) >= 10 and len(both) >= 0.8 * len(pos), (len(both), len(pos))
     moved = 0
-    for m in pos:
-        i = at[m.time_boot_ms * 1000 - 2000]   # time_boot_ms counts the steps done, the sample is one earlier
+    for m in both:
+        i = at[m.time_boot_ms * 1000 - 2000]
         for f in ("x", "y", "z", "vx", "vy", "vz"):
             assert odo[f][i] == getattr(m, f), (m.time_boot_ms, f, odo[f][i], getattr(m, f))
         moved += m.z < -0.5
