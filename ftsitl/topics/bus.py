@@ -130,14 +130,17 @@ class TopicSet:
     ``topics``: (schema, rate in Hz, values) triples, ``values()`` returning the field
     values of a sample now; ``documents``: name -> function returning a JSON-able value,
     answered at ``ftsitl/<sysid>/<component>/<name>``. ``session``: an open zenoh session
-    (closed by :meth:`close`); ``phase_us``: the rates' start offset between topics (one
-    control tick: one topic per step at equal rates); ``stats``: the counter dict to add
+    (closed by :meth:`close`); ``phase_us``: the rates' start offset between topics (0, the
+    default: the topics of equal rates go out in the same step, which costs the loop less
+    than 2000 us, one per step: each group of puts after a step pays zenoh's cold caches
+    once, measured 12-14 against 28-34 CPU us per step for the autopilot's seven topics at
+    50 Hz); ``stats``: the counter dict to add
     ``zenoh_published``, ``zenoh_put_errors``, ``zenoh_query_errors`` and ``zenoh_publish_us``
     (estimated CPU us this thread spent publishing) to (the node's, printed at its exit).
     """
 
     def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
-                 phase_us: int = 2000, stats: dict | None = None):
+                 phase_us: int = 0, stats: dict | None = None):
         import zenoh
 
         self.session = session
@@ -154,7 +157,7 @@ class TopicSet:
                     raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_put_errors=0, zenoh_query_errors=0, zenoh_publish_us=0.0)
-        self._calls = -1
+        self._calls = 0   # the first call (first puts: routes being set up) is not timed
         drop = zenoh.CongestionControl.DROP
         self._pubs = {name: session.declare_publisher(topic_key(sysid, component, name),
                                                       congestion_control=drop)

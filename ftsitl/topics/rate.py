@@ -5,8 +5,8 @@ or above the control rate publishes every control tick. A topic is due when the 
 time reaches its next time; the next time is one interval on (a topic far behind, after
 a restart or a rate change, is not sent in a burst), and :attr:`RateDivider.next_due` is
 the earliest of them, cheap to compare after every step. The k-th topic starts k x
-``phase_us`` late, so that one step does not pay for every topic at once (the nodes publish
-while the other side computes: a cost spread over the steps hides behind it).
+``phase_us`` late (0: all together), to spread topics over the steps when that matters more
+than the total cost (see :class:`ftsitl.topics.bus.TopicSet`).
 """
 
 from __future__ import annotations
