@@ -242,6 +242,14 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_ISM_EPS", FLOAT, 0.01, 0.0, 10.0, "rad/s", "FT ISM: boundary |sigma| < eps where the sigmoid replaces sign (eq. 68)"),
     _p("FT_ISM_TMAX", FLOAT, 0.1, 0.0, 10.0, "N m", "FT ISM: largest switching torque |tau_s| added to the linear law"),
     _p("FT_NT_R_ON", FLOAT, 1.0, 0.0, 50.0, "rad/s", "FT NTSMC: below this spin the output's schedule fades (in proportion to the spin) to y = e_nx, the tilt about the actuated axis"),
+    # zenoh topics (autopilot/node/topics.py), Hz of simulation time; 0 off, 500 every control tick
+    _p("ZEN_RATE_ODOM", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_odometry (NED position, velocity, attitude, FRD rates)"),
+    _p("ZEN_RATE_ANGVEL", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_angular_velocity (FRD body rates)"),
+    _p("ZEN_RATE_SETPT", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_local_position_setpoint (the reference)"),
+    _p("ZEN_RATE_MOTORS", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic actuator_motors (rotor speed commands and ESC speeds)"),
+    _p("ZEN_RATE_FDD", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic failure_detector_status (FDD residual, loss of effectiveness, decision)"),
+    _p("ZEN_RATE_EST", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic disturbance_estimates (NDE and SMD force and torque estimates)"),
+    _p("ZEN_RATE_LAW", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic controller_status (active law, its commands and estimates in use)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

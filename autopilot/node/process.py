@@ -40,6 +40,7 @@ from .saver import BackgroundSaver
 from .security import NodeSecurity
 from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, starts_sensor_set
 from .telemetry import NodeTelemetry
+from .topics import AutopilotTopics
 
 HOUSEKEEPING_S = 0.002
 MAX_WAIT_S = 0.05
@@ -55,7 +56,7 @@ class AutopilotNode:
 
     def __init__(self, ap, *, instance: int = 0, host: str = "127.0.0.1", sim_port: int | None = None,
                  plant_port: int | None = None, gcs=None, speed: float = 1.0, lockstep: bool = True,
-                 spin_us: float = 300.0, log=None, flight_log=None):
+                 spin_us: float = 300.0, log=None, flight_log=None, zenoh=None):
         if not speed > 0:
             raise ValueError("--speed must be > 0")
         check_instance(instance)
@@ -97,6 +98,8 @@ class AutopilotNode:
         self._saved_flight = None
         self._flight_dirty = False
         self._refresh_config()
+        self.topics = AutopilotTopics.open(zenoh, self.sysid, ap, lambda: self.last_meas,
+                                           self.stats) if zenoh else None
 
     def stop(self, *_):
         self._stop = True
@@ -138,6 +141,8 @@ class AutopilotNode:
             finally:
                 if self._flight_log:
                     self._flight_log.close()
+                if self.topics is not None:
+                    self.topics.close()
                 self.sim.close()
                 for ln in self.links:
                     ln.close()
@@ -265,6 +270,8 @@ class AutopilotNode:
             self.telemetry.scheduler.restart(t_usec)
             if self.security.key is not None:
                 self.security.provision_plant()
+            if self.topics is not None:
+                self.topics.restart(t_usec)
         sim.last_usec = t_usec
         meas = sim.measurements()
         ap = self.ap
@@ -276,6 +283,8 @@ class AutopilotNode:
         if self._flight_log is not None:
             self._flight_log.write(t_usec, ap.core.tel)
         sim.answer(t_usec, w, ap.core.armed, addr)
+        if self.topics is not None:   # after the answer: the lockstep never waits on zenoh
+            self.topics.publish(t_usec)
         self.stats["sensor_steps"] += 1
         back = self.sensors.stepped()
         if back is not None:
@@ -471,6 +480,8 @@ class AutopilotNode:
         """STATUSTEXT to every ground station (chunked when longer than 50 bytes)."""
         for msg in tm.statustexts(self.mav, severity, text):
             self.broadcast(msg)
+        if self.topics is not None:
+            self.topics.log(severity, text)
 
     def _send_heartbeat(self):
         now = time.monotonic()
@@ -499,6 +510,8 @@ class AutopilotNode:
         self.ap.refresh_params()
         self.sim.w_max = self.params.get("MDL_W_MAX")
         self._refresh_config()
+        if self.topics is not None:
+            self.topics.refresh_params()
         took = time.perf_counter() - t0
         self.stats["param_commit_max_s"] = round(max(self.stats.get("param_commit_max_s", 0.0), took), 4)
         return took

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ftsitl.cli import add_node_options, dispatch, serve, vec3
+from ftsitl.cli import add_node_options, add_zenoh_options, dispatch, serve, vec3, zenoh_spec
 
 
 def _selftest(args: argparse.Namespace) -> int:
@@ -55,7 +55,7 @@ def _build(args: argparse.Namespace):
                      hold_tick=args.hold_tick, state_log=args.state_log,
                      state_log_every=args.state_log_every, state_rate=args.state_rate,
                      ap_timeout=args.ap_timeout, duration=args.duration, spin_us=args.spin_us,
-                     checkpoint=args.checkpoint)
+                     checkpoint=args.checkpoint, zenoh=zenoh_spec(args))
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     p_run.add_argument("--checkpoint", metavar="FILE",
                        help="save the world to FILE every 0.1 s of sim time and go on from it at start "
                             "(a killed plant resumes where it was; see node/checkpoint.py)")
+    add_zenoh_options(p_run, "publish the topics ftsitl/<sysid>/plant/* (docs/zenoh.md)")
     p_run.set_defaults(func=_run)
     return dispatch(parser, argv)
 

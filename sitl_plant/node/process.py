@@ -29,6 +29,7 @@ from .events import EventSchedule, injection
 from .params_protocol import PARAM_MESSAGES, ParamProtocol
 from .sim_link import TICK_US, SensorLink
 from .state_log import StateLog
+from .topics import PlantTopics
 from .trust import PlantTrust
 
 CONTROL_RATE_HZ = 500.0
@@ -49,7 +50,8 @@ class PlantNode:
                  autopilot_port: int | None = None, host: str = "127.0.0.1", lockstep: bool = True,
                  speed: float | None = None, events=(), hold_tick: int = -1, state_log=None,
                  state_log_every: int = 1, state_rate: float = 0.0, ap_timeout: float = 0.25,
-                 duration: float | None = None, spin_us: float = 300.0, log=None, checkpoint=None):
+                 duration: float | None = None, spin_us: float = 300.0, log=None, checkpoint=None,
+                 zenoh=None):
         ratio = world.physics_rate_hz / CONTROL_RATE_HZ
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError("the physics rate must be a whole multiple of the 500 Hz control rate")
@@ -80,6 +82,7 @@ class PlantNode:
                           stale_actuators=0, not_for_us=0, unhandled=0, commands=0, param_sets=0,
                           sensor_sends=0, resends=0, ticks=0, handler_errors=0, rate_limited=0, refused=0,
                           answer_wait_max_s=0.0, stalls_0_1s=0, stalls_0_5s=0, resumed_at_tick=None)
+        self.topics = PlantTopics.open(zenoh, self.sysid, world, self.params, self.stats) if zenoh else None
         self.link = SensorLink(self.ap_addr, self.sysid, self.compid, self.lockstep,
                                world.nominal_airframe.w_max, self.stats)
         self._state_log_path = state_log
@@ -130,6 +133,8 @@ class PlantNode:
             finally:
                 if self._state_log:
                     self._state_log.close()
+                if self.topics is not None:
+                    self.topics.close()
                 self.sock.close()
                 self.stats["ticks"] = self.tick
                 self.stats["crashed"] = self.world.crashed
@@ -181,6 +186,8 @@ class PlantNode:
             if self._state_log:
                 self._state_log.at_tick(self.world, self.tick)
             link.send_sample(self.world.measure(), self.tick)
+            if self.topics is not None:   # while the autopilot steps; never waits (DROP)
+                self.topics.publish(self.tick)
             if (self.lockstep or link.last_answer is None) and not self._await_actuator():
                 return   # stopped
             self.world.advance(link.command, self.steps_per_tick)
@@ -489,3 +496,5 @@ class PlantNode:
 
     def _say(self, text: str):
         print(f"sitl-plant[{self.instance}]: {text}", file=self.log, flush=True)
+        if self.topics is not None:
+            self.topics.log(text)
