@@ -19,12 +19,14 @@ protocol checks of ``default_validate`` (command, frame, NaN / out-of-range coor
 then the vehicle's position limits (:class:`autopilot.flight.geofence.PositionLimits`, the
 same check as for commands and setpoints): a WAYPOINT / LOITER_TIME / TAKEOFF whose altitude
 above home is below 0.3 m (at or under the ground: a waypoint there flies the vehicle into
-it, e.g. the home row of a QGC WPL file that MAVProxy's ``wp load`` uploads as item 0) or
+it) or
 above MIS_ALT_MAX (or GF_MAX_VER_DIST) is refused with MAV_MISSION_INVALID_PARAM7 and the
 reason in a STATUSTEXT ("Mission item N rejected: ..."), one beyond GF_MAX_HOR_DIST with
 MAV_MISSION_INVALID_PARAM5_X, a non-finite hold time (param1) or speed (DO_CHANGE_SPEED
 param2) with INVALID_PARAM1 / PARAM2 (the previous mission is kept). A NAV_LAND in
-MAV_FRAME_MISSION is accepted: land where the vehicle is.
+MAV_FRAME_MISSION is accepted: land where the vehicle is. Item 0 as a WAYPOINT at home level in
+a global frame is the home row of a QGC WPL file (MAVProxy's ``wp load`` sends it): taken as
+home, as ArduPilot does, not flown (:func:`is_home_row`).
 """
 from __future__ import annotations
 
@@ -39,8 +41,21 @@ from .mission_server import GLOBAL_FRAMES, default_validate  # noqa: E402
 TAKEOFF_MIN_M = 0.3
 
 
+def is_home_row(it, home=None) -> bool:
+    """Item 0 as a WAYPOINT at home level in a global frame: the home row of a QGC WPL file,
+    which MAVProxy's ``wp load`` uploads as item 0 (ArduPilot's convention: item 0 is home).
+    It is taken as home, not flown: flying to it would fly the vehicle into the ground."""
+    if it.seq != 0 or it.command != mavlink2.MAV_CMD_NAV_WAYPOINT or it.frame not in GLOBAL_FRAMES:
+        return False
+    lat, lon = (math.nan, math.nan) if it.x == 0 and it.y == 0 else (it.x * 1e-7, it.y * 1e-7)
+    _, _, z = wire.mission_position(it.frame, lat, lon, float(it.z), home)
+    return math.isfinite(z) and abs(z) < TAKEOFF_MIN_M
+
+
 def nav_item(it, home=None) -> NavItem:
     c = it.command
+    if is_home_row(it, home):
+        return NavItem(it.seq, ItemKind.SPEED, value=-1.0)      # home: no step, reached at once
     if c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
         return NavItem(it.seq, ItemKind.SPEED, value=float(it.param2))
     if c == mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH:
@@ -77,6 +92,8 @@ def validator(limits, home=None):
             return result
         if it.command == mavlink2.MAV_CMD_DO_CHANGE_SPEED and not math.isfinite(it.param2):
             return mavlink2.MAV_MISSION_INVALID_PARAM2
+        if is_home_row(it, home() if home else None):
+            return mavlink2.MAV_MISSION_ACCEPTED
         try:
             nav = nav_item(it, home() if home else None)
         except ValueError:

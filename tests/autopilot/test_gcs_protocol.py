@@ -14,7 +14,7 @@ from autopilot.flight.geofence import PositionLimits  # noqa: E402
 from autopilot.flight.navigator import ItemKind, Mode, NavItem, Navigator  # noqa: E402
 from autopilot.gcs import telemetry as tm  # noqa: E402
 from autopilot.gcs.commands import REPLY, CommandHandler  # noqa: E402
-from autopilot.gcs.mission_bridge import validator  # noqa: E402
+from autopilot.gcs.mission_bridge import nav_item, validator  # noqa: E402
 from autopilot.gcs.mission_server import StoredItem  # noqa: E402
 from autopilot.params import ParamStore  # noqa: E402
 from autopilot.vehicle import Autopilot  # noqa: E402
@@ -98,8 +98,8 @@ def test_mission_current_follows_the_navigator():
     assert (m.seq, m.mission_state) == (1, R.MISSION_STATE_COMPLETE)
 
 
-def _item(cmd, frame, x=0, y=0, z=0.0, **kw):
-    return StoredItem(0, frame, cmd, x=x, y=y, z=z, **kw)
+def _item(cmd, frame, x=0, y=0, z=0.0, seq=0, **kw):
+    return StoredItem(seq, frame, cmd, x=x, y=y, z=z, **kw)
 
 
 def test_mission_validator_refuses_unreachable_altitudes():
@@ -117,10 +117,13 @@ def test_mission_validator_refuses_unreachable_altitudes():
     assert v(_item(16, R.MAV_FRAME_GLOBAL, 470000100, 80000000, 510.0)) == ok       # AMSL, 10 m above home
     assert v(_item(16, R.MAV_FRAME_GLOBAL, 470000100, 80000000, 490.0)) == R.MAV_MISSION_INVALID_PARAM7
     assert v(_item(22, G, 0, 0, 0.1)) == R.MAV_MISSION_INVALID_PARAM7               # takeoff too low
-    # a waypoint at home level (MAVProxy's `wp load` of a WPL file's home row, AMSL = home) would
-    # fly into the ground
-    res = lim(_item(16, R.MAV_FRAME_GLOBAL, 470000000, 80000000, 500.0))
+    # a waypoint at home level would fly into the ground; as item 0 it is a WPL file's home row
+    # (MAVProxy's `wp load` sends it): home, not flown (ArduPilot's convention)
+    res = lim(_item(16, R.MAV_FRAME_GLOBAL, 470000000, 80000000, 500.0, seq=1))
     assert res[0] == R.MAV_MISSION_INVALID_PARAM7 and "into the ground" in res[1]
+    home_row = _item(16, R.MAV_FRAME_GLOBAL, 470000000, 80000000, 500.0, seq=0)
+    assert lim(home_row) == ok
+    assert nav_item(home_row, (47.0, 8.0, 500.0)).kind == ItemKind.SPEED
     assert v(_item(21, M)) == ok                                                     # land here
     assert v(_item(178, M, param1=1, param2=2.0)) == ok
     assert v(_item(31000, M)) == R.MAV_MISSION_UNSUPPORTED
