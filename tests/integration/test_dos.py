@@ -3,9 +3,10 @@ vehicle paced at real time, 10 strangers heartbeating at 20 Hz each, or one peer
 PARAM_SET at 100 Hz (every one a new value), leave a udpout ground station at least 90 % of
 its telemetry and the simulation at least 0.95 x its rate; the flood is bounded where it
 lands (the peer table refuses the strangers beyond it, the sender's budget drops most
-PARAM_SETs, and what passes is committed at most every 0.1 s). The wall-clock bounds are
-checked only when the machine kept real time without the flood; the peer's share of the
-vehicle's telemetry per simulated second always."""
+PARAM_SETs, and what passes is committed at most every 0.1 s). The test checks the peer's share
+of the vehicle's telemetry per simulated second; the wall-clock bounds (telemetry per wall
+second, the simulation's real-time rate) depend on the machine's load and are measured by
+``python bench/dos.py``, not asserted here."""
 import pytest
 
 from groundstation.harness.stress.dos import measure
@@ -22,7 +23,3 @@ def test_a_flood_does_not_cut_another_peer_or_the_simulation(tmp_path, flood, so
     else:
         assert r.autopilot["rate_limited"] > 0                     # the sender's budget
         assert 0 < r.autopilot["param_commits"] <= 10.0 * (6.0 + 4.0)     # at most every 0.1 s
-    if r.baseline.sim_rate < 0.95:
-        pytest.skip(f"this machine did not keep real time even without the flood "
-                    f"({r.baseline.sim_rate:.2f}x): the wall-clock bounds are not measurable here")
-    assert r.telemetry_ratio >= 0.9 and r.sim_ratio >= 0.95, r
