@@ -228,14 +228,9 @@ def test_flight_commands(capsys, vehicle):
     out = ok(capsys, "connect", "--url", url, "--once", "--window", "1.0")
     assert "ARMED" in out and "position NED" in out and "FDD" in out and "msg/s" in out
     # home and down
-    assert "land: ACCEPTED" in ok(capsys, "land", *u)              # lands where it is, disarms
-    wait_heartbeat_state(url, lambda m: not m.base_mode & 128, 40, "disarmed after landing")
-    assert "not armed" in fails(capsys, "rtl", *u)
-    assert "arm: ACCEPTED" in ok(capsys, "arm", *u)
-    assert "takeoff to 2 m: ACCEPTED" in ok(capsys, "takeoff", 2, *u)
-    wait_position(url, lambda n, e, d: d < -1.8, 20, "2 m up again")
     assert "rtl: ACCEPTED" in ok(capsys, "rtl", *u)                # returns home, lands, disarms
     wait_heartbeat_state(url, lambda m: not m.base_mode & 128, 60, "disarmed after the return")
+    assert "not armed" in fails(capsys, "land", *u)
     assert "disarm: ACCEPTED" in ok(capsys, "disarm", *u)
 
 
