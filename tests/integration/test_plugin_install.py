@@ -19,6 +19,7 @@ environment carries the run's mark.
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -90,7 +91,11 @@ def user_python(tmp_path_factory) -> Path:
     lock = open(shared / "ftsitl-user-venv.lock", "w")
     fcntl.flock(lock, fcntl.LOCK_EX)
     try:
-        root = shared / "ftsitl-user-venv"
+        # one per checkout and interpreter: the temp base is shared by every pytest session of
+        # this user, and a venv whose editable install points at another checkout would test
+        # that checkout's code
+        key = hashlib.sha1(f"{REPO_ROOT}\0{sys.executable}".encode()).hexdigest()[:12]
+        root = shared / f"ftsitl-user-venv-{key}"
         python = root / "venv" / "bin" / "python"
         if not (root / "ready").exists():
             shutil.rmtree(root, ignore_errors=True)
