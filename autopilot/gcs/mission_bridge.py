@@ -92,10 +92,11 @@ def validator(limits, home=None):
             return result
         if it.command == mavlink2.MAV_CMD_DO_CHANGE_SPEED and not math.isfinite(it.param2):
             return mavlink2.MAV_MISSION_INVALID_PARAM2
-        if is_home_row(it, home() if home else None):
+        where_home = home() if home else None
+        if is_home_row(it, where_home):
             return mavlink2.MAV_MISSION_ACCEPTED
         try:
-            nav = nav_item(it, home() if home else None)
+            nav = nav_item(it, where_home)
         except ValueError:
             return mavlink2.MAV_MISSION_UNSUPPORTED
         if nav.kind in (ItemKind.WAYPOINT, ItemKind.LOITER_TIME, ItemKind.TAKEOFF):
@@ -113,7 +114,8 @@ def validator(limits, home=None):
                 if nav.z < TAKEOFF_MIN_M:
                     # a waypoint at ground level flies the vehicle into the ground (MAVProxy's
                     # `wp load` sends a QGC WPL file's home row as item 0: home at 0 m)
-                    return mavlink2.MAV_MISSION_INVALID_PARAM7, \
-                        f"{nav.z:.2f} m above home: into the ground (min {TAKEOFF_MIN_M:g} m; land with NAV_LAND)"
+                    return mavlink2.MAV_MISSION_INVALID_PARAM7, (
+                        f"{nav.z:.2f} m above home: into the ground (min {TAKEOFF_MIN_M:g} m; "
+                        "land with NAV_LAND)")
         return mavlink2.MAV_MISSION_ACCEPTED
     return validate

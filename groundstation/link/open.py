@@ -7,7 +7,7 @@ from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.ports import AUTOPILOT_COMPID
 
 from .errors import LinkError, LinkTimeout
-from .urls import PEER_URL
+from .urls import PEER_URL, parse_url
 from .vehicle import Link
 
 
@@ -32,7 +32,7 @@ def open_link(url: str = PEER_URL, timeout: float = 5.0, sysid: int | None = Non
                                   + (f" (heard: {', '.join(map(str, seen))})" if seen else "")) from None
         else:
             first = link.wait_heartbeat(timeout).get_srcSystem()
-            if link.url.startswith(("udpin", "udp:")):
+            if parse_url(link.url)[0] == "udpin":        # a listening URL: several may stream here
                 link.wait_for(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcSystem() == first
                               and m.get_srcComponent() == AUTOPILOT_COMPID, 2.0, raise_on_timeout=False)
                 seen = vehicles_heard(link)
