@@ -112,8 +112,8 @@ def validator(limits, home=None):
                     return (mavlink2.MAV_MISSION_INVALID_PARAM7 if horizontal_ok
                             else mavlink2.MAV_MISSION_INVALID_PARAM5_X), why
                 if nav.z < TAKEOFF_MIN_M:
-                    # a waypoint at ground level flies the vehicle into the ground (MAVProxy's
-                    # `wp load` sends a QGC WPL file's home row as item 0: home at 0 m)
+                    # a waypoint at ground level flies the vehicle into the ground (item 0 at
+                    # home level, a WPL file's home row, was taken as home above)
                     return mavlink2.MAV_MISSION_INVALID_PARAM7, (
                         f"{nav.z:.2f} m above home: into the ground (min {TAKEOFF_MIN_M:g} m; "
                         "land with NAV_LAND)")
