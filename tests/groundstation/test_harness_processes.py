@@ -11,7 +11,10 @@ import sys
 from groundstation.harness.processes import REPO_ROOT, child_env, free_udp_port, spawn, stop_processes
 
 # a child that says it is ready, then ignores the signals named in argv[1:] and sleeps
+# (SIGINT raises KeyboardInterrupt first, also when this session inherited it ignored: a shell
+# without job control starts background commands so)
 STUBBORN = ("import signal, sys, time\n"
+            "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
             "for name in sys.argv[1:]:\n"
             "    signal.signal(getattr(signal, name), signal.SIG_IGN)\n"
             "print('ready', flush=True)\n"

@@ -117,6 +117,15 @@ def user_python(tmp_path_factory) -> Path:
         lock.close()
 
 
+# Run as ``python -c DEFAULT_SIGINT PROGRAM ARGS...``: SIGINT back to its default, then become
+# PROGRAM. A process started in the background by a shell without job control (a CI script,
+# ``cmd &``) inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler:
+# the user's run must see Ctrl-C as it does in a terminal, whoever started this test session.
+DEFAULT_SIGINT = ("import os, signal, sys\n"
+                  "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+                  "os.execv(sys.argv[1], sys.argv[1:])\n")
+
+
 class UserRun:
     """A directory outside the repository with the user's files, and pytest runs in it."""
 
@@ -137,7 +146,8 @@ class UserRun:
         assert not str(self.dir).startswith(str(REPO_ROOT))
 
     def popen(self, *args: str) -> subprocess.Popen:
-        return subprocess.Popen([str(self.python), "-m", "pytest", "-p", "no:cacheprovider", *args],
+        return subprocess.Popen([str(self.python), "-c", DEFAULT_SIGINT, str(self.python), "-m", "pytest",
+                                 "-p", "no:cacheprovider", *args],
                                 cwd=self.dir, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True, start_new_session=True)
 

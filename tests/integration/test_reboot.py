@@ -27,13 +27,17 @@ def ok(capsys, *argv) -> str:
     return text
 
 
-def until(pred, what: str, timeout: float = 60.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
+def until(vehicle, pred, what: str, sim_s: float = 240.0):
+    """Poll ``pred`` until it holds, for at most ``sim_s`` of simulation time (a loaded machine
+    slows the plant, and the budget with it); a wall-clock cap only guards against a hang."""
+    end = vehicle.sim_time() + sim_s
+    hang = time.monotonic() + 600.0
+    while not pred():
+        now = vehicle.sim_time()
+        if now > end or time.monotonic() > hang:
+            pytest.fail(f"not within {sim_s:g} s of simulation time (at {now:.1f} s): {what}\n"
+                        + vehicle.logs())
         time.sleep(0.1)
-    pytest.fail(f"not within {timeout:g} s: {what}")
 
 
 def armed(vehicle) -> bool:
@@ -54,30 +58,30 @@ def test_reboot_after_a_rotor_loss_and_after_a_crash(capsys, vehicle):
     height = lambda: vehicle.truth().height_m       # noqa: E731
     ok(capsys, "arm", *u)
     ok(capsys, "takeoff", 2.5, *u)
-    until(lambda: height() > 2.2, "2.5 m up")
+    until(vehicle, lambda: height() > 2.2, "2.5 m up")
     t0 = vehicle.gcs.clock()
     vehicle.inject_failure(2)                       # through the autopilot (SYS_FAILURE_EN = 1)
-    st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 2 lost"), 20.0, since=t0)
+    st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 2 lost"), 60.0, since=t0)
     assert st is not None, vehicle.logs()
     ok(capsys, "land", *u)
-    until(lambda: height() < 0.05 and not armed(vehicle), "landed, disarmed", 90)
+    until(vehicle, lambda: height() < 0.05 and not armed(vehicle), "landed, disarmed", 360)
     vehicle.inject_failure(2, effectiveness=1.0)    # the rotor repaired
     rc, text = gs(capsys, "arm", *u)
     assert rc == 2 and "rotor 2 lost" in text       # the FDD's decision stays until a reboot
     vehicle.gcs.spin(0.2)                           # read what queued up (a full buffer drops texts)
     t0 = vehicle.gcs.clock()
     assert "reboot: ACCEPTED" in ok(capsys, "reboot", *u)
-    st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("Rebooted"), 10.0, since=t0)
+    st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("Rebooted"), 60.0, since=t0)
     assert st is not None, vehicle.logs()
-    until(lambda: gs(capsys, "arm", *u)[0] == 0, "armed again after the reboot", 30)
+    until(vehicle, lambda: gs(capsys, "arm", *u)[0] == 0, "armed again after the reboot", 120)
     ok(capsys, "takeoff", 2.5, *u)
-    until(lambda: height() > 2.2, "2.5 m up on four rotors")
+    until(vehicle, lambda: height() > 2.2, "2.5 m up on four rotors")
     # a crash: all rotors off in the air
     t0 = vehicle.gcs.clock()
     vehicle.inject_failure(0)
-    st = vehicle.gcs.wait_statustext(lambda s: "crashed" in s.text, 30.0, since=t0)
+    st = vehicle.gcs.wait_statustext(lambda s: "crashed" in s.text, 60.0, since=t0)
     assert st is not None, vehicle.logs()
-    until(lambda: not armed(vehicle), "disarmed by the crash")
+    until(vehicle, lambda: not armed(vehicle), "disarmed by the crash")
     rc, text = gs(capsys, "arm", *u)
     assert rc == 2 and "crashed" in text, text
     rc, text = gs(capsys, "takeoff", 3, *u)
@@ -85,9 +89,9 @@ def test_reboot_after_a_rotor_loss_and_after_a_crash(capsys, vehicle):
     vehicle.gcs.spin(0.2)                           # read what queued up (a full buffer drops texts)
     t0 = vehicle.gcs.clock()
     assert "reboot: ACCEPTED" in ok(capsys, "reboot", *u)
-    st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("Plant: rebooted"), 10.0, since=t0)
+    st = vehicle.gcs.wait_statustext(lambda s: s.text.startswith("Plant: rebooted"), 60.0, since=t0)
     assert st is not None, vehicle.logs()
-    until(lambda: height() < 0.05, "back on the ground at home")
-    until(lambda: gs(capsys, "arm", *u)[0] == 0, "armed after the crash and the reboot", 30)
+    until(vehicle, lambda: height() < 0.05, "back on the ground at home")
+    until(vehicle, lambda: gs(capsys, "arm", *u)[0] == 0, "armed after the crash and the reboot", 120)
     ok(capsys, "takeoff", 2.0, *u)
-    until(lambda: height() > 1.8, "flying again after the crash")
+    until(vehicle, lambda: height() > 1.8, "flying again after the crash")
