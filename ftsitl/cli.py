@@ -7,9 +7,10 @@
 * :func:`add_zenoh_options` / :func:`zenoh_spec`: the zenoh session of a node
   (``--zenoh-listen``, ``--zenoh-connect``, ``--zenoh-config``; off when none is given).
 * :func:`dispatch`: parse, then run the chosen subcommand's ``func`` (help without one).
-* :func:`serve`: build a node, stop it on SIGINT/SIGTERM, run it; a ``ValueError`` while
-  building (bad option, parameter, events file, instance...) is one line on stderr and exit
-  status 2, never a traceback.
+* :func:`serve`: build a node, stop it on SIGINT/SIGTERM/SIGHUP, run it; a ``ValueError``
+  while building (bad option, parameter, events file, instance...) is one line on stderr and
+  exit status 2, a port another process holds one line and exit status 3
+  (:data:`ftsitl.node.EXIT_PORT_IN_USE`), never a traceback.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import math
 import signal
 import sys
 from typing import Callable
+
+from .node import EXIT_PORT_IN_USE, PortInUse
 
 
 def vec3(text: str) -> tuple[float, float, float]:
@@ -81,16 +84,25 @@ def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:
     return args.func(args)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals that stop a node cleanly (SIGHUP: its terminal was closed)."""
+
+
 def serve(prog: str, build: Callable[[], object]) -> int:
     """Run the node ``build()`` returns (an object with ``run()`` and ``stop(*_)``) until it
-    stops; SIGINT and SIGTERM call ``stop``. Returns the exit status: 0, or 2 when ``build``
-    raised ValueError (printed as ``prog: message``)."""
+    stops; SIGINT, SIGTERM and SIGHUP call ``stop``. Returns the exit status: 0; 2 when
+    ``build`` raised ValueError; :data:`ftsitl.node.EXIT_PORT_IN_USE` when a port was taken
+    (each printed as ``prog: message``)."""
     try:
         node = build()
     except ValueError as e:
         print(f"{prog}: {e}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGINT, node.stop)
-    signal.signal(signal.SIGTERM, node.stop)
-    node.run()
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, node.stop)
+    try:
+        node.run()
+    except PortInUse as e:
+        print(f"{prog}: {e.strerror}", file=sys.stderr, flush=True)
+        return EXIT_PORT_IN_USE
     return 0

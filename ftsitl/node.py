@@ -8,6 +8,7 @@ No MAVLink and no physics here: the nodes pack and parse their own messages
 
 from __future__ import annotations
 
+import errno
 import json
 import socket
 import time
@@ -19,17 +20,30 @@ MAX_PEERS = 8
 """At most this many peers per socket (see :class:`Peers` for who gets a place when it is full)."""
 
 
+class PortInUse(OSError):
+    """A UDP port another process holds (EADDRINUSE); the message names it: ``udp HOST:PORT
+    is in use``. A node exits with :data:`EXIT_PORT_IN_USE` on it (:func:`ftsitl.cli.serve`)."""
+
+
+EXIT_PORT_IN_USE = 3
+"""Exit status of a node that could not bind one of its ports (``groundstation sitl`` does not
+start it again: a second start would find the port taken all the same)."""
+
+
 def udp_socket(host: str, port: int, rcvbuf: int = 0) -> socket.socket:
     """A non-blocking UDP socket bound to (host, port) (port 0: any free one); ``rcvbuf`` > 0
-    asks for that receive buffer (bytes) first."""
+    asks for that receive buffer (bytes) first. :class:`PortInUse` when another process holds
+    the port."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         if rcvbuf > 0:
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
         sock.bind((host, port))
         sock.setblocking(False)
-    except OSError:
+    except OSError as e:
         sock.close()
+        if e.errno == errno.EADDRINUSE:
+            raise PortInUse(e.errno, f"udp {host}:{port} is in use") from None
         raise
     return sock
 

@@ -26,8 +26,15 @@ Supervision (:meth:`Sitl.supervise`, what ``groundstation sitl`` runs): a proces
 where the dead one was: the plant from its checkpoint (``--checkpoint``, the world every
 0.1 s of sim time), the autopilot from its parameter file (``--params``: the mission and the
 flight state; it takes over the vehicle in the air, COM_AIR_RESUME). A process that stopped
-by itself (exit 0) or died too often is not restarted: the other is stopped too and
-:class:`SitlError` says which, how and why (the tail of its log).
+by itself (exit 0), could not bind its port (:data:`ftsitl.node.EXIT_PORT_IN_USE`) or died
+too often is not restarted: the other is stopped too and :class:`SitlError` says which, how
+and why (the tail of its log).
+
+Lifecycle of ``groundstation sitl`` (:func:`run_sitl`, helpers in :mod:`.lifecycle`): ports of
+the instance another process holds end it before anything starts, with one line suggesting a
+free ``--instance``; SIGINT, SIGTERM and SIGHUP (the terminal closed) stop both processes
+(and the kernel stops them if it dies without: ``die_with_parent``); their stderr goes to log
+files whose lines are relayed to the terminal, and the exit prints their counters in words.
 """
 from __future__ import annotations
 
@@ -41,9 +48,11 @@ from pathlib import Path
 
 from ftsitl.cli import add_zenoh_options
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
+from ftsitl.node import EXIT_PORT_IN_USE
 from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 
 from ..link import LinkTimeout
+from . import lifecycle
 from .processes import REPO_ROOT as ROOT
 from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
 
@@ -206,10 +215,11 @@ class Sitl:
                 continue
             why = exit_reason(p.returncode)
             recent = [t for t in self.restarts[name] if now - t < RESTART_WINDOW_S]
-            if p.returncode == 0 or len(recent) >= self.max_restarts:
+            port_taken = p.returncode == EXIT_PORT_IN_USE
+            if p.returncode == 0 or port_taken or len(recent) >= self.max_restarts:
                 tail = self._tail(name)
                 self.stop()
-                more = ("" if p.returncode == 0
+                more = ("" if p.returncode == 0 else ", its port is taken" if port_taken
                         else f", {len(recent)} restarts in {RESTART_WINDOW_S:g} s already")
                 raise SitlError(f"the {name} {why}{more}; not restarted, everything stopped" + tail)
             self.restarts[name] = recent + [now]
@@ -248,6 +258,11 @@ class Sitl:
         except OSError:
             return ""
         return (": " + " | ".join(lines[-3:])) if lines else ""
+
+    def own_ports(self) -> list[tuple[int, str]]:
+        """The UDP ports the two processes bind: (port, what), as :func:`.lifecycle.busy_ports` takes."""
+        ports = [(self.plant_port, "the plant"), (self.sim_port, "the simulator link")]
+        return ports + [(local, "a ground-station link") for _, local in self.gcs_ports if local]
 
     def endpoints(self) -> list[str]:
         h = self.host
@@ -291,19 +306,26 @@ class Sitl:
 
 
 def run_sitl(args) -> int:
-    """``groundstation sitl``: start both, print the endpoints, run until Ctrl-C / SIGTERM."""
+    """``groundstation sitl``: start both, print the endpoints, run until Ctrl-C, SIGTERM or
+    SIGHUP (see the module docstring); SitlError before anything starts when the instance's
+    ports are taken."""
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
-    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoint and params
+    check_ports_free(args.instance)
+    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoint, params, logs
     router, vehicles = open_router(args)
     sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
-                params_file=getattr(args, "params", None), state_dir=state.name, zenoh=vehicles)
+                params_file=getattr(args, "params", None), state_dir=state.name, zenoh=vehicles,
+                log_dir=state.name, die_with_parent=True)
+    relay = lifecycle.LogRelay([Path(state.name) / "plant.log", Path(state.name) / "autopilot.log"])
     stop = {"now": False}
 
-    def on_signal(*_):
+    def on_signal(sig, _frame):
         stop["now"] = True
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        if sig == signal.SIGHUP:        # no terminal any more: nothing may fail on writing to it
+            lifecycle.detach_output()
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         sitl.start()
         print(f"groundstation sitl: instance {args.instance}, lockstep at {sitl.speed:g}x real time")
@@ -314,18 +336,38 @@ def run_sitl(args) -> int:
                   f"{', '.join(vehicles.connect)} (groundstation watch / record)")
         print("Ctrl-C stops both.", flush=True)
         while not stop["now"]:
+            _relay(relay)
             for line in sitl.supervise():
                 print(f"groundstation sitl: {line}", flush=True)
             time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
     finally:
         codes = sitl.stop()
+        _relay(relay)
         if router is not None:
             router.close()
         for s, h in old.items():
             signal.signal(s, h)
         state.cleanup()
     print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
+    restarts = {name: len(times) for name, times in sitl.restarts.items()}
+    for line in lifecycle.exit_summary(relay.stats, restarts):
+        print("  " + line)
     return 0
+
+
+def check_ports_free(instance: int, host: str = "127.0.0.1") -> None:
+    """SitlError (one line, with a free ``--instance`` to use) when a port of ``instance`` is taken."""
+    busy = lifecycle.busy_ports(Sitl(instance=instance).own_ports(), host)
+    if busy:
+        other = lifecycle.free_instance(lambda i: Sitl(instance=i).own_ports(), instance, host)
+        raise SitlError(lifecycle.busy_message(instance, busy, host, other))
+
+
+def _relay(relay: lifecycle.LogRelay) -> None:
+    """The children's new log lines to our stderr, where theirs went before."""
+    lines = relay.lines()
+    if lines:
+        print("\n".join(lines), file=sys.stderr, flush=True)
 
 
 def open_router(args):
@@ -368,5 +410,5 @@ def register(sub) -> None:
     p.set_defaults(func=_cli_sitl)
 
 
-__all__ = ["Sitl", "SitlError", "exit_reason", "free_udp_port", "model_params", "open_router", "run_sitl",
-           "register"]
+__all__ = ["Sitl", "SitlError", "check_ports_free", "exit_reason", "free_udp_port", "model_params",
+           "open_router", "run_sitl", "register"]

@@ -5,6 +5,7 @@ import signal
 import pytest
 
 from ftsitl.cli import add_node_options, add_zenoh_options, dispatch, serve, vec3, zenoh_spec
+from ftsitl.node import EXIT_PORT_IN_USE, udp_socket
 
 
 def test_vec3_takes_three_finite_numbers():
@@ -41,18 +42,38 @@ class _Node:
 
     def run(self):
         self.ran = True
-        self.handlers = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+        self.handlers = tuple(signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP))
 
 
 def test_serve_runs_the_node_with_its_stop_on_the_signals():
-    old = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    old = [signal.getsignal(s) for s in sigs]
     node = _Node()
     try:
         assert serve("x", lambda: node) == 0
     finally:
-        signal.signal(signal.SIGINT, old[0])
-        signal.signal(signal.SIGTERM, old[1])
-    assert node.ran and node.handlers == (node.stop, node.stop)
+        for s, h in zip(sigs, old):
+            signal.signal(s, h)
+    assert node.ran and node.handlers == (node.stop, node.stop, node.stop)
+
+
+def test_serve_turns_a_taken_port_into_one_line_and_exit_status_3(capsys):
+    held = udp_socket("127.0.0.1", 0)
+    port = held.getsockname()[1]
+
+    class Binder(_Node):
+        def run(self):
+            udp_socket("127.0.0.1", port)
+
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    old = [signal.getsignal(s) for s in sigs]
+    try:
+        assert serve("autopilot", Binder) == EXIT_PORT_IN_USE == 3
+    finally:
+        held.close()
+        for s, h in zip(sigs, old):
+            signal.signal(s, h)
+    assert capsys.readouterr().err == f"autopilot: udp 127.0.0.1:{port} is in use\n"
 
 
 def test_serve_turns_a_bad_build_into_exit_status_2(capsys):

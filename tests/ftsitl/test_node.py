@@ -1,5 +1,6 @@
 """What the two node processes share (ftsitl/node.py): the peer table, UDP sockets, the
 counters line printed when a node stops."""
+import errno
 import io
 import json
 import select
@@ -7,7 +8,7 @@ import socket
 
 import pytest
 
-from ftsitl.node import Budget, Peers, run_report, send_to, udp_socket
+from ftsitl.node import Budget, Peers, PortInUse, run_report, send_to, udp_socket
 
 
 def test_peers_keep_first_heard_order_and_a_full_table_keeps_its_peers():
@@ -57,9 +58,11 @@ def test_udp_socket_is_bound_non_blocking_and_sends_best_effort():
 
 def test_udp_socket_reports_a_port_in_use():
     a = udp_socket("127.0.0.1", 0)
+    port = a.getsockname()[1]
     try:
-        with pytest.raises(OSError):
-            udp_socket("127.0.0.1", a.getsockname()[1])
+        with pytest.raises(PortInUse, match=rf"udp 127.0.0.1:{port} is in use") as e:
+            udp_socket("127.0.0.1", port)
+        assert e.value.errno == errno.EADDRINUSE and isinstance(e.value, OSError)
     finally:
         a.close()
 

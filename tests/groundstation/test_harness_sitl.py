@@ -9,8 +9,10 @@ import socket
 
 import pytest
 
+from ftsitl.node import EXIT_PORT_IN_USE
 from ftsitl.topics.bus import ZenohSpec, open_session
-from groundstation.harness.sitl import Sitl, SitlError, exit_reason, open_router
+from groundstation.harness.lifecycle import busy_ports
+from groundstation.harness.sitl import Sitl, SitlError, check_ports_free, exit_reason, open_router
 
 
 class Proc:
@@ -69,6 +71,34 @@ def test_stopped_or_dying_too_often_ends_it_saying_why(tmp_path):
     s.plant = Proc(0)
     with pytest.raises(SitlError, match=r"^the plant stopped \(exit 0\); not restarted"):
         s.supervise(now=101.0)
+
+
+def test_a_child_that_found_its_port_taken_is_not_started_again(tmp_path):
+    s = _sitl(tmp_path)
+    s.plant, s.autopilot = Proc(), Proc(EXIT_PORT_IN_USE)
+    with pytest.raises(SitlError, match=r"^the autopilot exited with code 3, its port is taken; not restarted"
+                                        r", everything stopped"):
+        s.supervise(now=1.0)
+    assert s.spawned == [("stop", None)]
+
+
+def test_the_ports_of_an_instance_and_the_check_before_a_start():
+    s = Sitl(instance=7)
+    ports = dict(s.own_ports())
+    assert set(ports) == {14567, 4567, 18577, 14587} and ports[14567] == "the plant"
+    n = next((i for i in range(30, 250) if not busy_ports(Sitl(instance=i).own_ports())), None)
+    if n is None:
+        pytest.skip("no instance with all its ports free")
+    check_ports_free(n)                                    # all free: nothing raised
+    held = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        held.bind(("127.0.0.1", 4560 + n))                 # its simulator link port, taken
+        with pytest.raises(SitlError, match=rf"^instance {n}: udp 127.0.0.1 port {4560 + n} \(the simulator "
+                                            r"link\) already in use .*(start this one with --instance \d+"
+                                            r"|no free instance)"):
+            check_ports_free(n)
+    finally:
+        held.close()
 
 
 def free_endpoint() -> str:

@@ -315,3 +315,78 @@ def test_sitl_command_runs_until_ctrl_c(tmp_path):
     assert proc.returncode == 0, err
     assert f"udp 127.0.0.1:{14560 + n}" in out and "-> udp 127.0.0.1:14550" in out
     assert f"-> udp 127.0.0.1:{14540 + n}" in out and "stopped (plant 0, autopilot 0)" in out
+    # the exit: the counters in words, no raw JSON; the children's lines relayed to stderr
+    summary = out.split("stopped (plant 0, autopilot 0)")[1]
+    assert "lockstep ticks" in summary and "control steps" in summary and "problems" in summary
+    assert not [ln for ln in (out + err).splitlines() if ln.startswith("{")], out + err
+    assert f"autopilot[{n}]: sysid {n + 1} compid 1" in err
+
+
+def _start_sitl(n: int, cwd) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--instance", str(n),
+                             "--speed", "2", "--no-zenoh"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env, cwd=cwd, start_new_session=True)
+
+
+def _children(pid: int) -> list[int]:
+    """The pids whose parent is ``pid`` (Linux /proc)."""
+    kids = []
+    for d in Path("/proc").iterdir():
+        try:
+            if d.name.isdigit() and int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                kids.append(int(d.name))
+        except (OSError, IndexError, ValueError):
+            pass
+    return kids
+
+
+def _gone(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return True
+    return state == "Z"
+
+
+def test_sitl_twice_fails_saying_why_and_a_hangup_stops_both(tmp_path):
+    """Issue 15 item 5: a second ``sitl`` on the same instance fails before "started", in one
+    line suggesting a free ``--instance``; SIGHUP (the terminal closed) stops the plant and
+    the autopilot, and their ports are free again."""
+    if not Path("/proc/self/stat").exists():
+        pytest.skip("needs Linux /proc")
+    n = _free_instance()
+    first = _start_sitl(n, tmp_path)
+    kids = []
+    try:
+        with Link(f"udpin:127.0.0.1:{14540 + n}") as link:      # up: its autopilot streams
+            end = time.monotonic() + STARTUP_S
+            while time.monotonic() < end and first.poll() is None:
+                try:
+                    link.wait_heartbeat(0.5)
+                    break
+                except LinkTimeout:
+                    pass
+        assert first.poll() is None, first.communicate()[1][-3000:]
+        kids = _children(first.pid)
+        assert len(kids) == 2, kids
+        second = _start_sitl(n, tmp_path)
+        out, err = second.communicate(timeout=60)
+        assert second.returncode == 2 and out == "", out
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert err.startswith(f"groundstation: error: instance {n}: udp 127.0.0.1 ports ") and "in use" in err
+        assert "--instance" in err and "(the plant)" in err
+        first.send_signal(signal.SIGHUP)
+        first.communicate(timeout=30)
+    finally:
+        if first.poll() is None:
+            os.killpg(first.pid, signal.SIGKILL)
+            first.communicate()
+    assert first.returncode == 0
+    end = time.monotonic() + 10
+    while not all(_gone(k) for k in kids) and time.monotonic() < end:
+        time.sleep(0.1)
+    assert all(_gone(k) for k in kids), kids
+    for port in (4560 + n, 14560 + n, 18570 + n, 14580 + n):     # all free again
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.bind(("127.0.0.1", port))
