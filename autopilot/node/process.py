@@ -49,6 +49,8 @@ RESUME_MIN_Z = 0.15
 """m above home: a vehicle found higher at start is in the air (COM_AIR_RESUME takes it over)."""
 _FLIGHT_EVENTS = frozenset({"mode", "armed", "disarmed", "item_reached", "current", "mission_finished",
                             "landed", "resumed", "failsafe", "takeoff_done"})
+_COUNTED_BROADCASTS = {mavlink2.MAVLINK_MSG_ID_STATUSTEXT: "sent_statustext",
+                       mavlink2.MAVLINK_MSG_ID_MISSION_ITEM_REACHED: "sent_item_reached"}
 
 
 class AutopilotNode:
@@ -77,7 +79,8 @@ class AutopilotNode:
         self.stats = dict(datagrams=0, bad_datagrams=0, truncated=0, bad_frames=0, sensor_steps=0,
                           sensor_repeats=0, bad_sensor_sets=0, foreign=0, not_for_us=0, unhandled=0,
                           forwarded_to_plant=0, forwarded_from_plant=0, sim_restarts=0, stale_samples=0,
-                          handler_errors=0, rate_limited=0, plant_refused=0, resumed=0)
+                          handler_errors=0, rate_limited=0, plant_refused=0, resumed=0,
+                          sent_statustext=0, sent_item_reached=0)
         self._stop = False
         self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)   # encoder
         self.sim = SimLink(host, SIM_PORT_BASE + self.instance if sim_port is None else int(sim_port),
@@ -472,7 +475,12 @@ class AutopilotNode:
 
     # ------------------------------------------------------------------ sending
     def broadcast(self, msg):
-        """``msg`` to every ground station, packed on each link's own sequence."""
+        """``msg`` to every ground station, packed on each link's own sequence. The node's own
+        account of what it said: ``sent_statustext`` / ``sent_item_reached`` count the
+        STATUSTEXT (chunks) and MISSION_ITEM_REACHED broadcast (each to every link)."""
+        counted = _COUNTED_BROADCASTS.get(msg.get_msgId())   # (STATUSTEXT has a field `id`)
+        if counted is not None:
+            self.stats[counted] += 1
         for ln in self.links:
             ln.broadcast_msg(msg)
 
