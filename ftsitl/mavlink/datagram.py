@@ -34,6 +34,21 @@ def parse_datagram(parser, data: bytes, stats: dict) -> list:
         parser.buf = bytearray()
         parser.buf_index = 0
         parser.expected_length = mavlink2.HEADER_LEN_V1 + 2
+    return _good(msgs, stats)
+
+
+def parse_stream(parser, data: bytes, stats: dict) -> list:
+    """Decode the next bytes of a byte stream (TCP): as :func:`parse_datagram`, but a frame cut
+    at the end stays in ``parser`` to be completed by the next bytes."""
+    try:
+        msgs = parser.parse_buffer(data) or []
+    except Exception:   # pymavlink raises MAVError, struct.error, IndexError on garbage
+        msgs = []
+        stats["bad_datagrams"] += 1
+    return _good(msgs, stats)
+
+
+def _good(msgs: list, stats: dict) -> list:
     good = []
     for m in msgs:
         if m.get_type() == "BAD_DATA":

@@ -1,6 +1,7 @@
 """The ground station's MAVLink socket: datagrams in and out, bookkeeping, bounded waits.
 
-:class:`Connection` opens a connection URL (:mod:`.urls`) as one UDP socket and speaks
+:class:`Connection` opens a connection URL (:mod:`.urls`) as one UDP socket (or one TCP
+connection, :mod:`.tcp`, whose byte stream is parsed across reads) and speaks
 MAVLink 2, common dialect, as sysid 255 / compid 190 (MAV_COMP_ID_MISSIONPLANNER) by default,
 sending a GCS HEARTBEAT at ``heartbeat_hz`` (1 Hz; 0 = none).
 
@@ -19,7 +20,8 @@ incoming messages are accepted signed or not (the vehicle is the one that enforc
 Where a message goes: to ``to`` when given (e.g. a plant's own port); else, for
 ``udpout``, to the URL's address; for ``udpin``, to where the vehicle's autopilot
 (``target_system``, compid 1) was last heard from, and before it was heard, to every
-address heard so far (nowhere before anything came).
+address heard so far (nowhere before anything came). Over TCP: down the connection (``to``
+does not apply), nowhere while a ``tcpin`` link has no client.
 """
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ftsitl.mavlink import mavlink2
-from ftsitl.mavlink.datagram import DROP_COUNTERS, new_parser, pack_next, parse_datagram
+from ftsitl.mavlink.datagram import DROP_COUNTERS, new_parser, pack_next, parse_datagram, parse_stream
 from ftsitl.mavlink.ports import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID
 from ftsitl.mavlink.signing import advance_timestamp, sign_outgoing, signing_timestamp, stop_signing
 from ftsitl.mavlink.text import StatusText, StatusTextAssembler
@@ -39,6 +41,7 @@ from ftsitl.mavlink.text import StatusText, StatusTextAssembler
 from ..telemetry.tlog import TlogWriter
 from .errors import LinkError, LinkTimeout
 from .stats import SeqTracker
+from .tcp import TCP_KINDS, TcpTransport
 from .urls import DEFAULT_URL, parse_url
 
 POLL_S = 0.02
@@ -51,7 +54,8 @@ class Connection:
     """A GCS socket for one vehicle (see the module docstring).
 
     Args:
-        url: ``udpin:HOST:PORT``, ``udpout:HOST:PORT`` or ``udp:HOST:PORT``.
+        url: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``udp:HOST:PORT``, ``tcp:HOST:PORT``
+            or ``tcpin:HOST:PORT``.
         target_system: the vehicle's sysid; None = the first autopilot heard.
         heartbeat_hz: our GCS HEARTBEAT rate (0 = none).
         tlog: a path or TlogWriter: every packet in and out is recorded (flushed per packet).
@@ -70,15 +74,17 @@ class Connection:
         self.heartbeat_period = 1.0 / heartbeat_hz if heartbeat_hz and heartbeat_hz > 0 else None
         self.clock = clock
         self._remote: Address | None = None
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._tcp = TcpTransport(kind, host, port, url) if kind in TCP_KINDS else None
+        self._sock = None if self._tcp is not None else socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
-            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
-            if kind == "udpin":
-                self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                self._sock.bind((host, port))
-            else:
-                self._remote = (socket.gethostbyname(host), port)
-            self._sock.setblocking(False)
+            if self._sock is not None:
+                self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+                if kind == "udpin":
+                    self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                    self._sock.bind((host, port))
+                else:
+                    self._remote = (socket.gethostbyname(host), port)
+                self._sock.setblocking(False)
         except OSError as e:
             self._sock.close()
             raise LinkError(f"cannot open {url}: {e.strerror or e}") from None
@@ -107,7 +113,10 @@ class Connection:
             return
         self._closed = True
         try:
-            self._sock.close()
+            if self._tcp is not None:
+                self._tcp.close()
+            else:
+                self._sock.close()
         finally:
             if self.tlog is not None and self._owns_tlog:
                 self.tlog.close()
@@ -126,6 +135,8 @@ class Connection:
     @property
     def local_address(self) -> Address:
         """(host, port) our socket is bound to (useful with ``udpin:127.0.0.1:0``)."""
+        if self._tcp is not None:
+            return self._tcp.local_address
         return self._sock.getsockname()[:2]
 
     def add_listener(self, fn: Callable[[object], None]) -> Callable[[object], None]:
@@ -170,7 +181,9 @@ class Connection:
         except (struct.error, OverflowError, ValueError) as e:
             raise LinkError(f"cannot encode {msg.get_type()}: a field is out of its MAVLink range "
                             f"({e})") from None
-        for addr in self.destinations(to):
+        if self._tcp is not None:
+            self._tcp.send(buf)
+        for addr in self.destinations(to) if self._tcp is None else ():
             try:
                 self._sock.sendto(buf, addr)
             except OSError:
@@ -200,12 +213,19 @@ class Connection:
         wait = max(0.0, timeout)
         if self.heartbeat_period is not None:
             wait = min(wait, max(0.0, self._next_hb - now))
+        socks = self._tcp.sockets() if self._tcp is not None else [self._sock]
         try:
-            ready, _, _ = select.select([self._sock], [], [], wait)
+            ready, _, _ = select.select(socks, [], [], wait) if socks else ([], [], [])
         except InterruptedError:
             ready = []
         out: list = []
         if not ready:
+            if not socks and wait > 0:
+                time.sleep(wait)                 # a tcpin link without its client (closed on our side)
+            return out
+        if self._tcp is not None:
+            for data, addr in self._tcp.read(ready):
+                out.extend(self._on_bytes(data, addr, stream=True))
             return out
         for _ in range(256):
             try:
@@ -214,12 +234,15 @@ class Connection:
                 break
             except OSError:   # an ICMP error of an earlier send: the next datagram may be fine
                 continue
-            out.extend(self._on_datagram(data, addr))
+            out.extend(self._on_bytes(data, addr))
         return out
 
-    def _on_datagram(self, data: bytes, addr: Address) -> list:
+    def _on_bytes(self, data: bytes, addr: Address, stream: bool = False) -> list:
+        """Parse a datagram (a frame cut short is dropped) or, with ``stream``, the next bytes of
+        a TCP stream (a frame cut short waits for the rest); then the bookkeeping."""
         before = sum(self._drops.values())
-        msgs = parse_datagram(self.mav, data, self._drops)
+        msgs = parse_stream(self.mav, data, self._drops) if stream else parse_datagram(self.mav, data,
+                                                                                         self._drops)
         self.stats.bad += sum(self._drops.values()) - before
         now = self.clock()
         stamp = int(time.time() * 1e6)
