@@ -37,11 +37,14 @@ def wpl_file(path: Path) -> Path:
 
 
 class MavProxy:
-    def __init__(self, url: str, cwd: Path, cmds=()):
+    def __init__(self, url: str, cwd: Path, cmds=(), outs=()):
+        """MAVProxy on ``--master url``, running ``cmds`` at start, relaying to ``outs``
+        (``--out`` URLs, e.g. ``tcpin:127.0.0.1:PORT``)."""
         self.out: list[str] = []
         self.proc = subprocess.Popen(
             [MAVPROXY, f"--master={url}", f"--default-modules={MODULES}",
-             f"--state-basedir={cwd}", "--nowait"] + [f"--cmd={c}" for c in cmds],
+             f"--state-basedir={cwd}", "--nowait"] + [f"--cmd={c}" for c in cmds]
+            + [f"--out={o}" for o in outs],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd,
             start_new_session=True, env=dict(os.environ, TERM="dumb"))
         self._reader = threading.Thread(target=self._read, daemon=True)

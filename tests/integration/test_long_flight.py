@@ -4,7 +4,8 @@ processes in lockstep, faster than real time. Attached throughout:
 
 * a logger: ``groundstation log`` (its own process) on a ground-station link of its own;
 * stock MAVProxy on another link (it fetches the parameters and uploads the mission with
-  ``wp load`` of a QGC WPL file);
+  ``wp load`` of a QGC WPL file), relaying to a TCP port (``--out tcpin:``), where the CLI
+  reaches the vehicle with a ``tcp:`` URL (the vehicle itself serves UDP only, as PX4 SITL);
 * two command clients on the autopilot's GCS port as peers: the CLI (``groundstation ARGS``,
   each run its own socket) and a long-lived link sending commands through
   :mod:`groundstation.commands`;
@@ -23,6 +24,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -90,6 +92,12 @@ class Flight:
         assert st is not None, f"no STATUSTEXT {start!r}\n{self.v.logs()}"
 
 
+def free_tcp_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def _counters(log: Path) -> dict:
     for line in reversed(log.read_text().splitlines()):
         if line.startswith('{"autopilot_stats"'):
@@ -99,6 +107,7 @@ def _counters(log: Path) -> dict:
 
 def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_path):
     logger_port, peer_port, mp_port = free_udp_port(), free_udp_port(), free_udp_port()
+    tcp_port = free_tcp_port()
     v = SitlVehicle(tmp_path / "vehicle", speed=SPEED, die_with_parent=True)
     v.sitl.gcs_ports += [(0, peer_port), (logger_port, 0), (mp_port, 0)]   # the clients', logger, MAVProxy
     tlog = tmp_path / "logger.tlog"
@@ -107,7 +116,7 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
                                f"udpin:127.0.0.1:{logger_port}", "--timeout", "300"],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                               start_new_session=True)
-    mp = MavProxy(f"udpin:127.0.0.1:{mp_port}", tmp_path)
+    mp = MavProxy(f"udpin:127.0.0.1:{mp_port}", tmp_path, outs=[f"tcpin:127.0.0.1:{tcp_port}"])
     client_b = None
     try:
         time.sleep(1.0)                        # the logger's socket is bound before the vehicle starts
@@ -156,6 +165,9 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
         f.text("Reached mission item 4", t0, timeout=120)
         f.until(lambda: not f.armed(), "the mission landed and disarmed", 60)
         assert "Received" in mp.text() and "parameters" in mp.text(), mp.text()[-2000:]   # MAVProxy was there
+        # the CLI over TCP, through MAVProxy's relay
+        assert "MIS_TAKEOFF_ALT" in ok(capsys, "param", "get", "MIS_TAKEOFF_ALT", "--url",
+                                       f"tcp:127.0.0.1:{tcp_port}", "--timeout", "10")
     finally:
         if client_b is not None:
             client_b.close()
