@@ -250,6 +250,12 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("ZEN_RATE_FDD", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic failure_detector_status (FDD residual, loss of effectiveness, decision)"),
     _p("ZEN_RATE_EST", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic disturbance_estimates (NDE and SMD force and torque estimates)"),
     _p("ZEN_RATE_LAW", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic controller_status (active law, its commands and estimates in use)"),
+    # Offboard loss (PX4's names and values; appended: indices above are stable)
+    _p("COM_OF_LOSS_T", FLOAT, 1.0, 0.0, 60.0, "s",
+       "OFFBOARD: setpoints lost after this long (simulation time) without one; then COM_OBL_RC_ACT"),
+    _p("COM_OBL_RC_ACT", INT, 0, 0, 5, "",
+       "On offboard loss while flying (PX4's values): 0 position, 1 altitude, 2 manual, 5 hold: hold "
+       "where it is (AUTO.LOITER; no RC modes here), 3 return (RTL), 4 land"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -63,7 +63,9 @@ class Autopilot:
     def _nav_config(self) -> NavConfig:
         g = self.params.get
         return NavConfig(takeoff_alt=g("MIS_TAKEOFF_ALT"), acceptance_radius=g("MIS_ACC_RAD"),
-                         land_speed=g("LND_SPEED"), ft_action=int(g("COM_FT_ACT")))
+                         land_speed=g("LND_SPEED"), ft_action=int(g("COM_FT_ACT")),
+                         offboard_loss_t=g("COM_OF_LOSS_T"),
+                         offboard_loss_act=int(g("COM_OBL_RC_ACT")))
 
     def refresh_params(self) -> None:
         """Re-read parameters after a PARAM_SET (recomputes gain tables)."""
@@ -221,6 +223,9 @@ class Autopilot:
 
     def goto(self, x: float, y: float, z: float) -> None:
         self.nav.goto(x, y, z)
+
+    def reposition(self, x: float, y: float, z: float) -> None:
+        self.nav.reposition(x, y, z)
 
     def set_speed(self, v: float) -> None:
         self.nav.set_speed(v)

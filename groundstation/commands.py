@@ -19,8 +19,11 @@ What goes on the wire (MAVLink 2, to the autopilot, compid 1, unless said otherw
   p2 / p3 = PX4 main / sub mode (names as PX4's: AUTO.LOITER, AUTO.MISSION, OFFBOARD, ...).
 * goto N E D (metres from home, NED): DO_REPOSITION (192) as COMMAND_INT in
   GLOBAL_RELATIVE_ALT_INT, the point converted to lat/lon about the vehicle's home (from
-  HOME_POSITION, or from a GLOBAL_POSITION_INT / LOCAL_POSITION_NED pair); ``--setpoint``
-  sends SET_POSITION_TARGET_LOCAL_NED instead and waits for OFFBOARD in the HEARTBEAT.
+  HOME_POSITION, or from a GLOBAL_POSITION_INT / LOCAL_POSITION_NED pair): the vehicle flies
+  there and holds (AUTO.LOITER, as PX4). ``--setpoint`` streams SET_POSITION_TARGET_LOCAL_NED
+  instead (5 Hz, as an offboard API must: PX4 leaves OFFBOARD after COM_OF_LOSS_T without
+  one) until OFFBOARD shows in the HEARTBEAT and the vehicle is within ARRIVED_M of the
+  point; when the stream stops the vehicle holds there (COM_OBL_RC_ACT).
 * fail / restore motor N: MAV_CMD_INJECT_FAILURE (420) p1 = FAILURE_UNIT_SYSTEM_MOTOR (101),
   p2 = FAILURE_TYPE_OFF (1), OK (0), or WRONG (4) with p4 = effectiveness for ``--partial``
   (the plant's partial failure), p3 = rotor 1..4. To the autopilot, which forwards it to the
@@ -156,8 +159,9 @@ def vehicle_home(link: Link, timeout: float = 2.0) -> tuple[float, float]:
 
 def goto(link: Link, north: float, east: float, down: float, *, setpoint: bool = False,
          timeout: float = 3.0):
-    """Fly to the local NED point (m from home). DO_REPOSITION (acknowledged) by default,
-    SET_POSITION_TARGET_LOCAL_NED with ``setpoint`` (confirmed by OFFBOARD in the heartbeat)."""
+    """Fly to the local NED point (m from home). DO_REPOSITION (acknowledged; the vehicle holds
+    there) by default; with ``setpoint`` a SET_POSITION_TARGET_LOCAL_NED stream until OFFBOARD
+    shows in the heartbeat and the vehicle has arrived (see the module docstring)."""
     if not all(math.isfinite(v) for v in (north, east, down)):
         raise LinkError("goto: N E D must be finite numbers")
     if setpoint:
@@ -176,26 +180,40 @@ def goto(link: Link, north: float, east: float, down: float, *, setpoint: bool =
 _SETPOINT_POSITION_ONLY = 0b110111111000  # ignore velocity, acceleration, yaw, yaw rate
 
 
-def _goto_setpoint(link: Link, n: float, e: float, d: float, timeout: float):
+ARRIVED_M = 0.3
+"""``goto --setpoint`` streams until the vehicle is this close to the point, m."""
+ARRIVE_TIMEOUT_S = 60.0
+"""... and for at most this long (wall s) after OFFBOARD showed."""
+SETPOINT_PERIOD_S = 0.2
+
+
+def _goto_setpoint(link: Link, n: float, e: float, d: float, timeout: float,
+                   arrive_timeout: float = ARRIVE_TIMEOUT_S):
     ts = link.target_system or 1
-    t0 = link.clock()
     msg = link.mav.set_position_target_local_ned_encode(0, ts, AUTOPILOT_COMPID, mavlink2.MAV_FRAME_LOCAL_NED,
                                                         _SETPOINT_POSITION_ONLY, n, e, d, 0, 0, 0, 0, 0, 0, 0, 0)
-    end = t0 + timeout
-    next_send = t0
-    beats = 0
+    end = link.clock() + timeout
+    next_send = link.clock()
+    offboard = False
     while link.clock() < end:
         if link.clock() >= next_send:
             link.send(msg)
-            next_send = link.clock() + 0.2
+            next_send = link.clock() + SETPOINT_PERIOD_S
         for m in link.poll(0.02):
-            if m.get_type() == "STATUSTEXT" and m.get_srcComponent() == AUTOPILOT_COMPID \
-                    and "Setpoint refused" in str(m.text):
+            if m.get_srcComponent() != AUTOPILOT_COMPID or m.get_srcSystem() != ts:
+                continue
+            if m.get_type() == "STATUSTEXT" and "Setpoint refused" in str(m.text):
                 raise LinkError(f"goto refused by {ts}/1: {str(m.text).split(':', 1)[-1].strip()}")
-            if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == AUTOPILOT_COMPID:
-                beats += 1
-                if heartbeat_mode(m) == "OFFBOARD" and beats >= 1:
-                    return "OFFBOARD"
+            if m.get_type() == "HEARTBEAT" and not offboard and heartbeat_mode(m) == "OFFBOARD":
+                offboard, end = True, link.clock() + arrive_timeout
+            elif m.get_type() == "HEARTBEAT" and offboard and heartbeat_mode(m) != "OFFBOARD":
+                raise LinkError(f"goto: the vehicle left OFFBOARD for {heartbeat_mode(m)} on its way")
+            elif offboard and m.get_type() == "LOCAL_POSITION_NED" \
+                    and math.dist((m.x, m.y, m.z), (n, e, d)) <= ARRIVED_M:
+                return "OFFBOARD, arrived (it holds there once the setpoints stop)"
+    if offboard:
+        raise LinkTimeout(f"goto: the vehicle at {link.url} did not get within {ARRIVED_M:g} m of the point "
+                          f"within {arrive_timeout:g} s (it holds where it is once the setpoints stop)")
     raise LinkTimeout(f"goto: the vehicle at {link.url} did not switch to OFFBOARD within {timeout:g} s")
 
 
@@ -477,7 +495,8 @@ def register(sub) -> None:
     for axis in ("n", "e", "d"):
         p.add_argument(axis, type=_finite, metavar=axis.upper())
     p.add_argument("--setpoint", action="store_true",
-                   help="send SET_POSITION_TARGET_LOCAL_NED instead of DO_REPOSITION")
+                   help="OFFBOARD: stream SET_POSITION_TARGET_LOCAL_NED until arrived, instead of "
+                        "DO_REPOSITION (which holds there, AUTO.LOITER)")
 
     for verb, fn, help_ in (("fail", _c_fail, "inject a motor failure (MAV_CMD_INJECT_FAILURE)"),
                             ("restore", _c_restore, "restore a failed motor (FAILURE_TYPE_OK)")):

@@ -8,6 +8,11 @@ returns what the control core should do; no clock, sockets or files.
 Positions are in the paper's local frame (x, y, z up, metres from home).
 Modes follow PX4's names: AUTO.TAKEOFF, AUTO.LOITER (hold), AUTO.MISSION,
 AUTO.RTL, AUTO.LAND, OFFBOARD; DISARMED is the mode on the ground.
+
+As PX4: a reposition (DO_REPOSITION) flies to the point in AUTO.LOITER and holds there;
+OFFBOARD follows the setpoints, and when none came for ``offboard_loss_t`` s (COM_OF_LOSS_T,
+simulation time) the offboard-loss failsafe acts (COM_OBL_RC_ACT: hold where it is, return
+or land; :data:`OFFBOARD_LOSS_ACTIONS`).
 """
 from __future__ import annotations
 
@@ -16,6 +21,10 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 NAV_RATE_HZ = 50.0
+OFFBOARD_LOSS_ACTIONS = {0: 1, 1: 1, 2: 1, 3: 2, 4: 3, 5: 1}
+"""PX4's COM_OBL_RC_ACT (0 position, 1 altitude, 2 manual, 3 return, 4 land, 5 hold) -> the
+:meth:`Navigator.failsafe` action (1 hold, 2 return, 3 land): without RC or manual modes the
+first three hold the position, as Hold does."""
 
 
 class Mode(str, Enum):
@@ -73,6 +82,8 @@ class NavConfig:
     acceptance_radius: float = 0.3  # MIS_ACC_RAD [m]
     land_speed: float = 0.5       # LND_SPEED [m/s]
     ft_action: int = 0            # COM_FT_ACT: 0 continue, 1 hold, 2 land
+    offboard_loss_t: float = 1.0  # COM_OF_LOSS_T [s]
+    offboard_loss_act: int = 0    # COM_OBL_RC_ACT (PX4's values, see OFFBOARD_LOSS_ACTIONS): 0 hold here
 
 
 class Navigator:
@@ -95,6 +106,8 @@ class Navigator:
         self.mission_finished = False
         self._ft_handled = False
         self.pos = (0.0, 0.0, 0.0)
+        self._setpoint_heard = False      # a setpoint came since the last update (OFFBOARD)
+        self._setpoint_t = None           # s: when the last one was seen by update()
 
     # ------------------------------------------------------------ commands
     def arm(self, prearm_ok: bool = True, reason: str = "") -> None:
@@ -148,15 +161,32 @@ class Navigator:
         self._events.append(("mode", self.mode))
 
     def goto(self, x: float, y: float, z: float) -> None:
-        """OFFBOARD / reposition to a local point."""
+        """OFFBOARD to a local point (a setpoint); the mode event only when the mode changes
+        (a stream of setpoints is one switch). Setpoints must keep coming (see the module)."""
+        self._fly_to(x, y, z)
+        self._setpoint_heard = True
+        if self.mode != Mode.OFFBOARD:
+            self.mode = Mode.OFFBOARD
+            self._setpoint_t = None
+            self._events.append(("mode", self.mode))
+
+    def setpoint_heard(self) -> None:
+        """The same setpoint again: OFFBOARD goes on (the loss timer starts again)."""
+        self._setpoint_heard = True
+
+    def reposition(self, x: float, y: float, z: float) -> None:
+        """DO_REPOSITION: fly to a local point and hold there (AUTO.LOITER), as PX4."""
+        self._fly_to(x, y, z)
+        self.mode = Mode.HOLD
+        self._events.append(("mode", self.mode))
+
+    def _fly_to(self, x: float, y: float, z: float) -> None:
         if not all(math.isfinite(v) for v in (x, y, z)):
             raise CommandDenied("position is not finite")
         if not self.armed:
             raise CommandDenied("not armed")
-        self.mode = Mode.OFFBOARD
         self.target = (float(x), float(y), float(z))
         self.landed = False
-        self._events.append(("mode", self.mode))
 
     def failsafe(self, action: int, reason: str) -> None:
         """A failsafe fired (e.g. the ground-station link was lost): ``action`` 0 none, 1 hold,
@@ -309,6 +339,15 @@ class Navigator:
             self._reached()
             self._start_item()
 
+    def _offboard_update(self, t: float) -> None:
+        """The offboard-loss failsafe: no setpoint for longer than ``offboard_loss_t`` s."""
+        if self._setpoint_heard or self._setpoint_t is None:
+            self._setpoint_heard = False
+            self._setpoint_t = t
+        elif t - self._setpoint_t > self.cfg.offboard_loss_t and not self.landed:
+            self._setpoint_t = None
+            self.failsafe(OFFBOARD_LOSS_ACTIONS.get(self.cfg.offboard_loss_act, 1), "offboard setpoints lost")
+
     # ------------------------------------------------------------ update
     def update(self, t: float, pos, vel, lost_rotor: int = 0) -> NavOutput:
         """Advance the modes; pos/vel local (paper frame). Returns the core's inputs."""
@@ -326,6 +365,8 @@ class Navigator:
                     self.mode = Mode.LAND
                     self._events.append(("mode", self.mode))
         if self.armed:
+            if self.mode == Mode.OFFBOARD:
+                self._offboard_update(t)
             if self.mode == Mode.MISSION:
                 self._mission_update(t, self.pos)
             if self.mode == Mode.TAKEOFF and abs(self.pos[2] - self.target[2]) < self.cfg.acceptance_radius:

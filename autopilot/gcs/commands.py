@@ -14,9 +14,11 @@ Commands (accepted with target_component 0 or 1; others are not ours):
     176 DO_SET_MODE            p1 base mode with CUSTOM_MODE_ENABLED, p2 PX4 main, p3 sub:
                                AUTO (4) with TAKEOFF 2, LOITER 3, MISSION 4, RTL 5, LAND 6;
                                OFFBOARD (6) = hold the current point until setpoints come
+                               (none within COM_OF_LOSS_T: the offboard-loss failsafe)
     192 DO_REPOSITION          p5/p6 lat/lon (deg; COMMAND_INT x/y degE7), p7 altitude (AMSL in
                                COMMAND_LONG and frame GLOBAL, above home in *_RELATIVE_ALT);
-                               NaN keeps that coordinate. Flies there (OFFBOARD)
+                               NaN keeps that coordinate. Flies there and holds (AUTO.LOITER,
+                               as PX4's reposition)
     178 DO_CHANGE_SPEED        p1 speed type 0 air / 1 ground (horizontal; 2, 3 climb/descent:
                                DENIED), p2 m/s (> 0; -1 no change; -2 back to MPC_XY_VEL_MAX)
     300 MISSION_START          p1 first item (0 or NaN: from the current one), p2 ignored
@@ -46,7 +48,8 @@ effect and are judged afresh when repeated (e.g. after SYS_FAILURE_EN was set).
 Refusal texts longer than 50 bytes go as STATUSTEXT chunks (``telemetry.statustexts``).
 
 SET_POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, position bits used) flies to that point
-(OFFBOARD); a repeated identical setpoint is not re-applied.
+(OFFBOARD); a repeated identical setpoint is not re-applied but keeps OFFBOARD going: as PX4,
+setpoints must keep coming (COM_OF_LOSS_T, then COM_OBL_RC_ACT: hold, return or land).
 """
 
 from __future__ import annotations
@@ -254,7 +257,7 @@ class CommandHandler:
         else:
             z = min(max(z, 0.0), self.limits().top)     # kept: the current height, within limits
         self._check_target(x, y, z)
-        self.ap.goto(x, y, z)
+        self.ap.reposition(x, y, z)
 
     def limits(self) -> PositionLimits:
         """The position limits in force (MIS_ALT_MAX, GF_MAX_HOR_DIST, GF_MAX_VER_DIST)."""
@@ -300,6 +303,7 @@ class CommandHandler:
             return []
         target = wire.ned_to_local(msg.x, msg.y, msg.z)
         if target == self._setpoint and self.ap.mode == Mode.OFFBOARD:
+            self.ap.nav.setpoint_heard()          # not applied again, but OFFBOARD goes on
             return []
         try:
             self._check_target(*target)

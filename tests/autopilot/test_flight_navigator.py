@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from autopilot.flight.navigator import ItemKind, Mode, NavItem, Navigator
+from autopilot.flight.navigator import ItemKind, Mode, NavConfig, Navigator, NavItem
 from autopilot.params import ParamStore
 from autopilot.vehicle import Autopilot
 
@@ -65,3 +65,60 @@ def test_the_autopilot_takes_over_armed_at_the_measured_position():
     w = ap.step(meas)
     idle = Autopilot(ParamStore()).step(meas)              # one that did not take over
     assert np.all(np.isfinite(w)) and w.sum() > 100.0 and not idle.any()
+
+
+def _flying(cfg=None):
+    nav = Navigator(cfg or NavConfig())
+    nav.arm()
+    nav.takeoff(2.0)
+    nav.update(0.0, (0.0, 0.0, 2.0), (0, 0, 0))      # takeoff done: holding at 2 m
+    return nav
+
+
+def test_a_reposition_flies_there_and_holds_as_px4():
+    nav = _flying()
+    nav.reposition(3.0, 1.0, 2.5)
+    assert nav.mode == Mode.HOLD and nav.target == (3.0, 1.0, 2.5)
+    for k in range(1, 200):                           # 4 s without any setpoint: nothing happens
+        out = nav.update(0.02 * k, (1.0, 0.5, 2.2), (0, 0, 0))
+        assert not [e for e in out.events if e[0] == "failsafe"]
+    assert nav.mode == Mode.HOLD and nav.target == (3.0, 1.0, 2.5)
+
+
+def test_offboard_holds_where_it_is_when_the_setpoints_stop():
+    nav = _flying(NavConfig(offboard_loss_t=1.0))
+    nav.goto(4.0, 0.0, 2.0)
+    t, events = 0.0, []
+    for k in range(1, 60):                            # setpoints every 0.5 s up to 1 s: OFFBOARD goes on
+        t = 0.02 * k
+        if k % 25 == 0:
+            nav.setpoint_heard()
+        events += nav.update(t, (0.05 * k, 0.0, 2.0), (0, 0, 0)).events
+    assert nav.mode == Mode.OFFBOARD and nav.target == (4.0, 0.0, 2.0) and events == [("mode", Mode.OFFBOARD)]
+    lost_at = None
+    for k in range(60, 200):                          # then none
+        t = 0.02 * k
+        out = nav.update(t, (min(0.05 * k, 4.0), 0.0, 2.0), (0, 0, 0))
+        if out.events:
+            lost_at, where = t, (min(0.05 * k, 4.0), 0.0, 2.0)
+            assert out.events == [("failsafe", "offboard setpoints lost", Mode.HOLD), ("mode", Mode.HOLD)]
+            break
+    assert lost_at is not None and 1.0 < lost_at - 50 * 0.02 <= 1.0 + 0.03   # the last setpoint at t = 1.0 s
+    assert nav.mode == Mode.HOLD and nav.target == where
+
+
+@pytest.mark.parametrize("obl_rc_act, mode", [(0, Mode.HOLD), (5, Mode.HOLD), (3, Mode.RTL), (4, Mode.LAND)])
+def test_the_offboard_loss_action_is_com_obl_rc_act(obl_rc_act, mode):
+    store = ParamStore()
+    store.set("COM_OBL_RC_ACT", obl_rc_act, save=False)
+    store.set("COM_OF_LOSS_T", 0.5, save=False)
+    nav = Navigator(Autopilot(store)._nav_config())
+    nav.arm()
+    nav.takeoff(2.0)
+    nav.update(0.0, (0.0, 0.0, 2.0), (0, 0, 0))
+    nav.goto(3.0, 3.0, 2.0)
+    for k in range(1, 40):
+        nav.update(0.02 * k, (2.0, 2.0, 2.0), (0, 0, 0))     # away from home: a return flies first
+    assert nav.mode == mode
+    with pytest.raises(Exception):
+        store.set("COM_OBL_RC_ACT", 6, save=False)     # terminate / disarm are not offered

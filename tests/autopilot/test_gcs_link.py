@@ -101,9 +101,12 @@ def test_setpoint_and_reposition():
                                                          1.0, 2.0, -3.0, 0, 0, 0, 0, 0, 0, 0, 0)
     h.handle_setpoint(sp)
     assert ap.mode == Mode.OFFBOARD and ap.nav.target == (1.0, -2.0, 3.0)
+    ap.nav._setpoint_heard = False
+    h.handle_setpoint(sp)                  # the same setpoint again: not re-applied, OFFBOARD goes on
+    assert ap.nav._setpoint_heard and ap.mode == Mode.OFFBOARD
     rep = cmd(192, -1, 0, 0, NAN, NAN, NAN, 488.0 + 4.0)
     assert acks(h.handle(rep, "gcs", 1.0)) == [R.MAV_RESULT_ACCEPTED]
-    assert ap.nav.target == (0.0, 0.0, 4.0)
+    assert ap.nav.target == (0.0, 0.0, 4.0) and ap.mode == Mode.HOLD     # PX4: a reposition holds there
 
 
 def test_param_server_bytewise_ints():

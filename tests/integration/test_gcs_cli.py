@@ -25,7 +25,7 @@ from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2  # noqa: E40
 from groundstation.cli import main  # noqa: E402
 from groundstation.harness.sitl import free_udp_port  # noqa: E402
 from groundstation.harness.vehicle import STARTUP_S, SitlVehicle  # noqa: E402
-from groundstation.link import Link, LinkTimeout  # noqa: E402
+from groundstation.link import Link, LinkTimeout, heartbeat_mode  # noqa: E402
 from groundstation.mission import save_plan, save_wpl, square_mission  # noqa: E402
 from groundstation.telemetry.tlog import read_tlog  # noqa: E402
 
@@ -207,8 +207,10 @@ def test_flight_commands(capsys, vehicle):
     assert "denied" in fails(capsys, "mode", "MANUAL", *u)          # not a mode this vehicle flies
     assert "ACCEPTED" in ok(capsys, "goto", 1, 1, -2, *u)
     wait_position(url, lambda n, e, d: math.dist((n, e, d), (1, 1, -2)) < 0.3, 20, "the goto point")
-    assert "OFFBOARD" in ok(capsys, "goto", 0, 0, -2.5, "--setpoint", *u)
-    wait_position(url, lambda n, e, d: math.dist((n, e, d), (0, 0, -2.5)) < 0.3, 20, "the setpoint")
+    assert "OFFBOARD, arrived" in ok(capsys, "goto", 0, 0, -2.5, "--setpoint", *u)   # streamed until there
+    wait_heartbeat_state(url, lambda m: heartbeat_mode(m) == "AUTO.LOITER", 20,
+                         "Hold once the setpoints stopped (COM_OF_LOSS_T, as PX4)")
+    wait_position(url, lambda n, e, d: math.dist((n, e, d), (0, 0, -2.5)) < 0.3, 20, "held at the setpoint")
     # a one-waypoint mission, started the way MAVSDK does it (DO_SET_MODE AUTO.MISSION)
     from groundstation.mission import format_wpl
     lat, lon = HOME[0] + math.degrees(1.0 / 6371000.0), HOME[1]

@@ -15,7 +15,7 @@ from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.ports import PLANT_COMPID
 from ftsitl.mavlink.signing import passphrase_to_key, sign_outgoing, signing_timestamp
 from groundstation import signing
-from groundstation.link import Link, heartbeat_mode, is_armed
+from groundstation.link import Link, is_armed
 
 PASSPHRASE = "flight-key"
 KEY = passphrase_to_key(PASSPHRASE)
@@ -170,9 +170,14 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
                  armed, disarm)
 
         gcs.command_long(R.MAV_CMD_COMPONENT_ARM_DISARM, [1])
-        def offboard():
-            _spin(gcs, 1.2)
-            return heartbeat_mode(gcs.heartbeat_of()) == "OFFBOARD"
+        def mode_offboard_texts():
+            return sum(1 for st in gcs.statustexts if st.text == "Mode: OFFBOARD")
+        switches = [mode_offboard_texts()]
+
+        def offboard():                  # a switch to OFFBOARD since the last look (one setpoint only:
+            _spin(gcs, 1.2)              # after COM_OF_LOSS_T the vehicle holds again, as PX4)
+            switches.append(mode_offboard_texts())
+            return switches[-1] > switches[-2]
         hold = lambda: gcs.command_long(R.MAV_CMD_DO_SET_MODE, [1, 4, 3])  # noqa: E731
         each_way("SET_POSITION_TARGET_LOCAL_NED", lambda m: m.set_position_target_local_ned_encode(
             0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000, 0.0, 0.0, -1.0, 0, 0, 0, 0, 0, 0, 0, 0),

@@ -208,13 +208,23 @@ def test_every_command(vehicle):
         lat = HOME[0] + math.degrees(1.0 / 6371000.0)
         link.command_int(R.MAV_CMD_DO_REPOSITION, [-1, 0, 0, NAN], frame=R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                          x=deg_to_e7(lat), y=deg_to_e7(HOME[1]), z=2.0)
-        wait_mode(link, "OFFBOARD", 3)
+        wait_mode(link, "AUTO.LOITER", 3)                                        # PX4: a reposition holds
         wait_msg(link, lambda m: m.get_type() == "LOCAL_POSITION_NED"
                  and math.dist((m.x, m.y, m.z), (1.0, 0.0, -2.0)) < 0.3, 20, "the reposition point")
-        link.send(link.mav.set_position_target_local_ned_encode(0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000,
-                                                                0.0, 0.5, -2.0, 0, 0, 0, 0, 0, 0, 0, 0))
-        wait_msg(link, lambda m: m.get_type() == "LOCAL_POSITION_NED"
-                 and math.dist((m.x, m.y, m.z), (0.0, 0.5, -2.0)) < 0.3, 20, "the setpoint")
+        sp = link.mav.set_position_target_local_ned_encode(0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                                           0.0, 0.5, -2.0, 0, 0, 0, 0, 0, 0, 0, 0)
+        end = time.monotonic() + 20                     # an offboard stream (5 Hz) until the point
+
+        def there():
+            m = link.last.get("LOCAL_POSITION_NED")
+            return m is not None and math.dist((m.x, m.y, m.z), (0.0, 0.5, -2.0)) < 0.3
+        while not there():
+            assert time.monotonic() < end, "never reached the setpoint"
+            link.send(sp)
+            link.spin(0.2)
+        t_stop = time.monotonic()                       # the stream stops: PX4's offboard loss, Hold
+        wait_text(link, lambda s: s.text == "Failsafe: offboard setpoints lost -> AUTO.LOITER", 10,
+                  "offboard loss", since=t_stop)
         link.command_long(R.MAV_CMD_DO_SET_MODE, [129, 4, 3])                    # hold (base mode 129)
         wait_mode(link, "AUTO.LOITER", 3)
         # injection through the autopilot: forwarded to the plant only with SYS_FAILURE_EN = 1
