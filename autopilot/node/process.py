@@ -32,6 +32,7 @@ from ..gcs.commands import PLANT, REPLY, CommandHandler
 from ..gcs.mission_bridge import nav_items, validator
 from ..gcs.mission_server import BROADCAST, MissionServer
 from ..gcs.param_server import ParamServer
+from ..gcs.sim_param_proxy import SimParamProxy
 from . import persist
 from . import router as rt
 from .flight_log import FlightLog
@@ -127,6 +128,7 @@ class AutopilotNode:
                                        services=self.telemetry.services(), home=self.home)
         self.saver = BackgroundSaver(self.params, self.say)
         self.param_server = ParamServer(self.mav, self.params, self._params_committed, saver=self.saver)
+        self.sim_params = SimParamProxy(self.mav, self.sysid, PLANT_COMPID, self.params.index)
         self.missions = MissionServer(self.sysid, self.compid, on_mission_changed=self._mission_changed,
                                       on_set_current=self._mission_set_current,
                                       validate=validator(lambda: PositionLimits.from_params(self.params.get),
@@ -346,6 +348,9 @@ class AutopilotNode:
             self.say("the plant reports a crash")
             self._send_status()
             self._send_heartbeat()
+        if m.get_type() == "PARAM_VALUE":
+            for (ln, addr), msg in self.sim_params.answer(m, len(self.params.specs), time.monotonic()):
+                ln.send_msg(msg, addr)
         buf = m.get_msgbuf()
         self.stats["forwarded_from_plant"] += 1
         if route is not None:
@@ -396,6 +401,8 @@ class AutopilotNode:
         if t in ("COMMAND_LONG", "COMMAND_INT"):
             for out in self.commands.handle(m, requester, now):
                 self._deliver(out, requester)
+        elif t in _PARAM_MSGS and self.sim_params.wants(m) is not None:
+            self._sim_param_for_plant(m, ln, addr, now)
         elif t in _PARAM_MSGS:
             for msg in self.param_server.handle(m, now, requester):
                 ln.send_msg(msg, addr)
@@ -420,6 +427,18 @@ class AutopilotNode:
             self.stats["unhandled"] += 1
             return
         self.security.authority.note_control(m, addr)
+
+    def _sim_param_for_plant(self, m, ln, addr, now):
+        """A SIM_* parameter asked of this component: to the plant, as if addressed to it
+        (the same gate), the answer back from here too (gcs/sim_param_proxy.py)."""
+        why = rt.plant_refusal(m, self.params.get("SYS_FAILURE_EN") == 1)
+        if why is not None:
+            self.sim_params.expect(c_string(m.param_id), (ln, addr), now)   # the value in force comes back
+            self._refuse_for_plant(m, ln, addr, why)
+            return
+        self.security.authority.note_control(m, addr)
+        self.stats["forwarded_to_plant"] += 1
+        self.sim.send_msg(self.sim_params.request(m, (ln, addr), now))
 
     def _refuse_for_plant(self, m, ln, addr, why):
         """A message for the plant that may not pass: dropped, the sender told why."""

@@ -3,8 +3,9 @@ land, reboot, fly again, crash, reboot, fly a mission, on the real plant and aut
 processes in lockstep, faster than real time. Attached throughout:
 
 * a logger: ``groundstation log`` (its own process) on a ground-station link of its own;
-* stock MAVProxy on another link (it fetches the parameters and uploads the mission with
-  ``wp load`` of a QGC WPL file), relaying to a TCP port (``--out tcpin:``), where the CLI
+* stock MAVProxy on another link: it fetches the parameters, reads and sets a SIM_* one of
+  the plant through the autopilot's component (its default target), uploads the mission with
+  ``wp load`` of a QGC WPL file, and relays to a TCP port (``--out tcpin:``), where the CLI
   reaches the vehicle with a ``tcp:`` URL (the vehicle itself serves UDP only, as PX4 SITL);
 * two command clients on the autopilot's GCS port as peers: the CLI (``groundstation ARGS``,
   each run its own socket) and a long-lived link sending commands through
@@ -155,6 +156,13 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
         commands.reboot(client_b)
         f.text("Plant: rebooted", t0)
         f.until(lambda: f.height() < 0.05, "back on the ground at home")
+        # a plant parameter with MAVProxy's param module as it is (target component 1)
+        tc = v.sim_param("SIM_WIND_TURB_TC") + 1.5          # a new value (no effect: no turbulence)
+        mp.send("param fetch SIM_WIND_TURB_TC")
+        f.until(lambda: "SIM_WIND_TURB_TC = " in mp.text(), "MAVProxy read SIM_WIND_TURB_TC", 15)
+        mp.send(f"param set SIM_WIND_TURB_TC {tc:g}")
+        f.until(lambda: abs(v.sim_param("SIM_WIND_TURB_TC") - tc) < 1e-4, "the plant took the new value", 15)
+        assert "Unable to find parameter" not in mp.text()
         # a mission, uploaded by MAVProxy, started by the CLI
         mp.send(f"wp load {wpl_file(tmp_path / 'square.waypoints')}")
         f.until(lambda: [i.command for i in obs.mission_download()] == [16, 22, 16, 16, 21],
