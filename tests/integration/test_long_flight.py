@@ -34,11 +34,11 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
+from gs_cli import gs, ok  # noqa: E402
 from mavproxy_session import MAVPROXY_FOUND, MavProxy, wpl_file  # noqa: E402
 
 from ftsitl.mavlink.text import StatusTextAssembler  # noqa: E402
 from groundstation import commands  # noqa: E402
-from groundstation.cli import main  # noqa: E402
 from groundstation.harness.processes import REPO_ROOT, free_udp_port  # noqa: E402
 from groundstation.harness.vehicle import SitlVehicle  # noqa: E402
 from groundstation.link import CommandError, Link, is_armed  # noqa: E402
@@ -48,20 +48,6 @@ if not MAVPROXY_FOUND:
     pytest.skip("MAVProxy (mavproxy.py) is not installed", allow_module_level=True)
 
 SPEED = 5.0          # lockstep at 5x real time (the command clients and MAVProxy wait in wall time)
-
-
-def cli(capsys, *argv) -> tuple[int, str]:
-    """Client A: one ``groundstation ARGV`` run (its own socket); (exit code, its output)."""
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out + err
-
-
-def ok(capsys, *argv) -> str:
-    rc, text = cli(capsys, *argv)
-    assert rc == 0, f"groundstation {' '.join(map(str, argv))}: {text}"
-    return text
 
 
 class Flight:
@@ -142,7 +128,7 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
         t0 = obs.clock()
         assert "reboot: ACCEPTED" in ok(capsys, "reboot", *f.peer)
         f.text("Rebooted", t0)
-        f.until(lambda: cli(capsys, "arm", *f.peer)[0] == 0, "armed again after the reboot", 30)
+        f.until(lambda: gs(capsys, "arm", *f.peer)[0] == 0, "armed again after the reboot", 30)
         ok(capsys, "takeoff", 2.0, *f.peer)
         f.until(lambda: f.height() > 1.8, "2 m up on four rotors")
         # crash: all rotors off in the air; a reboot puts it back on the ground at home
@@ -167,7 +153,7 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
         mp.send(f"wp load {wpl_file(tmp_path / 'square.waypoints')}")
         f.until(lambda: [i.command for i in obs.mission_download()] == [16, 22, 16, 16, 21],
                 "the mission uploaded by MAVProxy", 30)
-        f.until(lambda: cli(capsys, "arm", *f.peer)[0] == 0, "armed for the mission", 30)
+        f.until(lambda: gs(capsys, "arm", *f.peer)[0] == 0, "armed for the mission", 30)
         t0 = obs.clock()
         ok(capsys, "mission", "start", *f.peer)
         f.text("Reached mission item 4", t0, timeout=120)

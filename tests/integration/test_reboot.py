@@ -9,22 +9,9 @@ from __future__ import annotations
 import time
 
 import pytest
+from gs_cli import gs, ok
 
-from groundstation.cli import main
 from groundstation.harness.vehicle import SitlVehicle
-
-
-def gs(capsys, *argv) -> tuple[int, str]:
-    capsys.readouterr()
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return rc, out + err
-
-
-def ok(capsys, *argv) -> str:
-    rc, text = gs(capsys, *argv)
-    assert rc == 0, f"groundstation {' '.join(map(str, argv))}: {text}"
-    return text
 
 
 def until(pred, what: str, timeout: float = 60.0):
