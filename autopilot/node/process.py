@@ -2,8 +2,9 @@
 the ground-station links, the router, the telemetry and the failsafes together (the rules
 are in the package docstring, :mod:`autopilot.node`).
 
-Loop: read the simulator link first (poll ``spin_us`` after each answer, yielding the CPU,
-then sleep in ``select`` on every socket, at most 50 ms so signals and timers are seen);
+Loop: read the simulator link first (after an answer poll it ``spin_us``, yielding the CPU,
+while samples come that fast: :class:`.sim_link.SpinWindow`; then sleep in ``select`` on
+every socket, at most 50 ms so signals and timers are seen);
 when several sensor sets are queued only the newest is stepped (the others are counted as
 ``stale_samples``). Every 2 ms of wall time, and whenever idle: drain the ground-station
 links (64 datagrams each at most), the sensor-loss and data-link checks, the 1 Hz wall-clock
@@ -21,7 +22,7 @@ import numpy as np
 
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import parse_datagram
-from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance
+from ftsitl.mavlink.ports import PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance, gcs_links
 from ftsitl.mavlink.text import c_string, statustexts
 from ftsitl.node import run_report
 
@@ -38,7 +39,7 @@ from .flight_log import FlightLog
 from .gcs_link import GCS_BATCH, GcsLink
 from .saver import BackgroundSaver
 from .security import NodeSecurity
-from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, starts_sensor_set
+from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, SpinWindow, starts_sensor_set
 from .telemetry import NodeTelemetry
 from .topics import AutopilotTopics
 
@@ -67,10 +68,7 @@ class AutopilotNode:
         self.compid = mavlink2.MAV_COMP_ID_AUTOPILOT1
         self.host = host
         plant_addr = (host, PLANT_PORT_BASE + self.instance if plant_port is None else int(plant_port))
-        if gcs is None:
-            gcs = [(r + (self.instance if plus_i else 0), loc + self.instance)
-                   for r, loc, plus_i in GCS_DEFAULTS]
-        self.gcs_spec = list(gcs)
+        self.gcs_spec = list(gcs_links(self.instance) if gcs is None else gcs)
         self.speed = float(speed)
         self.spin_s = max(0.0, float(spin_us)) * 1e-6
         self.log = log or sys.stderr
@@ -178,6 +176,7 @@ class AutopilotNode:
         sim = self.sim
         socks = [sim.sock] + [ln.sock for ln in self.links]
         spin_end = now
+        spin = SpinWindow(self.spin_s)
         while not self._stop:
             try:
                 data, addr = sim.recv()
@@ -196,6 +195,9 @@ class AutopilotNode:
                 continue
             except OSError:
                 continue
+            sample = starts_sensor_set(data)
+            if sample:
+                spin.sample(time.monotonic())
             while starts_sensor_set(data):   # step only the newest of queued samples
                 try:
                     nxt, nxt_addr = sim.recv()
@@ -208,7 +210,8 @@ class AutopilotNode:
                 data, addr = nxt, nxt_addr
             self._on_sim(data, addr)
             now = time.monotonic()
-            spin_end = now + self.spin_s
+            if sample:
+                spin_end = spin.answer(now)
             if now >= self._next_housekeeping:
                 self._housekeeping(now)
 

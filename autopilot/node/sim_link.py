@@ -12,7 +12,8 @@ the plant's are counted (``foreign``) and dropped; so are malformed sensor sets
 commands to the plant), so the 500 Hz actuator stream leaves no gaps on the ground links.
 
 :class:`SensorWatch` (pure) decides when the sensor data count as lost: nothing for
-100 ms of simulation time, i.e. 0.1 s / ``speed`` of wall time.
+100 ms of simulation time, i.e. 0.1 s / ``speed`` of wall time. :class:`SpinWindow` (pure)
+decides whether to poll the link after an answer.
 """
 
 from __future__ import annotations
@@ -37,6 +38,31 @@ _ZEROS12 = [0.0] * 12
 def starts_sensor_set(data) -> bool:
     """A datagram that begins with a MAVLink 2 ODOMETRY frame (id 331 = 0x00014B)."""
     return len(data) > 10 and data[0] == 0xFD and data[7] == 0x4B and data[8] == 0x01 and data[9] == 0
+
+
+class SpinWindow:
+    """Whether polling the simulator link after an answer pays (wall s, monotonic).
+
+    Polling ``spin_s`` after an answer (instead of sleeping in ``select``) saves the wake-up
+    latency when the next sample comes within that window, as in unpaced lockstep (the plant
+    steps in about 0.1 ms). Paced (1x: a sample every 2 ms) the poll finds nothing and burns
+    the CPU: so it is done only when the previous sample came within ``spin_s`` of the
+    answer before it. It starts off; one fast sample turns it on.
+    """
+
+    def __init__(self, spin_s: float):
+        self.spin_s = max(0.0, float(spin_s))
+        self.answered = None      # wall s of the last answer
+        self.pays = False
+
+    def sample(self, now: float) -> None:
+        """A sensor sample arrived at ``now``."""
+        self.pays = self.answered is not None and now - self.answered <= self.spin_s
+
+    def answer(self, now: float) -> float:
+        """The sample was answered at ``now``: returns until when to poll (``now``: not at all)."""
+        self.answered = now
+        return now + self.spin_s if self.pays else now
 
 
 class SensorWatch:

@@ -5,7 +5,9 @@ Loop, per control tick: apply the timed events due; hold while SIM_HOLD_TICK say
 state; send the sensor sample; in lockstep (and before the first answer in real time) serve
 the socket until the answer to this tick comes (poll ``spin_us``, then ``select``; re-send
 every 0.1 s while the autopilot is silent); step the world two physics steps; then pace to
-the wall clock when ``speed`` > 0.
+the wall clock when ``speed`` > 0. The poll saves the wake-up latency only when there is no
+time to spare: it is done unpaced and when the last tick found the wall clock ahead of it
+(no pacing wait), not while the pacing sleeps anyway (1x: 2 ms a tick, the answer in 0.1 ms).
 """
 
 from __future__ import annotations
@@ -75,6 +77,7 @@ class PlantNode:
         self.ap_timeout = float(ap_timeout)
         self.max_tick = None if duration is None else int(round(duration * CONTROL_RATE_HZ))
         self.spin_s = max(0.0, float(spin_us)) * 1e-6
+        self._behind = True           # the last tick had no pacing wait to spare (see _pace)
         self.log = log or sys.stderr
         self.tick = 0
         self.params = SimParams(world, self)
@@ -218,7 +221,7 @@ class PlantNode:
         link = self.link
         sent = link.sent_at
         next_resend = sent + RESEND_S
-        spin_end = sent + self.spin_s
+        spin_end = sent + self.spin_s if self._behind or not self.speed > 0 else sent
         sock = self.sock
         while not self._stop:
             try:
@@ -278,6 +281,7 @@ class PlantNode:
         if now - due > 0.2:   # far behind (stalled or too slow): re-anchor instead of racing
             self._anchor = (now, self.tick)
             due = now
+        self._behind = now >= due
         while not self._stop:
             self._periodic(now)
             if not self.lockstep:

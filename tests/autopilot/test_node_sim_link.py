@@ -8,7 +8,7 @@ import pytest
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from autopilot.node.sim_link import SensorWatch, SimLink, starts_sensor_set  # noqa: E402
+from autopilot.node.sim_link import SensorWatch, SimLink, SpinWindow, starts_sensor_set  # noqa: E402
 
 R = mavlink2
 NAN = float("nan")
@@ -122,3 +122,19 @@ def test_real_time_answers_have_no_lockstep_flag(plant_sock):
         assert m.flags & R.HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP == 0
     finally:
         ln.close()
+
+
+def test_the_spin_window_polls_only_while_samples_come_within_it():
+    spin = SpinWindow(300e-6)
+    spin.sample(0.0)
+    assert spin.answer(0.0001) == 0.0001                 # the first sample: nothing to go by
+    t = 0.0001
+    for _ in range(3):                                    # paced at 1x: a sample every 2 ms
+        spin.sample(t + 0.0019)
+        t += 0.002
+        assert spin.answer(t) == t
+    spin.sample(t + 0.0001)                               # unpaced: the next came 0.1 ms later
+    assert spin.answer(t + 0.0002) == pytest.approx(t + 0.0002 + 300e-6)
+    spin.sample(t + 0.0002 + 0.0003 + 1e-6)               # just outside the window: off again
+    assert spin.answer(t + 0.001) == t + 0.001
+    assert SpinWindow(0.0).answer(1.0) == 1.0 and SpinWindow(-5).spin_s == 0.0
