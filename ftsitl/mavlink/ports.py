@@ -28,8 +28,6 @@ GCS_PORT = 14550
 OFFBOARD_PORT_BASE = 14540
 GCS_LOCAL_PORT_BASE = 18570
 OFFBOARD_LOCAL_PORT_BASE = 14580
-GCS_DEFAULTS = ((GCS_PORT, GCS_LOCAL_PORT_BASE, False), (OFFBOARD_PORT_BASE, OFFBOARD_LOCAL_PORT_BASE, True))
-"""The autopilot's default ground links: (remote port, local port base, remote port + i?)."""
 
 MAX_INSTANCE = 254                # sysid = instance + 1 must fit a byte (255 is the GCS's)
 
@@ -53,6 +51,22 @@ def check_instance(instance: int) -> int:
         raise ValueError(f"--instance {instance}: expected 0..{MAX_INSTANCE} "
                          "(the sysid, instance + 1, must fit a byte and 255 is the ground station's)")
     return i
+
+
+def gcs_links(instance: int, gcs_port: int = GCS_PORT) -> list[tuple[int, int]]:
+    """The default ground links of instance i's autopilot, [(remote port, local port)]: the GCS
+    port, shared by all instances (``gcs_port``, 14550 unless moved), from 18570 + i; the
+    offboard port 14540 + i from 14580 + i."""
+    i = check_instance(instance)
+    return [(int(gcs_port), GCS_LOCAL_PORT_BASE + i), (OFFBOARD_PORT_BASE + i, OFFBOARD_LOCAL_PORT_BASE + i)]
+
+
+def instance_ports(instance: int) -> list[int]:
+    """Every fixed UDP port of instance i in the table above but the shared GCS port (the ones
+    a vehicle binds, and the offboard port a client binds)."""
+    i = check_instance(instance)
+    return [sim_port(i), plant_port(i), offboard_port(i), GCS_LOCAL_PORT_BASE + i,
+            OFFBOARD_LOCAL_PORT_BASE + i]
 
 
 def sim_port(instance: int) -> int:
