@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ftsitl.cli import add_zenoh_options
-from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
+from ftsitl.mavlink.ports import GCS_PORT, PLANT_PORT_BASE, SIM_PORT_BASE, gcs_links
 from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 
 from ..link import LinkTimeout
@@ -124,7 +124,7 @@ class Sitl:
         if self.sim_port is None:
             self.sim_port = SIM_PORT_BASE + i
         if self.gcs_ports is None:
-            self.gcs_ports = [(r + (i if plus_i else 0), loc + i) for r, loc, plus_i in GCS_DEFAULTS]
+            self.gcs_ports = gcs_links(i)
         self.plant: subprocess.Popen | None = None
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
@@ -291,40 +291,56 @@ class Sitl:
 
 
 def run_sitl(args) -> int:
-    """``groundstation sitl``: start both, print the endpoints, run until Ctrl-C / SIGTERM."""
+    """``groundstation sitl``: start the vehicles (``--count N``, from ``--instance``), print the
+    endpoints, run until Ctrl-C / SIGTERM / SIGHUP (see :mod:`.fleet` for several)."""
+    from .fleet import Fleet, check_count
+
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
-    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoint and params
+    count = check_count(getattr(args, "count", 1), args.instance)
+    params_file = getattr(args, "params", None)
+    if params_file and count > 1:
+        raise ValueError("--params FILE is one vehicle's parameter file: with --count each vehicle "
+                         "keeps its own (set them with groundstation param set --sysid N)")
+    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoints and params
     router, vehicles = open_router(args)
-    sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
-                params_file=getattr(args, "params", None), state_dir=state.name, zenoh=vehicles)
+    fleet = Fleet.of(count, args.instance, gcs_port=getattr(args, "gcs_port", None) or GCS_PORT,
+                     speed=speed if speed is not None else 1.0, airframe=args.airframe,
+                     params_file=params_file, state_dir=state.name, zenoh=vehicles)
     stop = {"now": False}
 
     def on_signal(*_):
         stop["now"] = True
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    sysids = fleet.sysids
     try:
-        sitl.start()
-        print(f"groundstation sitl: instance {args.instance}, lockstep at {sitl.speed:g}x real time")
-        for line in sitl.endpoints():
+        fleet.start()
+        who = (f"instance {args.instance}" if count == 1 else
+               f"{count} vehicles, instances {args.instance}..{args.instance + count - 1} "
+               f"(sysids {sysids[0]}..{sysids[-1]})")
+        print(f"groundstation sitl: {who}, lockstep at {fleet.sitls[0].speed:g}x real time")
+        for line in fleet.endpoints():
             print("  " + line)
         if vehicles is not None:
-            print(f"  zenoh      topics ftsitl/{sitl.sysid}/{{autopilot,plant}}/* via "
+            ids = str(sysids[0]) if count == 1 else "{" + ",".join(map(str, sysids)) + "}"
+            print(f"  zenoh      topics ftsitl/{ids}/{{autopilot,plant}}/* via "
                   f"{', '.join(vehicles.connect)} (groundstation watch / record)")
-        print("Ctrl-C stops both.", flush=True)
+        print("Ctrl-C stops " + ("both." if count == 1 else "them all."), flush=True)
         while not stop["now"]:
-            for line in sitl.supervise():
+            for line in fleet.supervise():
                 print(f"groundstation sitl: {line}", flush=True)
             time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
     finally:
-        codes = sitl.stop()
+        codes = fleet.stop()
         if router is not None:
             router.close()
         for s, h in old.items():
             signal.signal(s, h)
         state.cleanup()
-    print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
+    said = {k: f"plant {c['plant']}, autopilot {c['autopilot']}" for k, c in codes.items()}
+    print("groundstation sitl: stopped (" + ("".join(said.values()) if count == 1 else
+                                             "; ".join(f"vehicle {k}: {v}" for k, v in said.items())) + ")")
     return 0
 
 
@@ -361,7 +377,11 @@ def register(sub) -> None:
     p.add_argument("--speed", type=float, metavar="F", help="F times real time (lockstep, default 1)")
     p.add_argument("--airframe", metavar="FILE", help="airframe TOML for the plant and the nominal model")
     p.add_argument("--instance", type=int, default=0, metavar="N",
-                   help="vehicle instance: sysid N+1, ports +N (default 0)")
+                   help="vehicle instance: sysid N+1, ports +N (default 0); the first one with --count")
+    p.add_argument("--count", type=int, default=1, metavar="N",
+                   help="N vehicles, instances --instance .. +N-1, all streaming to the GCS port (default 1)")
+    p.add_argument("--gcs-port", type=int, default=GCS_PORT, metavar="PORT",
+                   help=f"the ground-station port every vehicle streams to (default {GCS_PORT})")
     p.add_argument("--params", metavar="FILE", help="the autopilot's parameter file (loaded, saved on PARAM_SET)")
     add_zenoh_options(p, "route the vehicles' topics (default: listen on tcp/127.0.0.1:7447)")
     p.add_argument("--no-zenoh", action="store_true", help="no zenoh: the vehicles publish no topics")
