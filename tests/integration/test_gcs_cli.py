@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from pymavlink import mavutil  # noqa: E402
 
 from ftsitl.mavlink.mission import MissionItem, deg_to_e7, mavlink2  # noqa: E402
 from groundstation.cli import main  # noqa: E402
+from groundstation.harness.fleet import free_instances  # noqa: E402
 from groundstation.harness.sitl import free_udp_port  # noqa: E402
 from groundstation.harness.vehicle import STARTUP_S, SitlVehicle  # noqa: E402
 from groundstation.link import Link, LinkTimeout  # noqa: E402
@@ -265,33 +265,34 @@ def test_params_survive_an_autopilot_restart(capsys, tmp_path):
         v2.stop()
 
 
-def _free_instance() -> int:
-    import random
+def _free_instance(count: int = 1) -> int:
+    """The first of ``count`` instances whose PX4 ports are free now (skip if there is none)."""
+    try:
+        return free_instances(count)
+    except LookupError as e:
+        pytest.skip(str(e))
 
-    for _ in range(200):
-        n = random.randint(20, 250)       # sysid n + 1 fits a byte
-        ports = [18570 + n, 14580 + n, 4560 + n, 14560 + n, 14540 + n]
-        try:
-            socks = []
-            for p in ports:
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", p))
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-        return n
-    pytest.skip("no free instance port set")
+
+def _start_sitl(tmp_path, *argv) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", *map(str, argv)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                            start_new_session=True)
+
+
+def _stop_sitl(proc: subprocess.Popen) -> tuple[str, str]:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        return proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate()
 
 
 def test_sitl_command_runs_until_ctrl_c(tmp_path):
     n = _free_instance()
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli", "sitl", "--instance", str(n),
-                             "--speed", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, cwd=tmp_path, start_new_session=True)
+    proc = _start_sitl(tmp_path, "--instance", n, "--speed", 2)
     hb = sysid = None
     try:
         with Link(f"udpin:127.0.0.1:{14540 + n}") as link:      # the MAVSDK port of instance n
@@ -303,15 +304,89 @@ def test_sitl_command_runs_until_ctrl_c(tmp_path):
                     pass
             sysid = link.target_system
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            out, err = proc.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, err = proc.communicate()
+        out, err = _stop_sitl(proc)
     assert hb is not None, f"no heartbeat on 14540+{n} (rc {proc.returncode}):\n{out}\n{err[-3000:]}"
     assert sysid == n + 1
     assert proc.returncode == 0, err
     assert f"udp 127.0.0.1:{14560 + n}" in out and "-> udp 127.0.0.1:14550" in out
     assert f"-> udp 127.0.0.1:{14540 + n}" in out and "stopped (plant 0, autopilot 0)" in out
+
+
+def _poll_all(links, seconds=0.05):
+    """Read what the observers' sockets hold (none may fill up while another is waited on)."""
+    for link in links:
+        link.poll(seconds / len(links))
+
+
+def test_sitl_count_3_one_gcs_port_commands_reach_the_vehicle_named(capsys, tmp_path):
+    """groundstation sitl --count 3: three sysids on the one GCS port; vehicle 2 flies a mission
+    while vehicle 3 takes off and loses a rotor; vehicle 1 stays on the ground. Progress is read
+    in simulation time (the messages' time_boot_ms); the wall clock only bounds the waits."""
+    n = _free_instance(3)
+    gcs = free_udp_port()
+    proc = _start_sitl(tmp_path, "--count", 3, "--instance", n, "--gcs-port", gcs, "--speed", 2, "--no-zenoh")
+    one, two, three = n + 1, n + 2, n + 3
+    observers = {}
+    try:
+        with Link(f"udpin:127.0.0.1:{gcs}", heartbeat_hz=0) as link:      # the one GCS port
+            end = time.monotonic() + STARTUP_S
+            while len({s for s, c in link.heartbeats if c == 1}) < 3 and time.monotonic() < end:
+                link.poll(0.5)
+                assert proc.poll() is None, _stop_sitl(proc)
+            heard = sorted({s for s, c in link.heartbeats if c == 1})
+        assert heard == [one, two, three]
+        u = ("--url", f"udpin:127.0.0.1:{gcs}")
+        # a command reaches only the vehicle named
+        ok(capsys, "param", "set", "MIS_TAKEOFF_ALT", 2.0, "--sysid", three, *u)
+        assert "MIS_TAKEOFF_ALT = 2 " in ok(capsys, "param", "get", "MIS_TAKEOFF_ALT", "--sysid", three, *u)
+        default = ok(capsys, "param", "get", "MIS_TAKEOFF_ALT", "--sysid", one, *u)
+        assert "MIS_TAKEOFF_ALT = 2 " not in default
+        assert "say which with --sysid N" in fails(capsys, "arm", *u)
+        # observers on each vehicle's own offboard port (14540 + i)
+        for sysid in (one, two, three):
+            observers[sysid] = Link(f"udpin:127.0.0.1:{14540 + sysid - 1}", target_system=sysid)
+        wpl = tmp_path / "square.waypoints"
+        save_wpl(wpl, square_mission(3.0, 2.0, *HOME, 1.5))
+        assert "7 items accepted" in ok(capsys, "mission", "upload", wpl, "--sysid", two, *u)
+        assert "0 items" in ok(capsys, "mission", "download", "--sysid", three, *u)
+        events = []
+
+        def note(m):
+            if m.get_type() in ("MISSION_ITEM_REACHED", "STATUSTEXT"):
+                events.append((m.get_srcSystem(), m.get_type(), getattr(m, "seq", None), getattr(m, "text", "")))
+        for link in observers.values():
+            link.add_listener(note)
+        ok(capsys, "param", "set", "SYS_FAILURE_EN", 1, "--sysid", three, *u)
+        for sysid in (two, three):
+            assert f"arm: ACCEPTED (vehicle {sysid})" in ok(capsys, "arm", "--sysid", sysid, *u)
+        assert "mission start: ACCEPTED" in ok(capsys, "mission", "start", "--sysid", two, *u)
+        assert f"takeoff: ACCEPTED (vehicle {three})" in ok(capsys, "takeoff", "--sysid", three, *u)
+        end = time.monotonic() + 120
+        while time.monotonic() < end:       # vehicle 3 up (truth of its own telemetry)
+            _poll_all(observers.values())
+            pos = observers[three].last.get("LOCAL_POSITION_NED")
+            if pos is not None and pos.z < -1.5:
+                break
+        assert pos is not None and pos.z < -1.5, "vehicle 3 never climbed"
+        assert "ACCEPTED" in ok(capsys, "fail", "motor", 1, "--sysid", three, *u)
+        reached_last = lambda: (two, "MISSION_ITEM_REACHED", 5, "") in events       # noqa: E731
+        lost = lambda: any(e[0] == three and "FDD: rotor 1 lost" in e[3] for e in events)   # noqa: E731
+        end = time.monotonic() + 180
+        while time.monotonic() < end and not (reached_last() and lost()):
+            _poll_all(observers.values())
+            assert proc.poll() is None, _stop_sitl(proc)
+        assert lost(), f"vehicle 3's FDD said nothing: {events}"
+        assert reached_last(), f"vehicle 2 did not fly its mission: {events}"
+        reached = [e for e in events if e[1] == "MISSION_ITEM_REACHED"]
+        assert {e[0] for e in reached} == {two}                       # only vehicle 2 has a mission
+        assert not any("FDD" in e[3] and e[0] != three for e in events)   # only vehicle 3 lost a rotor
+        hb1 = observers[one].heartbeat_of()
+        assert not hb1.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED            # vehicle 1 untouched
+        assert observers[one].last["LOCAL_POSITION_NED"].z > -0.2
+    finally:
+        for link in observers.values():
+            link.close()
+        out, err = _stop_sitl(proc)
+    assert proc.returncode == 0, err[-3000:]
+    assert "3 vehicles, instances" in out and out.count(f"-> udp 127.0.0.1:{gcs}") == 3
+    assert f"vehicle {three}: plant 0, autopilot 0" in out

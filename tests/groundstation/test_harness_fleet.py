@@ -1,0 +1,69 @@
+"""groundstation/harness/fleet.py: ``groundstation sitl --count N``'s vehicles (PX4's instance
+ports, one GCS port) and their supervision, with stand-in processes (a pair gone for good is
+reported and the others fly on)."""
+import argparse
+import signal
+
+import pytest
+from test_harness_sitl import Proc, _sitl
+
+from groundstation.harness.fleet import Fleet, check_count, free_instances
+from groundstation.harness.sitl import SitlError, run_sitl
+
+
+def test_the_vehicles_get_px4s_instance_ports_and_share_the_gcs_port(tmp_path):
+    fleet = Fleet.of(3, first=4, gcs_port=40001, state_dir=tmp_path, speed=2.0)
+    assert fleet.sysids == [5, 6, 7] and len(fleet) == 3
+    a, b, c = fleet.sitls
+    assert (a.sim_port, a.plant_port, c.sim_port, c.plant_port) == (4564, 14564, 4566, 14566)
+    assert a.gcs_ports == [(40001, 18574), (14544, 14584)] and c.gcs_ports == [(40001, 18576), (14546, 14586)]
+    assert {s.speed for s in fleet.sitls} == {2.0}
+    assert [s.state_dir for s in fleet.sitls] == [tmp_path / f"vehicle{k}" for k in (5, 6, 7)]
+    assert all(d.is_dir() for d in (tmp_path / "vehicle5", tmp_path / "vehicle7"))
+    assert "--instance" in (cmd := b.autopilot_command()) and cmd[cmd.index("--instance") + 1] == "5"
+    lines = fleet.endpoints()
+    assert lines[0] == "vehicle sysid 5 (instance 4):" and sum("-> udp 127.0.0.1:40001" in x for x in lines) == 3
+
+
+def test_bad_counts_are_refused_saying_the_bound():
+    assert check_count(8, 10) == 8
+    for count, first, match in ((0, 0, "expected 1..64"), (65, 0, "expected 1..64"),
+                                (3, 253, "the last instance 255 is above 254")):
+        with pytest.raises(ValueError, match=match):
+            check_count(count, first)
+    with pytest.raises(ValueError, match="one vehicle's parameter file"):
+        run_sitl(argparse.Namespace(speed=None, count=2, instance=0, params="p.json", airframe=None))
+
+
+def test_a_pair_gone_for_good_does_not_take_the_others_down(tmp_path):
+    fleet = Fleet([_sitl(tmp_path / str(k), instance=k) for k in range(3)])
+    for s in fleet.sitls:
+        s.plant, s.autopilot = Proc(), Proc()
+    fleet.sitls[1].autopilot = Proc(-signal.SIGKILL)          # restarted, as for one vehicle
+    (line,) = fleet.supervise(now=1.0)
+    assert line.startswith("vehicle 2: the autopilot killed by SIGKILL; restarted")
+    fleet.sitls[2].plant = Proc(0)                             # stopped by itself: that pair only
+    (line,) = fleet.supervise(now=2.0)
+    assert line.startswith("vehicle 3: the plant stopped (exit 0); not restarted, everything stopped")
+    assert line.endswith("(that vehicle only; flying on: 1, 2)") and fleet.sitls[2].spawned[-1] == ("stop", None)
+    assert [s.sysid for s in fleet.live] == [1, 2] and fleet.supervise(now=3.0) == []
+    assert "stop" not in [name for name, _ in fleet.sitls[0].spawned]
+    for s in fleet.sitls[:2]:
+        s.autopilot = Proc(1)
+        s.max_restarts = 0
+    with pytest.raises(SitlError, match=r"^all 3 vehicles stopped: vehicle 3: the plant stopped"):
+        fleet.supervise(now=4.0)
+
+
+def test_one_vehicle_fails_as_before(tmp_path):
+    fleet = Fleet([_sitl(tmp_path)])
+    fleet.sitls[0].plant, fleet.sitls[0].autopilot = Proc(0), Proc()
+    with pytest.raises(SitlError, match=r"^the plant stopped \(exit 0\); not restarted"):
+        fleet.supervise(now=1.0)
+
+
+def test_free_instances_finds_a_run_of_free_ports():
+    first = free_instances(3)
+    assert 20 <= first <= 252
+    with pytest.raises(ValueError, match="expected 1..64"):
+        free_instances(0)
