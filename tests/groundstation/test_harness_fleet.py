@@ -22,7 +22,8 @@ def test_the_vehicles_get_px4s_instance_ports_and_share_the_gcs_port(tmp_path):
     assert all(d.is_dir() for d in (tmp_path / "vehicle5", tmp_path / "vehicle7"))
     assert "--instance" in (cmd := b.autopilot_command()) and cmd[cmd.index("--instance") + 1] == "5"
     lines = fleet.endpoints()
-    assert lines[0] == "vehicle sysid 5 (instance 4):" and sum("-> udp 127.0.0.1:40001" in x for x in lines) == 3
+    assert lines[0] == "vehicle sysid 5 (instance 4):"
+    assert sum("-> udp 127.0.0.1:40001" in x for x in lines) == 3
 
 
 def test_bad_counts_are_refused_saying_the_bound():
@@ -45,7 +46,8 @@ def test_a_pair_gone_for_good_does_not_take_the_others_down(tmp_path):
     fleet.sitls[2].plant = Proc(0)                             # stopped by itself: that pair only
     (line,) = fleet.supervise(now=2.0)
     assert line.startswith("vehicle 3: the plant stopped (exit 0); not restarted, everything stopped")
-    assert line.endswith("(that vehicle only; flying on: 1, 2)") and fleet.sitls[2].spawned[-1] == ("stop", None)
+    assert line.endswith("(that vehicle only; flying on: 1, 2)")
+    assert fleet.sitls[2].spawned[-1] == ("stop", None)
     assert [s.sysid for s in fleet.live] == [1, 2] and fleet.supervise(now=3.0) == []
     assert "stop" not in [name for name, _ in fleet.sitls[0].spawned]
     for s in fleet.sitls[:2]:

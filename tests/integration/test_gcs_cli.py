@@ -353,7 +353,8 @@ def test_sitl_count_3_one_gcs_port_commands_reach_the_vehicle_named(capsys, tmp_
 
         def note(m):
             if m.get_type() in ("MISSION_ITEM_REACHED", "STATUSTEXT"):
-                events.append((m.get_srcSystem(), m.get_type(), getattr(m, "seq", None), getattr(m, "text", "")))
+                events.append((m.get_srcSystem(), m.get_type(), getattr(m, "seq", None),
+                               getattr(m, "text", "")))
         for link in observers.values():
             link.add_listener(note)
         ok(capsys, "param", "set", "SYS_FAILURE_EN", 1, "--sysid", three, *u)
