@@ -55,19 +55,21 @@ class Fleet:
 
     @classmethod
     def of(cls, count: int, first: int = 0, gcs_port: int = GCS_PORT, state_dir: str | Path | None = None,
-           **kw) -> "Fleet":
+           log_dir: str | Path | None = None, **kw) -> "Fleet":
         """``count`` vehicles from instance ``first`` on PX4's ports, all streaming to
-        ``gcs_port``; ``state_dir``: each vehicle's checkpoint and parameters go to its own
-        ``vehicle<sysid>/`` below it; ``kw``: the other arguments of :class:`.sitl.Sitl`."""
+        ``gcs_port``; ``state_dir`` (checkpoint, parameters) and ``log_dir`` (the processes'
+        stderr; None: ours): each vehicle's own ``vehicle<sysid>/`` below them; ``kw``: the
+        other arguments of :class:`.sitl.Sitl`."""
         n = check_count(count, first)
-        sitls = []
-        for i in range(first, first + n):
-            own = None
-            if state_dir is not None:
-                own = Path(state_dir) / f"vehicle{i + 1}"
-                own.mkdir(parents=True, exist_ok=True)
-            sitls.append(Sitl(instance=i, gcs_ports=gcs_links(i, gcs_port), state_dir=own, **kw))
-        return cls(sitls)
+
+        def own(root, sysid):
+            if root is None:
+                return None
+            path = Path(root) / f"vehicle{sysid}"
+            path.mkdir(parents=True, exist_ok=True)
+            return path
+        return cls([Sitl(instance=i, gcs_ports=gcs_links(i, gcs_port), state_dir=own(state_dir, i + 1),
+                         log_dir=own(log_dir, i + 1), **kw) for i in range(first, first + n)])
 
     def __len__(self) -> int:
         return len(self.sitls)
