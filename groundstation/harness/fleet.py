@@ -14,6 +14,10 @@ Supervision is per pair: :meth:`Fleet.supervise` restarts a dead process of any 
 or dying too often) is stopped and reported, and the other pairs fly on. Only when no pair
 is left does :meth:`Fleet.supervise` raise :class:`.sitl.SitlError` (for one vehicle: the
 pair's own error, as before). :meth:`Fleet.stop` stops them all.
+
+:class:`SitlFleet` is the tests' side (the pytest plugin's ``sitl_fleet``): N ready
+:class:`.vehicle.SitlVehicle` on free ports, each streaming to its own user port and to one
+shared port (``mavlink_url``), like the GCS port above.
 """
 from __future__ import annotations
 
@@ -132,6 +136,48 @@ class Fleet:
         self.stop()
 
 
+class SitlFleet:
+    """N ready vehicles of one test and the port they all stream to (the pytest plugin's
+    ``sitl_fleet``). ``vehicles[k]``: the (k+1)-th vehicle (:class:`.vehicle.SitlVehicle`,
+    its own ``mavlink_url`` and helpers); ``port``: the shared ground-station port, where one
+    client sees all of them (``mavlink_url``, ``mavsdk_url``; say the vehicle by its sysid)."""
+
+    def __init__(self, vehicles: list, port: int):
+        self.vehicles = list(vehicles)
+        self.port = int(port)
+
+    @property
+    def sysids(self) -> list[int]:
+        return [v.sysid for v in self.vehicles]
+
+    @property
+    def mavlink_url(self) -> str:
+        return f"udpin:127.0.0.1:{self.port}"
+
+    @property
+    def mavsdk_url(self) -> str:
+        return f"udpin://0.0.0.0:{self.port}"
+
+    def vehicle(self, sysid: int):
+        """The vehicle of that sysid (KeyError naming the fleet's sysids if none)."""
+        for v in self.vehicles:
+            if v.sysid == sysid:
+                return v
+        raise KeyError(f"no vehicle with sysid {sysid} in this fleet (sysids {self.sysids})")
+
+    def __len__(self) -> int:
+        return len(self.vehicles)
+
+    def __iter__(self):
+        return iter(self.vehicles)
+
+    def __getitem__(self, k: int):
+        return self.vehicles[k]
+
+    def __repr__(self) -> str:
+        return f"<SitlFleet sysids {self.sysids} {self.mavlink_url}>"
+
+
 def free_instances(count: int, low: int = 20, high: int = MAX_INSTANCE, host: str = "127.0.0.1",
                    tries: int = 200) -> int:
     """The first instance of ``count`` consecutive instances whose fixed ports
@@ -164,4 +210,4 @@ def _ports_free(ports: list[int], host: str) -> bool:
             s.close()
 
 
-__all__ = ["MAX_COUNT", "Fleet", "check_count", "free_instances"]
+__all__ = ["MAX_COUNT", "Fleet", "SitlFleet", "check_count", "free_instances"]

@@ -13,9 +13,12 @@ Fixtures:
   processes get SIGTERM from the kernel (Linux; see :func:`.processes.spawn`).
 * ``sitl_vehicles``: the factory behind it: ``sitl_vehicles(**overrides)`` starts one more
   ready vehicle (keyword arguments of :class:`.vehicle.SitlVehicle`); all are stopped after
-  the test. A multi-vehicle ``sitl_fleet`` fixture (PX4 instance conventions) belongs to
-  the fleet issue (16): it will be a thin layer over :class:`VehicleFactory` and
-  :func:`instance_for`, which already give every vehicle its own instance and ports.
+  the test.
+* ``sitl_fleet``: a factory of fleets: ``sitl_fleet(n, **overrides)`` starts n more ready
+  vehicles (the next n instances of this worker, sysid = instance + 1: consecutive without
+  xdist), all streaming to one shared port besides their own, and returns
+  a :class:`.fleet.SitlFleet` (``fleet.mavlink_url``, ``fleet[k]``, ``fleet.vehicle(sysid)``).
+  Its vehicles are the factory's: stopped after the test like the others.
 
 Configuration, latest wins: the command line (``--sitl-speed F``, default as fast as
 lockstep allows; ``--sitl-airframe FILE``; ``--sitl-seed N``), then the marker
@@ -36,6 +39,8 @@ import pytest
 
 from ftsitl.mavlink.ports import MAX_INSTANCE
 
+from .fleet import SitlFleet
+from .processes import free_udp_port
 from .vehicle import SitlVehicle
 
 MARKER = "sitl"
@@ -143,6 +148,19 @@ def sitl_vehicles(request, tmp_path):
         yield factory
     finally:
         factory.stop_all()
+
+
+@pytest.fixture
+def sitl_fleet(sitl_vehicles):
+    """Factory of fleets of ready vehicles: ``sitl_fleet(n, **overrides)`` (module docstring)."""
+
+    def make(count: int, **overrides) -> SitlFleet:
+        n = int(count)
+        if n < 1:
+            raise ValueError(f"sitl_fleet({count!r}): expected at least one vehicle")
+        port = free_udp_port()
+        return SitlFleet([sitl_vehicles(gcs_port=port, **overrides) for _ in range(n)], port)
+    return make
 
 
 @pytest.fixture

@@ -37,16 +37,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from ftsitl.mavlink import mavlink2
-from ftsitl.mavlink.ports import (
-    EARTH_RADIUS_M,
-    HOME_ALT_M,
-    HOME_LAT_DEG,
-    HOME_LON_DEG,
-    PLANT_COMPID,
-)
-
 from autopilot.node.router import FAILURE_PARAMS
+from ftsitl.mavlink import mavlink2
+from ftsitl.mavlink.ports import EARTH_RADIUS_M, HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG, PLANT_COMPID
 
 from ..link import Link, LinkTimeout, ParamNotFound
 from .processes import free_udp_port
@@ -114,13 +107,15 @@ class SitlVehicle:
         params_file: the autopilot's parameter file (default ``workdir/params.json``).
         plant_args, autopilot_args: extra command-line flags of the two processes.
         die_with_parent: the processes end when this process dies unstopped (Linux).
+        gcs_port: one more ground-station port the autopilot streams to (a fleet's shared
+            port, the role of PX4's 14550; see :class:`.fleet.SitlFleet`).
     """
 
     def __init__(self, workdir: str | Path, *, instance: int = 0, speed: float | None = None,
                  airframe: str | Path | None = None, seed: int = 0, params: dict[str, float] | None = None,
                  airborne: float | None = None, realtime: bool = False, params_file: str | Path | None = None,
                  plant_args: Sequence[str] = (), autopilot_args: Sequence[str] = (),
-                 die_with_parent: bool = False):
+                 die_with_parent: bool = False, gcs_port: int | None = None):
         self.workdir = Path(workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.params = dict(params or {})
@@ -136,7 +131,8 @@ class SitlVehicle:
         try:
             self.sitl = Sitl(instance=instance, speed=speed, airframe=str(airframe) if airframe else None,
                              plant_port=free_udp_port(), sim_port=free_udp_port(),
-                             gcs_ports=[(self.port, 0), (self.gcs.local_address[1], 0)], params=ap_params,
+                             gcs_ports=[(self.port, 0), (self.gcs.local_address[1], 0)]
+                             + ([(int(gcs_port), 0)] if gcs_port else []), params=ap_params,
                              params_file=str(params_file or self.workdir / "params.json"), seed=int(seed),
                              plant_args=plant + list(plant_args), autopilot_args=ap + list(autopilot_args),
                              log_dir=self.workdir, realtime=realtime, die_with_parent=die_with_parent)

@@ -3,12 +3,14 @@ ports, one GCS port) and their supervision, with stand-in processes (a pair gone
 reported and the others fly on)."""
 import argparse
 import signal
+import time
 
 import pytest
 from test_harness_sitl import Proc, _sitl
 
 from groundstation.harness.fleet import Fleet, check_count, free_instances
 from groundstation.harness.sitl import SitlError, run_sitl
+from groundstation.link import Link
 
 
 def test_the_vehicles_get_px4s_instance_ports_and_share_the_gcs_port(tmp_path):
@@ -69,3 +71,24 @@ def test_free_instances_finds_a_run_of_free_ports():
     assert 20 <= first <= 252
     with pytest.raises(ValueError, match="expected 1..64"):
         free_instances(0)
+
+
+def test_sitl_fleet_vehicles_share_one_port_and_commands_reach_the_one_named(sitl_fleet):
+    fleet = sitl_fleet(2, speed=4.0)
+    a, b = fleet
+    assert len(fleet) == 2 and fleet.sysids == [a.sysid, b.sysid] and a.sysid != b.sysid
+    assert fleet.vehicle(b.sysid) is b and fleet[0] is a
+    with pytest.raises(KeyError, match="no vehicle with sysid 255"):
+        fleet.vehicle(255)
+    assert fleet.mavsdk_url == f"udpin://0.0.0.0:{fleet.port}" and fleet.port not in a.ports.values()
+    with Link(fleet.mavlink_url, target_system=b.sysid) as link:          # the shared port
+        end = time.monotonic() + 30
+        while not {a.sysid, b.sysid} <= {s for s, c in link.heartbeats if c == 1} and time.monotonic() < end:
+            link.poll(0.2)
+        assert {s for s, c in link.heartbeats if c == 1} == {a.sysid, b.sysid}
+        link.param_set("MIS_TAKEOFF_ALT", 2.25)                              # to b only
+    assert b.gcs.param_get("MIS_TAKEOFF_ALT").value == 2.25
+    assert a.gcs.param_get("MIS_TAKEOFF_ALT").value != 2.25
+    with a.link() as own:                                                  # a's own port: a alone
+        own.spin(0.5)
+        assert {s for s, c in own.heartbeats if c == 1} == {a.sysid}
