@@ -15,6 +15,10 @@ values of one sensor datagram from the simulator (ODOMETRY + 4 x RAW_RPM)::
     10-12  rollspeed, pitchspeed, yawspeed (rad/s, body FRD)   ODOMETRY
     13-16  frequency of rotor 1..4 (rpm)           RAW_RPM, index 0..3
 
+:func:`unpack_sensor_datagram` reads a sensor datagram as the plant packs it (five unsigned
+MAVLink 2 frames, checksums checked) in a few us instead of pymavlink's 100 us; anything else
+(signed, other frames, a bad checksum) it leaves to pymavlink (``sensors_from_messages``).
+
 Actuator wire vector (float32, 4): HIL_ACTUATOR_CONTROLS ``controls[0..3]`` = rotor speed
 command / MDL_W_MAX, clipped to [0, 1]; the other 12 controls are 0.
 
@@ -32,6 +36,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from ftsitl.x25 import x25, x25_byte
 
 N_WIRE_SENSORS = 17
 (WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
@@ -86,6 +92,62 @@ def decode_sensors(wire_f32) -> np.ndarray:
     out = np.empty(N_MEAS)
     decode_sensors_into(np.asarray(wire_f32, dtype=np.float32), out)
     return out
+
+
+_MSG_ID_ODOMETRY = 331          # common.xml; checked against pymavlink in the tests
+_CRC_EXTRA_ODOMETRY = 91
+_ODOMETRY_LEN = 233             # u64 time_usec, 55 floats, 5 bytes (frame ids, extensions)
+_MSG_ID_RAW_RPM = 339
+_CRC_EXTRA_RAW_RPM = 199
+_RAW_RPM_LEN = 5                # float frequency, u8 index
+
+
+@njit(cache=True)
+def unpack_sensor_datagram(buf, sysid, compid, out):
+    """One sensor datagram (uint8 array) -> its ODOMETRY's time_usec, the wire vector in
+    ``out`` (float32, 17); -1 (``out`` untouched) unless ``buf`` is exactly ODOMETRY then four
+    RAW_RPM (indices 0..3, each once), unsigned MAVLink 2 frames from (``sysid``, ``compid``)
+    with good checksums and both ODOMETRY frame ids MAV_FRAME_LOCAL_NED (1). The same values
+    as pymavlink then :func:`sensors_from_messages` (MAVLink 2 trailing zeros restored)."""
+    n = buf.shape[0]
+    wire = np.empty(17, dtype=np.float32)
+    time_usec = np.int64(-1)
+    seen = 0
+    pos = 0
+    for k in range(5):
+        if pos + 12 > n or buf[pos] != 0xFD or buf[pos + 2] != 0:   # STX v2, no incompat flags
+            return -1
+        plen = np.int64(buf[pos + 1])
+        end = pos + 10 + plen
+        if end + 2 > n or buf[pos + 5] != sysid or buf[pos + 6] != compid:
+            return -1
+        msgid = np.int64(buf[pos + 7]) | (np.int64(buf[pos + 8]) << 8) | (np.int64(buf[pos + 9]) << 16)
+        full, want, extra = _RAW_RPM_LEN, _MSG_ID_RAW_RPM, _CRC_EXTRA_RAW_RPM
+        if k == 0:
+            full, want, extra = _ODOMETRY_LEN, _MSG_ID_ODOMETRY, _CRC_EXTRA_ODOMETRY
+        if msgid != want or plen > full:
+            return -1
+        crc = x25_byte(x25(buf, pos + 1, end, 0xFFFF), extra)
+        if buf[end] != (crc & 0xFF) or buf[end + 1] != (crc >> 8):
+            return -1
+        payload = np.zeros(full, dtype=np.uint8)
+        payload[:plen] = buf[pos + 10:end]
+        if k == 0:
+            if payload[228] != 1 or payload[229] != 1:
+                return -1
+            time_usec = payload[0:8].copy().view(np.int64)[0]
+            wire[0:13] = payload[8:60].copy().view(np.float32)
+        else:
+            i = payload[4]
+            if i > 3 or seen & (1 << i):
+                return -1
+            seen |= 1 << i
+            wire[WS_RPM1 + i] = payload[0:4].copy().view(np.float32)[0]
+        pos = end + 2
+    if pos != n or seen != 0b1111 or time_usec < 0:
+        return -1
+    out[:] = wire
+    return time_usec
 
 
 def sensors_from_messages(odom, rpms, out=None) -> np.ndarray | None:

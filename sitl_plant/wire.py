@@ -41,6 +41,8 @@ import math
 import numba
 import numpy as np
 
+from ftsitl.x25 import x25, x25_byte
+
 N_WIRE_SENSORS = 17
 (WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
  WS_ROLLSPEED, WS_PITCHSPEED, WS_YAWSPEED, WS_RPM1, WS_RPM2, WS_RPM3, WS_RPM4) = range(17)
@@ -126,15 +128,6 @@ def actuators_from_message(msg) -> np.ndarray:
 
 # --------------------------------------------------------------------------- framing
 @numba.njit(cache=True)
-def _x25(buf, start, stop, crc):
-    for i in range(start, stop):
-        tmp = (buf[i] ^ (crc & 0xFF)) & 0xFF
-        tmp = (tmp ^ (tmp << 4)) & 0xFF
-        crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
-    return crc
-
-
-@numba.njit(cache=True)
 def _frame(out, pos, payload, plen, seq, sysid, compid, msgid, crc_extra):
     """Write one unsigned MAVLink 2 frame at out[pos:]; MAVLink 2 trailing-zero truncation
     of the payload (at least one byte kept), as pymavlink does. Returns the end position."""
@@ -153,10 +146,7 @@ def _frame(out, pos, payload, plen, seq, sysid, compid, msgid, crc_extra):
     for i in range(plen):
         out[pos + 10 + i] = payload[i]
     end = pos + 10 + plen
-    crc = _x25(out, pos + 1, end, 0xFFFF)
-    tmp = (crc_extra ^ (crc & 0xFF)) & 0xFF
-    tmp = (tmp ^ (tmp << 4)) & 0xFF
-    crc = ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+    crc = x25_byte(x25(out, pos + 1, end, 0xFFFF), crc_extra)
     out[end] = crc & 0xFF
     out[end + 1] = crc >> 8
     return end + 2

@@ -25,7 +25,8 @@ from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
 from ftsitl.mavlink.ports import PLANT_COMPID
 from ftsitl.node import udp_socket
 
-from ..wire import N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into, sensors_from_messages
+from ..wire import (N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into, sensors_from_messages,
+                    unpack_sensor_datagram)
 
 SENSOR_TIMEOUT_SIM_S = 0.1
 """Sensor data are lost after this much simulation time without a sample."""
@@ -126,6 +127,7 @@ class SimLink:
     def warm_up(self) -> None:
         """Compile the wire kernels before the first sample."""
         decode_sensors_into(self.meas_wire, np.empty(16))
+        unpack_sensor_datagram(np.zeros(1, dtype=np.uint8), self.sysid, PLANT_COMPID, self.meas_wire)
         encode_actuators_into(np.zeros(4), self.w_max, self._controls)
 
     def open(self) -> None:
@@ -153,12 +155,17 @@ class SimLink:
 
     def decode(self, data, addr):
         """One datagram from ``addr`` -> (time_usec of a valid sensor set or None, the other
-        messages). A valid set is decoded into :attr:`meas_wire`."""
+        messages). A valid set is decoded into :attr:`meas_wire`: the plant's usual datagram
+        by :func:`autopilot.wire.unpack_sensor_datagram`, anything else by pymavlink."""
         stats = self.stats
         stats["datagrams"] += 1
         if addr != self.plant_addr:
             stats["foreign"] += 1     # only the plant talks on the simulator link
             return None, ()
+        t_usec = unpack_sensor_datagram(np.frombuffer(data, dtype=np.uint8), self.sysid, PLANT_COMPID,
+                                        self.meas_wire)
+        if t_usec >= 0:
+            return int(t_usec), ()
         msgs = parse_datagram(self.parser, data, stats)
         if not msgs:
             return None, ()

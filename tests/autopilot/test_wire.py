@@ -88,3 +88,39 @@ def test_global_and_mission_positions():
     assert wire.mission_position(6, NAN, NAN, 4.0)[2] == 4.0
     assert all(math.isnan(v) for v in wire.mission_position(2, 1.0, 2.0, 3.0))
     assert wire.ned_state(np.arange(16.0))["att"] == (6.0, -7.0, -8.0)
+
+
+def test_the_sensor_datagram_unpacker_reads_what_pymavlink_reads_and_refuses_the_rest():
+    from ftsitl.mavlink.datagram import new_parser, parse_datagram
+    from sitl_plant.wire import SENSOR_DATAGRAM_MAX, encode_sensors, pack_sensor_datagram
+
+    rng = np.random.default_rng(7)
+    parser, stats = new_parser(), {k: 0 for k in ("bad_datagrams", "truncated", "bad_frames")}
+    out, ref = np.empty(17, np.float32), np.empty(17, np.float32)
+    buf = np.empty(SENSOR_DATAGRAM_MAX, np.uint8)
+    for tick in range(300):
+        meas = rng.normal(size=16) * 3
+        if tick % 50 == 0:
+            meas[:] = 0.0                                       # trailing zeros truncated
+        n = pack_sensor_datagram(encode_sensors(meas), tick * 2000, tick & 0xFF, 3, 25, buf)
+        data = bytes(buf[:n])
+        msgs = parse_datagram(parser, data, stats)
+        assert wire.sensors_from_messages(msgs[0], msgs[1:5], ref) is not None
+        assert wire.unpack_sensor_datagram(np.frombuffer(data, np.uint8), 3, 25, out) == tick * 2000
+        assert out.tobytes() == ref.tobytes()
+    good = np.frombuffer(data, np.uint8)
+    out[:] = 5.0
+    for bad in (good[:-1], good[:100], np.concatenate([good, good[-17:]])):
+        assert wire.unpack_sensor_datagram(bad, 3, 25, out) == -1
+    flipped = good.copy()
+    flipped[40] ^= 1                                            # a checksum that fails
+    assert wire.unpack_sensor_datagram(flipped, 3, 25, out) == -1
+    signed = good.copy()
+    signed[2] = 1                                               # MAVLINK_IFLAG_SIGNED: pymavlink's job
+    assert wire.unpack_sensor_datagram(signed, 3, 25, out) == -1
+    assert wire.unpack_sensor_datagram(good, 4, 25, out) == -1                 # another sysid
+    assert wire.unpack_sensor_datagram(good, 3, 1, out) == -1                  # another component
+    assert (out == 5.0).all()                                   # untouched when refused
+    odom, rpm = mavlink2.MAVLink_odometry_message, mavlink2.MAVLink_raw_rpm_message
+    assert (wire._MSG_ID_ODOMETRY, wire._CRC_EXTRA_ODOMETRY) == (odom.id, odom.crc_extra)
+    assert (wire._MSG_ID_RAW_RPM, wire._CRC_EXTRA_RAW_RPM) == (rpm.id, rpm.crc_extra)
