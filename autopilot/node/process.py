@@ -6,9 +6,11 @@ Loop: read the simulator link first (after an answer poll it ``spin_us``, yieldi
 while samples come that fast: :class:`.sim_link.SpinWindow`; then sleep in ``select`` on
 every socket, at most 50 ms so signals and timers are seen);
 when several sensor sets are queued only the newest is stepped (the others are counted as
-``stale_samples``). Every 2 ms of wall time, and whenever idle: drain the ground-station
-links (64 datagrams each at most), the sensor-loss and data-link checks, the 1 Hz wall-clock
-heartbeat, the command and mission protocol timers.
+``stale_samples``). Every 2 ms of wall time, and at once when a timer or a ground
+station's datagram wakes the loop: drain the ground-station links (64 datagrams each at
+most), the sensor-loss and data-link checks, the 1 Hz wall-clock heartbeat, the command and
+mission protocol timers (not around every sample: at 500 Hz that would cost more than the
+step).
 """
 
 from __future__ import annotations
@@ -185,13 +187,16 @@ class AutopilotNode:
                 if now < spin_end:
                     os.sched_yield()   # let the other side run if it shares this core
                     continue
-                self._housekeeping(now)
+                if now >= self._next_housekeeping:
+                    self._housekeeping(now)
                 timeout = self._next_due(now) - now
                 try:
-                    select.select(socks, [], [], max(0.0, min(timeout, MAX_WAIT_S)))
+                    ready = select.select(socks, [], [], max(0.0, min(timeout, MAX_WAIT_S)))[0]
                 except InterruptedError:
-                    pass
-                self._housekeeping(time.monotonic())
+                    ready = ()
+                now = time.monotonic()
+                if ready != [sim.sock] or now >= self._next_housekeeping:
+                    self._housekeeping(now)   # a timer or a ground station, or due
                 continue
             except OSError:
                 continue
