@@ -28,6 +28,7 @@ from pathlib import Path
 from ftsitl.mavlink.ports import GCS_PORT, MAX_INSTANCE, check_instance, gcs_links, instance_ports
 
 from .sitl import Sitl, SitlError
+from .vehicle import UserPort
 
 MAX_COUNT = 64
 """At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
@@ -136,7 +137,7 @@ class Fleet:
         self.stop()
 
 
-class SitlFleet:
+class SitlFleet(UserPort):
     """N ready vehicles of one test and the port they all stream to (the pytest plugin's
     ``sitl_fleet``). ``vehicles[k]``: the (k+1)-th vehicle (:class:`.vehicle.SitlVehicle`,
     its own ``mavlink_url`` and helpers); ``port``: the shared ground-station port, where one
@@ -149,14 +150,6 @@ class SitlFleet:
     @property
     def sysids(self) -> list[int]:
         return [v.sysid for v in self.vehicles]
-
-    @property
-    def mavlink_url(self) -> str:
-        return f"udpin:127.0.0.1:{self.port}"
-
-    @property
-    def mavsdk_url(self) -> str:
-        return f"udpin://0.0.0.0:{self.port}"
 
     def vehicle(self, sysid: int):
         """The vehicle of that sysid (KeyError naming the fleet's sysids if none)."""

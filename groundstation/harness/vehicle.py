@@ -90,7 +90,23 @@ def _is_sim_param(name: str) -> bool:
     return name.upper().startswith("SIM_")
 
 
-class SitlVehicle:
+class UserPort:
+    """The URLs of the loopback UDP port ``port`` a user's client binds (the vehicle streams there)."""
+
+    port: int
+
+    @property
+    def mavlink_url(self) -> str:
+        """The user's port, pymavlink form (``mavutil.mavlink_connection(url)``)."""
+        return f"udpin:127.0.0.1:{self.port}"
+
+    @property
+    def mavsdk_url(self) -> str:
+        """The user's port, MAVSDK form (``System().connect(system_address=url)``)."""
+        return f"udpin://0.0.0.0:{self.port}"
+
+
+class SitlVehicle(UserPort):
     """One plant + autopilot pair (see the module docstring).
 
     Args:
@@ -154,16 +170,6 @@ class SitlVehicle:
     @property
     def speed(self) -> float | None:
         return self.sitl.speed
-
-    @property
-    def mavlink_url(self) -> str:
-        """The user's port, pymavlink form (``mavutil.mavlink_connection(url)``)."""
-        return f"udpin:127.0.0.1:{self.port}"
-
-    @property
-    def mavsdk_url(self) -> str:
-        """The user's port, MAVSDK form (``System().connect(system_address=url)``)."""
-        return f"udpin://0.0.0.0:{self.port}"
 
     @property
     def plant_address(self) -> tuple[str, int]:
