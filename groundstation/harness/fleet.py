@@ -66,6 +66,8 @@ class Fleet:
         stderr; None: ours): each vehicle's own ``vehicle<sysid>/`` below them; ``kw``: the
         other arguments of :class:`.sitl.Sitl`."""
         n = check_count(count, first)
+        if not 1 <= int(gcs_port) <= 65535:
+            raise ValueError(f"--gcs-port {gcs_port}: expected a UDP port 1..65535")
 
         def own(root, sysid):
             if root is None:

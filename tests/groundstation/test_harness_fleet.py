@@ -34,6 +34,8 @@ def test_bad_counts_are_refused_saying_the_bound():
                                 (3, 253, "the last instance 255 is above 254")):
         with pytest.raises(ValueError, match=match):
             check_count(count, first)
+    with pytest.raises(ValueError, match="--gcs-port 70000: expected a UDP port"):
+        Fleet.of(2, gcs_port=70000)
     with pytest.raises(ValueError, match="one vehicle's parameter file"):
         run_sitl(argparse.Namespace(speed=None, count=2, instance=0, params="p.json", airframe=None))
 
