@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="measured window, wall s (default 60)")
     ap.add_argument("--speed", type=float, default=1.0, help="pacing, x real time (default 1)")
     ap.add_argument("--settle", type=float, default=3.0, help="wall s between the starts and the window")
-    ap.add_argument("--side", type=float, default=15.0, help="the missions' square side, m (default 15)")
+    ap.add_argument("--side", type=float, default=20.0, help="the missions' square side, m (default 20: 80 s of legs)")
     ap.add_argument("--alt", type=float, default=3.0, help="the missions' altitude, m (default 3)")
     ap.add_argument("--mission-speed", type=float, default=1.0, help="ground speed, m/s (default 1)")
     ap.add_argument("--no-zenoh", action="store_true", help="the vehicles publish no zenoh topics")
