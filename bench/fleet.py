@@ -36,8 +36,9 @@ from ftsitl.mavlink import mavlink2  # noqa: E402
 from ftsitl.mavlink.ports import HOME_LAT_DEG, HOME_LON_DEG  # noqa: E402
 from ftsitl.topics.bus import ZenohSpec, open_session  # noqa: E402
 from groundstation.commands import arm, mission_start  # noqa: E402
-from groundstation.harness.fleet import Fleet, free_instances  # noqa: E402
+from groundstation.harness.fleet import free_instances  # noqa: E402
 from groundstation.harness.processes import free_udp_port  # noqa: E402
+from groundstation.harness.sitl import Fleet  # noqa: E402
 from groundstation.link import Link  # noqa: E402
 from groundstation.mission import square_mission  # noqa: E402
 
@@ -99,7 +100,7 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="measured window, wall s (default 60)")
     ap.add_argument("--speed", type=float, default=1.0, help="pacing, x real time (default 1)")
     ap.add_argument("--settle", type=float, default=3.0, help="wall s between the starts and the window")
-    ap.add_argument("--side", type=float, default=20.0, help="the missions' square side, m (default 20: 80 s of legs)")
+    ap.add_argument("--side", type=float, default=20.0, help="square side, m (default 20: 80 s of legs)")
     ap.add_argument("--alt", type=float, default=3.0, help="the missions' altitude, m (default 3)")
     ap.add_argument("--mission-speed", type=float, default=1.0, help="ground speed, m/s (default 1)")
     ap.add_argument("--no-zenoh", action="store_true", help="the vehicles publish no zenoh topics")

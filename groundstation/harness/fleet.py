@@ -1,142 +1,23 @@
-"""Several SITL vehicles at once, like PX4's multi-instance SITL: ``groundstation sitl --count N``.
+"""Many SITL vehicles: the test side of ``groundstation sitl --count N``.
 
-:class:`Fleet` runs N :class:`.sitl.Sitl` plant + autopilot pairs, instances ``first`` ..
-``first + N - 1``, with the ports of :mod:`ftsitl.mavlink.ports` (one table for one vehicle
-and for many): instance i is sysid i + 1, its simulator port 4560 + i, its plant 14560 + i,
-its offboard port 14540 + i (MAVSDK), and all N stream to the one GCS port (14550 unless
-moved with ``gcs_port``), each from its own local port 18570 + i, so that one
-QGroundControl, MAVProxy (``vehicle N``) or ``groundstation ... --sysid N`` sees them all
-and answers each where it came from. With zenoh each vehicle publishes under its own sysid
-(``ftsitl/<sysid>/...``) through the one router of ``groundstation sitl``.
+The vehicles themselves, N plant + autopilot pairs on PX4's instance ports with per-pair
+supervision, are :class:`.sitl.Fleet` (with ``groundstation sitl`` in :mod:`.sitl`; re-exported
+here). This module adds what tests and benches need around them:
 
-Supervision is per pair: :meth:`Fleet.supervise` restarts a dead process of any pair as
-:meth:`.sitl.Sitl.supervise` does for one; a pair that is gone for good (stopped by itself
-or dying too often) is stopped and reported, and the other pairs fly on. Only when no pair
-is left does :meth:`Fleet.supervise` raise :class:`.sitl.SitlError` (for one vehicle: the
-pair's own error, as before). :meth:`Fleet.stop` stops them all.
-
-:class:`SitlFleet` is the tests' side (the pytest plugin's ``sitl_fleet``): N ready
-:class:`.vehicle.SitlVehicle` on free ports, each streaming to its own user port and to one
-shared port (``mavlink_url``), like the GCS port above.
+* :class:`SitlFleet`, the pytest plugin's ``sitl_fleet``: N ready :class:`.vehicle.SitlVehicle`
+  on free ports, each streaming to its own user port and to one shared port
+  (``mavlink_url``), the role of PX4's GCS port 14550;
+* :func:`free_instances`: a block of consecutive instances whose fixed PX4 ports are free now,
+  for a test or a bench that runs ``groundstation sitl --count N`` next to other vehicles.
 """
 from __future__ import annotations
 
 import socket
-import time
-from pathlib import Path
 
-from ftsitl.mavlink.ports import GCS_PORT, MAX_INSTANCE, check_instance, gcs_links, instance_ports
+from ftsitl.mavlink.ports import MAX_INSTANCE, instance_ports
 
-from .sitl import Sitl, SitlError
+from .sitl import MAX_COUNT, Fleet, check_count
 from .vehicle import UserPort
-
-MAX_COUNT = 64
-"""At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
-
-
-def check_count(count: int, first: int = 0) -> int:
-    """``count`` as an int, or ValueError when it is < 1, above MAX_COUNT, or the last
-    instance (first + count - 1) is beyond the port table's MAX_INSTANCE."""
-    n = int(count)
-    if not 1 <= n <= MAX_COUNT:
-        raise ValueError(f"--count {count}: expected 1..{MAX_COUNT}")
-    last = check_instance(first) + n - 1
-    if last > MAX_INSTANCE:
-        raise ValueError(f"--count {n} from --instance {first}: the last instance {last} is above "
-                         f"{MAX_INSTANCE} (its sysid must fit a byte)")
-    return n
-
-
-class Fleet:
-    """N plant + autopilot pairs (see the module docstring); ``sitls``: one :class:`.sitl.Sitl`
-    per vehicle, in instance order."""
-
-    def __init__(self, sitls: list[Sitl]):
-        if not sitls:
-            raise ValueError("a fleet needs at least one vehicle")
-        self.sitls = list(sitls)
-        self.live = list(sitls)          # the pairs still supervised
-        self.lost: dict[int, str] = {}   # sysid -> why that pair is gone
-
-    @classmethod
-    def of(cls, count: int, first: int = 0, gcs_port: int = GCS_PORT, state_dir: str | Path | None = None,
-           log_dir: str | Path | None = None, **kw) -> "Fleet":
-        """``count`` vehicles from instance ``first`` on PX4's ports, all streaming to
-        ``gcs_port``; ``state_dir`` (checkpoint, parameters) and ``log_dir`` (the processes'
-        stderr; None: ours): each vehicle's own ``vehicle<sysid>/`` below them; ``kw``: the
-        other arguments of :class:`.sitl.Sitl`."""
-        n = check_count(count, first)
-        if not 1 <= int(gcs_port) <= 65535:
-            raise ValueError(f"--gcs-port {gcs_port}: expected a UDP port 1..65535")
-
-        def own(root, sysid):
-            if root is None:
-                return None
-            path = Path(root) / f"vehicle{sysid}"
-            path.mkdir(parents=True, exist_ok=True)
-            return path
-        return cls([Sitl(instance=i, gcs_ports=gcs_links(i, gcs_port), state_dir=own(state_dir, i + 1),
-                         log_dir=own(log_dir, i + 1), **kw) for i in range(first, first + n)])
-
-    def __len__(self) -> int:
-        return len(self.sitls)
-
-    @property
-    def sysids(self) -> list[int]:
-        return [s.sysid for s in self.sitls]
-
-    def start(self) -> "Fleet":
-        """Start every pair (autopilot, then plant); if one cannot start, stop those started."""
-        try:
-            for s in self.sitls:
-                s.start()
-        except BaseException:
-            self.stop()
-            raise
-        return self
-
-    def supervise(self, now: float | None = None) -> list[str]:
-        """Restart what died, drop a pair gone for good (module docstring); one line each."""
-        now = time.monotonic() if now is None else now
-        lines = []
-        for s in list(self.live):
-            tag = "" if len(self.sitls) == 1 else f"vehicle {s.sysid}: "
-            try:
-                lines += [tag + line for line in s.supervise(now)]
-            except SitlError as e:
-                if len(self.sitls) == 1:
-                    raise
-                self.live.remove(s)
-                self.lost[s.sysid] = str(e)
-                left = ", ".join(str(v.sysid) for v in self.live) or "none"
-                lines.append(f"{tag}{e} (that vehicle only; flying on: {left})")
-        if not self.live:
-            raise SitlError(f"all {len(self.sitls)} vehicles stopped: "
-                            + "; ".join(f"vehicle {k}: {v}" for k, v in self.lost.items()))
-        return lines
-
-    def running(self) -> bool:
-        return bool(self.live) and all(s.running() for s in self.live)
-
-    def stop(self) -> dict[int, dict[str, int | None]]:
-        """Stop every pair; returns the exit codes by sysid."""
-        return {s.sysid: s.stop() for s in self.sitls}
-
-    def endpoints(self) -> list[str]:
-        """What ``groundstation sitl`` prints: one block per vehicle."""
-        if len(self.sitls) == 1:
-            return self.sitls[0].endpoints()
-        lines = []
-        for s in self.sitls:
-            lines.append(f"vehicle sysid {s.sysid} (instance {s.instance}):")
-            lines += ["  " + line for line in s.endpoints()]
-        return lines
-
-    def __enter__(self) -> "Fleet":
-        return self.start()
-
-    def __exit__(self, *exc) -> None:
-        self.stop()
 
 
 class SitlFleet(UserPort):
@@ -205,4 +86,4 @@ def _ports_free(ports: list[int], host: str) -> bool:
             s.close()
 
 
-__all__ = ["MAX_COUNT", "Fleet", "SitlFleet", "check_count", "free_instances"]
+__all__ = ["MAX_COUNT", "Fleet", "SitlFleet", "check_count", "free_instances"]   # Fleet: from .sitl

@@ -28,6 +28,18 @@ where the dead one was: the plant from its checkpoint (``--checkpoint``, the wor
 flight state; it takes over the vehicle in the air, COM_AIR_RESUME). A process that stopped
 by itself (exit 0) or died too often is not restarted: the other is stopped too and
 :class:`SitlError` says which, how and why (the tail of its log).
+
+Several vehicles (``groundstation sitl --count N``, PX4's multi-instance SITL): :class:`Fleet`
+runs N pairs, instances ``first`` .. ``first + N - 1``, with the ports of
+:mod:`ftsitl.mavlink.ports` (one table for one vehicle and for many): instance i is sysid
+i + 1, its simulator port 4560 + i, its plant 14560 + i, its offboard port 14540 + i (MAVSDK),
+and all N stream to the one GCS port (14550 unless moved with ``--gcs-port``), each from its
+own local port 18570 + i, so that one QGroundControl, MAVProxy (``vehicle N``) or
+``groundstation ... --sysid N`` sees them all and answers each where it came from. With zenoh
+each vehicle publishes under its own sysid (``ftsitl/<sysid>/...``) through the one router.
+Supervision is per pair: a pair gone for good is stopped and reported and the others fly on;
+only when none is left does :meth:`Fleet.supervise` raise (for one vehicle: the pair's own
+error, as before). The tests' side (``sitl_fleet``): :mod:`.fleet`.
 """
 from __future__ import annotations
 
@@ -40,7 +52,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ftsitl.cli import add_zenoh_options
-from ftsitl.mavlink.ports import GCS_PORT, PLANT_PORT_BASE, SIM_PORT_BASE, gcs_links
+from ftsitl.mavlink.ports import (GCS_PORT, MAX_INSTANCE, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance,
+                                  gcs_links)
 from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 
 from ..link import LinkTimeout
@@ -290,11 +303,118 @@ class Sitl:
         self.stop()
 
 
+MAX_COUNT = 64
+"""At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
+
+
+def check_count(count: int, first: int = 0) -> int:
+    """``count`` as an int, or ValueError when it is < 1, above MAX_COUNT, or the last
+    instance (first + count - 1) is beyond the port table's MAX_INSTANCE."""
+    n = int(count)
+    if not 1 <= n <= MAX_COUNT:
+        raise ValueError(f"--count {count}: expected 1..{MAX_COUNT}")
+    last = check_instance(first) + n - 1
+    if last > MAX_INSTANCE:
+        raise ValueError(f"--count {n} from --instance {first}: the last instance {last} is above "
+                         f"{MAX_INSTANCE} (its sysid must fit a byte)")
+    return n
+
+
+class Fleet:
+    """N plant + autopilot pairs (see the module docstring); ``sitls``: one :class:`Sitl` per
+    vehicle, in instance order."""
+
+    def __init__(self, sitls: list[Sitl]):
+        if not sitls:
+            raise ValueError("a fleet needs at least one vehicle")
+        self.sitls = list(sitls)
+        self.live = list(sitls)          # the pairs still supervised
+        self.lost: dict[int, str] = {}   # sysid -> why that pair is gone
+
+    @classmethod
+    def of(cls, count: int, first: int = 0, gcs_port: int = GCS_PORT, state_dir: str | Path | None = None,
+           log_dir: str | Path | None = None, **kw) -> "Fleet":
+        """``count`` vehicles from instance ``first`` on PX4's ports, all streaming to
+        ``gcs_port``; ``state_dir`` (checkpoint, parameters) and ``log_dir`` (the processes'
+        stderr; None: ours): each vehicle's own ``vehicle<sysid>/`` below them; ``kw``: the
+        other arguments of :class:`Sitl`."""
+        n = check_count(count, first)
+        if not 1 <= int(gcs_port) <= 65535:
+            raise ValueError(f"--gcs-port {gcs_port}: expected a UDP port 1..65535")
+
+        def own(root, sysid):
+            if root is None:
+                return None
+            path = Path(root) / f"vehicle{sysid}"
+            path.mkdir(parents=True, exist_ok=True)
+            return path
+        return cls([Sitl(instance=i, gcs_ports=gcs_links(i, gcs_port), state_dir=own(state_dir, i + 1),
+                         log_dir=own(log_dir, i + 1), **kw) for i in range(first, first + n)])
+
+    def __len__(self) -> int:
+        return len(self.sitls)
+
+    @property
+    def sysids(self) -> list[int]:
+        return [s.sysid for s in self.sitls]
+
+    def start(self) -> "Fleet":
+        """Start every pair (autopilot, then plant); if one cannot start, stop those started."""
+        try:
+            for s in self.sitls:
+                s.start()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def supervise(self, now: float | None = None) -> list[str]:
+        """Restart what died, drop a pair gone for good (module docstring); one line each."""
+        now = time.monotonic() if now is None else now
+        lines = []
+        for s in list(self.live):
+            tag = "" if len(self.sitls) == 1 else f"vehicle {s.sysid}: "
+            try:
+                lines += [tag + line for line in s.supervise(now)]
+            except SitlError as e:
+                if len(self.sitls) == 1:
+                    raise
+                self.live.remove(s)
+                self.lost[s.sysid] = str(e)
+                left = ", ".join(str(v.sysid) for v in self.live) or "none"
+                lines.append(f"{tag}{e} (that vehicle only; flying on: {left})")
+        if not self.live:
+            raise SitlError(f"all {len(self.sitls)} vehicles stopped: "
+                            + "; ".join(f"vehicle {k}: {v}" for k, v in self.lost.items()))
+        return lines
+
+    def running(self) -> bool:
+        return bool(self.live) and all(s.running() for s in self.live)
+
+    def stop(self) -> dict[int, dict[str, int | None]]:
+        """Stop every pair; returns the exit codes by sysid."""
+        return {s.sysid: s.stop() for s in self.sitls}
+
+    def endpoints(self) -> list[str]:
+        """What ``groundstation sitl`` prints: one block per vehicle."""
+        if len(self.sitls) == 1:
+            return self.sitls[0].endpoints()
+        lines = []
+        for s in self.sitls:
+            lines.append(f"vehicle sysid {s.sysid} (instance {s.instance}):")
+            lines += ["  " + line for line in s.endpoints()]
+        return lines
+
+    def __enter__(self) -> "Fleet":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
 def run_sitl(args) -> int:
     """``groundstation sitl``: start the vehicles (``--count N``, from ``--instance``), print the
     endpoints, run until Ctrl-C / SIGTERM / SIGHUP (see :mod:`.fleet` for several)."""
-    from .fleet import Fleet, check_count
-
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
@@ -388,5 +508,5 @@ def register(sub) -> None:
     p.set_defaults(func=_cli_sitl)
 
 
-__all__ = ["Sitl", "SitlError", "exit_reason", "free_udp_port", "model_params", "open_router", "run_sitl",
-           "register"]
+__all__ = ["MAX_COUNT", "Fleet", "Sitl", "SitlError", "check_count", "exit_reason", "free_udp_port",
+           "model_params", "open_router", "run_sitl", "register"]

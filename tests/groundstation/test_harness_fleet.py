@@ -8,8 +8,8 @@ import time
 import pytest
 from test_harness_sitl import Proc, _sitl
 
-from groundstation.harness.fleet import Fleet, check_count, free_instances
-from groundstation.harness.sitl import SitlError, run_sitl
+from groundstation.harness.fleet import free_instances
+from groundstation.harness.sitl import Fleet, SitlError, check_count, run_sitl
 from groundstation.link import Link
 
 
