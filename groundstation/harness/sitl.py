@@ -35,6 +35,18 @@ the instance another process holds end it before anything starts, with one line 
 free ``--instance``; SIGINT, SIGTERM and SIGHUP (the terminal closed) stop both processes
 (and the kernel stops them if it dies without: ``die_with_parent``); their stderr goes to log
 files whose lines are relayed to the terminal, and the exit prints their counters in words.
+
+Several vehicles (``groundstation sitl --count N``, PX4's multi-instance SITL): :class:`Fleet`
+runs N pairs, instances ``first`` .. ``first + N - 1``, with the ports of
+:mod:`ftsitl.mavlink.ports` (one table for one vehicle and for many): instance i is sysid
+i + 1, its simulator port 4560 + i, its plant 14560 + i, its offboard port 14540 + i (MAVSDK),
+and all N stream to the one GCS port (14550 unless moved with ``--gcs-port``), each from its
+own local port 18570 + i, so that one QGroundControl, MAVProxy (``vehicle N``) or
+``groundstation ... --sysid N`` sees them all and answers each where it came from. With zenoh
+each vehicle publishes under its own sysid (``ftsitl/<sysid>/...``) through the one router.
+Supervision is per pair: a pair gone for good is stopped and reported and the others fly on;
+only when none is left does :meth:`Fleet.supervise` raise (for one vehicle: the pair's own
+error, as before). The tests' side (``sitl_fleet``): :mod:`.fleet`.
 """
 from __future__ import annotations
 
@@ -47,7 +59,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ftsitl.cli import add_zenoh_options
-from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
+from ftsitl.mavlink.ports import (GCS_PORT, MAX_INSTANCE, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance,
+                                  gcs_links)
 from ftsitl.node import EXIT_PORT_IN_USE
 from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 
@@ -133,7 +146,7 @@ class Sitl:
         if self.sim_port is None:
             self.sim_port = SIM_PORT_BASE + i
         if self.gcs_ports is None:
-            self.gcs_ports = [(r + (i if plus_i else 0), loc + i) for r, loc, plus_i in GCS_DEFAULTS]
+            self.gcs_ports = gcs_links(i)
         self.plant: subprocess.Popen | None = None
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
@@ -305,20 +318,136 @@ class Sitl:
         self.stop()
 
 
+MAX_COUNT = 64
+"""At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
+
+
+def check_count(count: int, first: int = 0) -> int:
+    """``count`` as an int, or ValueError when it is < 1, above MAX_COUNT, or the last
+    instance (first + count - 1) is beyond the port table's MAX_INSTANCE."""
+    n = int(count)
+    if not 1 <= n <= MAX_COUNT:
+        raise ValueError(f"--count {count}: expected 1..{MAX_COUNT}")
+    last = check_instance(first) + n - 1
+    if last > MAX_INSTANCE:
+        raise ValueError(f"--count {n} from --instance {first}: the last instance {last} is above "
+                         f"{MAX_INSTANCE} (its sysid must fit a byte)")
+    return n
+
+
+class Fleet:
+    """N plant + autopilot pairs (see the module docstring); ``sitls``: one :class:`Sitl` per
+    vehicle, in instance order."""
+
+    def __init__(self, sitls: list[Sitl]):
+        if not sitls:
+            raise ValueError("a fleet needs at least one vehicle")
+        self.sitls = list(sitls)
+        self.live = list(sitls)          # the pairs still supervised
+        self.lost: dict[int, str] = {}   # sysid -> why that pair is gone
+
+    @classmethod
+    def of(cls, count: int, first: int = 0, gcs_port: int = GCS_PORT, state_dir: str | Path | None = None,
+           log_dir: str | Path | None = None, **kw) -> "Fleet":
+        """``count`` vehicles from instance ``first`` on PX4's ports, all streaming to
+        ``gcs_port``; ``state_dir`` (checkpoint, parameters) and ``log_dir`` (the processes'
+        stderr; None: ours): each vehicle's own ``vehicle<sysid>/`` below them; ``kw``: the
+        other arguments of :class:`Sitl`."""
+        n = check_count(count, first)
+        if not 1 <= int(gcs_port) <= 65535:
+            raise ValueError(f"--gcs-port {gcs_port}: expected a UDP port 1..65535")
+
+        def own(root, sysid):
+            if root is None:
+                return None
+            path = Path(root) / f"vehicle{sysid}"
+            path.mkdir(parents=True, exist_ok=True)
+            return path
+        return cls([Sitl(instance=i, gcs_ports=gcs_links(i, gcs_port), state_dir=own(state_dir, i + 1),
+                         log_dir=own(log_dir, i + 1), **kw) for i in range(first, first + n)])
+
+    def __len__(self) -> int:
+        return len(self.sitls)
+
+    @property
+    def sysids(self) -> list[int]:
+        return [s.sysid for s in self.sitls]
+
+    def start(self) -> "Fleet":
+        """Start every pair (autopilot, then plant); if one cannot start, stop those started."""
+        try:
+            for s in self.sitls:
+                s.start()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def supervise(self, now: float | None = None) -> list[str]:
+        """Restart what died, drop a pair gone for good (module docstring); one line each."""
+        now = time.monotonic() if now is None else now
+        lines = []
+        for s in list(self.live):
+            tag = "" if len(self.sitls) == 1 else f"vehicle {s.sysid}: "
+            try:
+                lines += [tag + line for line in s.supervise(now)]
+            except SitlError as e:
+                if len(self.sitls) == 1:
+                    raise
+                self.live.remove(s)
+                self.lost[s.sysid] = str(e)
+                left = ", ".join(str(v.sysid) for v in self.live) or "none"
+                lines.append(f"{tag}{e} (that vehicle only; flying on: {left})")
+        if not self.live:
+            raise SitlError(f"all {len(self.sitls)} vehicles stopped: "
+                            + "; ".join(f"vehicle {k}: {v}" for k, v in self.lost.items()))
+        return lines
+
+    def running(self) -> bool:
+        return bool(self.live) and all(s.running() for s in self.live)
+
+    def stop(self) -> dict[int, dict[str, int | None]]:
+        """Stop every pair; returns the exit codes by sysid."""
+        return {s.sysid: s.stop() for s in self.sitls}
+
+    def endpoints(self) -> list[str]:
+        """What ``groundstation sitl`` prints: one block per vehicle."""
+        if len(self.sitls) == 1:
+            return self.sitls[0].endpoints()
+        lines = []
+        for s in self.sitls:
+            lines.append(f"vehicle sysid {s.sysid} (instance {s.instance}):")
+            lines += ["  " + line for line in s.endpoints()]
+        return lines
+
+    def __enter__(self) -> "Fleet":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
 def run_sitl(args) -> int:
-    """``groundstation sitl``: start both, print the endpoints, run until Ctrl-C, SIGTERM or
-    SIGHUP (see the module docstring); SitlError before anything starts when the instance's
-    ports are taken."""
+    """``groundstation sitl``: start the vehicles (``--count N``, from ``--instance``), print the
+    endpoints, run until Ctrl-C, SIGTERM or SIGHUP (see the module docstring); SitlError before
+    anything starts when a vehicle's ports are taken."""
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
-    check_ports_free(args.instance)
-    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoint, params, logs
+    count = check_count(getattr(args, "count", 1), args.instance)
+    params_file = getattr(args, "params", None)
+    if params_file and count > 1:
+        raise ValueError("--params FILE is one vehicle's parameter file: with --count each vehicle "
+                         "keeps its own (set them with groundstation param set --sysid N)")
+    gcs_port = getattr(args, "gcs_port", None) or GCS_PORT
+    check_ports_free(args.instance, count, gcs_port)
+    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoints, params, logs
     router, vehicles = open_router(args)
-    sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
-                params_file=getattr(args, "params", None), state_dir=state.name, zenoh=vehicles,
-                log_dir=state.name, die_with_parent=True)
-    relay = lifecycle.LogRelay([Path(state.name) / "plant.log", Path(state.name) / "autopilot.log"])
+    fleet = Fleet.of(count, args.instance, gcs_port=gcs_port, speed=speed if speed is not None else 1.0,
+                     airframe=args.airframe, params_file=params_file, state_dir=state.name,
+                     log_dir=state.name, zenoh=vehicles, die_with_parent=True)
+    relays = {s.sysid: lifecycle.LogRelay([Path(s.log_dir) / "plant.log", Path(s.log_dir) / "autopilot.log"])
+              for s in fleet.sitls}
     stop = {"now": False}
 
     def on_signal(sig, _frame):
@@ -326,46 +455,61 @@ def run_sitl(args) -> int:
         if sig == signal.SIGHUP:        # no terminal any more: nothing may fail on writing to it
             lifecycle.detach_output()
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    sysids = fleet.sysids
     try:
-        sitl.start()
-        print(f"groundstation sitl: instance {args.instance}, lockstep at {sitl.speed:g}x real time")
-        for line in sitl.endpoints():
+        fleet.start()
+        who = (f"instance {args.instance}" if count == 1 else
+               f"{count} vehicles, instances {args.instance}..{args.instance + count - 1} "
+               f"(sysids {sysids[0]}..{sysids[-1]})")
+        print(f"groundstation sitl: {who}, lockstep at {fleet.sitls[0].speed:g}x real time")
+        for line in fleet.endpoints():
             print("  " + line)
         if vehicles is not None:
-            print(f"  zenoh      topics ftsitl/{sitl.sysid}/{{autopilot,plant}}/* via "
+            ids = str(sysids[0]) if count == 1 else "{" + ",".join(map(str, sysids)) + "}"
+            print(f"  zenoh      topics ftsitl/{ids}/{{autopilot,plant}}/* via "
                   f"{', '.join(vehicles.connect)} (groundstation watch / record)")
-        print("Ctrl-C stops both.", flush=True)
+        print("Ctrl-C stops " + ("both." if count == 1 else "them all."), flush=True)
         while not stop["now"]:
-            _relay(relay)
-            for line in sitl.supervise():
+            _relay(relays)
+            for line in fleet.supervise():
                 print(f"groundstation sitl: {line}", flush=True)
             time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
     finally:
-        codes = sitl.stop()
-        _relay(relay)
+        codes = fleet.stop()
+        _relay(relays)
         if router is not None:
             router.close()
         for s, h in old.items():
             signal.signal(s, h)
         state.cleanup()
-    print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
-    restarts = {name: len(times) for name, times in sitl.restarts.items()}
-    for line in lifecycle.exit_summary(relay.stats, restarts):
-        print("  " + line)
+    said = {k: f"plant {c['plant']}, autopilot {c['autopilot']}" for k, c in codes.items()}
+    print("groundstation sitl: stopped (" + ("".join(said.values()) if count == 1 else
+                                             "; ".join(f"vehicle {k}: {v}" for k, v in said.items())) + ")")
+    for sitl in fleet.sitls:
+        restarts = {name: len(times) for name, times in sitl.restarts.items()}
+        summary = lifecycle.exit_summary(relays[sitl.sysid].stats, restarts)
+        if count > 1 and summary:
+            print(f"  vehicle {sitl.sysid}:")
+        for line in summary:
+            print(("    " if count > 1 else "  ") + line)
     return 0
 
 
-def check_ports_free(instance: int, host: str = "127.0.0.1") -> None:
-    """SitlError (one line, with a free ``--instance`` to use) when a port of ``instance`` is taken."""
-    busy = lifecycle.busy_ports(Sitl(instance=instance).own_ports(), host)
+def check_ports_free(first: int, count: int = 1, gcs_port: int = GCS_PORT, host: str = "127.0.0.1") -> None:
+    """SitlError (one line, with a free ``--instance`` to use) when a port of the ``count``
+    vehicles from instance ``first`` is taken."""
+    def ports_of(i: int) -> list[tuple[int, str]]:
+        return [p for s in Fleet.of(count, i, gcs_port=gcs_port).sitls for p in s.own_ports()]
+    busy = lifecycle.busy_ports(ports_of(first), host)
     if busy:
-        other = lifecycle.free_instance(lambda i: Sitl(instance=i).own_ports(), instance, host)
-        raise SitlError(lifecycle.busy_message(instance, busy, host, other))
+        last = MAX_INSTANCE - count + 1
+        other = lifecycle.free_instance(ports_of, first, host, last=last) if first < last else None
+        raise SitlError(lifecycle.busy_message(first, busy, host, other))
 
 
-def _relay(relay: lifecycle.LogRelay) -> None:
+def _relay(relays: dict[int, lifecycle.LogRelay]) -> None:
     """The children's new log lines to our stderr, where theirs went before."""
-    lines = relay.lines()
+    lines = [line for relay in relays.values() for line in relay.lines()]
     if lines:
         print("\n".join(lines), file=sys.stderr, flush=True)
 
@@ -403,12 +547,16 @@ def register(sub) -> None:
     p.add_argument("--speed", type=float, metavar="F", help="F times real time (lockstep, default 1)")
     p.add_argument("--airframe", metavar="FILE", help="airframe TOML for the plant and the nominal model")
     p.add_argument("--instance", type=int, default=0, metavar="N",
-                   help="vehicle instance: sysid N+1, ports +N (default 0)")
+                   help="vehicle instance: sysid N+1, ports +N (default 0); the first one with --count")
+    p.add_argument("--count", type=int, default=1, metavar="N",
+                   help="N vehicles, instances --instance .. +N-1, all streaming to the GCS port (default 1)")
+    p.add_argument("--gcs-port", type=int, default=GCS_PORT, metavar="PORT",
+                   help=f"the ground-station port every vehicle streams to (default {GCS_PORT})")
     p.add_argument("--params", metavar="FILE", help="the autopilot's parameter file (loaded, saved on PARAM_SET)")
     add_zenoh_options(p, "route the vehicles' topics (default: listen on tcp/127.0.0.1:7447)")
     p.add_argument("--no-zenoh", action="store_true", help="no zenoh: the vehicles publish no topics")
     p.set_defaults(func=_cli_sitl)
 
 
-__all__ = ["Sitl", "SitlError", "check_ports_free", "exit_reason", "free_udp_port", "model_params",
-           "open_router", "run_sitl", "register"]
+__all__ = ["MAX_COUNT", "Fleet", "Sitl", "SitlError", "check_count", "check_ports_free", "exit_reason",
+           "free_udp_port", "model_params", "open_router", "run_sitl", "register"]
