@@ -242,6 +242,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_ISM_EPS", FLOAT, 0.01, 0.0, 10.0, "rad/s", "FT ISM: boundary |sigma| < eps where the sigmoid replaces sign (eq. 68)"),
     _p("FT_ISM_TMAX", FLOAT, 0.1, 0.0, 10.0, "N m", "FT ISM: largest switching torque |tau_s| added to the linear law"),
     _p("FT_NT_R_ON", FLOAT, 1.0, 0.0, 50.0, "rad/s", "FT NTSMC: below this spin the output's schedule fades (in proportion to the spin) to y = e_nx, the tilt about the actuated axis"),
+    _p("FT_NT_UNTIL", FLOAT, 0.0, 0.0, 60.0, "s", "FT laws 0 and 2: the NTSMC (FT_NT_*) flies the spin-up, this long after the switch, then hands over to the linear law over FT_NT_LIN_DT s (0: the linear law from the switch)"),
     # zenoh topics (autopilot/node/topics.py), Hz of simulation time; 0 off, 500 every control tick
     _p("ZEN_RATE_ODOM", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_odometry (NED position, velocity, attitude, FRD rates)"),
     _p("ZEN_RATE_ANGVEL", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_angular_velocity (FRD body rates)"),
@@ -256,6 +257,7 @@ P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}
 SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
 N_PARAMS = len(SPECS)
 
+assert len(P) == len(SPECS), "a parameter name is declared twice"
 for _s in SPECS:
     assert len(_s.name) <= 16, _s.name
     assert _s.min <= _s.default <= _s.max, _s.name

@@ -106,7 +106,8 @@ def fly(job):
     correct = (j["fdd_switch_s"] is not None and not j["early_switch"]
                and res.report["fdd_motor"] == d["rotor"])
     return {"index": d["index"], "law": law, "model_error": d["model_error"], "rotor": d["rotor"],
-            "speed": d["speed"], "crashed": res.report["crashed"], "survived": j["survived"],
+            "speed": d["speed"], "torque": d["torque"], "start": d["start"], "wind": d["wind"],
+            "crashed": res.report["crashed"], "survived": j["survived"],
             "early": j["early_switch"], "wrong": j["wrong_rotor"], "correct": correct,
             "max_dev": j["max_dev_m"], "rmse": res.report["pos_rmse_5_20_m"],
             "chat": chattering(res.log, j["fdd_switch_s"]), "switch": j["fdd_switch_s"], "sc": sc}
@@ -224,7 +225,8 @@ def main(argv=None) -> int:
                        key=lambda x: -(x["max_dev"] if x["max_dev"] is not None else 1e3))
             for x in r[:a.worst]:
                 print(f"{'':8s}  run {x['index']:4d} e {x['model_error']} rotor {x['rotor']}"
-                      f" v {x['speed']:.2f} dev {x['max_dev']} rmse {x['rmse']} crashed {x['crashed']}"
+                      f" v {x['speed']:.2f} torque {x['torque']} {x['start']} wind {x['wind']:.2f}"
+                      f" dev {x['max_dev']} rmse {x['rmse']} crashed {x['crashed']}"
                       f" correct {x['correct']}")
     return 0
 

@@ -269,6 +269,18 @@ def ft_idle_rotor(r, axis, idle, i_u, g_eq, l, prm):
     return f_idle
 
 
+@njit(cache=True, inline="always")
+def rate_guard(w_a, w_max, gain, i_a):
+    """Torque [N m] about the actuated axis that holds its body rate w_a [rad/s] within
+    +-w_max: -i_a gain (|w_a| - w_max) sgn(w_a) outside, zero inside (gain [1/s], i_a
+    [kg m^2]); it keeps a law from spinning the vehicle up about its own tilt axis."""
+    if w_a > w_max:
+        return -i_a * gain * (w_a - w_max)
+    if w_a < -w_max:
+        return -i_a * gain * (w_a + w_max)
+    return 0.0
+
+
 @njit(cache=True)
 def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min, xs):
     """Steady state of the reduced-attitude model under a constant body disturbance.
@@ -416,11 +428,7 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     # rate guard on the actuated axis: the law may not spin the vehicle up about
     # its own tilt axis beyond FT_W_MAX (it would trade a bounded drift for a flip)
     wa = omega[0] if axis == 0 else omega[1]
-    wmax = prm[pp.I_FT_W_MAX]
-    if wa > wmax:
-        tau_cmd -= ia * prm[pp.I_FT_W_GUARD] * (wa - wmax)
-    elif wa < -wmax:
-        tau_cmd -= ia * prm[pp.I_FT_W_GUARD] * (wa + wmax)
+    tau_cmd += rate_guard(wa, prm[pp.I_FT_W_MAX], prm[pp.I_FT_W_GUARD], ia)
     return uf, tau_cmd
 
 

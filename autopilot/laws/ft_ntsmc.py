@@ -55,7 +55,7 @@ from numba import njit
 
 from .. import model as md
 from .. import params as pp
-from .fault_tolerant import ft_disturbance_equilibrium, pair_layout
+from .fault_tolerant import ft_disturbance_equilibrium, pair_layout, rate_guard
 from .odd import opow, sgmf
 
 NTSMC_WORK_N = 12           # work of ntsmc_inner
@@ -193,11 +193,7 @@ def ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, is
     tau_cmd = tau_des + prm[pp.I_FT_NT_LEAD] * (tau_des - ta)
     # rate guard on the actuated axis (the measured rate, canonical)
     wa = omega[1] if axis == 1 else -omega[0]
-    wmax = prm[pp.I_FT_NT_W_MAX]
-    if wa > wmax:
-        tau_cmd -= iy * prm[pp.I_FT_NT_W_GUARD] * (wa - wmax)
-    elif wa < -wmax:
-        tau_cmd -= iy * prm[pp.I_FT_NT_W_GUARD] * (wa + wmax)
+    tau_cmd += rate_guard(wa, prm[pp.I_FT_NT_W_MAX], prm[pp.I_FT_NT_W_GUARD], iy)
     sgn = 1.0 if axis == 1 else -1.0
     tel[0] = s
     tel[1] = y

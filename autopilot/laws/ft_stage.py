@@ -80,10 +80,27 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
         uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
                                kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
-        if law == FT_LAW_ISM:
+        # the NTSMC's spin-up (FT_NT_UNTIL s after the switch), handed over linearly over FT_NT_LIN_DT s
+        t_nt = prm[pp.I_FT_NT_UNTIL]
+        w_nt = 0.0
+        if t_nt > 0.0:
+            w_nt = min(1.0, max(0.0, (t_nt + prm[pp.I_FT_NT_LIN_DT] - t_since_switch) / prm[pp.I_FT_NT_LIN_DT]))
+        term = 0.0
+        if w_nt > 0.0:
+            uf_n, tau_n = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale,
+                                      prm, work_nt, kffs, ft_tel)
+            uf = w_nt * uf_n + (1.0 - w_nt) * uf
+            tau_cmd = w_nt * tau_n + (1.0 - w_nt) * tau_cmd
+            term = w_nt * ft_tel[2]
+        if law == FT_LAW_ISM and w_nt < 1.0:
+            # the integral sliding mode starts where the linear law starts to fly
             s_i = iscale if prm[pp.I_FT_I_DESIGN] >= 1.0 else 1.0
-            tau_cmd += ism_step(omega, tau_act, g_hat, axis, kr_est, s_i, t_since_switch, ism, prm, dt,
-                                ft_tel)
+            tau_cmd += (1.0 - w_nt) * ism_step(omega, tau_act, g_hat, axis, kr_est, s_i,
+                                               t_since_switch - (t_nt if t_nt > 0.0 else 0.0), ism, prm,
+                                               dt, ft_tel)
+            term += (1.0 - w_nt) * ft_tel[2]
+        if law == FT_LAW_ISM or w_nt > 0.0:
+            ft_tel[2] = term
             ft_tel[3] = tau_cmd
     else:
         # the NTSMC; for FT_NT_LIN_T s after the switch the linear law's spin-up (pole
