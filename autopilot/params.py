@@ -243,6 +243,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_ISM_TMAX", FLOAT, 0.1, 0.0, 10.0, "N m", "FT ISM: largest switching torque |tau_s| added to the linear law"),
     _p("FT_NT_R_ON", FLOAT, 1.0, 0.0, 50.0, "rad/s", "FT NTSMC: below this spin the output's schedule fades (in proportion to the spin) to y = e_nx, the tilt about the actuated axis"),
     _p("FT_NT_UNTIL", FLOAT, 0.0, 0.0, 60.0, "s", "FT laws 0 and 2: the NTSMC (FT_NT_*) flies the spin-up, this long after the switch, then hands over to the linear law over FT_NT_LIN_DT s (0: the linear law from the switch)"),
+    _p("FT_K_FADE", FLOAT, 0.0, 0.0, 50.0, "", "FT linear law: its gains on the unactuated axis' tilt and rate fade in with the measured spin up to FT_K_FADE x FT_R_MIN (0: off)"),
     # zenoh topics (autopilot/node/topics.py), Hz of simulation time; 0 off, 500 every control tick
     _p("ZEN_RATE_ODOM", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_odometry (NED position, velocity, attitude, FRD rates)"),
     _p("ZEN_RATE_ANGVEL", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_angular_velocity (FRD body rates)"),

@@ -405,6 +405,14 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     s = 0.0
     for k in range(NX):
         s += K[k] * (xi[k] - xs[k])
+    kfade = prm[pp.I_FT_K_FADE]
+    if kfade > 0.0:
+        # before the spin is up the gyroscopic coupling that lets the pair move the unactuated
+        # axis is ~ r: its gains (scheduled at FT_R_MIN) are faded with the measured spin
+        fu = min(1.0, abs(omega[2]) / (kfade * rmin))
+        ju = 1 if axis == 1 else 0          # the unactuated tilt (n_By, pair on pitch) ...
+        jr = 2 if axis == 1 else 3          # ... and rate (p)
+        s -= (1.0 - fu) * (K[ju] * (xi[ju] - xs[ju]) + K[jr] * (xi[jr] - xs[jr]))
     kreach = prm[pp.I_FT_REACH_K]
     if kreach <= 0.0:
         tau_cmd = tau_ff - s - ia * ga
