@@ -5,9 +5,10 @@
 Prints, over the failure runs of the campaign in DIR: survival with Wilson's 95 % interval,
 crashes, FDD false alarms (switch before the failure), wrong rotor, missed; then over the
 flights whose detection was correct (the right rotor, after the failure), what the law
-controls: crashes, fly-aways (max deviation > 10 m), deviation > 3 m, the max deviation's
-p50 / p90 / max, and the same split by model error (RMSE 5-20 s mean over the flights that
-have one).  A crashed flight without a max deviation counts as 1,000 m.
+controls: crashes, fly-aways (not crashed, max deviation > 10 m), deviation > 3 m (crashes
+included), the max deviation's p50 / p90 / max, and the same split by model error (RMSE 5-20 s
+mean over the flights that have one).  A crashed flight without a max deviation counts as
+1,000 m.
 """
 from __future__ import annotations
 
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
         d = _dev(g)
         rm = [r["pos_rmse_5_20_m"] for r in g if r["pos_rmse_5_20_m"] is not None]
         print(f"{label}: {len(g)}  crashed {sum(bool(r['crashed']) for r in g)}"
-              f"  fly-away {int((d > FLYAWAY_M).sum())}"
+              f"  fly-away {sum(dv > FLYAWAY_M and not r['crashed'] for dv, r in zip(d, g))}"
               f"  dev>3m {int((d > 3.0).sum())}  survived {sum(bool(r['survived']) for r in g)}"
               f"  max dev p50 {np.percentile(d, 50):.2f} p90 {np.percentile(d, 90):.2f} max {d.max():.2f} m"
               f"  RMSE5-20 mean {np.mean(rm) if rm else float('nan'):.3f} m")

@@ -8,7 +8,10 @@ from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 (the
 the linear reduced-attitude state feedback (laws/fault_tolerant.py ft_inner) with the
 integral sliding mode and terminal reaching law of laws/ft_ism.py added (ism_step), 2 the
 linear law alone, 3 the nonsingular terminal sliding mode (laws/ft_ntsmc.py ntsmc_inner).
-The paper's law (CTL_FT_LAW = 1) is not run here
+For laws 0 and 2, FT_NT_UNTIL > 0 lets the NTSMC fly the first FT_NT_UNTIL s after the switch
+(the spin-up), handed over to the linear law linearly over FT_NT_LIN_DT s; the integral
+sliding mode then starts at the hand-over (off by default: measured, not better, see
+docs/fault_tolerant_law.md).  The paper's law (CTL_FT_LAW = 1) is not run here
 (laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair).
 """
 import math
@@ -84,7 +87,8 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         t_nt = prm[pp.I_FT_NT_UNTIL]
         w_nt = 0.0
         if t_nt > 0.0:
-            w_nt = min(1.0, max(0.0, (t_nt + prm[pp.I_FT_NT_LIN_DT] - t_since_switch) / prm[pp.I_FT_NT_LIN_DT]))
+            dt_h = prm[pp.I_FT_NT_LIN_DT]
+            w_nt = min(1.0, max(0.0, (t_nt + dt_h - t_since_switch) / dt_h))
         term = 0.0
         if w_nt > 0.0:
             uf_n, tau_n = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale,

@@ -1,0 +1,82 @@
+"""The fault-tolerant stage (laws/ft_stage.py ft_step): the NTSMC's spin-up handed over to the
+linear law (FT_NT_UNTIL, FT_NT_LIN_DT), the integral sliding mode restarted where the linear law
+takes over, the rate guard on the actuated axis, and the linear law's unactuated-axis gains
+faded in with the measured spin (FT_K_FADE)."""
+import numpy as np
+import pytest
+
+from autopilot import params as pp
+from autopilot.laws.fault_tolerant import FT_INNER_WORK_N, K_CACHE_N, rate_guard
+from autopilot.laws.ft_ism import ISM_N
+from autopilot.laws.ft_ntsmc import NTSMC_TEL_N, NTSMC_WORK_N
+from autopilot.laws.ft_stage import ft_step
+
+DT = 0.002
+
+
+def prm(**kw):
+    ps = pp.ParamStore()
+    ps.update(kw)
+    return ps.pack()
+
+
+def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3)):
+    """One ft_step from a fixed state (fresh internal states) -> (uf, tau_cmd, ism, ft_tel)."""
+    pos = np.array([0.3, -0.2, 2.4]); vel = np.array([0.2, 0.1, 0.0])
+    ref = np.zeros(9); ref[2] = 2.5
+    ism = np.zeros(ISM_N); tel = np.zeros(NTSMC_TEL_N)
+    kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
+    uf, tau, f_idle = ft_step(pos, vel, np.array(eul), np.array(omega), ref, np.zeros(3), np.zeros(3),
+                              np.array([0.3, -0.2, 0.0]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
+                              np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]], 1.0, kcache, p, DT,
+                              np.zeros(3), np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
+                              ism, tel)
+    return uf, tau, ism, tel
+
+
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_the_ntsmc_flies_the_spin_up_then_hands_over_to_the_linear_law(lost):
+    omega = (0.4, -0.3, 2.5 if lost in (2, 4) else -2.5)
+    hand = dict(FT_NT_UNTIL=1.0, FT_NT_LIN_DT=0.5)
+    ntsmc = step(prm(CTL_FT_LAW=3), 0.5, lost, omega)
+    linear = step(prm(CTL_FT_LAW=2), 0.5, lost, omega)
+    assert abs(ntsmc[1] - linear[1]) > 1e-3                  # the two laws differ in this state
+    during = step(prm(CTL_FT_LAW=2, **hand), 0.5, lost, omega)
+    assert during[:2] == pytest.approx(ntsmc[:2], rel=1e-12, abs=1e-15)
+    half = step(prm(CTL_FT_LAW=2, **hand), 1.25, lost, omega)
+    both = [step(prm(CTL_FT_LAW=law), 1.25, lost, omega)[1] for law in (3, 2)]
+    assert half[1] == pytest.approx(0.5 * (both[0] + both[1]), rel=1e-9)
+    after = step(prm(CTL_FT_LAW=2, **hand), 1.6, lost, omega)
+    assert after[:2] == pytest.approx(step(prm(CTL_FT_LAW=2), 1.6, lost, omega)[:2], rel=1e-12)
+
+
+def test_the_integral_sliding_mode_starts_where_the_linear_law_starts_to_fly():
+    p = prm(CTL_FT_LAW=0, FT_NT_UNTIL=1.0)
+    omega = (0.4, -0.3, 2.5)
+    assert not step(p, 0.5, 2, omega)[2].any()               # the NTSMC alone: the ISM is not run
+    ism = step(p, 1.0 + 0.5 * DT, 2, omega)[2]               # its first tick: restarted at w_a
+    assert ism[1] == omega[1]                                # pair on pitch (rotor 2 lost): w_a = q
+    assert ism[2] == 0.0
+
+
+@pytest.mark.parametrize("w", [-5.0, -3.0, 0.0, 2.9, 3.5, 8.0])
+def test_rate_guard_acts_only_outside_the_band_and_against_the_rate(w):
+    tau = rate_guard(w, 3.0, 30.0, 0.006)
+    if abs(w) <= 3.0:
+        assert tau == 0.0
+    else:
+        assert tau * w < 0.0
+        assert abs(tau) == pytest.approx(0.006 * 30.0 * (abs(w) - 3.0))
+
+
+def test_k_fade_removes_the_unactuated_axis_gains_before_the_spin_and_not_after():
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0)                  # guard out of the way
+    fade = dict(base, FT_K_FADE=2.0)
+    # no spin: the faded law does not react to the unactuated axis' rate (p, pair on pitch)
+    t0 = [step(prm(**fade), 0.5, 2, (p_u, -0.3, 0.0))[1] for p_u in (0.0, 1.0)]
+    assert t0[0] == pytest.approx(t0[1], rel=1e-12)
+    u0 = [step(prm(**base), 0.5, 2, (p_u, -0.3, 0.0))[1] for p_u in (0.0, 1.0)]
+    assert abs(u0[0] - u0[1]) > 0.05                          # the plain law does, strongly
+    # spinning beyond FT_K_FADE x FT_R_MIN: the same law as without the fade
+    spun = (0.4, -0.3, 2.5)
+    assert step(prm(**fade), 0.5, 2, spun)[1] == step(prm(**base), 0.5, 2, spun)[1]
