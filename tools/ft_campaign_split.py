@@ -5,8 +5,8 @@
 Prints, over the failure runs of the campaign in DIR: survival with Wilson's 95 % interval,
 crashes, FDD false alarms (switch before the failure), wrong rotor, missed; then over the
 flights whose detection was correct (the right rotor, after the failure), what the law
-controls: crashes, fly-aways (not crashed, max deviation > 10 m), deviation > 3 m (crashes
-included), the max deviation's p50 / p90 / max, and the same split by model error (RMSE 5-20 s
+controls: crashes, fly-aways (not crashed, max deviation > 10 m), deviation > 3 m, the max
+deviation's p50 / p90 / max, and the same split by model error (RMSE 5-20 s
 mean over the flights that have one).  A crashed flight without a max deviation counts as
 1,000 m.
 """

@@ -2,7 +2,7 @@
 
     python tools/ft_compare.py [--spec campaigns/envelope.toml] --seed N --runs N
         [--laws default,linear,paper] [--model-error 0.7] [--workers 2] [--set NAME=VALUE ...]
-        [--share N] [--csv FILE]
+        [--share N] [--worst N] [--cases nominal|issue]
 
 Flies the failure runs 0..N-1 of the campaign (its draws with ``fail_fraction = 1``; the
 spec's own controller) once per law, in process, and prints per law:
@@ -10,8 +10,9 @@ spec's own controller) once per law, in process, and prints per law:
 * the campaign's judgement (groundstation/harness/campaign/flights.py judge): survival with
   Wilson's 95 % interval, crashes, false alarms (switch before the failure), wrong rotor;
 * over the flights whose detection was correct (the right rotor, after the failure), what the
-  law controls: crashes, fly-aways (max deviation > 10 m), deviation > 3 m, max deviation
-  p50/p90/max after the failure, RMSE 5-20 s mean and max;
+  law controls: crashes, fly-aways (not crashed, max deviation > 10 m), deviation > 3 m, max
+  deviation p50/p90/max after the failure (a crash without one counts as 1,000 m), RMSE 5-20 s
+  mean and max;
 * chattering: the body-rate (p, q) high-frequency RMS from 1 s after the switch to the end,
   the rates minus their 50 ms centred moving average (what is left above ~10 Hz) [rad/s];
 * with ``--share N``: on the first N correct-detection flights, flown step by step, the
@@ -164,7 +165,8 @@ def summary_lines(rows, law) -> list[str]:
         f"  crashed {sum(x['crashed'] for x in r)}  early {sum(x['early'] for x in r)}"
         f"  wrong {sum(x['wrong'] for x in r)}",
         f"{'':8s} correct detections {len(c)}: crashed {sum(x['crashed'] for x in c)}"
-        f"  fly-away {sum(d > FLYAWAY_M for d in dev)}  dev>3m {sum(d > 3.0 for d in dev)}"
+        f"  fly-away {sum(d > FLYAWAY_M and not x['crashed'] for d, x in zip(dev, c))}"
+        f"  dev>3m {sum(d > 3.0 for d in dev)}"
         f"  dev p50 {_pct(dev, 50):.2f} p90 {_pct(dev, 90):.2f} max {max(dev, default=float('nan')):.2f} m"
         f"  RMSE5-20 mean {np.mean(rm) if rm else float('nan'):.3f} max {max(rm, default=float('nan')):.3f} m"
         f"  chatter {np.mean(ch) if ch else float('nan'):.4f} rad/s",
