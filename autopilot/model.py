@@ -103,6 +103,16 @@ def body_rate_accel(p, q, r, tp, tq, tr, prm, out):
 
 
 @njit(cache=True)
+def body_rate_accel_j(p, q, r, tp, tq, tr, inertia, kr, out):
+    """(p', q', r') [rad/s^2] from eq. 1 for torques (tp, tq, tr) [N m] with the inertia
+    (Ixx, Iyy, Izz) [kg m^2] and the rotational drag kr [N m s] given."""
+    ixx = inertia[0]; iyy = inertia[1]; izz = inertia[2]
+    out[0] = (-kr * p - q * r * (izz - iyy) + tp) / ixx
+    out[1] = (-kr * q - p * r * (ixx - izz) + tq) / iyy
+    out[2] = (-kr * r - p * q * (iyy - ixx) + tr) / izz
+
+
+@njit(cache=True)
 def body_rate_accel_scaled(p, q, r, tp, tq, tr, prm, s, out):
     """As body_rate_accel with every inertia multiplied by s (an estimated inertia scale)."""
     ixx = prm[I_IXX] * s; iyy = prm[I_IYY] * s; izz = prm[I_IZZ] * s; kr = prm[I_KR]

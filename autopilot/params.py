@@ -157,14 +157,19 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("SMD_MU1", FLOAT, 1.1, 0.0, 1e4, "m/s^3", "SMD mu_1 (eq. 64), wind"),
     _p("SMD_IMU0", FLOAT, 6.0, 0.0, 1e4, "", "SMD mu_0 (eq. 67), inner loop"),
     _p("SMD_IMU1", FLOAT, 20.0, 0.0, 1e5, "rad/s^3", "SMD mu_1 (eq. 67), inner loop"),
-    # FDD (eq. 60-61)
-    _p("FDD_THRESH", FLOAT, 0.6, 0.05, 1.5, "", "Loss-of-effectiveness level that counts as a total loss"),
-    _p("FDD_PERSIST", INT, 3, 1, 100, "samples", "Consecutive samples above threshold before the switch"),
-    _p("FDD_F_MIN", FLOAT, 0.4, 0.0, 100.0, "N", "Rotor thrust below which its LOE is not judged"),
-    _p("FDD_ISO", FLOAT, 0.5, 0.0, 10.0, "", "Largest cross-axis residual, as a fraction of the fault axis, for isolation"),
-    _p("FDD_BASE_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the slow torque-residual baseline"),
-    _p("FDD_QD", FLOAT, 0.05, 1e-6, 10.0, "N m", "Kalman process noise of the torque residual per sample (1 sigma)"),
-    _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma)"),
+    # FDD (issue 12, docs/fdd.md): GLR matched to the loss signatures, magnitude test, confirmation
+    _p("FDD_F_MIN", FLOAT, 0.4, 0.0, 100.0, "N", "Rotor thrust below which a loss of that rotor is not judged"),
+    _p("FDD_QD", FLOAT, 0.0005, 1e-6, 10.0, "N m", "Kalman process noise of the unmodelled body torque per sample (1 sigma)"),
+    _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma) of the gains"),
+    _p("FDD_RV", FLOAT, 0.05, 1e-6, 10.0, "m/s", "Kalman vertical velocity measurement noise (1 sigma) of the gains"),
+    _p("FDD_QF", FLOAT, 0.01, 1e-6, 100.0, "N", "Kalman process noise of the unmodelled vertical force per sample (1 sigma)"),
+    _p("FDD_H", FLOAT, 7.0, 1.0, 1e3, "", "Threshold of the log-likelihood ratio of a total loss against FDD_LOE_H0: switch when it reaches it, confirm when the data after the switch reach it, revert when they reach minus it"),
+    _p("FDD_WIN", INT, 16, 1, 16, "samples", "Onsets the GLR considers: the last this many samples"),
+    _p("FDD_LOE_H0", FLOAT, 0.5, 0.0, 0.95, "", "Largest loss of effectiveness the fault-free law flies on with: the null hypothesis of the switch test (a total loss, 1, the other)"),
+    _p("FDD_CONF_T", FLOAT, 0.03, 0.002, 1.0, "s", "Time after the switch within which the loss must be confirmed, else back to the fault-free law"),
+    _p("FDD_S_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the on-line innovation variance estimate (the sensor noise scale is unknown)"),
+    _p("FDD_I_HI", FLOAT, 2.0, 1.0, 10.0, "", "Largest inertia scale I_true / I_nom the FDD allows for before the inertia estimate is in use (NT_EFF_T): its loss estimates on the nominal model are multiplied by this"),
+    _p("FDD_S0", FLOAT, 4.0, 0.01, 100.0, "", "Innovation variance at the start, in units of the design value (conservative: noise up to 2x)"),
     # Navigation and reference generation
     _p("MPC_XY_VEL_MAX", FLOAT, 2.0, 0.1, 20.0, "m/s", "Horizontal cruise speed limit"),
     _p("MPC_Z_VEL_MAX", FLOAT, 1.0, 0.1, 10.0, "m/s", "Vertical speed limit"),
@@ -198,6 +203,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
+    # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
+    _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

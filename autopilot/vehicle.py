@@ -12,7 +12,9 @@ import math
 import numpy as np
 
 from . import params as pp
-from .core import CONTROL_RATE_HZ, T_LOE, T_LOST, T_T_SWITCH, ControlCore
+from .core import (CONTROL_RATE_HZ, T_FDD_CAND, T_FDD_LAM, T_FDD_LAMC, T_FDD_MODE, T_FDD_NCONF, T_FDD_NREV,
+                   T_FDD_NSW, T_FDD_ROTOR, T_FDD_STAT, T_FDD_T_CONF, T_FDD_T_REV, T_LOE, T_T_SWITCH,
+                   ControlCore)
 from .flight.navigator import NAV_RATE_HZ, CommandDenied, Mode, NavConfig, Navigator, NavItem
 
 NAV_DIVIDER = int(round(CONTROL_RATE_HZ / NAV_RATE_HZ))
@@ -32,7 +34,7 @@ class Autopilot:
         self.tick = 0
         self.events: list = []
         self._last_meas = np.zeros(16)
-        self._fdd_reported = False
+        self._fdd_seen = (0, 0, 0)       # the FDD's switches, reverts, confirmations reported
 
     def _nav_config(self) -> NavConfig:
         g = self.params.get
@@ -72,17 +74,33 @@ class Autopilot:
             self._navigate(meas)
 
     def _navigate(self, meas):
-        out = self.nav.update(self.time, meas[0:3], meas[3:6], self.core.lost_rotor)
+        out = self.nav.update(self.time, meas[0:3], meas[3:6], self.core.confirmed_rotor)
         self.core.set_target(*out.target, yaw=out.yaw)
         self.core.set_speed_limit(out.speed_xy)
         self.core.set_vertical_speed_limit(out.speed_z)
         if out.armed != self.core.armed:
             self.core.arm(out.armed)
-        lost = self.core.lost_rotor
-        if lost and not self._fdd_reported:
-            self._fdd_reported = True
-            self.events.append(("fdd", lost, float(self.core.tel[T_T_SWITCH])))
+        self.events.extend(self._fdd_events())
         self.events.extend(out.events)
+
+    def _fdd_events(self) -> list:
+        """The FDD's decisions since the last navigator tick, from its counters (so that a
+        switch and its revert within one navigator tick are both told):
+        ("fdd", rotor, t_switch), ("fdd_reverted", rotor, t, loss estimate after the switch),
+        ("fdd_confirmed", rotor, t, loss estimate after the switch)."""
+        tel = self.core.tel
+        n_sw, n_rev, n_conf = (int(tel[T_FDD_NSW]), int(tel[T_FDD_NREV]), int(tel[T_FDD_NCONF]))
+        seen_sw, seen_rev, seen_conf = self._fdd_seen
+        self._fdd_seen = (n_sw, n_rev, n_conf)
+        rotor = int(tel[T_FDD_ROTOR])
+        ev = []
+        if n_sw > seen_sw:
+            ev.append(("fdd", rotor, float(tel[T_T_SWITCH])))
+        if n_rev > seen_rev:
+            ev.append(("fdd_reverted", rotor, float(tel[T_FDD_T_REV]), float(tel[T_FDD_LAMC])))
+        if n_conf > seen_conf:
+            ev.append(("fdd_confirmed", rotor, float(tel[T_FDD_T_CONF]), float(tel[T_FDD_LAMC])))
+        return ev
 
     def pop_events(self) -> list:
         ev, self.events = self.events, []
@@ -100,6 +118,16 @@ class Autopilot:
     @property
     def loss_of_effectiveness(self) -> np.ndarray:
         return self.core.tel[T_LOE:T_LOE + 4].copy()
+
+    @property
+    def fdd_status(self) -> dict:
+        """The detector's state for telemetry: statistic (over its threshold), state (0
+        monitoring, 1 deciding, 2 pending confirmation, 3 confirmed), candidate rotor, loss
+        estimates (all the candidate's data; after the switch alone) and reverts so far."""
+        tel = self.core.tel
+        return {"statistic": float(tel[T_FDD_STAT]), "state": int(tel[T_FDD_MODE]),
+                "candidate": int(tel[T_FDD_CAND]), "loss": float(tel[T_FDD_LAM]),
+                "loss_after": float(tel[T_FDD_LAMC]), "reverts": int(tel[T_FDD_NREV])}
 
     @property
     def mode(self) -> Mode:

@@ -32,7 +32,8 @@ class ControlCore:
     """
 
     armed = _StateEntry(L.S_ARMED, bool, "Armed (the kernel runs its stages).")
-    lost_rotor = _StateEntry(L.S_LOST, int, "Rotor judged lost (1..4), 0 none.")
+    lost_rotor = _StateEntry(L.S_LOST, int, "Rotor the fault-tolerant law flies for (1..4; the FDD's "
+                                            "pending or confirmed decision), 0 none.")
     time = _StateEntry(L.S_T, float, "Controller time [s].")
 
     def __init__(self, params: pp.ParamStore):
@@ -42,6 +43,7 @@ class ControlCore:
         self.nde = np.zeros((NDE_ROWS, 3))
         self.smd = np.zeros((SMD_ROWS, 2))
         self.fdd = np.zeros(fddm.F_N)
+        fddm.fdd_reset(self.fdd)
         self.scratch = np.zeros(L.W_N)  # kernel scratch; regions in autopilot.core.layout.SCRATCH
         self.w_cmd = np.zeros(4)
         self.tel = np.zeros(L.T_N)
@@ -51,7 +53,13 @@ class ControlCore:
         self.prm = self.params.pack()
         dt = 1.0 / CONTROL_RATE_HZ
         inertia = (self.prm[md.I_IXX], self.prm[md.I_IYY], self.prm[md.I_IZZ])
-        self.kal = fddm.kalman_gains(dt, self.prm[pp.I_FDD_RW], self.prm[pp.I_FDD_QD], inertia)
+        self.kal = fddm.kalman_gains(dt, self.prm[pp.I_FDD_RW], self.prm[pp.I_FDD_RV], self.prm[pp.I_FDD_QD],
+                                     self.prm[pp.I_FDD_QF], inertia, self.prm[md.I_M])
+
+    @property
+    def confirmed_rotor(self) -> int:
+        """Rotor whose loss the FDD confirmed (1..4), 0 none (none yet while pending)."""
+        return int(self.st[L.S_LOST]) if int(self.fdd[fddm.F_MODE]) == fddm.CONFIRMED else 0
 
     # --- commands from the flight layer ---
     def arm(self, armed: bool) -> None:

@@ -78,7 +78,7 @@ STATE = table("""
     armed      | 1         |               | 1 armed
     inair      | 1         |               | 1 once airborne since arming
     t          | 1         | s             | controller time (this tick's measurement's, in the call)
-    lost       | 1         |               | rotor judged lost (1..4) or 0
+    lost       | 1         |               | rotor the FT law flies for (1..4; pending or confirmed) or 0
     t_switch   | 1         | s             | time of the switch to the fault-tolerant controller
     # reference (laws/reference.py) and the navigator's commands
     ref        | 9         | m, m/s, m/s^2 | reference position, velocity, acceleration
@@ -109,8 +109,8 @@ STATE = table("""
 
 TELEMETRY = table("""
     # name     | size      | unit          | description
-    loe        | 4         |               | FDD loss of effectiveness l_1..l_4 (eq. 60-61)
-    lost       | 1         |               | rotor judged lost (1..4) or 0
+    loe        | 4         |               | FDD loss of effectiveness l_1..l_4 (held + slow residual)
+    lost       | 1         |               | rotor the FT law flies for (1..4; pending or confirmed) or 0
     t_switch   | 1         | s             | time of the switch to the fault-tolerant controller
     fhat       | 3         | N             | disturbance the laws compensate: wind + (kappa - 1) T
     fnde       | 3         | N             | NDE wind estimate (eq. 62-63)
@@ -124,6 +124,18 @@ TELEMETRY = table("""
     res        | 3         | N m           | FDD torque residual
     kr         | 1         | N m s         | rotational drag in use (the estimate after a loss)
     iscale     | 1         |               | inertia scale estimate (the FT law's after a loss)
+    fdd_stat   | 1         |               | FDD decision statistic over its threshold, D / FDD_H (0 not judged)
+    fdd_judge  | 1         |               | 1 while the FDD judges (airborne, inertia estimate in use)
+    fdd_mode   | 1         |               | FDD state: 0 monitoring, 1 deciding, 2 pending confirmation, 3 confirmed
+    fdd_cand   | 1         |               | FDD candidate rotor (1..4) deciding or pending, 0 none
+    fdd_lam    | 1         |               | FDD loss estimate of the candidate, all its data
+    fdd_lamc   | 1         |               | FDD loss estimate of the candidate from the data after the switch
+    fdd_nsw    | 1         |               | FDD switches to the fault-tolerant law so far
+    fdd_rotor  | 1         |               | rotor of the last switch (1..4), 0 none yet
+    fdd_nrev   | 1         |               | FDD reverts to the fault-free law so far (losses not confirmed)
+    fdd_nconf  | 1         |               | FDD confirmations so far
+    fdd_t_rev  | 1         | s             | time of the last revert
+    fdd_t_conf | 1         | s             | time of the last confirmation
 """)
 
 SCRATCH = table("""
@@ -136,6 +148,10 @@ SCRATCH = table("""
     inertia    | 3               | kg m^2        | nominal inertia (Ixx, Iyy, Izz)
     est_acc    | 3               | rad/s^2       | the estimators' model body-rate acceleration
     ghat       | 3               | rad/s^2       | inner-loop disturbance the laws compensate
+    inertia_law | 3              | kg m^2        | inertia of the fault-free law and the FDD (estimated)
+    ghat_law   | 3               | rad/s^2       | ghat re-referred to that inertia (the fault-free law's)
+    acc_nom    | 3               | rad/s^2       | work of law_disturbance: nominal model acceleration
+    acc_law    | 3               | rad/s^2       | work of law_disturbance: law model acceleration
     # detection
     fdd        | FDD_WORK_N      |               | FDD work (estimation/fdd.py detect)
     # laws

@@ -18,8 +18,9 @@ the switch's bookkeeping; the arrays' layout is :mod:`autopilot.core.layout`):
    then NDE eq. 62-63, 65-66, SMD eq. 64, 67, thrust scale kappa), estimation/
    effectiveness.py eff_step (roll/pitch effectiveness while all rotors are healthy), then
    the disturbance the laws compensate
-4. detection: estimation/fdd.py detect (eq. 60-61); at the decision, the switch to the
-   fault-tolerant controller (switch_to_ft)
+4. detection: estimation/fdd.py detect (docs/fdd.md); at the decision, the switch to the
+   fault-tolerant controller (switch_to_ft), and back (revert_to_ff) when the loss is not
+   confirmed
 5. after-loss estimates: estimation/after_loss.py (yaw-axis inertia fit, kr)
 6. laws: laws/fault_free.py (NTSMC, eq. 30-31, 46-48, 54-55, and its command filter),
    laws/fault_tolerant.py ft_step (default FT law), laws/paper_ft.py (the paper's FT law)
@@ -41,7 +42,8 @@ from .. import params as pp
 from ..estimation import after_loss, nde
 from ..estimation import effectiveness as effm
 from ..estimation import fdd as fddm
-from ..estimation.estimators import compensated_disturbance, estimators_start, estimators_step
+from ..estimation.estimators import (compensated_disturbance, estimators_start, estimators_step,
+                                    law_disturbance)
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
@@ -102,6 +104,40 @@ def switch_to_ft(st, lost, tau_pair, g_hat, s_est, prm):
 
 
 @njit(cache=True, inline="always")
+def revert_to_ff(st, meas):
+    """Back to the fault-free law when the FDD did not confirm the loss: no rotor lost; the
+    command filter restarts at rest on the measured roll and pitch (meas, 16); the position
+    integral of the fault-free law ran on meanwhile (integrate_error)."""
+    st[L.S_LOST] = 0.0
+    ff.command_filter_reset(st[L.S_CF:L.S_CF_END], meas[6], meas[7])
+
+
+@njit(cache=True, inline="always")
+def fdd_telemetry(fst, lost, t_switch, judge, tel):
+    """The FDD's state in the telemetry vector: loss of effectiveness, torque residual, the
+    rotor the FT law flies for (lost), the last switch time, whether it judges (judge) and
+    the detector's state."""
+    for i in range(4):
+        tel[L.T_LOE + i] = fst[fddm.F_LOE + i]
+    for k in range(3):
+        tel[L.T_RES + k] = fst[fddm.F_RES + k]
+    tel[L.T_LOST] = lost
+    tel[L.T_T_SWITCH] = t_switch
+    tel[L.T_FDD_STAT] = fst[fddm.F_STAT]
+    tel[L.T_FDD_JUDGE] = 1.0 if judge else 0.0
+    tel[L.T_FDD_MODE] = fst[fddm.F_MODE]
+    tel[L.T_FDD_CAND] = fst[fddm.F_CAND]
+    tel[L.T_FDD_LAM] = fst[fddm.F_LAM]
+    tel[L.T_FDD_LAMC] = fst[fddm.F_LAMC]
+    tel[L.T_FDD_NSW] = fst[fddm.F_NSW]
+    tel[L.T_FDD_ROTOR] = fst[fddm.F_ROTOR]
+    tel[L.T_FDD_NREV] = fst[fddm.F_NREV]
+    tel[L.T_FDD_NCONF] = fst[fddm.F_NCONF]
+    tel[L.T_FDD_T_REV] = fst[fddm.F_TREV]
+    tel[L.T_FDD_T_CONF] = fst[fddm.F_TCONF]
+
+
+@njit(cache=True, inline="always")
 def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     dt = 1.0 / CONTROL_RATE_HZ
     if st[L.S_ARMED] == 0.0:
@@ -150,13 +186,28 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     fhat = tel[L.T_FHAT:L.T_FHAT_END]
     ghat = scratch[L.W_GHAT:L.W_GHAT_END]
     compensated_disturbance(int(prm[pp.I_CTL_EST]), f_nde, f_smd, g_nde, g_smd, kappa, ndeb, fhat, ghat)
+    inertia_law = scratch[L.W_INERTIA_LAW:L.W_INERTIA_LAW_END]
+    effm.law_inertia(eff, eff_t, inertia, prm, inertia_law)
+    ghat_law = scratch[L.W_GHAT_LAW:L.W_GHAT_LAW_END]
+    law_disturbance(int(prm[pp.I_CTL_EST]), ghat, ndeb, meas, wr, inertia_law, prm,
+                    scratch[L.W_ACC_NOM:L.W_ACC_NOM_END], scratch[L.W_ACC_LAW:L.W_ACC_LAW_END], ghat_law)
 
-    # 4 detection (eq. 60-61), with the inertia of the fault-free estimate once it is ready
+    # 4 detection (estimation/fdd.py, docs/fdd.md) on the law's inertia (its loss estimates
+    # scaled by FDD_I_HI while that is the nominal one); the switch to the fault-tolerant law,
+    # and back when the loss is not confirmed
     s_est = effm.fault_free_scale(eff, eff_t, inertia, prm)
-    found = fddm.detect(fst, wm, om, kal, inertia, s_est, inair, prm, dt, scratch[L.W_FDD:L.W_FDD_END])
+    if not inair:
+        fddm.fdd_reset(fst)
+    judge = inair
+    lam_gain = 1.0 if effm.law_inertia_ready(eff_t, prm) else prm[pp.I_FDD_I_HI]
+    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law, judge, lam_gain, st[L.S_T], prm, dt,
+                        scratch[L.W_FDD:L.W_FDD_END])
     if lost == 0 and found != 0:
         lost = found
         switch_to_ft(st, lost, ft.pair_torque(lost, wm, prm[md.I_L], prm[md.I_B]), ghat, s_est, prm)
+    elif lost != 0 and found == 0:
+        lost = 0
+        revert_to_ff(st, meas)
 
     # 5 after-loss estimates: the yaw-axis inertia fit when fault-free flight gave none, kr
     tau_r, r_f, r_dot_f = nde.yaw_signals(ndeb)
@@ -165,12 +216,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[L.S_ISCALE_EST] = after_loss.yaw_fit_step(st[L.S_YEFF:L.S_YEFF_END], st[L.S_ISCALE_EST], tau_r,
                                                          r_f, r_dot_f, st[L.S_T] - st[L.S_T_SWITCH], prm, dt)
         st[L.S_KR] = after_loss.drag_step(st[L.S_KR], st[L.S_ISCALE_EST], tau_r, r_f, r_dot_f, prm, dt)
-    for i in range(4):
-        tel[L.T_LOE + i] = fst[fddm.F_LOE + i]
-    for k in range(3):
-        tel[L.T_RES + k] = fst[fddm.F_RES + k]
-    tel[L.T_LOST] = lost
-    tel[L.T_T_SWITCH] = st[L.S_T_SWITCH]
+    fdd_telemetry(fst, lost, st[L.S_T_SWITCH], judge, tel)
 
     # 6 laws and 7 allocation
     b = prm[md.I_B]; l = prm[md.I_L]; d = prm[md.I_D]
@@ -186,7 +232,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
                           eul_cmd)
         att_d0 = outv[0]; att_d1 = outv[1]
         if lost == 0:
-            ff.inner_loop(eul, om, eul_cmd, ghat, outv[2], prm, scratch[L.W_ATT:L.W_ATT_END], cmd)
+            ff.inner_loop(eul, om, eul_cmd, ghat_law, inertia_law, outv[2], prm, scratch[L.W_ATT:L.W_ATT_END],
+                          cmd)
             allocate4(cmd[0], cmd[1], cmd[2], cmd[3], l, d, fmin, fmax, f, scratch[L.W_ALLOC:L.W_ALLOC_END])
         else:
             paper_ft_step(pos, vel, eul, om, ref, eul_cmd, ghat, lost, prm,

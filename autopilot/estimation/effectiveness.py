@@ -27,6 +27,9 @@ from numba import njit
 from .. import params as pp
 from .nde import NDE_OM, NDE_TAU
 
+SCALE_LO = 0.2      # plausible inertia scale I_true / I_nom of the fit, lower clamp
+SCALE_HI = 3.0      # and upper clamp (the 70 % model error draws 0.27-1.87)
+
 # per axis: theta (2), P (4, row-major)
 E_TH = 0
 E_P = 2
@@ -130,6 +133,35 @@ def fault_free_scale(eff, eff_t, inertia_nom, prm):
     if eff_ready(eff_t, prm):
         s_est = eff_scale(eff, inertia_nom, 0.5, 2.0)
     return s_est
+
+
+@njit(cache=True, inline="always")
+def law_inertia_ready(eff_t, prm):
+    """The roll/pitch fit (FT_EFF_TC > 0) has run NT_EFF_T >= 0 s in the air: its inertia is
+    in use (law_inertia)."""
+    t_use = prm[pp.I_NT_EFF_T]
+    return prm[pp.I_FT_EFF_TC] > 0.0 and t_use >= 0.0 and eff_t >= t_use
+
+
+@njit(cache=True, inline="always")
+def law_inertia(eff, eff_t, inertia_nom, prm, out):
+    """The inertia (Ixx, Iyy, Izz) [kg m^2] the fault-free attitude law and the FDD use, in
+    out (3): per axis I_nom / (I_nom a_hat) of the roll/pitch fit (clamped to
+    [SCALE_LO, SCALE_HI] I_nom) once it has run NT_EFF_T s in the air, the nominal one before;
+    Izz scaled by the mean of the roll and pitch scales (the model error draws one common
+    inertia factor). Returns the mean scale (1 before)."""
+    s_mean = 1.0
+    for ax in range(3):
+        out[ax] = inertia_nom[ax]
+    if law_inertia_ready(eff_t, prm):
+        s_mean = 0.0
+        for ax in range(2):
+            s = _inertia_scale(eff[ax * E_AX + E_TH], inertia_nom[ax], SCALE_HI)
+            s = min(max(s, SCALE_LO), SCALE_HI)
+            out[ax] = inertia_nom[ax] * s
+            s_mean += 0.5 * s
+        out[2] = inertia_nom[2] * s_mean
+    return s_mean
 
 
 @njit(cache=True, inline="always")

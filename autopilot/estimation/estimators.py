@@ -67,3 +67,29 @@ def compensated_disturbance(est, f_nde, f_smd, g_nde, g_smd, kappa, bank_nde, f_
             f_hat[k] = f_smd[k] + kx * bank_nde[nde.NDE_THR + k, 0]; g_hat[k] = g_smd[k]
         else:
             f_hat[k] = 0.0; g_hat[k] = 0.0
+
+
+@njit(cache=True, inline="always")
+def law_disturbance(est, g_hat, bank_nde, meas, wrench, inertia_law, prm, acc_nom, acc_law, out):
+    """The inner-loop disturbance g_hat (3) [rad/s^2] of compensated_disturbance (relative to
+    the nominal model of eq. 1) re-referred to the model with the inertia inertia_law (3)
+    [kg m^2] that the fault-free attitude law uses, in out (3):
+
+        out = g_hat + f_nom(omega, tau) - f_law(omega, tau),
+
+    f the body-rate acceleration of eq. 1, at the signals the estimator's model saw (NDE: the
+    filtered body rates and torques; SMD: the measured rates meas[9:12] and the applied
+    torques wrench[1:4]). Equal to the estimate an estimator built on f_law would give, so
+    that an inertia error is not compensated twice; est as in compensated_disturbance.
+    acc_nom, acc_law (3): work.
+    """
+    if est == 2:
+        p = bank_nde[nde.NDE_OM, 0]; q = bank_nde[nde.NDE_OM + 1, 0]; r = bank_nde[nde.NDE_OM + 2, 0]
+        tp = bank_nde[nde.NDE_TAU, 0]; tq = bank_nde[nde.NDE_TAU + 1, 0]; tr = bank_nde[nde.NDE_TAU + 2, 0]
+    else:
+        p = meas[9]; q = meas[10]; r = meas[11]
+        tp = wrench[1]; tq = wrench[2]; tr = wrench[3]
+    md.body_rate_accel(p, q, r, tp, tq, tr, prm, acc_nom)
+    md.body_rate_accel_j(p, q, r, tp, tq, tr, inertia_law, prm[md.I_KR], acc_law)
+    for k in range(3):
+        out[k] = g_hat[k] + acc_nom[k] - acc_law[k] if est != 0 else 0.0

@@ -1,172 +1,368 @@
-"""Fault detection and diagnosis of a lost rotor (paper sec. 3.3, eq. 60-61).
+"""Fault detection and diagnosis of a lost rotor (issue 12; replaces the ratio test of the
+paper's eq. 60-61): a generalized likelihood ratio (GLR) test matched to the four loss
+signatures, a magnitude test, and a confirmation on the data after the switch.
 
-The paper computes the loss of effectiveness l_i = 1 - f_i_est / (b w_i^2)
-with f_est = M^-1 u_est (M the mixer of eq. 2, u_est = (uf, tp, tq, tr)
-estimated from measured accelerations; see NOTES.md for reading the garbled
-matrix A as M diag(b w_i^2)).  A plain inverse multiplies the yaw-torque
-estimate by 1/(4 d) = 52 and the thrust estimate by 1/4: with the sensor noise
-of this project (body rates 0.01 rad/s, velocity 0.05 m/s) that buries a lost
-rotor in noise for tens of milliseconds.  We therefore estimate u_est only in
-the two channels that see a lost rotor clearly, the roll and pitch torques,
-and solve eq. 60 under the single-fault hypothesis (one l_i non-zero), which
-is the least-squares solution of eq. 60 restricted to those channels:
+Derivation, threshold and its false-alarm rate, measured figures: ``docs/fdd.md``.
 
-    rotor 1: l_1 =  r_q / (l f_1)      rotor 3: l_3 = -r_q / (l f_3)
-    rotor 2: l_2 =  r_p / (l f_2)      rotor 4: l_4 = -r_p / (l f_4)
+Channels c (per tick, CONTROL_RATE_HZ): the body rates p, q, r [rad/s] and the vertical
+velocity v_z [m/s], each with a Kalman filter on the state (x, d),
 
-where (r_p, r_q) is the torque residual (estimated minus predicted from the
-ESC-reported rotor speeds with all rotors healthy, N m) and f_i = b w_i^2.
+    x_k = x_{k-1} + dt (u_k + d_{k-1}),   d_k = d_{k-1} + w_k,   y_k = x_k + v_k,
 
-Torque residual: a steady-state Kalman filter per body axis on the state
-(omega, d), omega' = model(omega, tau(w_meas)) + d, measuring omega; the
-residual torque is J d minus a slow baseline (time constant FDD_BASE_TC) that
-absorbs model error and steady disturbances, frozen while a fault is pending.
+u_k the model acceleration of eq. 1 at the ESC-reported rotor speeds (trapezoid of the
+ticks k-1 and k), with the inertia the fault-free law uses (the on-line estimate,
+estimation/effectiveness.py law_inertia) and the model's rotor effectiveness (1, or the
+estimate after a detected partial loss, 0 for a confirmed lost rotor); d the slowly
+varying unmodelled acceleration. Steady-state gains (kalman_gains); the innovation
+variance S_c is estimated on line (noise scale unknown to the autopilot).
 
-Decision: rotor i is declared lost when l_i is the largest, exceeds
-FDD_THRESH, its thrust f_i exceeds FDD_F_MIN, the cross-axis residual is
-below FDD_ISO times the fault-axis residual, for FDD_PERSIST consecutive
-samples.  The decision is latched.
+Signature: losing the fraction lam of rotor i's thrust f_i = b w_i^2 adds lam g_ic to the
+acceleration of channel c, with (mixer of eq. 2, I the law's inertia, m the mass)
+
+    g_i,roll/pitch = -(mixer sign) l f_i / I,  g_i,yaw = -(mixer sign) d f_i / I_zz,
+    g_i,vz = -kappa cos(phi) cos(theta) f_i / m.
+
+Through the filter a loss with onset at tick k0 gives the innovations mean lam rho_k, with
+rho from the filter's error recursion (e- = e+ + dt (e_d + g), rho = e-_x, e+ = e- - L rho).
+For each rotor and each onset in the last FDD_WIN ticks the GLR keeps A = sum rho nu / S,
+B = sum rho^2 / S over the rotor's channels (its roll or pitch axis, yaw, vertical):
+lam_hat = A / B, sigma_lam = B^-1/2, T = A^2 / B for A > 0 (a loss, not a gain).
+
+Decision statistic D = max T over rotors (with f_i >= FDD_F_MIN) and onsets; D / FDD_H is
+reported (telemetry, log). State machine:
+
+    MONITOR   D >= FDD_H while judged: lock that candidate, DECIDE at once
+    DECIDE    total loss lam_tot = l_prior + lam_hat (l_prior: the loss the model already
+              holds) with lam_tot - K sigma >= FDD_LOE_SW: switch, PENDING; with
+              lam_tot + K sigma < FDD_LOE_SW: a partial loss (or none): the filter takes the
+              jump in (state corrected by lam_hat e, the model's effectiveness of the rotor
+              lowered by lam_hat), MONITOR; else wait for the next tick
+    PENDING   the fault-tolerant law flies; the locked candidate's sums over the ticks after
+              the switch alone give lam_c: lam_c - K sigma_c >= FDD_LOE_CONF: CONFIRMED
+              (latched, the model drops the rotor); lam_c + K sigma_c < FDD_LOE_CONF, or
+              FDD_CONF_T s without a verdict: revert to the fault-free law (state corrected,
+              MONITOR)
+
+``detect`` returns the rotor the fault-tolerant law is to fly for (pending or confirmed),
+0 for the fault-free law.
 """
+import math
+
 import numpy as np
 from numba import njit
 
 from .. import model as md
 from .. import params as pp
 
+N_CH = 4            # channels p, q, r [rad/s], v_z [m/s]
+CH_PER_ROTOR = 3    # a rotor's channels: its roll or pitch axis, yaw, vertical
+AXIS_OF = (1, 0, 1, 0)   # roll/pitch channel of rotors 1..4 (mixer of eq. 2: 1, 3 pitch; 2, 4 roll)
+WIN_MAX = 16        # onset window capacity (FDD_WIN <= WIN_MAX)
+CAND_N = 2 * CH_PER_ROTOR + 2   # one candidate of one rotor: (e_x, e_d) per channel, A, B
+SLOT_N = 4 * CAND_N             # one onset: the four rotors' candidates
+
+# modes
+MONITOR = 0
+PENDING = 2
+CONFIRMED = 3
+
 # layout of the FDD state vector (float64)
-F_OM = 0        # 3: rate estimate [rad/s]
-F_D = 3         # 3: disturbance estimate [rad/s^2]
-F_BASE = 6      # 3: slow baseline of the torque residual [N m]
-F_COUNT = 9     # consecutive samples above threshold
-F_CAND = 10     # candidate rotor (1..4) or 0
-F_LOST = 11     # latched lost rotor (1..4) or 0
-F_INIT = 12     # 1 once initialised
-F_RES = 13      # 3: torque residual [N m] (telemetry)
-F_LOE = 16      # 4: l_1..l_4
-F_N = 20
-# work area of detect: ones (4), healthy wrench (4), model acceleration (3), rotor thrusts (4),
-# inertia (3)
-FDD_WORK_N = 18
+F_X = 0                         # 8: per channel (x, d) [rad/s or m/s, per s^2]
+F_S = 8                         # 4: innovation variance per channel
+F_NS = 12                       # samples in the variance estimate
+F_UPREV = 13                    # 4: previous tick's model acceleration per channel
+F_GPREV = 17                    # 12: previous tick's signature acceleration, rotor x channel
+F_EFF = 29                      # 4: the model's rotor effectiveness (1 - loss it holds)
+F_INIT = 33                     # 1 once initialised
+F_HEAD = 34                     # ring slot of the newest onset
+F_NB = 35                       # live onsets in the ring
+F_MODE = 36                     # MONITOR, PENDING, CONFIRMED
+F_LOST = 37                     # rotor the FT law flies for (1..4), 0 none
+F_CAND = 38                     # locked candidate rotor (1..4), 0 none
+F_PRIOR = 39                    # the locked candidate's prior loss (held by the filter before it)
+F_NPOST = 40                    # ticks since the switch
+F_APOST = 41                    # confirmation sums over the ticks after the switch
+F_BPOST = 42
+F_LAM = 43                      # loss estimate of the locked candidate at the switch (prior + jump)
+F_LAMC = 44                     # loss estimate from the data after the switch alone (+ prior)
+F_STAT = 45                     # D / FDD_H this tick (0 while not judged)
+F_NSW = 46                      # switches so far
+F_NREV = 47                     # reverts so far
+F_NCONF = 48                    # confirmations so far
+F_TSW = 49                      # controller time of the last switch, revert, confirmation [s]
+F_TREV = 50
+F_TCONF = 51
+F_ROTOR = 52                    # rotor of the last switch (1..4), 0 none yet
+F_RES = 53                      # 3: torque residual I d [N m] (telemetry)
+F_LOE = 56                      # 4: estimated loss of effectiveness l_1..l_4 (telemetry)
+F_LOCK = 60                     # CAND_N: the locked candidate
+F_RING = F_LOCK + CAND_N        # WIN_MAX * SLOT_N: the onsets
+F_N = F_RING + WIN_MAX * SLOT_N
+# work area of detect: alive (4), wrench (4), acceleration (3), rotor thrusts (4), this
+# tick's signature (12), its trapezoid (12), innovations (4), their inverse variances (4),
+# model accelerations (4), measurements (4)
+FDD_WORK_N = 55
 
 
-def kalman_gains(dt, rate_sigma, dist_sigma_nm, inertia):
-    """Steady-state Kalman gains (L_omega, L_d) per axis for x = (omega, d).
-
-    Model: omega+ = omega + dt (a + d), d+ = d + w, w ~ N(0, (dist_sigma/I)^2);
-    y = omega + v, v ~ N(0, rate_sigma^2).  Returns an array (3, 2).
+def kalman_gains(dt, rate_sigma, vel_sigma, dist_sigma_nm, dist_sigma_n, inertia, mass):
+    """Steady-state Kalman gains and innovation variance per channel, an array (4, 3) of
+    (L_x, L_d, S): channels p, q, r (rate noise rate_sigma [rad/s], process noise of d
+    dist_sigma_nm / I [rad/s^2] per sample, inertia (3) [kg m^2]) and v_z (vel_sigma [m/s],
+    dist_sigma_n / mass [m/s^2] per sample, mass [kg]); the model of the module doc.
     """
     from scipy.linalg import solve_discrete_are
 
-    out = np.zeros((3, 2))
+    out = np.zeros((N_CH, 3))
     A = np.array([[1.0, dt], [0.0, 1.0]])
     C = np.array([[1.0, 0.0]])
-    for ax in range(3):
-        qd = (dist_sigma_nm / inertia[ax]) ** 2
-        Q = np.diag([1e-12, qd])
-        R = np.array([[rate_sigma ** 2]])
+    for ch in range(N_CH):
+        if ch < 3:
+            qd, r = (dist_sigma_nm / inertia[ch]) ** 2, rate_sigma ** 2
+        else:
+            qd, r = (dist_sigma_n / mass) ** 2, vel_sigma ** 2
+        Q = np.diag([1e-14, qd])
+        R = np.array([[r]])
         P = solve_discrete_are(A.T, C.T, Q, R)
-        L = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
-        out[ax] = L[:, 0]
+        S = float((C @ P @ C.T + R)[0, 0])
+        L = P @ C.T / S
+        out[ch] = (L[0, 0], L[1, 0], S)
     return out
 
 
 @njit(cache=True)
 def fdd_reset(st):
+    """Everything zero, the model's rotors fully effective; initialised on the next sample."""
     for i in range(F_N):
         st[i] = 0.0
+    for i in range(4):
+        st[F_EFF + i] = 1.0
+
+
+@njit(cache=True, inline="always")
+def _channel_of(i, j):
+    """Channel of rotor i's j-th signature channel (0: its roll/pitch axis, 1 yaw, 2 vertical)."""
+    if j == 0:
+        return AXIS_OF[i]
+    return j + 1
+
+
+@njit(cache=True, inline="always")
+def _cand_step(st, o, i, g_mean, nu, inv_s, gains, dt):
+    """Advance rotor i's candidate at st[o:o+CAND_N] by one tick: g_mean (4 x 3) the tick's
+    signature acceleration (trapezoid of ticks k-1, k), nu (4) the innovations, inv_s (4)
+    their inverse variances. Returns the tick's contributions (dA, dB)."""
+    da = 0.0
+    db = 0.0
+    for j in range(CH_PER_ROTOR):
+        ch = _channel_of(i, j)
+        rho = st[o + 2 * j] + dt * (st[o + 2 * j + 1] + g_mean[i * CH_PER_ROTOR + j])
+        da += rho * nu[ch] * inv_s[ch]
+        db += rho * rho * inv_s[ch]
+        st[o + 2 * j] = rho - gains[ch, 0] * rho
+        st[o + 2 * j + 1] -= gains[ch, 1] * rho
+    st[o + 2 * CH_PER_ROTOR] += da
+    st[o + 2 * CH_PER_ROTOR + 1] += db
+    return da, db
+
+
+@njit(cache=True, inline="always")
+def _compensate(st, o, i, lam):
+    """The filter takes in a jump lam of rotor i's candidate at st[o:]: x += lam e per channel."""
+    for j in range(CH_PER_ROTOR):
+        ch = _channel_of(i, j)
+        st[F_X + 2 * ch] += lam * st[o + 2 * j]
+        st[F_X + 2 * ch + 1] += lam * st[o + 2 * j + 1]
+
+
+@njit(cache=True, inline="always")
+def _ring_clear(st):
+    st[F_NB] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _loss_reading(d, i, inertia, f, l):
+    """Loss of rotor i that an unmodelled acceleration d [rad/s^2] of its roll/pitch axis
+    reads as (the single-fault reading of eq. 60: d = -lam mixer l f_i / I)."""
+    ax = AXIS_OF[i]
+    sign = md.TQ_SIGN[i] if ax == 1 else md.TP_SIGN[i]
+    return -d * inertia[ax] / (sign * l * f[i]) if f[i] > 1e-6 else 0.0
+
+
+@njit(cache=True, inline="always")
+def _prior(st, o, i, lam, inertia, f, l):
+    """The loss of rotor i that the filter's slow residual d already holds before the jump of
+    the candidate at st[o:] (its share lam e_d taken out), clipped to [0, 1]: a partial loss
+    the filter took in, for a later, total one."""
+    ax = AXIS_OF[i]
+    d_prior = st[F_X + 2 * ax + 1] + lam * st[o + 1]
+    return min(max(_loss_reading(d_prior, i, inertia, f, l), 0.0), 1.0)
+
+
+@njit(cache=True, inline="always")
+def _llr(a, b, prior, gain, lam0, lam1):
+    """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B) of a candidate:
+    lam~ = gain (prior + A / B), precision B / gain^2,
+    L = (B / gain^2) (lam1 - lam0) (lam~ - (lam0 + lam1) / 2). Returns (L, lam~)."""
+    if b <= 0.0:
+        return -math.inf, 0.0
+    lam = gain * (prior + a / b)
+    return b / (gain * gain) * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1)), lam
 
 
 @njit(cache=True)
-def fdd_step(st, omega_meas, acc_model, gains, inertia, f_rotor, arm, dt,
-             judge, thresh, persist, f_min, iso, base_tc):
-    """One FDD sample.
-
-    omega_meas (3) [rad/s]; acc_model (3) [rad/s^2] nominal p', q', r' with all
-    rotors healthy at the measured speeds; gains (3, 2) from kalman_gains;
-    inertia (3) nominal [kg m^2]; f_rotor (4) [N] = b w_meas^2; arm l [m];
-    judge: False while on the ground (estimates run, no decision).
-    Returns the lost rotor (1..4) once declared, else 0.
+def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean):
+    """One FDD sample on the channels' measurements y (4) [rad/s, m/s], model accelerations
+    u (4) and signature accelerations g (4 x 3, per unit loss of each rotor) of this tick,
+    rotor thrusts f (4) [N]; gains (4, 3) from kalman_gains; inertia (3) [kg m^2] the law's;
+    judge: decisions allowed (airborne); lam_gain: the loss estimates are multiplied by it
+    (1 on the estimated inertia; FDD_I_HI before it is known, so that a total loss of the
+    heaviest plausible vehicle still switches); t: controller time [s] (the events' time
+    stamps). nu, inv_s (4), g_mean (12): work. Returns the rotor the fault-tolerant law flies
+    for (1..4), 0 none.
     """
+    h = prm[pp.I_FDD_H]
+    lam0 = prm[pp.I_FDD_LOE_H0]
+    lam1 = 1.0
+    l = prm[md.I_L]
+    win = int(prm[pp.I_FDD_WIN])
     if st[F_INIT] == 0.0:
-        for ax in range(3):
-            st[F_OM + ax] = omega_meas[ax]
-            st[F_D + ax] = 0.0
-            st[F_BASE + ax] = 0.0
+        for ch in range(N_CH):
+            st[F_X + 2 * ch] = y[ch]
+            st[F_X + 2 * ch + 1] = 0.0
+            st[F_S + ch] = prm[pp.I_FDD_S0] * gains[ch, 2]
+            st[F_UPREV + ch] = u[ch]
+        for k in range(4 * CH_PER_ROTOR):
+            st[F_GPREV + k] = g[k]
+        _ring_clear(st)
         st[F_INIT] = 1.0
-    for ax in range(3):
-        pred = st[F_OM + ax] + dt * (acc_model[ax] + st[F_D + ax])
-        innov = omega_meas[ax] - pred
-        st[F_OM + ax] = pred + gains[ax, 0] * innov
-        st[F_D + ax] = st[F_D + ax] + gains[ax, 1] * innov
-        st[F_RES + ax] = inertia[ax] * st[F_D + ax] - st[F_BASE + ax]
-    rp = st[F_RES + 0]
-    rq = st[F_RES + 1]
-    # single-fault least squares of eq. 60 in the roll/pitch channels
-    for i in range(4):
-        st[F_LOE + i] = 0.0
-    if f_rotor[0] > 1e-6:
-        st[F_LOE + 0] = rq / (arm * f_rotor[0])
-    if f_rotor[1] > 1e-6:
-        st[F_LOE + 1] = rp / (arm * f_rotor[1])
-    if f_rotor[2] > 1e-6:
-        st[F_LOE + 2] = -rq / (arm * f_rotor[2])
-    if f_rotor[3] > 1e-6:
-        st[F_LOE + 3] = -rp / (arm * f_rotor[3])
-    best = 0
-    for i in range(1, 4):
-        if st[F_LOE + i] > st[F_LOE + best]:
-            best = i
-    lbest = st[F_LOE + best]
-    on_axis = abs(rq) if (best == 0 or best == 2) else abs(rp)
-    cross = abs(rp) if (best == 0 or best == 2) else abs(rq)
-    ok = (judge and lbest > thresh and f_rotor[best] > f_min and cross < iso * on_axis)
-    if st[F_LOST] == 0.0:
-        if ok:
-            if st[F_CAND] == best + 1:
-                st[F_COUNT] += 1.0
-            else:
-                st[F_CAND] = best + 1
-                st[F_COUNT] = 1.0
-            if st[F_COUNT] >= persist:
-                st[F_LOST] = best + 1
-        else:
-            st[F_COUNT] = 0.0
+        return int(st[F_LOST])
+    mode = int(st[F_MODE])
+    # the filters: prediction, innovation, variance, update
+    w_s = min(1.0, dt / prm[pp.I_FDD_S_TC])
+    for ch in range(N_CH):
+        xo = F_X + 2 * ch
+        x_pred = st[xo] + dt * (0.5 * (st[F_UPREV + ch] + u[ch]) + st[xo + 1])
+        nu[ch] = y[ch] - x_pred
+        s = st[F_S + ch]
+        if mode == MONITOR:
+            s += w_s * (min(nu[ch] * nu[ch], 9.0 * s) - s)
+            s = max(s, 0.01 * gains[ch, 2])
+            st[F_S + ch] = s
+        inv_s[ch] = 1.0 / s
+        st[xo] = x_pred + gains[ch, 0] * nu[ch]
+        st[xo + 1] += gains[ch, 1] * nu[ch]
+        st[F_UPREV + ch] = u[ch]
+    for k in range(4 * CH_PER_ROTOR):
+        g_mean[k] = 0.5 * (st[F_GPREV + k] + g[k])
+        st[F_GPREV + k] = g[k]
+    # the onsets: a new one in the oldest slot, then every live one a tick on; the largest
+    # log-likelihood ratio of a total loss against a tolerable one is the decision statistic
+    head = (int(st[F_HEAD]) + 1) % win
+    st[F_HEAD] = head
+    nb = min(int(st[F_NB]) + 1, win)
+    st[F_NB] = nb
+    o_new = F_RING + head * SLOT_N
+    for k in range(SLOT_N):
+        st[o_new + k] = 0.0
+    best_l = -math.inf
+    best_o = -1
+    best_i = -1
+    best_prior = 0.0
+    for n in range(nb):
+        slot = (head - n + win) % win
+        for i in range(4):
+            o = F_RING + slot * SLOT_N + i * CAND_N
+            _cand_step(st, o, i, g_mean, nu, inv_s, gains, dt)
+            if f[i] >= prm[pp.I_FDD_F_MIN]:
+                a = st[o + 2 * CH_PER_ROTOR]
+                b = st[o + 2 * CH_PER_ROTOR + 1]
+                prior = _prior(st, o, i, a / b if b > 0.0 else 0.0, inertia, f, l)
+                l_i, _ = _llr(a, b, prior, lam_gain, lam0, lam1)
+                if l_i > best_l:
+                    best_l = l_i; best_o = o; best_i = i; best_prior = prior
+    st[F_STAT] = max(best_l, 0.0) / h if judge else 0.0
+    if mode == PENDING:
+        # confirmation: the locked candidate's sums over the ticks after the switch alone
+        i = int(st[F_CAND]) - 1
+        da, db = _cand_step(st, F_LOCK, i, g_mean, nu, inv_s, gains, dt)
+        st[F_APOST] += da
+        st[F_BPOST] += db
+        st[F_NPOST] += 1.0
+        l_c, lam_c = _llr(st[F_APOST], st[F_BPOST], st[F_PRIOR], lam_gain, lam0, lam1)
+        st[F_LAMC] = lam_c
+        a = st[F_LOCK + 2 * CH_PER_ROTOR]
+        b = st[F_LOCK + 2 * CH_PER_ROTOR + 1]
+        lam = a / b if b > 0.0 else 0.0
+        if l_c >= h:
+            _compensate(st, F_LOCK, i, lam)
+            st[F_EFF + i] = 0.0
+            st[F_NCONF] += 1.0
+            st[F_TCONF] = t
+            mode = CONFIRMED
+        elif l_c <= -h or st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9:
+            _compensate(st, F_LOCK, i, lam)
+            st[F_LOST] = 0.0
             st[F_CAND] = 0.0
-    # the baseline follows slowly, and only while nothing is pending
-    if st[F_LOST] == 0.0 and lbest < 0.5 * thresh:
-        k = dt / base_tc
-        if k > 1.0:
-            k = 1.0
-        for ax in range(3):
-            st[F_BASE + ax] += k * (inertia[ax] * st[F_D + ax] - st[F_BASE + ax])
+            st[F_NREV] += 1.0
+            st[F_TREV] = t
+            _ring_clear(st)
+            mode = MONITOR
+    elif mode == MONITOR and judge and best_l >= h:
+        i = best_i
+        for k in range(CAND_N):
+            st[F_LOCK + k] = st[best_o + k]
+        st[F_CAND] = i + 1
+        st[F_PRIOR] = best_prior
+        a = st[F_LOCK + 2 * CH_PER_ROTOR]
+        b = st[F_LOCK + 2 * CH_PER_ROTOR + 1]
+        st[F_LAM] = lam_gain * (best_prior + a / b)
+        st[F_LAMC] = 0.0
+        st[F_APOST] = 0.0; st[F_BPOST] = 0.0; st[F_NPOST] = 0.0
+        st[F_LOST] = i + 1
+        st[F_ROTOR] = i + 1
+        st[F_NSW] += 1.0
+        st[F_TSW] = t
+        mode = PENDING
+    st[F_MODE] = mode
+    # telemetry: torque residual, loss of effectiveness (the slow residual's reading)
+    for ax in range(3):
+        st[F_RES + ax] = inertia[ax] * st[F_X + 2 * ax + 1]
+    for i in range(4):
+        st[F_LOE + i] = 1.0 - st[F_EFF + i] + _loss_reading(st[F_X + 2 * AXIS_OF[i] + 1], i, inertia, f, l)
+    if mode == CONFIRMED:
+        st[F_LOE + int(st[F_LOST]) - 1] = 1.0
     return int(st[F_LOST])
 
 
 @njit(cache=True, inline="always")
-def detect(st, w_meas, omega_meas, gains, inertia_nom, s_est, judge, prm, dt, work):
+def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, t, prm, dt, work):
     """One FDD sample (fdd_step) on the ESC-reported rotor speeds w_meas (4) [rad/s] and the
-    measured body rates omega_meas (3) [rad/s]; returns the lost rotor (1..4) once declared.
+    measurement vector meas (16, paper frame: body rates meas[9:12], vertical velocity
+    meas[5], roll and pitch meas[6:8]), the thrust scale kappa and the law's inertia (3)
+    [kg m^2]; gains (4, 3) from kalman_gains; judge, lam_gain, t: as fdd_step. Returns the rotor the FT law flies for (1..4), 0 none.
 
-    The residual is taken against the nominal model of eq. 1 with all four rotors healthy,
-    its inertia scaled by s_est (the fault-free estimate, 1 before it is ready), and
-    converted to torque with the same inertia, so that an inertia error does not show up
-    as a torque residual. work: FDD_WORK_N floats.
+    The channels' model (eq. 1) takes the rotors at the model's effectiveness st[F_EFF:]
+    (nominal b, l, d, kr, kt, m). work: FDD_WORK_N floats.
     """
-    b = prm[md.I_B]
-    ones = work[0:4]
+    b = prm[md.I_B]; l = prm[md.I_L]; dd = prm[md.I_D]; m = prm[md.I_M]
+    alive = work[0:4]; wr = work[4:8]; acc = work[8:11]; f = work[11:15]
+    g = work[15:27]; g_mean = work[27:39]; nu = work[39:43]; inv_s = work[43:47]
+    u = work[47:51]; y = work[51:55]
     for i in range(4):
-        ones[i] = 1.0
-    wr_h = work[4:8]
-    md.rotor_wrench(w_meas, ones, prm, wr_h)
-    acc_h = work[8:11]
-    fr = work[11:15]
+        f[i] = b * w_meas[i] * w_meas[i]
+        alive[i] = st[F_EFF + i]
+    md.rotor_wrench(w_meas, alive, prm, wr)
+    md.body_rate_accel_j(meas[9], meas[10], meas[11], wr[1], wr[2], wr[3], inertia, prm[md.I_KR], acc)
+    ctilt = math.cos(meas[6]) * math.cos(meas[7])
+    for ch in range(3):
+        u[ch] = acc[ch]
+        y[ch] = meas[9 + ch]
+    u[3] = (kappa * ctilt * wr[0] - prm[md.I_KT] * meas[5]) / m - prm[md.I_G]
+    y[3] = meas[5]
     for i in range(4):
-        fr[i] = b * w_meas[i] * w_meas[i]
-    inertia = work[15:18]
-    for k in range(3):
-        inertia[k] = inertia_nom[k] * s_est
-    md.body_rate_accel_scaled(omega_meas[0], omega_meas[1], omega_meas[2], wr_h[1], wr_h[2], wr_h[3],
-                              prm, s_est, acc_h)
-    return fdd_step(st, omega_meas, acc_h, gains, inertia, fr, prm[md.I_L], dt, judge,
-                    prm[pp.I_FDD_THRESH], prm[pp.I_FDD_PERSIST], prm[pp.I_FDD_F_MIN],
-                    prm[pp.I_FDD_ISO], prm[pp.I_FDD_BASE_TC])
+        ax = AXIS_OF[i]
+        sign = md.TQ_SIGN[i] if ax == 1 else md.TP_SIGN[i]
+        g[i * CH_PER_ROTOR] = -sign * l * f[i] / inertia[ax]
+        g[i * CH_PER_ROTOR + 1] = -md.TR_SIGN[i] * dd * f[i] / inertia[2]
+        g[i * CH_PER_ROTOR + 2] = -kappa * ctilt * f[i] / m
+    return fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean)

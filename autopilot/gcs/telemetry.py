@@ -26,9 +26,13 @@ be asked for once with MAV_CMD_REQUEST_MESSAGE (see ``node/telemetry.py``, :data
 * BATTERY_STATUS 0.5 Hz (a full 4S pack, see above).
 * Rotor speeds 5 Hz: RAW_RPM index 0..3 = measured speed of rotor 1..4 in rpm (ESC_STATUS /
   ESC_INFO are not in the common dialect of the pymavlink used here; RAW_RPM is).
-* FDD state 10 Hz: NAMED_VALUE_FLOAT "FDD_L1".."FDD_L4" (loss of effectiveness of rotors
-  1..4, 0 healthy, 1 lost; after the decision the lost rotor reads 1.0, the latched decision)
-  and NAMED_VALUE_INT "FDD_LOST" (rotor judged lost, 0 none).
+* FDD state 10 Hz (``docs/fdd.md``): NAMED_VALUE_FLOAT "FDD_L1".."FDD_L4" (estimated loss
+  of effectiveness of rotors 1..4, 0 healthy, 1 lost; while the FT law flies for a rotor it
+  reads 1.0), "FDD_STAT" (decision statistic over its threshold; 1 decides), "FDD_LOSS" (loss
+  estimate of the candidate, "FDD_LOSSC" from the data after the switch alone) and
+  NAMED_VALUE_INT "FDD_LOST" (rotor the FT law flies for, 0 none), "FDD_STATE" (0 monitoring,
+  1 deciding, 2 switched and waiting for the confirmation, 3 confirmed), "FDD_CAND"
+  (candidate rotor, 0 none), "FDD_NREV" (switches reverted for want of a confirmation).
 * MISSION_CURRENT 1 Hz and on every change, MISSION_ITEM_REACHED when an item is reached.
 * AUTOPILOT_VERSION on request only (capabilities MAVLINK2, MISSION_INT, MISSION_FLOAT,
   COMMAND_INT, PARAM_FLOAT, PARAM_ENCODE_BYTEWISE, SET_POSITION_TARGET_LOCAL_NED).
@@ -82,7 +86,7 @@ DEFAULT_RATES_HZ = {   # message id -> rate (Hz of simulation time); HEARTBEAT i
     mavlink2.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     mavlink2.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
     mavlink2.MAVLINK_MSG_ID_RAW_RPM: 5.0,                # 4 messages each time
-    mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 10.0,     # the FDD state: 4 x FDD_L + FDD_LOST
+    mavlink2.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 10.0,     # the FDD state (fdd_state), float and int values
     mavlink2.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
 }
 ONE_SHOT = frozenset({mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION})
@@ -225,13 +229,20 @@ def mission_current(mav, nav):
 
 
 def fdd_state(mav, time_boot_ms: int, ap) -> list:
+    """The FDD's state (module doc): NAMED_VALUE_FLOAT FDD_L1..4, FDD_STAT, FDD_LOSS, FDD_LOSSC,
+    NAMED_VALUE_INT FDD_LOST, FDD_STATE, FDD_CAND, FDD_NREV."""
     loe = ap.loss_of_effectiveness
     lost = int(ap.lost_rotor)
     if 1 <= lost <= 4:
-        loe[lost - 1] = 1.0      # the latched decision: that rotor is lost
+        loe[lost - 1] = 1.0      # the FT law flies for that rotor: it counts as lost
+    fdd = ap.fdd_status
     out = [mav.named_value_float_encode(time_boot_ms, f"FDD_L{i + 1}".encode(), float(loe[i]))
            for i in range(4)]
-    out.append(mav.named_value_int_encode(time_boot_ms, b"FDD_LOST", int(ap.lost_rotor)))
+    for name, key in ((b"FDD_STAT", "statistic"), (b"FDD_LOSS", "loss"), (b"FDD_LOSSC", "loss_after")):
+        out.append(mav.named_value_float_encode(time_boot_ms, name, float(fdd[key])))
+    out.append(mav.named_value_int_encode(time_boot_ms, b"FDD_LOST", lost))
+    for name, key in ((b"FDD_STATE", "state"), (b"FDD_CAND", "candidate"), (b"FDD_NREV", "reverts")):
+        out.append(mav.named_value_int_encode(time_boot_ms, name, int(fdd[key])))
     return out
 
 
@@ -243,6 +254,13 @@ def event_texts(events) -> list[tuple[int, str]]:
         if kind == "fdd":
             out.append((mavlink2.MAV_SEVERITY_CRITICAL,
                         f"FDD: rotor {ev[1]} lost, FT control from t={ev[2]:.3f}s"))
+        elif kind == "fdd_confirmed":
+            out.append((mavlink2.MAV_SEVERITY_CRITICAL,
+                        f"FDD: rotor {ev[1]} loss confirmed at t={ev[2]:.3f}s (loss {ev[3]:.2f})"))
+        elif kind == "fdd_reverted":
+            out.append((mavlink2.MAV_SEVERITY_WARNING,
+                        f"FDD: rotor {ev[1]} loss not confirmed (loss {ev[3]:.2f}), back to the "
+                        f"fault-free law at t={ev[2]:.3f}s"))
         elif kind == "mode":
             mode = ev[1]
             out.append((mavlink2.MAV_SEVERITY_INFO, f"Mode: {getattr(mode, 'value', mode)}"))

@@ -94,12 +94,14 @@ def outer_loop(pos, vel, ref, int_e, f_hat, psi, prm, out):
 
 
 @njit(cache=True)
-def attitude_loop(eul, omega, eul_d, eul_d_dot, eul_d_acc, g_hat, prm, tau_out, tmp):
+def attitude_loop(eul, omega, eul_d, eul_d_dot, eul_d_acc, g_hat, inertia, prm, tau_out, tmp):
     """Attitude NTSMC (eq. 46-48) -> body torques tau_out (3) [N m].
 
     eul (3) measured Euler angles [rad], omega (3) body rates [rad/s],
     eul_d / eul_d_dot / eul_d_acc: desired angles and their derivatives,
-    g_hat (3) inner-loop disturbance estimate [rad/s^2] (zero for pure NTSMC).
+    g_hat (3) inner-loop disturbance estimate [rad/s^2] (zero for pure NTSMC), relative to
+    the model with the inertia (Ixx, Iyy, Izz) [kg m^2] the law uses (J of eq. 48: the
+    nominal one, or the on-line estimate, estimation/effectiveness.py law_inertia).
     tmp: scratch of length >= 12.
     """
     alpha = prm[pp.I_NT_SGM_ALPHA]; eps = prm[pp.I_NT_SGM_EPS]
@@ -119,7 +121,7 @@ def attitude_loop(eul, omega, eul_d, eul_d_dot, eul_d_acc, g_hat, prm, tau_out, 
         a_ax, s = ntsmc_axis(e, ed[ax] - eul_d_dot[ax], eul_d_acc[ax], beta, ratio, msw, ks, alpha, eps)
         acc[ax] = a_ax - drift[ax]
     md.body_accel_from_euler(phi, th, acc, wdot)
-    ixx = prm[md.I_IXX]; iyy = prm[md.I_IYY]; izz = prm[md.I_IZZ]; kr = prm[md.I_KR]
+    ixx = inertia[0]; iyy = inertia[1]; izz = inertia[2]; kr = prm[md.I_KR]
     tau_out[0] = ixx * (wdot[0] - g_hat[0]) + kr * p + q * r * (izz - iyy)
     tau_out[1] = iyy * (wdot[1] - g_hat[1]) + kr * q + p * r * (ixx - izz)
     tau_out[2] = izz * (wdot[2] - g_hat[2]) + kr * r + p * q * (iyy - ixx)
@@ -152,14 +154,15 @@ def command_filter_reset(cf, phi, theta):
 
 
 @njit(cache=True, inline="always")
-def inner_loop(eul, omega, eul_cmd, g_hat, uf_level, prm, tmp, wrench):
+def inner_loop(eul, omega, eul_cmd, g_hat, inertia, uf_level, prm, tmp, wrench):
     """Attitude loop and thrust tilt compensation -> wrench (uf, tp, tq, tr) [N, N m].
 
+    g_hat (3) [rad/s^2] relative to the model with the inertia (3) [kg m^2] (attitude_loop).
     eul_cmd (9) from command_filter; uf_level = outer_loop's out[2] (m t_z) [N], divided by
     the measured cos(phi) cos(theta) (at least 0.5); tmp: ATT_WORK_N floats.
     """
     tau = wrench[1:4]
-    attitude_loop(eul, omega, eul_cmd[0:3], eul_cmd[3:6], eul_cmd[6:9], g_hat, prm, tau, tmp)
+    attitude_loop(eul, omega, eul_cmd[0:3], eul_cmd[3:6], eul_cmd[6:9], g_hat, inertia, prm, tau, tmp)
     cc = math.cos(eul[0]) * math.cos(eul[1])
     wrench[0] = uf_level / max(cc, 0.5)
 

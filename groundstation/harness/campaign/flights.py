@@ -13,6 +13,15 @@ draws (:func:`.spec.draw`), the scenario report (:func:`..scenario.metrics.score
                    max_dev_m below [success] max_deviation_m; fault-free runs: not crashed,
                    no switch and max_dev_m below it ("flew on unharmed")
 
+and the FDD's decision statistic over its threshold (log column ``fdd_stat``) on the ticks it
+judged before the failure (the whole run if fault-free), the fault-free span:
+
+    fdd_ticks      those ticks
+    fdd_stat_max   the largest value on them (None without any)
+    fdd_stat_hist  their histogram above HIST_LO: [[bin, count], ...] for the non-empty
+                   bins of width HIST_BIN (bin b holds b HIST_BIN <= value < (b + 1) HIST_BIN);
+                   the summary's fdd_margin pools these (summary.stat_percentile)
+
 Every value is a pure function of (spec, index, controller): no wall time is kept, so two
 campaigns of the same spec give the same rows whatever the workers.
 """
@@ -23,18 +32,31 @@ import numpy as np
 from ..scenario.inproc import COL, run_inproc
 from ..scenario.spec import Scenario
 from .spec import CampaignSpec, draw, run_scenario
+from .summary import HIST_BIN, HIST_LO
 
 DRAW_KEYS = ("index", "failure", "rotor", "fail_at", "effectiveness", "model_error", "speed",
              "heading_deg", "wind", "wind_dir_deg", "turbulence", "noise_scale", "torque", "start",
              "duration_s")
-JUDGE_KEYS = ("survived", "fdd_switch_s", "early_switch", "wrong_rotor", "max_dev_m")
+JUDGE_KEYS = ("survived", "fdd_switch_s", "early_switch", "wrong_rotor", "max_dev_m", "fdd_ticks",
+              "fdd_stat_max", "fdd_stat_hist")
 # the report's keys kept in a row (model_error and noise_scale are in DRAW_KEYS already)
 REPORT_KEYS = ("scenario", "controller", "ft_law", "seed", "transport", "crashed", "crash_reason",
-               "failed_motor", "injected_at_s", "fdd_motor", "fdd_latency_ms", "false_alarms",
+               "failed_motor", "injected_at_s", "fdd_motor", "fdd_latency_ms", "fdd_switches",
+               "fdd_reverts", "false_alarms",
                "score_window_s", "pos_rmse_m", "max_pos_err_m", "alt_loss_m",
                "max_pos_err_after_fail_m", "pos_rmse_5_20_m", "yaw_rate_mean_rad_s", "sim_time_s")
 WALL_KEYS = ("wall_time_s", "realtime_factor")
 COLUMNS = DRAW_KEYS + JUDGE_KEYS + REPORT_KEYS
+
+
+def stat_fields(d: dict, report: dict, log: np.ndarray) -> dict:
+    """fdd_ticks, fdd_stat_max, fdd_stat_hist (module doc) of one flight."""
+    t = log[:, COL["t"]]
+    t_end = report["injected_at_s"] if d["failure"] and report["injected_at_s"] is not None else np.inf
+    v = log[(t < t_end - 1e-9) & (log[:, COL["fdd_judge"]] != 0), COL["fdd_stat"]]
+    bins, counts = np.unique(np.floor(v[v >= HIST_LO] / HIST_BIN).astype(int), return_counts=True)
+    return {"fdd_ticks": int(len(v)), "fdd_stat_max": float(v.max()) if len(v) else None,
+            "fdd_stat_hist": [[int(b), int(c)] for b, c in zip(bins, counts)]}
 
 
 def judge(spec: CampaignSpec, d: dict, report: dict, log: np.ndarray) -> dict:
@@ -56,7 +78,7 @@ def judge(spec: CampaignSpec, d: dict, report: dict, log: np.ndarray) -> dict:
     else:
         survived = not report["crashed"] and switch is None and within
     return {"survived": bool(survived), "fdd_switch_s": switch, "early_switch": bool(early),
-            "wrong_rotor": bool(wrong), "max_dev_m": max_dev}
+            "wrong_rotor": bool(wrong), "max_dev_m": max_dev, **stat_fields(d, report, log)}
 
 
 def fly_run(spec: CampaignSpec, index: int, controller: str) -> dict:

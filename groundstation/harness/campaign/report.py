@@ -84,14 +84,15 @@ def _dist_text(d) -> str:
 def _headline(summary: dict, spec) -> list[str]:
     per = summary.get("by_controller") or {spec.controllers[0]: summary}
     lines = ["| controller | failure runs | survived | survival [95 % CI] | crashed | false alarms | "
-             "wrong rotor | missed | fault-free ok | FDD latency p50 / p95 / max [ms] | "
-             "max dev p50 / p90 / max [m] |", "|" + "---|" * 11]
+             "wrong rotor | missed | fault-free ok | FDD latency p50 / p95 / max [ms] | FDD reverts | "
+             "fdd_margin (max) | max dev p50 / p90 / max [m] |", "|" + "---|" * 13]
     for c, s in per.items():
         lat, dev = s["fdd_latency_ms"], s["max_dev_m"]
         lines.append(f"| {c} | {s['failure_runs']} | {s['survived']} | {_rate(s)} | {s['crashed']} | "
                      f"{s['false_alarms']} | {s['wrong_rotor']} | {s['missed']} | "
                      f"{s['fault_free_ok']} / {s['fault_free_runs']} | "
                      f"{_fmt(lat['p50'], 1)} / {_fmt(lat['p95'], 1)} / {_fmt(lat['max'], 1)} | "
+                     f"{s['fdd_reverts']} | {_fmt(s['fdd_margin'], 2)} ({_fmt(s['fdd_stat_max'], 2)}) | "
                      f"{_fmt(dev['p50'], 2)} / {_fmt(dev['p90'], 2)} / {_fmt(dev['max'], 2)} |")
     return lines
 

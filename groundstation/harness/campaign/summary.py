@@ -13,6 +13,15 @@ rows per draw):
     missed                                   failure runs that never switched
     fault_free_ok                            fault-free runs that flew on unharmed
     fdd_latency_ms {p50, p95, max}           over the failure runs the FDD named correctly
+    fdd_reverts                              switches the FDD reverted (not confirmed)
+    fdd_margin                               the 99.99th percentile of the FDD's decision
+                                             statistic over its threshold, pooled over every
+                                             judged tick of the fault-free spans (fault-free
+                                             runs, failure runs before the failure): at most
+                                             0.5 is the design goal (docs/fdd.md); from the
+                                             rows' histograms, the upper edge of the bin it
+                                             falls in (HIST_LO when below it)
+    fdd_stat_max                             the largest value on those ticks
     max_dev_m {p50, p90, max}                over the failure runs (after the failure)
 
 Percentiles are numpy's (linear interpolation); empty sets give None.  Wilson's interval
@@ -27,6 +36,9 @@ import numpy as np
 
 Z95 = 1.959963984540054          # two-sided 95 % normal quantile
 FACTOR_BINS = 4                  # equal-width bins for a factor drawn from a range
+HIST_LO = 0.1                    # the rows' histograms of the FDD statistic start here
+HIST_BIN = 0.01                  # and have bins this wide (statistic over its threshold)
+MARGIN_Q = 99.99                 # percentile of fdd_margin
 FACTORS = ("rotor", "model_error", "speed", "wind", "start", "torque", "noise_scale", "fail_at",
            "effectiveness")
 
@@ -51,6 +63,26 @@ def percentiles(values, qs: dict[str, float]) -> dict:
     return out
 
 
+def stat_percentile(rows: list[dict], q: float = MARGIN_Q) -> float | None:
+    """The q-th percentile of the FDD statistic over the ticks of the rows' histograms
+    (fdd_ticks, fdd_stat_hist): the upper edge of the bin holding it, HIST_LO if it lies
+    below the histograms, None without ticks."""
+    n = sum(r["fdd_ticks"] or 0 for r in rows)
+    if n == 0:
+        return None
+    pooled: dict[int, int] = {}
+    for r in rows:
+        for b, c in r["fdd_stat_hist"] or []:
+            pooled[b] = pooled.get(b, 0) + c
+    above = (1.0 - q / 100.0) * n           # ticks allowed above the percentile
+    seen = 0
+    for b in sorted(pooled, reverse=True):
+        seen += pooled[b]
+        if seen > above:
+            return round((b + 1) * HIST_BIN, 6)
+    return HIST_LO
+
+
 def counts(rows: list[dict]) -> dict:
     """The counts and distributions of the module doc, over ``rows``."""
     fail = [r for r in rows if r["failure"]]
@@ -67,6 +99,9 @@ def counts(rows: list[dict]) -> dict:
         "missed": sum(r["fdd_switch_s"] is None for r in fail),
         "fault_free_ok": sum(r["survived"] for r in free),
         "fdd_latency_ms": percentiles([r["fdd_latency_ms"] for r in fail], {"p50": 50, "p95": 95}),
+        "fdd_reverts": sum(r["fdd_reverts"] or 0 for r in rows),
+        "fdd_margin": stat_percentile(rows),
+        "fdd_stat_max": max((r["fdd_stat_max"] for r in rows if r["fdd_stat_max"] is not None), default=None),
         "max_dev_m": percentiles([r["max_dev_m"] for r in fail], {"p50": 50, "p90": 90}),
     }
 

@@ -71,8 +71,8 @@ def _autopilot_meta(sc: Scenario) -> dict:
     from ..scenario.inproc import build_params
     ps = build_params(sc, load_airframe(sc.airframe))
     names = [n for n in ("NDE_W1", "NDE_W2", "NDE_ZETA", "NDE_IW1", "NDE_IW2", "SMD_MU0", "SMD_MU1",
-                         "SMD_IMU0", "SMD_IMU1", "FDD_THRESH", "FDD_PERSIST", "FDD_F_MIN", "FDD_ISO",
-                         "CTL_FT_LAW")]
+                         "SMD_IMU0", "SMD_IMU1", "FDD_H", "FDD_WIN", "FDD_LOE_SW", "FDD_LOE_K",
+                         "FDD_CONF_T", "FDD_F_MIN", "CTL_FT_LAW")]
     out = {}
     for n in names:
         try:

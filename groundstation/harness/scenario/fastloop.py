@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from autopilot.core import (T_ATT_D, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_KR, T_LOE, T_LOST, T_REF,
-                            control_step)
+from autopilot.core import (T_ATT_D, T_FDD_JUDGE, T_FDD_MODE, T_FDD_STAT, T_FNDE, T_FSMD, T_GNDE, T_GSMD,
+                            T_KR, T_LOE, T_LOST, T_REF, control_step)
 from autopilot.wire import decode_sensors_into, encode_actuators_into
 from sitl_plant.disturbances import disturbance_torque, wind_force
 from sitl_plant.sensors import measure_into
@@ -76,6 +76,9 @@ def run_ticks(n, k0, steps_per_tick, ctl_dt,
         disturbance_torque(torque, t, vec3)
         for j in range(3):
             row[49 + j] = vec3[j]
+        row[52] = tel[T_FDD_STAT]
+        row[53] = tel[T_FDD_JUDGE]
+        row[54] = tel[T_FDD_MODE]
         turb_index = world_advance(state, rotor_w, w_plant, eff, params, wind, torque, turb_force,
                                    turb_normals, turb_index, contact, step_index + i * steps_per_tick,
                                    dt, steps_per_tick)

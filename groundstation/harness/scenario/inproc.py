@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from autopilot import params as ap_params
-from autopilot.core import CONTROL_RATE_HZ, T_LOST, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_LOE, T_REF, T_ATT_D, T_KR
+from autopilot.core import (CONTROL_RATE_HZ, T_ATT_D, T_FDD_JUDGE, T_FDD_MODE, T_FDD_STAT, T_FNDE, T_FSMD,
+                            T_GNDE, T_GSMD, T_KR, T_LOE, T_LOST, T_REF)
 from autopilot.flight.navigator import ItemKind, NavItem
 from autopilot.vehicle import Autopilot
 from autopilot import wire as ap_wire
@@ -43,7 +44,8 @@ COLUMNS = (["t"] + [f"true_{k}" for k in ("x", "y", "z", "vx", "vy", "vz", "phi"
            + [f"fnde_{k}" for k in "xyz"] + [f"fsmd_{k}" for k in "xyz"]
            + [f"gnde_{k}" for k in "pqr"] + [f"gsmd_{k}" for k in "pqr"]
            + ["phi_d", "theta_d", "kr_est"]
-           + [f"wind_{k}" for k in "xyz"] + [f"dist_{k}" for k in "pqr"])
+           + [f"wind_{k}" for k in "xyz"] + [f"dist_{k}" for k in "pqr"]
+           + ["fdd_stat", "fdd_judge", "fdd_mode"])
 COL = {c: i for i, c in enumerate(COLUMNS)}
 
 
@@ -130,9 +132,8 @@ def run_inproc(sc: Scenario, *, step_by_step: bool = False) -> RunResult:
     wall = time.perf_counter() - t0
     log = log[:k_done]
     report = score(sc, log, COL, crashed=world.crashed, crash_reason=world.crash_reason if world.crashed else None,
-                   injected_at=injected_at, fdd_motor=ap.lost_rotor or None,
-                   fdd_switch_time=ap.fdd_switch_time, sim_time=world.t, wall_time=wall,
-                   transport="inproc")
+                   injected_at=injected_at, fdd_motor=ap.lost_rotor or None, sim_time=world.t,
+                   wall_time=wall, transport="inproc")
     return RunResult(report, log)
 
 
@@ -220,6 +221,9 @@ def _loop_step_by_step(sc, world, ap, log, n_ticks, wmax_ap, wmax_plant, due) ->
         row[46:49] = vec3
         disturbance_torque(torque_arr, t, vec3)
         row[49:52] = vec3
+        row[52] = tel[T_FDD_STAT]
+        row[53] = tel[T_FDD_JUDGE]
+        row[54] = tel[T_FDD_MODE]
         world.advance(w_plant, STEPS_PER_TICK)
         if world.crashed:
             return k + 1

@@ -4,11 +4,14 @@ Fields (all from the recorded log of that run; nothing is typed in):
     scenario, controller, ft_law, seed, transport, crashed, crash_reason,
     failed_motor       rotor of the first injected failure (int) or null
     injected_at_s      sim time of that injection or null
-    fdd_motor          rotor the FDD declared lost, or null
-    fdd_latency_ms     sim time from injection to the switch, or null
-    false_alarms       FDD declarations that were wrong: no failure injected,
-                       declared before the injection, or the wrong rotor (0 or 1:
-                       the decision is latched)
+    fdd_motor          rotor the FDD declared lost (the FT law flies for it at the end),
+                       or null
+    fdd_latency_ms     sim time from injection to the first switch that named the
+                       failed rotor, or null
+    fdd_switches       switches to the FT law (episodes of the log's ``lost`` column)
+    fdd_reverts        of those, the ones the FDD did not confirm and reverted
+    false_alarms       switches that were wrong, reverted or not: no failure injected,
+                       switched before the injection, or the wrong rotor
     score_window_s     [t0, t1] of pos_rmse_m / max_pos_err_m (scenario's
                        [score] window; default from 5 s, when takeoff transients
                        are over, to the end)
@@ -31,7 +34,17 @@ def _rmse(x):
     return float(np.sqrt(np.mean(x * x))) if len(x) else None
 
 
-def score(sc, log, col, *, crashed, crash_reason, injected_at, fdd_motor, fdd_switch_time,
+def switch_episodes(t, lost) -> list[tuple[int, float, bool]]:
+    """(rotor, start time [s], reverted) of each run of ticks with ``lost`` != 0 (the rotor the
+    FT law flies for); reverted: it ended before the log did (the FDD went back to the
+    fault-free law)."""
+    on = np.asarray(lost) != 0
+    starts = np.flatnonzero(on & ~np.concatenate(([False], on[:-1])))
+    ends = np.flatnonzero(on & ~np.concatenate((on[1:], [False])))
+    return [(int(lost[a]), float(t[a]), bool(b < len(on) - 1)) for a, b in zip(starts, ends)]
+
+
+def score(sc, log, col, *, crashed, crash_reason, injected_at, fdd_motor,
           sim_time, wall_time, transport) -> dict:
     t = log[:, col["t"]]
     pos = log[:, [col["true_x"], col["true_y"], col["true_z"]]]
@@ -42,11 +55,12 @@ def score(sc, log, col, *, crashed, crash_reason, injected_at, fdd_motor, fdd_sw
     t_inj = injected_at.get(failed_motor) if failed_motor else None
     latency = None
     false_alarms = 0
-    if fdd_motor:
-        if failed_motor is None or fdd_motor != failed_motor or fdd_switch_time < t_inj - 1e-9:
-            false_alarms = 1
-        else:
-            latency = (fdd_switch_time - t_inj) * 1000.0
+    episodes = switch_episodes(t, log[:, col["lost"]])
+    for rotor, t_on, _ in episodes:
+        if failed_motor is None or rotor != failed_motor or t_on < t_inj - 1e-9:
+            false_alarms += 1
+        elif latency is None:
+            latency = (t_on - t_inj) * 1000.0
     w0, w1 = sc.score_window or (min(5.0, 0.25 * sc.duration), sc.duration)
     win = (t >= w0 - 1e-9) & (t <= w1 + 1e-9)
     rep = dict(
@@ -56,6 +70,8 @@ def score(sc, log, col, *, crashed, crash_reason, injected_at, fdd_motor, fdd_sw
         failed_motor=failed_motor, injected_at_s=t_inj,
         fdd_motor=int(fdd_motor) if fdd_motor else None,
         fdd_latency_ms=round(latency, 3) if latency is not None else None,
+        fdd_switches=len(episodes),
+        fdd_reverts=sum(reverted for _, _, reverted in episodes),
         false_alarms=false_alarms,
         score_window_s=[w0, w1],
         pos_rmse_m=_rmse(err[win]),

@@ -50,8 +50,8 @@ from typing import Callable
 
 import numpy as np
 
-from autopilot.core import (CONTROL_RATE_HZ, T_ATT_D, T_FNDE, T_FSMD, T_GNDE, T_GSMD, T_KR, T_LOE, T_LOST,
-                            T_REF, T_T_SWITCH)
+from autopilot.core import (CONTROL_RATE_HZ, T_ATT_D, T_FDD_JUDGE, T_FDD_MODE, T_FDD_STAT, T_FNDE, T_FSMD,
+                            T_GNDE, T_GSMD, T_KR, T_LOE, T_LOST, T_REF)
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.logs import read_log
 from ftsitl.mavlink.mission import MissionItem
@@ -312,6 +312,9 @@ def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
     log[:, 45] = tel[:, T_KR]
     log[:, 46:49] = st[:, _S["wind_x"]:_S["wind_z"] + 1]
     log[:, 49:52] = st[:, _S["dist_p"]:_S["dist_r"] + 1]
+    log[:, 52] = tel[:, T_FDD_STAT]
+    log[:, 53] = tel[:, T_FDD_JUDGE]
+    log[:, 54] = tel[:, T_FDD_MODE]
     injected_at = {}
     for ev in sc.events:
         k = event_tick(ev.t)
@@ -323,7 +326,6 @@ def _assemble(sc, out: Path, n_ticks: int, wall: float) -> RunResult:
     report = score(sc, log, COL, crashed=crashed,
                    crash_reason=(plant_stats.get("crash_reason") or "crashed") if crashed else None,
                    injected_at=injected_at, fdd_motor=lost or None,
-                   fdd_switch_time=float(tel[-1, T_T_SWITCH]) if lost else None,
                    sim_time=(n_done * STEPS_PER_TICK) * (1.0 / PHYSICS_RATE_HZ), wall_time=wall,
                    transport="udp")
     return RunResult(report, log)
