@@ -112,7 +112,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("NT_YAW_BETA", FLOAT, 3.0, 0.1, 500.0, "1/s", "Yaw surface beta (eq. 47, third row)"),
     _p("NT_YAW_M", FLOAT, 2.0, 0.0, 5000.0, "rad/s^2", "Yaw switching gain"),
     _p("NT_YAW_KS", FLOAT, 6.0, 0.0, 5000.0, "1/s^2", "Yaw linear reaching gain"),
-    _p("NT_CMD_WN", FLOAT, 40.0, 1.0, 500.0, "rad/s", "Command filter natural frequency for the desired angles and their derivatives"),
+    _p("NT_CMD_WN", FLOAT, 20.0, 1.0, 500.0, "rad/s", "Command filter natural frequency for the desired angles and their derivatives"),
     # Chattering reduction (eq. 68)
     _p("NT_SGM_ALPHA", FLOAT, 20.0, 0.1, 1e4, "", "Sigmoid slope alpha (eq. 68)"),
     _p("NT_SGM_EPS", FLOAT, 0.2, 0.0, 100.0, "", "Boundary |S| < eps where the sigmoid replaces sign (eq. 68)"),
@@ -158,7 +158,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("SMD_IMU0", FLOAT, 6.0, 0.0, 1e4, "", "SMD mu_0 (eq. 67), inner loop"),
     _p("SMD_IMU1", FLOAT, 20.0, 0.0, 1e5, "rad/s^3", "SMD mu_1 (eq. 67), inner loop"),
     # FDD (issue 12, docs/fdd.md): GLR matched to the loss signatures, magnitude test, confirmation
-    _p("FDD_F_MIN", FLOAT, 0.4, 0.0, 100.0, "N", "Rotor thrust below which a loss of that rotor is not judged"),
+    _p("FDD_F_MIN", FLOAT, 0.6, 0.0, 100.0, "N", "Rotor thrust below which a loss of that rotor is not judged"),
     _p("FDD_QD", FLOAT, 0.0005, 1e-6, 10.0, "N m", "Kalman process noise of the unmodelled body torque per sample (1 sigma)"),
     _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma) of the gains"),
     _p("FDD_RV", FLOAT, 0.05, 1e-6, 10.0, "m/s", "Kalman vertical velocity measurement noise (1 sigma) of the gains"),
@@ -204,6 +204,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
+    _p("FDD_MDL_ERR", FLOAT, 0.25, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
     _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
 )
 

@@ -198,8 +198,9 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     s_est = effm.fault_free_scale(eff, eff_t, inertia, prm)
     if not inair:
         fddm.fdd_reset(fst)
-    judge = inair
-    lam_gain = 1.0 if effm.law_inertia_ready(eff_t, prm) else prm[pp.I_FDD_I_HI]
+    ready = effm.law_inertia_ready(eff_t, prm)
+    judge = inair and ready
+    lam_gain = 1.0 if ready else prm[pp.I_FDD_I_HI]
     found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law, judge, lam_gain, st[L.S_T], prm, dt,
                         scratch[L.W_FDD:L.W_FDD_END])
     if lost == 0 and found != 0:

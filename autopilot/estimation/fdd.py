@@ -58,8 +58,11 @@ N_CH = 4            # channels p, q, r [rad/s], v_z [m/s]
 CH_PER_ROTOR = 3    # a rotor's channels: its roll or pitch axis, yaw, vertical
 AXIS_OF = (1, 0, 1, 0)   # roll/pitch channel of rotors 1..4 (mixer of eq. 2: 1, 3 pitch; 2, 4 roll)
 WIN_MAX = 16        # onset window capacity (FDD_WIN <= WIN_MAX)
-CAND_N = 2 * CH_PER_ROTOR + 2   # one candidate of one rotor: (e_x, e_d) per channel, A, B
-SLOT_N = 4 * CAND_N             # one onset: the four rotors' candidates
+CAND_N = 2 * CH_PER_ROTOR + 3   # one candidate of one rotor: (e_x, e_d) per channel, A, B, C
+C_A = 2 * CH_PER_ROTOR          # offsets in a candidate: A = sum rho nu / S, B = sum rho^2 / S,
+C_B = C_A + 1                   # C = sum rho rho_u / S on its roll/pitch channel (model error)
+C_C = C_A + 2
+SLOT_N = 4 * CAND_N + 4         # one onset: the four rotors' candidates, then (E, F) of roll, pitch
 
 # modes
 MONITOR = 0
@@ -95,13 +98,17 @@ F_TCONF = 51
 F_ROTOR = 52                    # rotor of the last switch (1..4), 0 none yet
 F_RES = 53                      # 3: torque residual I d [N m] (telemetry)
 F_LOE = 56                      # 4: estimated loss of effectiveness l_1..l_4 (telemetry)
-F_LOCK = 60                     # CAND_N: the locked candidate
+F_SENS = 60                     # 4: (e_x, e_d) of the model-error sensitivity, roll and pitch
+F_CPOST = 64                    # model-error sums of the confirmation (C, E, F after the switch)
+F_EPOST = 65
+F_FPOST = 66
+F_LOCK = 67                     # CAND_N: the locked candidate
 F_RING = F_LOCK + CAND_N        # WIN_MAX * SLOT_N: the onsets
 F_N = F_RING + WIN_MAX * SLOT_N
 # work area of detect: alive (4), wrench (4), acceleration (3), rotor thrusts (4), this
 # tick's signature (12), its trapezoid (12), innovations (4), their inverse variances (4),
-# model accelerations (4), measurements (4)
-FDD_WORK_N = 55
+# model accelerations (4), measurements (4), model-error sensitivities (2)
+FDD_WORK_N = 57
 
 
 def kalman_gains(dt, rate_sigma, vel_sigma, dist_sigma_nm, dist_sigma_n, inertia, mass):
@@ -147,22 +154,27 @@ def _channel_of(i, j):
 
 
 @njit(cache=True, inline="always")
-def _cand_step(st, o, i, g_mean, nu, inv_s, gains, dt):
+def _cand_step(st, o, i, g_mean, nu, inv_s, rho_u, gains, dt):
     """Advance rotor i's candidate at st[o:o+CAND_N] by one tick: g_mean (4 x 3) the tick's
     signature acceleration (trapezoid of ticks k-1, k), nu (4) the innovations, inv_s (4)
-    their inverse variances. Returns the tick's contributions (dA, dB)."""
+    their inverse variances, rho_u (2) the model-error sensitivities of roll and pitch.
+    Returns the tick's contributions (dA, dB, dC)."""
     da = 0.0
     db = 0.0
+    dc = 0.0
     for j in range(CH_PER_ROTOR):
         ch = _channel_of(i, j)
         rho = st[o + 2 * j] + dt * (st[o + 2 * j + 1] + g_mean[i * CH_PER_ROTOR + j])
         da += rho * nu[ch] * inv_s[ch]
         db += rho * rho * inv_s[ch]
+        if j == 0:
+            dc = rho * rho_u[ch] * inv_s[ch]
         st[o + 2 * j] = rho - gains[ch, 0] * rho
         st[o + 2 * j + 1] -= gains[ch, 1] * rho
-    st[o + 2 * CH_PER_ROTOR] += da
-    st[o + 2 * CH_PER_ROTOR + 1] += db
-    return da, db
+    st[o + C_A] += da
+    st[o + C_B] += db
+    st[o + C_C] += dc
+    return da, db, dc
 
 
 @njit(cache=True, inline="always")
@@ -189,20 +201,14 @@ def _loss_reading(d, i, inertia, f, l):
 
 
 @njit(cache=True, inline="always")
-def _prior(st, o, i, lam, inertia, f, l):
-    """The loss of rotor i that the filter's slow residual d already holds before the jump of
-    the candidate at st[o:] (its share lam e_d taken out), clipped to [0, 1]: a partial loss
-    the filter took in, for a later, total one."""
-    ax = AXIS_OF[i]
-    d_prior = st[F_X + 2 * ax + 1] + lam * st[o + 1]
-    return min(max(_loss_reading(d_prior, i, inertia, f, l), 0.0), 1.0)
-
-
-@njit(cache=True, inline="always")
-def _llr(a, b, prior, gain, lam0, lam1):
-    """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B) of a candidate:
-    lam~ = gain (prior + A / B), precision B / gain^2,
-    L = (B / gain^2) (lam1 - lam0) (lam~ - (lam0 + lam1) / 2). Returns (L, lam~)."""
+def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1):
+    """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B, C) of a candidate
+    and (E, F) of its roll/pitch channel, with the model's relative error delta (prior
+    precision p0) profiled out: A' = A - C F / (E + p0), B' = B - C^2 / (E + p0);
+    lam~ = gain (prior + A' / B'), precision B' / gain^2,
+    L = (B' / gain^2) (lam1 - lam0) (lam~ - (lam0 + lam1) / 2). Returns (L, lam~)."""
+    a = a - c * f / (e + p0)
+    b = b - c * c / (e + p0)
     if b <= 0.0:
         return -math.inf, 0.0
     lam = gain * (prior + a / b)
@@ -210,20 +216,20 @@ def _llr(a, b, prior, gain, lam0, lam1):
 
 
 @njit(cache=True)
-def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean):
+def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean, rho_u):
     """One FDD sample on the channels' measurements y (4) [rad/s, m/s], model accelerations
     u (4) and signature accelerations g (4 x 3, per unit loss of each rotor) of this tick,
     rotor thrusts f (4) [N]; gains (4, 3) from kalman_gains; inertia (3) [kg m^2] the law's;
-    judge: decisions allowed (airborne); lam_gain: the loss estimates are multiplied by it
-    (1 on the estimated inertia; FDD_I_HI before it is known, so that a total loss of the
-    heaviest plausible vehicle still switches); t: controller time [s] (the events' time
-    stamps). nu, inv_s (4), g_mean (12): work. Returns the rotor the fault-tolerant law flies
-    for (1..4), 0 none.
+    judge: decisions allowed (airborne, inertia estimate in use); lam_gain: the loss
+    estimates are multiplied by it (1); t: controller time [s] (the events' time stamps).
+    nu, inv_s (4), g_mean (12), rho_u (2): work. Returns the rotor the fault-tolerant law
+    flies for (1..4), 0 none.
     """
     h = prm[pp.I_FDD_H]
     lam0 = prm[pp.I_FDD_LOE_H0]
     lam1 = 1.0
-    l = prm[md.I_L]
+    sd = prm[pp.I_FDD_MDL_ERR]
+    p0 = 1.0 / (sd * sd) if sd > 0.0 else 1e300
     win = int(prm[pp.I_FDD_WIN])
     if st[F_INIT] == 0.0:
         for ch in range(N_CH):
@@ -233,15 +239,20 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, in
             st[F_UPREV + ch] = u[ch]
         for k in range(4 * CH_PER_ROTOR):
             st[F_GPREV + k] = g[k]
+        for k in range(4):
+            st[F_SENS + k] = 0.0
         _ring_clear(st)
         st[F_INIT] = 1.0
         return int(st[F_LOST])
     mode = int(st[F_MODE])
-    # the filters: prediction, innovation, variance, update
+    # the filters: prediction, innovation, variance, update; the sensitivity rho_u of the
+    # innovation to a relative error delta of the model acceleration (roll, pitch): the same
+    # error recursion driven by u
     w_s = min(1.0, dt / prm[pp.I_FDD_S_TC])
     for ch in range(N_CH):
         xo = F_X + 2 * ch
-        x_pred = st[xo] + dt * (0.5 * (st[F_UPREV + ch] + u[ch]) + st[xo + 1])
+        u_mean = 0.5 * (st[F_UPREV + ch] + u[ch])
+        x_pred = st[xo] + dt * (u_mean + st[xo + 1])
         nu[ch] = y[ch] - x_pred
         s = st[F_S + ch]
         if mode == MONITOR:
@@ -252,6 +263,12 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, in
         st[xo] = x_pred + gains[ch, 0] * nu[ch]
         st[xo + 1] += gains[ch, 1] * nu[ch]
         st[F_UPREV + ch] = u[ch]
+        if ch < 2:
+            so = F_SENS + 2 * ch
+            r = st[so] + dt * (st[so + 1] + u_mean)
+            rho_u[ch] = r
+            st[so] = r - gains[ch, 0] * r
+            st[so + 1] -= gains[ch, 1] * r
     for k in range(4 * CH_PER_ROTOR):
         g_mean[k] = 0.5 * (st[F_GPREV + k] + g[k])
         st[F_GPREV + k] = g[k]
@@ -267,31 +284,38 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, in
     best_l = -math.inf
     best_o = -1
     best_i = -1
-    best_prior = 0.0
     for n in range(nb):
-        slot = (head - n + win) % win
+        slot = F_RING + ((head - n + win) % win) * SLOT_N
+        oe = slot + 4 * CAND_N
+        for ax in range(2):
+            st[oe + 2 * ax] += rho_u[ax] * rho_u[ax] * inv_s[ax]
+            st[oe + 2 * ax + 1] += rho_u[ax] * nu[ax] * inv_s[ax]
         for i in range(4):
-            o = F_RING + slot * SLOT_N + i * CAND_N
-            _cand_step(st, o, i, g_mean, nu, inv_s, gains, dt)
+            o = slot + i * CAND_N
+            _cand_step(st, o, i, g_mean, nu, inv_s, rho_u, gains, dt)
             if f[i] >= prm[pp.I_FDD_F_MIN]:
-                a = st[o + 2 * CH_PER_ROTOR]
-                b = st[o + 2 * CH_PER_ROTOR + 1]
-                prior = _prior(st, o, i, a / b if b > 0.0 else 0.0, inertia, f, l)
-                l_i, _ = _llr(a, b, prior, lam_gain, lam0, lam1)
+                ax = AXIS_OF[i]
+                l_i, _ = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
+                              p0, 0.0, lam_gain, lam0, lam1)
                 if l_i > best_l:
-                    best_l = l_i; best_o = o; best_i = i; best_prior = prior
+                    best_l = l_i; best_o = o; best_i = i
     st[F_STAT] = max(best_l, 0.0) / h if judge else 0.0
     if mode == PENDING:
         # confirmation: the locked candidate's sums over the ticks after the switch alone
         i = int(st[F_CAND]) - 1
-        da, db = _cand_step(st, F_LOCK, i, g_mean, nu, inv_s, gains, dt)
+        ax = AXIS_OF[i]
+        da, db, dc = _cand_step(st, F_LOCK, i, g_mean, nu, inv_s, rho_u, gains, dt)
         st[F_APOST] += da
         st[F_BPOST] += db
+        st[F_CPOST] += dc
+        st[F_EPOST] += rho_u[ax] * rho_u[ax] * inv_s[ax]
+        st[F_FPOST] += rho_u[ax] * nu[ax] * inv_s[ax]
         st[F_NPOST] += 1.0
-        l_c, lam_c = _llr(st[F_APOST], st[F_BPOST], st[F_PRIOR], lam_gain, lam0, lam1)
+        l_c, lam_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
+                          lam_gain, lam0, lam1)
         st[F_LAMC] = lam_c
-        a = st[F_LOCK + 2 * CH_PER_ROTOR]
-        b = st[F_LOCK + 2 * CH_PER_ROTOR + 1]
+        a = st[F_LOCK + C_A]
+        b = st[F_LOCK + C_B]
         lam = a / b if b > 0.0 else 0.0
         if l_c >= h:
             _compensate(st, F_LOCK, i, lam)
@@ -309,15 +333,18 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, in
             mode = MONITOR
     elif mode == MONITOR and judge and best_l >= h:
         i = best_i
+        ax = AXIS_OF[i]
         for k in range(CAND_N):
             st[F_LOCK + k] = st[best_o + k]
+        slot = best_o - i * CAND_N
+        oe = slot + 4 * CAND_N
+        _, st[F_LAM] = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
+                            st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1)
         st[F_CAND] = i + 1
-        st[F_PRIOR] = best_prior
-        a = st[F_LOCK + 2 * CH_PER_ROTOR]
-        b = st[F_LOCK + 2 * CH_PER_ROTOR + 1]
-        st[F_LAM] = lam_gain * (best_prior + a / b)
+        st[F_PRIOR] = 0.0
         st[F_LAMC] = 0.0
         st[F_APOST] = 0.0; st[F_BPOST] = 0.0; st[F_NPOST] = 0.0
+        st[F_CPOST] = 0.0; st[F_EPOST] = 0.0; st[F_FPOST] = 0.0
         st[F_LOST] = i + 1
         st[F_ROTOR] = i + 1
         st[F_NSW] += 1.0
@@ -328,7 +355,8 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, in
     for ax in range(3):
         st[F_RES + ax] = inertia[ax] * st[F_X + 2 * ax + 1]
     for i in range(4):
-        st[F_LOE + i] = 1.0 - st[F_EFF + i] + _loss_reading(st[F_X + 2 * AXIS_OF[i] + 1], i, inertia, f, l)
+        st[F_LOE + i] = 1.0 - st[F_EFF + i] + _loss_reading(st[F_X + 2 * AXIS_OF[i] + 1], i, inertia, f,
+                                                                     prm[md.I_L])
     if mode == CONFIRMED:
         st[F_LOE + int(st[F_LOST]) - 1] = 1.0
     return int(st[F_LOST])
@@ -347,7 +375,7 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, t, prm, dt,
     b = prm[md.I_B]; l = prm[md.I_L]; dd = prm[md.I_D]; m = prm[md.I_M]
     alive = work[0:4]; wr = work[4:8]; acc = work[8:11]; f = work[11:15]
     g = work[15:27]; g_mean = work[27:39]; nu = work[39:43]; inv_s = work[43:47]
-    u = work[47:51]; y = work[51:55]
+    u = work[47:51]; y = work[51:55]; rho_u = work[55:57]
     for i in range(4):
         f[i] = b * w_meas[i] * w_meas[i]
         alive[i] = st[F_EFF + i]
@@ -365,4 +393,4 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, t, prm, dt,
         g[i * CH_PER_ROTOR] = -sign * l * f[i] / inertia[ax]
         g[i * CH_PER_ROTOR + 1] = -md.TR_SIGN[i] * dd * f[i] / inertia[2]
         g[i * CH_PER_ROTOR + 2] = -kappa * ctilt * f[i] / m
-    return fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean)
+    return fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean, rho_u)
