@@ -204,7 +204,10 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
-    _p("FDD_MDL_ERR", FLOAT, 0.25, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
+    _p("FDD_MDL_ERR", FLOAT, 0.5, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
+    _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR before the FDD uses the inertia estimate (FDD_EST_T): the nominal inertia may be off by the model error"),
+    _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD judges on the inertia estimate (FDD_MDL_ERR, loss estimates unscaled) once the roll/pitch fit has run this long in the air and NT_EFF_T has passed; before, on FDD_MDL_ERR0 and FDD_I_HI"),
+    _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: the reference acceleration changes by at most this per second"),
     _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
 )
 

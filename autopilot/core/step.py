@@ -198,10 +198,11 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     s_est = effm.fault_free_scale(eff, eff_t, inertia, prm)
     if not inair:
         fddm.fdd_reset(fst)
-    ready = effm.law_inertia_ready(eff_t, prm)
-    judge = inair and ready
+    judge = inair
+    ready = effm.law_inertia_ready(eff_t, prm) and eff_t >= prm[pp.I_FDD_EST_T]
     lam_gain = 1.0 if ready else prm[pp.I_FDD_I_HI]
-    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law, judge, lam_gain, st[L.S_T], prm, dt,
+    sd = prm[pp.I_FDD_MDL_ERR] if ready else prm[pp.I_FDD_MDL_ERR0]
+    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law, judge, lam_gain, sd, st[L.S_T], prm, dt,
                         scratch[L.W_FDD:L.W_FDD_END])
     if lost == 0 and found != 0:
         lost = found

@@ -216,19 +216,21 @@ def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1):
 
 
 @njit(cache=True)
-def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean, rho_u):
+def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu, inv_s, g_mean, rho_u):
     """One FDD sample on the channels' measurements y (4) [rad/s, m/s], model accelerations
     u (4) and signature accelerations g (4 x 3, per unit loss of each rotor) of this tick,
     rotor thrusts f (4) [N]; gains (4, 3) from kalman_gains; inertia (3) [kg m^2] the law's;
-    judge: decisions allowed (airborne, inertia estimate in use); lam_gain: the loss
-    estimates are multiplied by it (1); t: controller time [s] (the events' time stamps).
+    judge: decisions allowed (airborne); lam_gain: the loss estimates are multiplied by it
+    (1 on the estimated inertia; FDD_I_HI before it is in use, so that a total loss of the
+    heaviest plausible vehicle still reads as one); sd: prior 1 sigma of the model's relative
+    acceleration error (FDD_MDL_ERR, FDD_MDL_ERR0 before the estimate is in use); t:
+    controller time [s] (the events' time stamps).
     nu, inv_s (4), g_mean (12), rho_u (2): work. Returns the rotor the fault-tolerant law
     flies for (1..4), 0 none.
     """
     h = prm[pp.I_FDD_H]
     lam0 = prm[pp.I_FDD_LOE_H0]
     lam1 = 1.0
-    sd = prm[pp.I_FDD_MDL_ERR]
     p0 = 1.0 / (sd * sd) if sd > 0.0 else 1e300
     win = int(prm[pp.I_FDD_WIN])
     if st[F_INIT] == 0.0:
@@ -363,11 +365,11 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, in
 
 
 @njit(cache=True, inline="always")
-def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, t, prm, dt, work):
+def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, sd, t, prm, dt, work):
     """One FDD sample (fdd_step) on the ESC-reported rotor speeds w_meas (4) [rad/s] and the
     measurement vector meas (16, paper frame: body rates meas[9:12], vertical velocity
     meas[5], roll and pitch meas[6:8]), the thrust scale kappa and the law's inertia (3)
-    [kg m^2]; gains (4, 3) from kalman_gains; judge, lam_gain, t: as fdd_step. Returns the rotor the FT law flies for (1..4), 0 none.
+    [kg m^2]; gains (4, 3) from kalman_gains; judge, lam_gain, sd, t: as fdd_step. Returns the rotor the FT law flies for (1..4), 0 none.
 
     The channels' model (eq. 1) takes the rotors at the model's effectiveness st[F_EFF:]
     (nominal b, l, d, kr, kt, m). work: FDD_WORK_N floats.
@@ -393,4 +395,5 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, t, prm, dt,
         g[i * CH_PER_ROTOR] = -sign * l * f[i] / inertia[ax]
         g[i * CH_PER_ROTOR + 1] = -md.TR_SIGN[i] * dd * f[i] / inertia[2]
         g[i * CH_PER_ROTOR + 2] = -kappa * ctilt * f[i] / m
-    return fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, t, prm, dt, nu, inv_s, g_mean, rho_u)
+    return fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu, inv_s, g_mean,
+                    rho_u)

@@ -2,7 +2,8 @@
 
 The reference point moves toward the target with a speed set by the gap
 (v_des = k gap, limited horizontally to v_xy_max and vertically to v_z_max)
-and an acceleration limited to a_max.  It gives the position, velocity and
+and an acceleration limited to a_max, whose change is limited to j_max per second (a
+jerk limit: a new target does not step the desired tilt).  It gives the position, velocity and
 acceleration references the NTSMC surfaces need (eq. 30 x_Od, its
 derivatives; eq. 54 z_d).  World frame of the paper (z up), SI units.
 """
@@ -36,11 +37,14 @@ def reference_step(ref, target, v_xy_cmd, v_z_cmd, lost, t_since_switch, prm, dt
         if t_since_switch < prm[pp.I_FT_VS_HOLD]:
             sc = 1.0
         vxy *= sc; vz *= sc; amax *= sc
-    ref_step(ref, target, vxy, vz, amax, prm[pp.I_MPC_REF_K], dt)
+    ref_step(ref, target, vxy, vz, amax, prm[pp.I_MPC_REF_K], dt, prm[pp.I_MPC_JERK_MAX])
 
 
 @njit(cache=True)
-def ref_step(ref, target, v_xy_max, v_z_max, a_max, k_gap, dt):
+def ref_step(ref, target, v_xy_max, v_z_max, a_max, k_gap, dt, j_max=math.inf):
+    """One step of dt [s] toward target (3) [m]: speed limits v_xy_max, v_z_max [m/s],
+    acceleration limit a_max [m/s^2], gap gain k_gap [1/s], jerk limit j_max [m/s^3]
+    (the change of the acceleration vector per step at most j_max dt)."""
     vd0 = k_gap * (target[0] - ref[0])
     vd1 = k_gap * (target[1] - ref[1])
     vd2 = k_gap * (target[2] - ref[2])
@@ -57,6 +61,11 @@ def ref_step(ref, target, v_xy_max, v_z_max, a_max, k_gap, dt):
     an = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
     if an > a_max:
         a0 *= a_max / an; a1 *= a_max / an; a2 *= a_max / an
+    d0 = a0 - ref[6]; d1 = a1 - ref[7]; d2 = a2 - ref[8]
+    dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if dn > j_max * dt:
+        sj = j_max * dt / dn
+        a0 = ref[6] + sj * d0; a1 = ref[7] + sj * d1; a2 = ref[8] + sj * d2
     ref[6] = a0; ref[7] = a1; ref[8] = a2
     ref[3] += a0 * dt; ref[4] += a1 * dt; ref[5] += a2 * dt
     ref[0] += ref[3] * dt; ref[1] += ref[4] * dt; ref[2] += ref[5] * dt
