@@ -163,7 +163,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma) of the gains"),
     _p("FDD_RV", FLOAT, 0.05, 1e-6, 10.0, "m/s", "Kalman vertical velocity measurement noise (1 sigma) of the gains"),
     _p("FDD_QF", FLOAT, 0.01, 1e-6, 100.0, "N", "Kalman process noise of the unmodelled vertical force per sample (1 sigma)"),
-    _p("FDD_H", FLOAT, 7.0, 1.0, 1e3, "", "Threshold of the log-likelihood ratio of a total loss against FDD_LOE_H0: switch when it reaches it, confirm when the data after the switch reach it, revert when they reach minus it"),
+    _p("FDD_H", FLOAT, 5.0, 1.0, 1e3, "", "Threshold of the log-likelihood ratio of a total loss against FDD_LOE_H0: switch when it reaches it, confirm when the data after the switch reach it, revert when they reach minus it"),
     _p("FDD_WIN", INT, 16, 1, 16, "samples", "Onsets the GLR considers: the last this many samples"),
     _p("FDD_LOE_H0", FLOAT, 0.5, 0.0, 0.95, "", "Largest loss of effectiveness the fault-free law flies on with: the null hypothesis of the switch test (a total loss, 1, the other)"),
     _p("FDD_CONF_T", FLOAT, 0.03, 0.002, 1.0, "s", "Time after the switch within which the loss must be confirmed, else back to the fault-free law"),
