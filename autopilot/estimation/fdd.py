@@ -102,7 +102,8 @@ F_SENS = 60                     # 4: (e_x, e_d) of the model-error sensitivity, 
 F_CPOST = 64                    # model-error sums of the confirmation (C, E, F after the switch)
 F_EPOST = 65
 F_FPOST = 66
-F_LOCK = 67                     # CAND_N: the locked candidate
+F_IPREV = 67                    # 3: the model's inertia on the previous tick [kg m^2]
+F_LOCK = 70                     # CAND_N: the locked candidate
 F_RING = F_LOCK + CAND_N        # WIN_MAX * SLOT_N: the onsets
 F_N = F_RING + WIN_MAX * SLOT_N
 # work area of detect: alive (4), wrench (4), acceleration (3), rotor thrusts (4), this
@@ -206,13 +207,14 @@ def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1):
     and (E, F) of its roll/pitch channel, with the model's relative error delta (prior
     precision p0) profiled out: A' = A - C F / (E + p0), B' = B - C^2 / (E + p0);
     lam~ = gain (prior + A' / B'), precision B' / gain^2,
-    L = (B' / gain^2) (lam1 - lam0) (lam~ - (lam0 + lam1) / 2). Returns (L, lam~)."""
+    L = (B' / gain^2) (lam1 - lam0) (lam~ - (lam0 + lam1) / 2). Returns (L, lam~, T0), T0 =
+    A'^2 / B' the statistic of any loss (or gain) against none."""
     a = a - c * f / (e + p0)
     b = b - c * c / (e + p0)
     if b <= 0.0:
-        return -math.inf, 0.0
+        return -math.inf, 0.0, 0.0
     lam = gain * (prior + a / b)
-    return b / (gain * gain) * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1)), lam
+    return b / (gain * gain) * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1)), lam, a * a / b
 
 
 @njit(cache=True)
@@ -243,10 +245,21 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             st[F_GPREV + k] = g[k]
         for k in range(4):
             st[F_SENS + k] = 0.0
+        for ax in range(3):
+            st[F_IPREV + ax] = inertia[ax]
         _ring_clear(st)
         st[F_INIT] = 1.0
         return int(st[F_LOST])
     mode = int(st[F_MODE])
+    # a new inertia of the model (the estimate taken into use, or moving): the model's
+    # acceleration (about tau / I) scales by I_old / I_new; the filter's slow residual takes
+    # the difference, so that the prediction does not jump (a jump reads as a loss)
+    for ax in range(3):
+        if inertia[ax] != st[F_IPREV + ax]:
+            r = st[F_IPREV + ax] / inertia[ax]
+            st[F_X + 2 * ax + 1] -= st[F_UPREV + ax] * (r - 1.0)
+            st[F_UPREV + ax] *= r
+            st[F_IPREV + ax] = inertia[ax]
     # the filters: prediction, innovation, variance, update; the sensitivity rho_u of the
     # innovation to a relative error delta of the model acceleration (roll, pitch): the same
     # error recursion driven by u
@@ -286,6 +299,10 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     best_l = -math.inf
     best_o = -1
     best_i = -1
+    take_t0 = prm[pp.I_FDD_H_TAKE]      # a partial loss (or its end) the filter is to take in
+    take_o = -1
+    take_i = -1
+    take_lam = 0.0
     for n in range(nb):
         slot = F_RING + ((head - n + win) % win) * SLOT_N
         oe = slot + 4 * CAND_N
@@ -297,10 +314,12 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             _cand_step(st, o, i, g_mean, nu, inv_s, rho_u, gains, dt)
             if f[i] >= prm[pp.I_FDD_F_MIN]:
                 ax = AXIS_OF[i]
-                l_i, _ = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
+                l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
                               p0, 0.0, lam_gain, lam0, lam1)
                 if l_i > best_l:
                     best_l = l_i; best_o = o; best_i = i
+                if l_i <= -h and t0_i > take_t0 and abs(lam_i) >= prm[pp.I_FDD_TAKE_MIN]:
+                    take_t0 = t0_i; take_o = o; take_i = i; take_lam = lam_i
     st[F_STAT] = max(best_l, 0.0) / h if judge else 0.0
     if mode == PENDING:
         # confirmation: the locked candidate's sums over the ticks after the switch alone
@@ -313,13 +332,13 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_EPOST] += rho_u[ax] * rho_u[ax] * inv_s[ax]
         st[F_FPOST] += rho_u[ax] * nu[ax] * inv_s[ax]
         st[F_NPOST] += 1.0
-        l_c, lam_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
+        l_c, lam_c, _ = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
                           lam_gain, lam0, lam1)
         st[F_LAMC] = lam_c
         a = st[F_LOCK + C_A]
         b = st[F_LOCK + C_B]
         lam = a / b if b > 0.0 else 0.0
-        if l_c >= h:
+        if l_c >= h and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9:
             _compensate(st, F_LOCK, i, lam)
             st[F_EFF + i] = 0.0
             st[F_NCONF] += 1.0
@@ -340,7 +359,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             st[F_LOCK + k] = st[best_o + k]
         slot = best_o - i * CAND_N
         oe = slot + 4 * CAND_N
-        _, st[F_LAM] = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
+        _, st[F_LAM], _ = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
                             st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1)
         st[F_CAND] = i + 1
         st[F_PRIOR] = 0.0
@@ -352,6 +371,12 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_NSW] += 1.0
         st[F_TSW] = t
         mode = PENDING
+    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0:
+        # a partial loss of rotor take_i (lam <= FDD_LOE_H0 for sure): the filter takes the
+        # jump in, the model's effectiveness of the rotor drops by it; the fault-free law flies on
+        _compensate(st, take_o, take_i, take_lam / lam_gain)
+        st[F_EFF + take_i] = min(max(st[F_EFF + take_i] * (1.0 - take_lam), 0.05), 1.0)
+        _ring_clear(st)
     st[F_MODE] = mode
     # telemetry: torque residual, loss of effectiveness (the slow residual's reading)
     for ax in range(3):
@@ -379,8 +404,8 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, sd, t, prm,
     g = work[15:27]; g_mean = work[27:39]; nu = work[39:43]; inv_s = work[43:47]
     u = work[47:51]; y = work[51:55]; rho_u = work[55:57]
     for i in range(4):
-        f[i] = b * w_meas[i] * w_meas[i]
         alive[i] = st[F_EFF + i]
+        f[i] = b * w_meas[i] * w_meas[i] * alive[i]      # the thrust the rotor gives (and can lose)
     md.rotor_wrench(w_meas, alive, prm, wr)
     md.body_rate_accel_j(meas[9], meas[10], meas[11], wr[1], wr[2], wr[3], inertia, prm[md.I_KR], acc)
     ctilt = math.cos(meas[6]) * math.cos(meas[7])

@@ -2,7 +2,7 @@
 
 The reference point moves toward the target with a speed set by the gap
 (v_des = k gap, limited horizontally to v_xy_max and vertically to v_z_max)
-and an acceleration limited to a_max, whose change is limited to j_max per second (a
+and an acceleration limited to a_max, whose growth is limited to j_max per second (a
 jerk limit: a new target does not step the desired tilt).  It gives the position, velocity and
 acceleration references the NTSMC surfaces need (eq. 30 x_Od, its
 derivatives; eq. 54 z_d).  World frame of the paper (z up), SI units.
@@ -44,7 +44,8 @@ def reference_step(ref, target, v_xy_cmd, v_z_cmd, lost, t_since_switch, prm, dt
 def ref_step(ref, target, v_xy_max, v_z_max, a_max, k_gap, dt, j_max=math.inf):
     """One step of dt [s] toward target (3) [m]: speed limits v_xy_max, v_z_max [m/s],
     acceleration limit a_max [m/s^2], gap gain k_gap [1/s], jerk limit j_max [m/s^3]
-    (the change of the acceleration vector per step at most j_max dt)."""
+    (while the acceleration grows, its change per step is at most j_max dt; it may drop at
+    once, so that the speed limits hold)."""
     vd0 = k_gap * (target[0] - ref[0])
     vd1 = k_gap * (target[1] - ref[1])
     vd2 = k_gap * (target[2] - ref[2])
@@ -63,7 +64,8 @@ def ref_step(ref, target, v_xy_max, v_z_max, a_max, k_gap, dt, j_max=math.inf):
         a0 *= a_max / an; a1 *= a_max / an; a2 *= a_max / an
     d0 = a0 - ref[6]; d1 = a1 - ref[7]; d2 = a2 - ref[8]
     dn = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    if dn > j_max * dt:
+    a_old = math.sqrt(ref[6] * ref[6] + ref[7] * ref[7] + ref[8] * ref[8])
+    if dn > j_max * dt and min(an, a_max) > a_old:      # only a growing acceleration is limited
         sj = j_max * dt / dn
         a0 = ref[6] + sj * d0; a1 = ref[7] + sj * d1; a2 = ref[8] + sj * d2
     ref[6] = a0; ref[7] = a1; ref[8] = a2

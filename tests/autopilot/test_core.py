@@ -27,6 +27,7 @@ PRM = pp.ParamStore().pack()
 DT = 1.0 / CONTROL_RATE_HZ
 B, ARM, KR, IZZ = PRM[md.I_B], PRM[md.I_L], PRM[md.I_KR], PRM[md.I_IZZ]
 W_HOVER = math.sqrt(PRM[md.I_M] * PRM[md.I_G] / (4.0 * B))      # rad/s, nominal hover
+INERTIA = np.array([PRM[md.I_IXX], PRM[md.I_IYY], PRM[md.I_IZZ]])    # kg m^2, nominal
 
 
 def hover_meas(z=2.5):
@@ -135,7 +136,9 @@ def test_a_disarmed_tick_stops_the_rotors_and_resets_the_flight_state():
     assert np.all(c.st[L.S_INT:L.S_INT_END] == 0.0) and np.all(c.st[L.S_FTINT:L.S_FTINT_END] == 0.0)
     assert c.st[L.S_INAIR] == 0.0 and c.st[L.S_INIT] == 0.0
     np.testing.assert_array_equal(c.st[L.S_CF:L.S_CF_END], [0.05, 0.0, -0.02, 0.0])
-    assert np.all(c.fdd == 0.0)
+    fresh = np.zeros(fddm.F_N)
+    fddm.fdd_reset(fresh)
+    np.testing.assert_array_equal(c.fdd, fresh)           # the FDD starts over
     assert c.time == pytest.approx(t0 + DT)
 
 
@@ -328,26 +331,34 @@ def test_compensated_disturbance_is_the_selected_estimate_plus_the_thrust_scale_
 
 
 def test_detection_stage_is_quiet_on_the_model_and_names_a_dead_rotor():
-    gains = fddm.kalman_gains(DT, PRM[pp.I_FDD_RW], PRM[pp.I_FDD_QD],
-                              (PRM[md.I_IXX], PRM[md.I_IYY], PRM[md.I_IZZ]))
     inertia = np.array([PRM[md.I_IXX], PRM[md.I_IYY], PRM[md.I_IZZ]])
+    gains = fddm.kalman_gains(DT, PRM[pp.I_FDD_RW], PRM[pp.I_FDD_RV], PRM[pp.I_FDD_QD], PRM[pp.I_FDD_QF],
+                              inertia, PRM[md.I_M])
     fst = np.zeros(fddm.F_N)
+    fddm.fdd_reset(fst)
     work = guarded(fddm.FDD_WORK_N)
     w = np.full(4, W_HOVER)
-    om = np.zeros(3)
-    for _ in range(200):
-        assert fddm.detect(fst, w, om, gains, inertia, 1.0, True, PRM, DT, work) == 0
+    meas = hover_meas()
+
+    def detect(k):
+        return fddm.detect(fst, w, meas, gains, 1.0, inertia, True, 1.0, PRM[pp.I_FDD_MDL_ERR], k * DT, PRM,
+                           DT, work)
+    for k in range(200):
+        assert detect(k) == 0
     assert np.all(np.isfinite(fst)) and untouched(work, fddm.FDD_WORK_N)
-    # rotor 2 reports its speed but gives no thrust: the vehicle rolls the other way
+    assert fst[fddm.F_STAT] == 0.0 and fst[fddm.F_MODE] == fddm.MONITOR
+    # rotor 2 reports its speed but gives no thrust: the vehicle rolls the other way and sinks
     acc = np.zeros(3)
     md.body_rate_accel(0.0, 0.0, 0.0, ARM * B * W_HOVER ** 2, 0.0, 0.0, PRM, acc)
     found = 0
     for k in range(100):
-        om = acc * (k + 1) * DT
-        found = fddm.detect(fst, w, om, gains, inertia, 1.0, True, PRM, DT, work)
+        meas[9:12] = acc * (k + 1) * DT
+        meas[5] = -B * W_HOVER ** 2 / PRM[md.I_M] * (k + 1) * DT
+        found = detect(200 + k)
         if found:
             break
-    assert found == 2 and untouched(work, fddm.FDD_WORK_N)
+    assert found == 2 and k <= 2 and untouched(work, fddm.FDD_WORK_N)       # the 1st-3rd sample
+    assert fst[fddm.F_MODE] == fddm.PENDING and fst[fddm.F_STAT] >= 1.0
 
 
 def test_after_loss_stages_find_the_drag_of_a_steady_spin_and_the_yaw_inertia():
@@ -384,7 +395,7 @@ def test_fault_free_law_stages_and_allocation_give_finite_commands():
     ff.command_filter_reset(cf, 0.03, 0.0)
     ff.outer_loop(meas[0:3], meas[3:6], ref, np.zeros(3), np.zeros(3), 0.0, PRM, outv)
     ff.command_filter(cf, outv[0], outv[1], 0.0, PRM[pp.I_NT_CMD_WN], DT, eul_cmd)
-    ff.inner_loop(meas[6:9], meas[9:12], eul_cmd, np.zeros(3), outv[2], PRM, tmp, cmd)
+    ff.inner_loop(meas[6:9], meas[9:12], eul_cmd, np.zeros(3), INERTIA, outv[2], PRM, tmp, cmd)
     assert np.all(np.isfinite(cmd[:4])) and np.all(np.isfinite(eul_cmd[:9]))
     assert outv[1] < 0.0                     # +x error: pitch to lean the thrust toward -x
     assert cmd[1] < 0.0                      # and the roll of 0.03 rad is torqued back

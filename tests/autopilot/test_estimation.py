@@ -1,4 +1,4 @@
-"""NDE filter (eq. 63), SMD observer (eq. 64/67), the thrust scale and the FDD (eq. 60-61) on
+"""NDE filter (eq. 63), SMD observer (eq. 64/67), the thrust scale and the FDD (docs/fdd.md) on
 synthetic signals."""
 import math
 
@@ -55,46 +55,87 @@ def test_smd_recovers_a_constant_disturbance_from_noisy_velocity():
     assert np.mean(zs) == pytest.approx(d, abs=0.03)
 
 
-def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0):
-    """Hover-like body rates from a simple model; the rotor's thrust vanishes at t_fail."""
+def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0, effectiveness=0.0, pulse=0):
+    """Hover-like body rates and vertical velocity from a simple model (eq. 1 without drag);
+    rotor ``lost_rotor`` keeps ``effectiveness`` of its thrust from t_fail on (for ``pulse``
+    ticks only when pulse > 0). Returns (first rotor found, its time, the FDD state)."""
     rng = np.random.default_rng(seed)
     prm = pp.ParamStore().pack()
+    prm[pp.I_MDL_KR] = 0.0
     ixx, iyy, izz = prm[pp.I_MDL_IXX], prm[pp.I_MDL_IYY], prm[pp.I_MDL_IZZ]
-    l, b = prm[pp.I_MDL_ARM], prm[pp.I_MDL_B]
+    l, b, m, g = prm[pp.I_MDL_ARM], prm[pp.I_MDL_B], prm[pp.I_MDL_MASS], prm[pp.I_MDL_G]
     inertia = np.array([ixx, iyy, izz])
-    gains = fdd.kalman_gains(DT, 0.01, 0.05, inertia)
+    gains = fdd.kalman_gains(DT, prm[pp.I_FDD_RW], prm[pp.I_FDD_RV], prm[pp.I_FDD_QD], prm[pp.I_FDD_QF],
+                             inertia, m)
     st = np.zeros(fdd.F_N)
-    om = np.zeros(3)
-    f = np.full(4, 0.5 * 9.81 / 4)
-    tp_sign = (0.0, -1.0, 0.0, 1.0); tq_sign = (-1.0, 0.0, 1.0, 0.0)
+    fdd.fdd_reset(st)
+    work = np.zeros(fdd.FDD_WORK_N)
+    w = np.full(4, math.sqrt(m * g / (4.0 * b)))
+    meas = np.zeros(16)
+    om = np.zeros(3); vz = 0.0
+    found_first = (0, None)
     for k in range(n):
         t = k * DT
         eff = np.ones(4)
-        if lost_rotor and t >= t_fail:
-            eff[lost_rotor - 1] = 0.0
-        tp = sum(tp_sign[i] * l * f[i] * eff[i] for i in range(4))
-        tq = sum(tq_sign[i] * l * f[i] * eff[i] for i in range(4))
-        # true dynamics (possibly heavier than the model); model torque assumes all healthy
+        if lost_rotor and t >= t_fail and (pulse == 0 or t < t_fail + pulse * DT):
+            eff[lost_rotor - 1] = effectiveness
+        f = b * w ** 2 * eff
+        tp = l * (f[3] - f[1]); tq = l * (f[2] - f[0])
+        # true dynamics (possibly heavier than the model); the model's rotors are all healthy
         om = om + DT * np.array([tp / (ixx * inertia_scale), tq / (iyy * inertia_scale), 0.0])
-        om_meas = om + noise * rng.standard_normal(3)
-        found = fdd.fdd_step(st, om_meas, np.zeros(3), gains, inertia, f, l, DT, True,
-                             0.5, 3, 0.25, 0.5, 0.5)
-        if found:
-            return found, t
-    return 0, None
+        vz += DT * (f.sum() / m - g)
+        meas[9:12] = om + noise * rng.standard_normal(3)
+        meas[5] = vz + 5.0 * noise * rng.standard_normal()
+        found = fdd.detect(st, w, meas, gains, 1.0, inertia, True, 1.0, prm[pp.I_FDD_MDL_ERR], t, prm, DT,
+                           work)
+        if found and found_first[0] == 0:
+            found_first = (found, t)
+    return found_first[0], found_first[1], st
 
 
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
-def test_fdd_names_the_lost_rotor_within_10_ms(rotor):
-    found, t = _fdd_run(rotor, t_fail=1.0, n=int(1.2 / DT), noise=0.01, seed=rotor)
+@pytest.mark.parametrize("noise", [0.01, 0.02])
+def test_fdd_names_the_lost_rotor_within_4_ms_and_confirms_it(rotor, noise):
+    """Gyro noise 0.01 rad/s (x1 and x2); the first sample after the onset is at t_fail."""
+    found, t, st = _fdd_run(rotor, t_fail=1.0, n=int(1.2 / DT), noise=noise, seed=10 + rotor)
     assert found == rotor
-    assert 0.0 <= t - 1.0 <= 0.010
+    assert 0.0 <= t - 1.0 <= 0.002 + 1e-9                   # the 1st or 2nd sample
+    assert st[fdd.F_MODE] == fdd.CONFIRMED and st[fdd.F_NREV] == 0 and st[fdd.F_EFF + rotor - 1] == 0.0
+    assert 0.0 <= st[fdd.F_TCONF] - t <= prm_value("FDD_CONF_T")
+
+
+def prm_value(name):
+    return pp.ParamStore().get(name)
 
 
 def test_fdd_stays_quiet_on_noise_alone():
-    for seed in range(5):
-        found, _ = _fdd_run(0, t_fail=0.0, n=int(20 / DT), noise=0.01, seed=seed)
-        assert found == 0
+    for seed in range(10, 15):
+        found, _, st = _fdd_run(0, t_fail=0.0, n=int(20 / DT), noise=0.02, seed=seed)
+        assert found == 0 and st[fdd.F_NSW] == 0
+        assert st[fdd.F_STAT] < 0.5
+
+
+@pytest.mark.parametrize("effectiveness", [
+    pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="open (docs/fdd.md): the unabsorbed residual of "
+                                              "a 50 % loss reads as a total loss at later onsets")),
+    0.7])
+def test_fdd_flies_on_with_a_partial_loss(effectiveness):
+    """A rotor at 50 % effectiveness or more does not switch to the three-rotor law; the slow
+    residual reads the loss (telemetry FDD_L2)."""
+    found, _, st = _fdd_run(2, t_fail=1.0, n=int(3.0 / DT), noise=0.01, seed=20, effectiveness=effectiveness)
+    assert found == 0 and st[fdd.F_NSW] == 0
+    assert st[fdd.F_LOE + 1] == pytest.approx(1.0 - effectiveness, abs=0.15)
+
+
+def test_fdd_reverts_a_switch_that_the_data_after_it_do_not_confirm():
+    """A 3-tick torque pulse looks like the loss of rotor 2 at first; the data after the switch
+    show none: back to the fault-free law, counted and time-stamped."""
+    found, t, st = _fdd_run(2, t_fail=1.0, n=int(1.5 / DT), noise=0.01, seed=21, pulse=3)
+    assert found == 2
+    assert st[fdd.F_MODE] == fdd.MONITOR and st[fdd.F_LOST] == 0 and st[fdd.F_NSW] == 1
+    assert st[fdd.F_NREV] == 1 and st[fdd.F_NCONF] == 0
+    assert t < st[fdd.F_TREV] <= t + prm_value("FDD_CONF_T") + 1e-9
+    assert st[fdd.F_EFF + 1] == 1.0
 
 
 def test_thrust_scale_converges_to_the_vertical_balance_and_waits_out_the_spin_up():

@@ -12,6 +12,7 @@ from autopilot.laws.odd import opow, sgmf, wrap_pi
 from autopilot.laws.reference import ref_step
 
 PRM = pp.ParamStore().pack()
+NOMINAL_J = np.array([PRM[pp.I_MDL_IXX], PRM[pp.I_MDL_IYY], PRM[pp.I_MDL_IZZ]])   # the law's inertia
 L, D, B = PRM[pp.I_MDL_ARM], PRM[pp.I_MDL_D], PRM[pp.I_MDL_B]
 
 
@@ -152,7 +153,7 @@ def test_outer_loop_inverts_the_thrust_direction_of_eq1():
 def test_attitude_loop_torques_oppose_the_error_and_cancel_the_model():
     eul = np.array([0.1, -0.05, 0.2]); om = np.zeros(3)
     tau = np.zeros(3); tmp = np.zeros(12)
-    attitude_loop(eul, om, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), PRM, tau, tmp)
+    attitude_loop(eul, om, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), NOMINAL_J, PRM, tau, tmp)
     assert tau[0] < 0 and tau[1] > 0 and tau[2] < 0
 
 
@@ -176,14 +177,14 @@ def test_attitude_loop_on_its_target_cancels_the_drag_and_gyroscopic_torques(eul
     eul_acc = (_euler_rate_matrix(*(eul[:2] + h * eul_dot[:2])) @ om
                - _euler_rate_matrix(*(eul[:2] - h * eul_dot[:2])) @ om) / (2 * h)
     tau = np.zeros(3); tmp = np.zeros(12)
-    attitude_loop(eul, om, eul, eul_dot, eul_acc, np.zeros(3), PRM, tau, tmp)
+    attitude_loop(eul, om, eul, eul_dot, eul_acc, np.zeros(3), NOMINAL_J, PRM, tau, tmp)
     J = np.diag([PRM[pp.I_MDL_IXX], PRM[pp.I_MDL_IYY], PRM[pp.I_MDL_IZZ]])
     expected = PRM[pp.I_MDL_KR] * om + np.cross(om, J @ om)
     assert np.linalg.norm(expected) > 1e-3                  # a real torque to cancel
     np.testing.assert_allclose(tau, expected, rtol=1e-6, atol=1e-9)
     # an inner-loop disturbance estimate is taken out on top: tau -= J g_hat
     g_hat = np.array([0.3, -0.2, 0.1])
-    attitude_loop(eul, om, eul, eul_dot, eul_acc, g_hat, PRM, tau, tmp)
+    attitude_loop(eul, om, eul, eul_dot, eul_acc, g_hat, NOMINAL_J, PRM, tau, tmp)
     np.testing.assert_allclose(tau, expected - J @ g_hat, rtol=1e-6, atol=1e-9)
 
 

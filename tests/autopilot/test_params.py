@@ -44,9 +44,9 @@ def test_out_of_bounds_and_non_integers_are_refused_and_the_old_value_kept():
     with pytest.raises(pp.ParamError, match="outside"):
         store.set("MDL_MASS", -1.0)
     with pytest.raises(pp.ParamError, match="integer"):
-        store.set("FDD_PERSIST", 2.5)
+        store.set("FDD_WIN", 2.5)
     assert store.get("MDL_MASS") == 0.5
-    assert store.get("FDD_PERSIST") == pp.SPEC_BY_NAME["FDD_PERSIST"].default
+    assert store.get("FDD_WIN") == pp.SPEC_BY_NAME["FDD_WIN"].default
 
 
 def test_unknown_name_is_refused():
@@ -64,12 +64,12 @@ def test_update_checks_all_before_setting_any():
 def test_values_persist_atomically_and_survive_a_restart(tmp_path):
     path = tmp_path / "params.json"
     store = pp.ParamStore(path=path)
-    store.set("FDD_THRESH", 0.7)
+    store.set("FDD_H", 7.0)
     store.set("CTL_EST", 1)
-    assert json.loads(path.read_text()) == {"CTL_EST": 1.0, "FDD_THRESH": 0.7}
+    assert json.loads(path.read_text()) == {"CTL_EST": 1.0, "FDD_H": 7.0}
     assert not list(tmp_path.glob("*.tmp"))
     again = pp.ParamStore(path=path)
-    assert again.get("FDD_THRESH") == pytest.approx(0.7)
+    assert again.get("FDD_H") == pytest.approx(7.0)
     assert again.get("CTL_EST") == 1.0
     np.testing.assert_array_equal(again.pack(), store.pack())
 
