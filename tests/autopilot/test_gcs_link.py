@@ -146,7 +146,8 @@ def test_heartbeat_modes_and_status():
     assert texts[1][1] == "Mode: AUTO.LAND" and len(texts) == 2
     assert all(len(t.encode()) <= 50 for _, t in tm.event_texts([("fdd", 4, 12345.678)]))
     names = [m.name for m in tm.fdd_state(mav, 0, ap)]
-    assert names == ["FDD_L1", "FDD_L2", "FDD_L3", "FDD_L4", "FDD_LOST"]
+    assert names == ["FDD_L1", "FDD_L2", "FDD_L3", "FDD_L4", "FDD_STAT", "FDD_LOSS", "FDD_LOSSC", "FDD_LOST",
+                     "FDD_STATE", "FDD_CAND", "FDD_NREV"]
 
 
 def test_mission_items_to_nav_items():

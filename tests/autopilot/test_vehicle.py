@@ -86,22 +86,57 @@ def test_start_airborne_holds_armed_in_the_air():
     assert ap.core.st[L.S_INAIR] == 1.0 and tuple(ap.core.st[L.S_TGT:L.S_TGT_END]) == (1.0, 2.0, 3.0)
 
 
+def _fdd_switch(ap, rotor, mode):
+    """The kernel's FDD as fdd_step leaves it at a switch to the FT law for ``rotor``."""
+    f = ap.core.fdd
+    f[fddm.F_LOST] = rotor; f[fddm.F_CAND] = rotor; f[fddm.F_ROTOR] = rotor
+    f[fddm.F_NSW] += 1; f[fddm.F_MODE] = mode
+    if mode == fddm.CONFIRMED:
+        f[fddm.F_NCONF] += 1; f[fddm.F_TCONF] = ap.core.time
+
+
 def test_the_fdd_decision_is_reported_once_with_its_switch_time():
     ap = Autopilot(ParamStore())
     ap.start_airborne(0.0, 0.0, 2.5)
     for _ in range(3 * NAV_DIVIDER):
         ap.step(meas(2.5, w=W_HOVER))
     assert ap.lost_rotor == 0 and ap.fdd_switch_time is None and ap.pop_events() == []
-    ap.core.fdd[fddm.F_LOST] = 2                  # the kernel's FDD latches rotor 2 on the next tick
+    _fdd_switch(ap, 2, fddm.CONFIRMED)            # the kernel's FDD decides on the next tick
     t_switch = ap.core.time
     for _ in range(2 * NAV_DIVIDER):
         ap.step(meas(2.5, w=W_HOVER))
     ev = ap.pop_events()
     assert ev.count(("fdd", 2, t_switch)) == 1 and ("rotor_lost", 2) in ev
+    assert [e[:3] for e in ev if e[0] == "fdd_confirmed"] == [("fdd_confirmed", 2, t_switch)]
     assert ap.lost_rotor == 2 and ap.fdd_switch_time == t_switch
+    assert ap.fdd_status["state"] == fddm.CONFIRMED and ap.fdd_status["reverts"] == 0
     for _ in range(2 * NAV_DIVIDER):
         ap.step(meas(2.5, w=W_HOVER))
-    assert not any(e[0] == "fdd" for e in ap.pop_events())
+    assert not any(e[0].startswith("fdd") for e in ap.pop_events())
+
+
+def test_an_unconfirmed_switch_is_reverted_and_reported_and_the_vehicle_flies_on():
+    """A switch on a healthy hovering vehicle: the data after it show no loss, so the FDD goes
+    back to the fault-free law within FDD_CONF_T; the navigator never hears of a lost rotor."""
+    ap = Autopilot(ParamStore())
+    ap.start_airborne(0.0, 0.0, 2.5)
+    for _ in range(3 * NAV_DIVIDER):
+        ap.step(meas(2.5, w=W_HOVER))
+    ap.pop_events()
+    _fdd_switch(ap, 3, fddm.PENDING)
+    t_switch = ap.core.time
+    ap.step(meas(2.5, w=W_HOVER))
+    assert ap.lost_rotor == 3
+    for _ in range(2 * NAV_DIVIDER):
+        ap.step(meas(2.5, w=W_HOVER))
+    ev = ap.pop_events()
+    assert ("fdd", 3, t_switch) in ev and ("rotor_lost", 3) not in ev
+    rev = [e for e in ev if e[0] == "fdd_reverted"]
+    assert len(rev) == 1 and rev[0][1] == 3
+    assert t_switch < rev[0][2] <= t_switch + ap.params.get("FDD_CONF_T") + 1e-9
+    assert ap.lost_rotor == 0 and ap.fdd_status["reverts"] == 1 and ap.fdd_status["state"] == fddm.MONITOR
+    w = ap.step(meas(2.5, w=W_HOVER))
+    assert np.all(w > 0.5 * W_HOVER)                        # all four rotors fly again
 
 
 def test_loss_of_effectiveness_is_a_copy():

@@ -96,3 +96,19 @@ def test_outcomes_and_worst_order():
     assert order[0] == 1                                 # the crash first
     assert set(order[1:4]) == {2, 3, 6} and order[1] == 3   # then the switching errors by deviation
     assert order[4:] == [7, 4]
+
+
+def test_fdd_margin_is_the_pooled_percentile_of_the_rows_histograms():
+    """stat_percentile pools the rows' histograms (bins of HIST_BIN from HIST_LO) over all
+    their judged ticks and gives the upper edge of the bin holding the percentile."""
+    from groundstation.harness.campaign.summary import HIST_BIN, HIST_LO, stat_percentile
+    b_lo, b_hi = int(round(0.2 / HIST_BIN)), int(round(0.45 / HIST_BIN))
+    rows = [{"fdd_ticks": 60000, "fdd_stat_hist": [[b_lo, 100]]},
+            {"fdd_ticks": 40000, "fdd_stat_hist": [[b_lo, 50], [b_hi, 11]]},
+            {"fdd_ticks": None, "fdd_stat_hist": None}]
+    # 100,000 ticks: 0.01 % = 10 ticks may lie above; 11 lie in the bin of 0.45
+    assert stat_percentile(rows, 99.99) == pytest.approx((b_hi + 1) * HIST_BIN)
+    # 0.1 % = 100 ticks may lie above: the 11 and 90 of the 150 at 0.2 -> the bin of 0.2
+    assert stat_percentile(rows, 99.9) == pytest.approx((b_lo + 1) * HIST_BIN)
+    assert stat_percentile(rows, 50.0) == HIST_LO                 # below the histograms
+    assert stat_percentile([{"fdd_ticks": 0, "fdd_stat_hist": []}]) is None

@@ -85,7 +85,7 @@ def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
     t0 = v.gcs.clock()
     v.inject_failure(3)
     assert v.sim_param("SIM_ROT3_EFF") == 0.0
-    st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD:"), 20.0, since=t0)
+    st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 3 lost"), 20.0, since=t0)
     assert st is not None and st.text.startswith("FDD: rotor 3 lost"), v.logs()
 
 

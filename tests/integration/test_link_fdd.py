@@ -27,7 +27,7 @@ def _release(ln):
 
 
 def _fdd_text(ln, rotor, timeout=20.0):
-    m = ln.wait_text(lambda text: text.startswith("FDD:"), timeout)
+    m = ln.wait_text(lambda text: text.startswith(f"FDD: rotor {rotor} lost"), timeout)
     assert re.match(rf"FDD: rotor {rotor} lost, FT control from t=1\.\d+s", m.text), m.text
     assert m.severity == mavlink2.MAV_SEVERITY_CRITICAL
     hb = ln.gcs.wait_heartbeat(3.0)

@@ -67,12 +67,12 @@ def stat_percentile(rows: list[dict], q: float = MARGIN_Q) -> float | None:
     """The q-th percentile of the FDD statistic over the ticks of the rows' histograms
     (fdd_ticks, fdd_stat_hist): the upper edge of the bin holding it, HIST_LO if it lies
     below the histograms, None without ticks."""
-    n = sum(r["fdd_ticks"] or 0 for r in rows)
+    n = sum(r.get("fdd_ticks") or 0 for r in rows)
     if n == 0:
         return None
     pooled: dict[int, int] = {}
     for r in rows:
-        for b, c in r["fdd_stat_hist"] or []:
+        for b, c in r.get("fdd_stat_hist") or []:
             pooled[b] = pooled.get(b, 0) + c
     above = (1.0 - q / 100.0) * n           # ticks allowed above the percentile
     seen = 0
@@ -99,9 +99,9 @@ def counts(rows: list[dict]) -> dict:
         "missed": sum(r["fdd_switch_s"] is None for r in fail),
         "fault_free_ok": sum(r["survived"] for r in free),
         "fdd_latency_ms": percentiles([r["fdd_latency_ms"] for r in fail], {"p50": 50, "p95": 95}),
-        "fdd_reverts": sum(r["fdd_reverts"] or 0 for r in rows),
+        "fdd_reverts": sum(r.get("fdd_reverts") or 0 for r in rows),
         "fdd_margin": stat_percentile(rows),
-        "fdd_stat_max": max((r["fdd_stat_max"] for r in rows if r["fdd_stat_max"] is not None), default=None),
+        "fdd_stat_max": max((r["fdd_stat_max"] for r in rows if r.get("fdd_stat_max") is not None), default=None),
         "max_dev_m": percentiles([r["max_dev_m"] for r in fail], {"p50": 50, "p90": 90}),
     }
 
