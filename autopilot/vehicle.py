@@ -122,7 +122,7 @@ class Autopilot:
     @property
     def fdd_status(self) -> dict:
         """The detector's state for telemetry: statistic (over its threshold), state (0
-        monitoring, 1 deciding, 2 pending confirmation, 3 confirmed), candidate rotor, loss
+        monitoring, 2 pending confirmation, 3 confirmed), candidate rotor, loss
         estimates (all the candidate's data; after the switch alone) and reverts so far."""
         tel = self.core.tel
         return {"statistic": float(tel[T_FDD_STAT]), "state": int(tel[T_FDD_MODE]),

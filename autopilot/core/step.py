@@ -43,7 +43,7 @@ from ..estimation import after_loss, nde
 from ..estimation import effectiveness as effm
 from ..estimation import fdd as fddm
 from ..estimation.estimators import (compensated_disturbance, estimators_start, estimators_step,
-                                    law_disturbance)
+                                     law_disturbance)
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed

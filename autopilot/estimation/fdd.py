@@ -1,6 +1,7 @@
 """Fault detection and diagnosis of a lost rotor (issue 12; replaces the ratio test of the
 paper's eq. 60-61): a generalized likelihood ratio (GLR) test matched to the four loss
-signatures, a magnitude test, and a confirmation on the data after the switch.
+signatures, with the model's error estimated jointly, and a confirmation on the data after
+the switch.
 
 Derivation, threshold and its false-alarm rate, measured figures: ``docs/fdd.md``.
 
@@ -16,32 +17,31 @@ estimate after a detected partial loss, 0 for a confirmed lost rotor); d the slo
 varying unmodelled acceleration. Steady-state gains (kalman_gains); the innovation
 variance S_c is estimated on line (noise scale unknown to the autopilot).
 
-Signature: losing the fraction lam of rotor i's thrust f_i = b w_i^2 adds lam g_ic to the
-acceleration of channel c, with (mixer of eq. 2, I the law's inertia, m the mass)
+Signature: losing the fraction lam of rotor i's thrust f_i = eff_i b w_i^2 (eff_i the model's
+effectiveness of the rotor) adds lam g_ic to the acceleration of channel c, with (mixer of
+eq. 2, I the law's inertia, m the mass)
 
     g_i,roll/pitch = -(mixer sign) l f_i / I,  g_i,yaw = -(mixer sign) d f_i / I_zz,
     g_i,vz = -kappa cos(phi) cos(theta) f_i / m.
 
 Through the filter a loss with onset at tick k0 gives the innovations mean lam rho_k, with
-rho from the filter's error recursion (e- = e+ + dt (e_d + g), rho = e-_x, e+ = e- - L rho).
-For each rotor and each onset in the last FDD_WIN ticks the GLR keeps A = sum rho nu / S,
-B = sum rho^2 / S over the rotor's channels (its roll or pitch axis, yaw, vertical):
-lam_hat = A / B, sigma_lam = B^-1/2, T = A^2 / B for A > 0 (a loss, not a gain).
+rho from the filter's error recursion (e- = e+ + dt (e_d + g), rho = e-_x, e+ = e- - L rho);
+a relative error delta of the model's roll/pitch acceleration gives delta rho_u (the same
+recursion driven by u, from the start). For each rotor and each onset in the last FDD_WIN
+ticks the GLR keeps A = sum rho nu / S, B = sum rho^2 / S over the rotor's channels (its roll
+or pitch axis, yaw, vertical), C = sum rho rho_u / S, and per onset E = sum rho_u^2 / S,
+F = sum rho_u nu / S; delta (prior 1 sigma sd) is profiled out (_llr): lam_hat = A' / B'.
 
-Decision statistic D = max T over rotors (with f_i >= FDD_F_MIN) and onsets; D / FDD_H is
-reported (telemetry, log). State machine:
+Decision statistic D = max over rotors (f_i >= FDD_F_MIN) and onsets of the log-likelihood
+ratio L of a total loss against FDD_LOE_H0; D / FDD_H is reported (telemetry, log). States:
 
-    MONITOR   D >= FDD_H while judged: lock that candidate, DECIDE at once
-    DECIDE    total loss lam_tot = l_prior + lam_hat (l_prior: the loss the model already
-              holds) with lam_tot - K sigma >= FDD_LOE_SW: switch, PENDING; with
-              lam_tot + K sigma < FDD_LOE_SW: a partial loss (or none): the filter takes the
-              jump in (state corrected by lam_hat e, the model's effectiveness of the rotor
-              lowered by lam_hat), MONITOR; else wait for the next tick
+    MONITOR   D >= FDD_H while judged: switch for that rotor, lock the candidate, PENDING;
+              a candidate with A'^2 / B' >= FDD_H_TAKE and L <= -FDD_H (a partial loss, for
+              sure) is taken in: the filter takes its jump, the model's eff_i drops by it
     PENDING   the fault-tolerant law flies; the locked candidate's sums over the ticks after
-              the switch alone give lam_c: lam_c - K sigma_c >= FDD_LOE_CONF: CONFIRMED
-              (latched, the model drops the rotor); lam_c + K sigma_c < FDD_LOE_CONF, or
-              FDD_CONF_T s without a verdict: revert to the fault-free law (state corrected,
-              MONITOR)
+              the switch alone give L_c: L_c >= FDD_H (after FDD_CONF_MIN s): CONFIRMED
+              (latched, the model drops the rotor); L_c <= -FDD_H, or FDD_CONF_T s without a
+              verdict: revert to the fault-free law (the filter takes the jump in, MONITOR)
 
 ``detect`` returns the rotor the fault-tolerant law is to fly for (pending or confirmed),
 0 for the fault-free law.
@@ -314,8 +314,8 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             _cand_step(st, o, i, g_mean, nu, inv_s, rho_u, gains, dt)
             if f[i] >= prm[pp.I_FDD_F_MIN]:
                 ax = AXIS_OF[i]
-                l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
-                              p0, 0.0, lam_gain, lam0, lam1)
+                l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax],
+                                        st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1)
                 if l_i > best_l:
                     best_l = l_i; best_o = o; best_i = i
                 if l_i <= -h and t0_i > take_t0 and abs(lam_i) >= prm[pp.I_FDD_TAKE_MIN]:
@@ -394,7 +394,8 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, sd, t, prm,
     """One FDD sample (fdd_step) on the ESC-reported rotor speeds w_meas (4) [rad/s] and the
     measurement vector meas (16, paper frame: body rates meas[9:12], vertical velocity
     meas[5], roll and pitch meas[6:8]), the thrust scale kappa and the law's inertia (3)
-    [kg m^2]; gains (4, 3) from kalman_gains; judge, lam_gain, sd, t: as fdd_step. Returns the rotor the FT law flies for (1..4), 0 none.
+    [kg m^2]; gains (4, 3) from kalman_gains; judge, lam_gain, sd, t: as fdd_step.
+    Returns the rotor the FT law flies for (1..4), 0 none.
 
     The channels' model (eq. 1) takes the rotors at the model's effectiveness st[F_EFF:]
     (nominal b, l, d, kr, kt, m). work: FDD_WORK_N floats.

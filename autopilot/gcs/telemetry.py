@@ -31,7 +31,7 @@ be asked for once with MAV_CMD_REQUEST_MESSAGE (see ``node/telemetry.py``, :data
   reads 1.0), "FDD_STAT" (decision statistic over its threshold; 1 decides), "FDD_LOSS" (loss
   estimate of the candidate, "FDD_LOSSC" from the data after the switch alone) and
   NAMED_VALUE_INT "FDD_LOST" (rotor the FT law flies for, 0 none), "FDD_STATE" (0 monitoring,
-  1 deciding, 2 switched and waiting for the confirmation, 3 confirmed), "FDD_CAND"
+  2 switched and waiting for the confirmation, 3 confirmed), "FDD_CAND"
   (candidate rotor, 0 none), "FDD_NREV" (switches reverted for want of a confirmation).
 * MISSION_CURRENT 1 Hz and on every change, MISSION_ITEM_REACHED when an item is reached.
 * AUTOPILOT_VERSION on request only (capabilities MAVLINK2, MISSION_INT, MISSION_FLOAT,

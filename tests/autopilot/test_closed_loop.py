@@ -52,8 +52,8 @@ def test_regression_seed_1_waypoint_square_at_1_m_s_with_70_percent_model_error(
 
 
 def test_regression_seeds_0_9_no_false_alarm_in_60_s_of_wind():
-    """No alarm on any seed (measured: the raw l_i peak at 0.49-1.04, above FDD_THRESH, but
-    never for FDD_PERSIST samples with isolation)."""
+    """No switch on any seed (the FDD of docs/fdd.md; before it, the ratio test's raw l_i
+    peaked at 0.49-1.04 here)."""
     for seed in range(10):
         sc = scenario(duration=60.0, seed=seed, model_error=0.7,
                       events=[{"kind": "wind", "form": "paper", "t_on": 20.0, "t_off": 50.0,
@@ -65,9 +65,9 @@ def test_regression_seeds_0_9_no_false_alarm_in_60_s_of_wind():
 
 def test_regression_seeds_0_9_no_false_alarm_with_the_extra_inner_loop_torque():
     """The stress case: the paper's wind with turbulence and the extra 0.01 N m torque on all
-    three axes from the start, 70 % model error.  A rotor the fault-free loop runs slow
-    (f < FDD_F_MIN) is not judged: its loss-of-effectiveness ratio is mostly noise (measured:
-    raw l_i up to 9.9, no alarm on any seed)."""
+    three axes from the start, 70 % model error.  No switch on any seed (seed 5 switched on
+    the torque burst when the attitude law took the inertia estimate into use, before the FDD's
+    filter took the change of its model in: docs/fdd.md)."""
     for seed in range(10):
         sc = scenario(duration=60.0, seed=seed, model_error=0.7,
                       events=[{"kind": "wind", "form": "paper", "t_on": 20.0, "t_off": 50.0,

@@ -116,8 +116,8 @@ def test_fdd_stays_quiet_on_noise_alone():
 
 
 @pytest.mark.parametrize("effectiveness", [
-    pytest.param(0.5, marks=pytest.mark.xfail(strict=True, reason="open (docs/fdd.md): the unabsorbed residual of "
-                                              "a 50 % loss reads as a total loss at later onsets")),
+    pytest.param(0.5, marks=pytest.mark.xfail(
+        strict=True, reason="open (docs/fdd.md): a 50 % loss's unabsorbed residual reads as a total loss")),
     0.7])
 def test_fdd_flies_on_with_a_partial_loss(effectiveness):
     """A rotor at 50 % effectiveness or more does not switch to the three-rotor law; the slow

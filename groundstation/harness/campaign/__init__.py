@@ -82,7 +82,8 @@ def cli_run(args) -> int:
           f"missed {s['missed']}  fault-free ok {s['fault_free_ok']}/{s['fault_free_runs']}")
     lat = s["fdd_latency_ms"]
     print(f"  FDD: latency p50 / p95 / max {_ms(lat['p50'])} / {_ms(lat['p95'])} / {_ms(lat['max'])} ms  "
-          f"reverts {s['fdd_reverts']}  fdd_margin {_ms(s['fdd_margin'], 2)} (max {_ms(s['fdd_stat_max'], 2)})")
+          f"reverts {s['fdd_reverts']}  fdd_margin {_ms(s['fdd_margin'], 2)} "
+          f"(max {_ms(s['fdd_stat_max'], 2)})")
     fps = s["flights_per_s"]
     print(f"  {s['flights_this_session']} flown now on {s['workers']} worker thread(s) in "
           f"{s['wall_time_s']:.1f} s" + (f" ({fps:.1f} flights/s)" if fps else ""))

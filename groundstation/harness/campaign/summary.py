@@ -101,7 +101,8 @@ def counts(rows: list[dict]) -> dict:
         "fdd_latency_ms": percentiles([r["fdd_latency_ms"] for r in fail], {"p50": 50, "p95": 95}),
         "fdd_reverts": sum(r.get("fdd_reverts") or 0 for r in rows),
         "fdd_margin": stat_percentile(rows),
-        "fdd_stat_max": max((r["fdd_stat_max"] for r in rows if r.get("fdd_stat_max") is not None), default=None),
+        "fdd_stat_max": max((r["fdd_stat_max"] for r in rows if r.get("fdd_stat_max") is not None),
+                            default=None),
         "max_dev_m": percentiles([r["max_dev_m"] for r in fail], {"p50": 50, "p90": 90}),
     }
 
