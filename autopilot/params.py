@@ -207,7 +207,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_MDL_ERR", FLOAT, 0.5, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
     _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR before the FDD uses the inertia estimate (FDD_EST_T): the nominal inertia may be off by the model error"),
     _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD judges on the inertia estimate (FDD_MDL_ERR, loss estimates unscaled) once the roll/pitch fit has run this long in the air and NT_EFF_T has passed; before, on FDD_MDL_ERR0 and FDD_I_HI"),
-    _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: the reference acceleration changes by at most this per second"),
+    _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: a growing reference acceleration grows by at most this per second (it may drop at once)"),
     _p("FDD_CONF_MIN", FLOAT, 0.01, 0.0, 1.0, "s", "A loss is confirmed on at least this much data after the switch (a shorter torque pulse is not a lost rotor)"),
     _p("FDD_H_TAKE", FLOAT, 30.0, 1.0, 1e4, "", "Partial losses: a candidate whose loss statistic against none (A'^2 / B') reaches this while the switch test rejects it (L <= -FDD_H) is taken into the model (the rotor's effectiveness lowered by it)"),
     _p("FDD_TAKE_MIN", FLOAT, 0.15, 0.0, 1.0, "", "Smallest |loss| (or regain) of effectiveness the model takes in"),
