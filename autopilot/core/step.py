@@ -202,7 +202,9 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     ready = effm.law_inertia_ready(eff_t, prm) and eff_t >= prm[pp.I_FDD_EST_T]
     lam_gain = 1.0 if ready else prm[pp.I_FDD_I_HI]
     sd = prm[pp.I_FDD_MDL_ERR] if ready else prm[pp.I_FDD_MDL_ERR0]
-    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law, judge, lam_gain, sd, st[L.S_T], prm, dt,
+    # before FDD_EST_T the FDD's model keeps the nominal inertia (what FDD_I_HI is relative to)
+    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law if ready else inertia, judge, lam_gain, sd,
+                        st[L.S_T], prm, dt,
                         scratch[L.W_FDD:L.W_FDD_END])
     if lost == 0 and found != 0:
         lost = found
