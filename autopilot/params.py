@@ -16,15 +16,18 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
+from ftsitl.files import remove_stale, write_atomic
+
 INT = "INT32"
 FLOAT = "REAL32"
+SECTION_PREFIX = "_"
+"""File keys starting with this are saved state, not parameters (:meth:`ParamStore.set_section`)."""
 
 
 class ParamError(ValueError):
@@ -86,7 +89,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("MDL_TAU", FLOAT, 0.02, 0.001, 1.0, "s", "Rotor time constant tau (eq. 4)"),
     # Controller selection
     _p("CTL_EST", INT, 2, 0, 2, "", "Estimator used: 0 ntsmc (none), 1 ntsmc-smd, 2 ntsmc-nde"),
-    _p("CTL_FT_LAW", INT, 0, 0, 1, "", "Fault-tolerant law: 0 reduced-attitude NTSMC (default), 1 the paper's eq. 9-31"),
+    _p("CTL_FT_LAW", INT, 0, 0, 3, "", "Fault-tolerant law: 0 linear reduced-attitude state feedback with an integral sliding mode and terminal reaching law (default, FT_ISM_*), 1 the paper's eq. 9-31, 2 the linear state feedback alone (FT_P_*, FT_TAB_*), 3 nonsingular terminal sliding mode on a reduced-attitude output (FT_NT_*)"),
     # Fault-free NTSMC: position outer loop (eq. 30-31)
     _p("NT_XY_BETA", FLOAT, 1.2, 0.01, 100.0, "1/s", "Outer-loop surface beta~ (eq. 30)"),
     _p("NT_XY_P", INT, 7, 1, 99, "", "Outer-loop odd p~ (eq. 30), 1 < p/q < 2"),
@@ -117,13 +120,13 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("NT_SGM_ALPHA", FLOAT, 20.0, 0.1, 1e4, "", "Sigmoid slope alpha (eq. 68)"),
     _p("NT_SGM_EPS", FLOAT, 0.2, 0.0, 100.0, "", "Boundary |S| < eps where the sigmoid replaces sign (eq. 68)"),
     # Fault-tolerant reduced-attitude law
-    _p("FT_P_TILT", FLOAT, 1.2, 0.1, 50.0, "1/s", "FT surface: damping (-real part) given to the tilt mode, poles -a +- j r"),
-    _p("FT_P_RATE", FLOAT, 15.0, 0.5, 200.0, "1/s", "FT surface: -real part of the body-rate pole pair"),
-    _p("FT_P_RATE_I", FLOAT, 4.0, 0.0, 200.0, "rad/s", "FT surface: imaginary part of the body-rate pole pair"),
-    _p("FT_P_ACT", FLOAT, 50.0, 1.0, 1000.0, "1/s", "FT surface: actuator pole"),
-    _p("FT_REACH_K", FLOAT, 0.0, 0.0, 1e4, "1/s", "FT linear reaching gain on S (0: plain LQR feedback)"),
-    _p("FT_REACH_M", FLOAT, 0.0, 0.0, 1e4, "", "FT terminal reaching gain (|S|^gamma sgmf(S))"),
-    _p("FT_REACH_GAM", FLOAT, 0.5, 0.05, 1.0, "", "FT terminal reaching exponent gamma"),
+    _p("FT_P_TILT", FLOAT, 1.2, 0.1, 50.0, "1/s", "FT linear law (CTL_FT_LAW 2), spin-up pole placement: damping (-real part) given to the tilt mode, poles -a +- j r"),
+    _p("FT_P_RATE", FLOAT, 15.0, 0.5, 200.0, "1/s", "FT linear law, pole placement: -real part of the body-rate pole pair"),
+    _p("FT_P_RATE_I", FLOAT, 4.0, 0.0, 200.0, "rad/s", "FT linear law, pole placement: imaginary part of the body-rate pole pair"),
+    _p("FT_P_ACT", FLOAT, 50.0, 1.0, 1000.0, "1/s", "FT linear law, pole placement: actuator pole"),
+    _p("FT_REACH_K", FLOAT, 0.0, 0.0, 1e4, "1/s", "FT linear law: reaching gain k on S = K xi (0: the plain state feedback tau = -K xi; > 0: S driven by S' = -k S - M |S|^gamma sgmf(S))"),
+    _p("FT_REACH_M", FLOAT, 0.0, 0.0, 1e4, "", "FT linear law, reaching form: gain M of |S|^gamma sgmf(S) (S in N m)"),
+    _p("FT_REACH_GAM", FLOAT, 0.5, 0.05, 1.0, "", "FT linear law, reaching form: exponent gamma"),
     _p("FT_R_MIN", FLOAT, 1.0, 0.1, 50.0, "rad/s", "Smallest |yaw rate| the FT gain schedule uses"),
     _p("FT_KR_TC", FLOAT, 0.3, 0.01, 100.0, "s", "FT: time constant of the on-line rotational drag estimate"),
     _p("FT_NDOT_TC", FLOAT, 0.05, 0.002, 5.0, "s", "FT: filter time constant of the desired thrust-direction rate"),
@@ -140,8 +143,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_I_HOLD", FLOAT, 3.0, 0.0, 60.0, "s", "FT position integrator held off this long after the switch"),
     _p("FT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for"),
     _p("FT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for"),
-    _p("FT_TAB_R0", FLOAT, 2.0, 0.0, 50.0, "rad/s", "FT: spin from which the robust gain table takes over from pole placement (0: pole placement only)"),
-    _p("FT_TAB_DR", FLOAT, 1.0, 0.01, 50.0, "rad/s", "FT: spin band over which the gains blend from pole placement into the robust table"),
+    _p("FT_TAB_R0", FLOAT, 2.0, 0.0, 50.0, "rad/s", "FT linear law: spin from which the robust gain table takes over from pole placement (0: pole placement only)"),
+    _p("FT_TAB_DR", FLOAT, 1.0, 0.01, 50.0, "rad/s", "FT linear law: spin band over which the gains blend from pole placement into the robust table"),
     # Paper's printed FT law (eq. 9-31), for comparison only
     _p("PFT_BETA", FLOAT, 8.0, 0.01, 500.0, "1/s", "Paper FT inner surface beta (eq. 17)"),
     _p("PFT_M", FLOAT, 10.0, 0.0, 5000.0, "", "Paper FT inner gain M_I (eq. 18)"),
@@ -203,6 +206,55 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_IDLE_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: the idle rotor's disturbance cancellation starts this long after the switch (after the spin-up)"),
     _p("THR_SCALE_TC", FLOAT, 2.0, 0.0, 1000.0, "s", "Time constant of the thrust-scale estimate kappa (true thrust per true mass over the nominal ones) from the vertical balance; the estimators' model uses kappa T, so that F_hat is the external force, and the laws compensate F_hat + (kappa - 1) T (0: off, kappa = 1)"),
     _p("FT_I_DESIGN", INT, 1, 0, 2, "", "FT design inertia: 0 nominal, 1 the estimate (fault-free RLS, or the yaw-axis fit after the loss) for the robust table and the disturbance equilibrium, 2 also for the spin-up pole placement"),
+    # Who may command the vehicle, geofence, restart in flight (appended: indices above are stable)
+    _p("MAV_GCS_SYSID1", INT, 0, 0, 255, "",
+       "GCS sysid gate, slot 1: with any slot non-zero only the listed sysids may send anything but "
+       "HEARTBEAT, RADIO_STATUS, ADSB_VEHICLE, COLLISION (0: empty slot)"),
+    _p("MAV_GCS_SYSID2", INT, 0, 0, 255, "", "GCS sysid gate, slot 2 (see MAV_GCS_SYSID1)"),
+    _p("MAV_GCS_SYSID3", INT, 0, 0, 255, "", "GCS sysid gate, slot 3 (see MAV_GCS_SYSID1)"),
+    _p("MAV_GCS_SYSID4", INT, 0, 0, 255, "", "GCS sysid gate, slot 4 (see MAV_GCS_SYSID1)"),
+    _p("GF_MAX_HOR_DIST", FLOAT, 0.0, 0.0, 100000.0, "m",
+       "Geofence: largest horizontal distance from home; targets beyond it are refused, a breach "
+       "triggers GF_ACTION (0: no limit)"),
+    _p("GF_MAX_VER_DIST", FLOAT, 0.0, 0.0, 10000.0, "m",
+       "Geofence: largest height above home; targets above it are refused, a breach triggers GF_ACTION "
+       "(0: no limit)"),
+    _p("GF_ACTION", INT, 2, 0, 5, "",
+       "Geofence breach action (PX4's values): 0 none, 1 warning, 2 hold, 3 return (RTL), 4 terminate "
+       "(motors off), 5 land"),
+    _p("COM_AIR_RESUME", INT, 1, 0, 1, "",
+       "An autopilot (re)started while the plant's vehicle is in the air takes it over (1: holds there, or "
+       "goes on with the saved mission; 0: leaves it unpowered)"),
+    # Fault-tolerant NTSMC (CTL_FT_LAW 3, laws/ft_ntsmc.py; appended: indices above are stable)
+    _p("FT_NT_BETA", FLOAT, 10.0, 0.01, 500.0, "", "FT NTSMC surface s = y + (1/beta) y'^(p/q): beta (as eq. 17, y in rad, y' in rad/s)"),
+    _p("FT_NT_P", INT, 7, 1, 99, "", "FT NTSMC surface: odd p, 1 < p/q < 2"),
+    _p("FT_NT_Q", INT, 5, 1, 99, "", "FT NTSMC surface: odd q"),
+    _p("FT_NT_KS", FLOAT, 60.0, 0.0, 1e4, "1/s^2", "FT NTSMC: linear reaching gain k_s on s"),
+    _p("FT_NT_M", FLOAT, 1.0, 0.0, 1e4, "rad/s^2", "FT NTSMC: switching gain M (eq. 18)"),
+    _p("FT_NT_MBAR", FLOAT, 0.5, 0.0, 100.0, "", "FT NTSMC: switching gain per unit |g_hat| (eq. 18 Mbar)"),
+    _p("FT_NT_ALPHA", FLOAT, 100.0, 0.1, 1e5, "1/rad", "FT NTSMC: sigmoid slope alpha of eq. 68, in the surface's units"),
+    _p("FT_NT_EPS", FLOAT, 0.05, 0.0, 10.0, "rad", "FT NTSMC: boundary |s| < eps where the sigmoid replaces sign (eq. 68)"),
+    _p("FT_NT_LEAD", FLOAT, 1.0, 0.0, 10.0, "", "FT NTSMC: lead on the internal pair-torque model, tau_cmd = tau_des + lead (tau_des - tau_act)"),
+    _p("FT_NT_KR", INT, 0, 0, 1, "", "FT NTSMC model drag: 0 the nominal kr, 1 the on-line estimate"),
+    _p("FT_NT_W_MAX", FLOAT, 3.0, 0.1, 50.0, "rad/s", "FT NTSMC: body rate about the actuated axis above which its rate guard acts"),
+    _p("FT_NT_W_GUARD", FLOAT, 30.0, 0.0, 1000.0, "1/s", "FT NTSMC: gain of its rate guard"),
+    _p("FT_NT_LIN_T", FLOAT, 0.0, 0.0, 60.0, "s", "FT NTSMC: the linear law's spin-up flies this long after the switch (0: the NTSMC from the switch)"),
+    _p("FT_NT_LIN_DT", FLOAT, 0.5, 0.01, 60.0, "s", "FT NTSMC: hand-over from the linear spin-up to the NTSMC, linear over this long"),
+    _p("FT_ISM_K", FLOAT, 8.0, 0.0, 1e4, "1/s", "FT integral sliding mode (CTL_FT_LAW 0, laws/ft_ism.py): linear reaching gain k on sigma"),
+    _p("FT_ISM_M", FLOAT, 2.0, 0.0, 1e4, "rad/s^2", "FT ISM: terminal reaching gain M of M |sigma|^gamma sgmf(sigma), sigma in rad/s"),
+    _p("FT_ISM_GAM", FLOAT, 0.5, 0.05, 0.99, "", "FT ISM: terminal reaching exponent gamma, 0 < gamma < 1"),
+    _p("FT_ISM_ALPHA", FLOAT, 500.0, 0.1, 1e5, "s/rad", "FT ISM: sigmoid slope alpha of eq. 68 (sigma in rad/s)"),
+    _p("FT_ISM_EPS", FLOAT, 0.01, 0.0, 10.0, "rad/s", "FT ISM: boundary |sigma| < eps where the sigmoid replaces sign (eq. 68)"),
+    _p("FT_ISM_TMAX", FLOAT, 0.1, 0.0, 10.0, "N m", "FT ISM: largest switching torque |tau_s| added to the linear law"),
+    _p("FT_NT_R_ON", FLOAT, 1.0, 0.0, 50.0, "rad/s", "FT NTSMC: below this spin the output's schedule fades (in proportion to the spin) to y = e_nx, the tilt about the actuated axis"),
+    # zenoh topics (autopilot/node/topics.py), Hz of simulation time; 0 off, 500 every control tick
+    _p("ZEN_RATE_ODOM", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_odometry (NED position, velocity, attitude, FRD rates)"),
+    _p("ZEN_RATE_ANGVEL", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_angular_velocity (FRD body rates)"),
+    _p("ZEN_RATE_SETPT", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic vehicle_local_position_setpoint (the reference)"),
+    _p("ZEN_RATE_MOTORS", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic actuator_motors (rotor speed commands and ESC speeds)"),
+    _p("ZEN_RATE_FDD", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic failure_detector_status (FDD residual, loss of effectiveness, decision)"),
+    _p("ZEN_RATE_EST", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic disturbance_estimates (NDE and SMD force and torque estimates)"),
+    _p("ZEN_RATE_LAW", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic controller_status (active law, its commands and estimates in use)"),
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
     _p("FDD_MDL_ERR", FLOAT, 0.5, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
     _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR before the FDD uses the inertia estimate (FDD_EST_T): the nominal inertia may be off by the model error"),
@@ -230,15 +282,24 @@ class ParamStore:
 
     ``specs`` defaults to :data:`SPECS`; ``path`` (optional) is the JSON
     file that :meth:`set` saves to and the constructor loads from.
+
+    The file is one JSON object: the non-default values by name, plus the vehicle's other
+    persistent state under names that start with ``_`` (:data:`SECTION_PREFIX`; e.g. the
+    mission, the flight state and the signing key, see :meth:`set_section`). Sections are
+    not parameters: the parameter protocol never lists or sends them. Every save replaces
+    the file atomically and leaves no temporary file behind (:func:`ftsitl.files.write_atomic`).
     """
 
     def __init__(self, specs: Iterable[ParamSpec] = SPECS, path: str | os.PathLike | None = None):
         self.specs = tuple(specs)
         self.index = {s.name: i for i, s in enumerate(self.specs)}
         self._values = np.array([s.default for s in self.specs], dtype=np.float64)
+        self.sections: dict[str, object] = {}
         self.path = Path(path) if path is not None else None
-        if self.path is not None and self.path.exists():
-            self.load(self.path)
+        if self.path is not None:
+            remove_stale(self.path)    # a writer killed between link and rename
+            if self.path.exists():
+                self.load(self.path)
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -257,8 +318,8 @@ class ParamStore:
         """Validate and set; returns the value now in force. Raises ParamError."""
         v = self.spec(name).check(value)
         self._values[self.index[name]] = v
-        if save and self.path is not None:
-            self.save(self.path)
+        if save:
+            self.flush()
         return v
 
     def update(self, values: dict[str, float]) -> None:
@@ -266,6 +327,25 @@ class ParamStore:
         checked = {k: self.spec(k).check(v) for k, v in values.items()}
         for k, v in checked.items():
             self._values[self.index[k]] = v
+        self.flush()
+
+    def section(self, name: str, default=None):
+        """The saved state ``name`` (``_`` + name in the file), or ``default``."""
+        return self.sections.get(name, default)
+
+    def set_section(self, name: str, value, *, save: bool = True) -> None:
+        """Keep ``value`` (JSON-able; None removes it) as the section ``name`` and save."""
+        if not name or not all(c.isalnum() or c == "_" for c in name):
+            raise ParamError(f"bad section name {name!r}")
+        if value is None:
+            self.sections.pop(name, None)
+        else:
+            self.sections[name] = value
+        if save:
+            self.flush()
+
+    def flush(self) -> None:
+        """Save to :attr:`path` (nothing without one)."""
         if self.path is not None:
             self.save(self.path)
 
@@ -277,27 +357,18 @@ class ParamStore:
         for s, v in zip(self.specs, self._values):
             yield s, float(v)
 
+    def dump(self) -> bytes:
+        """The file's contents for the values and sections in force (what :meth:`save` writes)."""
+        data: dict[str, object] = {s.name: v for s, v in self.items() if v != s.default}
+        data.update({SECTION_PREFIX + k: v for k, v in self.sections.items()})
+        return (json.dumps(data, indent=1, sort_keys=True) + "\n").encode()
+
     def save(self, path: str | os.PathLike) -> None:
-        """Write the non-default values atomically (temp file + rename)."""
-        path = Path(path)
-        data = {s.name: v for s, v in self.items() if v != s.default}
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(data, f, indent=1, sort_keys=True)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        """Write the non-default values and the sections atomically, fsynced."""
+        write_atomic(path, self.dump())
 
     def load(self, path: str | os.PathLike) -> None:
-        """Load saved values; unknown names or bad values raise ParamError."""
+        """Load saved values and sections; unknown names or bad values raise ParamError."""
         with open(path) as f:
             try:
                 data = json.load(f)
@@ -305,6 +376,8 @@ class ParamStore:
                 raise ParamError(f"{path}: not valid JSON: {e}") from None
         if not isinstance(data, dict):
             raise ParamError(f"{path}: expected an object of name: value")
-        checked = {k: self.spec(k).check(v) for k, v in data.items()}
+        sections = {k[len(SECTION_PREFIX):]: v for k, v in data.items() if k.startswith(SECTION_PREFIX)}
+        checked = {k: self.spec(k).check(v) for k, v in data.items() if not k.startswith(SECTION_PREFIX)}
         for k, v in checked.items():
             self._values[self.index[k]] = v
+        self.sections.update(sections)

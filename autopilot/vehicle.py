@@ -15,6 +15,7 @@ from . import params as pp
 from .core import (CONTROL_RATE_HZ, T_FDD_CAND, T_FDD_LAM, T_FDD_LAMC, T_FDD_MODE, T_FDD_NCONF, T_FDD_NREV,
                    T_FDD_NSW, T_FDD_ROTOR, T_FDD_STAT, T_FDD_T_CONF, T_FDD_T_REV, T_LOE, T_T_SWITCH,
                    ControlCore)
+from .flight.geofence import GF_HOLD, GF_LAND, GF_RETURN, GF_TERMINATE, Geofence
 from .flight.navigator import NAV_RATE_HZ, CommandDenied, Mode, NavConfig, Navigator, NavItem
 
 NAV_DIVIDER = int(round(CONTROL_RATE_HZ / NAV_RATE_HZ))
@@ -31,10 +32,35 @@ class Autopilot:
         self.params = params or pp.ParamStore()
         self.core = ControlCore(self.params)
         self.nav = Navigator(self._nav_config())
+        self.fence = Geofence()
+        self._configure_fence()
         self.tick = 0
         self.events: list = []
         self._last_meas = np.zeros(16)
         self._fdd_seen = (0, 0, 0)       # the FDD's switches, reverts, confirmations reported
+        self.crashed: str | None = None    # set by the node when the plant reports a crash
+
+    def on_crash(self, reason: str) -> None:
+        """The plant reports a crash: the motors off (a forced disarm, as PX4 locks down after a
+        crash) and arming refused with the reason until the simulator starts again (the node
+        sets ``crashed`` back to None then)."""
+        self.crashed = reason
+        if self.nav.armed:
+            self.nav.disarm(force=True)
+            self.core.arm(False)
+
+    def reboot(self) -> None:
+        """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (PX4's reboot, in SITL): the flight software
+        starts again with its parameters: a new control core (the FDD's latched decision
+        cleared, the fault-free law), navigator and geofence; the vehicle disarmed. The tick
+        count (the autopilot's clock) goes on. ``crashed`` stays: the plant says when the
+        vehicle is whole again (a simulator reboot)."""
+        self.core = ControlCore(self.params)
+        self.nav = Navigator(self._nav_config())
+        self.fence = Geofence()
+        self._configure_fence()
+        self.events = [("rebooted",)]
+        self._fdd_seen = (0, 0, 0)
 
     def _nav_config(self) -> NavConfig:
         g = self.params.get
@@ -45,6 +71,11 @@ class Autopilot:
         """Re-read parameters after a PARAM_SET (recomputes gain tables)."""
         self.core.refresh_params()
         self.nav.cfg = self._nav_config()
+        self._configure_fence()
+
+    def _configure_fence(self) -> None:
+        g = self.params.get
+        self.fence.configure(g("GF_MAX_HOR_DIST"), g("GF_MAX_VER_DIST"), int(g("GF_ACTION")))
 
     # ------------------------------------------------------------ time
     @property
@@ -82,6 +113,24 @@ class Autopilot:
             self.core.arm(out.armed)
         self.events.extend(self._fdd_events())
         self.events.extend(out.events)
+        if self.fence.enabled:
+            self._watch_fence(meas)
+
+    def _watch_fence(self, meas):
+        """The geofence (GF_*): a breach while flying is reported and GF_ACTION taken; the
+        navigator's failsafe applies hold / return / land (its events come with the next
+        navigator step), terminate stops the motors."""
+        nav = self.nav
+        breach = self.fence.check(meas[0:3], nav.armed and not nav.landed)
+        if breach is None:
+            return
+        self.events.append(("geofence", breach.text))
+        failsafe = {GF_HOLD: 1, GF_RETURN: 2, GF_LAND: 3}.get(breach.action)
+        if failsafe is not None:
+            nav.failsafe(failsafe, "geofence")
+        elif breach.action == GF_TERMINATE:
+            nav.disarm(force=True)
+            self.core.arm(False)
 
     def _fdd_events(self) -> list:
         """The FDD's decisions since the last navigator tick, from its counters (so that a
@@ -149,8 +198,10 @@ class Autopilot:
         tilt = math.acos(max(-1.0, min(1.0, math.cos(m[6]) * math.cos(m[7]))))
         if tilt > math.radians(30):
             return False, f"tilted {math.degrees(tilt):.0f} deg"
+        if self.crashed:
+            return False, f"crashed ({self.crashed}): reboot the vehicle first"
         if self.core.lost_rotor:
-            return False, f"rotor {self.core.lost_rotor} lost"
+            return False, f"rotor {self.core.lost_rotor} lost: reboot the vehicle first"
         return True, ""
 
     def start_airborne(self, x: float, y: float, z: float) -> None:
@@ -162,6 +213,17 @@ class Autopilot:
         self.nav.target = (float(x), float(y), float(z))
         self.core.arm(True)
         self.core.start_airborne(x, y, z)
+
+    def resume_airborne(self, meas: np.ndarray, saved: dict | None = None) -> None:
+        """A (re)started autopilot takes over a vehicle found in the air: armed at the measured
+        position (the control core as :meth:`start_airborne`), the navigator going on from
+        ``saved`` (its :meth:`~autopilot.flight.navigator.Navigator.snapshot`, e.g. from the
+        parameter file)."""
+        x, y, z = (float(v) for v in meas[0:3])
+        self._last_meas = meas
+        self.core.start_airborne(x, y, z)
+        self.nav.resume((x, y, z), saved)
+        self.core.set_target(*self.nav.target)
 
     def arm(self) -> None:
         ok, why = self.prearm_check()

@@ -12,12 +12,23 @@ Runs, in one go on this machine:
    end of three windows over ``--seconds``. step_us = wall us per control step in the best
    window, lockstep_rtf = sim s per wall s in that window (2000 us of sim time per step).
 
-Prints (last line): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us``.
+3. the same lockstep with zenoh: both nodes publish their topics at the default rates
+   (``--zenoh-connect`` to a router this script runs on a free loopback TCP port, with a
+   subscriber that receives every sample), alternating with runs without zenoh
+   (``--pairs``, best of each kept). step_us_zenoh / step_us = the cost of the topics.
+
+Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
+``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=...`` (the samples
+the subscriber received per wall second of the zenoh runs, start-up included), then
+``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent in its
+publish calls per step over the best zenoh run (the zenoh_publish_us of its exit counters,
+thread CPU time), a figure the load of a shared machine disturbs far less than the step time.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import select
@@ -171,14 +182,17 @@ def read_tick(gcs, plant):
     return int(m.param_value), time.monotonic()
 
 
-def lockstep(seconds: float, spin_us: float):
+def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
     pp, ap, gp = free_port(), free_port(), free_port()
     gcs = Gcs(gp)
     env = dict(os.environ)
+    extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
+    costs = {}   # node -> CPU us spent publishing per step, over the whole run (from its stats)
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
-                              "--seed", "1", "--spin-us", str(spin_us)], stderr=subprocess.PIPE, text=True, env=env)
+                              "--seed", "1", "--spin-us", str(spin_us)] + extra,
+                             stderr=subprocess.PIPE, text=True, env=env)
     pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port", str(pp),
-                              "--gcs-port", str(gp), "--spin-us", str(spin_us)],
+                              "--gcs-port", str(gp), "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
     try:
         gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
@@ -196,15 +210,48 @@ def lockstep(seconds: float, spin_us: float):
             best = min(best, (w2 - w1) / (k2 - k1) * 1e6)
             k1, w1 = k2, w2
         pos = gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2)
-        return 2000.0 / best, best, -pos.z
+        return 2000.0 / best, best, -pos.z, costs
     finally:
         for p in (plant, pilot):
             p.send_signal(2)
-        for p in (plant, pilot):
+        for name, p, steps in (("plant", plant, "ticks"), ("autopilot", pilot, "sensor_steps")):
             try:
-                p.communicate(timeout=5)
+                err = p.communicate(timeout=5)[1]
             except subprocess.TimeoutExpired:
                 p.kill()
+                continue
+            stats = node_stats(err, name)
+            if stats.get(steps):
+                costs[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
+
+
+def node_stats(stderr: str, name: str) -> dict:
+    """The ``{"<name>_stats": {...}}`` line a node prints at exit (empty when absent)."""
+    for line in reversed(stderr.splitlines()):
+        if line.startswith('{"' + name + '_stats"'):
+            return json.loads(line)[name + "_stats"]
+    return {}
+
+
+class Router:
+    """A zenoh router on a free loopback TCP port and a subscriber counting every sample."""
+
+    def __init__(self):
+        from ftsitl.topics.bus import ZenohSpec, open_session
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+        self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
+        self.samples = 0
+        self.sub = self.session.declare_subscriber("ftsitl/*/*/*", self._count)
+
+    def _count(self, sample):
+        self.samples += 1
+
+    def close(self):
+        self.sub.undeclare()
+        self.session.close()
 
 
 def main(argv=None):
@@ -212,6 +259,7 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=5.0, help="wall seconds of lockstep measurement")
     ap.add_argument("--round-trips", type=int, default=5000, help="floor round trips per repetition")
     ap.add_argument("--spin-us", type=float, default=300.0, help="poll window of both measurements")
+    ap.add_argument("--pairs", type=int, default=2, help="lockstep runs without / with zenoh, alternating")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -219,10 +267,29 @@ def main(argv=None):
         return 0
     floor_us = floor(args.round_trips, args.spin_us * 1e-6)
     blocking_us = floor(args.round_trips // 2, 0.0)
-    rtf, step_us, alt = lockstep(args.seconds, args.spin_us)
+    runs = {False: [], True: []}
+    router = Router()
+    try:
+        for _ in range(max(1, args.pairs)):
+            for with_zenoh in (False, True):
+                n0, t0 = router.samples, time.monotonic()
+                res = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None)
+                runs[with_zenoh].append((res, (router.samples - n0) / (time.monotonic() - t0)))
+    finally:
+        router.close()
+    (rtf, step_us, alt, _), _ = min(runs[False], key=lambda r: r[0][1])
+    (_, step_z, _, costs), rate = min(runs[True], key=lambda r: r[0][1])
     print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
-    print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus")
-    print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} ratio={step_us / floor_us:.2f}")
+    print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus; "
+          f"best of {len(runs[False])} runs each, without and with zenoh")
+    print("step_us without zenoh: " + " ".join(f"{r[0][1]:.1f}" for r in runs[False])
+          + "; with zenoh: " + " ".join(f"{r[0][1]:.1f}" for r in runs[True]))
+    print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} "
+          f"ratio={step_us / floor_us:.2f}")
+    print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
+          f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f}")
+    print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(costs.items()))
+          + f" (of step_us={step_us:.1f}: {100 * sum(costs.values()) / step_us:.1f} %)")
     return 0
 
 

@@ -42,8 +42,9 @@ from pathlib import Path
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.ports import PLANT_COMPID
 
-from .link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, LinkTimeout, ParamValue, command_name,
+from .link import (AUTOPILOT_COMPID, PEER_URL, Link, LinkError, LinkTimeout, ParamRejected, ParamValue,
                    heartbeat_mode, is_armed, mavlink2, px4_mode)
+from .link.open import open_link, vehicles_heard
 from .mission import MissionFileError, load_mission, save_plan, save_wpl
 
 FORCE_MAGIC = 21196
@@ -51,6 +52,7 @@ FAILURE_TYPE_WRONG = 4  # the plant's partial failure: effectiveness = param4
 EARTH_RADIUS_M = 6371000.0  # PX4's (and the autopilot's) local-projection radius
 NAN = math.nan
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
+ROTORS = 4              # the airframe is a quadrotor (motor 0 = all of them)
 
 
 # ---------------------------------------------------------------------------- geometry
@@ -69,17 +71,6 @@ def latlon_to_ne(home_lat: float, home_lon: float, lat: float, lon: float) -> tu
 
 
 # ---------------------------------------------------------------------------- link
-def open_link(url: str = DEFAULT_URL, timeout: float = 5.0, **kw) -> Link:
-    """A Link that has heard the vehicle's heartbeat (LinkTimeout naming the URL if not)."""
-    link = Link(url, **kw)
-    try:
-        link.wait_heartbeat(timeout)
-    except BaseException:
-        link.close()
-        raise
-    return link
-
-
 def _armed(link: Link) -> bool:
     hb = link.heartbeat_of()
     return bool(hb is not None and is_armed(hb))
@@ -119,6 +110,23 @@ def hold(link: Link):
     return set_mode(link, "AUTO.LOITER")
 
 
+def reboot(link: Link):
+    """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN to the autopilot (PX4: refused while armed, unless it
+    crashed), then to the simulated plant (compid 25, through the autopilot): the vehicle
+    starts again on the ground at home, whole, flight software fresh (SITL's reset)."""
+    res = link.command_long(mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, [1, 0, 0, 0])
+    link.command_long(mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, [1, 0, 0, 0], target_component=PLANT_COMPID)
+    return res
+
+
+def mission_start(link: Link, first: int = 0):
+    """MAV_CMD_MISSION_START: fly the uploaded mission from item ``first`` (0: from the start
+    -- PX4 and this autopilot; the vehicle must be armed, as PX4 requires)."""
+    if first < 0:
+        raise LinkError(f"mission start: item {first}: expected >= 0")
+    return link.command_long(mavlink2.MAV_CMD_MISSION_START, [float(first), NAN])
+
+
 def vehicle_home(link: Link, timeout: float = 2.0) -> tuple[float, float]:
     """Home (lat, lon) in degrees: HOME_POSITION if the vehicle sent one, else the position
     minus the local offset from a GLOBAL_POSITION_INT and LOCAL_POSITION_NED of one instant."""
@@ -156,6 +164,9 @@ def goto(link: Link, north: float, east: float, down: float, *, setpoint: bool =
         return _goto_setpoint(link, north, east, down, timeout)
     home_lat, home_lon = vehicle_home(link)
     lat, lon = ne_to_latlon(home_lat, home_lon, north, east)
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+        raise LinkError(f"goto: N {north:g} m, E {east:g} m from home is not a place on Earth "
+                        f"(latitude {lat:.4g}, longitude {lon:.4g} deg)")
     return link.command_int(mavlink2.MAV_CMD_DO_REPOSITION,
                             [-1, mavlink2.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, NAN],
                             frame=mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -191,8 +202,9 @@ def _goto_setpoint(link: Link, n: float, e: float, d: float, timeout: float):
 def inject_motor(link: Link, rotor: int, *, effectiveness: float | None = None, restore: bool = False,
                  to_plant: bool = False):
     """MAV_CMD_INJECT_FAILURE for a motor: off, partial (effectiveness 0..1) or restored."""
-    if not 0 <= int(rotor) <= 8:
-        raise LinkError(f"motor {rotor}: expected 1..4 (0 = all)")
+    if not 0 <= int(rotor) <= ROTORS:
+        raise LinkError(f"motor {rotor}: the vehicle is a quadrotor, its motors are 1..{ROTORS} "
+                        f"(0 = all)")
     p4 = 0.0
     if restore:
         ftype = mavlink2.FAILURE_TYPE_OK
@@ -208,8 +220,20 @@ def inject_motor(link: Link, rotor: int, *, effectiveness: float | None = None, 
 
 
 def _plant_set(link: Link, values: list[tuple[str, float]]) -> list[ParamValue]:
-    return [link.param_set(name, value, target_component=PLANT_COMPID, param_type=REAL32)
-            for name, value in values]
+    """Set several plant parameters as one change: the values in force are read first, and
+    when the plant refuses one (ParamRejected: out of its bounds...) the ones already set
+    are put back before the error is raised, so a refused change leaves nothing half done."""
+    before = [link.param_get(name, target_component=PLANT_COMPID) for name, _ in values]
+    done: list[ParamValue] = []
+    try:
+        for name, value in values:
+            done.append(link.param_set(name, value, target_component=PLANT_COMPID, param_type=REAL32))
+    except ParamRejected as e:
+        for old in reversed(before[:len(done)]):
+            link.param_set(old.name, old.value, target_component=PLANT_COMPID, param_type=REAL32)
+        kept = ", ".join(f"{pv.name} {pv.value:g}" for pv in before)
+        raise ParamRejected(f"{e}; nothing changed ({kept})", e.value, e.reason) from None
+    return done
 
 
 def wind_set(link: Link, fx: float, fy: float, fz: float) -> list[ParamValue]:
@@ -262,7 +286,22 @@ def cli_fail(e) -> int:
 
 
 def _url(args) -> str:
-    return getattr(args, "url", None) or getattr(args, "global_url", None) or DEFAULT_URL
+    return getattr(args, "url", None) or getattr(args, "global_url", None) or PEER_URL
+
+
+PASSPHRASE_ENV = "FTSITL_SIGNING_PASSPHRASE"
+"""Environment variable read when no ``--passphrase`` is given (keeps it off the command line)."""
+
+
+def signing_key(args) -> bytes | None:
+    """The signing key of ``--passphrase`` (or of $FTSITL_SIGNING_PASSPHRASE), None without one."""
+    import os
+
+    from ftsitl.mavlink.signing import passphrase_to_key
+
+    phrase = (getattr(args, "passphrase", None) or getattr(args, "global_passphrase", None)
+              or os.environ.get(PASSPHRASE_ENV))
+    return passphrase_to_key(phrase) if phrase else None
 
 
 def _with_link(fn, prepare=None):
@@ -272,7 +311,8 @@ def _with_link(fn, prepare=None):
         try:
             if prepare is not None:
                 prepare(args)
-            with open_link(_url(args), timeout=args.timeout) as link:
+            with open_link(_url(args), timeout=args.timeout, sysid=getattr(args, "sysid", None),
+                           signing_key=signing_key(args)) as link:
                 return fn(link, args)
         except (LinkError, MissionFileError, ValueError) as e:
             return cli_fail(e)
@@ -283,8 +323,16 @@ def _with_link(fn, prepare=None):
 
 
 def _say_result(what: str, res) -> int:
-    print(f"{what}: {res.result_name}" if hasattr(res, "result_name") else f"{what}: {res}")
+    """``what: RESULT (vehicle N)``: which vehicle answered, from the command's target."""
+    text = f"{what}: {res.result_name}" if hasattr(res, "result_name") else f"{what}: {res}"
+    target = getattr(res, "target", None)
+    print(text + (f" (vehicle {target[0]})" if target else ""))
     return 0
+
+
+def _on(link: Link) -> str:
+    """`` (vehicle N)``: which vehicle the command talked to."""
+    return f" (vehicle {link.target_system})" if link.target_system is not None else ""
 
 
 def _fmt_value(pv: ParamValue) -> str:
@@ -319,6 +367,10 @@ def _c_mode(link, a):
     return _say_result(f"mode {a.name}", set_mode(link, a.name))
 
 
+def _c_reboot(link, a):
+    return _say_result("reboot", reboot(link))
+
+
 def _c_goto(link, a):
     return _say_result(f"goto N {a.n:g} E {a.e:g} D {a.d:g}", goto(link, a.n, a.e, a.d, setpoint=a.setpoint))
 
@@ -334,20 +386,20 @@ def _c_restore(link, a):
 
 def _c_wind_set(link, a):
     wind_set(link, a.fx, a.fy, a.fz)
-    print(f"wind: constant force N {a.fx:g} E {a.fy:g} D {a.fz:g} N, from now on")
+    print(f"wind: constant force N {a.fx:g} E {a.fy:g} D {a.fz:g} N, from now on{_on(link)}")
     return 0
 
 
 def _c_wind_profile(link, a):
     wind_profile(link, a.profile, amplitude=a.amp, t_on=a.t_on, t_off=a.t_off)
-    print("wind: off" if a.profile == "off" else
-          f"wind: paper profile x{a.amp:g}, sim time {a.t_on:g} s to {a.t_off:g} s")
+    print(("wind: off" if a.profile == "off" else
+           f"wind: paper profile x{a.amp:g}, sim time {a.t_on:g} s to {a.t_off:g} s") + _on(link))
     return 0
 
 
 def _c_wind_off(link, a):
     wind_profile(link, "off")
-    print("wind: off")
+    print(f"wind: off{_on(link)}")
     return 0
 
 
@@ -366,52 +418,27 @@ def _c_param_list(link, a):
 
 def _c_param_get(link, a):
     pv = link.param_get(a.name, target_component=_component(a))
-    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name})")
+    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name}){_on(link)}")
     return 0
 
 
 def _c_param_set(link, a):
     pv = link.param_set(a.name, a.value, target_component=_component(a))
-    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name})")
-    return 0
-
-
-def _read_mission(a):
-    _home, a.items = load_mission(a.file)
-    if not a.items:
-        raise LinkError(f"{a.file}: no mission items to upload")
-
-
-def _c_mission_upload(link, a):
-    link.mission_upload(a.items)
-    print(f"mission upload: {len(a.items)} items accepted")
-    return 0
-
-
-def _c_mission_download(link, a):
-    items = mission_download_file(link, a.file)
-    if a.file:
-        print(f"mission download: {len(items)} items written to {a.file}")
-        return 0
-    print(f"mission download: {len(items)} items")
-    for it in items:
-        p = it.params
-        print(f"  {it.seq:3d}  {command_name(it.command):<16} frame {it.frame}  "
-              + " ".join(f"{v:.7g}" for v in p))
-    return 0
-
-
-def _c_mission_clear(link, a):
-    link.mission_clear()
-    print("mission clear: done")
+    print(f"{pv.name} = {_fmt_value(pv)} ({pv.type_name}){_on(link)}")
     return 0
 
 
 def _link_options() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--url", help=f"vehicle connection (default {DEFAULT_URL}, as QGroundControl)")
+    common.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
+                                      "as a peer)")
+    common.add_argument("--sysid", type=int, metavar="N",
+                        help="the vehicle to talk to (default: the only one heard; an error names them "
+                             "when there are several)")
     common.add_argument("--timeout", type=float, default=5.0, metavar="S",
                         help="how long to wait for the vehicle's heartbeat (default 5 s)")
+    common.add_argument("--passphrase", metavar="PASSPHRASE",
+                        help=f"sign what is sent with this passphrase's key (default ${PASSPHRASE_ENV})")
     return common
 
 
@@ -441,6 +468,7 @@ def register(sub) -> None:
     p = add("takeoff", _c_takeoff, "take off (AUTO.TAKEOFF) to ALT m above home")
     p.add_argument("alt", nargs="?", type=_finite, help="metres above home (default: MIS_TAKEOFF_ALT)")
     add("land", _c_land, "land where you are (AUTO.LAND)")
+    add("reboot", _c_reboot, "reboot the vehicle: the autopilot, then the simulator (after a loss or a crash)")
     add("rtl", _c_rtl, "return home and land (AUTO.RTL)")
     add("hold", _c_hold, "hold position (AUTO.LOITER)")
     p = add("mode", _c_mode, "switch to a PX4 mode (AUTO.MISSION, AUTO.LOITER, OFFBOARD, ...)")
@@ -454,7 +482,7 @@ def register(sub) -> None:
     for verb, fn, help_ in (("fail", _c_fail, "inject a motor failure (MAV_CMD_INJECT_FAILURE)"),
                             ("restore", _c_restore, "restore a failed motor (FAILURE_TYPE_OK)")):
         p = sub.add_parser(verb, help=help_)
-        vs = p.add_subparsers(dest=f"{verb}_what", required=True)
+        vs = p.add_subparsers(dest=f"{verb}_what", required=True, metavar="COMMAND")
         m = vs.add_parser("motor", parents=[c], help=help_)
         m.add_argument("motor", type=int, metavar="N", help="rotor 1..4 (0 = all)")
         if verb == "fail":
@@ -465,7 +493,7 @@ def register(sub) -> None:
         m.set_defaults(func=_with_link(fn))
 
     p = sub.add_parser("wind", help="the simulated wind (the plant's SIM_WIND_* parameters)")
-    ws = p.add_subparsers(dest="wind_cmd", required=True)
+    ws = p.add_subparsers(dest="wind_cmd", required=True, metavar="COMMAND")
     w = ws.add_parser("set", parents=[c], help="constant wind force, N, NED axes, from now on")
     for axis in ("fx", "fy", "fz"):
         w.add_argument(axis, type=_finite, metavar=axis.upper())
@@ -480,7 +508,7 @@ def register(sub) -> None:
     w.set_defaults(func=_with_link(_c_wind_off))
 
     p = sub.add_parser("param", help="vehicle parameters (the plant's SIM_* with --plant)")
-    ps = p.add_subparsers(dest="param_cmd", required=True)
+    ps = p.add_subparsers(dest="param_cmd", required=True, metavar="COMMAND")
     pc = argparse.ArgumentParser(add_help=False)
     pc.add_argument("--plant", action="store_true", help="the plant component (25): SIM_* parameters")
     q = ps.add_parser("list", parents=[c, pc], help="all parameters (optionally matching PATTERN)")
@@ -494,18 +522,9 @@ def register(sub) -> None:
     q.add_argument("value", type=float)
     q.set_defaults(func=_with_link(_c_param_set))
 
-    p = sub.add_parser("mission", help="upload, download or clear the vehicle's mission")
-    ms = p.add_subparsers(dest="mission_cmd", required=True)
-    q = ms.add_parser("upload", parents=[c], help="upload a QGC WPL 110 or .plan file")
-    q.add_argument("file")
-    q.set_defaults(func=_with_link(_c_mission_upload, prepare=_read_mission))
-    q = ms.add_parser("download", parents=[c], help="download (and write FILE: .plan or WPL)")
-    q.add_argument("file", nargs="?")
-    q.set_defaults(func=_with_link(_c_mission_download))
-    q = ms.add_parser("clear", parents=[c], help="delete the vehicle's mission")
-    q.set_defaults(func=_with_link(_c_mission_clear))
 
 
 __all__ = ["open_link", "arm", "disarm", "takeoff", "land", "rtl", "hold", "set_mode", "goto",
-           "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
-           "vehicle_home", "ne_to_latlon", "latlon_to_ne", "register", "cli_fail", "PLANT_COMPID"]
+           "reboot", "inject_motor", "wind_set", "wind_profile", "mission_upload_file", "mission_download_file",
+           "mission_start", "vehicle_home", "vehicles_heard", "ne_to_latlon", "latlon_to_ne", "register",
+           "cli_fail", "PLANT_COMPID", "signing_key"]

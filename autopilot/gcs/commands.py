@@ -20,6 +20,9 @@ Commands (accepted with target_component 0 or 1; others are not ours):
     178 DO_CHANGE_SPEED        p1 speed type 0 air / 1 ground (horizontal; 2, 3 climb/descent:
                                DENIED), p2 m/s (> 0; -1 no change; -2 back to MPC_XY_VEL_MAX)
     300 MISSION_START          p1 first item (0 or NaN: from the current one), p2 ignored
+    246 PREFLIGHT_REBOOT_SHUTDOWN  p1 1: reboot (the flight software starts again, see
+                               Autopilot.reboot), 0: nothing; 2, 3 (shutdown, bootloader):
+                               UNSUPPORTED. DENIED while armed, unless the vehicle crashed
     510 GET_MESSAGE_INTERVAL   \
     511 SET_MESSAGE_INTERVAL    | answered by the node's ``services`` (telemetry rates, one-shot
     512 REQUEST_MESSAGE         | messages: see node/telemetry.py); never treated as duplicates
@@ -28,6 +31,11 @@ Commands (accepted with target_component 0 or 1; others are not ours):
                                its COMMAND_ACK is relayed (FAILED after 1 s without one);
                                SYS_FAILURE_EN = 0: DENIED
     anything else              UNSUPPORTED
+
+Every position target (the NAV_TAKEOFF altitude, DO_REPOSITION, setpoints) passes the one
+check of :class:`autopilot.flight.geofence.PositionLimits` (finite, not under the ground, not
+over MIS_ALT_MAX / GF_MAX_VER_DIST, within GF_MAX_HOR_DIST; latitude and longitude in range
+before they are converted): a target that fails is DENIED with a STATUSTEXT saying why.
 
 Results: ACCEPTED, DENIED (refused in this state; a STATUSTEXT says why), UNSUPPORTED.
 Retries are idempotent: a command equal to the previous accepted (or forwarded) one from
@@ -49,6 +57,7 @@ from typing import Callable, NamedTuple
 from ftsitl.mavlink import mavlink2
 
 from .. import wire  # noqa: E402
+from ..flight.geofence import PositionLimits, global_position_error  # noqa: E402
 from ..flight.navigator import CommandDenied, Mode  # noqa: E402
 from .telemetry import statustexts  # noqa: E402
 
@@ -149,6 +158,9 @@ class CommandHandler:
                     raise CommandDenied(f"arm: param1 must be 0 or 1, got {p1:g}")
             elif c == mavlink2.MAV_CMD_NAV_TAKEOFF:
                 alt = msg.z if is_int else msg.param7
+                if not math.isnan(alt):       # NaN: MIS_TAKEOFF_ALT; +-inf is no altitude
+                    x, y, _ = self.position()
+                    self._check_target(x, y, alt)
                 self.ap.takeoff(alt if math.isfinite(alt) else None)
             elif c == mavlink2.MAV_CMD_NAV_LAND:
                 self.ap.land()
@@ -160,6 +172,13 @@ class CommandHandler:
                 self._reposition(msg, is_int)
             elif c == mavlink2.MAV_CMD_DO_CHANGE_SPEED:
                 self._change_speed(p1, p2)
+            elif c == mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
+                if p1 not in (0, 1):
+                    return mavlink2.MAV_RESULT_UNSUPPORTED
+                if p1 == 1:
+                    if self.ap.armed and not self.ap.crashed:
+                        raise CommandDenied("reboot: armed, disarm first")
+                    self.ap.reboot()
             elif c == mavlink2.MAV_CMD_MISSION_START:
                 if math.isfinite(p1) and p1 > 0:
                     self.ap.nav.set_current(int(p1))
@@ -223,11 +242,28 @@ class CommandHandler:
                                      mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
         else:
             lat, lon, alt, relative = msg.param5, msg.param6, msg.param7, False
-        if math.isfinite(lat) and math.isfinite(lon):
+        if not (math.isnan(lat) and math.isnan(lon)):
+            why = global_position_error(lat, lon)
+            if why is not None:
+                raise CommandDenied(f"reposition: {why}")
             x, y, _ = wire.global_to_local(lat, lon, 0.0, self.home)
         if math.isfinite(alt):
             z = alt if relative else alt - (self.home or wire.HOME)[2]
+        elif not math.isnan(alt):
+            raise CommandDenied(f"reposition: altitude {alt:g} is not finite")
+        else:
+            z = min(max(z, 0.0), self.limits().top)     # kept: the current height, within limits
+        self._check_target(x, y, z)
         self.ap.goto(x, y, z)
+
+    def limits(self) -> PositionLimits:
+        """The position limits in force (MIS_ALT_MAX, GF_MAX_HOR_DIST, GF_MAX_VER_DIST)."""
+        return PositionLimits.from_params(self.params.get)
+
+    def _check_target(self, x, y, z) -> None:
+        why = self.limits().check(x, y, z)
+        if why is not None:
+            raise CommandDenied(f"target: {why}")
 
     def _ack(self, msg, result) -> Outgoing:
         return Outgoing(self.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(),
@@ -266,6 +302,7 @@ class CommandHandler:
         if target == self._setpoint and self.ap.mode == Mode.OFFBOARD:
             return []
         try:
+            self._check_target(*target)
             self.ap.goto(*target)
         except CommandDenied as e:
             return [Outgoing(m, REPLY) for m in statustexts(self.mav, mavlink2.MAV_SEVERITY_WARNING,

@@ -16,7 +16,9 @@ Protocol (https://mavlink.io/en/services/mission.html):
   ``max_retries`` (spec: 5) times, then the upload is cancelled with
   MAV_MISSION_OPERATION_CANCELLED. Out-of-sequence items are dropped and the expected
   one is re-requested; repeats of the item just received are ignored (the timeout
-  re-requests). A refused, cancelled or timed-out upload leaves the previous mission
+  re-requests); an item of the upload just ended (the last one, or a late duplicate of an
+  earlier one) from the same partner within ``download_timeout_s`` is answered with the
+  final ACK again. A refused, cancelled or timed-out upload leaves the previous mission
   untouched; an accepted one replaces it in one step and calls
   ``on_mission_changed(items)``. COUNT = 0 clears the mission.
 * download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT (or legacy
@@ -39,6 +41,9 @@ from typing import Callable, NamedTuple
 
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.mission import GLOBAL_FRAMES, MissionItem, encode_xy
+from ftsitl.mavlink.text import statustexts
+
+_ENCODER = mavlink2.MAVLink(None)   # builds messages only; the node packs them with its identity
 
 BROADCAST = (0, 0)
 """``dest`` of messages meant for every listener (MISSION_CURRENT, STATUSTEXT)."""
@@ -196,7 +201,7 @@ class MissionServer:
         sysid: int = 1,
         compid: int = mavlink2.MAV_COMP_ID_AUTOPILOT1,
         *,
-        validate: Callable[[StoredItem], int] = default_validate,
+        validate: Callable[[StoredItem], int | tuple[int, str]] = default_validate,
         on_mission_changed: Callable[[tuple[StoredItem, ...]], None] | None = None,
         on_set_current: Callable[[int], None] | None = None,
         item_timeout_s: float = 0.25,
@@ -248,6 +253,14 @@ class MissionServer:
         total = len(self._items) if self._items else 0xFFFF
         state = mavlink2.MISSION_STATE_NO_MISSION if not self._items else self.mission_state
         return mavlink2.MAVLink_mission_current_message(self._current_seq, total, state, 0)
+
+    def restore(self, items) -> None:
+        """Take ``items`` (StoredItem, seq 0..n-1) as the accepted mission without an upload
+        (a mission saved with the parameters, at start); ``on_mission_changed`` is not called."""
+        self._items = tuple(items)
+        self._current_seq = 0
+        self.mission_state = (mavlink2.MISSION_STATE_NOT_STARTED if self._items
+                              else mavlink2.MISSION_STATE_NO_MISSION)
 
     def set_current(self, seq: int) -> list[Outgoing]:
         """Make ``seq`` the current item (e.g. for MAV_CMD_DO_SET_MISSION_CURRENT).
@@ -343,8 +356,8 @@ class MissionServer:
         up = self._upload
         if up is None or up.partner != sender:
             done = self._finished
-            if done is not None and done.partner == sender and done.seq == msg.seq and now <= done.until:
-                return [self._ack(sender, done.result)]  # our final ACK was lost
+            if done is not None and done.partner == sender and 0 <= msg.seq <= done.seq and now <= done.until:
+                return [self._ack(sender, done.result)]  # our final ACK was lost, or a late duplicate
             return [self._ack(sender, mavlink2.MAV_MISSION_INVALID_SEQUENCE)]
         if msg.seq == up.expected - 1:
             return []  # a repeat of the item just stored; the timeout re-requests
@@ -352,11 +365,18 @@ class MissionServer:
             up.deadline = now + self.item_timeout_s
             return [self._request(sender, up.expected)]  # out of sequence: dropped
         item = item_from_message(msg)
-        result = encodable(item)
+        result, reason = encodable(item), None
         if result == mavlink2.MAV_MISSION_ACCEPTED:
             result = self._validate(item)
+            if isinstance(result, tuple):          # (MAV_MISSION_RESULT, why) from the vehicle's check
+                result, reason = result
         if result != mavlink2.MAV_MISSION_ACCEPTED:
-            return [self._end_upload(msg.seq, result, now)]
+            out = [self._end_upload(msg.seq, result, now)]
+            if reason:                             # PX4 says why a mission is rejected, too
+                texts = statustexts(_ENCODER, mavlink2.MAV_SEVERITY_WARNING,
+                                    f"Mission item {msg.seq} rejected: {reason}")
+                out[:0] = [Outgoing(t, sender) for t in texts]
+            return out
         up.received.append(item)
         up.expected += 1
         up.retries = 0

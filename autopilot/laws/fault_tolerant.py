@@ -1,7 +1,10 @@
-"""Fault-tolerant control after the loss of one rotor.
+"""Fault-tolerant control after the loss of one rotor: the linear reduced-attitude law and
+the pieces every FT law of laws/ft_stage.py shares (ft_outer, pair_layout, ft_idle_rotor,
+ft_disturbance_equilibrium, pair_torque_model).
 
-Default law (CTL_FT_LAW = 0): reduced-attitude sliding mode control on the
-thrust direction.  Yaw is given up; the vehicle spins at r ~ d u_f / kr.
+The linear law (CTL_FT_LAW = 2; also the spin-up and the nominal part of the other
+reduced-attitude laws): linear state feedback on the reduced attitude, the thrust
+direction.  Yaw is given up; the vehicle spins at r ~ d u_f / kr.
 Only the two-sided rotor pair is used (rotors 1 and 3 when 2 or 4 is lost,
 2 and 4 when 1 or 3 is lost); the rotor opposite the lost one idles at its
 minimum.  The pair sets the collective thrust and ONE body torque tau_a
@@ -17,8 +20,8 @@ xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
     tau_act' = (tau_cmd - tau_act) / tau_rotor
 
 which is controllable for any r != 0: the spin couples the two tilt axes and
-sweeps the single torque through every horizontal direction.  The sliding
-variable is S = K(r, kr) xi.  While the spin builds up (|r| < FT_TAB_R0) K
+sweeps the single torque through every horizontal direction.  The feedback
+is S = K(r, kr) xi (a linear combination, not a terminal surface).  While the spin builds up (|r| < FT_TAB_R0) K
 is the pole-placement gain of this model (ft_gains) on the measured spin
 (|r| >= FT_R_MIN) and the on-line estimate of kr (yaw balance
 Izz r' = -kr r + tau_r).  Pole placement is fragile once spinning (a 30 %
@@ -33,18 +36,20 @@ disturbance on the axis the pair cannot torque (ft_disturbance_equilibrium,
 FT_G_EQ; zero for pure NTSMC, whose g_hat is zero), and the table scaled by the
 estimated inertia (FT_I_DESIGN; fault-free RLS, or the yaw-axis fit after a
 loss that came first).
-or, with a reaching law (FT_REACH_K > 0), the sliding mode form
-    tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)].
+or, with a reaching law (FT_REACH_K > 0), S driven to zero by
+    tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)]
+(S in N m, so eq. 68's smoothing sized for radians makes that term weaker than the
+linear one near S = 0; the integral sliding mode of laws/ft_ism.py is the sized form).
 The desired-direction rate feedforward is off for the first FT_NDOT_T s (the
 spin-up).  K is cached in the kernel state and recomputed only when the scheduled
 r or kr moved (K_CACHE_DR, K_CACHE_DKR).
 The outer loop is a PID on position with the wind estimate, the position
 integrator held for FT_I_HOLD s after the switch, vertical force first:
     u_f = m t_z / (n_B . e_z),   t = a_cmd + g e_z + (kt v - F_hat)/m.
-:func:`ft_step` is the law's tick as the control core runs it (outer loop, desired-direction
-rate, filtered disturbance, idle rotor, inner loop); the three-rotor allocation follows
-(laws/allocation.py allocate_pair) and :func:`pair_torque_model` closes the internal torque
-model.  The paper's law (CTL_FT_LAW = 1) is in laws/paper_ft.py.
+laws/ft_stage.py ft_step is the FT tick as the control core runs it (outer loop,
+desired-direction rate, filtered disturbance, idle rotor, the inner law CTL_FT_LAW selects);
+the three-rotor allocation follows (laws/allocation.py allocate_pair) and
+:func:`pair_torque_model` closes the internal torque model.  The paper's law (CTL_FT_LAW = 1) is in laws/paper_ft.py.
 """
 import math
 
@@ -447,53 +452,3 @@ def thrust_tilt(t_vec):
     """Desired (roll, pitch) [rad] of the thrust direction t_vec (world), for telemetry."""
     nrm = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     return math.asin(clip(-t_vec[1] / nrm, -1.0, 1.0)), math.atan2(t_vec[0], t_vec[2])
-
-
-@njit(cache=True, inline="always")
-def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
-            n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work):
-    """One tick of the default fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N]).
-
-    pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
-    integral [m s] (its horizontal part held at zero for FT_I_HOLD s after the switch);
-    f_hat [N] and g_hat [rad/s^2] the compensated disturbances; t_since_switch [s];
-    tau_act: internal model of the pair torque [N m]; n_prev, n_dot (3): previous desired
-    direction and its filtered rate (FT_NDOT_TC), g_slow (2): filtered g_hat (FT_G_TC),
-    all updated here; kr_est, iscale: the drag and inertia-scale estimates the design uses;
-    kcache (K_CACHE_N): ft_inner's gain cache. Writes t_vec (3, ft_outer's required thrust
-    per unit mass, world) and g_eq (2, the disturbance left to the equilibrium of ft_inner
-    after the idle rotor's share, ft_idle_rotor after FT_IDLE_T s); work: FT_INNER_WORK_N.
-    f_idle: the thrust asked of the idle rotor on top of its floor.
-    """
-    if t_since_switch < prm[pp.I_FT_I_HOLD]:
-        int_e[0] = 0.0; int_e[1] = 0.0
-    ft_outer(pos, vel, ref, int_e, f_hat, prm, t_vec)
-    tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
-    if t_since_switch < 1.5 * dt:
-        for k in range(3):
-            n_prev[k] = t_vec[k] / tn
-            n_dot[k] = 0.0
-    kf = min(1.0, dt / prm[pp.I_FT_NDOT_TC])
-    for k in range(3):
-        nk = t_vec[k] / tn
-        n_dot[k] += kf * ((nk - n_prev[k]) / dt - n_dot[k])
-        n_prev[k] = nk
-    # the desired-direction rate feedforward waits for the spin-up (FT_NDOT_T)
-    kffs = 1.0
-    if prm[pp.I_FT_NDOT_T] > 0.0:
-        kffs = min(1.0, max(0.0, (t_since_switch - prm[pp.I_FT_NDOT_T]) / 0.5))
-    kg = min(1.0, dt / prm[pp.I_FT_G_TC])
-    for k in range(2):
-        g_slow[k] += kg * (g_hat[k] - g_slow[k])
-    # the idle rotor cancels what it can of the disturbance on the axis the pair cannot
-    # torque (after the spin-up); the rest goes to the equilibrium of ft_inner
-    axis, pa, pb, idle = pair_layout(lost)
-    g_eq[0] = g_slow[0]; g_eq[1] = g_slow[1]
-    f_idle = 0.0
-    if t_since_switch >= prm[pp.I_FT_IDLE_T]:
-        i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
-        f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
-    # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
-    uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
-                           kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
-    return uf, tau_cmd, f_idle

@@ -19,17 +19,29 @@ runner does. ``realtime`` paces the plant to ``speed`` x the wall clock instead 
 ``start()`` starts both; ``start_autopilot()`` / ``start_plant()`` start one (again, after it
 was killed), its stderr to ``log_dir/<log>.log``. The vehicle a test or a user drives
 (readiness, helpers over MAVLink) is :class:`groundstation.harness.vehicle.SitlVehicle`.
+
+Supervision (:meth:`Sitl.supervise`, what ``groundstation sitl`` runs): a process that dies
+(a signal, an error exit) is started again with the same command line, at once, up to
+``max_restarts`` times within ``RESTART_WINDOW_S``; with a ``state_dir`` the restart goes on
+where the dead one was: the plant from its checkpoint (``--checkpoint``, the world every
+0.1 s of sim time), the autopilot from its parameter file (``--params``: the mission and the
+flight state; it takes over the vehicle in the air, COM_AIR_RESUME). A process that stopped
+by itself (exit 0) or died too often is not restarted: the other is stopped too and
+:class:`SitlError` says which, how and why (the tail of its log).
 """
 from __future__ import annotations
 
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ftsitl.cli import add_zenoh_options
 from ftsitl.mavlink.ports import GCS_DEFAULTS, PLANT_PORT_BASE, SIM_PORT_BASE
+from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 
 from ..link import LinkTimeout
 from .processes import REPO_ROOT as ROOT
@@ -39,6 +51,21 @@ from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
 _MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_IYY", "Izz": "MDL_IZZ",
                  "kt": "MDL_KT", "kr": "MDL_KR", "b": "MDL_B", "d": "MDL_D", "g": "MDL_G",
                  "w_min": "MDL_W_MIN", "w_max": "MDL_W_MAX", "tau": "MDL_TAU"}
+
+
+RESTART_WINDOW_S = 60.0
+"""Restarts counted for ``max_restarts`` are those of the last this many seconds."""
+MAX_RESTARTS = 5
+
+
+def exit_reason(code: int) -> str:
+    """How a process ended, in words: "killed by SIGKILL", "exited with code 1", "stopped (exit 0)"."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return "stopped (exit 0)" if code == 0 else f"exited with code {code}"
 
 
 class SitlError(RuntimeError):
@@ -65,6 +92,7 @@ class Sitl:
     ``log_dir``: where ``plant.log`` / ``autopilot.log`` (their stderr) go; None = inherit
     our stderr. ``plant_args`` / ``autopilot_args``: extra command-line flags.
     ``die_with_parent``: see :func:`.processes.spawn` (the pytest plugin's vehicles).
+``zenoh``: the vehicles' zenoh session (both publish their topics), None: no zenoh.
     """
 
     instance: int = 0
@@ -81,8 +109,11 @@ class Sitl:
     plant_args: list[str] = field(default_factory=list)
     autopilot_args: list[str] = field(default_factory=list)
     log_dir: str | Path | None = None
+    state_dir: str | Path | None = None
+    max_restarts: int = MAX_RESTARTS
     realtime: bool = False
     die_with_parent: bool = False
+    zenoh: ZenohSpec | None = None
 
     def __post_init__(self):
         i = int(self.instance)
@@ -97,6 +128,7 @@ class Sitl:
         self.plant: subprocess.Popen | None = None
         self.autopilot: subprocess.Popen | None = None
         self._logs: list = []
+        self.restarts: dict[str, list[float]] = {"plant": [], "autopilot": []}
         self._log_names = {"plant": "plant", "autopilot": "autopilot"}
 
     @classmethod
@@ -119,7 +151,9 @@ class Sitl:
             cmd += ["--airframe", _abs(self.airframe)]
         if self.state_log:
             cmd += ["--state-log", _abs(self.state_log)]
-        return cmd + list(self.plant_args)
+        if self.state_dir:
+            cmd += ["--checkpoint", _abs(Path(self.state_dir) / "plant.checkpoint")]
+        return cmd + (self.zenoh.args() if self.zenoh else []) + list(self.plant_args)
 
     def autopilot_command(self) -> list[str]:
         cmd = [sys.executable, "-m", "autopilot.cli", "run", "--instance", str(self.instance),
@@ -135,14 +169,16 @@ class Sitl:
             cmd += ["--param", f"{name}={value!r}"]
         if self.params_file:
             cmd += ["--params", _abs(self.params_file)]
-        return cmd + list(self.autopilot_args)
+        elif self.state_dir:
+            cmd += ["--params", _abs(Path(self.state_dir) / "params.json")]
+        return cmd + (self.zenoh.args() if self.zenoh else []) + list(self.autopilot_args)
 
     # ------------------------------------------------------------ running
     def _spawn(self, cmd: list[str], name: str, log: str) -> subprocess.Popen:
         stderr = None
         if self.log_dir is not None:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
-            stderr = open(Path(self.log_dir) / f"{log}.log", "w")
+            stderr = open(Path(self.log_dir) / f"{log}.log", "a" if self.restarts[name] else "w")
             self._logs.append(stderr)
         try:
             return spawn(cmd, stderr, cwd=ROOT, die_with_parent=self.die_with_parent)
@@ -158,6 +194,30 @@ class Sitl:
         self.start_autopilot()
         self.start_plant()
         return self
+
+    def supervise(self, now: float | None = None) -> list[str]:
+        """Start again a process that died (see the module docstring); returns one line per
+        restart. Raises SitlError, after stopping the other, when one is gone for good."""
+        now = time.monotonic() if now is None else now
+        lines = []
+        for name in ("plant", "autopilot"):
+            p = getattr(self, name)
+            if p is None or p.poll() is None:
+                continue
+            why = exit_reason(p.returncode)
+            recent = [t for t in self.restarts[name] if now - t < RESTART_WINDOW_S]
+            if p.returncode == 0 or len(recent) >= self.max_restarts:
+                tail = self._tail(name)
+                self.stop()
+                more = ("" if p.returncode == 0
+                        else f", {len(recent)} restarts in {RESTART_WINDOW_S:g} s already")
+                raise SitlError(f"the {name} {why}{more}; not restarted, everything stopped" + tail)
+            self.restarts[name] = recent + [now]
+            (self.start_plant if name == "plant" else self.start_autopilot)(self._log_names[name])
+            resume = ", resuming from its saved state" if self.state_dir else ""
+            lines.append(f"the {name} {why}; restarted ({len(recent) + 1} of {self.max_restarts} "
+                         f"in {RESTART_WINDOW_S:g} s){resume}")
+        return lines
 
     def start_autopilot(self, log: str = "autopilot") -> subprocess.Popen:
         """Spawn the autopilot (stderr to ``log_dir/<log>.log``)."""
@@ -177,7 +237,7 @@ class Sitl:
         """Raise SitlError if a process has exited (with the tail of its log when there is one)."""
         for name, p in (("plant", self.plant), ("autopilot", self.autopilot)):
             if p is not None and p.poll() is not None:
-                raise SitlError(f"the {name} exited with code {p.returncode}" + self._tail(name))
+                raise SitlError(f"the {name} {exit_reason(p.returncode)}" + self._tail(name))
 
     def _tail(self, name: str) -> str:
         if self.log_dir is None:
@@ -235,8 +295,10 @@ def run_sitl(args) -> int:
     speed = args.speed
     if speed is not None and not speed > 0:
         raise ValueError("--speed must be > 0")
+    state = tempfile.TemporaryDirectory(prefix="ftsitl-sitl-")   # this session's checkpoint and params
+    router, vehicles = open_router(args)
     sitl = Sitl(instance=args.instance, speed=speed if speed is not None else 1.0, airframe=args.airframe,
-                params_file=getattr(args, "params", None))
+                params_file=getattr(args, "params", None), state_dir=state.name, zenoh=vehicles)
     stop = {"now": False}
 
     def on_signal(*_):
@@ -247,16 +309,42 @@ def run_sitl(args) -> int:
         print(f"groundstation sitl: instance {args.instance}, lockstep at {sitl.speed:g}x real time")
         for line in sitl.endpoints():
             print("  " + line)
+        if vehicles is not None:
+            print(f"  zenoh      topics ftsitl/{sitl.sysid}/{{autopilot,plant}}/* via "
+                  f"{', '.join(vehicles.connect)} (groundstation watch / record)")
         print("Ctrl-C stops both.", flush=True)
         while not stop["now"]:
-            sitl.check()
+            for line in sitl.supervise():
+                print(f"groundstation sitl: {line}", flush=True)
             time.sleep(0.1)   # the only thing to do is to notice Ctrl-C or a dead process
     finally:
         codes = sitl.stop()
+        if router is not None:
+            router.close()
         for s, h in old.items():
             signal.signal(s, h)
+        state.cleanup()
     print(f"groundstation sitl: stopped (plant {codes['plant']}, autopilot {codes['autopilot']})")
     return 0
+
+
+def open_router(args):
+    """``groundstation sitl``'s zenoh: (the router session or None, the vehicles' ZenohSpec or
+    None with --no-zenoh). The router listens on --zenoh-listen (default tcp/127.0.0.1:7447)
+    and connects to --zenoh-connect; the vehicles connect to where it listens. When it cannot
+    listen (another router there), it says so and the vehicles connect there all the same."""
+    if args.no_zenoh:
+        return None, None
+    listen = tuple(args.zenoh_listen) or (DEFAULT_ENDPOINT,)
+    vehicles = ZenohSpec("peer", connect=tuple(ep.replace("0.0.0.0", "127.0.0.1") for ep in listen),
+                         use_env=False)
+    try:
+        router = open_session(ZenohSpec("router", listen, tuple(args.zenoh_connect), args.zenoh_config))
+    except ValueError as e:
+        print(f"groundstation sitl: zenoh router not started ({e}); the vehicles connect to "
+              f"{', '.join(vehicles.connect)} all the same", flush=True)
+        router = None
+    return router, vehicles
 
 
 def _cli_sitl(args) -> int:
@@ -275,7 +363,10 @@ def register(sub) -> None:
     p.add_argument("--instance", type=int, default=0, metavar="N",
                    help="vehicle instance: sysid N+1, ports +N (default 0)")
     p.add_argument("--params", metavar="FILE", help="the autopilot's parameter file (loaded, saved on PARAM_SET)")
+    add_zenoh_options(p, "route the vehicles' topics (default: listen on tcp/127.0.0.1:7447)")
+    p.add_argument("--no-zenoh", action="store_true", help="no zenoh: the vehicles publish no topics")
     p.set_defaults(func=_cli_sitl)
 
 
-__all__ = ["Sitl", "SitlError", "free_udp_port", "model_params", "run_sitl", "register"]
+__all__ = ["Sitl", "SitlError", "exit_reason", "free_udp_port", "model_params", "open_router", "run_sitl",
+           "register"]

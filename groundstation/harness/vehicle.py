@@ -13,14 +13,18 @@ two ground-station ports:
   The readiness wait and every helper go through it, as a user's tool would:
   ``inject_failure`` (MAV_CMD_INJECT_FAILURE), ``set_wind`` / ``set_sim_param``
   (PARAM_SET of the plant's SIM_* parameters), ``truth`` / ``wait_sim`` (the plant's
-  HIL_STATE_QUATERNION ground truth and its SIM_TICK), all sent to the plant component
-  (sysid, compid 25) at the plant's own UDP port.
+  HIL_STATE_QUATERNION ground truth and its SIM_TICK), all addressed to the plant component
+  (sysid, compid 25). Reads go to the plant's own UDP port (it answers anyone); writes go
+  through the autopilot, which forwards them: the plant obeys only its autopilot (and signed
+  senders), and the autopilot forwards failure injection only with SYS_FAILURE_EN = 1: the
+  failure helpers set it first, as a user does before PX4's ``failure`` command.
 
 Ready means: the autopilot's HEARTBEAT and the pre-arm bit of SYS_STATUS healthy (sensor data
 flows). ``params`` are applied before the simulation starts: SIM_* names to the plant (it
 starts held before its first tick, gets them by PARAM_SET, then runs), the others to the
-autopilot (``--param``). ``reboot()`` restarts both processes on the same ports (there is no
-MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN yet): the simulation starts again at t = 0 from the initial
+autopilot (``--param``). ``reboot()`` restarts both processes on the same ports (a harder
+reset than MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, which ``groundstation reboot`` sends to both
+components over MAVLink): the simulation starts again at t = 0 from the initial
 state; the autopilot's parameters set over MAVLink persist (its parameter file), the plant's
 SIM_* are those of ``params`` again. Every wait is bounded; ``stop()`` always ends both
 processes (SIGINT, SIGTERM, SIGKILL) and closes the link.
@@ -41,6 +45,8 @@ from ftsitl.mavlink.ports import (
     HOME_LON_DEG,
     PLANT_COMPID,
 )
+
+from autopilot.node.router import FAILURE_PARAMS
 
 from ..link import Link, LinkTimeout, ParamNotFound
 from .processes import free_udp_port
@@ -206,7 +212,8 @@ class SitlVehicle:
         self.wait_ready(max(1.0, end - time.monotonic()))
 
     def _apply_sim_params(self, end: float) -> None:
-        """The plant is held before tick 0: set the SIM_* params, then let it run."""
+        """The plant is held before tick 0: set the SIM_* params (through the autopilot, once
+        it is heard), then let it run."""
         while True:
             try:
                 self.sim_param("SIM_TICK", tries=1)
@@ -215,6 +222,10 @@ class SitlVehicle:
                 self.check()
                 if time.monotonic() > end:
                     raise SitlError("the plant never answered:\n" + self.logs()) from None
+        try:
+            self.sitl.wait_heartbeat(self.gcs, max(1.0, end - time.monotonic()))
+        except LinkTimeout:
+            raise SitlError("no heartbeat from the autopilot:\n" + self.logs()) from None
         release = self.sim_params.get("SIM_HOLD_TICK", -1.0)
         for name, value in self.sim_params.items():
             if name != "SIM_HOLD_TICK":
@@ -291,16 +302,21 @@ class SitlVehicle:
                                   to=self.plant_address).value
 
     def set_sim_param(self, name: str, value: float) -> float:
-        """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``); returns
-        the value in force; ParamRejected (out of range...) or ParamNotFound."""
+        """PARAM_SET of a plant parameter (the SIM_* of ``sitl_plant/sim_params.py``), through
+        the autopilot; returns the value in force; ParamRejected (out of range, a failure
+        parameter with SYS_FAILURE_EN = 0...) or ParamNotFound. A failure parameter
+        (SIM_ROTn_EFF, SIM_ENGINE_*) sets SYS_FAILURE_EN = 1 first."""
+        if name in FAILURE_PARAMS:
+            self._failure_injection_on()
         self._drain()
         return self.gcs.param_set(name, float(value), target_component=PLANT_COMPID, param_type=REAL32,
-                                  tries=6, to=self.plant_address).value
+                                  tries=6).value
 
     def inject_failure(self, rotor: int, effectiveness: float = 0.0) -> None:
-        """MAV_CMD_INJECT_FAILURE to the plant: rotor 1..4 (0 = all) at ``effectiveness``
-        (0 = the propeller is lost, 1 = healthy again, between: a partial loss). Applied at
-        once; raises ValueError for bad values, a CommandError if the plant refuses."""
+        """MAV_CMD_INJECT_FAILURE to the plant (through the autopilot): rotor 1..4 (0 = all) at
+        ``effectiveness`` (0 = the propeller is lost, 1 = healthy again, between: a partial
+        loss). Applied at once; raises ValueError for bad values, a CommandError if the plant
+        (or the autopilot) refuses."""
         r, eff = int(rotor), float(effectiveness)
         if r != rotor or not 0 <= r <= 4:
             raise ValueError(f"rotor {rotor!r}: expected 1..4, or 0 for all")
@@ -308,10 +324,16 @@ class SitlVehicle:
             raise ValueError(f"effectiveness {effectiveness!r}: expected 0..1")
         kind = (mavlink2.FAILURE_TYPE_OFF if eff == 0.0 else mavlink2.FAILURE_TYPE_OK if eff == 1.0
                 else mavlink2.FAILURE_TYPE_WRONG)
+        self._failure_injection_on()
         self._drain()
         self.gcs.command_long(mavlink2.MAV_CMD_INJECT_FAILURE,
                               [mavlink2.FAILURE_UNIT_SYSTEM_MOTOR, kind, r, eff],
-                              target_component=PLANT_COMPID, to=self.plant_address, tries=10)
+                              target_component=PLANT_COMPID, tries=10)
+
+    def _failure_injection_on(self) -> None:
+        """SYS_FAILURE_EN = 1 on the autopilot, without which it forwards no failure."""
+        self._drain()
+        self.gcs.param_set("SYS_FAILURE_EN", 1, tries=6)
 
     def set_wind(self, north: float = 0.0, east: float = 0.0, down: float = 0.0, *,
                  turbulence: float = 0.0, correlation_time: float | None = None) -> None:

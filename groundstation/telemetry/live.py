@@ -1,4 +1,4 @@
-"""Live terminal view of a vehicle: ``groundstation connect URL [--once]``.
+"""Live terminal view of a vehicle: ``groundstation connect [--url URL] [--once]``.
 
 :class:`VehicleView` is a pure accumulator of telemetry (feed it messages, no socket or
 clock): mode and armed state (HEARTBEAT, PX4 custom modes), landed state, position
@@ -22,7 +22,7 @@ from collections import deque
 from ftsitl.mavlink.dialect import enum_name
 from ftsitl.mavlink.text import c_string as _text
 
-from ..link import (AUTOPILOT_COMPID, DEFAULT_URL, Link, LinkError, SeqTracker, heartbeat_mode, is_armed,
+from ..link import (AUTOPILOT_COMPID, PEER_URL, LinkError, SeqTracker, heartbeat_mode, is_armed,
                     mavlink2)
 
 LANDED = {0: "unknown", 1: "on ground", 2: "in air", 3: "taking off", 4: "landing"}
@@ -159,9 +159,14 @@ def render_lines(view: VehicleView, stats: SeqTracker | None, now: float, url: s
     else:
         out.append("rotors        (not streamed)")
     lost = view.fdd_lost
-    loe = "  ".join(f"L{i + 1} {v:.2f}" if math.isfinite(v) else f"L{i + 1} -" for i, v in enumerate(view.fdd_loe))
-    state = "-" if lost is None else ("healthy" if lost == 0 else f"ROTOR {lost} LOST")
-    out.append(f"FDD           {state}   loss of effect. {loe}")
+    if lost:     # after the switch the opposite rotor idles on purpose: its estimate means nothing
+        out.append(f"FDD           ROTOR {lost} LOST   fault-tolerant law (loss estimates not shown "
+                   f"after the switch)")
+    else:
+        loe = "  ".join(f"L{i + 1} {v:.2f}" if math.isfinite(v) else f"L{i + 1} -"
+                        for i, v in enumerate(view.fdd_loe))
+        state = "-" if lost is None else "healthy"
+        out.append(f"FDD           {state}   loss of effect. {loe}")
     if view.fdd_text:
         out.append(f"              {view.fdd_text}")
     if view.sys_status is not None:
@@ -196,15 +201,17 @@ def _rich_renderable(lines: list[str], url: str):
                  title=f"groundstation connect {url}", expand=False)
 
 
-def run_live(url: str = DEFAULT_URL, *, once: bool = False, window: float = 1.5, refresh_hz: float = 4.0,
-             timeout: float = 5.0, duration: float | None = None, out=None) -> int:
+def run_live(url: str = PEER_URL, *, once: bool = False, window: float = 1.5, refresh_hz: float = 4.0,
+             timeout: float = 5.0, duration: float | None = None, out=None, sysid: int | None = None) -> int:
     """Connect, then show the view (refreshing in place) until Ctrl-C or ``duration``.
 
-    ``once``: collect ``window`` seconds after the first heartbeat and print one frame."""
+    ``once``: collect ``window`` seconds after the first heartbeat and print one frame.
+    ``sysid``: which vehicle (see :func:`groundstation.commands.open_link`)."""
+    from ..commands import open_link
+
     out = out or sys.stdout
-    link = Link(url)
+    link = open_link(url, timeout, sysid=sysid)
     try:
-        link.wait_heartbeat(timeout)
         view = VehicleView(link.target_system)
         hb = link.heartbeat_of()
         if hb is not None:
@@ -252,15 +259,17 @@ def cli_connect(args) -> int:
     from ..commands import cli_fail
 
     try:
-        return run_live(args.url or getattr(args, "global_url", None) or DEFAULT_URL, once=args.once,
-                        window=args.window, timeout=args.timeout, duration=args.duration)
+        return run_live(args.url or getattr(args, "global_url", None) or PEER_URL, once=args.once,
+                        window=args.window, timeout=args.timeout, duration=args.duration, sysid=args.sysid)
     except LinkError as e:
         return cli_fail(e)
 
 
 def register(sub) -> None:
     p = sub.add_parser("connect", help="live terminal view of a vehicle (mode, position, attitude, FDD, link)")
-    p.add_argument("url", nargs="?", help=f"connection URL (default {DEFAULT_URL})")
+    p.add_argument("--url", help=f"vehicle connection (default {PEER_URL}: the autopilot's GCS port, "
+                                 "as a peer)")
+    p.add_argument("--sysid", type=int, metavar="N", help="the vehicle to show (default: the only one heard)")
     p.add_argument("--once", action="store_true", help="print one frame and exit")
     p.add_argument("--window", type=float, default=1.5, metavar="S",
                    help="--once: seconds of telemetry to collect first (default 1.5)")

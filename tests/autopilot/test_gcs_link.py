@@ -1,10 +1,12 @@
 """Ground-station side of the autopilot node, without sockets: commands, parameters,
 telemetry encodings, mission items -> navigator items."""
+import json
 import math
 import os
 import struct
 
 import numpy as np
+import pytest
 
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
@@ -107,7 +109,7 @@ def test_setpoint_and_reposition():
 def test_param_server_bytewise_ints():
     store = ParamStore()
     changed = []
-    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda n, v: changed.append((n, v)))
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda c: changed.extend(c.items()))
     lst = srv.handle(R.MAVLink_param_request_list_message(1, 1))
     assert len(lst) == len(store) and lst[-1].param_index == len(store) - 1
     (fe,) = [m for m in lst if m.param_id == "SYS_FAILURE_EN"]
@@ -212,3 +214,124 @@ def test_a_handler_bug_answers_failed_and_the_handler_lives_on():
     h.services[512] = lambda m: 1 / 0
     assert acks(h.handle(cmd(512, 148), "gcs", 0.1)) == [R.MAV_RESULT_FAILED]
     assert acks(h.handle(cmd(400, 1), "gcs", 0.2)) == [R.MAV_RESULT_ACCEPTED] and ap.armed
+
+
+def test_absurd_position_targets_are_denied_by_one_set_of_limits():
+    """Issue 14, defect 4: DO_REPOSITION to longitude 214 deg, z = 3.4e38, a setpoint 50 m
+    below the ground were flown."""
+    ap, mav, h = vehicle()
+    h.handle(cmd(400, 1), "gcs", 0.0)
+    h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0), "gcs", 0.1)
+    target = ap.nav.target
+
+    def said(out):
+        return "".join(o.msg.text for o in out if o.msg.get_type() == "STATUSTEXT")
+
+    def denied(out, text):
+        return acks(out) == [R.MAV_RESULT_DENIED] and text in said(out)
+    assert denied(h.handle(cmd(192, -1, 0, 0, NAN, 47.4, 214.0, 500.0), "gcs", 1.0), "longitude 214")
+    assert denied(h.handle(_cmd_int(192, -1, 0, 0, x=473977420, y=2140000000, z=5.0), "gcs", 1.1),
+                  "longitude 214")
+    assert denied(h.handle(_cmd_int(192, -1, 0, 0, z=3.4e38), "gcs", 1.2), "over the 100 m limit")
+    assert denied(h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 1e6), "gcs", 1.3), "over the 100 m")
+    sp = R.MAVLink_set_position_target_local_ned_message(0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000,
+                                                         0.0, 0.0, 50.0, 0, 0, 0, 0, 0, 0, 0, 0)
+    out = h.handle_setpoint(sp)
+    assert "under the ground" in said(out) and ap.mode != Mode.OFFBOARD
+    assert ap.nav.target == target                           # nothing of it was flown
+    ap.params.set("GF_MAX_HOR_DIST", 10.0, save=False)
+    assert denied(h.handle(cmd(192, -1, 0, 0, NAN, 47.397742 + 0.001, 8.545594, NAN), "gcs", 2.0),
+                  "beyond the 10 m geofence")                # 111 m north
+    assert acks(h.handle(cmd(192, -1, 0, 0, NAN, 47.397742 + 0.00005, 8.545594, NAN), "gcs", 2.1)) == \
+        [R.MAV_RESULT_ACCEPTED]                              # 5.6 m north: inside
+
+
+def test_param_set_bursts_are_saved_and_applied_together_and_answered_once_saved(tmp_path):
+    """Issue 14, defect 6: each PARAM_SET saved (fsync) and refreshed the gains on its own."""
+    store = ParamStore(path=tmp_path / "p.json")
+    commits = []
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda c: commits.append(dict(c)), commit_interval_s=0.1)
+
+    def set_(value, now, who):
+        m = R.MAVLink_param_set_message(1, 1, b"MPC_XY_VEL_MAX", value, R.MAV_PARAM_TYPE_REAL32)
+        return srv.handle(m, now, who)
+    (first,) = set_(2.5, 0.0, "a")                      # quiet: saved, applied and answered at once
+    assert first.param_value == 2.5 and commits == [{"MPC_XY_VEL_MAX": 2.5}]
+    assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == 2.5
+    assert [set_(3.0 + 0.1 * i, 0.001 * i, "b") for i in range(1, 50)] == [[]] * 49   # a burst: held
+    assert srv.tick(0.05) == [] and len(commits) == 1
+    assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == 2.5     # not saved yet
+    answers = srv.tick(0.1)                              # one save and one refresh for the burst
+    last = store.get("MPC_XY_VEL_MAX")
+    assert last == pytest.approx(7.9) and commits[1:] == [{"MPC_XY_VEL_MAX": last}]
+    assert len(answers) == 49 and {who for who, _ in answers} == {"b"}
+    assert all(m.param_value == pytest.approx(last) for _, m in answers)
+    assert json.loads((tmp_path / "p.json").read_text())["MPC_XY_VEL_MAX"] == last
+    (same,) = set_(store.get("MPC_XY_VEL_MAX"), 0.15, "a")   # no change: answered, nothing saved
+    assert same.param_value == store.get("MPC_XY_VEL_MAX") and len(commits) == 2 and srv.commits == 2
+
+
+class SlowSaver:
+    """The node's background saver, done when the test says so (``saved``)."""
+
+    def __init__(self):
+        self.requested = self.saved = 0
+
+    def request(self):
+        self.requested += 1
+        return self.requested
+
+
+def test_answers_wait_for_the_save_that_holds_them():
+    saver = SlowSaver()
+    store = ParamStore()
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, None, commit_interval_s=0.1, saver=saver)
+    m = R.MAVLink_param_set_message(1, 1, b"MIS_ACC_RAD", 0.5, R.MAV_PARAM_TYPE_REAL32)
+    assert srv.handle(m, 0.0, "a") == [] and store.get("MIS_ACC_RAD") == 0.5    # applied, not answered
+    assert srv.tick(0.01) == []
+    saver.saved = 1
+    (answer,) = srv.tick(0.02)
+    assert answer[0] == "a" and answer[1].param_value == 0.5 and srv.tick(0.03) == []
+
+
+def test_an_answer_carries_the_value_its_save_holds_and_a_repeat_waits_for_that_save():
+    saver = SlowSaver()
+    store = ParamStore()
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, None, commit_interval_s=0.1, saver=saver)
+
+    def set_(value, now, who):
+        return srv.handle(R.MAVLink_param_set_message(1, 1, b"MIS_ACC_RAD", value, R.MAV_PARAM_TYPE_REAL32),
+                          now, who)
+    assert set_(0.5, 0.0, "a") == []               # save 1 holds 0.5
+    assert set_(0.5, 0.01, "b") == []              # the same value again: waits for save 1 too
+    assert set_(0.6, 0.02, "c") == []              # held for the next commit
+    assert srv.tick(0.05) == []
+    saver.saved = 1
+    answers = srv.tick(0.06)
+    assert sorted((who, round(m.param_value, 3)) for who, m in answers) == [("a", 0.5), ("b", 0.5)]
+    assert srv.tick(0.11) == [] and saver.requested == 2          # 0.6 committed: save 2
+    saver.saved = 2
+    ((who, m),) = srv.tick(0.12)
+    assert who == "c" and round(m.param_value, 3) == 0.6
+    assert [round(m.param_value, 3) for m in set_(0.6, 0.13, "d")] == [0.6]   # saved: answered at once
+
+
+def test_a_few_commits_come_at_once_a_flood_of_them_is_spaced_to_its_share_of_time():
+    from autopilot.gcs.param_server import COMMIT_BURST_S, COMMIT_SHARE
+    store = ParamStore()
+    took = 0.1                                     # each commit: 100 ms of gain refresh
+    clock = [0.0]
+    commits = []                                   # when each commit came
+    srv = ParamServer(R.MAVLink(None, 1, 1), store, lambda changed: commits.append(clock[0]) or took,
+                      commit_interval_s=0.1)
+    answered = 0
+    while clock[0] < 60.0:                         # a new value every 10 ms for a minute
+        t = clock[0]
+        m = R.MAVLink_param_set_message(1, 1, b"MIS_ACC_RAD", 0.3 + (t % 1.0) * 0.1, R.MAV_PARAM_TYPE_REAL32)
+        answered += len(srv.handle(m, t, "a")) + len(srv.tick(t))
+        clock[0] = round(t + 0.01, 2)
+    burst = int(COMMIT_BURST_S / took) + 1
+    gaps = [round(b - a, 2) for a, b in zip(commits, commits[1:])]
+    assert all(g <= 0.11 for g in gaps[:burst - 1])                   # the credit: every interval
+    assert min(gaps[burst:]) >= took / COMMIT_SHARE - 0.01            # then spaced to 2 % of the time
+    assert len(commits) * took <= COMMIT_BURST_S + took + COMMIT_SHARE * 60.0 and answered >= len(commits)

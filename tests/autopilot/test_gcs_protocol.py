@@ -10,10 +10,11 @@ import pytest
 os.environ["MAVLINK20"] = "1"
 from pymavlink.dialects.v20 import common as R  # noqa: E402
 
+from autopilot.flight.geofence import PositionLimits  # noqa: E402
 from autopilot.flight.navigator import ItemKind, Mode, NavItem, Navigator  # noqa: E402
 from autopilot.gcs import telemetry as tm  # noqa: E402
 from autopilot.gcs.commands import REPLY, CommandHandler  # noqa: E402
-from autopilot.gcs.mission_bridge import validator  # noqa: E402
+from autopilot.gcs.mission_bridge import nav_item, validator  # noqa: E402
 from autopilot.gcs.mission_server import StoredItem  # noqa: E402
 from autopilot.params import ParamStore  # noqa: E402
 from autopilot.vehicle import Autopilot  # noqa: E402
@@ -97,20 +98,32 @@ def test_mission_current_follows_the_navigator():
     assert (m.seq, m.mission_state) == (1, R.MISSION_STATE_COMPLETE)
 
 
-def _item(cmd, frame, x=0, y=0, z=0.0, **kw):
-    return StoredItem(0, frame, cmd, x=x, y=y, z=z, **kw)
+def _item(cmd, frame, x=0, y=0, z=0.0, seq=0, **kw):
+    return StoredItem(seq, frame, cmd, x=x, y=y, z=z, **kw)
 
 
 def test_mission_validator_refuses_unreachable_altitudes():
-    v = validator(lambda: 50.0, lambda: (47.0, 8.0, 500.0))
+    lim = validator(lambda: PositionLimits(alt_max=50.0), lambda: (47.0, 8.0, 500.0))
+
+    def v(item):                  # the result alone; a refusal of a position says why
+        res = lim(item)
+        return res[0] if isinstance(res, tuple) else res
     G, L, M = R.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, R.MAV_FRAME_LOCAL_NED, R.MAV_FRAME_MISSION
     ok = R.MAV_MISSION_ACCEPTED
     assert v(_item(16, G, 470000100, 80000000, 10.0)) == ok
-    assert v(_item(16, G, 470000100, 80000000, 60.0)) == R.MAV_MISSION_INVALID_PARAM7
+    assert lim(_item(16, G, 470000100, 80000000, 60.0)) == (R.MAV_MISSION_INVALID_PARAM7,
+                                                            "height 60.0 m above home is over the 50 m limit")
     assert v(_item(16, L, 1.0, 1.0, 2.0)) == R.MAV_MISSION_INVALID_PARAM7          # NED z > 0: underground
     assert v(_item(16, R.MAV_FRAME_GLOBAL, 470000100, 80000000, 510.0)) == ok       # AMSL, 10 m above home
     assert v(_item(16, R.MAV_FRAME_GLOBAL, 470000100, 80000000, 490.0)) == R.MAV_MISSION_INVALID_PARAM7
     assert v(_item(22, G, 0, 0, 0.1)) == R.MAV_MISSION_INVALID_PARAM7               # takeoff too low
+    # a waypoint at home level would fly into the ground; as item 0 it is a WPL file's home row
+    # (MAVProxy's `wp load` sends it): home, not flown (ArduPilot's convention)
+    res = lim(_item(16, R.MAV_FRAME_GLOBAL, 470000000, 80000000, 500.0, seq=1))
+    assert res[0] == R.MAV_MISSION_INVALID_PARAM7 and "into the ground" in res[1]
+    home_row = _item(16, R.MAV_FRAME_GLOBAL, 470000000, 80000000, 500.0, seq=0)
+    assert lim(home_row) == ok
+    assert nav_item(home_row, (47.0, 8.0, 500.0)).kind == ItemKind.SPEED
     assert v(_item(21, M)) == ok                                                     # land here
     assert v(_item(178, M, param1=1, param2=2.0)) == ok
     assert v(_item(31000, M)) == R.MAV_MISSION_UNSUPPORTED
@@ -148,3 +161,17 @@ def test_change_speed_mission_start_and_services():
     long_denial = h.handle(cmd(22, NAN, NAN, NAN, NAN, NAN, NAN, 9999.0), "gcs", 2.0)
     texts = [o.msg for o in long_denial if o.msg.get_type() == "STATUSTEXT"]
     assert len(texts) >= 2 and texts[0].id != 0                                          # chunked reason
+
+
+def test_reboot_is_refused_while_armed_unless_crashed():
+    ap = vehicle()
+    h = CommandHandler(MAV, ap, ap.params, lambda: (0.0, 0.0, 0.0), sysid=1)
+
+    def result(*p):
+        out = h.handle(cmd(R.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, *p), "gcs", 0.0)
+        return [o.msg.result for o in out if o.msg.get_type() == "COMMAND_ACK"][0]
+    ap.start_airborne(0.0, 0.0, 2.0)
+    assert result(1, 0, 0, 0) == R.MAV_RESULT_DENIED and ap.armed
+    ap.crashed = "the plant reports a crash"
+    assert result(1, 0, 0, 0, 0, 0, 1) == R.MAV_RESULT_ACCEPTED and not ap.armed
+    assert result(2, 0, 0, 0, 0, 0, 2) == R.MAV_RESULT_UNSUPPORTED          # shutdown: not in SITL

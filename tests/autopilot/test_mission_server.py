@@ -97,6 +97,23 @@ def _square(gcs, n=7):
 # ---------------------------------------------------------------- upload
 
 
+def test_a_refusal_with_a_reason_tells_the_uploader_why():
+    """validate -> (result, why): the uploader gets the reason as STATUSTEXT (chunked when over
+    50 bytes) before the MISSION_ACK; a plain result sends no text."""
+    why = "height 50000.0 m above home is over the 120 m limit"
+    server = MissionServer(1, 1, validate=lambda it: (mavlink2.MAV_MISSION_INVALID_PARAM7, why)
+                           if it.seq == 1 else mavlink2.MAV_MISSION_ACCEPTED)
+    gcs = Gcs()
+    out = _upload(server, gcs, _square(gcs, 2))
+    texts = [o for o in out if o.msg.get_type() == "STATUSTEXT"]
+    assert texts and all(o.dest == GCS for o in texts)
+    whole = b"".join(bytes(o.msg.text, "latin-1") if isinstance(o.msg.text, str) else o.msg.text for o in texts)
+    assert whole.rstrip(b"\0").decode() == f"Mission item 1 rejected: {why}"
+    acks = [o.msg.type for o in out if o.msg.get_type() == "MISSION_ACK"]
+    assert acks == [mavlink2.MAV_MISSION_INVALID_PARAM7] and server.items == ()
+    assert _types(out).index("MISSION_ACK") > _types(out).index("STATUSTEXT")
+
+
 def test_upload_sequence_and_atomic_commit():
     server, changes = _server()
     gcs = Gcs()
@@ -153,7 +170,10 @@ def test_duplicate_last_item_gets_the_ack_again():
     out = server.handle(gcs.item(1), 0.5)  # our ACK was lost, the GCS repeats
     assert _types(out) == ["MISSION_ACK"] and out[0].msg.type == mavlink2.MAV_MISSION_ACCEPTED
     assert len(changes) == 1
-    out = server.handle(gcs.item(0), 0.6)  # anything else while idle
+    out = server.handle(gcs.item(0), 0.6)  # a late duplicate of an earlier item: the same final ACK
+    assert _types(out) == ["MISSION_ACK"] and out[0].msg.type == mavlink2.MAV_MISSION_ACCEPTED
+    assert len(changes) == 1 and len(server.items) == 2
+    out = server.handle(gcs.item(2), 0.65)  # not an item of that upload
     assert out[0].msg.type == mavlink2.MAV_MISSION_INVALID_SEQUENCE
     out = Gcs(OTHER_GCS).item(1)
     assert server.handle(out, 0.7)[0].msg.type == mavlink2.MAV_MISSION_INVALID_SEQUENCE

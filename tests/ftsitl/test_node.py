@@ -7,17 +7,19 @@ import socket
 
 import pytest
 
-from ftsitl.node import Peers, run_report, send_to, udp_socket
+from ftsitl.node import Budget, Peers, run_report, send_to, udp_socket
 
 
-def test_peers_keep_first_heard_order_and_drop_the_longest_silent():
+def test_peers_keep_first_heard_order_and_a_full_table_keeps_its_peers():
     p = Peers(max_peers=3, ttl_s=10.0)
     for k, addr in enumerate(["a", "b", "c"]):
         p.heard(addr, float(k))
     p.heard("a", 5.0)                       # heard again: keeps its place, new time
     assert list(p) == ["a", "b", "c"] and len(p) == 3 and "b" in p
-    p.heard("d", 6.0)                       # one too many: "b" (heard at 1.0) goes
-    assert list(p) == ["a", "c", "d"] and "b" not in p
+    assert not p.heard("d", 6.0)            # one too many: refused, nobody pushed out
+    assert list(p) == ["a", "b", "c"] and "d" not in p and p.refused == 1
+    p.expire(12.5)                          # "b" (1.0) and "c" (2.0) silent too long
+    assert p.heard("d", 12.5) and list(p) == ["a", "d"]
 
 
 def test_peers_expire_after_their_ttl_and_iterate_as_a_snapshot():
@@ -72,3 +74,31 @@ def test_run_report_prints_the_counters_also_after_an_exception():
     line = json.loads(log.getvalue())
     assert line["node_stats"]["ticks"] == 5 and line["node_stats"]["wall_s"] >= 0.0
     assert stats["wall_s"] == line["node_stats"]["wall_s"]
+
+
+def test_strangers_heartbeating_fast_cannot_push_a_peer_out():
+    p = Peers(max_peers=3, ttl_s=10.0)
+    assert p.heard("gcs", 0.0)                          # a heartbeat-only ground station
+    for k in range(10):                                    # 10 strangers, 20 Hz, for a second
+        for i in range(20):
+            p.heard(f"s{k}", 0.05 * i + 0.001 * k)
+    assert list(p) == ["gcs", "s0", "s1"] and p.refused == 8 * 20
+    # a trusted newcomer (it sent an authorised request) replaces the longest silent untrusted
+    assert p.heard("op", 2.0, trusted=True) and list(p) == ["s0", "s1", "op"] and p.trusted("op")
+    assert p.heard("op2", 3.0, trusted=True) and p.heard("op3", 4.0, trusted=True)
+    assert list(p) == ["op", "op2", "op3"]
+    assert p.heard("op4", 5.0, trusted=True)              # all trusted: the longest silent goes
+    assert list(p) == ["op2", "op3", "op4"]
+    assert not p.heard("s99", 6.0) and "s99" not in p     # a stranger cannot replace a trusted one
+    p.expire(100.0)
+    assert len(p) == 0 and not p.trusted("op")
+
+
+def test_budget_refills_at_its_rate_and_keeps_senders_apart():
+    b = Budget(rate=10.0, burst=20.0, max_senders=2)
+    assert all(b.spend("a", 1.0, 0.0) for _ in range(20)) and not b.spend("a", 1.0, 0.0)
+    assert b.spend("b", 20.0, 0.0)                          # another sender has its own bucket
+    assert not b.spend("a", 2.0, 0.1) and b.spend("a", 1.0, 0.1)   # 0.1 s later: 1 unit back
+    assert b.spend("a", 20.0, 10.0) and not b.spend("a", 0.5, 10.0)  # full again, no more than burst
+    b.spend("c", 1.0, 11.0)                                 # a third sender: the idle one ("b") goes
+    assert b.spend("b", 20.0, 11.0) and b.refused == 3
