@@ -203,6 +203,16 @@ def _loss_reading(d, i, inertia, f, l):
 
 
 @njit(cache=True, inline="always")
+def _takeable(lam, eff, lam_min):
+    """Whether the model may take in a loss lam (of the thrust the rotor gives) of a rotor at
+    effectiveness eff: a loss of at least lam_min, or a regain of at least lam_min of a rotor
+    that the model holds at least lam_min below full effectiveness (none above 1)."""
+    if lam >= lam_min:
+        return True
+    return lam <= -lam_min and eff <= 1.0 - lam_min
+
+
+@njit(cache=True, inline="always")
 def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1):
     """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B, C) of a candidate
     and (E, F) of its roll/pitch channel, with the model's relative error delta (prior
@@ -323,7 +333,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                                         st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1)
                 if l_i > best_l:
                     best_l = l_i; best_o = o; best_i = i
-                if l_i <= -h and t0_i > take_t0 and abs(lam_i) >= prm[pp.I_FDD_TAKE_MIN]:
+                if l_i <= -h and t0_i > take_t0 and _takeable(lam_i, st[F_EFF + i], prm[pp.I_FDD_TAKE_MIN]):
                     take_t0 = t0_i; take_o = o; take_i = i; take_lam = lam_i
     st[F_STAT] = max(best_l, 0.0) / h if judge else 0.0
     if mode == PENDING:
@@ -376,11 +386,15 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_NSW] += 1.0
         st[F_TSW] = t
         mode = PENDING
-    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0:
-        # a partial loss of rotor take_i (lam <= FDD_LOE_H0 for sure): the filter takes the
-        # jump in, the model's effectiveness of the rotor drops by it; the fault-free law flies on
-        _compensate(st, take_o, take_i, take_lam / lam_gain)
-        st[F_EFF + take_i] = min(max(st[F_EFF + take_i] * (1.0 - take_lam), 0.05), 1.0)
+    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0 and best_l < 0.0:
+        # a partial loss of rotor take_i (lam <= FDD_LOE_H0 for sure, and no rotor's total
+        # loss more likely than a tolerable one: the first ticks of a total loss read as a
+        # regain of the opposite rotor): the filter takes the jump in, the model's
+        # effectiveness of the rotor drops by it (or regains, up to 1); the fault-free law flies on
+        eff_i = st[F_EFF + take_i]
+        take_lam = max(take_lam, 1.0 - 1.0 / eff_i)
+        _compensate(st, take_o, take_i, take_lam)
+        st[F_EFF + take_i] = min(max(eff_i * (1.0 - take_lam), 0.05), 1.0)
         _ring_clear(st)
     st[F_MODE] = mode
     # telemetry: torque residual, loss of effectiveness (the slow residual's reading)
