@@ -263,6 +263,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_CONF_MIN", FLOAT, 0.01, 0.0, 1.0, "s", "A loss is confirmed on at least this much data after the switch (a shorter torque pulse is not a lost rotor)"),
     _p("FDD_H_TAKE", FLOAT, 30.0, 1.0, 1e4, "", "Partial losses: a candidate whose loss statistic against none (A'^2 / B') reaches this while the switch test rejects it (L <= -FDD_H) is taken into the model (the rotor's effectiveness lowered by it)"),
     _p("FDD_TAKE_MIN", FLOAT, 0.15, 0.0, 1.0, "", "Smallest |loss| (or regain) of effectiveness the model takes in"),
+    _p("FT_EFF_HP", FLOAT, 0.05, 0.0, 100.0, "s", "The roll/pitch effectiveness fit runs on its signals high-passed at this time constant (a slowly varying disturbance torque, cancelled by the attitude loop, biases the fit otherwise; 0: off)"),
     _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
 )
 

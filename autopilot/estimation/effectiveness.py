@@ -30,11 +30,13 @@ from .nde import NDE_OM, NDE_TAU
 SCALE_LO = 0.2      # plausible inertia scale I_true / I_nom of the fit, lower clamp
 SCALE_HI = 3.0      # and upper clamp (the 70 % model error draws 0.27-1.87)
 
-# per axis: theta (2), P (4, row-major)
+# per axis: theta (2), P (4, row-major); then the high-pass filters' low-pass states (FT_EFF_HP)
+# of (tau, omega, omega') per axis
 E_TH = 0
 E_P = 2
 E_AX = 6
-E_N = 2 * E_AX
+E_HP = 2 * E_AX
+E_N = E_HP + 6
 
 
 @njit(cache=True)
@@ -78,6 +80,8 @@ def _inertia_scale(a, inertia_nom, hi):
 def eff_reset(st, inertia_nom, kr_nom, p0):
     for ax in range(2):
         rls2_reset(st, ax * E_AX, 1.0 / inertia_nom[ax], -kr_nom / inertia_nom[ax], p0, p0 * 1e-4)
+    for k in range(6):
+        st[E_HP + k] = 0.0
 
 
 @njit(cache=True)
@@ -111,10 +115,26 @@ def eff_enabled(prm):
 @njit(cache=True, inline="always")
 def eff_step(eff, eff_t, bank, prm, dt):
     """One tick of dt [s] of the roll/pitch fit on the NDE bank (estimation/nde.py), forgetting
-    time constant FT_EFF_TC; returns the time it has run [s]."""
+    time constant FT_EFF_TC; returns the time it has run [s].
+
+    With FT_EFF_HP > 0 the fit runs on the signals high-passed at that time constant (each
+    minus its first-order low-pass; the low-passes start on the first sample): a slowly
+    varying disturbance torque d, which the attitude loop cancels (tau ~ -d, omega' ~ 0),
+    would otherwise read as torque without acceleration, an inertia far too large (the
+    0.01 N m torque of the paper, 1 rad/s: inertia scale 1.5-3 on the nominal vehicle)."""
     lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
+    hp_tc = prm[pp.I_FT_EFF_HP]
+    w = min(1.0, dt / hp_tc) if hp_tc > 0.0 else 0.0
     for ax in range(2):
-        eff_update(eff, ax, bank[NDE_TAU + ax, 0], bank[NDE_OM + ax, 0], bank[NDE_OM + ax, 1], lam)
+        tau = bank[NDE_TAU + ax, 0]; om = bank[NDE_OM + ax, 0]; om_dot = bank[NDE_OM + ax, 1]
+        if hp_tc > 0.0:
+            o = E_HP + 3 * ax
+            if eff_t == 0.0:
+                eff[o] = tau; eff[o + 1] = om; eff[o + 2] = om_dot
+            eff[o] += w * (tau - eff[o]); eff[o + 1] += w * (om - eff[o + 1])
+            eff[o + 2] += w * (om_dot - eff[o + 2])
+            tau -= eff[o]; om -= eff[o + 1]; om_dot -= eff[o + 2]
+        eff_update(eff, ax, tau, om, om_dot, lam)
     return eff_t + dt
 
 
