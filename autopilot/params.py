@@ -256,7 +256,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("ZEN_RATE_EST", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic disturbance_estimates (NDE and SMD force and torque estimates)"),
     _p("ZEN_RATE_LAW", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic controller_status (active law, its commands and estimates in use)"),
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
-    _p("FDD_MDL_ERR", FLOAT, 0.5, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
+    _p("FDD_MDL_ERR", FLOAT, 0.35, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
     _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR before the FDD uses the inertia estimate (FDD_EST_T): the nominal inertia may be off by the model error"),
     _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD judges on the inertia estimate (FDD_MDL_ERR, loss estimates unscaled) once the roll/pitch fit has run this long in the air and NT_EFF_T has passed; before, on FDD_MDL_ERR0 and FDD_I_HI"),
     _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: a growing reference acceleration grows by at most this per second (it may drop at once)"),
