@@ -171,7 +171,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_LOE_H0", FLOAT, 0.5, 0.0, 0.95, "", "Largest loss of effectiveness the fault-free law flies on with: the null hypothesis of the switch test (a total loss, 1, the other)"),
     _p("FDD_CONF_T", FLOAT, 0.03, 0.002, 1.0, "s", "Time after the switch within which the loss must be confirmed, else back to the fault-free law"),
     _p("FDD_S_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the on-line innovation variance estimate (the sensor noise scale is unknown)"),
-    _p("FDD_I_HI", FLOAT, 2.0, 1.0, 10.0, "", "Largest inertia scale I_true / I_nom the FDD allows for before the inertia estimate is in use (NT_EFF_T): its loss estimates on the nominal model are multiplied by this"),
+    _p("FDD_I_HI", FLOAT, 1.5, 1.0, 10.0, "", "Before the inertia estimate is in use (NT_EFF_T) the FDD's loss estimates on the nominal model are multiplied by this (1.5: a total loss of the heaviest draw, inertia x 1.87, reads 0.8; a 40 % loss of the nominal vehicle 0.6, below the switch)"),
     _p("FDD_S0", FLOAT, 4.0, 0.01, 100.0, "", "Innovation variance at the start, in units of the design value (conservative: noise up to 2x)"),
     # Navigation and reference generation
     _p("MPC_XY_VEL_MAX", FLOAT, 2.0, 0.1, 20.0, "m/s", "Horizontal cruise speed limit"),
@@ -257,8 +257,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("ZEN_RATE_LAW", FLOAT, 50.0, 0.0, 500.0, "Hz", "zenoh topic controller_status (active law, its commands and estimates in use)"),
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
     _p("FDD_MDL_ERR", FLOAT, 0.35, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
-    _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR before the FDD uses the inertia estimate (FDD_EST_T): the nominal inertia may be off by the model error"),
-    _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD judges on the inertia estimate (FDD_MDL_ERR, loss estimates unscaled) once the roll/pitch fit has run this long in the air and NT_EFF_T has passed; before, on FDD_MDL_ERR0 and FDD_I_HI"),
+    _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR until the fit has run FDD_EST_T: the nominal inertia, or an early estimate, may be off by the model error"),
+    _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD's model-error prior is FDD_MDL_ERR once the roll/pitch fit has run this long in the air (FDD_MDL_ERR0 before); its model takes the fit's inertia from NT_EFF_T on (the nominal inertia and FDD_I_HI before)"),
     _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: a growing reference acceleration grows by at most this per second (it may drop at once)"),
     _p("FDD_CONF_MIN", FLOAT, 0.01, 0.0, 1.0, "s", "A loss is confirmed on at least this much data after the switch (a shorter torque pulse is not a lost rotor)"),
     _p("FDD_H_TAKE", FLOAT, 30.0, 1.0, 1e4, "", "Partial losses: a candidate whose loss statistic against none (A'^2 / B') reaches this while the switch test rejects it (L <= -FDD_H) is taken into the model (the rotor's effectiveness lowered by it)"),

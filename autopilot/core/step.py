@@ -195,19 +195,19 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
                     scratch[L.W_ACC_NOM:L.W_ACC_NOM_END], scratch[L.W_ACC_LAW:L.W_ACC_LAW_END], ghat_law)
 
     # 4 detection (estimation/fdd.py, docs/fdd.md) on the law's inertia (its loss estimates
-    # scaled by FDD_I_HI while that is the nominal one); the switch to the fault-tolerant law,
+    # scaled by FDD_I_HI while that is the nominal one, before NT_EFF_T; the model-error prior
+    # FDD_MDL_ERR0 until the fit has run FDD_EST_T); the switch to the fault-tolerant law,
     # and back when the loss is not confirmed
     s_est = effm.fault_free_scale(eff, eff_t, inertia, prm)
     if not inair:
         fddm.fdd_reset(fst)
     judge = inair
-    ready = effm.law_inertia_ready(eff_t, prm) and eff_t >= prm[pp.I_FDD_EST_T]
-    lam_gain = 1.0 if ready else prm[pp.I_FDD_I_HI]
+    on_estimate = effm.law_inertia_ready(eff_t, prm)
+    ready = on_estimate and eff_t >= prm[pp.I_FDD_EST_T]
+    lam_gain = 1.0 if on_estimate else prm[pp.I_FDD_I_HI]
     sd = prm[pp.I_FDD_MDL_ERR] if ready else prm[pp.I_FDD_MDL_ERR0]
-    # before FDD_EST_T the FDD's model keeps the nominal inertia (what FDD_I_HI is relative to)
-    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law if ready else inertia, judge, lam_gain, sd,
-                        st[L.S_T], prm, dt,
-                        scratch[L.W_FDD:L.W_FDD_END])
+    found = fddm.detect(fst, wm, meas, kal, kappa, inertia_law if on_estimate else inertia, judge, lam_gain,
+                        sd, st[L.S_T], prm, dt, scratch[L.W_FDD:L.W_FDD_END])
     if lost == 0 and found != 0:
         lost = found
         switch_to_ft(st, lost, ft.pair_torque(lost, wm, prm[md.I_L], prm[md.I_B]), ghat, s_est, prm)

@@ -104,7 +104,8 @@ F_EPOST = 65
 F_FPOST = 66
 F_IPREV = 67                    # 3: the model's inertia on the previous tick [kg m^2]
 F_SDPREV = 70                   # the prior sd of the model error on the previous tick
-F_LOCK = 71                     # CAND_N: the locked candidate
+F_GAINPREV = 71                 # the loss estimates' gain on the previous tick
+F_LOCK = 72                     # CAND_N: the locked candidate
 F_RING = F_LOCK + CAND_N        # WIN_MAX * SLOT_N: the onsets
 F_N = F_RING + WIN_MAX * SLOT_N
 # work area of detect: alive (4), wrench (4), acceleration (3), rotor thrusts (4), this
@@ -259,6 +260,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         for ax in range(3):
             st[F_IPREV + ax] = inertia[ax]
         st[F_SDPREV] = sd
+        st[F_GAINPREV] = lam_gain
         _ring_clear(st)
         st[F_INIT] = 1.0
         return int(st[F_LOST])
@@ -272,9 +274,10 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             st[F_X + 2 * ax + 1] -= st[F_UPREV + ax] * (r - 1.0)
             st[F_UPREV + ax] *= r
             st[F_IPREV + ax] = inertia[ax]
-    if sd != st[F_SDPREV] and mode == MONITOR:
-        _ring_clear(st)             # a new model-error prior: the onsets start over on it
+    if (sd != st[F_SDPREV] or lam_gain != st[F_GAINPREV]) and mode == MONITOR:
+        _ring_clear(st)             # a new model-error prior or gain: the onsets start over on it
     st[F_SDPREV] = sd
+    st[F_GAINPREV] = lam_gain
     # the filters: prediction, innovation, variance, update; the sensitivity rho_u of the
     # innovation to a relative error delta of the model acceleration (roll, pitch): the same
     # error recursion driven by u
