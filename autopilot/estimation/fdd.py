@@ -37,7 +37,9 @@ ratio L of a total loss against FDD_LOE_H0; D / FDD_H is reported (telemetry, lo
 
     MONITOR   D >= FDD_H while judged: switch for that rotor, lock the candidate, PENDING;
               a candidate with A'^2 / B' >= FDD_H_TAKE and L <= -FDD_H (a partial loss, for
-              sure) is taken in: the filter takes its jump, the model's eff_i drops by it
+              sure) is taken in while D < 0 (no total loss more likely than a tolerable
+              one): the filter takes its jump, the model's eff_i drops by it (a regain
+              only of a rotor the model holds below full effectiveness)
     PENDING   the fault-tolerant law flies; the locked candidate's sums over the ticks after
               the switch alone give L_c: L_c >= FDD_H (after FDD_CONF_MIN s): CONFIRMED
               (latched, the model drops the rotor); L_c <= -FDD_H, or FDD_CONF_T s without a
