@@ -115,7 +115,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("NT_YAW_BETA", FLOAT, 3.0, 0.1, 500.0, "1/s", "Yaw surface beta (eq. 47, third row)"),
     _p("NT_YAW_M", FLOAT, 2.0, 0.0, 5000.0, "rad/s^2", "Yaw switching gain"),
     _p("NT_YAW_KS", FLOAT, 6.0, 0.0, 5000.0, "1/s^2", "Yaw linear reaching gain"),
-    _p("NT_CMD_WN", FLOAT, 40.0, 1.0, 500.0, "rad/s", "Command filter natural frequency for the desired angles and their derivatives"),
+    _p("NT_CMD_WN", FLOAT, 20.0, 1.0, 500.0, "rad/s", "Command filter natural frequency for the desired angles and their derivatives"),
     # Chattering reduction (eq. 68)
     _p("NT_SGM_ALPHA", FLOAT, 20.0, 0.1, 1e4, "", "Sigmoid slope alpha (eq. 68)"),
     _p("NT_SGM_EPS", FLOAT, 0.2, 0.0, 100.0, "", "Boundary |S| < eps where the sigmoid replaces sign (eq. 68)"),
@@ -160,14 +160,19 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("SMD_MU1", FLOAT, 1.1, 0.0, 1e4, "m/s^3", "SMD mu_1 (eq. 64), wind"),
     _p("SMD_IMU0", FLOAT, 6.0, 0.0, 1e4, "", "SMD mu_0 (eq. 67), inner loop"),
     _p("SMD_IMU1", FLOAT, 20.0, 0.0, 1e5, "rad/s^3", "SMD mu_1 (eq. 67), inner loop"),
-    # FDD (eq. 60-61)
-    _p("FDD_THRESH", FLOAT, 0.6, 0.05, 1.5, "", "Loss-of-effectiveness level that counts as a total loss"),
-    _p("FDD_PERSIST", INT, 3, 1, 100, "samples", "Consecutive samples above threshold before the switch"),
-    _p("FDD_F_MIN", FLOAT, 0.4, 0.0, 100.0, "N", "Rotor thrust below which its LOE is not judged"),
-    _p("FDD_ISO", FLOAT, 0.5, 0.0, 10.0, "", "Largest cross-axis residual, as a fraction of the fault axis, for isolation"),
-    _p("FDD_BASE_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the slow torque-residual baseline"),
-    _p("FDD_QD", FLOAT, 0.05, 1e-6, 10.0, "N m", "Kalman process noise of the torque residual per sample (1 sigma)"),
-    _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma)"),
+    # FDD (issue 12, docs/fdd.md): GLR matched to the loss signatures, magnitude test, confirmation
+    _p("FDD_F_MIN", FLOAT, 0.6, 0.0, 100.0, "N", "Rotor thrust below which a loss of that rotor is not judged"),
+    _p("FDD_QD", FLOAT, 0.0005, 1e-6, 10.0, "N m", "Kalman process noise of the unmodelled body torque per sample (1 sigma)"),
+    _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma) of the gains"),
+    _p("FDD_RV", FLOAT, 0.05, 1e-6, 10.0, "m/s", "Kalman vertical velocity measurement noise (1 sigma) of the gains"),
+    _p("FDD_QF", FLOAT, 0.01, 1e-6, 100.0, "N", "Kalman process noise of the unmodelled vertical force per sample (1 sigma)"),
+    _p("FDD_H", FLOAT, 5.0, 1.0, 1e3, "", "Threshold of the log-likelihood ratio of a total loss against FDD_LOE_H0: switch when it reaches it, confirm when the data after the switch reach it, revert when they reach minus it"),
+    _p("FDD_WIN", INT, 16, 1, 16, "samples", "Onsets the GLR considers: the last this many samples"),
+    _p("FDD_LOE_H0", FLOAT, 0.5, 0.0, 0.95, "", "Largest loss of effectiveness the fault-free law flies on with: the null hypothesis of the switch test (a total loss, 1, the other)"),
+    _p("FDD_CONF_T", FLOAT, 0.03, 0.002, 1.0, "s", "Time after the switch within which the loss must be confirmed, else back to the fault-free law"),
+    _p("FDD_S_TC", FLOAT, 0.5, 0.01, 100.0, "s", "Time constant of the on-line innovation variance estimate (the sensor noise scale is unknown)"),
+    _p("FDD_I_HI", FLOAT, 1.5, 1.0, 10.0, "", "Before the inertia estimate is in use (NT_EFF_T) the FDD's loss estimates on the nominal model are multiplied by this (1.5: a total loss of the heaviest draw, inertia x 1.87, reads 0.8; a 40 % loss of the nominal vehicle 0.6, below the switch)"),
+    _p("FDD_S0", FLOAT, 4.0, 0.01, 100.0, "", "Innovation variance at the start, in units of the design value (conservative: noise up to 2x)"),
     # Navigation and reference generation
     _p("MPC_XY_VEL_MAX", FLOAT, 2.0, 0.1, 20.0, "m/s", "Horizontal cruise speed limit"),
     _p("MPC_Z_VEL_MAX", FLOAT, 1.0, 0.1, 10.0, "m/s", "Vertical speed limit"),
@@ -258,6 +263,16 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("COM_OBL_RC_ACT", INT, 0, 0, 5, "",
        "On offboard loss while flying (PX4's values): 0 position, 1 altitude, 2 manual, 5 hold: hold "
        "where it is (AUTO.LOITER; no RC modes here), 3 return (RTL), 4 land"),
+    # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
+    _p("FDD_MDL_ERR", FLOAT, 0.35, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
+    _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR until the fit has run FDD_EST_T: the nominal inertia, or an early estimate, may be off by the model error"),
+    _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD's model-error prior is FDD_MDL_ERR once the roll/pitch fit has run this long in the air (FDD_MDL_ERR0 before); its model takes the fit's inertia from NT_EFF_T on (the nominal inertia and FDD_I_HI before)"),
+    _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: a growing reference acceleration grows by at most this per second (it may drop at once)"),
+    _p("FDD_CONF_MIN", FLOAT, 0.01, 0.0, 1.0, "s", "A loss is confirmed on at least this much data after the switch (a shorter torque pulse is not a lost rotor)"),
+    _p("FDD_H_TAKE", FLOAT, 30.0, 1.0, 1e4, "", "Partial losses: a candidate whose loss statistic against none (A'^2 / B') reaches this while the switch test rejects it (L <= -FDD_H) is taken into the model (the rotor's effectiveness lowered by it)"),
+    _p("FDD_TAKE_MIN", FLOAT, 0.15, 0.0, 1.0, "", "Smallest |loss| (or regain) of effectiveness the model takes in"),
+    _p("FT_EFF_HP", FLOAT, 0.05, 0.0, 100.0, "s", "The roll/pitch effectiveness fit runs on its signals high-passed at this time constant (a slowly varying disturbance torque, cancelled by the attitude loop, biases the fit otherwise; 0: off)"),
+    _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -16,7 +16,9 @@ vehicle_odometry                    ZEN_RATE_ODOM    x y z (m), vx vy vz (m/s) N
 vehicle_angular_velocity            ZEN_RATE_ANGVEL  xyz_0..2 (rad/s, FRD)
 vehicle_local_position_setpoint     ZEN_RATE_SETPT   tel ``ref``
 actuator_motors                     ZEN_RATE_MOTORS  w_cmd_0..3, w_meas_0..3 (rad/s)
-failure_detector_status             ZEN_RATE_FDD     tel ``lost t_switch loe res``
+failure_detector_status             ZEN_RATE_FDD     tel ``lost t_switch loe res``, the FDD's state
+                                                     tel ``fdd_stat fdd_judge fdd_mode fdd_cand
+                                                     fdd_lam fdd_lamc fdd_nsw fdd_nrev fdd_nconf``
 disturbance_estimates               ZEN_RATE_EST     tel ``fhat fnde fsmd gnde gsmd``
 controller_status                   ZEN_RATE_LAW     active_law, tel ``att_d uf tau kr iscale``,
                                                      s_o_0 s_o_1 s_z (the outer-loop surfaces)
@@ -60,6 +62,10 @@ def _tel_index(*names: str) -> list[int]:
     return [L.OFFSETS["T_" + n.upper()] + i for n in names for i in range(_TEL[n].size)]
 
 
+# the FDD's topic: its decision (lost: pending or confirmed), its statistic and state
+# (estimation/fdd.py, docs/fdd.md), the residual
+_FDD_TEL = ("lost", "t_switch", "loe", "res", "fdd_stat", "fdd_judge", "fdd_mode", "fdd_cand", "fdd_lam",
+            "fdd_lamc", "fdd_nsw", "fdd_nrev", "fdd_nconf")
 # (topic, rate parameter, description, fields, tel regions or None)
 TOPICS = (
     ("vehicle_odometry", "ZEN_RATE_ODOM", "measured state, MAVLink frames (NED, body FRD)",
@@ -72,7 +78,7 @@ TOPICS = (
      [Field(f"w_cmd_{i}", "float", "rad/s", f"speed command, rotor {i + 1}") for i in range(4)]
      + [Field(f"w_meas_{i}", "float", "rad/s", f"reported speed, rotor {i + 1}") for i in range(4)], None),
     ("failure_detector_status", "ZEN_RATE_FDD", "the FDD: decision, switch time, statistic, residual",
-     _tel_fields("lost", "t_switch", "loe", "res"), ("lost", "t_switch", "loe", "res")),
+     _tel_fields(*_FDD_TEL), _FDD_TEL),
     ("disturbance_estimates", "ZEN_RATE_EST", "the estimators' force and torque estimates (paper frame)",
      _tel_fields("fhat", "fnde", "fsmd", "gnde", "gsmd"), ("fhat", "fnde", "fsmd", "gnde", "gsmd")),
     ("controller_status", "ZEN_RATE_LAW", "the law in force and its commands",

@@ -13,6 +13,9 @@ from autopilot.wire import ned_state
 from ftsitl.topics.schema import Decoder
 
 MEAS = np.array([0.3, -0.2, 1.5, 0.1, 0.2, -0.3, 0.05, -0.04, 0.7, 0.01, -0.02, 0.03, 600, 610, 620, 630.0])
+# what the vehicle flies on: MEAS with equal rotor speeds (MEAS's unequal ones, at rates that do not
+# change, read to the FDD as a lost rotor within 7 ticks: the fault-tolerant law would fly)
+FLOWN = np.r_[MEAS[:12], [615.0] * 4]
 
 
 @pytest.fixture
@@ -20,7 +23,7 @@ def flying():
     ap = Autopilot(ParamStore())
     ap.start_airborne(0.3, -0.2, 1.5)
     for _ in range(50):
-        ap.step(MEAS.copy())
+        ap.step(FLOWN.copy())
     return ap
 
 
@@ -52,6 +55,13 @@ def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
     assert fdd["timestamp_us"] == 100_000
     assert fdd["loe_2"] == tel[L.T_LOE + 2] and fdd["res_1"] == tel[L.T_RES + 1]
     assert fdd["lost"] == tel[L.T_LOST]
+    fdd_state = ("fdd_stat", "fdd_judge", "fdd_mode", "fdd_cand", "fdd_lam", "fdd_lamc", "fdd_nsw", "fdd_nrev",
+                 "fdd_nconf")
+    for k, name in enumerate(fdd_state):   # distinct values: each field is its own region
+        tel[L.OFFSETS["T_" + name.upper()]] = 0.5 + k
+    t.publish(200_000)
+    fdd = decoded(fake_zenoh, "failure_detector_status")[-1]
+    assert [fdd[name] for name in fdd_state] == [0.5 + k for k in range(len(fdd_state))]
     est = decoded(fake_zenoh, "disturbance_estimates")[0]
     assert [est[f"fnde_{i}"] for i in range(3)] == tel[L.T_FNDE:L.T_FNDE + 3].tolist()
     sp = decoded(fake_zenoh, "vehicle_local_position_setpoint")[0]
