@@ -55,8 +55,11 @@ def test_takeoff_lose_rotor_2_and_the_fdd_names_it(sitl_vehicle):
     assert up is not None, "never climbed to 1.7 m"
 
     sitl_vehicle.inject_failure(rotor=2)                 # MAV_CMD_INJECT_FAILURE to the plant
+    # the FDD says "FDD: rotor 2 lost ..." at the switch and "FDD: rotor 2 loss confirmed ..."
+    # 10 ms later; UDP may drop the first while this socket is not read and the lockstep runs
+    # as fast as it can, so either names the rotor
     st = wait_text(m, "FDD: rotor")
-    assert st.text.startswith("FDD: rotor 2 lost")
+    assert st.text.startswith(("FDD: rotor 2 lost", "FDD: rotor 2 loss confirmed")), st.text
     assert st.severity == R.MAV_SEVERITY_CRITICAL
     assert sitl_vehicle.truth().height_m > 0.5           # the ground truth: still flying
 
@@ -66,7 +69,8 @@ def test_hovering_in_turbulence_lose_rotor_4(sitl_vehicle):
     m = connect(sitl_vehicle)
     sitl_vehicle.wait_sim(1.0)                           # one second of simulated hover
     sitl_vehicle.inject_failure(rotor=4)
-    assert wait_text(m, "FDD: rotor").text.startswith("FDD: rotor 4 lost")
+    text = wait_text(m, "FDD: rotor").text
+    assert text.startswith(("FDD: rotor 4 lost", "FDD: rotor 4 loss confirmed")), text
     t = sitl_vehicle.wait_sim(3.0)
     assert sitl_vehicle.truth().time_s >= t
     assert sitl_vehicle.truth().height_m > 0.5           # three rotors still hold it up

@@ -171,6 +171,7 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
         if client_b is not None:
             client_b.close()
         mp.stop()
+        v.stop()       # the counters are written at the stop; the logger hears the vehicle to its end
         if logger.poll() is None:
             logger.send_signal(signal.SIGINT)
         try:
@@ -178,7 +179,6 @@ def test_a_long_live_flight_with_a_logger_two_clients_and_mavproxy(capsys, tmp_p
         except subprocess.TimeoutExpired:
             os.killpg(logger.pid, signal.SIGKILL)
             logger_out = logger.communicate()[0]
-        v.stop()                                             # the counters are written at the stop
     assert logger.returncode == 0 and "packets" in logger_out, logger_out
     counters = _counters(v.workdir / "autopilot.log")
     mine = [m for _, m in read_tlog(tlog) if (m.get_srcSystem(), m.get_srcComponent()) == (v.sysid, 1)]
