@@ -45,6 +45,10 @@ def wait_text(m, prefix):
     raise AssertionError(f"no STATUSTEXT {prefix!r}")
 
 
+# Paced at 4x real time: a socket the test leaves unread for a while (during wait_sim or
+# inject_failure) holds seconds of telemetry, not the fraction of a second of an unpaced
+# lockstep, so the FDD's STATUSTEXT is still there when the test reads (UDP drops the rest).
+@pytest.mark.sitl(speed=4.0)
 def test_takeoff_lose_rotor_2_and_the_fdd_names_it(sitl_vehicle):
     m = connect(sitl_vehicle)
     R = mavutil.mavlink
@@ -64,7 +68,7 @@ def test_takeoff_lose_rotor_2_and_the_fdd_names_it(sitl_vehicle):
     assert sitl_vehicle.truth().height_m > 0.5           # the ground truth: still flying
 
 
-@pytest.mark.sitl(airborne=2.5, params={"SIM_WIND_TURB": 0.02}, seed=3)
+@pytest.mark.sitl(airborne=2.5, params={"SIM_WIND_TURB": 0.02}, seed=3, speed=4.0)
 def test_hovering_in_turbulence_lose_rotor_4(sitl_vehicle):
     m = connect(sitl_vehicle)
     sitl_vehicle.wait_sim(1.0)                           # one second of simulated hover

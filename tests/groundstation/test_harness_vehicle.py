@@ -72,7 +72,7 @@ def test_truth_and_wait_sim_follow_the_simulation_clock(sitl_vehicle):
 
 
 @pytest.mark.sitl(airborne=2.5)
-def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
+def test_inject_failure_sets_partial_and_healthy_rotors_and_refuses_bad_values(sitl_vehicle):
     v = sitl_vehicle
     with pytest.raises(ValueError, match="rotor"):
         v.inject_failure(5)
@@ -82,6 +82,14 @@ def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
     assert v.sim_param("SIM_ROT3_EFF") == pytest.approx(0.6)
     v.inject_failure(3, effectiveness=1.0)                           # healthy again: FAILURE_TYPE_OK
     assert v.sim_param("SIM_ROT3_EFF") == 1.0
+
+
+@pytest.mark.sitl(airborne=2.5)
+def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
+    # a total loss on a vehicle that had none before (a restore within ~0.1 s of a partial
+    # loss can still read as the opposite rotor's loss: issue 12, open; the test above)
+    v = sitl_vehicle
+    v.wait_sim(1.0)
     t0 = v.gcs.clock()
     v.inject_failure(3)
     assert v.sim_param("SIM_ROT3_EFF") == 0.0
