@@ -396,6 +396,22 @@ class SitlVehicle(UserPort):
                 raise SitlError(f"simulation time {now:.3f} s after {timeout:g} s of waiting for "
                                 f"{target:.3f} s (the plant held?)")
 
+    def wait_until(self, pred, sim_s: float, hang_s: float = 600.0, poll_s: float = 0.1) -> bool:
+        """Poll ``pred()`` until it holds, for at most ``sim_s`` of simulation time; True when it
+        held, False when the budget ran out. The budget is simulation time, so a loaded machine
+        that slows the plant stretches it; ``hang_s`` wall s only guard against a plant that
+        stopped (then False too). Between polls the vehicle's link is read for ``poll_s`` s."""
+        sim_s = float(sim_s)
+        if not sim_s >= 0 or not math.isfinite(sim_s):
+            raise ValueError(f"wait_until(sim_s={sim_s!r}): expected a duration >= 0 s")
+        end = self.sim_time() + sim_s
+        hang = time.monotonic() + hang_s
+        while not pred():
+            if self.sim_time() > end or time.monotonic() > hang:
+                return bool(pred())
+            self.gcs.spin(poll_s)
+        return True
+
     # ------------------------------------------------------------ diagnostics
     def logs(self, tail: int = 2500) -> str:
         """The last ``tail`` characters of every process log of this vehicle."""

@@ -69,6 +69,14 @@ def test_truth_and_wait_sim_follow_the_simulation_clock(sitl_vehicle):
     assert v.truth().time_s >= reached
     with pytest.raises(ValueError):
         v.wait_sim(-1.0)
+    start = v.sim_time()                                              # wait_until: a predicate of the
+    assert v.wait_until(lambda: v.sim_time() >= start + 0.5, 5.0)     # simulation clock holds in time,
+    assert v.sim_time() >= start + 0.5
+    start = v.sim_time()                                              # and one that never holds gives
+    assert not v.wait_until(lambda: False, 0.5)                       # up once its budget is spent
+    assert v.sim_time() >= start + 0.5
+    with pytest.raises(ValueError):
+        v.wait_until(lambda: True, float("nan"))
 
 
 @pytest.mark.sitl(airborne=2.5)

@@ -67,17 +67,11 @@ class Flight:
         return hb is not None and is_armed(hb)
 
     def until(self, pred, what: str, timeout: float = 60.0) -> None:
-        """Poll ``pred`` for at most ``timeout`` x SPEED s of simulation time (``timeout`` wall
-        s on an idle machine; a loaded one slows the plant and stretches the budget with it);
-        a wall-clock cap only guards against a hang."""
-        end = self.v.sim_time() + timeout * SPEED
-        hang = time.monotonic() + max(600.0, 10 * timeout)
-        while not pred():
-            now = self.v.sim_time()
-            if now > end or time.monotonic() > hang:
-                pytest.fail(f"not within {timeout * SPEED:g} s of simulation time (at {now:.1f} s): {what}\n"
-                            f"{self.v.logs()}\nMAVProxy:\n{self.mp.text()[-2000:]}")
-            self.v.gcs.poll(0.1)
+        """``pred`` within ``timeout`` x SPEED s of simulation time (``timeout`` wall s on an
+        idle machine; SitlVehicle.wait_until), or the test fails."""
+        if not self.v.wait_until(pred, timeout * SPEED, hang_s=max(600.0, 10 * timeout)):
+            pytest.fail(f"not within {timeout * SPEED:g} s of simulation time (at {self.v.sim_time():.1f} s): "
+                        f"{what}\n{self.v.logs()}\nMAVProxy:\n{self.mp.text()[-2000:]}")
 
     def text(self, start: str, since: float, timeout: float = 30.0) -> None:
         st = self.v.gcs.wait_statustext(lambda s: s.text.startswith(start), timeout, since=since)

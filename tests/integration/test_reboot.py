@@ -6,8 +6,6 @@ reboot, then the vehicle flies again on four rotors. Crash it: arming is refused
 crash as the reason, a reboot puts it back on the ground, whole, and it flies again."""
 from __future__ import annotations
 
-import time
-
 import pytest
 from gs_cli import gs, ok
 
@@ -15,16 +13,10 @@ from groundstation.harness.vehicle import SitlVehicle
 
 
 def until(vehicle, pred, what: str, sim_s: float = 240.0):
-    """Poll ``pred`` until it holds, for at most ``sim_s`` of simulation time (a loaded machine
-    slows the plant, and the budget with it); a wall-clock cap only guards against a hang."""
-    end = vehicle.sim_time() + sim_s
-    hang = time.monotonic() + 600.0
-    while not pred():
-        now = vehicle.sim_time()
-        if now > end or time.monotonic() > hang:
-            pytest.fail(f"not within {sim_s:g} s of simulation time (at {now:.1f} s): {what}\n"
-                        + vehicle.logs())
-        time.sleep(0.1)
+    """``pred`` within ``sim_s`` of simulation time (SitlVehicle.wait_until), or the test fails."""
+    if not vehicle.wait_until(pred, sim_s):
+        pytest.fail(f"not within {sim_s:g} s of simulation time (at {vehicle.sim_time():.1f} s): {what}\n"
+                    + vehicle.logs())
 
 
 def armed(vehicle) -> bool:
