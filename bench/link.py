@@ -36,14 +36,21 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 os.environ["MAVLINK20"] = "1"
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+from bench.proc_cpu import CpuMeter, per_step  # noqa: E402
+
 BIN = Path(sys.executable).parent
 NAN = float("nan")
+KEYS = "ftsitl/*/*/*"
+DRAIN_S = 0.02       # the FIFO subscriber empties its channel this often (wall s)
+DRAIN_ROOM = 1 << 16  # samples the channel holds (the unpaced lockstep makes ~20000 a second)
 WINDOWS = 3          # both measurements keep their best of three (the machine may be shared)
 COV = [NAN] + [0.0] * 20
 
@@ -182,18 +189,34 @@ def read_tick(gcs, plant):
     return int(m.param_value), time.monotonic()
 
 
-def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
+@dataclass
+class Run:
+    """One lockstep run: the best window's step (wall us) and real-time factor, the height it
+    hovered at, and over all its windows the CPU us and the wakes per step of each process's
+    thread groups (bench/proc_cpu.py); from the nodes' exit counters the CPU us per step
+    their loops spent publishing and the samples they put."""
+
+    rtf: float
+    step_us: float
+    alt: float
+    cpu: dict
+    wakes: dict
+    publish_us: dict = field(default_factory=dict)
+    published: int = 0
+
+
+def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None) -> Run:
     pp, ap, gp = free_port(), free_port(), free_port()
     gcs = Gcs(gp)
     env = dict(os.environ)
     extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
-    costs = {}   # node -> CPU us spent publishing per step, over the whole run (from its stats)
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
                               "--seed", "1", "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
     pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port", str(pp),
                               "--gcs-port", str(gp), "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
+    run = None
     try:
         gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
                  time.monotonic() + 60)
@@ -203,14 +226,19 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
                  time.monotonic() + 30)
         plant_addr = ("127.0.0.1", pp)
         best = math.inf
+        meter = CpuMeter({"plant": plant.pid, "autopilot": pilot.pid, "bench": os.getpid()})
         k1, w1 = read_tick(gcs, plant_addr)
+        k0 = k1
+        meter.mark()
         for _ in range(WINDOWS):
             gcs.drain(seconds / WINDOWS)   # keep reading telemetry so the socket buffer never overflows
             k2, w2 = read_tick(gcs, plant_addr)
             best = min(best, (w2 - w1) / (k2 - k1) * 1e6)
             k1, w1 = k2, w2
+        cpu = per_step(meter.since(), k1 - k0, 1e-3)
         pos = gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2)
-        return 2000.0 / best, best, -pos.z, costs
+        run = Run(2000.0 / best, best, -pos.z, cpu, per_step(meter.wakes, k1 - k0))
+        return run
     finally:
         for p in (plant, pilot):
             p.send_signal(2)
@@ -221,8 +249,9 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None):
                 p.kill()
                 continue
             stats = node_stats(err, name)
-            if stats.get(steps):
-                costs[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
+            if run is not None and stats.get(steps):
+                run.publish_us[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
+                run.published += stats.get("zenoh_published", 0)
 
 
 def node_stats(stderr: str, name: str) -> dict:
@@ -234,22 +263,62 @@ def node_stats(stderr: str, name: str) -> dict:
 
 
 class Router:
-    """A zenoh router on a free loopback TCP port and a subscriber counting every sample."""
+    """A zenoh router on a free loopback TCP port and a subscriber that receives every sample.
 
-    def __init__(self):
+    ``subscriber`` "fifo" (the default): the samples queue in a FIFO channel
+    (``zenoh.handlers.FifoChannel``, room for DRAIN_ROOM) that a thread of this process empties
+    every DRAIN_S of wall time, so the subscriber's Python thread wakes 50 times a second
+    rather than for every few samples; it still receives every sample (a full channel would
+    push back on the router, and the publishers would drop: ``delivered_pct`` shows it).
+    "callback": a Python callback per sample, zenoh's callback thread waking for each batch.
+    """
+
+    def __init__(self, subscriber: str = "fifo"):
+        import threading
+
+        import zenoh
+
         from ftsitl.topics.bus import ZenohSpec, open_session
 
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-        self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
+        self.session = open_session(ZenohSpec("router", listen=(self.endpoint,), use_env=False))
         self.samples = 0
-        self.sub = self.session.declare_subscriber("ftsitl/*/*/*", self._count)
+        self._stop = threading.Event()
+        self._drainer = None
+        if subscriber == "callback":
+            self.sub = self.session.declare_subscriber(KEYS, self._count)
+        else:
+            self.sub = self.session.declare_subscriber(KEYS, zenoh.handlers.FifoChannel(DRAIN_ROOM))
+            self._drainer = threading.Thread(target=self._drain, name="bench-subscriber", daemon=True)
+            self._drainer.start()
 
     def _count(self, sample):
         self.samples += 1
 
+    def _drain(self):
+        try_recv = self.sub.try_recv
+        while True:
+            stop = self._stop.wait(DRAIN_S)
+            try:
+                while try_recv() is not None:
+                    self.samples += 1
+            except Exception:   # the channel closed with the session
+                return
+            if stop:
+                return
+
+    def count(self) -> int:
+        """The samples received so far (after two drains: what was queued is counted)."""
+        if self._drainer is not None:
+            time.sleep(2 * DRAIN_S)
+        return self.samples
+
     def close(self):
+        self._stop.set()
+        if self._drainer is not None:
+            self._drainer.join(timeout=2)
         self.sub.undeclare()
         self.session.close()
 
@@ -260,6 +329,8 @@ def main(argv=None):
     ap.add_argument("--round-trips", type=int, default=5000, help="floor round trips per repetition")
     ap.add_argument("--spin-us", type=float, default=300.0, help="poll window of both measurements")
     ap.add_argument("--pairs", type=int, default=2, help="lockstep runs without / with zenoh, alternating")
+    ap.add_argument("--subscriber", choices=("fifo", "callback"), default="fifo",
+                    help="how the bench's subscriber takes the samples (see Router)")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -268,29 +339,55 @@ def main(argv=None):
     floor_us = floor(args.round_trips, args.spin_us * 1e-6)
     blocking_us = floor(args.round_trips // 2, 0.0)
     runs = {False: [], True: []}
-    router = Router()
+    received = []   # samples the subscriber got per zenoh run
+    router = Router(args.subscriber)
     try:
         for _ in range(max(1, args.pairs)):
             for with_zenoh in (False, True):
-                n0, t0 = router.samples, time.monotonic()
-                res = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None)
-                runs[with_zenoh].append((res, (router.samples - n0) / (time.monotonic() - t0)))
+                n0, t0 = router.count(), time.monotonic()
+                run = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None)
+                runs[with_zenoh].append(run)
+                if with_zenoh:
+                    received.append((router.count() - n0, run.published, time.monotonic() - t0))
     finally:
         router.close()
-    (rtf, step_us, alt, _), _ = min(runs[False], key=lambda r: r[0][1])
-    (_, step_z, _, costs), rate = min(runs[True], key=lambda r: r[0][1])
+    plain = min(runs[False], key=lambda r: r.step_us)
+    zen = min(runs[True], key=lambda r: r.step_us)
+    rtf, step_us, alt, step_z = plain.rtf, plain.step_us, plain.alt, zen.step_us
+    costs = zen.publish_us
+    rate = received[runs[True].index(zen)][0] / received[runs[True].index(zen)][2]
+    cpu = min(runs[False], key=lambda r: cpu_total(r.cpu)).cpu
+    cpu_run = min(runs[True], key=lambda r: cpu_total(r.cpu))
+    cpu_z, wakes_z = cpu_run.cpu, cpu_run.wakes
+    delivered = 100 * sum(r[0] for r in received) / max(1, sum(r[1] for r in received))
     print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
     print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus; "
           f"best of {len(runs[False])} runs each, without and with zenoh")
-    print("step_us without zenoh: " + " ".join(f"{r[0][1]:.1f}" for r in runs[False])
-          + "; with zenoh: " + " ".join(f"{r[0][1]:.1f}" for r in runs[True]))
+    print("step_us without zenoh: " + " ".join(f"{r.step_us:.1f}" for r in runs[False])
+          + "; with zenoh: " + " ".join(f"{r.step_us:.1f}" for r in runs[True]))
     print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} "
           f"ratio={step_us / floor_us:.2f}")
     print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
-          f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f}")
+          f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f} "
+          f"delivered_pct={delivered:.1f} (subscriber: {args.subscriber})")
     print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(costs.items()))
           + f" (of step_us={step_us:.1f}: {100 * sum(costs.values()) / step_us:.1f} %)")
+    for label, c in (("without zenoh", cpu), ("with zenoh", cpu_z)):
+        print(f"cpu_us_per_step {label}: " + " ".join(f"{k}={sum(v.values()):.1f}" for k, v in c.items())
+              + f" total={cpu_total(c):.1f}")
+    for label, c in (("cpu_us_per_step", cpu_z), ("wakes_per_step", wakes_z)):
+        print(f"{label} by thread with zenoh: "
+              + "; ".join(f"{k} " + " ".join(f"{g}={u:.2f}" for g, u in sorted(v.items(), key=lambda x: -x[1])
+                                             if u >= 0.01) for k, v in c.items()))
+    print(f"cpu_us_per_step={cpu_total(cpu):.1f} cpu_us_per_step_zenoh={cpu_total(cpu_z):.1f} "
+          f"zenoh_cpu_pct={100 * (cpu_total(cpu_z) / cpu_total(cpu) - 1):.1f} (spin_us={args.spin_us:g}; "
+          f"load {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     return 0
+
+
+def cpu_total(cpu: dict) -> float:
+    """CPU us per step of every process and thread of a run (see :func:`lockstep`)."""
+    return sum(sum(v.values()) for v in cpu.values())
 
 
 if __name__ == "__main__":

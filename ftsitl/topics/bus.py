@@ -182,14 +182,33 @@ class TopicSet:
         """Publish the topics due at simulation time ``t_us`` (call when ``t_us >=
         self.rates.next_due``)."""
         self._calls += 1
-        if self._calls & TIMED_MASK:
-            for name in self.rates.due(t_us):
-                self.put(name, t_us, self._values[name]())
-            return
-        t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
-        for name in self.rates.due(t_us):
-            self.put(name, t_us, self._values[name]())
-        self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * (TIMED_MASK + 1)
+        timed = not self._calls & TIMED_MASK
+        if timed:
+            t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
+        self._put_all(t_us, self.rates.due(t_us))
+        if timed:
+            self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * (TIMED_MASK + 1)
+
+    def _put_all(self, t_us: int, names) -> None:
+        """The samples of ``names`` at ``t_us``: every one encoded first, then put back to
+        back, so the puts of a group come faster than zenoh's transmit thread wakes and most
+        groups leave in one batch (one write, one wake of the router's receiver) rather than
+        in several: measured, the transmit thread's wakes per group of seven fell from about
+        2.5 to 1.5 (docs/zenoh.md, "Cost"). Errors are counted, never raised."""
+        payloads = []
+        for name in names:
+            try:
+                payloads.append((self._pubs[name], self.schemas[name].encode(t_us, self._values[name]())))
+            except Exception:
+                self.stats["zenoh_put_errors"] += 1
+        sent = 0
+        for pub, payload in payloads:
+            try:
+                pub.put(payload)
+                sent += 1
+            except Exception:
+                self.stats["zenoh_put_errors"] += 1
+        self.stats["zenoh_published"] += sent
 
     def put(self, name: str, t_us: int, values) -> None:
         """One sample of ``name`` now, whatever its rate (non-blocking; errors are counted)."""

@@ -139,3 +139,35 @@ def test_values_that_do_not_match_the_fields_fail_at_the_declaration(fake_zenoh)
     s = Schema("two", "plant", [Field("x"), Field("y")])
     with pytest.raises(SchemaError, match="topic two: its values do not match its fields"):
         TopicSet(fake_zenoh, 1, "plant", [(s, 50.0, lambda: (1.0,))])
+
+
+def test_a_group_is_encoded_whole_before_its_first_put_and_errors_lose_only_their_sample(fake_zenoh):
+    """The topics due together are all encoded first, then put back to back (one batch for
+    zenoh's transmit thread); a value function or a put that fails costs only its sample."""
+    log, flying = [], []
+
+    def values(name, fail=False):
+        def fn():
+            log.append(f"values {name}")
+            if fail and flying:   # the declaration's check call passes
+                raise RuntimeError("no value now")
+            return (1.0,)
+        return fn
+
+    class Pub:
+        def __init__(self, name, fail=False):
+            self.name, self.fail = name, fail
+
+        def put(self, payload):
+            log.append(f"put {self.name}")
+            if self.fail:
+                raise RuntimeError("transport gone")
+
+    topics = [(Schema(n, "plant", [Field("x")]), 50.0, values(n, fail=n == "b")) for n in ("a", "b", "c", "d")]
+    ts = TopicSet(fake_zenoh, 1, "plant", topics)
+    ts._pubs = {n: Pub(n, fail=n == "d") for n in ("a", "b", "c", "d")}
+    log.clear()
+    flying.append(True)
+    ts.publish_due(0)
+    assert log == ["values a", "values b", "values c", "values d", "put a", "put c", "put d"]
+    assert ts.stats["zenoh_published"] == 2 and ts.stats["zenoh_put_errors"] == 2
