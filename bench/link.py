@@ -14,15 +14,26 @@ Runs, in one go on this machine:
 
 3. the same lockstep with zenoh: both nodes publish their topics at the default rates
    (``--zenoh-connect`` to a router this script runs on a free loopback TCP port, with a
-   subscriber that receives every sample), alternating with runs without zenoh
-   (``--pairs``, best of each kept). step_us_zenoh / step_us = the cost of the topics.
+   subscriber that receives every sample: see :class:`Router`), alternating with runs
+   without zenoh (``--pairs``, best of each kept). step_us_zenoh / step_us = the cost of the
+   topics.
 
 Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
-``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=...`` (the samples
-the subscriber received per wall second of the zenoh runs, start-up included), then
-``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent in its
-publish calls per step over the best zenoh run (the zenoh_publish_us of its exit counters,
-thread CPU time), a figure the load of a shared machine disturbs far less than the step time.
+``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=... delivered_pct=...``
+(the samples the subscriber received per wall second of the zenoh runs, start-up included,
+and in % of those the nodes put), then ``publish_us_per_step plant=... autopilot=...``: the
+CPU time each node spent in its publish calls per step over the best zenoh run (the
+zenoh_publish_us of its exit counters, thread CPU time). Then the CPU time of the whole
+set-up per simulated step, without and with zenoh, per process (``plant``, ``autopilot``, and
+``bench``: this script, with the router and its subscriber), by thread group with zenoh
+(``main`` the node's loop, zenoh's runtimes ``tx``, ``rx``, ``acc``, ``net``, ``app``, and
+``python`` the Python threads), the wakes per step of the same threads (bench/proc_cpu.py),
+and last ``cpu_us_per_step=... cpu_us_per_step_zenoh=... zenoh_cpu_pct=...`` with the load
+average. Each run's CPU covers its three windows; the run of least total CPU is shown.
+
+The CPU and wake figures are what to compare on a shared machine; the wall figures need a
+quiet one. With the default ``--spin-us`` both nodes poll while they wait, so their loops'
+CPU is close to the wall time; ``--spin-us 0`` (blocking waits) shows the work alone.
 """
 
 from __future__ import annotations
@@ -183,10 +194,18 @@ class Gcs:
                     raise
 
 
-def read_tick(gcs, plant):
-    gcs.send(gcs.mav.param_request_read_encode(1, 25, b"SIM_TICK", -1), plant)
-    m = gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_TICK", time.monotonic() + 2)
-    return int(m.param_value), time.monotonic()
+def read_tick(gcs, plant, tries: int = 3):
+    """(the plant's SIM_TICK, wall time of its answer); asked again after 1 s without one (a
+    loaded machine may drop a datagram)."""
+    for k in range(tries):
+        gcs.send(gcs.mav.param_request_read_encode(1, 25, b"SIM_TICK", -1), plant)
+        try:
+            m = gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_TICK",
+                         time.monotonic() + 1)
+            return int(m.param_value), time.monotonic()
+        except TimeoutError:
+            if k == tries - 1:
+                raise
 
 
 @dataclass

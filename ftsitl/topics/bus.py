@@ -191,10 +191,9 @@ class TopicSet:
 
     def _put_all(self, t_us: int, names) -> None:
         """The samples of ``names`` at ``t_us``: every one encoded first, then put back to
-        back, so the puts of a group come faster than zenoh's transmit thread wakes and most
-        groups leave in one batch (one write, one wake of the router's receiver) rather than
-        in several: measured, the transmit thread's wakes per group of seven fell from about
-        2.5 to 1.5 (docs/zenoh.md, "Cost"). Errors are counted, never raised."""
+        back, so the puts of a group come faster than zenoh's transmit thread wakes and tend
+        to leave in one batch (one write, one wake of the router's receiver) rather than in
+        several (docs/zenoh.md, "Cost"). Errors are counted, never raised."""
         payloads = []
         for name in names:
             try:
