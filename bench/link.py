@@ -302,7 +302,7 @@ class Router:
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-        self.session = open_session(ZenohSpec("router", listen=(self.endpoint,), use_env=False))
+        self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
         self.samples = 0
         self._stop = threading.Event()
         self._drainer = None

@@ -94,7 +94,8 @@ class CpuMeter:
         return out
 
 
-def per_step(counts: dict[str, dict[str, int]], steps: int, scale: float = 1.0) -> dict[str, dict[str, float]]:
+def per_step(counts: dict[str, dict[str, int]], steps: int,
+             scale: float = 1.0) -> dict[str, dict[str, float]]:
     """{name: {group: count x scale per step}} of a :meth:`CpuMeter.since` result (scale 1e-3:
     us per step) or of :attr:`CpuMeter.wakes` over ``steps`` steps."""
     return {name: {g: n * scale / steps for g, n in groups.items()} for name, groups in counts.items()}

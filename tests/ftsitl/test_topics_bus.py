@@ -163,7 +163,8 @@ def test_a_group_is_encoded_whole_before_its_first_put_and_errors_lose_only_thei
             if self.fail:
                 raise RuntimeError("transport gone")
 
-    topics = [(Schema(n, "plant", [Field("x")]), 50.0, values(n, fail=n == "b")) for n in ("a", "b", "c", "d")]
+    topics = [(Schema(n, "plant", [Field("x")]), 50.0, values(n, fail=n == "b"))
+              for n in ("a", "b", "c", "d")]
     ts = TopicSet(fake_zenoh, 1, "plant", topics)
     ts._pubs = {n: Pub(n, fail=n == "d") for n in ("a", "b", "c", "d")}
     log.clear()
