@@ -80,8 +80,8 @@ def main(argv=None) -> int:
         if router.stdout.readline().strip() != "ready":
             raise SystemExit("the router did not start")
         vehicle, meas, stats = Autopilot(), np.zeros(16), {}
-        topics = AutopilotTopics.open(ZenohSpec("peer", connect=(ep,), config_file=args.config, use_env=False),
-                                      1, vehicle, lambda: meas, stats)
+        spec = ZenohSpec("peer", connect=(ep,), config_file=args.config, use_env=False)
+        topics = AutopilotTopics.open(spec, 1, vehicle, lambda: meas, stats)
         time.sleep(1.0)   # connected, routes declared
         t_us = 0
 
