@@ -273,6 +273,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_TAKE_MIN", FLOAT, 0.15, 0.0, 1.0, "", "Smallest |loss| (or regain) of effectiveness the model takes in"),
     _p("FT_EFF_HP", FLOAT, 0.05, 0.0, 100.0, "s", "The roll/pitch effectiveness fit runs on its signals high-passed at this time constant (a slowly varying disturbance torque, cancelled by the attitude loop, biases the fit otherwise; 0: off)"),
     _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
+    _p("ZEN_BATCH_MS", FLOAT, 100.0, 0.0, 1000.0, "ms", "zenoh topics (autopilot/node/topics.py): the samples go out in batches at most this much simulation time apart, each with its own timestamp (0: each sample as it is due)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -193,6 +193,12 @@ def encode_actuators(w_cmd, w_max: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- telemetry
+NED_SIGNS = np.array([1.0, -1.0, -1.0] * 4)
+"""Paper frame (z up, the 12 first entries of the measurement) -> NED position, velocity,
+roll/pitch/yaw and FRD rates, entry by entry: ``meas[:12] * NED_SIGNS`` is :func:`ned_state`
+as one array (the zenoh topics' fast path)."""
+
+
 def ned_state(meas) -> dict:
     """Paper-frame state (the 16-vector) -> NED position/velocity, roll/pitch/yaw, FRD rates."""
     m = meas

@@ -224,21 +224,26 @@ class Run:
     published: int = 0
 
 
-def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None) -> Run:
+def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None) -> Run:
     pp, ap, gp = free_port(), free_port(), free_port()
     gcs = Gcs(gp)
     env = dict(os.environ)
     extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
+    ap_extra = ["--param", f"ZEN_BATCH_MS={batch_ms:g}"] if batch_ms is not None else []
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
                               "--seed", "1", "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
     pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port", str(pp),
-                              "--gcs-port", str(gp), "--spin-us", str(spin_us)] + extra,
+                              "--gcs-port", str(gp), "--spin-us", str(spin_us)] + extra + ap_extra,
                              stderr=subprocess.PIPE, text=True, env=env)
     run = None
     try:
         gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
                  time.monotonic() + 60)
+        if batch_ms is not None:    # the plant's SIM_ZEN_BATCH: a PARAM_SET through the autopilot
+            gcs.send(gcs.mav.param_set_encode(1, 25, b"SIM_ZEN_BATCH", batch_ms, 9), gcs.ap)
+            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_ZEN_BATCH",
+                     time.monotonic() + 10)
         assert gcs.command(400, 1) == 0, "arm refused"
         assert gcs.command(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0) == 0, "takeoff refused"
         gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
@@ -350,6 +355,8 @@ def main(argv=None):
     ap.add_argument("--pairs", type=int, default=2, help="lockstep runs without / with zenoh, alternating")
     ap.add_argument("--subscriber", choices=("fifo", "callback"), default="fifo",
                     help="how the bench's subscriber takes the samples (see Router)")
+    ap.add_argument("--batch-ms", type=float, default=None,
+                    help="ZEN_BATCH_MS and SIM_ZEN_BATCH of both nodes (default: theirs, 100 ms)")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -364,7 +371,8 @@ def main(argv=None):
         for _ in range(max(1, args.pairs)):
             for with_zenoh in (False, True):
                 n0, t0 = router.count(), time.monotonic()
-                run = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None)
+                run = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None,
+                               args.batch_ms)
                 runs[with_zenoh].append(run)
                 if with_zenoh:
                     received.append((router.count() - n0, run.published, time.monotonic() - t0))

@@ -33,6 +33,8 @@ MAVLink NED (north, east, down) and converted to the paper frame in ``wire.py``.
     SIM_ZEN_DIST      Hz    0..500         zenoh topic disturbances
     SIM_ZEN_STATUS    Hz    0..500         zenoh topic plant_status (crashed, on the ground, effectiveness)
                                            (each default 50; 0 off, 500 every control tick)
+    SIM_ZEN_BATCH     ms    0..1000        zenoh: samples sent in batches at most this much sim time
+                                           apart, each with its own timestamp (default 100; 0 each as due)
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ ZENOH_RATE_PARAMS = {"SIM_ZEN_TRUTH": "ground_truth", "SIM_ZEN_ROTORS": "rotor_s
                      "SIM_ZEN_DIST": "disturbances", "SIM_ZEN_STATUS": "plant_status"}
 """Parameter -> the zenoh topic whose rate (Hz of simulation time) it sets."""
 ZENOH_RATE_DEFAULT_HZ = 50.0
+ZENOH_BATCH_DEFAULT_MS = 100.0
 
 
 @dataclass(frozen=True)
@@ -117,6 +120,8 @@ class SimParams:
         for name, topic in ZENOH_RATE_PARAMS.items():
             specs.append(SimParam(name, 0, 500, "Hz", lambda t=topic: self.zenoh_rates[t],
                                   lambda v, t=topic: self._zenoh_rate(t, v)))
+        self.zenoh_batch_ms = ZENOH_BATCH_DEFAULT_MS
+        specs.append(SimParam("SIM_ZEN_BATCH", 0, 1000, "ms", lambda: self.zenoh_batch_ms, self._zenoh_batch))
         self.specs = specs
         self.index = {s.name: i for i, s in enumerate(specs)}
 
@@ -149,6 +154,12 @@ class SimParams:
         topics = getattr(self.node, "topics", None)   # the node's publisher, when zenoh is on
         if topics is not None:
             topics.set_rate(topic, v)
+
+    def _zenoh_batch(self, v):
+        self.zenoh_batch_ms = float(v)
+        topics = getattr(self.node, "topics", None)
+        if topics is not None:
+            topics.set_batch_ms(v)
 
     def _wind_set(self, i, v):
         p = self.world.wind_params

@@ -36,15 +36,19 @@ The queryable ``ftsitl/<sysid>/autopilot/parameters`` answers the parameters in 
 
 from __future__ import annotations
 
+import numpy as np
+
 from ftsitl.topics.bus import TopicSet, open_session
 from ftsitl.topics.schema import Field, Schema, fields_from_regions
 
 from .. import params as pp
 from ..core import layout as L
-from ..wire import ned_state
+from ..wire import NED_SIGNS
 
 COMPONENT = "autopilot"
-_NAN3 = (float("nan"),) * 3
+BATCH_PARAM = "ZEN_BATCH_MS"
+_NAN3 = np.full(3, np.nan)
+F8, F4 = np.dtype("<f8"), np.dtype("<f4")   # the schemas' double and float, little-endian
 TEXT_BYTES = 127   # PX4 log_message.text
 _TEL = {r.name: r for r in L.TELEMETRY}
 _NED = (("x", "m", "north"), ("y", "m", "east"), ("z", "m", "down"),
@@ -97,6 +101,11 @@ LOG_MESSAGE = Schema("log_message", COMPONENT,
 SCHEMAS = {name: Schema(name, COMPONENT, fields, desc) for name, _, desc, fields, _ in TOPICS}
 
 
+def batch_us(batch_ms: float) -> int:
+    """ZEN_BATCH_MS (simulation ms) as TopicSet's batch interval (us)."""
+    return int(round(float(batch_ms) * 1000.0))
+
+
 def param_values(params: pp.ParamStore) -> dict:
     """{name: value} of the parameters in force (INT32 ones as int)."""
     return {s.name: int(params.get(s.name)) if s.type == pp.INT else params.get(s.name)
@@ -114,32 +123,36 @@ class AutopilotTopics:
         tel = ap.core.tel
         core = ap.core
 
+        # the values go as packed bytes (Schema.encode), taken from the arrays in one go
         def tel_values(names):
-            idx = _tel_index(*names)
-            return lambda: tel[idx].tolist()
+            idx = np.array(_tel_index(*names))
+            return lambda: tel[idx].astype(F8, copy=False).tobytes()
 
         def odometry():
-            s = ned_state(meas())
-            return (*s["pos"], *s["vel"], *s["att"], *s["rates"])
+            return (meas()[:12] * NED_SIGNS).astype(F4).tobytes()
+
+        def angular_velocity():
+            return (meas()[9:12] * NED_SIGNS[9:12]).astype(F4).tobytes()
 
         def motors():
-            return (*core.w_cmd.tolist(), *meas()[12:16].tolist())
+            return np.concatenate((core.w_cmd, meas()[12:16])).astype(F4).tobytes()
 
         outer = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9]   # outer_loop's out[6:9]: S_O x, y, S_z
+        law_idx = np.array(_tel_index("att_d", "uf", "tau", "kr", "iscale"))
 
         def law():
             active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
-            surfaces = outer.tolist() if core.armed and active != 1 else _NAN3
-            return (active, *tel[law_idx].tolist(), *surfaces)
+            surfaces = outer if core.armed and active != 1 else _NAN3
+            return bytes((active,)) + tel[law_idx].astype(F8, copy=False).tobytes() + surfaces.astype(F8).tobytes()
 
-        law_idx = _tel_index("att_d", "uf", "tau", "kr", "iscale")
         special = {"vehicle_odometry": odometry, "actuator_motors": motors, "controller_status": law,
-                   "vehicle_angular_velocity": lambda: ned_state(meas())["rates"]}
+                   "vehicle_angular_velocity": angular_velocity}
         topics = [(SCHEMAS[name], ap.params.get(rate), special.get(name) or tel_values(regions))
                   for name, rate, _, _, regions in TOPICS]
         topics.append((LOG_MESSAGE, 0.0, None))
         self.set = TopicSet(session, sysid, COMPONENT, topics,
-                            {"parameters": lambda: param_values(ap.params)}, stats=stats)
+                            {"parameters": lambda: param_values(ap.params)}, stats=stats,
+                            batch_us=batch_us(ap.params.get(BATCH_PARAM)))
         self.rates = self.set.rates
         self.last_us = 0
 
@@ -152,22 +165,25 @@ class AutopilotTopics:
     def publish(self, t_us: int) -> None:
         """After the step of the sample at ``t_us``: the topics due."""
         self.last_us = t_us
-        if t_us >= self.rates.next_due:
+        if t_us >= self.set.next_due:
             self.set.publish_due(t_us)
 
     def restart(self, t_us: int) -> None:
-        self.rates.restart(t_us)
+        self.set.restart(t_us)
 
     def log(self, severity: int, text: str) -> None:
         """A STATUSTEXT as a log_message sample (at the last sample's time)."""
         self.set.put("log_message", self.last_us, (int(severity), text.encode("utf-8")[:TEXT_BYTES]))
 
     def refresh_params(self) -> None:
-        """Re-read the ZEN_RATE_* parameters (after a PARAM_SET)."""
+        """Re-read the ZEN_RATE_* and ZEN_BATCH_MS parameters (after a PARAM_SET)."""
         for name, rate, *_ in TOPICS:
             hz = self.ap.params.get(rate)
             if hz != self.rates.rate_hz(name):
-                self.rates.set_rate(name, hz, self.last_us)
+                self.set.set_rate(name, hz, self.last_us)
+        us = batch_us(self.ap.params.get(BATCH_PARAM))
+        if us != self.set.batch_us:
+            self.set.set_batch_us(us)
 
     def close(self) -> None:
         self.set.close()

@@ -29,9 +29,19 @@ from .schema import KEY_ROOT, Schema, SchemaError, schema_key, topic_key
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 CONFIG_ENV = "ZENOH_CONFIG"
 MODES = ("peer", "client", "router")
-TIMED_MASK = 15
-"""One publish_due call in TIMED_MASK + 1 is timed (thread CPU time, scaled up): the
-``zenoh_publish_us`` estimate costs next to nothing."""
+MAX_BATCH_US = 1_000_000
+NEVER = -(2 ** 62)
+
+
+def check_batch_us(batch_us) -> int:
+    """A batching interval in simulation us, 0..MAX_BATCH_US (1 s); ValueError otherwise."""
+    try:
+        v = int(batch_us)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"zenoh batch interval {batch_us!r}: expected 0..{MAX_BATCH_US} us") from None
+    if not 0 <= v <= MAX_BATCH_US:
+        raise ValueError(f"zenoh batch interval {batch_us!r}: expected 0..{MAX_BATCH_US} us")
+    return v
 
 
 def check_endpoint(text: str) -> str:
@@ -136,11 +146,16 @@ class TopicSet:
     once, measured 12-14 against 28-34 CPU us per step for the autopilot's seven topics at
     50 Hz); ``stats``: the counter dict to add
     ``zenoh_published``, ``zenoh_put_errors``, ``zenoh_query_errors`` and ``zenoh_publish_us``
-    (estimated CPU us this thread spent publishing) to (the node's, printed at its exit).
+    (CPU us this thread spent publishing) to (the node's, printed at its exit);
+    ``batch_us``: the simulation time between sends (0: each sample as it is due). A sample is
+    encoded at its own step, with its own ``timestamp_us``, whatever the batching; batching
+    only delays its delivery, by at most ``batch_us`` (and one interval of the fastest topic),
+    and sends a batch's puts back to back, one wake of zenoh's threads and of the router per
+    batch instead of per step with samples (docs/zenoh.md, "Cost").
     """
 
     def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
-                 phase_us: int = 0, stats: dict | None = None):
+                 phase_us: int = 0, stats: dict | None = None, batch_us: int = 0):
         import zenoh
 
         self.session = session
@@ -158,6 +173,10 @@ class TopicSet:
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_put_errors=0, zenoh_query_errors=0, zenoh_publish_us=0.0)
         self._calls = 0   # the first call (first puts: routes being set up) is not timed
+        self.batch_us = check_batch_us(batch_us)
+        self._pending: list = []     # (publisher, payload) encoded, not sent yet
+        self._last_send = NEVER      # simulation us of the last send
+        self.next_due = self.rates.next_due
         drop = zenoh.CongestionControl.DROP
         self._pubs = {name: session.declare_publisher(topic_key(sysid, component, name),
                                                       congestion_control=drop)
@@ -180,34 +199,66 @@ class TopicSet:
 
     def publish_due(self, t_us: int) -> None:
         """Publish the topics due at simulation time ``t_us`` (call when ``t_us >=
-        self.rates.next_due``)."""
+        self.next_due``): each due sample is encoded now (its values are those of this step),
+        and the samples waiting go out together once ``batch_us`` of simulation time has passed
+        since the last send (at once with ``batch_us`` 0)."""
         self._calls += 1
-        timed = not self._calls & TIMED_MASK
-        if timed:
-            t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
-        self._put_all(t_us, self.rates.due(t_us))
-        if timed:
-            self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * (TIMED_MASK + 1)
+        t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
+        self._encode(t_us, self.rates.due(t_us))
+        if self._pending and t_us >= self._last_send + self.batch_us:
+            self.flush()
+            self._last_send = t_us
+        self._update_due()
+        if self._calls > 1:
+            self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6
 
-    def _put_all(self, t_us: int, names) -> None:
-        """The samples of ``names`` at ``t_us``: every one encoded first, then put back to
-        back, so the puts of a group come faster than zenoh's transmit thread wakes and tend
-        to leave in one batch (one write, one wake of the router's receiver) rather than in
-        several (docs/zenoh.md, "Cost"). Errors are counted, never raised."""
-        payloads = []
+    def _encode(self, t_us: int, names) -> None:
+        """The samples of ``names`` at ``t_us``, encoded, to the pending list (a value or
+        encoding error loses only its sample, counted)."""
+        pending = self._pending
         for name in names:
             try:
-                payloads.append((self._pubs[name], self.schemas[name].encode(t_us, self._values[name]())))
+                pending.append((self._pubs[name], self.schemas[name].encode(t_us, self._values[name]())))
             except Exception:
                 self.stats["zenoh_put_errors"] += 1
+
+    def flush(self) -> None:
+        """Put every pending sample now, back to back: the puts of a batch come faster than
+        zenoh's transmit thread wakes, so they leave in one write and wake the router's
+        receiver once (docs/zenoh.md, "Cost"). Errors are counted, never raised."""
+        pending, self._pending = self._pending, []
         sent = 0
-        for pub, payload in payloads:
+        for pub, payload in pending:
             try:
                 pub.put(payload)
                 sent += 1
             except Exception:
                 self.stats["zenoh_put_errors"] += 1
         self.stats["zenoh_published"] += sent
+        self.next_due = self.rates.next_due
+
+    def restart(self, t_us: int) -> None:
+        """The simulation clock went back to ``t_us``: the samples of before go out first,
+        then every topic is due from there."""
+        self.flush()
+        self._last_send = NEVER
+        self.rates.restart(t_us)
+        self._update_due()
+
+    def set_rate(self, name: str, rate_hz: float, now_us: int = 0) -> None:
+        """A new rate for topic ``name`` (see :meth:`RateDivider.set_rate`)."""
+        self.rates.set_rate(name, rate_hz, now_us)
+        self._update_due()
+
+    def set_batch_us(self, batch_us: int) -> None:
+        """A new batching interval (simulation us; 0: each sample as it is due)."""
+        self.batch_us = check_batch_us(batch_us)
+        self._update_due()
+
+    def _update_due(self) -> None:
+        """next_due: the earliest of the next sample due and, with samples waiting, their send."""
+        due = self.rates.next_due
+        self.next_due = min(due, self._last_send + self.batch_us) if self._pending else due
 
     def put(self, name: str, t_us: int, values) -> None:
         """One sample of ``name`` now, whatever its rate (non-blocking; errors are counted)."""
@@ -218,8 +269,10 @@ class TopicSet:
             self.stats["zenoh_put_errors"] += 1
 
     def close(self, session: bool = True) -> None:
-        """Undeclare everything, and close the session unless ``session`` is False."""
+        """Send what is pending, undeclare everything, and close the session unless
+        ``session`` is False."""
         try:
+            self.flush()
             for q in self._queryables:
                 q.undeclare()
             for p in self._pubs.values():

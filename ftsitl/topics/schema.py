@@ -22,6 +22,8 @@ from dataclasses import dataclass
 KEY_ROOT = "ftsitl"
 TIMESTAMP = "timestamp_us"
 ENCODING = "packed little-endian struct (ULog field types), first field uint64_t timestamp_us"
+STAMP = struct.Struct("<Q")
+"""The timestamp_us that starts every sample."""
 COMPONENTS = ("autopilot", "plant")
 
 # ULog type -> struct code
@@ -112,7 +114,15 @@ class Schema:
         self.size = self.struct.size
 
     def encode(self, t_us: int, values) -> bytes:
-        """One sample: ``t_us`` (simulation us) and the field values in order."""
+        """One sample: ``t_us`` (simulation us) and the field values in order, or ``values``
+        as bytes: the fields already packed (little-endian, in order, no padding: e.g. a
+        float64 array's ``astype("<f8").tobytes()``), which skips a Python float per field;
+        struct.error when they are not this schema's size."""
+        if isinstance(values, bytes):
+            if len(values) != self.size - STAMP.size:
+                raise struct.error(f"topic {self.name}: {len(values)} bytes of fields, want "
+                                   f"{self.size - STAMP.size} ({self.format})")
+            return STAMP.pack(t_us) + values
         return self.struct.pack(t_us, *values)
 
     def to_dict(self, sysid: int) -> dict:

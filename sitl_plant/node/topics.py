@@ -25,11 +25,12 @@ import numpy as np
 from ftsitl.topics.bus import TopicSet, open_session
 from ftsitl.topics.schema import Field, Schema
 
-from ..sim_params import ZENOH_RATE_DEFAULT_HZ
+from ..sim_params import ZENOH_BATCH_DEFAULT_MS, ZENOH_RATE_DEFAULT_HZ
 from .state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS, state_row
 
 COMPONENT = "plant"
 TICK_US = 2000
+F8 = np.dtype("<f8")
 _COL = {c: i for i, c in enumerate(STATE_LOG_COLUMNS)}
 
 
@@ -77,18 +78,20 @@ class PlantTopics:
         self._dist = np.zeros(3)
         self._row_tick = -1
         self.tick = 0   # the last tick published at (or due)
-        values = {
-            "ground_truth": lambda: self._state()[1:13].tolist(),
-            "rotor_speeds": lambda: self._state()[13:17].tolist() + world.rotor_speed_cmd.tolist(),
-            "disturbances": lambda: self._state()[17:23].tolist(),
-            "plant_status": lambda: [int(world.crashed), int(world.on_ground),
-                                     *world.rotor_effectiveness.tolist()],
+        values = {   # packed bytes (Schema.encode): the schemas' doubles, little-endian
+            "ground_truth": lambda: self._state()[1:13].astype(F8, copy=False).tobytes(),
+            "rotor_speeds": lambda: np.concatenate((self._state()[13:17], world.rotor_speed_cmd)).astype(F8).tobytes(),
+            "disturbances": lambda: self._state()[17:23].astype(F8, copy=False).tobytes(),
+            "plant_status": lambda: (bytes((int(world.crashed), int(world.on_ground)))
+                                     + np.asarray(world.rotor_effectiveness, F8).tobytes()),
         }
         rates = params.zenoh_rates if params is not None else {}
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
         topics.append((LOG_MESSAGE, 0.0, None))
         docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
-        self.set = TopicSet(session, sysid, COMPONENT, topics, docs, stats=stats)
+        batch_ms = params.zenoh_batch_ms if params is not None else ZENOH_BATCH_DEFAULT_MS
+        self.set = TopicSet(session, sysid, COMPONENT, topics, docs, stats=stats,
+                            batch_us=round(batch_ms * 1000))
         self.rates = self.set.rates
 
     @classmethod
@@ -107,7 +110,7 @@ class PlantTopics:
         """The topics due at control tick ``tick`` (before its step)."""
         self.tick = tick
         t_us = tick * TICK_US
-        if t_us >= self.rates.next_due:
+        if t_us >= self.set.next_due:
             self.set.publish_due(t_us)
 
     def log(self, text: str, severity: int = SEVERITY_INFO) -> None:
@@ -115,7 +118,10 @@ class PlantTopics:
         self.set.put("log_message", self.tick * TICK_US, (int(severity), text.encode("utf-8")[:TEXT_BYTES]))
 
     def set_rate(self, topic: str, hz: float) -> None:
-        self.rates.set_rate(topic, hz, self.tick * TICK_US)
+        self.set.set_rate(topic, hz, self.tick * TICK_US)
+
+    def set_batch_ms(self, batch_ms: float) -> None:
+        self.set.set_batch_us(round(batch_ms * 1000))
 
     def close(self) -> None:
         self.set.close()

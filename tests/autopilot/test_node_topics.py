@@ -84,6 +84,22 @@ def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
 
 def test_rates_follow_the_parameters(fake_zenoh, flying):
     t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
+    assert t.set.batch_us == 100_000                            # ZEN_BATCH_MS default
+    for k in range(50):
+        t.publish(k * 2000)
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 1   # the first at once, the next 4 wait
+    t.publish(50 * 2000)                                        # ... for the batch after 100 ms:
+    times = [d["timestamp_us"] for d in decoded(fake_zenoh, "vehicle_odometry")]
+    assert times == [0, 20_000, 40_000, 60_000, 80_000, 100_000]   # 50 Hz, each its own time
+    flying.params.set("ZEN_BATCH_MS", 0.0, save=False)          # no batching: each as it is due
+    t.refresh_params()
+    assert t.set.batch_us == 0
+    t.publish(51 * 2000)
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 6
+    t.publish(60 * 2000)
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 7
+    fake_zenoh.puts.clear()
+    t.restart(0)
     for k in range(50):
         t.publish(k * 2000)
     assert len(decoded(fake_zenoh, "vehicle_odometry")) == 5   # 50 Hz default over 0.1 s

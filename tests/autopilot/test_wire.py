@@ -88,6 +88,9 @@ def test_global_and_mission_positions():
     assert wire.mission_position(6, NAN, NAN, 4.0)[2] == 4.0
     assert all(math.isnan(v) for v in wire.mission_position(2, 1.0, 2.0, 3.0))
     assert wire.ned_state(np.arange(16.0))["att"] == (6.0, -7.0, -8.0)
+    meas = np.random.default_rng(3).normal(size=16)
+    ned = wire.ned_state(meas)
+    assert (meas[:12] * wire.NED_SIGNS).tolist() == [*ned["pos"], *ned["vel"], *ned["att"], *ned["rates"]]
 
 
 def test_the_sensor_datagram_unpacker_reads_what_pymavlink_reads_and_refuses_the_rest():

@@ -172,3 +172,51 @@ def test_a_group_is_encoded_whole_before_its_first_put_and_errors_lose_only_thei
     ts.publish_due(0)
     assert log == ["values a", "values b", "values c", "values d", "put a", "put c", "put d"]
     assert ts.stats["zenoh_published"] == 2 and ts.stats["zenoh_put_errors"] == 2
+
+
+def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
+    """batch_us: a sample is encoded at its own step, with its own time and values; the waiting
+    ones go out together once batch_us has passed since the last send, at most batch_us late;
+    a restart and close() send what waits first."""
+    clock = {"v": 0.0}
+    fast = Schema("fast", "plant", [Field("v")])
+    slow = Schema("slow", "plant", [Field("v")])
+    ts = TopicSet(fake_zenoh, 1, "plant", [(fast, 50.0, lambda: (clock["v"],)), (slow, 5.0, lambda: (-clock["v"],))],
+                  batch_us=100_000)
+    fast_dec, slow_dec = Decoder(fast.to_json(1)), Decoder(slow.to_json(1))
+
+    def got(name, dec):
+        return [(r["timestamp_us"], r["v"]) for r in map(dec.decode, fake_zenoh.puts.get(f"ftsitl/1/plant/{name}", []))]
+
+    sent_at = {}
+    for k in range(0, 250):                     # 0.5 s of 500 Hz steps
+        t = k * 2000
+        clock["v"] = float(k)
+        n = len(got("fast", fast_dec))
+        if t >= ts.next_due:
+            ts.publish_due(t)
+        for ts_us, _ in got("fast", fast_dec)[n:]:
+            sent_at[ts_us] = t
+    fast_rows = got("fast", fast_dec)
+    assert [r[0] for r in fast_rows] == list(range(0, 500_000, 20_000))[:len(fast_rows)]
+    assert all(v == ts_us / 2000 for ts_us, v in fast_rows)             # the values of its own step
+    assert all(0 <= sent_at[ts_us] - ts_us <= 100_000 for ts_us in sent_at)
+    assert len(set(sent_at.values())) == 5                               # five batches in 0.5 s, not 25
+    assert got("slow", slow_dec) == [(0, -0.0), (200_000, -100.0), (400_000, -200.0)]
+    waiting = len(ts._pending)
+    before = len(fast_rows) + len(got("slow", slow_dec))
+    assert waiting > 0
+    ts.restart(0)                                                        # the clock went back: the old
+    assert len(got("fast", fast_dec)) + len(got("slow", slow_dec)) == before + waiting
+    assert not ts._pending and ts.stats["zenoh_put_errors"] == 0
+    assert ts.stats["zenoh_published"] == len(got("fast", fast_dec)) + len(got("slow", slow_dec))
+    ts.publish_due(0)                                                    # samples first, then anew
+    assert got("fast", fast_dec)[-1] == (0, 249.0)
+    for bad in (-1, 2_000_000, "x", None):
+        with pytest.raises(ValueError, match="batch interval"):
+            ts.set_batch_us(bad)
+    ts.set_batch_us(300_000)
+    ts.publish_due(20_000)
+    assert ts._pending
+    ts.close(session=False)                                              # close sends what waits
+    assert got("fast", fast_dec)[-1] == (20_000, 249.0) and not ts._pending

@@ -34,6 +34,16 @@ def test_sample_is_packed_little_endian_with_the_timestamp_first():
     assert s.size == len(raw) == 8 + 4 + 1 + 8
 
 
+def test_fields_given_packed_are_the_same_sample_and_a_wrong_size_is_refused():
+    import numpy as np
+    s = Schema("t_arr", "plant", [Field("n", "uint8_t"), Field("a", "double"), Field("b", "double"),
+                                  Field("f", "float")])
+    packed = bytes((3,)) + np.array([1.25, -7.5]).astype("<f8").tobytes() + np.array([0.1]).astype("<f4").tobytes()
+    assert s.encode(42, packed) == s.encode(42, (3, 1.25, -7.5, 0.1))      # float32 rounding alike
+    with pytest.raises(struct.error, match="t_arr: 20 bytes of fields, want 21"):
+        s.encode(42, packed[:-1])
+
+
 def test_decodes_from_the_json_schema_alone():
     s = Schema("t_two", "plant", [Field("x", "double", "m", "north"), Field("txt", "char[6]")])
     text = s.to_json(3)

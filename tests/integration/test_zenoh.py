@@ -166,7 +166,10 @@ def test_record_matches_the_tlog_of_the_same_span(router, vehicles, tmp_path):
         moved += m.z < -0.5
     assert moved, "the vehicle never climbed during the recording"
     texts = {m.text for m in msgs if m.get_type() == "STATUSTEXT"}
-    logged = [m.message for m in u.logged_messages]
+    # the texts of the span both saw (the recorder starts first: on a loaded machine the
+    # vehicle may say "Sensor data lost" before the tlog's link opens)
+    boot = [m.time_boot_ms * 1000 for m in msgs if m.get_srcSystem() == 1 and hasattr(m, "time_boot_ms")]
+    logged = [m.message for m in u.logged_messages if min(boot) <= m.timestamp <= max(boot)]
     assert logged and all(t in texts for t in logged if len(t) <= 50), (logged, texts)
     csv_dir = tmp_path / "csv"
     out = subprocess.run([str(Path(sys.executable).parent / "ulog2csv"), "-o", str(csv_dir), str(ulg)],

@@ -58,6 +58,9 @@ def test_each_topic_carries_the_world_before_the_step(fake_zenoh):
 
 def test_rates_are_sim_params(fake_zenoh):
     _, params, topics = make(fake_zenoh)
+    assert params.get("SIM_ZEN_BATCH") == 100.0
+    params.set("SIM_ZEN_BATCH", 0.0)                           # each sample as it is due
+    assert topics.set.batch_us == 0
     for tick in range(50):
         topics.publish(tick)
     assert len(decoded(fake_zenoh, "ground_truth")) == 5      # 50 Hz default, 0.1 s
