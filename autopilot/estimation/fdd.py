@@ -108,12 +108,18 @@ F_IPREV = 67                    # 3: the model's inertia on the previous tick [k
 F_SDPREV = 70                   # the prior sd of the model error on the previous tick
 F_GAINPREV = 71                 # the loss estimates' gain on the previous tick
 F_LOCK = 72                     # CAND_N: the locked candidate
-F_RING = F_LOCK + CAND_N        # WIN_MAX * SLOT_N: the onsets
+F_LOCKJ = F_LOCK + CAND_N       # CAND_N: the opposite rotor's candidate of the same onset (a regain)
+F_JPOST = F_LOCKJ + CAND_N      # 3: its sums (A, B, C) over the ticks after the switch
+F_HELD = F_JPOST + 3            # 4: loss the model held of each rotor lately (F_LOE's fading peak)
+F_RING = F_HELD + 4             # WIN_MAX * SLOT_N: the onsets
 F_N = F_RING + WIN_MAX * SLOT_N
 # work area of detect: alive (4), wrench (4), acceleration (3), rotor thrusts (4), this
 # tick's signature (12), its trapezoid (12), innovations (4), their inverse variances (4),
-# model accelerations (4), measurements (4), model-error sensitivities (2)
-FDD_WORK_N = 57
+# model accelerations (4), measurements (4), model-error sensitivities (2), per rotor the onset
+# of the largest L and the most likely onset (R_N each, R_*)
+R_N = 6
+R_LMAX, R_OMAX, R_T0ML, R_LML, R_OML, R_LAMML = range(R_N)
+FDD_WORK_N = 57 + 4 * R_N
 
 
 def kalman_gains(dt, rate_sigma, vel_sigma, dist_sigma_nm, dist_sigma_n, inertia, mass):
@@ -216,23 +222,127 @@ def _takeable(lam, eff, lam_min):
 
 
 @njit(cache=True, inline="always")
-def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1):
+def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt):
     """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B, C) of a candidate
     and (E, F) of its roll/pitch channel, with the model's relative error delta (prior
     precision p0) profiled out: A' = A - C F / (E + p0), B' = B - C^2 / (E + p0);
-    lam~ = gain (prior + A' / B'), precision B' / gain^2,
-    L = (B' / gain^2) (lam1 - lam0) (lam~ - (lam0 + lam1) / 2). Returns (L, lam~, T0), T0 =
-    A'^2 / B' the statistic of any loss (or gain) against none."""
+    lam~ = gain (prior + A' / B'), precision P = B' / gain^2, LL(lam) = P (lam lam~ - lam^2 / 2),
+    L = LL(lam1) - max(LL(lam0), ll_alt) (ll_alt: an alternative null on the same channels, the
+    opposite rotor's regain of _regain_ll; -inf none: L = P (lam1 - lam0) (lam~ - (lam0 +
+    lam1) / 2)). Returns (L, lam~, T0), T0 = A'^2 / B' the statistic of any loss (or gain)
+    against none."""
     a = a - c * f / (e + p0)
     b = b - c * c / (e + p0)
     if b <= 0.0:
         return -math.inf, 0.0, 0.0
     lam = gain * (prior + a / b)
-    return b / (gain * gain) * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1)), lam, a * a / b
+    prec = b / (gain * gain)
+    llr = prec * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1))
+    if ll_alt > -math.inf:
+        llr -= max(0.0, ll_alt - prec * (lam0 * lam - 0.5 * lam0 * lam0))
+    return llr, lam, a * a / b
+
+
+@njit(cache=True, inline="always")
+def _regain_ll(a, b, c, e, f, p0, gain, lam_min):
+    """Log-likelihood of the best regain lam in [lam_min, 0] (lam~ units, negative: the rotor
+    gives more thrust than the model holds) of a candidate, against no change: with
+    P = B' / gain^2, lam~ = gain A' / B' (as _llr), LL(lam) = P (lam lam~ - lam^2 / 2), largest
+    at lam~ clamped to [lam_min, 0]; -inf (no such hypothesis) when the model holds no loss of
+    the rotor (lam_min >= 0).
+    Opposite rotors share their channels (roll or pitch axis, yaw, vertical), so their
+    log-likelihoods of one onset compare directly (module doc)."""
+    if lam_min >= 0.0:
+        return -math.inf
+    a = a - c * f / (e + p0)
+    b = b - c * c / (e + p0)
+    if b <= 0.0:
+        return 0.0
+    prec = b / (gain * gain)
+    lam_hat = gain * a / b
+    lam = min(max(lam_hat, lam_min), 0.0)
+    return prec * (lam * lam_hat - 0.5 * lam * lam)
+
+
+@njit(cache=True, inline="always")
+def _regain_min(st, i, lam_take, lam_max):
+    """Largest regain (lam~, negative) rotor i can show: back to full thrust from the loss the
+    model held of it lately (1 - effectiveness, plus the slow residual's reading, telemetry
+    FDD_L1..4: their peak fading over FDD_HELD_T, F_HELD; the residual takes a regain in as it
+    comes), read up to lam_max times as large (as a loss up to FDD_LAM_MAX:
+    an onset estimated late reads larger); 0 (no regain hypothesis) below lam_take."""
+    held = min(st[F_HELD + i], 0.9)
+    return -lam_max * held / (1.0 - held) if held >= lam_take else 0.0
+
+
+@njit(cache=True, inline="always")
+def _slot_regain(st, slot, oe, i, reg, p0, gain):
+    """The regain log-likelihood (_regain_ll) of rotor i's opposite rotor in the onset slot
+    (its sums at st[slot:], the roll/pitch sums (E, F) at st[oe:]); -inf when the model holds
+    no loss of that rotor (reg: the rotors' largest regains, _regain_min)."""
+    j = (i + 2) % 4
+    if reg[j] >= 0.0:
+        return -math.inf
+    oj = slot + j * CAND_N
+    ax = AXIS_OF[i]
+    return _regain_ll(st[oj + C_A], st[oj + C_B], st[oj + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1], p0,
+                      gain, reg[j])
+
+
+@njit(cache=True, inline="always")
+def _beyond(lam, t0, lam_max, h):
+    """Whether a loss estimate lam (statistic against none t0 = P lam^2) is beyond a total
+    loss for sure: the log-likelihood ratio of lam_max against a total loss reaches h
+    (P (lam_max - 1) (lam - (1 + lam_max) / 2) >= h). No rotor loses more than all its thrust:
+    that reads a regain (of the opposite rotor), or a model gone wrong, not a loss."""
+    if lam <= lam_max:
+        return False
+    return t0 / (lam * lam) * (lam_max - 1.0) * (lam - 0.5 * (1.0 + lam_max)) >= h
+
+
+@njit(cache=True, inline="always")
+def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, rot):
+    """Rotor i's most likely onset (largest A'^2 / B') among the onset of its largest L (at
+    st[o_max:]) and the ``back`` onsets before it, into rot (R_T0ML, R_LML, R_OML, R_LAMML).
+    Older onsets are not compared: each onset profiles the model error over its own ticks."""
+    r = i * R_N
+    n0 = ((head - (o_max - i * CAND_N - F_RING) // SLOT_N) + win) % win
+    for n in range(n0, min(n0 + back + 1, nb)):
+        slot = F_RING + ((head - n + win) % win) * SLOT_N
+        oe = slot + 4 * CAND_N
+        o = slot + i * CAND_N
+        ax = AXIS_OF[i]
+        l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1], p0,
+                                0.0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain))
+        if t0_i > rot[r + R_T0ML]:
+            rot[r + R_T0ML] = t0_i; rot[r + R_LML] = l_i; rot[r + R_OML] = o; rot[r + R_LAMML] = lam_i
+
+
+@njit(cache=True, inline="always")
+def _revert_take_in(st, i, rot, reg, gain, prm):
+    """At a revert: the filter takes in what the most likely onset (largest A'^2 / B', rot)
+    shows over all the data of the window: the loss of rotor i (within [0, 1]) or, when it fits
+    better, the opposite rotor's regain (a rotor the model holds partly lost); into the model's
+    effectiveness when it is certain (A'^2 / B' >= FDD_H_TAKE, on the estimated inertia) and at
+    least FDD_TAKE_MIN. Nothing when no onset of rotor i is live (the window moved on)."""
+    j = (i + 2) % 4
+    k = i
+    if reg[j] < 0.0 and rot[j * R_N + R_OML] >= 0.0 and rot[j * R_N + R_LAMML] < 0.0 \
+            and rot[j * R_N + R_T0ML] > rot[i * R_N + R_T0ML]:
+        k = j
+    r = k * R_N
+    if rot[r + R_OML] < 0.0:
+        return
+    eff = st[F_EFF + k]
+    lam = min(max(rot[r + R_LAMML], 1.0 - 1.0 / eff), 1.0) if k == j else min(max(rot[r + R_LAMML], 0.0), 1.0)
+    _compensate(st, int(rot[r + R_OML]), k, lam / gain)
+    if prm[pp.I_FDD_REV_TAKE] > 0.0 and gain == 1.0 and rot[r + R_T0ML] >= prm[pp.I_FDD_H_TAKE] \
+            and _takeable(lam, eff, prm[pp.I_FDD_TAKE_MIN]):
+        st[F_EFF + k] = min(max(eff * (1.0 - lam), 0.05), 1.0)
 
 
 @njit(cache=True)
-def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu, inv_s, g_mean, rho_u):
+def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu, inv_s, g_mean, rho_u, rot):
     """One FDD sample on the channels' measurements y (4) [rad/s, m/s], model accelerations
     u (4) and signature accelerations g (4 x 3, per unit loss of each rotor) of this tick,
     rotor thrusts f (4) [N]; gains (4, 3) from kalman_gains; inertia (3) [kg m^2] the law's;
@@ -241,7 +351,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     heaviest plausible vehicle still reads as one); sd: prior 1 sigma of the model's relative
     acceleration error (FDD_MDL_ERR, FDD_MDL_ERR0 before the estimate is in use); t:
     controller time [s] (the events' time stamps).
-    nu, inv_s (4), g_mean (12), rho_u (2): work. Returns the rotor the fault-tolerant law
+    nu, inv_s (4), g_mean (12), rho_u (2), rot (4 R_N): work. Returns the rotor the fault-tolerant law
     flies for (1..4), 0 none.
     """
     h = prm[pp.I_FDD_H]
@@ -316,13 +426,22 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     o_new = F_RING + head * SLOT_N
     for k in range(SLOT_N):
         st[o_new + k] = 0.0
-    best_l = -math.inf
-    best_o = -1
-    best_i = -1
+    for k in range(4):
+        rot[k * R_N + R_LMAX] = -math.inf; rot[k * R_N + R_OMAX] = -1.0
+        rot[k * R_N + R_T0ML] = -math.inf; rot[k * R_N + R_LML] = -math.inf
+        rot[k * R_N + R_OML] = -1.0; rot[k * R_N + R_LAMML] = 0.0
     take_t0 = prm[pp.I_FDD_H_TAKE]      # a partial loss (or its end) the filter is to take in
+    take_min = prm[pp.I_FDD_TAKE_MIN]
     take_o = -1
     take_i = -1
     take_lam = 0.0
+    # a rotor the model holds (partly) lost may regain its thrust: the opposite rotor's null
+    # includes that regain (a regain reads as a loss of the opposite rotor, on the same axis);
+    # an estimate far above a total loss (FDD_LAM_MAX, on the estimated inertia) is refused
+    lam_max = prm[pp.I_FDD_LAM_MAX] if lam_gain == 1.0 else math.inf
+    lm = prm[pp.I_FDD_LAM_MAX]
+    reg = (_regain_min(st, 0, take_min, lm), _regain_min(st, 1, take_min, lm), _regain_min(st, 2, take_min, lm),
+           _regain_min(st, 3, take_min, lm))
     for n in range(nb):
         slot = F_RING + ((head - n + win) % win) * SLOT_N
         oe = slot + 4 * CAND_N
@@ -330,42 +449,74 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             st[oe + 2 * ax] += rho_u[ax] * rho_u[ax] * inv_s[ax]
             st[oe + 2 * ax + 1] += rho_u[ax] * nu[ax] * inv_s[ax]
         for i in range(4):
-            o = slot + i * CAND_N
-            _cand_step(st, o, i, g_mean, nu, inv_s, rho_u, gains, dt)
+            _cand_step(st, slot + i * CAND_N, i, g_mean, nu, inv_s, rho_u, gains, dt)
+        for i in range(4):
             if f[i] >= prm[pp.I_FDD_F_MIN]:
+                o = slot + i * CAND_N
                 ax = AXIS_OF[i]
                 l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax],
-                                        st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1)
-                if l_i > best_l:
-                    best_l = l_i; best_o = o; best_i = i
-                if l_i <= -h and t0_i > take_t0 and _takeable(lam_i, st[F_EFF + i], prm[pp.I_FDD_TAKE_MIN]):
+                                        st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1,
+                                        _slot_regain(st, slot, oe, i, reg, p0, lam_gain))
+                r = i * R_N
+                if l_i > rot[r + R_LMAX] and not _beyond(lam_i, t0_i, lam_max, h):
+                    rot[r + R_LMAX] = l_i; rot[r + R_OMAX] = o
+                # a loss is not taken in while the opposite rotor may be regaining (its regain
+                # reads the same on the axis): that one is taken in as a regain, or nothing
+                if l_i <= -h and t0_i > take_t0 and _takeable(lam_i, st[F_EFF + i], take_min) \
+                        and (lam_i < 0.0 or reg[(i + 2) % 4] >= 0.0):
                     take_t0 = t0_i; take_o = o; take_i = i; take_lam = lam_i
+    # the decision statistic of a rotor: its largest L (the onset that reads the largest loss),
+    # while its most likely onset (largest A'^2 / B') reads a loss of at least FDD_LAM_ML (an
+    # onset estimated late reads a partial loss larger); else the most likely onset's L
+    best_l = -math.inf
+    best_o = -1
+    best_i = -1
+    any_l = -math.inf                   # the largest L of any rotor and onset (the take-in's guard)
+    lam_ml = prm[pp.I_FDD_LAM_ML]
+    back = int(prm[pp.I_FDD_ML_BACK])
+    for i in range(4):
+        r = i * R_N
+        if rot[r + R_OMAX] >= 0.0:
+            _likely_onset(st, i, int(rot[r + R_OMAX]), head, nb, win, back, reg, p0, lam_gain, lam0, lam1,
+                          rot)
+        any_l = max(any_l, rot[r + R_LMAX])
+        l_i = rot[r + R_LMAX] if rot[r + R_LAMML] >= lam_ml else min(rot[r + R_LML], rot[r + R_LMAX])
+        if l_i > best_l and rot[r + R_OMAX] >= 0.0:
+            best_l = l_i; best_o = int(rot[r + R_OMAX]); best_i = i
     st[F_STAT] = max(best_l, 0.0) / h if judge else 0.0
     if mode == PENDING:
-        # confirmation: the locked candidate's sums over the ticks after the switch alone
+        # confirmation: the locked candidate's sums over the ticks after the switch alone (and
+        # the opposite rotor's, for its regain)
         i = int(st[F_CAND]) - 1
+        j = (i + 2) % 4
         ax = AXIS_OF[i]
         da, db, dc = _cand_step(st, F_LOCK, i, g_mean, nu, inv_s, rho_u, gains, dt)
         st[F_APOST] += da
         st[F_BPOST] += db
         st[F_CPOST] += dc
+        da, db, dc = _cand_step(st, F_LOCKJ, j, g_mean, nu, inv_s, rho_u, gains, dt)
+        st[F_JPOST] += da
+        st[F_JPOST + 1] += db
+        st[F_JPOST + 2] += dc
         st[F_EPOST] += rho_u[ax] * rho_u[ax] * inv_s[ax]
         st[F_FPOST] += rho_u[ax] * nu[ax] * inv_s[ax]
         st[F_NPOST] += 1.0
-        l_c, lam_c, _ = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
-                          lam_gain, lam0, lam1)
+        ll_reg = _regain_ll(st[F_JPOST], st[F_JPOST + 1], st[F_JPOST + 2], st[F_EPOST], st[F_FPOST], p0,
+                            lam_gain, reg[j])
+        l_c, lam_c, t0_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
+                                lam_gain, lam0, lam1, ll_reg)
         st[F_LAMC] = lam_c
-        a = st[F_LOCK + C_A]
-        b = st[F_LOCK + C_B]
-        lam = a / b if b > 0.0 else 0.0
-        if l_c >= h and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9:
-            _compensate(st, F_LOCK, i, lam)
+        refused = _beyond(lam_c, t0_c, lam_max, h)
+        if l_c >= h and not refused and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9:
+            a = st[F_LOCK + C_A]
+            b = st[F_LOCK + C_B]
+            _compensate(st, F_LOCK, i, a / b if b > 0.0 else 0.0)
             st[F_EFF + i] = 0.0
             st[F_NCONF] += 1.0
             st[F_TCONF] = t
             mode = CONFIRMED
-        elif l_c <= -h or st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9:
-            _compensate(st, F_LOCK, i, lam)
+        elif l_c <= -h or refused or st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9:
+            _revert_take_in(st, i, rot, reg, lam_gain, prm)
             st[F_LOST] = 0.0
             st[F_CAND] = 0.0
             st[F_NREV] += 1.0
@@ -375,12 +526,14 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     elif mode == MONITOR and judge and best_l >= h:
         i = best_i
         ax = AXIS_OF[i]
+        slot = best_o - i * CAND_N
         for k in range(CAND_N):
             st[F_LOCK + k] = st[best_o + k]
-        slot = best_o - i * CAND_N
+            st[F_LOCKJ + k] = st[slot + ((i + 2) % 4) * CAND_N + k]
+        st[F_JPOST] = 0.0; st[F_JPOST + 1] = 0.0; st[F_JPOST + 2] = 0.0
         oe = slot + 4 * CAND_N
         _, st[F_LAM], _ = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
-                            st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1)
+                               st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1, -math.inf)
         st[F_CAND] = i + 1
         st[F_PRIOR] = 0.0
         st[F_LAMC] = 0.0
@@ -391,7 +544,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_NSW] += 1.0
         st[F_TSW] = t
         mode = PENDING
-    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0 and best_l < 0.0:
+    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0 and any_l < 0.0:
         # a partial loss of rotor take_i (lam <= FDD_LOE_H0 for sure, and no rotor's total
         # loss more likely than a tolerable one: the first ticks of a total loss read as a
         # regain of the opposite rotor): the filter takes the jump in, the model's
@@ -408,6 +561,9 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     for i in range(4):
         st[F_LOE + i] = 1.0 - st[F_EFF + i] + _loss_reading(st[F_X + 2 * AXIS_OF[i] + 1], i, inertia, f,
                                                                      prm[md.I_L])
+    fade = 1.0 - min(1.0, dt / prm[pp.I_FDD_HELD_T])
+    for i in range(4):
+        st[F_HELD + i] = max(st[F_LOE + i], st[F_HELD + i] * fade)
     if mode == CONFIRMED:
         st[F_LOE + int(st[F_LOST]) - 1] = 1.0
     return int(st[F_LOST])
@@ -427,7 +583,7 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, sd, t, prm,
     b = prm[md.I_B]; l = prm[md.I_L]; dd = prm[md.I_D]; m = prm[md.I_M]
     alive = work[0:4]; wr = work[4:8]; acc = work[8:11]; f = work[11:15]
     g = work[15:27]; g_mean = work[27:39]; nu = work[39:43]; inv_s = work[43:47]
-    u = work[47:51]; y = work[51:55]; rho_u = work[55:57]
+    u = work[47:51]; y = work[51:55]; rho_u = work[55:57]; rot = work[57:57 + 4 * R_N]
     for i in range(4):
         alive[i] = st[F_EFF + i]
         f[i] = b * w_meas[i] * w_meas[i] * alive[i]      # the thrust the rotor gives (and can lose)
@@ -446,4 +602,4 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, sd, t, prm,
         g[i * CH_PER_ROTOR + 1] = -md.TR_SIGN[i] * dd * f[i] / inertia[2]
         g[i * CH_PER_ROTOR + 2] = -kappa * ctilt * f[i] / m
     return fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu, inv_s, g_mean,
-                    rho_u)
+                    rho_u, rot)

@@ -55,15 +55,20 @@ def test_smd_recovers_a_constant_disturbance_from_noisy_velocity():
     assert np.mean(zs) == pytest.approx(d, abs=0.03)
 
 
-def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0, effectiveness=0.0, pulse=0):
+def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0, effectiveness=0.0, pulse=0,
+             restore_at=None, rate_gain=0.0):
     """Hover-like body rates and vertical velocity from a simple model (eq. 1 without drag);
     rotor ``lost_rotor`` keeps ``effectiveness`` of its thrust from t_fail on (for ``pulse``
-    ticks only when pulse > 0). Returns (first rotor found, its time, the FDD state)."""
+    ticks only when pulse > 0; until ``restore_at`` [s] when given). rate_gain [1/s] > 0: the
+    rotor speeds damp the body rates (roll, pitch) as a fault-free attitude loop would, and the
+    yaw rate follows the rotors' drag torque. Returns (first rotor found, its time, the FDD
+    state, the rotors switched to in order)."""
     rng = np.random.default_rng(seed)
     prm = pp.ParamStore().pack()
     prm[pp.I_MDL_KR] = 0.0
+    prm[pp.I_MDL_KT] = 0.0
     ixx, iyy, izz = prm[pp.I_MDL_IXX], prm[pp.I_MDL_IYY], prm[pp.I_MDL_IZZ]
-    l, b, m, g = prm[pp.I_MDL_ARM], prm[pp.I_MDL_B], prm[pp.I_MDL_MASS], prm[pp.I_MDL_G]
+    l, b, m, g, d = prm[pp.I_MDL_ARM], prm[pp.I_MDL_B], prm[pp.I_MDL_MASS], prm[pp.I_MDL_G], prm[pp.I_MDL_D]
     inertia = np.array([ixx, iyy, izz])
     gains = fdd.kalman_gains(DT, prm[pp.I_FDD_RW], prm[pp.I_FDD_RV], prm[pp.I_FDD_QD], prm[pp.I_FDD_QF],
                              inertia, m)
@@ -74,15 +79,22 @@ def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0, effective
     meas = np.zeros(16)
     om = np.zeros(3); vz = 0.0
     found_first = (0, None)
+    switched = []
     for k in range(n):
         t = k * DT
         eff = np.ones(4)
-        if lost_rotor and t >= t_fail and (pulse == 0 or t < t_fail + pulse * DT):
+        if lost_rotor and t >= t_fail and (pulse == 0 or t < t_fail + pulse * DT) and (
+                restore_at is None or t < restore_at):
             eff[lost_rotor - 1] = effectiveness
+        if rate_gain > 0.0:
+            tp, tq = -rate_gain * ixx * om[0], -rate_gain * iyy * om[1]
+            fc = m * g / 4.0 + np.array([-tq, -tp, tq, tp]) / (2.0 * l)
+            w = np.sqrt(np.maximum(fc, 0.01) / b)
         f = b * w ** 2 * eff
         tp = l * (f[3] - f[1]); tq = l * (f[2] - f[0])
+        tr = d * (f[0] - f[1] + f[2] - f[3]) if rate_gain > 0.0 else 0.0
         # true dynamics (possibly heavier than the model); the model's rotors are all healthy
-        om = om + DT * np.array([tp / (ixx * inertia_scale), tq / (iyy * inertia_scale), 0.0])
+        om = om + DT * np.array([tp / (ixx * inertia_scale), tq / (iyy * inertia_scale), tr / izz])
         vz += DT * (f.sum() / m - g)
         meas[9:12] = om + noise * rng.standard_normal(3)
         meas[5] = vz + 5.0 * noise * rng.standard_normal()
@@ -90,14 +102,16 @@ def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0, effective
                            work)
         if found and found_first[0] == 0:
             found_first = (found, t)
-    return found_first[0], found_first[1], st
+        if found and (not switched or switched[-1] != found or st[fdd.F_NPOST] == 0):
+            switched.append(found)
+    return found_first[0], found_first[1], st, switched
 
 
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
 @pytest.mark.parametrize("noise", [0.01, 0.02])
 def test_fdd_names_the_lost_rotor_within_4_ms_and_confirms_it(rotor, noise):
     """Gyro noise 0.01 rad/s (x1 and x2); the first sample after the onset is at t_fail."""
-    found, t, st = _fdd_run(rotor, t_fail=1.0, n=int(1.2 / DT), noise=noise, seed=10 + rotor)
+    found, t, st, _ = _fdd_run(rotor, t_fail=1.0, n=int(1.2 / DT), noise=noise, seed=10 + rotor)
     assert found == rotor
     assert 0.0 <= t - 1.0 <= 0.002 + 1e-9                   # the 1st or 2nd sample
     assert st[fdd.F_MODE] == fdd.CONFIRMED and st[fdd.F_NREV] == 0 and st[fdd.F_EFF + rotor - 1] == 0.0
@@ -110,27 +124,39 @@ def prm_value(name):
 
 def test_fdd_stays_quiet_on_noise_alone():
     for seed in range(10, 15):
-        found, _, st = _fdd_run(0, t_fail=0.0, n=int(20 / DT), noise=0.02, seed=seed)
+        found, _, st, _ = _fdd_run(0, t_fail=0.0, n=int(20 / DT), noise=0.02, seed=seed)
         assert found == 0 and st[fdd.F_NSW] == 0
         assert st[fdd.F_STAT] < 0.5
 
 
-@pytest.mark.parametrize("effectiveness", [
-    pytest.param(0.5, marks=pytest.mark.xfail(
-        strict=True, reason="open (docs/fdd.md): a 50 % loss's unabsorbed residual reads as a total loss")),
-    0.7])
+@pytest.mark.parametrize("effectiveness", [0.5, 0.7])
 def test_fdd_flies_on_with_a_partial_loss(effectiveness):
     """A rotor at 50 % effectiveness or more does not switch to the three-rotor law; the slow
     residual reads the loss (telemetry FDD_L2)."""
-    found, _, st = _fdd_run(2, t_fail=1.0, n=int(3.0 / DT), noise=0.01, seed=20, effectiveness=effectiveness)
+    found, _, st, _ = _fdd_run(2, t_fail=1.0, n=int(3.0 / DT), noise=0.01, seed=20, effectiveness=effectiveness)
     assert found == 0 and st[fdd.F_NSW] == 0
     assert st[fdd.F_LOE + 1] == pytest.approx(1.0 - effectiveness, abs=0.15)
+
+
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+def test_fdd_does_not_read_the_restore_of_a_partly_lost_rotor_as_the_opposite_rotor_lost(rotor):
+    """A rotor at 50 % for 0.1 s, then healthy again, under a rate-damping loop: the regain
+    reads, on the rotor's axis, as a loss of the opposite rotor (issue 12, a fresh-clone CI run:
+    "loss 2.00", confirmed). Neither the switch nor the confirmation may take it for one; the
+    model ends with the rotor (nearly) fully effective again."""
+    opposite = (rotor + 1) % 4 + 1
+    found, _, st, switched = _fdd_run(rotor, t_fail=1.0, n=int(2.0 / DT), noise=0.01, seed=30 + rotor,
+                                      effectiveness=0.5, restore_at=1.1, rate_gain=20.0)
+    assert opposite not in switched, switched
+    assert st[fdd.F_NCONF] == 0 and st[fdd.F_MODE] == fdd.MONITOR and found in (0, rotor)
+    assert st[fdd.F_EFF + opposite - 1] == 1.0
+    assert st[fdd.F_LOE + rotor - 1] == pytest.approx(0.0, abs=0.15)
 
 
 def test_fdd_reverts_a_switch_that_the_data_after_it_do_not_confirm():
     """A 3-tick torque pulse looks like the loss of rotor 2 at first; the data after the switch
     show none: back to the fault-free law, counted and time-stamped."""
-    found, t, st = _fdd_run(2, t_fail=1.0, n=int(1.5 / DT), noise=0.01, seed=21, pulse=3)
+    found, t, st, _ = _fdd_run(2, t_fail=1.0, n=int(1.5 / DT), noise=0.01, seed=21, pulse=3)
     assert found == 2
     assert st[fdd.F_MODE] == fdd.MONITOR and st[fdd.F_LOST] == 0 and st[fdd.F_NSW] == 1
     assert st[fdd.F_NREV] == 1 and st[fdd.F_NCONF] == 0
