@@ -276,7 +276,6 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_LAM_MAX", FLOAT, 2.0, 1.0, 100.0, "", "A loss estimate beyond this (on the estimated inertia; its log-likelihood ratio against a total loss reaching FDD_H) is no loss: a regain of the opposite rotor or a wrong model; the switch and the confirmation refuse it"),
     _p("FDD_LAM_ML", FLOAT, 0.6, -10.0, 10.0, "", "The switch needs, besides the largest L reaching FDD_H, the rotor's most likely onset (largest A'^2 / B') to read a loss of at least this (an onset estimated late reads a partial loss larger; a total loss's first ticks read 0.55-0.75 there in closed loop)"),
     _p("FDD_ML_BACK", INT, 6, 0, 15, "samples", "The most likely onset of FDD_LAM_ML is sought among the onset of the largest L and this many before it"),
-    _p("FDD_REV_TAKE", INT, 0, 0, 1, "", "At a revert the filter takes in the loss (or the opposite rotor's regain) of the most likely onset; 1: also into the model's effectiveness when certain"),
     _p("FDD_HELD_T", FLOAT, 0.5, 0.002, 100.0, "s", "A rotor's regain is judged against the largest loss the model held of it lately: that peak fades with this time constant"),
 )
 

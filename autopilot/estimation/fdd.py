@@ -245,13 +245,10 @@ def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt):
 
 @njit(cache=True, inline="always")
 def _regain_ll(a, b, c, e, f, p0, gain, lam_min):
-    """Log-likelihood of the best regain lam in [lam_min, 0] (lam~ units, negative: the rotor
-    gives more thrust than the model holds) of a candidate, against no change: with
-    P = B' / gain^2, lam~ = gain A' / B' (as _llr), LL(lam) = P (lam lam~ - lam^2 / 2), largest
-    at lam~ clamped to [lam_min, 0]; -inf (no such hypothesis) when the model holds no loss of
-    the rotor (lam_min >= 0).
-    Opposite rotors share their channels (roll or pitch axis, yaw, vertical), so their
-    log-likelihoods of one onset compare directly (module doc)."""
+    """Log-likelihood against no change of a candidate's best regain lam in [lam_min, 0] (lam~,
+    negative: more thrust than the model holds): LL(lam) = P (lam lam~ - lam^2 / 2) as _llr, at
+    lam~ clamped; -inf (no such hypothesis) for lam_min >= 0. Opposite rotors share their
+    channels (axis, yaw, vertical): their log-likelihoods of one onset compare directly."""
     if lam_min >= 0.0:
         return -math.inf
     a = a - c * f / (e + p0)
@@ -269,8 +266,8 @@ def _regain_min(st, i, lam_take, lam_max):
     """Largest regain (lam~, negative) rotor i can show: back to full thrust from the loss the
     model held of it lately (1 - effectiveness, plus the slow residual's reading, telemetry
     FDD_L1..4: their peak fading over FDD_HELD_T, F_HELD; the residual takes a regain in as it
-    comes), read up to lam_max times as large (as a loss up to FDD_LAM_MAX:
-    an onset estimated late reads larger); 0 (no regain hypothesis) below lam_take."""
+    comes), read up to lam_max times as large (an onset estimated late reads larger, as a loss
+    up to FDD_LAM_MAX); 0 (no regain hypothesis) below lam_take."""
     held = min(st[F_HELD + i], 0.9)
     return -lam_max * held / (1.0 - held) if held >= lam_take else 0.0
 
@@ -303,8 +300,8 @@ def _beyond(lam, t0, lam_max, h):
 @njit(cache=True, inline="always")
 def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, rot):
     """Rotor i's most likely onset (largest A'^2 / B') among the onset of its largest L (at
-    st[o_max:]) and the ``back`` onsets before it, into rot (R_T0ML, R_LML, R_OML, R_LAMML).
-    Older onsets are not compared: each onset profiles the model error over its own ticks."""
+    st[o_max:]) and the ``back`` onsets before it, into rot (R_T0ML, R_LML, R_OML, R_LAMML);
+    not over the whole window: each onset profiles the model error over its own ticks."""
     r = i * R_N
     n0 = ((head - (o_max - i * CAND_N - F_RING) // SLOT_N) + win) % win
     for n in range(n0, min(n0 + back + 1, nb)):
@@ -312,19 +309,19 @@ def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, 
         oe = slot + 4 * CAND_N
         o = slot + i * CAND_N
         ax = AXIS_OF[i]
-        l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1], p0,
-                                0.0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain))
+        l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
+                                p0, 0.0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain))
         if t0_i > rot[r + R_T0ML]:
             rot[r + R_T0ML] = t0_i; rot[r + R_LML] = l_i; rot[r + R_OML] = o; rot[r + R_LAMML] = lam_i
 
 
 @njit(cache=True, inline="always")
-def _revert_take_in(st, i, rot, reg, gain, prm):
-    """At a revert: the filter takes in what the most likely onset (largest A'^2 / B', rot)
-    shows over all the data of the window: the loss of rotor i (within [0, 1]) or, when it fits
-    better, the opposite rotor's regain (a rotor the model holds partly lost); into the model's
-    effectiveness when it is certain (A'^2 / B' >= FDD_H_TAKE, on the estimated inertia) and at
-    least FDD_TAKE_MIN. Nothing when no onset of rotor i is live (the window moved on)."""
+def _revert_take_in(st, i, rot, reg, gain):
+    """At a revert the filter takes in what the most likely onset (largest A'^2 / B', rot)
+    shows over the window's data: the loss of rotor i (within [0, 1]) or, when it fits better,
+    the opposite rotor's regain (a rotor the model holds partly lost). The model's
+    effectiveness stays (the take-in of fdd_step may lower it later: taken in at the revert,
+    a loss read on an onset estimated late overshot it). Nothing when no onset is live."""
     j = (i + 2) % 4
     k = i
     if reg[j] < 0.0 and rot[j * R_N + R_OML] >= 0.0 and rot[j * R_N + R_LAMML] < 0.0 \
@@ -336,9 +333,6 @@ def _revert_take_in(st, i, rot, reg, gain, prm):
     eff = st[F_EFF + k]
     lam = min(max(rot[r + R_LAMML], 1.0 - 1.0 / eff), 1.0) if k == j else min(max(rot[r + R_LAMML], 0.0), 1.0)
     _compensate(st, int(rot[r + R_OML]), k, lam / gain)
-    if prm[pp.I_FDD_REV_TAKE] > 0.0 and gain == 1.0 and rot[r + R_T0ML] >= prm[pp.I_FDD_H_TAKE] \
-            and _takeable(lam, eff, prm[pp.I_FDD_TAKE_MIN]):
-        st[F_EFF + k] = min(max(eff * (1.0 - lam), 0.05), 1.0)
 
 
 @njit(cache=True)
@@ -440,8 +434,8 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     # an estimate far above a total loss (FDD_LAM_MAX, on the estimated inertia) is refused
     lam_max = prm[pp.I_FDD_LAM_MAX] if lam_gain == 1.0 else math.inf
     lm = prm[pp.I_FDD_LAM_MAX]
-    reg = (_regain_min(st, 0, take_min, lm), _regain_min(st, 1, take_min, lm), _regain_min(st, 2, take_min, lm),
-           _regain_min(st, 3, take_min, lm))
+    reg = (_regain_min(st, 0, take_min, lm), _regain_min(st, 1, take_min, lm),
+           _regain_min(st, 2, take_min, lm), _regain_min(st, 3, take_min, lm))
     for n in range(nb):
         slot = F_RING + ((head - n + win) % win) * SLOT_N
         oe = slot + 4 * CAND_N
@@ -516,7 +510,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             st[F_TCONF] = t
             mode = CONFIRMED
         elif l_c <= -h or refused or st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9:
-            _revert_take_in(st, i, rot, reg, lam_gain, prm)
+            _revert_take_in(st, i, rot, reg, lam_gain)
             st[F_LOST] = 0.0
             st[F_CAND] = 0.0
             st[F_NREV] += 1.0

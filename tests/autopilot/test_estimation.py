@@ -133,7 +133,8 @@ def test_fdd_stays_quiet_on_noise_alone():
 def test_fdd_flies_on_with_a_partial_loss(effectiveness):
     """A rotor at 50 % effectiveness or more does not switch to the three-rotor law; the slow
     residual reads the loss (telemetry FDD_L2)."""
-    found, _, st, _ = _fdd_run(2, t_fail=1.0, n=int(3.0 / DT), noise=0.01, seed=20, effectiveness=effectiveness)
+    found, _, st, _ = _fdd_run(2, t_fail=1.0, n=int(3.0 / DT), noise=0.01, seed=20,
+                               effectiveness=effectiveness)
     assert found == 0 and st[fdd.F_NSW] == 0
     assert st[fdd.F_LOE + 1] == pytest.approx(1.0 - effectiveness, abs=0.15)
 
