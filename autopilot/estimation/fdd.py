@@ -32,18 +32,18 @@ ticks the GLR keeps A = sum rho nu / S, B = sum rho^2 / S over the rotor's chann
 or pitch axis, yaw, vertical), C = sum rho rho_u / S, and per onset E = sum rho_u^2 / S,
 F = sum rho_u nu / S; delta (prior 1 sigma sd) is profiled out (_llr): lam_hat = A' / B'.
 
-Decision statistic D = max over rotors (f_i >= FDD_F_MIN) and onsets of the log-likelihood
-ratio L of a total loss against FDD_LOE_H0; D / FDD_H is reported (telemetry, log). States:
+D = max over rotors (f_i >= FDD_F_MIN) of the largest L (over onsets) of a total loss against
+FDD_LOE_H0 (or the opposite rotor's regain), while the rotor's most likely onset reads a loss of
+at least FDD_LAM_ML (else that onset's L); D / FDD_H is reported (telemetry, log). States:
 
     MONITOR   D >= FDD_H while judged: switch for that rotor, lock the candidate, PENDING;
               a candidate with A'^2 / B' >= FDD_H_TAKE and L <= -FDD_H (a partial loss, for
-              sure) is taken in while D < 0 (no total loss more likely than a tolerable
-              one): the filter takes its jump, the model's eff_i drops by it (a regain
-              only of a rotor the model holds below full effectiveness)
+              sure; no loss while the opposite rotor may regain) is taken in while no L >= 0:
+              the filter takes its jump, eff_i drops by it (a regain only below full)
     PENDING   the fault-tolerant law flies; the locked candidate's sums over the ticks after
               the switch alone give L_c: L_c >= FDD_H (after FDD_CONF_MIN s): CONFIRMED
-              (latched, the model drops the rotor); L_c <= -FDD_H, or FDD_CONF_T s without a
-              verdict: revert to the fault-free law (the filter takes the jump in, MONITOR)
+              (latched, the model drops the rotor); L_c <= -FDD_H, a loss beyond FDD_LAM_MAX,
+              or FDD_CONF_T s: revert (the filter takes the likely onset's jump in, MONITOR)
 
 ``detect`` returns the rotor the fault-tolerant law is to fly for (pending or confirmed),
 0 for the fault-free law.

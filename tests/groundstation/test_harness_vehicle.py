@@ -86,8 +86,7 @@ def test_inject_failure_sets_partial_and_healthy_rotors_and_refuses_bad_values(s
 
 @pytest.mark.sitl(airborne=2.5)
 def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
-    # a total loss on a vehicle that had none before (a restore within ~0.1 s of a partial
-    # loss can still read as the opposite rotor's loss: issue 12, open; the test above)
+    # a total loss on a vehicle that had none before
     v = sitl_vehicle
     v.wait_sim(1.0)
     t0 = v.gcs.clock()
@@ -95,6 +94,24 @@ def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
     assert v.sim_param("SIM_ROT3_EFF") == 0.0
     st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 3 lost"), 20.0, since=t0)
     assert st is not None and st.text.startswith("FDD: rotor 3 lost"), v.logs()
+
+
+@pytest.mark.sitl(airborne=2.5)
+def test_a_total_loss_right_after_a_partial_loss_and_its_restore_is_named_right(sitl_vehicle):
+    # a fresh-clone CI run (issue 12): the restore of rotor 3 within ~0.1 s of its partial loss
+    # read as rotor 1 lost ("loss 2.00") and was confirmed; a regain is no loss of the opposite rotor
+    v = sitl_vehicle
+    t0 = v.gcs.clock()
+    v.inject_failure(3, effectiveness=0.6)
+    v.inject_failure(3, effectiveness=1.0)
+    assert v.sim_param("SIM_ROT3_EFF") == 1.0
+    v.inject_failure(3)
+    st = v.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 3 lost"), 20.0, since=t0)
+    assert st is not None, v.logs()
+    assert v.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 3 loss confirmed"), 20.0,
+                                 since=t0) is not None, v.logs()
+    wrong = [s.text for s in v.gcs.statustexts if s.time >= t0 and s.text.startswith("FDD: rotor 1")]
+    assert not wrong, wrong
 
 
 def test_set_wind_sets_the_plant_and_bad_values_are_refused(sitl_vehicle):
