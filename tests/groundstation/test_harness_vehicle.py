@@ -99,7 +99,8 @@ def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
 @pytest.mark.sitl(airborne=2.5)
 def test_a_total_loss_right_after_a_partial_loss_and_its_restore_is_named_right(sitl_vehicle):
     # a fresh-clone CI run (issue 12): the restore of rotor 3 within ~0.1 s of its partial loss
-    # read as rotor 1 lost ("loss 2.00") and was confirmed; a regain is no loss of the opposite rotor
+    # read as rotor 1 lost ("loss 2.00") and was confirmed; a regain is no loss of the opposite
+    # rotor (a switch to it can still come in closed loop, reverted: docs/fdd.md, round 3)
     v = sitl_vehicle
     t0 = v.gcs.clock()
     v.inject_failure(3, effectiveness=0.6)
@@ -110,7 +111,8 @@ def test_a_total_loss_right_after_a_partial_loss_and_its_restore_is_named_right(
     assert st is not None, v.logs()
     assert v.gcs.wait_statustext(lambda s: s.text.startswith("FDD: rotor 3 loss confirmed"), 20.0,
                                  since=t0) is not None, v.logs()
-    wrong = [s.text for s in v.gcs.statustexts if s.time >= t0 and s.text.startswith("FDD: rotor 1")]
+    wrong = [s.text for s in v.gcs.statustexts
+             if s.time >= t0 and s.text.startswith("FDD: rotor 1 loss confirmed")]
     assert not wrong, wrong
 
 
