@@ -2,7 +2,7 @@
 
     python tools/ft_compare.py [--spec campaigns/envelope.toml] --seed N --runs N
         [--laws default,linear,paper] [--model-error 0.7] [--workers 2] [--set NAME=VALUE ...]
-        [--share N] [--worst N] [--cases nominal|issue]
+        [--share N] [--worst N] [--by rotor,torque] [--cases nominal|issue]
 
 Flies the failure runs 0..N-1 of the campaign (its draws with ``fail_fraction = 1``; the
 spec's own controller) once per law, in process, and prints per law:
@@ -18,6 +18,9 @@ spec's own controller) once per law, in process, and prints per law:
 * with ``--share N``: on the first N correct-detection flights, flown step by step, the
   terminal terms' share of the pair torque command after the switch, RMS(tau_terminal) /
   RMS(tau_cmd) (the NTSMC's telemetry ``ft_nt``; zero for the other laws).
+
+``--by rotor,torque`` adds, per law, the correct detections split by those draw fields (survived,
+crashed, deviation > 3 m per group), to compare rotors and the extra torque.
 
 ``--cases nominal`` flies instead the nominal vehicle (e = 0, seed 10, default noise), each
 rotor lost at 5 s, hover and a 2 m/s leg (26 s flights); ``--cases issue`` the issue-13
@@ -173,6 +176,23 @@ def summary_lines(rows, law) -> list[str]:
     ]
 
 
+def split_lines(rows, law, fields) -> list[str]:
+    """Correct detections of one law per group of the draw fields (``--by``): n, survived,
+    crashed, deviation > 3 m (a crash counts as above)."""
+    c = [x for x in rows if x["law"] == law and x["correct"]]
+    groups: dict = {}
+    for x in c:
+        groups.setdefault(tuple(x[f] for f in fields), []).append(x)
+    out = []
+    for key in sorted(groups):
+        g = groups[key]
+        big = sum(x["crashed"] or x["max_dev"] is None or x["max_dev"] > 3.0 for x in g)
+        out.append(f"{'':8s}  {' '.join(f'{f} {v}' for f, v in zip(fields, key))}: n {len(g)}"
+                   f"  survived {sum(x['survived'] for x in g)}  crashed {sum(x['crashed'] for x in g)}"
+                   f"  dev>3m {big}")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default=str(ROOT / "campaigns" / "envelope.toml"))
@@ -183,6 +203,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--share", type=int, default=0, metavar="N")
+    ap.add_argument("--by", default="", metavar="FIELDS", help="split correct detections, e.g. rotor,torque")
     ap.add_argument("--cases", choices=["nominal", "issue"], help="fixed cases instead of draws")
     ap.add_argument("--worst", type=int, default=0, metavar="N", help="list the N worst flights per law")
     a = ap.parse_args(argv)
@@ -217,6 +238,9 @@ def main(argv=None) -> int:
     for law in laws:
         for line in summary_lines(rows, law):
             print(line)
+        if a.by:
+            for line in split_lines(rows, law, a.by.split(",")):
+                print(line)
         if a.share:
             c = [x for x in rows if x["law"] == law and x["correct"]][:a.share]
             sh = [terminal_share(x["sc"], x["switch"]) for x in c]

@@ -323,6 +323,28 @@ def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min,
 
 
 @njit(cache=True)
+def spin_ahead(r_s, uf, kr, izz, g_r, horizon, r_end, d):
+    """The spin [rad/s] the gains are scheduled on during the spin-up: the yaw rate predicted
+    horizon [s] ahead, faded back to the measured one as it reaches r_end [rad/s].
+
+    r_s: measured yaw rate, positive in the direction the pair drives the spin; the pair's
+    yaw torque d uf (d [m] the yaw-torque-to-thrust ratio, uf [N] the collective) against the
+    drag kr [N m s] (eq. 1, yaw row: Izz r' = d uf - kr r + Izz g_r), g_r [rad/s^2] the
+    estimators' yaw disturbance in the same sign (with it the acceleration r'(now) is the
+    measured one, whatever the inertia and drag errors), izz [kg m^2] the design inertia.
+    First-order spin-up r(t + h) = r + tau r'(now) (1 - exp(-h / tau)), tau = izz / kr; only
+    a spin that is building up moves the schedule (r' <= 0 leaves the measured spin).
+    """
+    tau = izz / kr
+    acc = (d * uf - kr * r_s) / izz + g_r
+    if acc <= 0.0:
+        return r_s
+    r_p = r_s + tau * acc * (1.0 - math.exp(-horizon / tau))
+    w = min(1.0, max(0.0, r_s) / r_end)
+    return r_s + (1.0 - w) * (r_p - r_s)
+
+
+@njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
              kff_scale, kcache, i_design, g_slow):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
@@ -353,10 +375,16 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     # gain schedule on the measured spin, kept away from r = 0
     r = omega[2]
     rmin = prm[pp.I_FT_R_MIN]
+    s_tab = iscale if i_design >= 1 else 1.0
+    if prm[pp.I_FT_R_AHEAD] > 0.0:
+        # the spin-up scheduled ahead: on the spin predicted FT_R_AHEAD s on (spin_ahead)
+        sgn = 1.0 if axis == 1 else -1.0
+        g_r = g_hat[2] if prm[pp.I_FT_R_AHEAD_G] > 0.0 else 0.0
+        r = sgn * spin_ahead(sgn * r, uf, kr_est, prm[md.I_IZZ] * s_tab, sgn * g_r, prm[pp.I_FT_R_AHEAD],
+                             prm[pp.I_FT_TAB_R0] + prm[pp.I_FT_TAB_DR], prm[md.I_D])
     if abs(r) < rmin:
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
-    s_tab = iscale if i_design >= 1 else 1.0
     s_pp = iscale if i_design == 2 else 1.0
     ixx = prm[md.I_IXX] * s_pp; iyy = prm[md.I_IYY] * s_pp; izz = prm[md.I_IZZ] * s_pp
     tau_r = prm[md.I_TAU]

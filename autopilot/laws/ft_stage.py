@@ -78,6 +78,8 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
     law = int(prm[pp.I_CTL_FT_LAW])
     if law == FT_LAW_LINEAR or law == FT_LAW_ISM:
+        if prm[pp.I_FT_KR_EST] <= 0.0:
+            kr_est = prm[md.I_KR]       # the design drag: nominal (FT_KR_EST = 0)
         for k in range(NTSMC_TEL_N):
             ft_tel[k] = 0.0
         # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says

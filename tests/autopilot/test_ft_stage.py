@@ -1,12 +1,15 @@
 """The fault-tolerant stage (laws/ft_stage.py ft_step): the NTSMC's spin-up handed over to the
 linear law (FT_NT_UNTIL, FT_NT_LIN_DT), the integral sliding mode restarted where the linear law
-takes over, the rate guard on the actuated axis, and the linear law's unactuated-axis gains
-faded in with the measured spin (FT_K_FADE)."""
+takes over, the rate guard on the actuated axis, the linear law's unactuated-axis gains
+faded in with the measured spin (FT_K_FADE), its design drag (FT_KR_EST) and its spin-up
+scheduled on the predicted spin (FT_R_AHEAD, laws/fault_tolerant.py spin_ahead)."""
+import math
+
 import numpy as np
 import pytest
 
 from autopilot import params as pp
-from autopilot.laws.fault_tolerant import FT_INNER_WORK_N, K_CACHE_N, rate_guard
+from autopilot.laws.fault_tolerant import FT_INNER_WORK_N, K_CACHE_N, rate_guard, spin_ahead
 from autopilot.laws.ft_ism import ISM_N
 from autopilot.laws.ft_ntsmc import NTSMC_TEL_N, NTSMC_WORK_N
 from autopilot.laws.ft_stage import ft_step
@@ -20,15 +23,17 @@ def prm(**kw):
     return ps.pack()
 
 
-def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3)):
-    """One ft_step from a fixed state (fresh internal states) -> (uf, tau_cmd, ism, ft_tel)."""
+def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, g_r=0.0):
+    """One ft_step from a fixed state (fresh internal states) -> (uf, tau_cmd, ism, ft_tel);
+    kr: the on-line drag estimate handed in (default the nominal), g_r the yaw disturbance."""
     pos = np.array([0.3, -0.2, 2.4]); vel = np.array([0.2, 0.1, 0.0])
     ref = np.zeros(9); ref[2] = 2.5
     ism = np.zeros(ISM_N); tel = np.zeros(NTSMC_TEL_N)
     kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
     uf, tau, f_idle = ft_step(pos, vel, np.array(eul), np.array(omega), ref, np.zeros(3), np.zeros(3),
-                              np.array([0.3, -0.2, 0.0]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
-                              np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]], 1.0, kcache, p, DT,
+                              np.array([0.3, -0.2, g_r]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
+                              np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]] if kr is None else kr,
+                              1.0, kcache, p, DT,
                               np.zeros(3), np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
                               ism, tel)
     return uf, tau, ism, tel
@@ -80,3 +85,45 @@ def test_k_fade_removes_the_unactuated_axis_gains_before_the_spin_and_not_after(
     # spinning beyond FT_K_FADE x FT_R_MIN: the same law as without the fade
     spun = (0.4, -0.3, 2.5)
     assert step(prm(**fade), 0.5, 2, spun)[1] == step(prm(**base), 0.5, 2, spun)[1]
+
+
+@pytest.mark.parametrize("law", [0, 2])
+def test_the_design_drag_is_the_nominal_one_unless_the_estimate_is_asked_for(law):
+    kr_nom = pp.ParamStore().get("MDL_KR")
+    low = 0.3 * kr_nom                          # e.g. what a yaw disturbance makes of the estimate
+    spun = (0.4, -0.3, 1.5)                     # pole placement (below FT_TAB_R0): kr enters the gains
+    nominal = step(prm(CTL_FT_LAW=law), 0.5, 2, spun)
+    assert step(prm(CTL_FT_LAW=law), 0.5, 2, spun, kr=low)[:2] == nominal[:2]
+    est = prm(CTL_FT_LAW=law, FT_KR_EST=1)
+    assert step(est, 0.5, 2, spun)[:2] == nominal[:2]
+    assert abs(step(est, 0.5, 2, spun, kr=low)[1] - nominal[1]) > 1e-3
+
+
+def test_spin_ahead_predicts_the_first_order_spin_up_and_fades_to_the_measured_spin():
+    kr, izz, d, uf = 6e-3, 1.16e-2, 4.8e-3, 4.9
+    tau = izz / kr; r_inf = d * uf / kr
+    # at rest: r(h) = r_inf (1 - exp(-h / tau)), the yaw row of eq. 1
+    assert spin_ahead(0.0, uf, kr, izz, 0.0, 0.5, 3.0, d) == pytest.approx(r_inf * (1 - math.exp(-0.5 / tau)))
+    assert spin_ahead(0.0, uf, kr, izz, 0.0, 100.0, 3.0, d) == pytest.approx(r_inf)
+    # a measured extra spin acceleration (g_r) moves the prediction; one against the spin-up
+    # that leaves none lets the measured spin stand
+    fast = spin_ahead(0.0, uf, kr, izz, 1.0, 0.5, 3.0, d)
+    assert fast > spin_ahead(0.0, uf, kr, izz, 0.0, 0.5, 3.0, d)
+    assert spin_ahead(0.2, uf, kr, izz, -5.0, 0.5, 3.0, d) == 0.2
+    # the schedule is the measured spin from r_end on, and never below it before
+    for r in (0.0, 0.5, 1.0, 2.0, 2.9, 3.0, 4.0):
+        s_ = spin_ahead(r, uf, kr, izz, 0.0, 0.5, 3.0, d)
+        assert s_ >= r
+        if r >= 3.0:
+            assert s_ == r
+
+
+def test_r_ahead_off_is_the_measured_schedule_and_on_lowers_the_early_coupling_gain():
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0)
+    still = [(p_u, -0.3, 0.1) for p_u in (0.0, 1.0)]
+    gain = [abs(step(prm(**base, FT_R_AHEAD=h), 0.5, 2, still[1])[1]
+                - step(prm(**base, FT_R_AHEAD=h), 0.5, 2, still[0])[1]) for h in (0.0, 1.0, 3.0)]
+    # the torque asked per rad/s of the unactuated axis' rate falls as the schedule looks ahead
+    assert gain[0] > gain[1] > gain[2] > 0.0
+    spun = (0.4, -0.3, 3.5)                     # spun up: the prediction no longer moves the schedule
+    assert step(prm(**base, FT_R_AHEAD=1.0), 0.5, 2, spun)[1] == step(prm(**base), 0.5, 2, spun)[1]
