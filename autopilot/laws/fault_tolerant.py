@@ -334,9 +334,13 @@ def spin_ahead(r_s, uf, kr, izz, g_r, horizon, r_end, d):
     measured one, whatever the inertia and drag errors), izz [kg m^2] the design inertia.
     First-order spin-up r(t + h) = r + tau r'(now) (1 - exp(-h / tau)), tau = izz / kr; only
     a spin that is building up moves the schedule (r' <= 0 leaves the measured spin).
+    d = 0 predicts from g_r alone: the spin-up beyond the design model's (a light or low-drag
+    vehicle, a yaw disturbance adding to the spin).
     """
     tau = izz / kr
     acc = (d * uf - kr * r_s) / izz + g_r
+    if d == 0.0:
+        acc = g_r                   # the excess over the model alone (FT_R_AHEAD_G = 2)
     if acc <= 0.0:
         return r_s
     r_p = r_s + tau * acc * (1.0 - math.exp(-horizon / tau))
@@ -379,9 +383,12 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     if prm[pp.I_FT_R_AHEAD] > 0.0:
         # the spin-up scheduled ahead: on the spin predicted FT_R_AHEAD s on (spin_ahead)
         sgn = 1.0 if axis == 1 else -1.0
-        g_r = g_hat[2] if prm[pp.I_FT_R_AHEAD_G] > 0.0 else 0.0
-        r = sgn * spin_ahead(sgn * r, uf, kr_est, prm[md.I_IZZ] * s_tab, sgn * g_r, prm[pp.I_FT_R_AHEAD],
-                             prm[pp.I_FT_TAB_R0] + prm[pp.I_FT_TAB_DR], prm[md.I_D])
+        mode = prm[pp.I_FT_R_AHEAD_G]
+        g_r = g_hat[2] if mode > 0.0 else 0.0
+        # mode 2: only the spin-up beyond the design model's moves the schedule (uf = 0: no model part)
+        r = sgn * spin_ahead(sgn * r, uf if mode < 2.0 else 0.0, kr_est, prm[md.I_IZZ] * s_tab, sgn * g_r,
+                             prm[pp.I_FT_R_AHEAD], prm[pp.I_FT_TAB_R0] + prm[pp.I_FT_TAB_DR],
+                             prm[md.I_D] if mode < 2.0 else 0.0)
     if abs(r) < rmin:
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
