@@ -274,8 +274,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_EFF_HP", FLOAT, 0.05, 0.0, 100.0, "s", "The roll/pitch effectiveness fit runs on its signals high-passed at this time constant (a slowly varying disturbance torque, cancelled by the attitude loop, biases the fit otherwise; 0: off)"),
     _p("NT_EFF_T", FLOAT, 0.5, -1.0, 60.0, "s", "The fault-free attitude law, its inner-loop disturbance and the FDD use the roll/pitch effectiveness fit's inertia once it has run this long in the air (< 0: never, the nominal inertia)"),
     # FT spin-up scheduled on the predicted spin (issue 13, third round; appended: indices above are stable)
-    _p("FT_R_AHEAD", FLOAT, 0.0, 0.0, 10.0, "s", "FT linear law: during the spin-up its gains are scheduled on the spin predicted this far ahead (laws/fault_tolerant.py spin_ahead; 0: on the measured spin)"),
-    _p("FT_R_AHEAD_G", INT, 1, 0, 2, "", "FT linear law, that prediction: 1 starts from the measured spin acceleration (the model's plus the estimators' yaw disturbance), 0 from the model's alone, 2 from the measured excess over the model's alone (a spin-up faster than the design model's)"),
+    _p("FT_R_AHEAD", FLOAT, 1.0, 0.0, 10.0, "s", "FT linear law: during the spin-up its gains are scheduled on the spin predicted this far ahead (laws/fault_tolerant.py spin_ahead; 0: on the measured spin)"),
+    _p("FT_R_AHEAD_G", INT, 2, 0, 2, "", "FT linear law, that prediction: 1 starts from the measured spin acceleration (the model's plus the estimators' yaw disturbance), 0 from the model's alone, 2 from the measured excess over the model's alone (a spin-up faster than the design model's)"),
     _p("FT_KR_EST", INT, 0, 0, 1, "", "FT laws 0 and 2: rotational drag of their design model, 0 the nominal kr (MDL_KR), 1 the on-line estimate (FT_KR_TC; the yaw disturbance biases it by -Delta_r / r)"),
 )
 

@@ -22,11 +22,13 @@ xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
 which is controllable for any r != 0: the spin couples the two tilt axes and
 sweeps the single torque through every horizontal direction.  The feedback
 is S = K(r, kr) xi (a linear combination, not a terminal surface).  While the spin builds up (|r| < FT_TAB_R0) K
-is the pole-placement gain of this model (ft_gains) on the measured spin
-(|r| >= FT_R_MIN) and the on-line estimate of kr (yaw balance
-Izz r' = -kr r + tau_r).  Pole placement is fragile once spinning (a 30 %
-error in kr or the 70 % inertia error makes the full loop unstable), so from
-|r| >= FT_TAB_R0 + FT_TAB_DR K comes from a robust normalised table
+is the pole-placement gain of this model (ft_gains) on the scheduled spin
+(|r| >= FT_R_MIN; with FT_R_AHEAD > 0 the spin predicted FT_R_AHEAD s ahead, spin_ahead, by
+default from the spin-up beyond the design model's only, FT_R_AHEAD_G = 2) and the design
+drag: the nominal kr (FT_KR_EST = 0, the default) or its on-line estimate (yaw balance
+Izz r' = -kr r + tau_r, biased by -Delta_r / r under a yaw disturbance).  Pole placement
+is fragile once spinning (a 30 % error in kr or the 70 % inertia error makes the full
+loop unstable), so from |r| >= FT_TAB_R0 + FT_TAB_DR K comes from a robust normalised table
 (FT_TAB_R, FT_TAB_K: multi-model optimised off line, independent of kr),
 blended linearly in between.  docs/fault_tolerant_law.md gives the numbers.
 The law is

@@ -118,12 +118,30 @@ def test_spin_ahead_predicts_the_first_order_spin_up_and_fades_to_the_measured_s
             assert s_ == r
 
 
-def test_r_ahead_off_is_the_measured_schedule_and_on_lowers_the_early_coupling_gain():
-    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0)
-    still = [(p_u, -0.3, 0.1) for p_u in (0.0, 1.0)]
-    gain = [abs(step(prm(**base, FT_R_AHEAD=h), 0.5, 2, still[1])[1]
-                - step(prm(**base, FT_R_AHEAD=h), 0.5, 2, still[0])[1]) for h in (0.0, 1.0, 3.0)]
+def coupling_gain(p, g_r=0.0, lost=2):
+    """Torque asked [N m] per rad/s of the unactuated axis' rate (p, pair on pitch; q, on roll),
+    before the spin is up (r = 0.1 rad/s in the pair's direction)."""
+    r = 0.1 if lost in (2, 4) else -0.1
+    rates = [(w, -0.3, r) if lost in (2, 4) else (0.3, w, r) for w in (0.0, 1.0)]
+    return abs(step(p, 0.5, lost, rates[1], g_r=g_r)[1] - step(p, 0.5, lost, rates[0], g_r=g_r)[1])
+
+
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_r_ahead_on_the_model_lowers_the_early_coupling_gain_and_leaves_a_spun_up_vehicle(lost):
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD_G=1)
+    gain = [coupling_gain(prm(**base, FT_R_AHEAD=h), lost=lost) for h in (0.0, 1.0, 3.0)]
     # the torque asked per rad/s of the unactuated axis' rate falls as the schedule looks ahead
     assert gain[0] > gain[1] > gain[2] > 0.0
     spun = (0.4, -0.3, 3.5)                     # spun up: the prediction no longer moves the schedule
-    assert step(prm(**base, FT_R_AHEAD=1.0), 0.5, 2, spun)[1] == step(prm(**base), 0.5, 2, spun)[1]
+    assert step(prm(**base, FT_R_AHEAD=1.0), 0.5, 2, spun)[1] == step(prm(**base, FT_R_AHEAD=0.0), 0.5, 2,
+                                                                        spun)[1]
+
+
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_r_ahead_on_the_excess_moves_only_a_spin_up_faster_than_the_model(lost):
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD=1.0, FT_R_AHEAD_G=2)
+    off = coupling_gain(prm(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD=0.0), lost=lost)
+    sgn = 1.0 if lost in (2, 4) else -1.0       # the spin the pair drives: r > 0 for rotors 2, 4
+    assert coupling_gain(prm(**base), lost=lost) == pytest.approx(off, rel=1e-12)       # no excess
+    assert coupling_gain(prm(**base), g_r=-2.0 * sgn, lost=lost) == pytest.approx(off, rel=1e-12)
+    assert coupling_gain(prm(**base), g_r=3.0 * sgn, lost=lost) < 0.7 * off  # a light or low-drag draw
