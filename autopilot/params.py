@@ -276,7 +276,8 @@ SPECS: tuple[ParamSpec, ...] = (
     # FT spin-up scheduled on the predicted spin (issue 13, third round; appended: indices above are stable)
     _p("FT_R_AHEAD", FLOAT, 1.0, 0.0, 10.0, "s", "FT linear law: during the spin-up its gains are scheduled on the spin predicted this far ahead (laws/fault_tolerant.py spin_ahead; 0: on the measured spin)"),
     _p("FT_R_AHEAD_G", INT, 2, 0, 2, "", "FT linear law, that prediction: 1 starts from the measured spin acceleration (the model's plus the estimators' yaw disturbance), 0 from the model's alone, 2 from the measured excess over the model's alone (a spin-up faster than the design model's)"),
-    _p("FT_KR_EST", INT, 0, 0, 1, "", "FT laws 0 and 2: rotational drag of their design model, 0 the nominal kr (MDL_KR), 1 the on-line estimate (FT_KR_TC; the yaw disturbance biases it by -Delta_r / r)"),
+    _p("FT_KR_EST", INT, 0, 0, 2, "", "FT laws 0 and 2: rotational drag of their design model: 0 the nominal kr (MDL_KR) for FT_KR_T s after the switch, then the on-line estimate (FT_KR_TC; blended over 1 s); 1 the estimate throughout; 2 the nominal throughout. The estimate is biased by -Delta_r / r under a yaw disturbance Delta_r, most in the spin-up"),
+    _p("FT_KR_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: with FT_KR_EST = 0, the design model uses the nominal drag this long after the switch (the spin-up)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -107,7 +107,8 @@ def ft_gains(r, axis, ixx, iyy, izz, kr, tau_rotor, a, b, c, act, K):
     spin r and the estimated rotational drag kr, so that the design follows
     the vehicle (an LQR design leaves the tilt mode near -0.7 +- j r whatever
     the weights, too slow for position keeping; gains on the nominal kr alone
-    do not survive the 70 % drag error).
+    did not survive the 70 % drag error when they flew the whole flight, before the
+    robust table; for the spin-up alone the nominal kr is the default now, FT_KR_EST).
     """
     A = np.empty((NX, NX))
     ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)

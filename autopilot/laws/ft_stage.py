@@ -30,6 +30,21 @@ FT_LAW_NTSMC = 3
 
 
 @njit(cache=True, inline="always")
+def design_drag(kr_est, t_since_switch, prm):
+    """The rotational drag [N m s] of the linear law's design model (FT_KR_EST): 0 the nominal
+    MDL_KR for FT_KR_T s after the switch (the spin-up, where the on-line estimate kr_est is
+    biased by -Delta_r / r under a yaw disturbance Delta_r), then blended into the estimate over
+    1 s; 1 the estimate throughout; 2 the nominal throughout."""
+    mode = prm[pp.I_FT_KR_EST]
+    if mode == 1.0:
+        return kr_est
+    if mode == 2.0:
+        return prm[md.I_KR]
+    w = min(1.0, max(0.0, t_since_switch - prm[pp.I_FT_KR_T]))
+    return (1.0 - w) * prm[md.I_KR] + w * kr_est
+
+
+@njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
             ft_tel):
@@ -78,8 +93,7 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
     law = int(prm[pp.I_CTL_FT_LAW])
     if law == FT_LAW_LINEAR or law == FT_LAW_ISM:
-        if prm[pp.I_FT_KR_EST] <= 0.0:
-            kr_est = prm[md.I_KR]       # the design drag: nominal (FT_KR_EST = 0)
+        kr_est = design_drag(kr_est, t_since_switch, prm)
         for k in range(NTSMC_TEL_N):
             ft_tel[k] = 0.0
         # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says

@@ -1,7 +1,7 @@
 """The fault-tolerant stage (laws/ft_stage.py ft_step): the NTSMC's spin-up handed over to the
 linear law (FT_NT_UNTIL, FT_NT_LIN_DT), the integral sliding mode restarted where the linear law
 takes over, the rate guard on the actuated axis, the linear law's unactuated-axis gains
-faded in with the measured spin (FT_K_FADE), its design drag (FT_KR_EST) and its spin-up
+faded in with the measured spin (FT_K_FADE), its design drag (FT_KR_EST, FT_KR_T) and its spin-up
 scheduled on the predicted spin (FT_R_AHEAD, laws/fault_tolerant.py spin_ahead)."""
 import math
 
@@ -97,6 +97,11 @@ def test_the_design_drag_is_the_nominal_one_unless_the_estimate_is_asked_for(law
     est = prm(CTL_FT_LAW=law, FT_KR_EST=1)
     assert step(est, 0.5, 2, spun)[:2] == nominal[:2]
     assert abs(step(est, 0.5, 2, spun, kr=low)[1] - nominal[1]) > 1e-3
+    # after the spin-up (FT_KR_T, then 1 s of blend) the default flies on the estimate
+    later = step(prm(CTL_FT_LAW=law), 4.5, 2, spun, kr=low)
+    assert later[:2] == step(est, 4.5, 2, spun, kr=low)[:2]
+    assert step(prm(CTL_FT_LAW=law, FT_KR_EST=2), 4.5, 2, spun, kr=low)[:2] == step(
+        prm(CTL_FT_LAW=law), 4.5, 2, spun)[:2]
 
 
 def test_spin_ahead_predicts_the_first_order_spin_up_and_fades_to_the_measured_spin():
