@@ -278,6 +278,11 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_LAM_ML", FLOAT, 0.6, -10.0, 10.0, "", "The switch needs, besides the largest L reaching FDD_H, the rotor's most likely onset (largest A'^2 / B') to read a loss of at least this (an onset estimated late reads a partial loss larger; a total loss's first ticks read 0.55-0.75 there in closed loop)"),
     _p("FDD_ML_BACK", INT, 6, 0, 15, "samples", "The most likely onset of FDD_LAM_ML is sought among the onset of the largest L and this many before it"),
     _p("FDD_HELD_T", FLOAT, 0.5, 0.002, 100.0, "s", "A rotor's regain is judged against the largest loss the model held of it lately: that peak fades with this time constant"),
+    # FT spin-up scheduled on the predicted spin (issue 13, third round; appended: indices above are stable)
+    _p("FT_R_AHEAD", FLOAT, 1.0, 0.0, 10.0, "s", "FT linear law: during the spin-up its gains are scheduled on the spin predicted this far ahead (laws/fault_tolerant.py spin_ahead; 0: on the measured spin)"),
+    _p("FT_R_AHEAD_G", INT, 2, 0, 2, "", "FT linear law, that prediction: 1 starts from the measured spin acceleration (the model's plus the estimators' yaw disturbance), 0 from the model's alone, 2 from the measured excess over the model's alone (a spin-up faster than the design model's)"),
+    _p("FT_KR_EST", INT, 0, 0, 2, "", "FT laws 0 and 2: rotational drag of their design model: 0 the nominal kr (MDL_KR) for FT_KR_T s after the switch, then the on-line estimate (FT_KR_TC; blended over 1 s); 1 the estimate throughout; 2 the nominal throughout. The estimate is biased by -Delta_r / r under a yaw disturbance Delta_r, most in the spin-up"),
+    _p("FT_KR_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: with FT_KR_EST = 0, the design model uses the nominal drag this long after the switch (the spin-up)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -22,11 +22,13 @@ xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
 which is controllable for any r != 0: the spin couples the two tilt axes and
 sweeps the single torque through every horizontal direction.  The feedback
 is S = K(r, kr) xi (a linear combination, not a terminal surface).  While the spin builds up (|r| < FT_TAB_R0) K
-is the pole-placement gain of this model (ft_gains) on the measured spin
-(|r| >= FT_R_MIN) and the on-line estimate of kr (yaw balance
-Izz r' = -kr r + tau_r).  Pole placement is fragile once spinning (a 30 %
-error in kr or the 70 % inertia error makes the full loop unstable), so from
-|r| >= FT_TAB_R0 + FT_TAB_DR K comes from a robust normalised table
+is the pole-placement gain of this model (ft_gains) on the scheduled spin
+(|r| >= FT_R_MIN; with FT_R_AHEAD > 0 the spin predicted FT_R_AHEAD s ahead, spin_ahead, by
+default from the spin-up beyond the design model's only, FT_R_AHEAD_G = 2) and the design
+drag: the nominal kr (FT_KR_EST = 0, the default) or its on-line estimate (yaw balance
+Izz r' = -kr r + tau_r, biased by -Delta_r / r under a yaw disturbance).  Pole placement
+is fragile once spinning (a 30 % error in kr or the 70 % inertia error makes the full
+loop unstable), so from |r| >= FT_TAB_R0 + FT_TAB_DR K comes from a robust normalised table
 (FT_TAB_R, FT_TAB_K: multi-model optimised off line, independent of kr),
 blended linearly in between.  docs/fault_tolerant_law.md gives the numbers.
 The law is
@@ -105,7 +107,8 @@ def ft_gains(r, axis, ixx, iyy, izz, kr, tau_rotor, a, b, c, act, K):
     spin r and the estimated rotational drag kr, so that the design follows
     the vehicle (an LQR design leaves the tilt mode near -0.7 +- j r whatever
     the weights, too slow for position keeping; gains on the nominal kr alone
-    do not survive the 70 % drag error).
+    did not survive the 70 % drag error when they flew the whole flight, before the
+    robust table; for the spin-up alone the nominal kr is the default now, FT_KR_EST).
     """
     A = np.empty((NX, NX))
     ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)
@@ -323,6 +326,32 @@ def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min,
 
 
 @njit(cache=True)
+def spin_ahead(r_s, uf, kr, izz, g_r, horizon, r_end, d):
+    """The spin [rad/s] the gains are scheduled on during the spin-up: the yaw rate predicted
+    horizon [s] ahead, faded back to the measured one as it reaches r_end [rad/s].
+
+    r_s: measured yaw rate, positive in the direction the pair drives the spin; the pair's
+    yaw torque d uf (d [m] the yaw-torque-to-thrust ratio, uf [N] the collective) against the
+    drag kr [N m s] (eq. 1, yaw row: Izz r' = d uf - kr r + Izz g_r), g_r [rad/s^2] the
+    estimators' yaw disturbance in the same sign (with it the acceleration r'(now) is the
+    measured one, whatever the inertia and drag errors), izz [kg m^2] the design inertia.
+    First-order spin-up r(t + h) = r + tau r'(now) (1 - exp(-h / tau)), tau = izz / kr; only
+    a spin that is building up moves the schedule (r' <= 0 leaves the measured spin).
+    d = 0 predicts from g_r alone: the spin-up beyond the design model's (a light or low-drag
+    vehicle, a yaw disturbance adding to the spin).
+    """
+    tau = izz / kr
+    acc = (d * uf - kr * r_s) / izz + g_r
+    if d == 0.0:
+        acc = g_r                   # the excess over the model alone (FT_R_AHEAD_G = 2)
+    if acc <= 0.0:
+        return r_s
+    r_p = r_s + tau * acc * (1.0 - math.exp(-horizon / tau))
+    w = min(1.0, max(0.0, r_s) / r_end)
+    return r_s + (1.0 - w) * (r_p - r_s)
+
+
+@njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
              kff_scale, kcache, i_design, g_slow):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
@@ -353,10 +382,19 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     # gain schedule on the measured spin, kept away from r = 0
     r = omega[2]
     rmin = prm[pp.I_FT_R_MIN]
+    s_tab = iscale if i_design >= 1 else 1.0
+    if prm[pp.I_FT_R_AHEAD] > 0.0:
+        # the spin-up scheduled ahead: on the spin predicted FT_R_AHEAD s on (spin_ahead)
+        sgn = 1.0 if axis == 1 else -1.0
+        mode = prm[pp.I_FT_R_AHEAD_G]
+        g_r = g_hat[2] if mode > 0.0 else 0.0
+        # mode 2: only the spin-up beyond the design model's moves the schedule (uf = 0: no model part)
+        r = sgn * spin_ahead(sgn * r, uf if mode < 2.0 else 0.0, kr_est, prm[md.I_IZZ] * s_tab, sgn * g_r,
+                             prm[pp.I_FT_R_AHEAD], prm[pp.I_FT_TAB_R0] + prm[pp.I_FT_TAB_DR],
+                             prm[md.I_D] if mode < 2.0 else 0.0)
     if abs(r) < rmin:
         # before the spin has built up: schedule as if spinning the way it will
         r = rmin if axis == 1 else -rmin
-    s_tab = iscale if i_design >= 1 else 1.0
     s_pp = iscale if i_design == 2 else 1.0
     ixx = prm[md.I_IXX] * s_pp; iyy = prm[md.I_IYY] * s_pp; izz = prm[md.I_IZZ] * s_pp
     tau_r = prm[md.I_TAU]
