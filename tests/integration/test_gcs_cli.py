@@ -296,7 +296,7 @@ def _stop_sitl(proc: subprocess.Popen) -> tuple[str, str]:
 def test_sitl_command_runs_until_ctrl_c(tmp_path):
     n = _free_instance()
     proc = _start_sitl(tmp_path, "--instance", n, "--speed", 2)
-    hb = sysid = None
+    hb = sysid = healthy = None
     try:
         with Link(f"udpin:127.0.0.1:{14540 + n}") as link:      # the MAVSDK port of instance n
             end = time.monotonic() + STARTUP_S
@@ -306,13 +306,20 @@ def test_sitl_command_runs_until_ctrl_c(tmp_path):
                 except LinkTimeout:
                     pass
             sysid = link.target_system
+            # running means stepping: the sensor data flows (the pre-arm bit of SYS_STATUS), so
+            # the Ctrl-C below does not land in a cold numba compile of the first step
+            prearm = mavlink2.MAV_SYS_STATUS_PREARM_CHECK
+            healthy = hb is not None and link.wait_for(
+                lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & prearm,
+                max(1.0, end - time.monotonic()), raise_on_timeout=False)
     finally:
         out, err = _stop_sitl(proc)
     assert hb is not None, f"no heartbeat on 14540+{n} (rc {proc.returncode}):\n{out}\n{err[-3000:]}"
+    assert healthy, f"no healthy sensors on 14540+{n}:\n{out}\n{err[-3000:]}"
     assert sysid == n + 1
     assert proc.returncode == 0, err
-    assert f"udp 127.0.0.1:{14560 + n}" in out and "-> udp 127.0.0.1:14550" in out
-    assert f"-> udp 127.0.0.1:{14540 + n}" in out and "stopped (plant 0, autopilot 0)" in out
+    assert f"udp 127.0.0.1:{14560 + n}" in out and "-> udp 127.0.0.1:14550" in out, out
+    assert f"-> udp 127.0.0.1:{14540 + n}" in out and "stopped (plant 0, autopilot 0)" in out, out
     # the exit: the counters in words, no raw JSON; the children's lines relayed to stderr
     summary = out.split("stopped (plant 0, autopilot 0)")[1]
     assert "lockstep ticks" in summary and "control steps" in summary and "problems" in summary

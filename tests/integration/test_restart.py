@@ -7,6 +7,7 @@ import signal
 import sys
 import time
 
+from autopilot.params import SPEC_BY_NAME
 from groundstation.harness.processes import free_udp_port, spawn, stop_processes
 from groundstation.link import Link, mavlink2
 
@@ -52,7 +53,7 @@ def test_kill_9_during_param_set_bursts_loses_no_acknowledged_value(tmp_path):
             link.close()
         assert sorted(p.name for p in tmp_path.iterdir()) == ["autopilot.err", "params.json"], kill
         saved = json.loads(params.read_text())              # valid JSON, every kill
-        for name, value in acked.items():
-            got = round(saved.get(name, 0.0), 3)
+        for name, value in acked.items():   # the file holds the values that are not the default
+            got = round(saved.get(name, SPEC_BY_NAME[name].default), 3)
             assert got >= value and got in sent[name], (kill, name, value, got)
     assert len(acked) == len(NAMES)
