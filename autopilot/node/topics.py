@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ftsitl.topics.bus import TopicSet, open_session
+from ftsitl.topics.bus import TopicSet, batch_us_from_ms, open_session
 from ftsitl.topics.schema import Field, Schema, fields_from_regions
 
 from .. import params as pp
@@ -101,11 +101,6 @@ LOG_MESSAGE = Schema("log_message", COMPONENT,
 SCHEMAS = {name: Schema(name, COMPONENT, fields, desc) for name, _, desc, fields, _ in TOPICS}
 
 
-def batch_us(batch_ms: float) -> int:
-    """ZEN_BATCH_MS (simulation ms) as TopicSet's batch interval (us)."""
-    return int(round(float(batch_ms) * 1000.0))
-
-
 def param_values(params: pp.ParamStore) -> dict:
     """{name: value} of the parameters in force (INT32 ones as int)."""
     return {s.name: int(params.get(s.name)) if s.type == pp.INT else params.get(s.name)
@@ -152,7 +147,7 @@ class AutopilotTopics:
         topics.append((LOG_MESSAGE, 0.0, None))
         self.set = TopicSet(session, sysid, COMPONENT, topics,
                             {"parameters": lambda: param_values(ap.params)}, stats=stats,
-                            batch_us=batch_us(ap.params.get(BATCH_PARAM)))
+                            batch_us=batch_us_from_ms(ap.params.get(BATCH_PARAM)))
         self.rates = self.set.rates
         self.last_us = 0
 
@@ -181,7 +176,7 @@ class AutopilotTopics:
             hz = self.ap.params.get(rate)
             if hz != self.rates.rate_hz(name):
                 self.set.set_rate(name, hz, self.last_us)
-        us = batch_us(self.ap.params.get(BATCH_PARAM))
+        us = batch_us_from_ms(self.ap.params.get(BATCH_PARAM))
         if us != self.set.batch_us:
             self.set.set_batch_us(us)
 

@@ -44,6 +44,12 @@ def check_batch_us(batch_us) -> int:
     return v
 
 
+def batch_us_from_ms(batch_ms: float) -> int:
+    """A batching interval given in simulation ms (the nodes' ZEN_BATCH_MS, SIM_ZEN_BATCH) in
+    us, checked as :func:`check_batch_us`."""
+    return check_batch_us(round(float(batch_ms) * 1000.0))
+
+
 def check_endpoint(text: str) -> str:
     """A zenoh endpoint ``proto/address`` (``tcp/127.0.0.1:7447``); ValueError otherwise."""
     proto, sep, addr = str(text).partition("/")
@@ -235,7 +241,7 @@ class TopicSet:
             except Exception:
                 self.stats["zenoh_put_errors"] += 1
         self.stats["zenoh_published"] += sent
-        self.next_due = self.rates.next_due
+        self._update_due()
 
     def restart(self, t_us: int) -> None:
         """The simulation clock went back to ``t_us``: the samples of before go out first,

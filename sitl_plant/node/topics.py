@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ftsitl.topics.bus import TopicSet, open_session
+from ftsitl.topics.bus import TopicSet, batch_us_from_ms, open_session
 from ftsitl.topics.schema import Field, Schema
 
 from ..sim_params import ZENOH_BATCH_DEFAULT_MS, ZENOH_RATE_DEFAULT_HZ
@@ -91,7 +91,7 @@ class PlantTopics:
         docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
         batch_ms = params.zenoh_batch_ms if params is not None else ZENOH_BATCH_DEFAULT_MS
         self.set = TopicSet(session, sysid, COMPONENT, topics, docs, stats=stats,
-                            batch_us=round(batch_ms * 1000))
+                            batch_us=batch_us_from_ms(batch_ms))
         self.rates = self.set.rates
 
     @classmethod
@@ -121,7 +121,7 @@ class PlantTopics:
         self.set.set_rate(topic, hz, self.tick * TICK_US)
 
     def set_batch_ms(self, batch_ms: float) -> None:
-        self.set.set_batch_us(round(batch_ms * 1000))
+        self.set.set_batch_us(batch_us_from_ms(batch_ms))
 
     def close(self) -> None:
         self.set.close()
