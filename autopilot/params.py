@@ -283,6 +283,9 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_R_AHEAD_G", INT, 2, 0, 2, "", "FT linear law, that prediction: 1 starts from the measured spin acceleration (the model's plus the estimators' yaw disturbance), 0 from the model's alone, 2 from the measured excess over the model's alone (a spin-up faster than the design model's)"),
     _p("FT_KR_EST", INT, 0, 0, 2, "", "FT laws 0 and 2: rotational drag of their design model: 0 the nominal kr (MDL_KR) for FT_KR_T s after the switch, then the on-line estimate (FT_KR_TC; blended over 1 s); 1 the estimate throughout; 2 the nominal throughout. The estimate is biased by -Delta_r / r under a yaw disturbance Delta_r, most in the spin-up"),
     _p("FT_KR_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: with FT_KR_EST = 0, the design model uses the nominal drag this long after the switch (the spin-up)"),
+    # FDD model-error bound (issue 12, fourth round; appended: indices above are stable)
+    _p("FDD_MDL_LO", FLOAT, -0.55, -1e9, 0.0, "", "Smallest relative error of the FDD model's roll/pitch acceleration its test allows: the vehicle answers at least 1 + this of the model's acceleration (the nominal inertia of the heaviest draw: -0.47); the profile of the model error is bounded below by it, so that it cannot take the sign of a rotor's loss on its axis (below -1e3: unbounded)"),
+    _p("FDD_MDL_HI", FLOAT, 3.1, 0.0, 1e9, "", "Largest relative error of the FDD model's roll/pitch acceleration its test allows (the lightest draw of the envelope on the nominal inertia: +3.1); the profile of the model error is bounded above by it (above 1e3: unbounded)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

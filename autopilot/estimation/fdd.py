@@ -222,7 +222,38 @@ def _takeable(lam, eff, lam_min):
 
 
 @njit(cache=True, inline="always")
-def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt):
+def _ll_prof(lam, a, b, c, ep, f, dlim):
+    """The log-likelihood of a loss lam (the model's units, before the gain) with the model's
+    relative error delta profiled out over dlim[0] <= delta <= dlim[1]: max over delta of
+    lam A + delta F - lam^2 B / 2 - delta^2 ep / 2 - lam delta C (ep = E + p0), up to a term
+    common to the slot."""
+    d = min(max((f - lam * c) / ep, dlim[0]), dlim[1])
+    return lam * a + d * f - 0.5 * lam * lam * b - 0.5 * d * d * ep - lam * d * c
+
+
+@njit(cache=True, inline="always")
+def _lam_prof(a, b, c, ep, f, dlim):
+    """The loss (the model's units) of largest _ll_prof: the unbounded profile's A' / B' while its
+    delta is within dlim, else the one at the bound its delta passes, (A - bound C) / B (the
+    profile is concave and smooth: its maximum is the one of these that lies in its own range,
+    the best of the three)."""
+    lam_u = (a - c * f / ep) / (b - c * c / ep)
+    d_u = (f - lam_u * c) / ep
+    if dlim[0] <= d_u <= dlim[1]:
+        return lam_u
+    best = lam_u
+    ll_best = _ll_prof(lam_u, a, b, c, ep, f, dlim)
+    for k in range(2):
+        lam_k = (a - dlim[k] * c) / b
+        ll_k = _ll_prof(lam_k, a, b, c, ep, f, dlim)
+        if ll_k > ll_best:
+            best = lam_k
+            ll_best = ll_k
+    return best
+
+
+@njit(cache=True, inline="always")
+def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt, dlim):
     """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B, C) of a candidate
     and (E, F) of its roll/pitch channel, with the model's relative error delta (prior
     precision p0) profiled out: A' = A - C F / (E + p0), B' = B - C^2 / (E + p0);
@@ -230,33 +261,54 @@ def _llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt):
     L = LL(lam1) - max(LL(lam0), ll_alt) (ll_alt: an alternative null on the same channels, the
     opposite rotor's regain of _regain_ll; -inf none: L = P (lam1 - lam0) (lam~ - (lam0 +
     lam1) / 2)). Returns (L, lam~, T0), T0 = A'^2 / B' the statistic of any loss (or gain)
-    against none."""
-    a = a - c * f / (e + p0)
-    b = b - c * c / (e + p0)
-    if b <= 0.0:
+    against none.
+
+    dlim = (lo, hi) not (-inf, inf) (FDD_MDL_LO, FDD_MDL_HI): delta is profiled over [lo, hi]
+    only (the vehicle answers 1 + lo to 1 + hi times the model's roll/pitch acceleration),
+    LL(lam) = _ll_prof(lam / gain) - _ll_prof(0) and T0 = 2 max LL: an unbounded delta fits the
+    axis' response to a loss of either opposite rotor (delta -6 or +10 in the first ticks after a
+    loss while the law reacts) and leaves the yaw and vertical channels, which do not tell
+    opposite rotors apart, to decide (docs/fdd.md, round 4)."""
+    ap = a - c * f / (e + p0)
+    bp = b - c * c / (e + p0)
+    if bp <= 0.0:
         return -math.inf, 0.0, 0.0
-    lam = gain * (prior + a / b)
-    prec = b / (gain * gain)
+    if dlim[0] > -math.inf or dlim[1] < math.inf:
+        ep = e + p0
+        ll0 = _ll_prof(0.0, a, b, c, ep, f, dlim)
+        lam_r = _lam_prof(a, b, c, ep, f, dlim)
+        lam = gain * (prior + lam_r)
+        t0 = 2.0 * (_ll_prof(lam_r, a, b, c, ep, f, dlim) - ll0)
+        ll1 = _ll_prof(lam1 / gain, a, b, c, ep, f, dlim) - ll0
+        llz = _ll_prof(lam0 / gain, a, b, c, ep, f, dlim) - ll0
+        return ll1 - max(llz, ll_alt), lam, t0
+    lam = gain * (prior + ap / bp)
+    prec = bp / (gain * gain)
     llr = prec * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1))
     if ll_alt > -math.inf:
         llr -= max(0.0, ll_alt - prec * (lam0 * lam - 0.5 * lam0 * lam0))
-    return llr, lam, a * a / b
+    return llr, lam, ap * ap / bp
 
 
 @njit(cache=True, inline="always")
-def _regain_ll(a, b, c, e, f, p0, gain, lam_min):
+def _regain_ll(a, b, c, e, f, p0, gain, lam_min, dlim):
     """Log-likelihood against no change of a candidate's best regain lam in [lam_min, 0] (lam~,
     negative: more thrust than the model holds): LL(lam) = P (lam lam~ - lam^2 / 2) as _llr, at
-    lam~ clamped; -inf (no such hypothesis) for lam_min >= 0. Opposite rotors share their
-    channels (axis, yaw, vertical): their log-likelihoods of one onset compare directly."""
+    lam~ clamped (dlim bounded: the bounded profile of _llr, concave, at its maximizer clamped);
+    -inf (no such hypothesis) for lam_min >= 0. Opposite rotors share their channels (axis,
+    yaw, vertical): their log-likelihoods of one onset compare directly."""
     if lam_min >= 0.0:
         return -math.inf
-    a = a - c * f / (e + p0)
-    b = b - c * c / (e + p0)
-    if b <= 0.0:
+    ap = a - c * f / (e + p0)
+    bp = b - c * c / (e + p0)
+    if bp <= 0.0:
         return 0.0
-    prec = b / (gain * gain)
-    lam_hat = gain * a / b
+    if dlim[0] > -math.inf or dlim[1] < math.inf:
+        ep = e + p0
+        lam_r = min(max(_lam_prof(a, b, c, ep, f, dlim), lam_min / gain), 0.0)
+        return _ll_prof(lam_r, a, b, c, ep, f, dlim) - _ll_prof(0.0, a, b, c, ep, f, dlim)
+    prec = bp / (gain * gain)
+    lam_hat = gain * ap / bp
     lam = min(max(lam_hat, lam_min), 0.0)
     return prec * (lam * lam_hat - 0.5 * lam * lam)
 
@@ -273,7 +325,7 @@ def _regain_min(st, i, lam_take, lam_max):
 
 
 @njit(cache=True, inline="always")
-def _slot_regain(st, slot, oe, i, reg, p0, gain):
+def _slot_regain(st, slot, oe, i, reg, p0, gain, dlim):
     """The regain log-likelihood (_regain_ll) of rotor i's opposite rotor in the onset slot
     (its sums at st[slot:], the roll/pitch sums (E, F) at st[oe:]); -inf when the model holds
     no loss of that rotor (reg: the rotors' largest regains, _regain_min)."""
@@ -283,7 +335,7 @@ def _slot_regain(st, slot, oe, i, reg, p0, gain):
     oj = slot + j * CAND_N
     ax = AXIS_OF[i]
     return _regain_ll(st[oj + C_A], st[oj + C_B], st[oj + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1], p0,
-                      gain, reg[j])
+                      gain, reg[j], dlim)
 
 
 @njit(cache=True, inline="always")
@@ -298,7 +350,7 @@ def _beyond(lam, t0, lam_max, h):
 
 
 @njit(cache=True, inline="always")
-def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, rot):
+def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, rot, dlim):
     """Rotor i's most likely onset (largest A'^2 / B') among the onset of its largest L (at
     st[o_max:]) and the ``back`` onsets before it, into rot (R_T0ML, R_LML, R_OML, R_LAMML);
     not over the whole window: each onset profiles the model error over its own ticks."""
@@ -310,7 +362,8 @@ def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, 
         o = slot + i * CAND_N
         ax = AXIS_OF[i]
         l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
-                                p0, 0.0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain))
+                                p0, 0.0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain, dlim),
+                                dlim)
         if t0_i > rot[r + R_T0ML]:
             rot[r + R_T0ML] = t0_i; rot[r + R_LML] = l_i; rot[r + R_OML] = o; rot[r + R_LAMML] = lam_i
 
@@ -353,6 +406,9 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     lam1 = 1.0
     p0 = 1.0 / (sd * sd) if sd > 0.0 else 1e300
     win = int(prm[pp.I_FDD_WIN])
+    # bounds of the model error's profile (FDD_MDL_LO, FDD_MDL_HI; beyond +-1e3: none)
+    dlim = (prm[pp.I_FDD_MDL_LO] if prm[pp.I_FDD_MDL_LO] > -1e3 else -math.inf,
+            prm[pp.I_FDD_MDL_HI] if prm[pp.I_FDD_MDL_HI] < 1e3 else math.inf)
     if st[F_INIT] == 0.0:
         for ch in range(N_CH):
             st[F_X + 2 * ch] = y[ch]
@@ -450,7 +506,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                 ax = AXIS_OF[i]
                 l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax],
                                         st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1,
-                                        _slot_regain(st, slot, oe, i, reg, p0, lam_gain))
+                                        _slot_regain(st, slot, oe, i, reg, p0, lam_gain, dlim), dlim)
                 r = i * R_N
                 if l_i > rot[r + R_LMAX] and not _beyond(lam_i, t0_i, lam_max, h):
                     rot[r + R_LMAX] = l_i; rot[r + R_OMAX] = o
@@ -472,7 +528,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         r = i * R_N
         if rot[r + R_OMAX] >= 0.0:
             _likely_onset(st, i, int(rot[r + R_OMAX]), head, nb, win, back, reg, p0, lam_gain, lam0, lam1,
-                          rot)
+                          rot, dlim)
         any_l = max(any_l, rot[r + R_LMAX])
         l_i = rot[r + R_LMAX] if rot[r + R_LAMML] >= lam_ml else min(rot[r + R_LML], rot[r + R_LMAX])
         if l_i > best_l and rot[r + R_OMAX] >= 0.0:
@@ -496,9 +552,9 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_FPOST] += rho_u[ax] * nu[ax] * inv_s[ax]
         st[F_NPOST] += 1.0
         ll_reg = _regain_ll(st[F_JPOST], st[F_JPOST + 1], st[F_JPOST + 2], st[F_EPOST], st[F_FPOST], p0,
-                            lam_gain, reg[j])
+                            lam_gain, reg[j], dlim)
         l_c, lam_c, t0_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
-                                lam_gain, lam0, lam1, ll_reg)
+                                lam_gain, lam0, lam1, ll_reg, dlim)
         st[F_LAMC] = lam_c
         refused = _beyond(lam_c, t0_c, lam_max, h)
         if l_c >= h and not refused and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9:
@@ -527,7 +583,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_JPOST] = 0.0; st[F_JPOST + 1] = 0.0; st[F_JPOST + 2] = 0.0
         oe = slot + 4 * CAND_N
         _, st[F_LAM], _ = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
-                               st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1, -math.inf)
+                               st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1, -math.inf, dlim)
         st[F_CAND] = i + 1
         st[F_PRIOR] = 0.0
         st[F_LAMC] = 0.0

@@ -1,6 +1,8 @@
 """NDE filter (eq. 63), SMD observer (eq. 64/67), the thrust scale and the FDD (docs/fdd.md) on
 synthetic signals."""
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -163,6 +165,62 @@ def test_fdd_reverts_a_switch_that_the_data_after_it_do_not_confirm():
     assert st[fdd.F_NREV] == 1 and st[fdd.F_NCONF] == 0
     assert t < st[fdd.F_TREV] <= t + prm_value("FDD_CONF_T") + 1e-9
     assert st[fdd.F_EFF + 1] == 1.0
+
+
+ROOT = Path(__file__).resolve().parents[2]
+TAKEOFF_LOSSES = ROOT / "tests" / "data" / "fdd_takeoff_losses.npz"
+
+
+def _recorded_replay():
+    """tools/record_fdd_inputs.py (its replay and column layout)."""
+    spec = importlib.util.spec_from_file_location("record_fdd_inputs", ROOT / "tools" / "record_fdd_inputs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _replay_switches(case, **params):
+    """Replay recorded case ``case`` of TAKEOFF_LOSSES through fdd.detect with the shipped
+    parameters (``params`` overriding some): the (time, rotor) of each switch, the final state,
+    the failure time and the lost rotor."""
+    rec = _recorded_replay()
+    data = np.load(TAKEOFF_LOSSES)
+    inputs = data[f"inputs_{case}"]
+    store = pp.ParamStore()
+    for name, value in params.items():
+        store.set(name, value)
+    switches = []
+
+    def on_tick(k, found, st):
+        if found and (not switches or switches[-1][1] != found):
+            switches.append((inputs[k, rec.T], found))
+
+    st = rec.replay(inputs, data["kal"], store.pack(), on_tick)
+    return switches, st, float(data[f"t_fail_{case}"]), int(data[f"rotor_{case}"])
+
+
+@pytest.mark.parametrize("case", [0, 1])
+def test_fdd_names_a_rotor_lost_soon_after_lift_off_and_not_its_opposite(case):
+    """Regression data (tests/data/fdd_takeoff_losses.npz, tools/record_fdd_inputs.py): two ground
+    take-offs of scenarios/hover.toml, seed 0, a rotor lost 1.2 s (rotor 2, model error 0) and
+    0.6 s (rotor 4, model error 0.7) after lift-off, before the FDD's model-error prior narrows
+    (FDD_MDL_ERR0 = 1.5 until FDD_EST_T). The shipped pymavlink example met the same case (a
+    loss right after the take-off; 1 of 3 fresh-clone CI runs): rotor 4 named for a lost rotor 2,
+    reverted, rotor 2 named 52 ms late. The right rotor first, within 8 ms, confirmed."""
+    switches, st, t_fail, rotor = _replay_switches(case)
+    assert switches and switches[0][1] == rotor, switches
+    assert switches[0][0] - t_fail <= 0.008 + 1e-9
+    assert len(switches) == 1 and st[fdd.F_NREV] == 0
+    assert st[fdd.F_MODE] == fdd.CONFIRMED and st[fdd.F_LOST] == rotor
+
+
+@pytest.mark.parametrize("case", [0, 1])
+def test_fdd_with_an_unbounded_model_error_names_the_opposite_rotor_on_the_recorded_lift_offs(case):
+    """The same data with the model error's profile unbounded (FDD_MDL_LO/HI beyond +-1e3, the
+    round-3 test): the opposite rotor is named first. This is what the bounds fix, and shows the
+    data above hold the case."""
+    switches, _, _, rotor = _replay_switches(case, FDD_MDL_LO=-1e9, FDD_MDL_HI=1e9)
+    assert switches and switches[0][1] == (rotor + 1) % 4 + 1, switches
 
 
 def test_thrust_scale_converges_to_the_vertical_balance_and_waits_out_the_spin_up():
