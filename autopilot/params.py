@@ -161,7 +161,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("SMD_IMU0", FLOAT, 6.0, 0.0, 1e4, "", "SMD mu_0 (eq. 67), inner loop"),
     _p("SMD_IMU1", FLOAT, 20.0, 0.0, 1e5, "rad/s^3", "SMD mu_1 (eq. 67), inner loop"),
     # FDD (issue 12, docs/fdd.md): GLR matched to the loss signatures, magnitude test, confirmation
-    _p("FDD_F_MIN", FLOAT, 0.6, 0.0, 100.0, "N", "Rotor thrust below which a loss of that rotor is not judged"),
+    _p("FDD_F_MIN", FLOAT, 0.2, 0.0, 100.0, "N", "Rotor thrust below which a loss of that rotor is not judged"),
     _p("FDD_QD", FLOAT, 0.0005, 1e-6, 10.0, "N m", "Kalman process noise of the unmodelled body torque per sample (1 sigma)"),
     _p("FDD_RW", FLOAT, 0.01, 1e-6, 10.0, "rad/s", "Kalman rate measurement noise (1 sigma) of the gains"),
     _p("FDD_RV", FLOAT, 0.05, 1e-6, 10.0, "m/s", "Kalman vertical velocity measurement noise (1 sigma) of the gains"),
