@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot import params as pp
 from autopilot import model as md
-from autopilot.estimation import fdd, nde, smd
+from autopilot import params as pp
+from autopilot.estimation import fdd, fdd_glr, nde, smd
 from autopilot.estimation.thrust_scale import kappa_step
 
 DT = 0.002
@@ -165,6 +165,28 @@ def test_fdd_reverts_a_switch_that_the_data_after_it_do_not_confirm():
     assert st[fdd.F_NREV] == 1 and st[fdd.F_NCONF] == 0
     assert t < st[fdd.F_TREV] <= t + prm_value("FDD_CONF_T") + 1e-9
     assert st[fdd.F_EFF + 1] == 1.0
+
+
+def test_fdd_glr_bounded_profile_is_the_closed_form_inside_its_bounds_and_clamps_delta_outside():
+    """estimation/fdd_glr.py: with the profiled delta inside (lo, hi) the bounded evaluation
+    gives the round-3 closed form (L, lam~, T0); sums whose best delta is -3 give, bounded at
+    -0.55, the likelihood of delta = -0.55 (a direct maximisation over lam on that slice)."""
+    unbounded = (-math.inf, math.inf)
+    a, b, c, e, f, p0 = 40.0, 50.0, 5.0, 30.0, 2.0, 1.0 / 0.35 ** 2     # delta ~ 0.01: inside
+    for gain in (1.0, 1.5):
+        exact = fdd_glr.llr(a, b, c, e, f, p0, 0.0, gain, 0.5, 1.0, -math.inf, unbounded)
+        bounded = fdd_glr.llr(a, b, c, e, f, p0, 0.0, gain, 0.5, 1.0, -math.inf, (-0.55, 3.1))
+        assert bounded == pytest.approx(exact, rel=1e-9)
+    a, b, c, e, f = 10.0, 50.0, 20.0, 30.0, -100.0                      # best delta about -3
+    ep = e + p0
+    lam_u = (a - c * f / ep) / (b - c * c / ep)
+    assert (f - lam_u * c) / ep < -1.0
+    _, lam, t0 = fdd_glr.llr(a, b, c, e, f, p0, 0.0, 1.0, 0.5, 1.0, -math.inf, (-0.55, 3.1))
+    grid = np.linspace(-3.0, 3.0, 60001)
+    q = grid * a - 0.55 * f - 0.5 * grid ** 2 * b - 0.5 * 0.55 ** 2 * ep + 0.55 * grid * c
+    assert lam == pytest.approx(grid[np.argmax(q)], abs=1e-3)
+    ll0 = fdd_glr.ll_prof(0.0, a, b, c, ep, f, (-0.55, 3.1))
+    assert t0 == pytest.approx(2.0 * (q.max() - ll0), rel=1e-6)
 
 
 ROOT = Path(__file__).resolve().parents[2]
