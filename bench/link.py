@@ -222,6 +222,8 @@ class Run:
     wakes: dict
     publish_us: dict = field(default_factory=dict)
     published: int = 0
+    payloads: int = 0
+    steps: int = 0
 
 
 def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None) -> Run:
@@ -276,6 +278,8 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_
             if run is not None and stats.get(steps):
                 run.publish_us[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
                 run.published += stats.get("zenoh_published", 0)
+                run.payloads += stats.get("zenoh_payloads", 0)
+                run.steps = max(run.steps, stats[steps])
 
 
 def node_stats(stderr: str, name: str) -> dict:
@@ -286,6 +290,19 @@ def node_stats(stderr: str, name: str) -> dict:
     return {}
 
 
+def sample_sizes(sysid: int = 1) -> dict:
+    """key -> bytes per sample of every topic the two nodes of vehicle ``sysid`` publish (a
+    payload holds one or more samples back to back: its length / this)."""
+    from autopilot.node.topics import LOG_MESSAGE as AP_LOG
+    from autopilot.node.topics import SCHEMAS as AP
+    from ftsitl.topics.schema import topic_key
+    from sitl_plant.node.topics import LOG_MESSAGE as PLANT_LOG
+    from sitl_plant.node.topics import SCHEMAS as PLANT
+
+    return {topic_key(sysid, s.component, s.name): s.size
+            for s in (*AP.values(), AP_LOG, *PLANT.values(), PLANT_LOG)}
+
+
 class Router:
     """A zenoh router on a free loopback TCP port and a subscriber that receives every sample.
 
@@ -294,7 +311,9 @@ class Router:
     every DRAIN_S of wall time, so the subscriber's Python thread wakes 50 times a second
     rather than for every few samples; it still receives every sample (a full channel would
     push back on the router, and the publishers would drop: ``delivered_pct`` shows it).
-    "callback": a Python callback per sample, zenoh's callback thread waking for each batch.
+    "callback": a Python callback per payload, zenoh's callback thread waking for each batch.
+    ``samples`` counts samples, not payloads: a payload's length over its topic's sample size
+    (:func:`sample_sizes`; ``payloads`` counts the payloads).
     """
 
     def __init__(self, subscriber: str = "fifo"):
@@ -308,7 +327,8 @@ class Router:
             s.bind(("127.0.0.1", 0))
             self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
         self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
-        self.samples = 0
+        self.samples = self.payloads = 0
+        self._sizes = sample_sizes()
         self._stop = threading.Event()
         self._drainer = None
         if subscriber == "callback":
@@ -319,15 +339,17 @@ class Router:
             self._drainer.start()
 
     def _count(self, sample):
-        self.samples += 1
+        self.payloads += 1
+        size = self._sizes.get(str(sample.key_expr), 1 << 30)
+        self.samples += max(1, len(sample.payload.to_bytes()) // size)
 
     def _drain(self):
         try_recv = self.sub.try_recv
         while True:
             stop = self._stop.wait(DRAIN_S)
             try:
-                while try_recv() is not None:
-                    self.samples += 1
+                while (sample := try_recv()) is not None:
+                    self._count(sample)
             except Exception:   # the channel closed with the session
                 return
             if stop:
@@ -397,6 +419,8 @@ def main(argv=None):
     print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
           f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f} "
           f"delivered_pct={delivered:.1f} (subscriber: {args.subscriber})")
+    print(f"samples_per_step={zen.published / max(1, zen.steps):.3f} "
+          f"payloads_per_step={zen.payloads / max(1, zen.steps):.3f} (both nodes, put; the best zenoh run)")
     print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(costs.items()))
           + f" (of step_us={step_us:.1f}: {100 * sum(costs.values()) / step_us:.1f} %)")
     for label, c in (("without zenoh", cpu), ("with zenoh", cpu_z)):

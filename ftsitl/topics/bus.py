@@ -10,7 +10,8 @@ congestion control and not express-batched waiting, so a put never blocks the lo
 slow, absent or dead subscriber or router loses samples, it does not slow the flight), a
 ``<key>/schema`` queryable per topic answering its JSON schema, and queryables for JSON
 documents the component offers (``parameters``). Its rates are a
-:class:`~ftsitl.topics.rate.RateDivider` on the simulation clock.
+:class:`~ftsitl.topics.rate.RateDivider` on the simulation clock. With batching, each
+topic's waiting samples go out as one payload, back to back (``ftsitl.topics.schema``).
 """
 
 from __future__ import annotations
@@ -151,13 +152,15 @@ class TopicSet:
     than 2000 us, one per step: each group of puts after a step pays zenoh's cold caches
     once, measured 12-14 against 28-34 CPU us per step for the autopilot's seven topics at
     50 Hz); ``stats``: the counter dict to add
-    ``zenoh_published``, ``zenoh_put_errors``, ``zenoh_query_errors`` and ``zenoh_publish_us``
-    (CPU us this thread spent publishing) to (the node's, printed at its exit);
-    ``batch_us``: the simulation time between sends (0: each sample as it is due). A sample is
-    encoded at its own step, with its own ``timestamp_us``, whatever the batching; batching
-    only delays its delivery, by at most ``batch_us`` (and one interval of the fastest topic),
-    and sends a batch's puts back to back, one wake of zenoh's threads and of the router per
-    batch instead of per step with samples (docs/zenoh.md, "Cost").
+    ``zenoh_published``, ``zenoh_payloads``, ``zenoh_put_errors``, ``zenoh_query_errors`` and
+    ``zenoh_publish_us`` (CPU us this thread spent publishing) to (the node's, printed at its exit);
+    ``batch_us``: the simulation time between sends (0: each sample as it is due, one sample
+    a put). A sample is encoded at its own step, with its own ``timestamp_us``, whatever the
+    batching; batching only delays its delivery, by at most ``batch_us`` (and one interval of
+    the fastest topic), and sends each topic's waiting samples as ONE payload, back to back
+    (``len(payload) / size`` samples, oldest first): one put per topic and batch instead of
+    one per sample, and one wake of zenoh's threads and of the router per batch (docs/zenoh.md,
+    "Cost"). ``zenoh_published`` counts samples, ``zenoh_payloads`` the puts that carried them.
     """
 
     def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
@@ -177,10 +180,12 @@ class TopicSet:
                 except struct.error as e:
                     raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
         self.stats = stats if stats is not None else {}
-        self.stats.update(zenoh_published=0, zenoh_put_errors=0, zenoh_query_errors=0, zenoh_publish_us=0.0)
+        self.stats.update(zenoh_published=0, zenoh_payloads=0, zenoh_put_errors=0, zenoh_query_errors=0,
+                          zenoh_publish_us=0.0)
         self._calls = 0   # the first call (first puts: routes being set up) is not timed
         self.batch_us = check_batch_us(batch_us)
-        self._pending: list = []     # (publisher, payload) encoded, not sent yet
+        self._pending = {name: [] for name in self.schemas}   # topic -> its samples encoded, not sent
+        self._waiting = 0            # samples in _pending
         self._last_send = NEVER      # simulation us of the last send
         self.next_due = self.rates.next_due
         drop = zenoh.CongestionControl.DROP
@@ -211,7 +216,7 @@ class TopicSet:
         self._calls += 1
         t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
         self._encode(t_us, self.rates.due(t_us))
-        if self._pending and t_us >= self._last_send + self.batch_us:
+        if self._waiting and t_us >= self._last_send + self.batch_us:
             self.flush()
             self._last_send = t_us
         self._update_due()
@@ -219,28 +224,37 @@ class TopicSet:
             self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6
 
     def _encode(self, t_us: int, names) -> None:
-        """The samples of ``names`` at ``t_us``, encoded, to the pending list (a value or
-        encoding error loses only its sample, counted)."""
+        """The samples of ``names`` at ``t_us``, encoded, to their topics' pending lists (a
+        value or encoding error loses only its sample, counted)."""
         pending = self._pending
         for name in names:
             try:
-                pending.append((self._pubs[name], self.schemas[name].encode(t_us, self._values[name]())))
+                pending[name].append(self.schemas[name].encode(t_us, self._values[name]()))
+                self._waiting += 1
             except Exception:
                 self.stats["zenoh_put_errors"] += 1
 
     def flush(self) -> None:
-        """Put every pending sample now, back to back: the puts of a batch come faster than
-        zenoh's transmit thread wakes, so they leave in one write and wake the router's
-        receiver once (docs/zenoh.md, "Cost"). Errors are counted, never raised."""
-        pending, self._pending = self._pending, []
-        sent = 0
-        for pub, payload in pending:
-            try:
-                pub.put(payload)
-                sent += 1
-            except Exception:
-                self.stats["zenoh_put_errors"] += 1
-        self.stats["zenoh_published"] += sent
+        """Put every pending sample now: each topic's as one payload (its samples back to
+        back, oldest first), the topics' puts back to back, so they come faster than zenoh's
+        transmit thread wakes, leave in one write and wake the router's receiver once
+        (docs/zenoh.md, "Cost"). Errors are counted (a failed put: each of its samples),
+        never raised."""
+        if self._waiting:
+            sent = puts = 0
+            for name, samples in self._pending.items():
+                if not samples:
+                    continue
+                try:
+                    self._pubs[name].put(samples[0] if len(samples) == 1 else b"".join(samples))
+                    sent += len(samples)
+                    puts += 1
+                except Exception:
+                    self.stats["zenoh_put_errors"] += len(samples)
+                samples.clear()
+            self._waiting = 0
+            self.stats["zenoh_published"] += sent
+            self.stats["zenoh_payloads"] += puts
         self._update_due()
 
     def restart(self, t_us: int) -> None:
@@ -264,13 +278,14 @@ class TopicSet:
     def _update_due(self) -> None:
         """next_due: the earliest of the next sample due and, with samples waiting, their send."""
         due = self.rates.next_due
-        self.next_due = min(due, self._last_send + self.batch_us) if self._pending else due
+        self.next_due = min(due, self._last_send + self.batch_us) if self._waiting else due
 
     def put(self, name: str, t_us: int, values) -> None:
         """One sample of ``name`` now, whatever its rate (non-blocking; errors are counted)."""
         try:
             self._pubs[name].put(self.schemas[name].encode(t_us, values))
             self.stats["zenoh_published"] += 1
+            self.stats["zenoh_payloads"] += 1
         except Exception:
             self.stats["zenoh_put_errors"] += 1
 

@@ -4,12 +4,18 @@ A sample of a topic is one packed little-endian struct: ``uint64_t timestamp_us`
 simulation time of the sample, us) and then the topic's fields in order, with no padding.
 The field types are ULog's (``uint8_t``, ``int32_t``, ``uint64_t``, ``float``, ``double``,
 ``char[N]``), so a sample is also the body of a ULog data message of that topic's format
-(``groundstation record`` writes the payload as it arrives).
+(``groundstation record`` writes each sample as it arrives).
+
+A payload (one zenoh put) holds one or more samples of its topic back to back, oldest
+first: ``len(payload) / size`` of them, ``struct.iter_unpack(schema["struct"], payload)``
+decodes them all (the publishers batch, ``ftsitl.topics.bus``; with no batching a payload
+is one sample).
 
 The schema (:meth:`Schema.to_json`) is what the ``<key>/schema`` queryable answers: the
-topic, its key, the ``struct`` format string (Python's :mod:`struct` notation), the size in
-bytes and each field's name, type, unit and description; :func:`decode` needs nothing else,
-so any client decodes a sample from the schema alone.
+topic, its key, the encoding, the ``struct`` format string of one sample (Python's
+:mod:`struct` notation), its size in bytes and each field's name, type, unit and
+description; :class:`Decoder` needs nothing else, so any client decodes the samples from
+the schema alone.
 """
 
 from __future__ import annotations
@@ -21,7 +27,9 @@ from dataclasses import dataclass
 
 KEY_ROOT = "ftsitl"
 TIMESTAMP = "timestamp_us"
-ENCODING = "packed little-endian struct (ULog field types), first field uint64_t timestamp_us"
+ENCODING = ("packed little-endian struct (ULog field types), first field uint64_t timestamp_us; "
+            "a payload is one or more samples back to back (len(payload) / size)")
+SAMPLES_PER_PAYLOAD = "one or more, back to back, oldest first"
 STAMP = struct.Struct("<Q")
 """The timestamp_us that starts every sample."""
 COMPONENTS = ("autopilot", "plant")
@@ -128,7 +136,8 @@ class Schema:
     def to_dict(self, sysid: int) -> dict:
         return {"topic": self.name, "component": self.component, "sysid": int(sysid),
                 "key": topic_key(sysid, self.component, self.name), "description": self.description,
-                "encoding": ENCODING, "struct": self.format, "size": self.size,
+                "encoding": ENCODING, "samples_per_payload": SAMPLES_PER_PAYLOAD,
+                "struct": self.format, "size": self.size,
                 "fields": [{"name": TIMESTAMP, "type": "uint64_t", "unit": "us",
                             "description": "simulation time of the sample"}]
                 + [{"name": f.name, "type": f.type, "unit": f.unit, "description": f.description}
@@ -162,19 +171,38 @@ class Decoder:
         self.size = self.struct.size
         self.schema = d
 
+    def _text(self, vals) -> tuple:
+        return tuple(v.rstrip(b"\0").decode("utf-8", "replace") if isinstance(v, bytes) else v
+                     for v in vals)
+
     def values(self, payload) -> tuple:
-        """The field values (timestamp_us first); SchemaError when the size does not match."""
+        """The field values (timestamp_us first) of a payload of exactly one sample;
+        SchemaError when the size does not match."""
         payload = bytes(payload)
         if len(payload) != self.size:
             raise SchemaError(f"topic {self.topic}: sample of {len(payload)} bytes, the schema "
                               f"says {self.size}")
-        vals = self.struct.unpack(payload)
-        return tuple(v.rstrip(b"\0").decode("utf-8", "replace") if isinstance(v, bytes) else v
-                     for v in vals)
+        return self._text(self.struct.unpack(payload))
+
+    def samples(self, payload) -> list:
+        """(raw sample bytes, field values) of each sample of a payload (one or more back to
+        back, oldest first); SchemaError when its size is not a whole number of samples."""
+        payload = bytes(payload)
+        n, rest = divmod(len(payload), self.size)
+        if rest or not n:
+            raise SchemaError(f"topic {self.topic}: payload of {len(payload)} bytes, not a whole "
+                              f"number of {self.size}-byte samples")
+        size = self.size
+        return [(payload[i * size:(i + 1) * size], self._text(vals))
+                for i, vals in enumerate(self.struct.iter_unpack(payload))]
 
     def decode(self, payload) -> dict:
-        """{field name: value} of one sample (``char[N]`` fields as str)."""
+        """{field name: value} of a one-sample payload (``char[N]`` fields as str)."""
         return dict(zip(self.names, self.values(payload)))
+
+    def decode_all(self, payload) -> list[dict]:
+        """{field name: value} of each sample of a payload, oldest first."""
+        return [dict(zip(self.names, vals)) for _, vals in self.samples(payload)]
 
 
 def decode(schema, payload) -> dict:

@@ -105,7 +105,7 @@ def record(session, out: str, sysid: int | None = None, duration_s: float | None
             signal.signal(s, h)
     counts["bad"] = samples.bad
     log(f"recorded {counts['samples']} samples and {counts['texts']} texts of vehicle {vehicle.sysid} "
-        f"to {out}" + (f" ({counts['bad']} samples did not match their schema)" if counts["bad"] else ""))
+        f"to {out}" + (f" ({counts['bad']} payloads did not match their schema)" if counts['bad'] else ""))
     return counts
 
 

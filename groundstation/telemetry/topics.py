@@ -5,14 +5,16 @@ their topics from the schema queryables alone, then receive and decode the sampl
 ``tcp/127.0.0.1:7447``, where ``groundstation sitl`` listens); :func:`discover` asks every
 ``ftsitl/*/*/*/schema`` queryable, picks the vehicle (``sysid``, or the only one seen;
 otherwise an error naming the vehicles) and returns a :class:`Vehicle` with one
-:class:`~ftsitl.topics.schema.Decoder` per topic; :class:`Samples` queues the samples that
-arrive (zenoh's threads) for the caller's loop, each decoded or counted as bad.
+:class:`~ftsitl.topics.schema.Decoder` per topic; :class:`Samples` queues the payloads that
+arrive (zenoh's threads) for the caller's loop and hands out their samples one by one (a
+payload holds one or more, back to back), each decoded, or counted as bad.
 """
 
 from __future__ import annotations
 
 import json
 import queue
+from collections import deque
 from dataclasses import dataclass, field
 
 from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
@@ -99,34 +101,35 @@ def discover(session, sysid: int | None = None, timeout: float = QUERY_TIMEOUT_S
 
 class Samples:
     """Subscribes to the samples of ``decoders`` (key -> Decoder) on ``session``; :meth:`get`
-    returns (key, decoded values tuple) in arrival order. Samples that do not decode
-    (a schema mismatch) are counted in ``bad``, never raised."""
+    returns them one by one in arrival order (a payload's samples oldest first). A payload
+    that does not decode (its size not a whole number of its schema's samples) is counted in
+    ``bad``, never raised; ``received`` counts the good samples handed out."""
 
     def __init__(self, session, decoders: dict):
         self.decoders = decoders
         self.bad = 0
         self.received = 0
         self._q: queue.SimpleQueue = queue.SimpleQueue()
+        self._ready: deque = deque()   # (key, raw, values) of a payload taken, not handed out yet
         self._subs = [session.declare_subscriber(key, self._on_sample) for key in decoders]
 
     def _on_sample(self, sample):
         self._q.put((str(sample.key_expr), sample.payload.to_bytes()))
 
     def get(self, timeout: float):
-        """(key, raw payload, values) of the next good sample, or None after ``timeout`` s."""
-        while True:
+        """(key, raw sample bytes, values) of the next good sample, or None after ``timeout`` s."""
+        while not self._ready:
             try:
-                key, raw = self._q.get(timeout=timeout)
+                key, payload = self._q.get(timeout=timeout)
             except queue.Empty:
                 return None
             dec = self.decoders.get(key)
             try:
-                values = dec.values(raw)
+                self._ready.extend((key, raw, values) for raw, values in dec.samples(payload))
             except (SchemaError, AttributeError):
                 self.bad += 1
-                continue
-            self.received += 1
-            return key, raw, values
+        self.received += 1
+        return self._ready.popleft()
 
     def close(self) -> None:
         for s in self._subs:

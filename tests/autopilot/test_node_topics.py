@@ -30,7 +30,7 @@ def flying():
 def decoded(session, name, sysid=4):
     key = f"ftsitl/{sysid}/autopilot/{name}"
     dec = Decoder((SCHEMAS.get(name) or LOG_MESSAGE).to_json(sysid))
-    return [dec.decode(raw) for raw in session.puts.get(key, [])]
+    return [row for payload in session.puts.get(key, []) for row in dec.decode_all(payload)]
 
 
 def test_tel_topics_declare_the_tel_regions_fields():
@@ -91,6 +91,8 @@ def test_rates_follow_the_parameters(fake_zenoh, flying):
     t.publish(50 * 2000)                                        # ... for the batch after 100 ms:
     times = [d["timestamp_us"] for d in decoded(fake_zenoh, "vehicle_odometry")]
     assert times == [0, 20_000, 40_000, 60_000, 80_000, 100_000]   # 50 Hz, each its own time
+    odometry = fake_zenoh.puts["ftsitl/4/autopilot/vehicle_odometry"]
+    assert [len(p) / SCHEMAS["vehicle_odometry"].size for p in odometry] == [1, 5]   # one payload a batch
     flying.params.set("ZEN_BATCH_MS", 0.0, save=False)          # no batching: each as it is due
     t.refresh_params()
     assert t.set.batch_us == 0
@@ -98,6 +100,7 @@ def test_rates_follow_the_parameters(fake_zenoh, flying):
     assert len(decoded(fake_zenoh, "vehicle_odometry")) == 6
     t.publish(60 * 2000)
     assert len(decoded(fake_zenoh, "vehicle_odometry")) == 7
+    assert [len(p) / SCHEMAS["vehicle_odometry"].size for p in odometry] == [1, 5, 1]   # one sample a put
     fake_zenoh.puts.clear()
     t.restart(0)
     for k in range(50):

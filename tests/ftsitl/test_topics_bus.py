@@ -54,6 +54,7 @@ def test_a_peer_opens_with_no_router_and_puts_without_blocking():
         for k in range(200):
             ts.publish_due(k * 2000)
         assert ts.stats["zenoh_published"] == 200 and ts.stats["zenoh_put_errors"] == 0
+        assert ts.stats["zenoh_payloads"] == 200                 # no batching: one sample a put
         assert ts.stats["zenoh_publish_us"] > 0
     finally:
         ts.close()
@@ -90,7 +91,7 @@ def test_topics_schemas_and_documents_reach_a_client():
             t += 2000
             time.sleep(0.001)
         dec = Decoder(schema)
-        rows = [dec.decode(raw) for raw in got]
+        rows = [row for raw in got for row in dec.decode_all(raw)]
         assert len(rows) >= 20
         ts = [r["timestamp_us"] for r in rows]
         assert ts == sorted(ts) and len(set(ts)) == len(ts)
@@ -186,7 +187,8 @@ def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
     fast_dec, slow_dec = Decoder(fast.to_json(1)), Decoder(slow.to_json(1))
 
     def got(name, dec):
-        return [(r["timestamp_us"], r["v"]) for r in map(dec.decode, fake_zenoh.puts.get(f"ftsitl/1/plant/{name}", []))]
+        return [(r["timestamp_us"], r["v"]) for p in fake_zenoh.puts.get(f"ftsitl/1/plant/{name}", [])
+                for r in dec.decode_all(p)]
 
     sent_at = {}
     for k in range(0, 250):                     # 0.5 s of 500 Hz steps
@@ -202,13 +204,17 @@ def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
     assert all(v == ts_us / 2000 for ts_us, v in fast_rows)             # the values of its own step
     assert all(0 <= sent_at[ts_us] - ts_us <= 100_000 for ts_us in sent_at)
     assert len(set(sent_at.values())) == 5                               # five batches in 0.5 s, not 25
+    # each batch is one payload per topic, its samples back to back: the first alone (sent at
+    # once), then the five of each 100 ms
+    assert [len(p) // fast.size for p in fake_zenoh.puts["ftsitl/1/plant/fast"]] == [1, 5, 5, 5, 5]
+    assert ts.stats["zenoh_payloads"] == 5 + len(fake_zenoh.puts["ftsitl/1/plant/slow"])
     assert got("slow", slow_dec) == [(0, -0.0), (200_000, -100.0), (400_000, -200.0)]
-    waiting = len(ts._pending)
+    waiting = ts._waiting
     before = len(fast_rows) + len(got("slow", slow_dec))
     assert waiting > 0
     ts.restart(0)                                                        # the clock went back: the old
     assert len(got("fast", fast_dec)) + len(got("slow", slow_dec)) == before + waiting
-    assert not ts._pending and ts.stats["zenoh_put_errors"] == 0
+    assert not ts._waiting and ts.stats["zenoh_put_errors"] == 0
     assert ts.stats["zenoh_published"] == len(got("fast", fast_dec)) + len(got("slow", slow_dec))
     ts.publish_due(0)                                                    # samples first, then anew
     assert got("fast", fast_dec)[-1] == (0, 249.0)
@@ -217,6 +223,6 @@ def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
             ts.set_batch_us(bad)
     ts.set_batch_us(300_000)
     ts.publish_due(20_000)
-    assert ts._pending
+    assert ts._waiting
     ts.close(session=False)                                              # close sends what waits
-    assert got("fast", fast_dec)[-1] == (20_000, 249.0) and not ts._pending
+    assert got("fast", fast_dec)[-1] == (20_000, 249.0) and not ts._waiting

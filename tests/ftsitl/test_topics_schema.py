@@ -56,6 +56,23 @@ def test_decodes_from_the_json_schema_alone():
     assert struct.unpack(d["struct"], s.encode(40, (2.5, b"hi")))[:2] == (40, 2.5)
 
 
+def test_a_payload_of_several_samples_decodes_with_iter_unpack():
+    s = Schema("t_many", "plant", [Field("x", "double", "m"), Field("txt", "char[3]")])
+    d = s.to_dict(1)
+    assert d["samples_per_payload"].startswith("one or more, back to back")
+    assert "len(payload) / size" in d["encoding"]
+    payload = b"".join(s.encode(10 * k, (0.5 * k, b"ab")) for k in range(4))
+    assert len(payload) / d["size"] == 4
+    decoded = [v[:2] for v in struct.iter_unpack(d["struct"], payload)]
+    assert decoded == [(0, 0.0), (10, 0.5), (20, 1.0), (30, 1.5)]
+    dec = Decoder(s.to_json(1))
+    assert dec.decode_all(payload)[3] == {"timestamp_us": 30, "x": 1.5, "txt": "ab"}
+    assert [raw for raw, _ in dec.samples(payload)] == [s.encode(10 * k, (0.5 * k, b"ab")) for k in range(4)]
+    for bad in (payload[:-1], b""):
+        with pytest.raises(SchemaError, match="not a whole number of 19-byte samples"):
+            dec.samples(bad)
+
+
 def test_a_sample_of_the_wrong_size_is_a_clear_error():
     dec = Decoder(Schema("t_three", "plant", [Field("x")]).to_json(1))
     with pytest.raises(SchemaError, match="13 bytes, the schema says 12"):

@@ -46,9 +46,10 @@ def test_inproc_publishes_the_topics_and_flies_the_same(tmp_path):
         keys = set(got)
     assert {"ftsitl/5/autopilot/failure_detector_status", "ftsitl/5/plant/ground_truth",
             "ftsitl/5/plant/plant_status"} <= keys
-    fdd = [Decoder(AP["failure_detector_status"].to_json(5)).decode(r)
-           for r in got["ftsitl/5/autopilot/failure_detector_status"]]
-    truth = [Decoder(PLANT["ground_truth"].to_json(5)).decode(r) for r in got["ftsitl/5/plant/ground_truth"]]
+    fdd = [row for r in got["ftsitl/5/autopilot/failure_detector_status"]   # each payload: 1 or more samples
+           for row in Decoder(AP["failure_detector_status"].to_json(5)).decode_all(r)]
+    truth = [row for r in got["ftsitl/5/plant/ground_truth"]
+             for row in Decoder(PLANT["ground_truth"].to_json(5)).decode_all(r)]
     for rows in (fdd, truth):
         ts = [r["timestamp_us"] for r in rows]
         assert ts == sorted(ts) and len(set(ts)) == len(ts) and len(ts) >= 100   # 50 Hz over 3 s

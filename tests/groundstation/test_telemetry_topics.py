@@ -65,4 +65,15 @@ def test_samples_decode_and_count_the_bad_ones():
     assert key == "ftsitl/1/autopilot/probe" and values == (500, 1.25) and raw == A.encode(500, (1.25,))
     assert samples.bad == 1 and samples.received == 1
     assert samples.get(0.01) is None
+    batch = [A.encode(1000 + k, (0.5 * k,)) for k in range(3)]   # a batch: three samples back to back
+    push(SimpleNamespace(key_expr="ftsitl/1/autopilot/probe", payload=SimpleNamespace(
+        to_bytes=lambda: b"".join(batch))))
+    push(SimpleNamespace(key_expr="ftsitl/1/autopilot/probe", payload=SimpleNamespace(
+        to_bytes=lambda: b"".join(batch)[:-4])))                 # not a whole number of samples
+    push(SimpleNamespace(key_expr="ftsitl/1/autopilot/probe", payload=SimpleNamespace(
+        to_bytes=lambda: A.encode(2000, (9.0,)))))
+    got = [samples.get(1.0) for _ in range(4)]
+    assert [g[2] for g in got] == [(1000, 0.0), (1001, 0.5), (1002, 1.0), (2000, 9.0)]
+    assert [g[1] for g in got[:3]] == batch                       # each sample's own bytes (ULog data)
+    assert samples.bad == 2 and samples.received == 5
     samples.close()

@@ -31,7 +31,8 @@ ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 DOCUMENTED = [f"autopilot/{t}" for t in AP_SCHEMAS] + [f"plant/{t}" for t in PLANT_SCHEMAS]
 
-# A plain zenoh client: json + struct + zenoh only (none of this project's code).
+# A plain zenoh client: json + struct + zenoh only (none of this project's code); a payload is
+# one or more samples back to back (len / size of them), decoded with struct.iter_unpack.
 SUBSCRIBER = r"""
 import json, struct, sys, time, zenoh
 ep, sysid, want = sys.argv[1], sys.argv[2], int(sys.argv[3])
@@ -47,7 +48,9 @@ while not schemas and time.monotonic() < end:
 got = {}
 sub = s.declare_subscriber(f"ftsitl/{sysid}/*/*", lambda smp: got.setdefault(str(smp.key_expr), []).append(
     smp.payload.to_bytes()))
-while time.monotonic() < end and not (got and all(len(got.get(k, [])) >= want for k in schemas
+def n(k):
+    return sum(len(r) // schemas[k]["size"] for r in list(got.get(k, [])))
+while time.monotonic() < end and not (got and all(n(k) >= want for k in schemas
                                                   if not k.endswith("/log_message"))):
     time.sleep(0.1)
 sub.undeclare()
@@ -55,8 +58,11 @@ out = {}
 for key, raws in got.items():
     d = schemas[key]
     names = [f["name"] for f in d["fields"]]
-    rows = [dict(zip(names, struct.unpack(d["struct"], r))) for r in raws if len(r) == d["size"]]
-    out[key] = {"n": len(raws), "decoded": len(rows), "t": [r["timestamp_us"] for r in rows],
+    whole = [r for r in raws if r and len(r) % d["size"] == 0]
+    rows = [dict(zip(names, v)) for r in whole for v in struct.iter_unpack(d["struct"], r)]
+    out[key] = {"payloads": len(raws), "whole": len(whole), "decoded": len(rows),
+                "most": max([len(r) // d["size"] for r in whole] or [0]),
+                "t": [r["timestamp_us"] for r in rows],
                 "last": {k: v for k, v in rows[-1].items() if not isinstance(v, bytes)} if rows else {},
                 "fields": names, "schema_sysid": d["sysid"]}
 print(json.dumps({"schemas": sorted(schemas), "topics": out}))
@@ -115,7 +121,8 @@ def test_a_subscriber_in_another_process_decodes_every_topic_from_its_schema(rou
         missing = [t for t in DOCUMENTED if t not in topics]
         assert not missing, f"vehicle {sysid}: no samples of {missing}"
         for name, t in topics.items():
-            assert t["decoded"] == t["n"] >= 5, (sysid, name, t)
+            assert t["whole"] == t["payloads"] and t["decoded"] >= 5, (sysid, name, t)
+            assert t["most"] > 1 or name.endswith("log_message"), (sysid, name, t)   # batches: several a put
             assert all(b > a for a, b in zip(t["t"], t["t"][1:])), (sysid, name, t["t"])   # increasing
             assert t["schema_sysid"] == sysid
         # the two vehicles do not mix: vehicle 1 stands on the ground, vehicle 2 hovers at 3 m

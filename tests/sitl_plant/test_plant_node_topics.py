@@ -27,7 +27,8 @@ def make(fake_zenoh):
 
 def decoded(session, name):
     dec = Decoder(SCHEMAS[name].to_json(2))
-    return [dec.decode(raw) for raw in session.puts.get(f"ftsitl/2/plant/{name}", [])]
+    return [row for payload in session.puts.get(f"ftsitl/2/plant/{name}", [])
+            for row in dec.decode_all(payload)]
 
 
 def test_fields_are_the_state_log_columns_with_their_units():
@@ -81,7 +82,7 @@ def test_events_as_texts(fake_zenoh):
     topics.log("injected: rotor(s) 2 effectiveness 0 at t = 0.026 s")
     topics.log("y" * 200, severity=2)
     dec = Decoder(LOG_MESSAGE.to_json(2))
-    rows = [dec.decode(r) for r in fake_zenoh.puts["ftsitl/2/plant/log_message"]]
+    rows = [row for r in fake_zenoh.puts["ftsitl/2/plant/log_message"] for row in dec.decode_all(r)]
     assert rows[0] == {"timestamp_us": 13 * 2000, "severity": 6,
                        "text": "injected: rotor(s) 2 effectiveness 0 at t = 0.026 s"}
     assert rows[1]["severity"] == 2 and rows[1]["text"] == "y" * TEXT_BYTES
