@@ -32,6 +32,10 @@ CONFIG_ENV = "ZENOH_CONFIG"
 MODES = ("peer", "client", "router")
 MAX_BATCH_US = 1_000_000
 NEVER = -(2 ** 62)
+TIME_EVERY = 7
+"""publish_due times one call in this many (thread_time is a system call, about 1 us: two a call
+would add a fifth to what they measure); 7 is prime to the default rates' and batches' cycle
+of 5-6 calls, so every kind of call is sampled alike."""
 
 
 def check_batch_us(batch_us) -> int:
@@ -153,7 +157,7 @@ class TopicSet:
     once, measured 12-14 against 28-34 CPU us per step for the autopilot's seven topics at
     50 Hz); ``stats``: the counter dict to add
     ``zenoh_published``, ``zenoh_payloads``, ``zenoh_put_errors``, ``zenoh_query_errors`` and
-    ``zenoh_publish_us`` (CPU us this thread spent publishing) to (the node's, printed at its exit);
+    ``zenoh_publish_us`` (CPU us this thread spent publishing, from one call in TIME_EVERY) to (the node's, printed at its exit);
     ``batch_us``: the simulation time between sends (0: each sample as it is due, one sample
     a put). A sample is encoded at its own step, with its own ``timestamp_us``, whatever the
     batching; batching only delays its delivery, by at most ``batch_us`` (and one interval of
@@ -182,7 +186,7 @@ class TopicSet:
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_payloads=0, zenoh_put_errors=0, zenoh_query_errors=0,
                           zenoh_publish_us=0.0)
-        self._calls = 0   # the first call (first puts: routes being set up) is not timed
+        self._calls = 0   # calls of publish_due, one in TIME_EVERY timed (not the first: routes set up)
         self.batch_us = check_batch_us(batch_us)
         self._pending = {name: [] for name in self.schemas}   # topic -> its samples encoded, not sent
         self._waiting = 0            # samples in _pending
@@ -214,14 +218,16 @@ class TopicSet:
         and the samples waiting go out together once ``batch_us`` of simulation time has passed
         since the last send (at once with ``batch_us`` 0)."""
         self._calls += 1
-        t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
+        timed = self._calls % TIME_EVERY == 0
+        if timed:
+            t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
         self._encode(t_us, self.rates.due(t_us))
         if self._waiting and t_us >= self._last_send + self.batch_us:
             self.flush()
             self._last_send = t_us
         self._update_due()
-        if self._calls > 1:
-            self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6
+        if timed:   # the sampled call stands for TIME_EVERY
+            self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * TIME_EVERY
 
     def _encode(self, t_us: int, names) -> None:
         """The samples of ``names`` at ``t_us``, encoded, to their topics' pending lists (a
