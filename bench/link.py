@@ -226,12 +226,22 @@ class Run:
     steps: int = 0
 
 
-def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None) -> Run:
+def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None,
+             rate_hz: float | None = None) -> Run:
+    """One run; ``batch_ms``, ``rate_hz``: both nodes' batch interval and every topic's rate
+    (None: the nodes' defaults)."""
+    from autopilot.node.topics import TOPICS
+    from sitl_plant.sim_params import ZENOH_RATE_PARAMS
+
     pp, ap, gp = free_port(), free_port(), free_port()
     gcs = Gcs(gp)
     env = dict(os.environ)
     extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
-    ap_extra = ["--param", f"ZEN_BATCH_MS={batch_ms:g}"] if batch_ms is not None else []
+    ap_set = {**({"ZEN_BATCH_MS": batch_ms} if batch_ms is not None else {}),
+              **({rate: rate_hz for _, rate, *_ in TOPICS} if rate_hz is not None else {})}
+    plant_set = {**({"SIM_ZEN_BATCH": batch_ms} if batch_ms is not None else {}),
+                 **(dict.fromkeys(ZENOH_RATE_PARAMS, rate_hz) if rate_hz is not None else {})}
+    ap_extra = [a for k, v in ap_set.items() for a in ("--param", f"{k}={v:g}")]
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
                               "--seed", "1", "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
@@ -242,10 +252,9 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_
     try:
         gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
                  time.monotonic() + 60)
-        if batch_ms is not None:    # the plant's SIM_ZEN_BATCH: a PARAM_SET through the autopilot
-            gcs.send(gcs.mav.param_set_encode(1, 25, b"SIM_ZEN_BATCH", batch_ms, 9), gcs.ap)
-            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_ZEN_BATCH",
-                     time.monotonic() + 10)
+        for name, value in plant_set.items():    # the plant's SIM_ZEN_*: PARAM_SETs through the autopilot
+            gcs.send(gcs.mav.param_set_encode(1, 25, name.encode(), value, 9), gcs.ap)
+            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, time.monotonic() + 10)
         assert gcs.command(400, 1) == 0, "arm refused"
         assert gcs.command(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0) == 0, "takeoff refused"
         gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
@@ -379,6 +388,8 @@ def main(argv=None):
                     help="how the bench's subscriber takes the samples (see Router)")
     ap.add_argument("--batch-ms", type=float, default=None,
                     help="ZEN_BATCH_MS and SIM_ZEN_BATCH of both nodes (default: theirs, 100 ms)")
+    ap.add_argument("--rate-hz", type=float, default=None,
+                    help="every topic's rate, both nodes (default: theirs, 50 Hz; 0: a session, no samples)")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -394,7 +405,7 @@ def main(argv=None):
             for with_zenoh in (False, True):
                 n0, t0 = router.count(), time.monotonic()
                 run = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None,
-                               args.batch_ms)
+                               args.batch_ms, args.rate_hz)
                 runs[with_zenoh].append(run)
                 if with_zenoh:
                     received.append((router.count() - n0, run.published, time.monotonic() - t0))
