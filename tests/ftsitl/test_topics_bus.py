@@ -253,11 +253,12 @@ def test_snapshot_topics_encode_their_waiting_samples_in_one_go(fake_zenoh):
         if k * 2000 >= ts.next_due:
             ts.publish_due(k * 2000)
     assert taken == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]                  # once a step with samples due
-    (first, batch), = [fake_zenoh.puts["ftsitl/1/plant/pos"]]
+    (_, batch), = [fake_zenoh.puts["ftsitl/1/plant/pos"]]                # the first alone, then a batch
     assert batch == b"".join(pos.encode(k * 2000, (float(k), -float(k))) for k in (10, 20, 30, 40, 50))
     assert fake_zenoh.puts["ftsitl/1/plant/flag"][-1] == b"".join(flag.encode(k * 2000, (1, -float(k)))
                                                                   for k in (20, 40))
     assert len(fake_zenoh.puts["ftsitl/1/plant/plain"][-1]) == 5 * ts.schemas["plain"].size
     assert ts.stats["zenoh_put_errors"] == 0 and not ts._waiting
     with pytest.raises(SchemaError, match="topic pos: its values do not match its fields"):
-        TopicSet(fake_zenoh, 1, "plant", [(pos, 50.0, FromSnapshot(lambda S: (S[:, 0:3],)))], snapshot=snapshot)
+        TopicSet(fake_zenoh, 1, "plant", [(pos, 50.0, FromSnapshot(lambda S: (S[:, 0:3],)))],
+                 snapshot=snapshot)
