@@ -11,6 +11,11 @@ group of both processes (bench/proc_cpu.py), and the samples published and recei
     python bench/zenoh_publish.py                           # the default settings
     python bench/zenoh_publish.py --config lowlatency.json5 # a zenoh configuration for both
     ZENOH_RUNTIME='(rx: (handover: app))' python bench/zenoh_publish.py   # zenoh's runtimes
+    python bench/zenoh_publish.py --python-only             # the Python side alone, no zenoh
+
+``--python-only``: no zenoh at all, a session that drops every put: the CPU us per step of the
+same loop with the topics and without them (the step alone), alternating ``--repeats`` times,
+and their difference (the best of each): what the publishing costs the node's Python loop.
 
 The figures are CPU time on this machine: repeat and alternate runs on a shared one.
 """
@@ -61,6 +66,49 @@ s.close()
 """
 
 
+class NoSession:
+    """Stands for a zenoh session: publishers and queryables that do nothing."""
+
+    def put(self, payload):
+        pass
+
+    def undeclare(self):
+        pass
+
+    def declare_publisher(self, key, **kw):
+        return self
+
+    def declare_queryable(self, key, callback):
+        return self
+
+
+def python_only(steps: int, idle_us: float, repeats: int) -> None:
+    """CPU us per step of the loop with and without the topics (a session that drops all)."""
+    vehicle, meas = Autopilot(), np.zeros(16)
+    topics = AutopilotTopics(NoSession(), 1, vehicle, lambda: meas)
+    t_us = 0
+
+    def fly(n, publish):
+        nonlocal t_us
+        c0 = time.thread_time()
+        for i in range(n):
+            t_us += 2000
+            vehicle.step(meas)
+            if publish:
+                topics.publish(t_us)
+            if i % 10 == 0:
+                time.sleep(idle_us * 1e-6)
+        return (time.thread_time() - c0) / n * 1e6
+    fly(500, True)
+    best = {True: float("inf"), False: float("inf")}
+    for _ in range(repeats):
+        for publish in (True, False):
+            best[publish] = min(best[publish], fly(steps, publish))
+    print(f"python_us_per_step with_topics={best[True]:.2f} without={best[False]:.2f} "
+          f"publish={best[True] - best[False]:.2f} (best of {repeats}; "
+          f"load {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000, help="measured control steps (default 20000)")
@@ -68,7 +116,12 @@ def main(argv=None) -> int:
     ap.add_argument("--config", help="zenoh configuration file, for both sessions")
     ap.add_argument("--subscriber", choices=("callback", "fifo"), default="callback",
                     help="a Python callback per sample, or a FIFO channel drained every 20 ms")
+    ap.add_argument("--python-only", action="store_true", help="no zenoh: the Python side alone (above)")
+    ap.add_argument("--repeats", type=int, default=10, help="--python-only: alternations (default 10)")
     args = ap.parse_args(argv)
+    if args.python_only:
+        python_only(args.steps, args.idle_us, args.repeats)
+        return 0
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         ep = f"tcp/127.0.0.1:{s.getsockname()[1]}"
