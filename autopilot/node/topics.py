@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ftsitl.topics.bus import FromSnapshot, TopicSet, batch_us_from_ms, open_session
+from ftsitl.topics.bus import TopicSet, batch_us_from_ms, open_session
 from ftsitl.topics.schema import Field, Schema, fields_from_regions
 
 from .. import params as pp
@@ -47,6 +47,8 @@ from ..wire import NED_SIGNS
 
 COMPONENT = "autopilot"
 BATCH_PARAM = "ZEN_BATCH_MS"
+_NAN3 = np.full(3, np.nan)
+F8, F4 = np.dtype("<f8"), np.dtype("<f4")   # the schemas' double and float, little-endian
 TEXT_BYTES = 127   # PX4 log_message.text
 _TEL = {r.name: r for r in L.TELEMETRY}
 _NED = (("x", "m", "north"), ("y", "m", "east"), ("z", "m", "down"),
@@ -113,50 +115,43 @@ class AutopilotTopics:
     def __init__(self, session, sysid: int, ap, meas, stats: dict | None = None):
         self.ap = ap
         self._meas = meas
+        tel = ap.core.tel
         core = ap.core
-        tel, w_cmd = core.tel, core.w_cmd
+
+        # the values go as packed bytes (Schema.encode), taken from the arrays in one go
+        def tel_values(names):   # contiguous regions: a slice (0.15 us) rather than an index array (0.75)
+            idx = _tel_index(*names)
+            if idx == list(range(idx[0], idx[-1] + 1)):
+                a, b = idx[0], idx[-1] + 1
+                return lambda: tel[a:b].astype(F8, copy=False).tobytes()
+            idx = np.array(idx)
+            return lambda: tel[idx].astype(F8, copy=False).tobytes()
+
+        def odometry():
+            return (meas()[:12] * NED_SIGNS).astype(F4).tobytes()
+
+        def angular_velocity():
+            return (meas()[9:12] * NED_SIGNS[9:12]).astype(F4).tobytes()
+
+        def motors():
+            return np.concatenate((core.w_cmd, meas()[12:16])).astype(F4).tobytes()
+
         outer = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9]   # outer_loop's out[6:9]: S_O x, y, S_z
-        # the snapshot of a step with samples due (one for all its topics; float64): the tel
-        # array, the measurement (paper frame), the speed commands, the surfaces, the law in
-        # force and armed; the topics' samples are encoded from the stacked snapshots
-        n_tel = len(tel)
-        m, w, o, law_col, armed_col = n_tel, n_tel + 16, n_tel + 20, n_tel + 23, n_tel + 24
-        flags = np.zeros(2)
+        law_idx = np.array(_tel_index("att_d", "uf", "tau", "kr", "iscale"))
 
-        def snapshot():
-            flags[0] = 0.0 if not core.lost_rotor else 1.0 + ap.params.get("CTL_FT_LAW")
-            flags[1] = core.armed
-            return b"".join((tel.tobytes(), meas().tobytes(), w_cmd.tobytes(), outer.tobytes(),
-                             flags.tobytes()))
+        def law():
+            active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
+            surfaces = outer if core.armed and active != 1 else _NAN3
+            return bytes((active,)) + tel[law_idx].astype(F8, copy=False).tobytes() + surfaces.astype(F8).tobytes()
 
-        def columns(idx):   # a slice for contiguous columns: a view, no copy
-            idx = list(idx)
-            return slice(idx[0], idx[-1] + 1) if idx == list(range(idx[0], idx[-1] + 1)) else np.array(idx)
-
-        def tel_blocks(names):
-            cols = columns(_tel_index(*names))
-            return FromSnapshot(lambda S: (S[:, cols],))
-
-        motors = np.r_[w:w + 4, m + 12:m + 16]
-        rate_signs = NED_SIGNS[9:12]
-        law_cols = np.r_[_tel_index("att_d", "uf", "tau", "kr", "iscale"), o:o + 3]
-
-        def law(S):   # the surfaces are NaN while the outer loop does not run
-            active = S[:, law_col]
-            values = S[:, law_cols]
-            values[(S[:, armed_col] == 0) | (active == 1), -3:] = np.nan
-            return active[:, None], values
-
-        special = {"vehicle_odometry": FromSnapshot(lambda S: (S[:, m:m + 12] * NED_SIGNS,)),
-                   "vehicle_angular_velocity": FromSnapshot(lambda S: (S[:, m + 9:m + 12] * rate_signs,)),
-                   "actuator_motors": FromSnapshot(lambda S: (S[:, motors],)),
-                   "controller_status": FromSnapshot(law)}
-        topics = [(SCHEMAS[name], ap.params.get(rate), special.get(name) or tel_blocks(regions))
+        special = {"vehicle_odometry": odometry, "actuator_motors": motors, "controller_status": law,
+                   "vehicle_angular_velocity": angular_velocity}
+        topics = [(SCHEMAS[name], ap.params.get(rate), special.get(name) or tel_values(regions))
                   for name, rate, _, _, regions in TOPICS]
         topics.append((LOG_MESSAGE, 0.0, None))
         self.set = TopicSet(session, sysid, COMPONENT, topics,
                             {"parameters": lambda: param_values(ap.params)}, stats=stats,
-                            batch_us=batch_us_from_ms(ap.params.get(BATCH_PARAM)), snapshot=snapshot)
+                            batch_us=batch_us_from_ms(ap.params.get(BATCH_PARAM)))
         self.rates = self.set.rates
         self.last_us = 0
 

@@ -23,9 +23,6 @@ import struct
 import threading
 from dataclasses import dataclass
 from time import thread_time
-from typing import Callable
-
-import numpy as np
 
 from .rate import RateDivider
 from .schema import KEY_ROOT, Schema, SchemaError, schema_key, topic_key
@@ -39,19 +36,6 @@ TIME_EVERY = 7
 """publish_due times one call in this many (thread_time is a system call, about 1 us: two a call
 would add a fifth to what they measure); 7 is prime to the default rates' and batches' cycle
 of 5-6 calls, so every kind of call is sampled alike."""
-
-
-F8 = np.dtype("<f8")
-
-
-@dataclass(frozen=True)
-class FromSnapshot:
-    """A topic whose samples are encoded from its component's snapshots, many in one go:
-    ``blocks(S)``, ``S`` the (n, width) float64 array of the snapshots taken at the n samples'
-    steps, returns one n x k array per block of the topic's :attr:`Schema.blocks` (cast to
-    the block's type on the way). See :class:`TopicSet` (``snapshot``)."""
-
-    blocks: Callable
 
 
 def check_batch_us(batch_us) -> int:
@@ -165,13 +149,8 @@ class TopicSet:
     """The published topics of ``component`` of vehicle ``sysid``.
 
     ``topics``: (schema, rate in Hz, values) triples, ``values()`` returning the field
-    values of a sample now (see :meth:`Schema.encode`), or a :class:`FromSnapshot`: then
-    ``snapshot()`` (given once for the component) returns its state now as float64 bytes of a
-    fixed width, taken once per step with samples due, whatever the number of topics, and
-    each such topic's waiting samples are encoded from the stacked snapshots in one go when
-    the batch goes out (a few numpy calls a topic and batch instead of a value function and
-    an encoding per sample: docs/zenoh.md, "Cost"); ``documents``: name -> function returning
-    a JSON-able value, answered at ``ftsitl/<sysid>/<component>/<name>``. ``session``: an open zenoh session
+    values of a sample now; ``documents``: name -> function returning a JSON-able value,
+    answered at ``ftsitl/<sysid>/<component>/<name>``. ``session``: an open zenoh session
     (closed by :meth:`close`); ``phase_us``: the rates' start offset between topics (0, the
     default: the topics of equal rates go out in the same step, which costs the loop less
     than 2000 us, one per step: each group of puts after a step pays zenoh's cold caches
@@ -190,7 +169,7 @@ class TopicSet:
     """
 
     def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
-                 phase_us: int = 0, stats: dict | None = None, batch_us: int = 0, snapshot=None):
+                 phase_us: int = 0, stats: dict | None = None, batch_us: int = 0):
         import zenoh
 
         self.session = session
@@ -199,17 +178,11 @@ class TopicSet:
         self.schemas: dict[str, Schema] = {s.name: s for s, _, _ in topics}
         self._values = {s.name: fn for s, _, fn in topics}
         self.rates = RateDivider({s.name: hz for s, hz, _ in topics}, phase_us)
-        self._snapshot = snapshot
         for s, _, fn in topics:   # once now: loads what the values need (numba caches) before the
             if fn is not None:    # loop, and a declaration that does not match fails here, clearly
                 try:
-                    if isinstance(fn, FromSnapshot):
-                        snap = np.frombuffer(snapshot(), F8).reshape(1, -1)
-                        if len(s.encode_rows(np.zeros(1, np.uint64), fn.blocks(snap))) != s.size:
-                            raise ValueError(f"not {s.size} bytes a sample")
-                    else:
-                        s.encode(0, fn())
-                except (struct.error, ValueError, IndexError, TypeError) as e:
+                    s.encode(0, fn())
+                except struct.error as e:
                     raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_payloads=0, zenoh_put_errors=0, zenoh_query_errors=0,
@@ -217,10 +190,7 @@ class TopicSet:
         self._calls = 0   # calls of publish_due, one in TIME_EVERY timed (not the first: routes set up)
         self.batch_us = check_batch_us(batch_us)
         self._pending = {name: [] for name in self.schemas}   # topic -> its samples encoded, not sent
-        self._snaps: list = []       # the snapshots of this batch, and their simulation times (us)
-        self._times: list = []
-        self._rows = {name: [] for name, fn in self._values.items() if isinstance(fn, FromSnapshot)}
-        self._waiting = 0            # samples not sent: in _pending and _rows (indices into _snaps)
+        self._waiting = 0            # samples in _pending
         self._last_send = NEVER      # simulation us of the last send
         self.next_due = self.rates.next_due
         drop = zenoh.CongestionControl.DROP
@@ -261,66 +231,35 @@ class TopicSet:
             self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * TIME_EVERY
 
     def _encode(self, t_us: int, names) -> None:
-        """The samples of ``names`` at ``t_us``: encoded to their topics' pending lists, or for
-        :class:`FromSnapshot` topics the step's snapshot (one for all) taken and its index
-        noted (a value or encoding error loses only its sample, counted)."""
-        pending, rows = self._pending, self._rows
-        snap = -1
+        """The samples of ``names`` at ``t_us``, encoded, to their topics' pending lists (a
+        value or encoding error loses only its sample, counted)."""
+        pending = self._pending
         for name in names:
             try:
-                if name in rows:
-                    if snap < 0:
-                        self._snaps.append(self._snapshot())
-                        self._times.append(t_us)
-                        snap = len(self._snaps) - 1
-                    rows[name].append(snap)
-                else:
-                    pending[name].append(self.schemas[name].encode(t_us, self._values[name]()))
+                pending[name].append(self.schemas[name].encode(t_us, self._values[name]()))
                 self._waiting += 1
             except Exception:
                 self.stats["zenoh_put_errors"] += 1
 
-    def _payloads(self) -> list:
-        """(topic, payload, samples in it) of every topic with samples waiting, and none left
-        waiting: each topic's samples back to back, oldest first."""
-        out = []
-        for name, samples in self._pending.items():
-            if samples:
-                out.append((name, samples[0] if len(samples) == 1 else b"".join(samples), len(samples)))
-                samples.clear()
-        if self._snaps:
-            snaps = np.frombuffer(b"".join(self._snaps), F8).reshape(len(self._snaps), -1)
-            times = np.array(self._times, np.uint64)
-            for name, rows in self._rows.items():
-                if not rows:
-                    continue
-                sel = slice(None) if len(rows) == len(times) else rows
-                try:
-                    out.append((name, self.schemas[name].encode_rows(times[sel], self._values[name].blocks(
-                        snaps[sel])), len(rows)))
-                except Exception:
-                    self.stats["zenoh_put_errors"] += len(rows)
-                rows.clear()
-            self._snaps.clear()
-            self._times.clear()
-        self._waiting = 0
-        return out
-
     def flush(self) -> None:
         """Put every pending sample now: each topic's as one payload (its samples back to
-        back, oldest first), all encoded first, then the topics' puts back to back, so they
-        come faster than zenoh's transmit thread wakes, leave in one write and wake the
-        router's receiver once (docs/zenoh.md, "Cost"). Errors are counted (a failed put:
-        each of its samples), never raised."""
+        back, oldest first), the topics' puts back to back, so they come faster than zenoh's
+        transmit thread wakes, leave in one write and wake the router's receiver once
+        (docs/zenoh.md, "Cost"). Errors are counted (a failed put: each of its samples),
+        never raised."""
         if self._waiting:
             sent = puts = 0
-            for name, payload, n in self._payloads():
+            for name, samples in self._pending.items():
+                if not samples:
+                    continue
                 try:
-                    self._pubs[name].put(payload)
-                    sent += n
+                    self._pubs[name].put(samples[0] if len(samples) == 1 else b"".join(samples))
+                    sent += len(samples)
                     puts += 1
                 except Exception:
-                    self.stats["zenoh_put_errors"] += n
+                    self.stats["zenoh_put_errors"] += len(samples)
+                samples.clear()
+            self._waiting = 0
             self.stats["zenoh_published"] += sent
             self.stats["zenoh_payloads"] += puts
         self._update_due()

@@ -25,8 +25,6 @@ import re
 import struct
 from dataclasses import dataclass
 
-import numpy as np
-
 KEY_ROOT = "ftsitl"
 TIMESTAMP = "timestamp_us"
 ENCODING = ("packed little-endian struct (ULog field types), first field uint64_t timestamp_us; "
@@ -39,8 +37,6 @@ COMPONENTS = ("autopilot", "plant")
 # ULog type -> struct code
 TYPES = {"uint8_t": "B", "int8_t": "b", "uint16_t": "H", "int16_t": "h", "uint32_t": "I",
          "int32_t": "i", "uint64_t": "Q", "int64_t": "q", "float": "f", "double": "d", "bool": "?"}
-NUMPY = {"B": "u1", "b": "i1", "H": "<u2", "h": "<i2", "I": "<u4", "i": "<i4", "Q": "<u8", "q": "<i8",
-         "f": "<f4", "d": "<f8", "?": "?"}
 _CHAR = re.compile(r"^char\[(\d+)\]$")
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -107,21 +103,6 @@ def fields_from_regions(regions, type_name: str = "float") -> list[Field]:
     return out
 
 
-def block_dtype(fields) -> np.dtype:
-    """A packed numpy record laid out as the sample (``timestamp_us``, then ``fields``), the
-    consecutive fields of one type grouped into a sub-array ``b0``, ``b1``.. each (char[N]
-    fields are ``S<N>`` blocks of one)."""
-    blocks: list = []
-    for f in fields:
-        code = struct_code(f.type)
-        kind = "S" + code[:-1] if code.endswith("s") else NUMPY[code]
-        if blocks and blocks[-1][0] == kind and not kind.startswith("S"):
-            blocks[-1][1] += 1
-        else:
-            blocks.append([kind, 1])
-    return np.dtype([("timestamp_us", "<u8")] + [(f"b{i}", kind, (n,)) for i, (kind, n) in enumerate(blocks)])
-
-
 class Schema:
     """A topic of ``component`` named ``name`` (lower case, ULog-style) with ``fields``
     after the timestamp; ``description`` says what it is (and its frame)."""
@@ -139,13 +120,6 @@ class Schema:
         self.format = "<Q" + "".join(struct_code(f.type) for f in self.fields)
         self.struct = struct.Struct(self.format)
         self.size = self.struct.size
-        self.blocks = block_dtype(self.fields)
-        """The sample as a packed numpy record: ``timestamp_us``, then the fields in blocks of
-        one type (``b0``, ``b1``...: a sub-array each), to encode many samples in one go."""
-        # fields all of one 4- or 8-byte type: a sample is a row of a plain matrix of that type,
-        # the timestamp's bytes in its first 8 // itemsize columns (cheaper than a record's fields)
-        one = self.blocks["b0"].base if len(self.blocks.names) == 2 else None
-        self._row_type = one if one is not None and one.kind in "fiu" and one.itemsize in (4, 8) else None
 
     def encode(self, t_us: int, values) -> bytes:
         """One sample: ``t_us`` (simulation us) and the field values in order, or ``values``
@@ -158,27 +132,6 @@ class Schema:
                                    f"{self.size - STAMP.size} ({self.format})")
             return STAMP.pack(t_us) + values
         return self.struct.pack(t_us, *values)
-
-    def encode_rows(self, t_us, blocks) -> bytes:
-        """Many samples in one go: ``t_us`` (n simulation times, us) and ``blocks`` (one n x k
-        array per block of :attr:`blocks`, cast to its type), back to back, oldest first;
-        ValueError when the shapes do not match the blocks."""
-        names = self.blocks.names[1:]
-        if len(blocks) != len(names):
-            raise ValueError(f"topic {self.name}: {len(blocks)} blocks of values, want {len(names)}")
-        n = len(t_us)
-        if self._row_type is not None:
-            lead = 8 // self._row_type.itemsize
-            out = np.empty((n, self.size // self._row_type.itemsize), self._row_type)
-            out[:, lead:] = blocks[0]
-            # the timestamp's bytes as they are (a copy of the same type converts nothing)
-            out[:, :lead] = np.asarray(t_us, "<u8").view(self._row_type).reshape(n, lead)
-            return out.tobytes()
-        out = np.empty(n, self.blocks)
-        out["timestamp_us"] = t_us
-        for name, values in zip(names, blocks):
-            out[name] = values
-        return out.tobytes()
 
     def to_dict(self, sysid: int) -> dict:
         return {"topic": self.name, "component": self.component, "sysid": int(sysid),

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ftsitl.topics.bus import FromSnapshot, TopicSet, batch_us_from_ms, open_session
+from ftsitl.topics.bus import TopicSet, batch_us_from_ms, open_session
 from ftsitl.topics.schema import Field, Schema
 
 from ..sim_params import ZENOH_BATCH_DEFAULT_MS, ZENOH_RATE_DEFAULT_HZ
@@ -78,23 +78,12 @@ class PlantTopics:
         self._dist = np.zeros(3)
         self._row_tick = -1
         self.tick = 0   # the last tick published at (or due)
-        # the snapshot of a tick with samples due (one for all its topics; float64): the state
-        # log's row, the commands in force, crashed and on the ground, the effectiveness; the
-        # topics' samples are encoded from the stacked snapshots (FromSnapshot)
-        n = len(STATE_LOG_COLUMNS)
-        flags = np.zeros(2)
-
-        def snapshot():
-            flags[0], flags[1] = world.crashed, world.on_ground
-            return b"".join((self._state().tobytes(), np.asarray(world.rotor_speed_cmd, F8).tobytes(),
-                             flags.tobytes(), np.asarray(world.rotor_effectiveness, F8).tobytes()))
-
-        rotors = np.r_[13:17, n:n + 4]
-        values = {
-            "ground_truth": FromSnapshot(lambda S: (S[:, 1:13],)),
-            "rotor_speeds": FromSnapshot(lambda S: (S[:, rotors],)),
-            "disturbances": FromSnapshot(lambda S: (S[:, 17:23],)),
-            "plant_status": FromSnapshot(lambda S: (S[:, n + 4:n + 6], S[:, n + 6:n + 10])),
+        values = {   # packed bytes (Schema.encode): the schemas' doubles, little-endian
+            "ground_truth": lambda: self._state()[1:13].astype(F8, copy=False).tobytes(),
+            "rotor_speeds": lambda: np.concatenate((self._state()[13:17], world.rotor_speed_cmd)).astype(F8).tobytes(),
+            "disturbances": lambda: self._state()[17:23].astype(F8, copy=False).tobytes(),
+            "plant_status": lambda: (bytes((int(world.crashed), int(world.on_ground)))
+                                     + np.asarray(world.rotor_effectiveness, F8).tobytes()),
         }
         rates = params.zenoh_rates if params is not None else {}
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
@@ -102,7 +91,7 @@ class PlantTopics:
         docs = {} if params is None else {"parameters": lambda: {n: params.get(n) for n in params.names()}}
         batch_ms = params.zenoh_batch_ms if params is not None else ZENOH_BATCH_DEFAULT_MS
         self.set = TopicSet(session, sysid, COMPONENT, topics, docs, stats=stats,
-                            batch_us=batch_us_from_ms(batch_ms), snapshot=snapshot)
+                            batch_us=batch_us_from_ms(batch_ms))
         self.rates = self.set.rates
 
     @classmethod

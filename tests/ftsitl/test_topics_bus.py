@@ -226,39 +226,3 @@ def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
     assert ts._waiting
     ts.close(session=False)                                              # close sends what waits
     assert got("fast", fast_dec)[-1] == (20_000, 249.0) and not ts._waiting
-
-
-def test_snapshot_topics_encode_their_waiting_samples_in_one_go(fake_zenoh):
-    """FromSnapshot topics: one snapshot per step with samples due, whatever the number of
-    topics; at the batch each topic's samples are encoded from the stacked snapshots, the
-    same bytes as one sample at a time; a topic of another rate takes only its own steps."""
-    import numpy as np
-
-    from ftsitl.topics.bus import FromSnapshot
-    state, taken = {"k": 0.0}, []
-
-    def snapshot():
-        taken.append(state["k"])
-        return np.array([state["k"], -state["k"], 1.0]).tobytes()
-    pos = Schema("pos", "plant", [Field("a", "double"), Field("b", "float")])
-    flag = Schema("flag", "plant", [Field("on", "uint8_t"), Field("v", "double")])
-    ts = TopicSet(fake_zenoh, 1, "plant", [
-        (pos, 50.0, FromSnapshot(lambda S: (S[:, 0:1], S[:, 1:2]))),   # a double block, a float block
-        (flag, 25.0, FromSnapshot(lambda S: (S[:, 2:3], S[:, 1:2]))),
-        (Schema("plain", "plant", [Field("x")]), 50.0, lambda: (state["k"],))],
-        batch_us=100_000, snapshot=snapshot)
-    taken.clear()
-    for k in range(51):
-        state["k"] = float(k)
-        if k * 2000 >= ts.next_due:
-            ts.publish_due(k * 2000)
-    assert taken == [0.0, 10.0, 20.0, 30.0, 40.0, 50.0]                  # once a step with samples due
-    (_, batch), = [fake_zenoh.puts["ftsitl/1/plant/pos"]]                # the first alone, then a batch
-    assert batch == b"".join(pos.encode(k * 2000, (float(k), -float(k))) for k in (10, 20, 30, 40, 50))
-    assert fake_zenoh.puts["ftsitl/1/plant/flag"][-1] == b"".join(flag.encode(k * 2000, (1, -float(k)))
-                                                                  for k in (20, 40))
-    assert len(fake_zenoh.puts["ftsitl/1/plant/plain"][-1]) == 5 * ts.schemas["plain"].size
-    assert ts.stats["zenoh_put_errors"] == 0 and not ts._waiting
-    with pytest.raises(SchemaError, match="topic pos: its values do not match its fields"):
-        TopicSet(fake_zenoh, 1, "plant", [(pos, 50.0, FromSnapshot(lambda S: (S[:, 0:3],)))],
-                 snapshot=snapshot)
