@@ -243,23 +243,24 @@ class TopicSet:
 
     def flush(self) -> None:
         """Put every pending sample now: each topic's as one payload (its samples back to
-        back, oldest first), the topics' puts back to back, so they come faster than zenoh's
-        transmit thread wakes, leave in one write and wake the router's receiver once
-        (docs/zenoh.md, "Cost"). Errors are counted (a failed put: each of its samples),
-        never raised."""
+        back, oldest first), all joined first, then the topics' puts back to back, so they
+        come faster than zenoh's transmit thread wakes, leave in one write and wake the
+        router's receiver once (docs/zenoh.md, "Cost"). Errors are counted (a failed put:
+        each of its samples), never raised."""
         if self._waiting:
             sent = puts = 0
-            for name, samples in self._pending.items():
-                if not samples:
-                    continue
-                try:
-                    self._pubs[name].put(samples[0] if len(samples) == 1 else b"".join(samples))
-                    sent += len(samples)
-                    puts += 1
-                except Exception:
-                    self.stats["zenoh_put_errors"] += len(samples)
+            payloads = [(name, samples[0] if len(samples) == 1 else b"".join(samples), len(samples))
+                        for name, samples in self._pending.items() if samples]   # all joined first
+            for samples in self._pending.values():
                 samples.clear()
             self._waiting = 0
+            for name, payload, n in payloads:
+                try:
+                    self._pubs[name].put(payload)
+                    sent += n
+                    puts += 1
+                except Exception:
+                    self.stats["zenoh_put_errors"] += n
             self.stats["zenoh_published"] += sent
             self.stats["zenoh_payloads"] += puts
         self._update_due()
