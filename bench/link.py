@@ -21,7 +21,9 @@ Runs, in one go on this machine:
 Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
 ``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=... delivered_pct=...``
 (the samples the subscriber received per wall second of the zenoh runs, start-up included,
-and in % of those the nodes put), then ``publish_us_per_step plant=... autopilot=...``: the
+and in % of those the nodes put: samples, a payload holding one or more), then
+``samples_per_step=... payloads_per_step=...`` (what both nodes put per step: a topic's waiting
+samples go out as one payload), then ``publish_us_per_step plant=... autopilot=...``: the
 CPU time each node spent in its publish calls per step over the best zenoh run (the
 zenoh_publish_us of its exit counters, thread CPU time). Then the CPU time of the whole
 set-up per simulated step, without and with zenoh, per process (``plant``, ``autopilot``, and
@@ -31,8 +33,9 @@ set-up per simulated step, without and with zenoh, per process (``plant``, ``aut
 and last ``cpu_us_per_step=... cpu_us_per_step_zenoh=... zenoh_cpu_pct=...`` with the load
 average. Each run's CPU covers its three windows; the run of least total CPU is shown.
 
-The CPU and wake figures are what to compare on a shared machine; the wall figures need a
-quiet one. With the default ``--spin-us`` both nodes poll while they wait, so their loops'
+``--batch-ms`` and ``--rate-hz`` set both nodes' batch interval and every topic's rate (0: a
+session open, nothing published). The CPU and wake figures are what to compare on a shared
+machine; the wall figures need a quiet one. With the default ``--spin-us`` both nodes poll while they wait, so their loops'
 CPU is close to the wall time; ``--spin-us 0`` (blocking waits) shows the work alone.
 """
 
