@@ -35,8 +35,9 @@ average. Each run's CPU covers its three windows; the run of least total CPU is 
 
 ``--batch-ms`` and ``--rate-hz`` set both nodes' batch interval and every topic's rate (0: a
 session open, nothing published). The CPU and wake figures are what to compare on a shared
-machine; the wall figures need a quiet one. With the default ``--spin-us`` both nodes poll while they wait, so their loops'
-CPU is close to the wall time; ``--spin-us 0`` (blocking waits) shows the work alone.
+machine; the wall figures need a quiet one. With the default ``--spin-us`` both nodes poll
+while they wait, so their loops' CPU is close to the wall time; ``--spin-us 0`` (blocking
+waits) shows the work alone.
 """
 
 from __future__ import annotations
