@@ -21,7 +21,9 @@ Runs, in one go on this machine:
 Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
 ``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=... delivered_pct=...``
 (the samples the subscriber received per wall second of the zenoh runs, start-up included,
-and in % of those the nodes put), then ``publish_us_per_step plant=... autopilot=...``: the
+and in % of those the nodes put: samples, a payload holding one or more), then
+``samples_per_step=... payloads_per_step=...`` (what both nodes put per step: a topic's waiting
+samples go out as one payload), then ``publish_us_per_step plant=... autopilot=...``: the
 CPU time each node spent in its publish calls per step over the best zenoh run (the
 zenoh_publish_us of its exit counters, thread CPU time). Then the CPU time of the whole
 set-up per simulated step, without and with zenoh, per process (``plant``, ``autopilot``, and
@@ -31,9 +33,11 @@ set-up per simulated step, without and with zenoh, per process (``plant``, ``aut
 and last ``cpu_us_per_step=... cpu_us_per_step_zenoh=... zenoh_cpu_pct=...`` with the load
 average. Each run's CPU covers its three windows; the run of least total CPU is shown.
 
-The CPU and wake figures are what to compare on a shared machine; the wall figures need a
-quiet one. With the default ``--spin-us`` both nodes poll while they wait, so their loops'
-CPU is close to the wall time; ``--spin-us 0`` (blocking waits) shows the work alone.
+``--batch-ms`` and ``--rate-hz`` set both nodes' batch interval and every topic's rate (0: a
+session open, nothing published). The CPU and wake figures are what to compare on a shared
+machine; the wall figures need a quiet one. With the default ``--spin-us`` both nodes poll
+while they wait, so their loops' CPU is close to the wall time; ``--spin-us 0`` (blocking
+waits) shows the work alone.
 """
 
 from __future__ import annotations
@@ -222,14 +226,26 @@ class Run:
     wakes: dict
     publish_us: dict = field(default_factory=dict)
     published: int = 0
+    payloads: int = 0
+    steps: int = 0
 
 
-def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None) -> Run:
+def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None,
+             rate_hz: float | None = None) -> Run:
+    """One run; ``batch_ms``, ``rate_hz``: both nodes' batch interval and every topic's rate
+    (None: the nodes' defaults)."""
+    from autopilot.node.topics import TOPICS
+    from sitl_plant.sim_params import ZENOH_RATE_PARAMS
+
     pp, ap, gp = free_port(), free_port(), free_port()
     gcs = Gcs(gp)
     env = dict(os.environ)
     extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
-    ap_extra = ["--param", f"ZEN_BATCH_MS={batch_ms:g}"] if batch_ms is not None else []
+    ap_set = {**({"ZEN_BATCH_MS": batch_ms} if batch_ms is not None else {}),
+              **({rate: rate_hz for _, rate, *_ in TOPICS} if rate_hz is not None else {})}
+    plant_set = {**({"SIM_ZEN_BATCH": batch_ms} if batch_ms is not None else {}),
+                 **(dict.fromkeys(ZENOH_RATE_PARAMS, rate_hz) if rate_hz is not None else {})}
+    ap_extra = [a for k, v in ap_set.items() for a in ("--param", f"{k}={v:g}")]
     plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
                               "--seed", "1", "--spin-us", str(spin_us)] + extra,
                              stderr=subprocess.PIPE, text=True, env=env)
@@ -240,10 +256,9 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_
     try:
         gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
                  time.monotonic() + 60)
-        if batch_ms is not None:    # the plant's SIM_ZEN_BATCH: a PARAM_SET through the autopilot
-            gcs.send(gcs.mav.param_set_encode(1, 25, b"SIM_ZEN_BATCH", batch_ms, 9), gcs.ap)
-            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_ZEN_BATCH",
-                     time.monotonic() + 10)
+        for name, value in plant_set.items():    # the plant's SIM_ZEN_*: PARAM_SETs through the autopilot
+            gcs.send(gcs.mav.param_set_encode(1, 25, name.encode(), value, 9), gcs.ap)
+            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, time.monotonic() + 10)
         assert gcs.command(400, 1) == 0, "arm refused"
         assert gcs.command(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0) == 0, "takeoff refused"
         gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
@@ -276,6 +291,8 @@ def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_
             if run is not None and stats.get(steps):
                 run.publish_us[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
                 run.published += stats.get("zenoh_published", 0)
+                run.payloads += stats.get("zenoh_payloads", 0)
+                run.steps = max(run.steps, stats[steps])
 
 
 def node_stats(stderr: str, name: str) -> dict:
@@ -286,6 +303,19 @@ def node_stats(stderr: str, name: str) -> dict:
     return {}
 
 
+def sample_sizes(sysid: int = 1) -> dict:
+    """key -> bytes per sample of every topic the two nodes of vehicle ``sysid`` publish (a
+    payload holds one or more samples back to back: its length / this)."""
+    from autopilot.node.topics import LOG_MESSAGE as AP_LOG
+    from autopilot.node.topics import SCHEMAS as AP
+    from ftsitl.topics.schema import topic_key
+    from sitl_plant.node.topics import LOG_MESSAGE as PLANT_LOG
+    from sitl_plant.node.topics import SCHEMAS as PLANT
+
+    return {topic_key(sysid, s.component, s.name): s.size
+            for s in (*AP.values(), AP_LOG, *PLANT.values(), PLANT_LOG)}
+
+
 class Router:
     """A zenoh router on a free loopback TCP port and a subscriber that receives every sample.
 
@@ -294,7 +324,9 @@ class Router:
     every DRAIN_S of wall time, so the subscriber's Python thread wakes 50 times a second
     rather than for every few samples; it still receives every sample (a full channel would
     push back on the router, and the publishers would drop: ``delivered_pct`` shows it).
-    "callback": a Python callback per sample, zenoh's callback thread waking for each batch.
+    "callback": a Python callback per payload, zenoh's callback thread waking for each batch.
+    ``samples`` counts samples, not payloads: a payload's length over its topic's sample size
+    (:func:`sample_sizes`; ``payloads`` counts the payloads).
     """
 
     def __init__(self, subscriber: str = "fifo"):
@@ -308,7 +340,8 @@ class Router:
             s.bind(("127.0.0.1", 0))
             self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
         self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
-        self.samples = 0
+        self.samples = self.payloads = 0
+        self._sizes = sample_sizes()
         self._stop = threading.Event()
         self._drainer = None
         if subscriber == "callback":
@@ -319,15 +352,17 @@ class Router:
             self._drainer.start()
 
     def _count(self, sample):
-        self.samples += 1
+        self.payloads += 1
+        size = self._sizes.get(str(sample.key_expr), 1 << 30)
+        self.samples += max(1, len(sample.payload.to_bytes()) // size)
 
     def _drain(self):
         try_recv = self.sub.try_recv
         while True:
             stop = self._stop.wait(DRAIN_S)
             try:
-                while try_recv() is not None:
-                    self.samples += 1
+                while (sample := try_recv()) is not None:
+                    self._count(sample)
             except Exception:   # the channel closed with the session
                 return
             if stop:
@@ -357,6 +392,8 @@ def main(argv=None):
                     help="how the bench's subscriber takes the samples (see Router)")
     ap.add_argument("--batch-ms", type=float, default=None,
                     help="ZEN_BATCH_MS and SIM_ZEN_BATCH of both nodes (default: theirs, 100 ms)")
+    ap.add_argument("--rate-hz", type=float, default=None,
+                    help="every topic's rate, both nodes (default: theirs, 50 Hz; 0: a session, no samples)")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -372,7 +409,7 @@ def main(argv=None):
             for with_zenoh in (False, True):
                 n0, t0 = router.count(), time.monotonic()
                 run = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None,
-                               args.batch_ms)
+                               args.batch_ms, args.rate_hz)
                 runs[with_zenoh].append(run)
                 if with_zenoh:
                     received.append((router.count() - n0, run.published, time.monotonic() - t0))
@@ -397,6 +434,8 @@ def main(argv=None):
     print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
           f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f} "
           f"delivered_pct={delivered:.1f} (subscriber: {args.subscriber})")
+    print(f"samples_per_step={zen.published / max(1, zen.steps):.3f} "
+          f"payloads_per_step={zen.payloads / max(1, zen.steps):.3f} (both nodes, put; the best zenoh run)")
     print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(costs.items()))
           + f" (of step_us={step_us:.1f}: {100 * sum(costs.values()) / step_us:.1f} %)")
     for label, c in (("without zenoh", cpu), ("with zenoh", cpu_z)):

@@ -119,8 +119,12 @@ class AutopilotTopics:
         core = ap.core
 
         # the values go as packed bytes (Schema.encode), taken from the arrays in one go
-        def tel_values(names):
-            idx = np.array(_tel_index(*names))
+        def tel_values(names):   # contiguous regions: a slice (0.15 us) rather than an index array (0.75)
+            idx = _tel_index(*names)
+            if idx == list(range(idx[0], idx[-1] + 1)):
+                a, b = idx[0], idx[-1] + 1
+                return lambda: tel[a:b].astype(F8, copy=False).tobytes()
+            idx = np.array(idx)
             return lambda: tel[idx].astype(F8, copy=False).tobytes()
 
         def odometry():
