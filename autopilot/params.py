@@ -141,8 +141,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_KD_Z", FLOAT, 3.0, 0.0, 100.0, "1/s", "FT height derivative gain"),
     _p("FT_KI_Z", FLOAT, 1.0, 0.0, 100.0, "1/s^3", "FT height integral gain"),
     _p("FT_I_HOLD", FLOAT, 3.0, 0.0, 60.0, "s", "FT position integrator held off this long after the switch"),
-    _p("FT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for"),
-    _p("FT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for"),
+    _p("FT_TILT_MAX", FLOAT, 0.6, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for (0.5 before issue 13's fourth round)"),
+    _p("FT_ACC_MAX", FLOAT, 7.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for (5 before issue 13's fourth round)"),
     _p("FT_TAB_R0", FLOAT, 2.0, 0.0, 50.0, "rad/s", "FT linear law: spin from which the robust gain table takes over from pole placement (0: pole placement only)"),
     _p("FT_TAB_DR", FLOAT, 1.0, 0.01, 50.0, "rad/s", "FT linear law: spin band over which the gains blend from pole placement into the robust table"),
     # Paper's printed FT law (eq. 9-31), for comparison only
@@ -283,6 +283,9 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_R_AHEAD_G", INT, 2, 0, 2, "", "FT linear law, that prediction: 1 starts from the measured spin acceleration (the model's plus the estimators' yaw disturbance), 0 from the model's alone, 2 from the measured excess over the model's alone (a spin-up faster than the design model's)"),
     _p("FT_KR_EST", INT, 0, 0, 2, "", "FT laws 0 and 2: rotational drag of their design model: 0 the nominal kr (MDL_KR) for FT_KR_T s after the switch, then the on-line estimate (FT_KR_TC; blended over 1 s); 1 the estimate throughout; 2 the nominal throughout. The estimate is biased by -Delta_r / r under a yaw disturbance Delta_r, most in the spin-up"),
     _p("FT_KR_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT: with FT_KR_EST = 0, the design model uses the nominal drag this long after the switch (the spin-up)"),
+    # FT, fourth round (issue 13; appended: indices above are stable)
+    _p("FT_NT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "FT NTSMC (CTL_FT_LAW 3): largest horizontal acceleration its outer loop asks for (FT_ACC_MAX for the other laws)"),
+    _p("FT_NT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "FT NTSMC: largest thrust-direction tilt its outer loop asks for (FT_TILT_MAX for the other laws)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

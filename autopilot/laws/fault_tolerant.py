@@ -210,8 +210,10 @@ def pair_layout(lost):
 
 
 @njit(cache=True)
-def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
-    """FT position loop -> required thrust per unit mass t (world) in out[0:3]."""
+def ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, out):
+    """FT position loop -> required thrust per unit mass t (world) in out[0:3]; its horizontal
+    acceleration clipped to acc_max [m/s^2] and the thrust direction's tilt to tilt_max [rad]
+    (FT_ACC_MAX, FT_TILT_MAX; the NTSMC's FT_NT_ACC_MAX, FT_NT_TILT_MAX)."""
     m = prm[md.I_M]; g = prm[md.I_G]; kt = prm[md.I_KT]
     kp = prm[pp.I_FT_KP]; kd = prm[pp.I_FT_KD]; ki = prm[pp.I_FT_KI]
     ax_ = ref[6] - kp * (pos[0] - ref[0]) - kd * (vel[0] - ref[3]) - ki * int_e[0]
@@ -219,7 +221,7 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
     az_ = (ref[8] - prm[pp.I_FT_KP_Z] * (pos[2] - ref[2]) - prm[pp.I_FT_KD_Z] * (vel[2] - ref[5])
            - prm[pp.I_FT_KI_Z] * int_e[2])
     h = math.sqrt(ax_ * ax_ + ay_ * ay_)
-    hmax = prm[pp.I_FT_ACC_MAX]
+    hmax = acc_max
     if h > hmax:
         ax_ *= hmax / h; ay_ *= hmax / h
     tx = ax_ + (kt * vel[0] - f_hat[0]) / m
@@ -228,7 +230,7 @@ def ft_outer(pos, vel, ref, int_e, f_hat, prm, out):
     if tz < 0.3 * g:
         tz = 0.3 * g
     h = math.sqrt(tx * tx + ty * ty)
-    hmax = tz * math.tan(prm[pp.I_FT_TILT_MAX])
+    hmax = tz * math.tan(tilt_max)
     if h > hmax:
         tx *= hmax / h; ty *= hmax / h
     out[0] = tx; out[1] = ty; out[2] = tz

@@ -1,6 +1,7 @@
 """The fault-tolerant stage of the control core: one tick of the reduced-attitude laws.
 
-:func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, the
+:func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, its limits
+FT_ACC_MAX / FT_TILT_MAX, for the NTSMC FT_NT_ACC_MAX / FT_NT_TILT_MAX; the
 horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
@@ -65,7 +66,11 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     """
     if t_since_switch < prm[pp.I_FT_I_HOLD]:
         int_e[0] = 0.0; int_e[1] = 0.0
-    ft_outer(pos, vel, ref, int_e, f_hat, prm, t_vec)
+    law = int(prm[pp.I_CTL_FT_LAW])
+    if law == FT_LAW_NTSMC:
+        ft_outer(pos, vel, ref, int_e, f_hat, prm, prm[pp.I_FT_NT_ACC_MAX], prm[pp.I_FT_NT_TILT_MAX], t_vec)
+    else:
+        ft_outer(pos, vel, ref, int_e, f_hat, prm, prm[pp.I_FT_ACC_MAX], prm[pp.I_FT_TILT_MAX], t_vec)
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     if t_since_switch < 1.5 * dt:
         for k in range(3):
@@ -91,7 +96,6 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     if t_since_switch >= prm[pp.I_FT_IDLE_T]:
         i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
         f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
-    law = int(prm[pp.I_CTL_FT_LAW])
     if law == FT_LAW_LINEAR or law == FT_LAW_ISM:
         kr_est = design_drag(kr_est, t_since_switch, prm)
         for k in range(NTSMC_TEL_N):

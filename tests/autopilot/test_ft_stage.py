@@ -2,7 +2,8 @@
 linear law (FT_NT_UNTIL, FT_NT_LIN_DT), the integral sliding mode restarted where the linear law
 takes over, the rate guard on the actuated axis, the linear law's unactuated-axis gains
 faded in with the measured spin (FT_K_FADE), its design drag (FT_KR_EST, FT_KR_T) and its spin-up
-scheduled on the predicted spin (FT_R_AHEAD, laws/fault_tolerant.py spin_ahead)."""
+scheduled on the predicted spin (FT_R_AHEAD, laws/fault_tolerant.py spin_ahead), and the outer
+loop's limits of each law (FT_ACC_MAX, FT_TILT_MAX; FT_NT_ACC_MAX, FT_NT_TILT_MAX)."""
 import math
 
 import numpy as np
@@ -150,3 +151,27 @@ def test_r_ahead_on_the_excess_moves_only_a_spin_up_faster_than_the_model(lost):
     assert coupling_gain(prm(**base), lost=lost) == pytest.approx(off, rel=1e-12)       # no excess
     assert coupling_gain(prm(**base), g_r=-2.0 * sgn, lost=lost) == pytest.approx(off, rel=1e-12)
     assert coupling_gain(prm(**base), g_r=3.0 * sgn, lost=lost) < 0.7 * off  # a light or low-drag draw
+
+
+@pytest.mark.parametrize("law", [0, 2, 3])
+def test_the_outer_loop_limits_are_the_laws_own(law):
+    """A 20 m position error saturates the FT position loop: the thrust direction's tilt is
+    FT_TILT_MAX for the linear law and the default (FT_NT_TILT_MAX for the NTSMC), and with the
+    tilt out of the way the horizontal acceleration is FT_ACC_MAX (FT_NT_ACC_MAX)."""
+    def t_vec(**kw):
+        p = prm(CTL_FT_LAW=law, **kw)
+        pos = np.array([20.0, 0.0, 2.5]); vel = np.zeros(3)
+        ref = np.zeros(9); ref[2] = 2.5
+        out = np.zeros(3)
+        kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
+        ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3), np.zeros(3),
+                2, 5.0, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2), p[pp.P["MDL_KR"]], 1.0,
+                kcache, p, DT, out, np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
+                np.zeros(ISM_N), np.zeros(NTSMC_TEL_N))
+        return out
+    own, other = ("FT_NT_", "FT_") if law == 3 else ("FT_", "FT_NT_")
+    tv = t_vec(**{own + "TILT_MAX": 0.3, other + "TILT_MAX": 0.9})
+    assert math.atan2(math.hypot(tv[0], tv[1]), tv[2]) == pytest.approx(0.3)
+    assert tv[0] < 0.0                                       # toward the reference
+    tv = t_vec(**{own + "TILT_MAX": 1.3, own + "ACC_MAX": 4.0, other + "ACC_MAX": 9.0})
+    assert abs(tv[0]) == pytest.approx(4.0)                  # no wind, no drag at rest: t_x = a_x
