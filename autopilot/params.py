@@ -141,8 +141,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_KD_Z", FLOAT, 3.0, 0.0, 100.0, "1/s", "FT height derivative gain"),
     _p("FT_KI_Z", FLOAT, 1.0, 0.0, 100.0, "1/s^3", "FT height integral gain"),
     _p("FT_I_HOLD", FLOAT, 3.0, 0.0, 60.0, "s", "FT position integrator held off this long after the switch"),
-    _p("FT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for"),
-    _p("FT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for"),
+    _p("FT_TILT_MAX", FLOAT, 0.6, 0.05, 1.4, "rad", "Largest thrust-direction tilt the FT outer loop asks for (0.5 before issue 13's fourth round)"),
+    _p("FT_ACC_MAX", FLOAT, 7.0, 0.1, 50.0, "m/s^2", "Largest horizontal acceleration the FT outer loop asks for (5 before issue 13's fourth round)"),
     _p("FT_TAB_R0", FLOAT, 2.0, 0.0, 50.0, "rad/s", "FT linear law: spin from which the robust gain table takes over from pole placement (0: pole placement only)"),
     _p("FT_TAB_DR", FLOAT, 1.0, 0.01, 50.0, "rad/s", "FT linear law: spin band over which the gains blend from pole placement into the robust table"),
     # Paper's printed FT law (eq. 9-31), for comparison only
@@ -286,6 +286,9 @@ SPECS: tuple[ParamSpec, ...] = (
     # FDD model-error bound (issue 12, fourth round; appended: indices above are stable)
     _p("FDD_MDL_LO", FLOAT, -0.55, -1e9, 0.0, "", "Smallest relative error of the FDD model's roll/pitch acceleration its test allows: the vehicle answers at least 1 + this of the model's acceleration (the nominal inertia of the heaviest draw: -0.47); the profile of the model error is bounded below by it, so that it cannot take the sign of a rotor's loss on its axis (below -1e3: unbounded)"),
     _p("FDD_MDL_HI", FLOAT, 3.1, 0.0, 1e9, "", "Largest relative error of the FDD model's roll/pitch acceleration its test allows (the lightest draw of the envelope on the nominal inertia: +3.1); the profile of the model error is bounded above by it (above 1e3: unbounded)"),
+    # FT, fourth round (issue 13; appended: indices above are stable)
+    _p("FT_NT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "FT NTSMC (CTL_FT_LAW 3): largest horizontal acceleration its outer loop asks for (FT_ACC_MAX for the other laws)"),
+    _p("FT_NT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "FT NTSMC: largest thrust-direction tilt its outer loop asks for (FT_TILT_MAX for the other laws)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}
