@@ -87,12 +87,12 @@ F_NB = 35                       # live onsets in the ring
 F_MODE = 36                     # MONITOR, PENDING, CONFIRMED
 F_LOST = 37                     # rotor the FT law flies for (1..4), 0 none
 F_CAND = 38                     # locked candidate rotor (1..4), 0 none
-F_PRIOR = 39                    # the locked candidate's prior loss (held by the filter before it)
+F_PRIOR = 39                    # unused (always 0; the slot keeps the layout's offsets)
 F_NPOST = 40                    # ticks since the switch
 F_APOST = 41                    # confirmation sums over the ticks after the switch
 F_BPOST = 42
-F_LAM = 43                      # loss estimate of the locked candidate at the switch (prior + jump)
-F_LAMC = 44                     # loss estimate from the data after the switch alone (+ prior)
+F_LAM = 43                      # loss estimate of the locked candidate at the switch (its jump)
+F_LAMC = 44                     # loss estimate from the data after the switch alone
 F_STAT = 45                     # D / FDD_H this tick (0 while not judged)
 F_NSW = 46                      # switches so far
 F_NREV = 47                     # reverts so far
@@ -262,7 +262,7 @@ def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, 
         o = slot + i * CAND_N
         ax = AXIS_OF[i]
         l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax], st[oe + 2 * ax + 1],
-                                p0, 0.0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain, dlim),
+                                p0, gain, lam0, lam1, _slot_regain(st, slot, oe, i, reg, p0, gain, dlim),
                                 dlim)
         if t0_i > rot[r + R_T0ML]:
             rot[r + R_T0ML] = t0_i; rot[r + R_LML] = l_i; rot[r + R_OML] = o; rot[r + R_LAMML] = lam_i
@@ -405,7 +405,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                 o = slot + i * CAND_N
                 ax = AXIS_OF[i]
                 l_i, lam_i, t0_i = _llr(st[o + C_A], st[o + C_B], st[o + C_C], st[oe + 2 * ax],
-                                        st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1,
+                                        st[oe + 2 * ax + 1], p0, lam_gain, lam0, lam1,
                                         _slot_regain(st, slot, oe, i, reg, p0, lam_gain, dlim), dlim)
                 r = i * R_N
                 if l_i > rot[r + R_LMAX] and not _beyond(lam_i, t0_i, lam_max, h):
@@ -453,7 +453,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_NPOST] += 1.0
         ll_reg = _regain_ll(st[F_JPOST], st[F_JPOST + 1], st[F_JPOST + 2], st[F_EPOST], st[F_FPOST], p0,
                             lam_gain, reg[j], dlim)
-        l_c, lam_c, t0_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0, 0.0,
+        l_c, lam_c, t0_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0,
                                 lam_gain, lam0, lam1, ll_reg, dlim)
         st[F_LAMC] = lam_c
         refused = _beyond(lam_c, t0_c, lam_max, h)
@@ -483,7 +483,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_JPOST] = 0.0; st[F_JPOST + 1] = 0.0; st[F_JPOST + 2] = 0.0
         oe = slot + 4 * CAND_N
         _, st[F_LAM], _ = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
-                               st[oe + 2 * ax + 1], p0, 0.0, lam_gain, lam0, lam1, -math.inf, dlim)
+                               st[oe + 2 * ax + 1], p0, lam_gain, lam0, lam1, -math.inf, dlim)
         st[F_CAND] = i + 1
         st[F_PRIOR] = 0.0
         st[F_LAMC] = 0.0

@@ -18,12 +18,11 @@ def ll_prof(lam, a, b, c, ep, f, dlim):
 
 
 @njit(cache=True, inline="always")
-def lam_prof(a, b, c, ep, f, dlim):
-    """The loss (the model's units) of largest ll_prof: the unbounded profile's A' / B' while its
-    delta is within dlim, else the one at the bound its delta passes, (A - bound C) / B (the
-    profile is concave and smooth: its maximum is the one of these that lies in its own range,
-    the best of the three)."""
-    lam_u = (a - c * f / ep) / (b - c * c / ep)
+def lam_prof(lam_u, a, b, c, ep, f, dlim):
+    """The loss (the model's units) of largest ll_prof: the unbounded profile's lam_u = A' / B'
+    while its delta is within dlim, else the one at the bound its delta passes, (A - bound C) / B
+    (the profile is concave and smooth: its maximum is the one of these that lies in its own
+    range, the best of the three)."""
     d_u = (f - lam_u * c) / ep
     if dlim[0] <= d_u <= dlim[1]:
         return lam_u
@@ -39,11 +38,11 @@ def lam_prof(a, b, c, ep, f, dlim):
 
 
 @njit(cache=True, inline="always")
-def llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt, dlim):
+def llr(a, b, c, e, f, p0, gain, lam0, lam1, ll_alt, dlim):
     """Log-likelihood ratio of a loss lam1 against lam0 for the sums (A, B, C) of a candidate
     and (E, F) of its roll/pitch channel, with the model's relative error delta (prior
     precision p0) profiled out: A' = A - C F / (E + p0), B' = B - C^2 / (E + p0);
-    lam~ = gain (prior + A' / B'), precision P = B' / gain^2, LL(lam) = P (lam lam~ - lam^2 / 2),
+    lam~ = gain A' / B', precision P = B' / gain^2, LL(lam) = P (lam lam~ - lam^2 / 2),
     L = LL(lam1) - max(LL(lam0), ll_alt) (ll_alt: an alternative null on the same channels, the
     opposite rotor's regain of regain_ll; -inf none: L = P (lam1 - lam0) (lam~ - (lam0 +
     lam1) / 2)). Returns (L, lam~, T0), T0 = A'^2 / B' the statistic of any loss (or gain)
@@ -62,13 +61,13 @@ def llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt, dlim):
     if dlim[0] > -math.inf or dlim[1] < math.inf:
         ep = e + p0
         ll0 = ll_prof(0.0, a, b, c, ep, f, dlim)
-        lam_r = lam_prof(a, b, c, ep, f, dlim)
-        lam = gain * (prior + lam_r)
+        lam_r = lam_prof(ap / bp, a, b, c, ep, f, dlim)
+        lam = gain * lam_r
         t0 = 2.0 * (ll_prof(lam_r, a, b, c, ep, f, dlim) - ll0)
         ll1 = ll_prof(lam1 / gain, a, b, c, ep, f, dlim) - ll0
         llz = ll_prof(lam0 / gain, a, b, c, ep, f, dlim) - ll0
         return ll1 - max(llz, ll_alt), lam, t0
-    lam = gain * (prior + ap / bp)
+    lam = gain * (ap / bp)
     prec = bp / (gain * gain)
     llr = prec * (lam1 - lam0) * (lam - 0.5 * (lam0 + lam1))
     if ll_alt > -math.inf:
@@ -80,7 +79,7 @@ def llr(a, b, c, e, f, p0, prior, gain, lam0, lam1, ll_alt, dlim):
 def regain_ll(a, b, c, e, f, p0, gain, lam_min, dlim):
     """Log-likelihood against no change of a candidate's best regain lam in [lam_min, 0] (lam~,
     negative: more thrust than the model holds): LL(lam) = P (lam lam~ - lam^2 / 2) as llr, at
-    lam~ clamped (dlim bounded: the bounded profile of _llr, concave, at its maximizer clamped);
+    lam~ clamped (dlim bounded: the bounded profile of llr, concave, at its maximizer clamped);
     -inf (no such hypothesis) for lam_min >= 0. Opposite rotors share their channels (axis,
     yaw, vertical): their log-likelihoods of one onset compare directly."""
     if lam_min >= 0.0:
@@ -91,7 +90,7 @@ def regain_ll(a, b, c, e, f, p0, gain, lam_min, dlim):
         return 0.0
     if dlim[0] > -math.inf or dlim[1] < math.inf:
         ep = e + p0
-        lam_r = min(max(lam_prof(a, b, c, ep, f, dlim), lam_min / gain), 0.0)
+        lam_r = min(max(lam_prof(ap / bp, a, b, c, ep, f, dlim), lam_min / gain), 0.0)
         return ll_prof(lam_r, a, b, c, ep, f, dlim) - ll_prof(0.0, a, b, c, ep, f, dlim)
     prec = bp / (gain * gain)
     lam_hat = gain * ap / bp

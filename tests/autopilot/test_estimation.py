@@ -174,14 +174,14 @@ def test_fdd_glr_bounded_profile_is_the_closed_form_inside_its_bounds_and_clamps
     unbounded = (-math.inf, math.inf)
     a, b, c, e, f, p0 = 40.0, 50.0, 5.0, 30.0, 2.0, 1.0 / 0.35 ** 2     # delta ~ 0.01: inside
     for gain in (1.0, 1.5):
-        exact = fdd_glr.llr(a, b, c, e, f, p0, 0.0, gain, 0.5, 1.0, -math.inf, unbounded)
-        bounded = fdd_glr.llr(a, b, c, e, f, p0, 0.0, gain, 0.5, 1.0, -math.inf, (-0.55, 3.1))
+        exact = fdd_glr.llr(a, b, c, e, f, p0, gain, 0.5, 1.0, -math.inf, unbounded)
+        bounded = fdd_glr.llr(a, b, c, e, f, p0, gain, 0.5, 1.0, -math.inf, (-0.55, 3.1))
         assert bounded == pytest.approx(exact, rel=1e-9)
     a, b, c, e, f = 10.0, 50.0, 20.0, 30.0, -100.0                      # best delta about -3
     ep = e + p0
     lam_u = (a - c * f / ep) / (b - c * c / ep)
     assert (f - lam_u * c) / ep < -1.0
-    _, lam, t0 = fdd_glr.llr(a, b, c, e, f, p0, 0.0, 1.0, 0.5, 1.0, -math.inf, (-0.55, 3.1))
+    _, lam, t0 = fdd_glr.llr(a, b, c, e, f, p0, 1.0, 0.5, 1.0, -math.inf, (-0.55, 3.1))
     grid = np.linspace(-3.0, 3.0, 60001)
     q = grid * a - 0.55 * f - 0.5 * grid ** 2 * b - 0.5 * 0.55 ** 2 * ep + 0.55 * grid * c
     assert lam == pytest.approx(grid[np.argmax(q)], abs=1e-3)
