@@ -249,7 +249,7 @@ class TopicSet:
         each of its samples), never raised."""
         if self._waiting:
             sent = puts = 0
-            payloads = [(name, samples[0] if len(samples) == 1 else b"".join(samples), len(samples))
+            payloads = [(name, b"".join(samples), len(samples))
                         for name, samples in self._pending.items() if samples]   # all joined first
             for samples in self._pending.values():
                 samples.clear()
