@@ -269,7 +269,7 @@ def _likely_onset(st, i, o_max, head, nb, win, back, reg, p0, gain, lam0, lam1, 
 
 
 @njit(cache=True, inline="always")
-def _revert_take_in(st, i, rot, reg, gain):
+def _revert_take_in(st, i, rot, reg, gain, inertia, f, l):
     """At a revert the filter takes in what the most likely onset (largest A'^2 / B', rot)
     shows over the window's data: the loss of rotor i (within [0, 1]) or, when it fits better,
     the opposite rotor's regain (a rotor the model holds partly lost). The model's
@@ -286,6 +286,35 @@ def _revert_take_in(st, i, rot, reg, gain):
     eff = st[F_EFF + k]
     lam = min(max(rot[r + R_LAMML], 1.0 - 1.0 / eff), 1.0) if k == j else min(max(rot[r + R_LAMML], 0.0), 1.0)
     _compensate(st, int(rot[r + R_OML]), k, lam / gain)
+    # the slow residual of the rotor's axis may not read it beyond full or beyond lost (1 - eff
+    # + reading in [0, 1]): a jump fitted as one step over the switch's span (a partial loss,
+    # its end and a loss, while the fault-tolerant law moved the rotors) can overshoot and hide
+    # a real loss as the opposite rotor's regain
+    xo = F_X + 2 * AXIS_OF[k] + 1
+    reading = _loss_reading(st[xo], k, inertia, f, l)
+    lo = eff - 1.0
+    if f[k] > 1e-6 and (reading < lo or reading > eff):
+        st[xo] *= min(max(reading, lo), eff) / reading
+
+
+@njit(cache=True, inline="always")
+def _held_loss(st, i, inertia, f, l):
+    """The loss of rotor i (of its nominal thrust) that the model holds: 1 - eff plus the slow
+    residual's reading on its axis, which opposite rotors share. A reading of a regain goes to
+    the rotor's own held loss first (back to full at most); only the rest is read as the
+    opposite rotor's loss (else a rotor restored after a partial loss would hold its healthy
+    opposite partly lost, and that one's regain in the null would hide a real loss)."""
+    j = (i + 2) % 4
+    d = st[F_X + 2 * AXIS_OF[i] + 1]
+    h_i = 1.0 - st[F_EFF + i]
+    h_j = 1.0 - st[F_EFF + j]
+    r_i = st[F_EFF + i] * _loss_reading(d, i, inertia, f, l)      # of the nominal thrusts
+    r_j = st[F_EFF + j] * _loss_reading(d, j, inertia, f, l)
+    if r_i < 0.0:
+        return h_i + max(r_i, -h_i)
+    if r_j < 0.0:
+        return h_i + r_i * (r_j - max(r_j, -h_j)) / r_j
+    return h_i + r_i
 
 
 @njit(cache=True)
@@ -387,7 +416,9 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     take_lam = 0.0
     # a rotor the model holds (partly) lost may regain its thrust: the opposite rotor's null
     # includes that regain (a regain reads as a loss of the opposite rotor, on the same axis);
-    # an estimate far above a total loss (FDD_LAM_MAX, on the estimated inertia) is refused
+    # an estimate far above a total loss (FDD_LAM_MAX, on the estimated inertia) is refused; of
+    # a rotor the model holds partly lost, FDD_LAM_MAX / eff (it may have regained full thrust
+    # before it was lost: a total loss of the real thrust then reads 1 / eff)
     lam_max = prm[pp.I_FDD_LAM_MAX] if lam_gain == 1.0 else math.inf
     lm = prm[pp.I_FDD_LAM_MAX]
     reg = (_regain_min(st, 0, take_min, lm), _regain_min(st, 1, take_min, lm),
@@ -408,7 +439,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                                         st[oe + 2 * ax + 1], p0, lam_gain, lam0, lam1,
                                         _slot_regain(st, slot, oe, i, reg, p0, lam_gain, dlim), dlim)
                 r = i * R_N
-                if l_i > rot[r + R_LMAX] and not _beyond(lam_i, t0_i, lam_max, h):
+                if l_i > rot[r + R_LMAX] and not _beyond(lam_i, t0_i, lam_max / max(st[F_EFF + i], 0.05), h):
                     rot[r + R_LMAX] = l_i; rot[r + R_OMAX] = o
                 # a loss is not taken in while the opposite rotor may be regaining (its regain
                 # reads the same on the axis): that one is taken in as a regain, or nothing
@@ -456,7 +487,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         l_c, lam_c, t0_c = _llr(st[F_APOST], st[F_BPOST], st[F_CPOST], st[F_EPOST], st[F_FPOST], p0,
                                 lam_gain, lam0, lam1, ll_reg, dlim)
         st[F_LAMC] = lam_c
-        refused = _beyond(lam_c, t0_c, lam_max, h)
+        refused = _beyond(lam_c, t0_c, lam_max / max(st[F_EFF + i], 0.05), h)
         if l_c >= h and not refused and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9:
             a = st[F_LOCK + C_A]
             b = st[F_LOCK + C_B]
@@ -466,7 +497,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
             st[F_TCONF] = t
             mode = CONFIRMED
         elif l_c <= -h or refused or st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9:
-            _revert_take_in(st, i, rot, reg, lam_gain)
+            _revert_take_in(st, i, rot, reg, lam_gain, inertia, f, prm[md.I_L])
             st[F_LOST] = 0.0
             st[F_CAND] = 0.0
             st[F_NREV] += 1.0
@@ -513,7 +544,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                                                                      prm[md.I_L])
     fade = 1.0 - min(1.0, dt / prm[pp.I_FDD_HELD_T])
     for i in range(4):
-        st[F_HELD + i] = max(st[F_LOE + i], st[F_HELD + i] * fade)
+        st[F_HELD + i] = max(_held_loss(st, i, inertia, f, prm[md.I_L]), st[F_HELD + i] * fade)
     if mode == CONFIRMED:
         st[F_LOE + int(st[F_LOST]) - 1] = 1.0
     return int(st[F_LOST])
