@@ -274,19 +274,34 @@ def test_regression_seed_1_thrust_scale_estimate_separates_the_model_error_from_
     assert abs(np.mean(fz)) > 0.5                        # the thrust-scale error shows up as a force
 
 
-@pytest.mark.xfail(strict=True, reason="known defect (issue 12, round 4): after a false switch on a "
-                   "partial loss, a total loss 12 ms later is reverted twice and the vehicle crashes")
 def test_regression_seed_0_a_total_loss_just_after_a_partial_loss_and_its_restore_is_confirmed():
     """The case of a fresh-clone CI run (test_harness_vehicle's restore test, injection times as
     the plant logged them): rotor 3 at 60 % at 0.052 s, back to 100 % at 0.068 s, lost at 0.080 s
-    (airborne start, seed 0). The FDD switches at 0.070 s on the partial loss, the data after it
-    (the restore, then the loss) read 0.40 and it reverts; the revert takes the loss into the
-    filter, a second switch at 0.130 s reads 0.41 and reverts; the vehicle falls. A scan of the
-    same sequence (4 pairs of gaps, 33 start times from 1.0 s, seed 0): 8 of 132 flights crash
-    or name rotor 1 (round 3's parameters: 36 of 132). Strict: it fails when the defect is gone."""
+    (airborne start, seed 0). The FDD switches at 0.070 s on the partial loss and reverts when
+    the loss begins. Round 4's revert took the loss into the filter's slow residual as a regain
+    of rotor 3 (rotor 1's loss, held), whose regain then hid the real loss: the vehicle fell.
+    The revert's take-in is now bounded to a physical reading (issue 12, round 5)."""
     sc = scenario(duration=3.0, seed=0, model_error=0.0, events=[
         {"t": 0.052, "kind": "fail", "rotor": 3, "effectiveness": 0.6},
         {"t": 0.068, "kind": "fail", "rotor": 3, "effectiveness": 1.0},
         {"t": 0.080, "kind": "fail", "rotor": 3}])
+    r = run_inproc(sc).report
+    assert not r["crashed"] and r["fdd_motor"] == 3, r
+
+
+@pytest.mark.parametrize("t_partial", [1.0061, 1.0244])
+def test_regression_seed_0_a_partial_loss_taken_in_after_its_restore_does_not_hide_the_loss(t_partial):
+    """scenarios/hover.toml, seed 0: rotor 3 at 60 % for 20 ms, back to full for 30 ms, then lost
+    (two start times of the scan in docs/fdd.md, round 5). The partial loss is taken into the
+    model (effectiveness ~0.55) only after the restore; round 4 then read the restore as rotor
+    1's loss (held, so its regain hid rotor 3's loss) and refused the loss as beyond a total one
+    (1 / 0.55 > FDD_LAM_MAX): the vehicle fell, or rotor 1 was named."""
+    hover = load_scenario(PAPER_WIND.parent / "hover.toml")
+    t0 = t_partial
+    sc = dataclasses.replace(hover, seed=0, model_error=0.0, duration=t0 + 1.0, events=tuple(
+        parse_scenario({"name": "e", "duration": 2.0, "events": [
+            {"t": t0, "kind": "fail", "rotor": 3, "effectiveness": 0.6},
+            {"t": t0 + 0.02, "kind": "fail", "rotor": 3, "effectiveness": 1.0},
+            {"t": t0 + 0.05, "kind": "fail", "rotor": 3}]}).events))
     r = run_inproc(sc).report
     assert not r["crashed"] and r["fdd_motor"] == 3, r
