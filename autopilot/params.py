@@ -264,7 +264,7 @@ SPECS: tuple[ParamSpec, ...] = (
        "On offboard loss while flying (PX4's values): 0 position, 1 altitude, 2 manual, 5 hold: hold "
        "where it is (AUTO.LOITER; no RC modes here), 3 return (RTL), 4 land"),
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
-    _p("FDD_MDL_ERR", FLOAT, 0.35, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
+    _p("FDD_MDL_ERR", FLOAT, 0.1, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
     _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR until the fit has run FDD_EST_T: the nominal inertia, or an early estimate, may be off by the model error"),
     _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD's model-error prior is FDD_MDL_ERR once the roll/pitch fit has run this long in the air (FDD_MDL_ERR0 before); its model takes the fit's inertia from NT_EFF_T on (the nominal inertia and FDD_I_HI before)"),
     _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: a growing reference acceleration grows by at most this per second (it may drop at once)"),
