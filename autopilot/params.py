@@ -289,6 +289,11 @@ SPECS: tuple[ParamSpec, ...] = (
     # FT, fourth round (issue 13; appended: indices above are stable)
     _p("FT_NT_ACC_MAX", FLOAT, 5.0, 0.1, 50.0, "m/s^2", "FT NTSMC (CTL_FT_LAW 3): largest horizontal acceleration its outer loop asks for (FT_ACC_MAX for the other laws)"),
     _p("FT_NT_TILT_MAX", FLOAT, 0.5, 0.05, 1.4, "rad", "FT NTSMC: largest thrust-direction tilt its outer loop asks for (FT_TILT_MAX for the other laws)"),
+    # FT, fifth round (issue 13; appended: indices above are stable)
+    _p("FT_GA_R_MAX", FLOAT, 6.0, 0.0, 50.0, "rad/s", "FT laws 0 and 2: the estimators' disturbance on the actuated axis is compensated (-I_a g_a) only up to this spin; it fades out between this - 1 rad/s and this (a fast spin makes that estimate mostly lagged gyroscopic model error; 0: always)"),
+    _p("FT_SPIN_CAP", FLOAT, 12.0, 0.0, 50.0, "rad/s", "FT: spin governor: above this |yaw rate| the rotor opposite the lost one adds thrust (its yaw torque opposes the pair's), FT_SPIN_K per rad/s of excess up to FT_SPIN_FMAX, so that a low-drag vehicle stays in the spin range the inner laws are designed for (0: off)"),
+    _p("FT_SPIN_K", FLOAT, 1.0, 0.0, 100.0, "N s/rad", "FT spin governor: idle-rotor thrust per rad/s of spin above FT_SPIN_CAP"),
+    _p("FT_SPIN_FMAX", FLOAT, 1.5, 0.0, 10.0, "N", "FT spin governor: largest idle-rotor thrust it adds"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -1,6 +1,6 @@
 """Fault-tolerant control after the loss of one rotor: the linear reduced-attitude law and
 the pieces every FT law of laws/ft_stage.py shares (ft_outer, pair_layout, ft_idle_rotor,
-ft_disturbance_equilibrium, pair_torque_model).
+spin_governor, ft_disturbance_equilibrium, pair_torque_model).
 
 The linear law (CTL_FT_LAW = 2; also the spin-up and the nominal part of the other
 reduced-attitude laws): linear state feedback on the reduced attitude, the thrust
@@ -33,6 +33,7 @@ loop unstable), so from |r| >= FT_TAB_R0 + FT_TAB_DR K comes from a robust norma
 blended linearly in between.  docs/fault_tolerant_law.md gives the numbers.
 The law is
     tau_cmd = tau* - K (xi - xi*) - I_a g_hat_a           (FT_REACH_K = 0)
+(g_hat_a faded out between FT_GA_R_MAX - 1 and FT_GA_R_MAX rad/s of spin: actuated_g_weight)
 with (xi*, tau*) the least-tilt steady state under the estimated inner-loop
 disturbance on the axis the pair cannot torque (ft_disturbance_equilibrium,
 FT_G_EQ; zero for pure NTSMC, whose g_hat is zero), and the table scaled by the
@@ -274,6 +275,39 @@ def ft_idle_rotor(r, axis, idle, i_u, g_eq, l, prm):
     return f_idle
 
 
+@njit(cache=True)
+def spin_governor(r, axis, idle, i_u, g_eq, l, prm):
+    """Thrust [N] the rotor opposite the lost one adds so that the spin stays near FT_SPIN_CAP.
+
+    That rotor turns the way the lost one did, so its yaw torque d f always opposes the
+    pair's (the spin): above |r| = FT_SPIN_CAP [rad/s] it gives FT_SPIN_K (|r| - FT_SPIN_CAP),
+    at most FT_SPIN_FMAX.  The steady spin d (u_f - 2 f) / kr then stays within about
+    (d u_f / kr - cap) / (1 + 2 d FT_SPIN_K / kr) of the cap, inside the spin range of the
+    gain table and the NTSMC schedule, for a drag well below the nominal one.  Its torque
+    on the unactuated axis (l f, body-fixed, one-sided) is a known disturbance: added to
+    g_eq (2, rad/s^2) so that ft_disturbance_equilibrium tilts the rotation axis against
+    it, as for ft_idle_rotor.  i_u: inertia of that axis [kg m^2].
+    """
+    cap = prm[pp.I_FT_SPIN_CAP]
+    if cap <= 0.0 or abs(r) <= cap:
+        return 0.0
+    f_gov = min(prm[pp.I_FT_SPIN_K] * (abs(r) - cap), prm[pp.I_FT_SPIN_FMAX])
+    ua = 1 - axis
+    sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
+    g_eq[ua] += sgn * l * f_gov / i_u
+    return f_gov
+
+
+@njit(cache=True, inline="always")
+def actuated_g_weight(r, prm):
+    """Weight [0, 1] of the estimators' disturbance on the actuated axis at the spin r [rad/s]:
+    1 up to FT_GA_R_MAX - 1 rad/s, 0 from FT_GA_R_MAX on, linear between (1 when FT_GA_R_MAX = 0)."""
+    r_max = prm[pp.I_FT_GA_R_MAX]
+    if r_max <= 0.0:
+        return 1.0
+    return min(1.0, max(0.0, r_max - abs(r)))
+
+
 @njit(cache=True, inline="always")
 def rate_guard(w_a, w_max, gain, i_a):
     """Torque [N m] about the actuated axis that holds its body rate w_a [rad/s] within
@@ -436,7 +470,7 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
         xs[k] = 0.0
     tau_ff = 0.0
     ia = ixx if axis == 0 else iyy
-    ga = g_hat[0] if axis == 0 else g_hat[1]
+    ga = (g_hat[0] if axis == 0 else g_hat[1]) * actuated_g_weight(omega[2], prm)
     if prm[pp.I_FT_G_EQ] > 0.0:
         tau_ff = ft_disturbance_equilibrium(omega[2], axis, prm[md.I_IXX] * s_tab, prm[md.I_IYY] * s_tab,
                                             prm[md.I_IZZ] * s_tab, kr_est, g_slow[0], g_slow[1],

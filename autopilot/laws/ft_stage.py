@@ -5,7 +5,7 @@ FT_ACC_MAX / FT_TILT_MAX, for the NTSMC FT_NT_ACC_MAX / FT_NT_TILT_MAX; the
 horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
-from FT_IDLE_T s after the switch), and the inner law CTL_FT_LAW selects: 0 (the default)
+from FT_IDLE_T s after the switch) and its spin governor (spin_governor, FT_SPIN_CAP), and the inner law CTL_FT_LAW selects: 0 (the default)
 the linear reduced-attitude state feedback (laws/fault_tolerant.py ft_inner) with the
 integral sliding mode and terminal reaching law of laws/ft_ism.py added (ism_step), 2 the
 linear law alone, 3 the nonsingular terminal sliding mode (laws/ft_ntsmc.py ntsmc_inner).
@@ -21,7 +21,7 @@ from numba import njit
 
 from .. import model as md
 from .. import params as pp
-from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout
+from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout, spin_governor
 from .ft_ism import ism_step
 from .ft_ntsmc import NTSMC_TEL_N, ntsmc_inner
 
@@ -93,9 +93,11 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     axis, pa, pb, idle = pair_layout(lost)
     g_eq[0] = g_slow[0]; g_eq[1] = g_slow[1]
     f_idle = 0.0
+    i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
     if t_since_switch >= prm[pp.I_FT_IDLE_T]:
-        i_u = (prm[md.I_IXX] if axis == 1 else prm[md.I_IYY]) * iscale
         f_idle = ft_idle_rotor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
+    # the spin governor (FT_SPIN_CAP): the same rotor against a spin beyond the designed range
+    f_idle += spin_governor(omega[2], axis, idle, i_u, g_eq, prm[md.I_L], prm)
     if law == FT_LAW_LINEAR or law == FT_LAW_ISM:
         kr_est = design_drag(kr_est, t_since_switch, prm)
         for k in range(NTSMC_TEL_N):

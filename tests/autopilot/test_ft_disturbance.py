@@ -95,3 +95,48 @@ def test_idle_rotor_cancels_only_the_disturbance_it_can_push_against():
     assert ft_idle_rotor(6.0, axis, idle, IXX, g, 0.255, prm) == 0.0   # fast spin: faded out
     g = np.array([-500.0, 0.0])                          # clamped at FT_IDLE_FMAX
     assert ft_idle_rotor(3.0, axis, idle, IXX, g, 0.255, prm) == pytest.approx(prm[pp.I_FT_IDLE_FMAX])
+
+
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_spin_governor_pushes_the_idle_rotor_only_beyond_the_cap_and_books_its_torque(lost):
+    """laws/fault_tolerant.py spin_governor: nothing up to FT_SPIN_CAP (or with it 0), then
+    FT_SPIN_K per rad/s of excess up to FT_SPIN_FMAX; the idle rotor's torque on the unactuated
+    axis is added to the disturbance the equilibrium balances, with the rotor's mixer sign."""
+    from autopilot import model as md
+    from autopilot import params as pp
+    from autopilot.laws.fault_tolerant import pair_layout, spin_governor
+    ps = pp.ParamStore()
+    ps.update({"FT_SPIN_CAP": 10.0, "FT_SPIN_K": 0.5, "FT_SPIN_FMAX": 1.2})
+    prm = ps.pack()
+    axis, _, _, idle = pair_layout(lost)
+    sgn_r = 1.0 if lost in (2, 4) else -1.0              # the way the vehicle spins
+    g = np.array([0.2, -0.1])
+    assert spin_governor(sgn_r * 9.9, axis, idle, IXX, g, 0.255, prm) == 0.0
+    assert g.tolist() == [0.2, -0.1]
+    f = spin_governor(sgn_r * 11.0, axis, idle, IXX, g, 0.255, prm)
+    assert f == pytest.approx(0.5)
+    ua = 1 - axis
+    sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
+    assert sgn != 0.0
+    assert g[ua] == pytest.approx((0.2, -0.1)[ua] + sgn * 0.255 * 0.5 / IXX)
+    assert g[axis] == (0.2, -0.1)[axis]
+    assert spin_governor(sgn_r * 30.0, axis, idle, IXX, np.zeros(2), 0.255, prm) == pytest.approx(1.2)
+    # its yaw torque opposes the pair's, i.e. the spin: the idle rotor turns the other way
+    _, pa, pb, _ = pair_layout(lost)
+    assert md.TR_SIGN[idle] == -md.TR_SIGN[pa] == -md.TR_SIGN[pb]
+    assert md.TR_SIGN[pa] * sgn_r > 0.0
+    ps.update({"FT_SPIN_CAP": 0.0})
+    off = ps.pack()
+    assert spin_governor(sgn_r * 30.0, axis, idle, IXX, np.zeros(2), 0.255, off) == 0.0
+
+
+def test_actuated_axis_disturbance_weight_fades_out_over_the_last_rad_s_below_the_limit():
+    from autopilot import params as pp
+    from autopilot.laws.fault_tolerant import actuated_g_weight
+    ps = pp.ParamStore()
+    ps.update({"FT_GA_R_MAX": 6.0})
+    prm = ps.pack()
+    assert [actuated_g_weight(r, prm) for r in (0.0, 4.9, -5.0, 5.5, -5.75, 6.0, 12.0)] == pytest.approx(
+        [1.0, 1.0, 1.0, 0.5, 0.25, 0.0, 0.0])
+    ps.update({"FT_GA_R_MAX": 0.0})
+    assert actuated_g_weight(40.0, ps.pack()) == 1.0
