@@ -5,7 +5,8 @@ FT_ACC_MAX / FT_TILT_MAX, for the NTSMC FT_NT_ACC_MAX / FT_NT_TILT_MAX; the
 horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
-from FT_IDLE_T s after the switch) and its spin governor (spin_governor, FT_SPIN_CAP), and the inner law CTL_FT_LAW selects: 0 (the default)
+from FT_IDLE_T s after the switch) and its spin governor (spin_governor, FT_SPIN_CAP), and
+the inner law CTL_FT_LAW selects: 0 (the default)
 the linear reduced-attitude state feedback (laws/fault_tolerant.py ft_inner) with the
 integral sliding mode and terminal reaching law of laws/ft_ism.py added (ism_step), 2 the
 linear law alone, 3 the nonsingular terminal sliding mode (laws/ft_ntsmc.py ntsmc_inner).
