@@ -7,37 +7,45 @@ Runs, in one go on this machine:
    ``pack``) one way, HIL_ACTUATOR_CONTROLS the other, each decoded with ``parse_buffer`` --
    waiting for datagrams the same way the nodes do (poll ``--spin-us``, then select).
    floor_us = wall us per round trip, the best of three runs of ``--round-trips``.
-2. lockstep: ``sitl-plant run`` (lockstep, unpaced) and ``autopilot run`` on free ports;
-   this script arms, takes off to hover, then reads the plant's SIM_TICK at the start and
-   end of three windows over ``--seconds``. step_us = wall us per control step in the best
-   window, lockstep_rtf = sim s per wall s in that window (2000 us of sim time per step).
-
-3. the same lockstep with zenoh: both nodes publish their topics at the default rates
+2. lockstep with zenoh, publishing off and on in the same processes: ``sitl-plant run``
+   (lockstep, unpaced) and ``autopilot run`` on free ports, both with a zenoh session
    (``--zenoh-connect`` to a router this script runs on a free loopback TCP port, with a
-   subscriber that receives every sample: see :class:`Router`), alternating with runs
-   without zenoh (``--pairs``, best of each kept). step_us_zenoh / step_us = the cost of the
-   topics.
+   subscriber that receives every sample: see :class:`Router`); this script arms, takes off
+   to hover, then measures ``--pairs`` pairs of windows of ``--window-s`` wall seconds, in
+   one window of a pair every topic of both nodes at 0 Hz (off: the session open, nothing
+   published), in the other at ``--rate-hz`` (on: the default 50 Hz), switched by PARAM_SETs
+   of the rate parameters at a step boundary, ``--settle-s`` before the window; the order
+   alternates (off-on, on-off: ABBA), so that slow drifts of the machine's load cancel, and
+   both arms share one set of processes, their caches and their scheduler placement. A
+   window's step_us is its wall us per control step (the plant's SIM_TICK read at both ends).
 
-Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us`` and
-``step_us=... step_us_zenoh=... zenoh_overhead_pct=... samples_per_wall_s=... delivered_pct=...``
-(the samples the subscriber received per wall second of the zenoh runs, start-up included,
-and in % of those the nodes put: samples, a payload holding one or more), then
-``samples_per_step=... payloads_per_step=...`` (what both nodes put per step: a topic's waiting
-samples go out as one payload), then ``publish_us_per_step plant=... autopilot=...``: the
-CPU time each node spent in its publish calls per step over the best zenoh run (the
-zenoh_publish_us of its exit counters, thread CPU time). Then the CPU time of the whole
-set-up per simulated step, without and with zenoh, per process (``plant``, ``autopilot``, and
-``bench``: this script, with the router and its subscriber), by thread group with zenoh
-(``main`` the node's loop, zenoh's runtimes ``tx``, ``rx``, ``acc``, ``net``, ``app``, and
-``python`` the Python threads), the wakes per step of the same threads (bench/proc_cpu.py),
-and last ``cpu_us_per_step=... cpu_us_per_step_zenoh=... zenoh_cpu_pct=...`` with the load
-average. Each run's CPU covers its three windows; the run of least total CPU is shown.
+Prints (last lines): ``lockstep_rtf=... floor_us=... step_us=... ratio=step_us/floor_us``
+(step_us: the median window, publishing off), then ``step_us=... step_us_zenoh=...
+zenoh_overhead_pct=M [LO, HI]`` (the medians of the windows off and on; M the median over the
+pairs of step_on / step_off - 1, in %, and [LO, HI] its 95 % bootstrap percentile interval,
+resampling the pairs), ``samples_per_wall_s=... delivered_pct=...`` (the samples the
+subscriber received per wall second of the whole run, and in % of those the nodes put:
+samples, a payload holding one or more), then ``samples_per_step=... payloads_per_step=...``
+(what both nodes put per step of publishing: a topic's waiting samples go out as one
+payload), then ``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent
+in its publish calls per step of publishing (the zenoh_publish_us of its exit counters,
+thread CPU time; the steps of the switches counted to the arm they lead into). Then the CPU
+time of the whole set-up per simulated step, off and on (over all the windows of each arm),
+per process (``plant``, ``autopilot``, and ``bench``: this script, with the router and its
+subscriber) and by thread group (``main`` the node's loop, zenoh's runtimes ``tx``, ``rx``,
+``acc``, ``net``, ``app``, and ``python`` the Python threads), the wakes per step of the same
+threads (bench/proc_cpu.py), the difference on - off per thread group, and last
+``cpu_us_per_step=... cpu_us_per_step_zenoh=... zenoh_cpu_pct=M [LO, HI]`` (the pairs'
+median and interval as above) with the load average.
 
-``--batch-ms`` and ``--rate-hz`` set both nodes' batch interval and every topic's rate (0: a
-session open, nothing published). The CPU and wake figures are what to compare on a shared
-machine; the wall figures need a quiet one. With the default ``--spin-us`` both nodes poll
-while they wait, so their loops' CPU is close to the wall time; ``--spin-us 0`` (blocking
-waits) shows the work alone.
+``--null`` is an A/A check: both windows of a pair off, the same switching: its interval is
+the instrument's own spread. ``--batch-ms`` sets both nodes' batch interval. The CPU and wake
+figures are what to compare on a shared machine; the wall figures need a quiet one (say the
+load average with them). With the default ``--spin-us`` both nodes poll while they wait, so
+their loops' CPU is close to the wall time (and work added to one node's step shows twice:
+its own CPU and the other's polling); ``--spin-us 0`` (blocking waits) shows the work alone.
+A session open with nothing to publish costs nothing measurable (round 4: 0.2 %, separate
+runs), so "off" stands for "without zenoh".
 """
 
 from __future__ import annotations
@@ -51,7 +59,7 @@ import socket
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 os.environ["MAVLINK20"] = "1"
@@ -66,7 +74,7 @@ NAN = float("nan")
 KEYS = "ftsitl/*/*/*"
 DRAIN_S = 0.02       # the FIFO subscriber empties its channel this often (wall s)
 DRAIN_ROOM = 1 << 16  # samples the channel holds (the unpaced lockstep makes ~20000 a second)
-WINDOWS = 3          # both measurements keep their best of three (the machine may be shared)
+RATE_ON_HZ = 50.0    # every topic's rate in the publishing windows: the nodes' default
 COV = [NAN] + [0.0] * 20
 
 
@@ -213,86 +221,107 @@ def read_tick(gcs, plant, tries: int = 3):
 
 
 @dataclass
-class Run:
-    """One lockstep run: the best window's step (wall us) and real-time factor, the height it
-    hovered at, and over all its windows the CPU us and the wakes per step of each process's
-    thread groups (bench/proc_cpu.py); from the nodes' exit counters the CPU us per step
-    their loops spent publishing and the samples they put."""
+class Window:
+    """One measured window of a running lockstep: wall us per control step, the steps, and the
+    CPU ns and wakes of each process's thread groups over it (bench/proc_cpu.py)."""
 
-    rtf: float
     step_us: float
-    alt: float
+    ticks: int
     cpu: dict
     wakes: dict
-    publish_us: dict = field(default_factory=dict)
-    published: int = 0
-    payloads: int = 0
-    steps: int = 0
 
 
-def lockstep(seconds: float, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None,
-             rate_hz: float | None = None) -> Run:
-    """One run; ``batch_ms``, ``rate_hz``: both nodes' batch interval and every topic's rate
-    (None: the nodes' defaults)."""
-    from autopilot.node.topics import TOPICS
-    from sitl_plant.sim_params import ZENOH_RATE_PARAMS
+class Vehicle:
+    """``sitl-plant run`` (lockstep, unpaced) and ``autopilot run`` on free ports, armed and
+    hovering at 2 m; ``zenoh_ep``: both connect to that router and publish (None: no session);
+    ``batch_ms``, ``rate_hz``: both nodes' batch interval and every topic's rate at start (None:
+    the nodes' defaults). :meth:`set_rates` switches every topic's rate of both nodes at a step
+    boundary (PARAM_SETs), :meth:`window` measures; :meth:`close` stops both and returns their
+    exit counters."""
 
-    pp, ap, gp = free_port(), free_port(), free_port()
-    gcs = Gcs(gp)
-    env = dict(os.environ)
-    extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
-    ap_set = {**({"ZEN_BATCH_MS": batch_ms} if batch_ms is not None else {}),
-              **({rate: rate_hz for _, rate, *_ in TOPICS} if rate_hz is not None else {})}
-    plant_set = {**({"SIM_ZEN_BATCH": batch_ms} if batch_ms is not None else {}),
-                 **(dict.fromkeys(ZENOH_RATE_PARAMS, rate_hz) if rate_hz is not None else {})}
-    ap_extra = [a for k, v in ap_set.items() for a in ("--param", f"{k}={v:g}")]
-    plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port", str(ap),
-                              "--seed", "1", "--spin-us", str(spin_us)] + extra,
-                             stderr=subprocess.PIPE, text=True, env=env)
-    pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port", str(pp),
-                              "--gcs-port", str(gp), "--spin-us", str(spin_us)] + extra + ap_extra,
-                             stderr=subprocess.PIPE, text=True, env=env)
-    run = None
-    try:
-        gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
-                 time.monotonic() + 60)
-        for name, value in plant_set.items():    # the plant's SIM_ZEN_*: PARAM_SETs through the autopilot
-            gcs.send(gcs.mav.param_set_encode(1, 25, name.encode(), value, 9), gcs.ap)
-            gcs.pump(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, time.monotonic() + 10)
-        assert gcs.command(400, 1) == 0, "arm refused"
-        assert gcs.command(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0) == 0, "takeoff refused"
-        gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
-                 time.monotonic() + 30)
-        plant_addr = ("127.0.0.1", pp)
-        best = math.inf
-        meter = CpuMeter({"plant": plant.pid, "autopilot": pilot.pid, "bench": os.getpid()})
-        k1, w1 = read_tick(gcs, plant_addr)
-        k0 = k1
-        meter.mark()
-        for _ in range(WINDOWS):
-            gcs.drain(seconds / WINDOWS)   # keep reading telemetry so the socket buffer never overflows
-            k2, w2 = read_tick(gcs, plant_addr)
-            best = min(best, (w2 - w1) / (k2 - k1) * 1e6)
-            k1, w1 = k2, w2
-        cpu = per_step(meter.since(), k1 - k0, 1e-3)
-        pos = gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2)
-        run = Run(2000.0 / best, best, -pos.z, cpu, per_step(meter.wakes, k1 - k0))
-        return run
-    finally:
-        for p in (plant, pilot):
+    def __init__(self, spin_us: float, zenoh_ep: str | None = None, batch_ms: float | None = None,
+                 rate_hz: float | None = None):
+        from autopilot.node.topics import TOPICS
+        from sitl_plant.sim_params import ZENOH_RATE_PARAMS
+
+        self.rate_params = {**{rate: 1 for _, rate, *_ in TOPICS}, **dict.fromkeys(ZENOH_RATE_PARAMS, 25)}
+        pp, ap, gp = free_port(), free_port(), free_port()
+        self.gcs = Gcs(gp)
+        self.plant_addr = ("127.0.0.1", pp)
+        extra = ["--zenoh-connect", zenoh_ep] if zenoh_ep else []
+        batch = {"ZEN_BATCH_MS": batch_ms} if batch_ms is not None else {}
+        ap_extra = [a for k, v in batch.items() for a in ("--param", f"{k}={v:g}")]
+        self.plant = subprocess.Popen([str(BIN / "sitl-plant"), "run", "--port", str(pp), "--autopilot-port",
+                                       str(ap), "--seed", "1", "--spin-us", str(spin_us)] + extra,
+                                      stderr=subprocess.PIPE, text=True)
+        self.pilot = subprocess.Popen([str(BIN / "autopilot"), "run", "--sim-port", str(ap), "--plant-port",
+                                       str(pp), "--gcs-port", str(gp), "--spin-us", str(spin_us)]
+                                      + extra + ap_extra, stderr=subprocess.PIPE, text=True)
+        self.stats: dict = {}
+        try:
+            gcs = self.gcs
+            gcs.pump(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health & 1,
+                     time.monotonic() + 60)
+            if batch_ms is not None:
+                self.set_params({"SIM_ZEN_BATCH": (25, batch_ms)})
+            if rate_hz is not None:
+                self.set_rates(rate_hz)
+            assert gcs.command(400, 1) == 0, "arm refused"
+            assert gcs.command(22, NAN, NAN, NAN, NAN, NAN, NAN, 2.0) == 0, "takeoff refused"
+            gcs.pump(lambda m: m.get_type() == "STATUSTEXT" and "Takeoff complete" in m.text,
+                     time.monotonic() + 30)
+            self.alt = -gcs.pump(lambda m: m.get_type() == "LOCAL_POSITION_NED", time.monotonic() + 2).z
+        except BaseException:
+            self.close()
+            raise
+        self.meter = CpuMeter({"plant": self.plant.pid, "autopilot": self.pilot.pid, "bench": os.getpid()})
+        self.tick = read_tick(self.gcs, self.plant_addr)[0]
+
+    def set_params(self, values: dict, timeout: float = 10.0) -> None:
+        """PARAM_SET of each ``name: (component, value)`` (the plant's, 25, through the
+        autopilot), all sent first, then each echo awaited (a missing one sent again after 1 s:
+        the autopilot's budget per ground-station address may drop a burst)."""
+        gcs, end = self.gcs, time.monotonic() + timeout
+        todo = dict(values)
+        while todo:
+            for name, (comp, value) in todo.items():
+                gcs.send(gcs.mav.param_set_encode(1, comp, name.encode(), value, 9), gcs.ap)
+            seen = lambda m: (m.get_type() == "PARAM_VALUE" and m.param_id in todo
+                              and abs(m.param_value - todo[m.param_id][1]) < 1e-3)
+            retry = time.monotonic() + 1.0
+            while todo and time.monotonic() < retry:
+                try:
+                    todo.pop(gcs.pump(seen, retry).param_id)
+                except TimeoutError:
+                    break
+            if todo and time.monotonic() > end:
+                raise TimeoutError(f"no echo of {sorted(todo)}")
+
+    def set_rates(self, hz: float) -> None:
+        """Every zenoh topic of both nodes at ``hz`` (0: off, the session left open)."""
+        self.set_params({name: (comp, hz) for name, comp in self.rate_params.items()})
+
+    def window(self, seconds: float) -> Window:
+        """Measure ``seconds`` of wall time from now (telemetry read meanwhile, so the GCS socket
+        never overflows): the plant's SIM_TICK at both ends, CPU time of every thread."""
+        k1, w1 = read_tick(self.gcs, self.plant_addr)
+        self.meter.mark()
+        self.gcs.drain(seconds)
+        k2, w2 = read_tick(self.gcs, self.plant_addr)
+        cpu = self.meter.since()
+        self.tick = k2
+        return Window((w2 - w1) / (k2 - k1) * 1e6, k2 - k1, cpu, self.meter.wakes)
+
+    def close(self) -> dict:
+        """Stop both nodes; {"plant": ..., "autopilot": ...} of their exit counters."""
+        for p in (self.plant, self.pilot):
             p.send_signal(2)
-        for name, p, steps in (("plant", plant, "ticks"), ("autopilot", pilot, "sensor_steps")):
+        for name, p in (("plant", self.plant), ("autopilot", self.pilot)):
             try:
-                err = p.communicate(timeout=5)[1]
+                self.stats[name] = node_stats(p.communicate(timeout=5)[1], name)
             except subprocess.TimeoutExpired:
                 p.kill()
-                continue
-            stats = node_stats(err, name)
-            if run is not None and stats.get(steps):
-                run.publish_us[name] = stats.get("zenoh_publish_us", 0.0) / stats[steps]
-                run.published += stats.get("zenoh_published", 0)
-                run.payloads += stats.get("zenoh_payloads", 0)
-                run.steps = max(run.steps, stats[steps])
+        return self.stats
 
 
 def node_stats(stderr: str, name: str) -> dict:
@@ -384,16 +413,20 @@ class Router:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=5.0, help="wall seconds of lockstep measurement")
+    ap.add_argument("--pairs", type=int, default=24, help="interleaved window pairs, publishing off / on")
+    ap.add_argument("--window-s", type=float, default=0.4, help="wall seconds of each measured window")
+    ap.add_argument("--settle-s", type=float, default=0.15,
+                    help="wall seconds between a switch of the rates and its window")
     ap.add_argument("--round-trips", type=int, default=5000, help="floor round trips per repetition")
     ap.add_argument("--spin-us", type=float, default=300.0, help="poll window of both measurements")
-    ap.add_argument("--pairs", type=int, default=2, help="lockstep runs without / with zenoh, alternating")
     ap.add_argument("--subscriber", choices=("fifo", "callback"), default="fifo",
                     help="how the bench's subscriber takes the samples (see Router)")
     ap.add_argument("--batch-ms", type=float, default=None,
                     help="ZEN_BATCH_MS and SIM_ZEN_BATCH of both nodes (default: theirs, 100 ms)")
-    ap.add_argument("--rate-hz", type=float, default=None,
-                    help="every topic's rate, both nodes (default: theirs, 50 Hz; 0: a session, no samples)")
+    ap.add_argument("--rate-hz", type=float, default=RATE_ON_HZ,
+                    help="every topic's rate, both nodes, in the publishing windows (default: 50 Hz)")
+    ap.add_argument("--null", action="store_true",
+                    help="an A/A check: both arms off (the same switching), the instrument's own spread")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.echo:
@@ -401,54 +434,105 @@ def main(argv=None):
         return 0
     floor_us = floor(args.round_trips, args.spin_us * 1e-6)
     blocking_us = floor(args.round_trips // 2, 0.0)
-    runs = {False: [], True: []}
-    received = []   # samples the subscriber got per zenoh run
+    on_hz = 0.0 if args.null else args.rate_hz
+    pairs = []        # (off window, on window)
+    steps_on = 0      # control steps with publishing on, the switches counted half
     router = Router(args.subscriber)
+    t_start = time.monotonic()
     try:
-        for _ in range(max(1, args.pairs)):
-            for with_zenoh in (False, True):
-                n0, t0 = router.count(), time.monotonic()
-                run = lockstep(args.seconds, args.spin_us, router.endpoint if with_zenoh else None,
-                               args.batch_ms, args.rate_hz)
-                runs[with_zenoh].append(run)
-                if with_zenoh:
-                    received.append((router.count() - n0, run.published, time.monotonic() - t0))
+        vehicle = Vehicle(args.spin_us, router.endpoint, args.batch_ms, 0.0)
+        try:
+            for i in range(max(1, args.pairs)):
+                pair = {}
+                for on in ((False, True) if i % 2 == 0 else (True, False)):   # ABBA: drifts cancel
+                    before = vehicle.tick
+                    vehicle.set_rates(on_hz if on else 0.0)
+                    vehicle.gcs.drain(args.settle_s)
+                    pair[on] = vehicle.window(args.window_s)
+                    steps_on += (vehicle.tick - before) if on else 0
+                pairs.append((pair[False], pair[True]))
+            vehicle.set_rates(0.0)
+        finally:
+            stats = vehicle.close()
+        received, wall = router.count(), time.monotonic() - t_start
     finally:
         router.close()
-    plain = min(runs[False], key=lambda r: r.step_us)
-    zen = min(runs[True], key=lambda r: r.step_us)
-    rtf, step_us, alt, step_z = plain.rtf, plain.step_us, plain.alt, zen.step_us
-    costs = zen.publish_us
-    rate = received[runs[True].index(zen)][0] / received[runs[True].index(zen)][2]
-    cpu = min(runs[False], key=lambda r: cpu_total(r.cpu)).cpu
-    cpu_run = min(runs[True], key=lambda r: cpu_total(r.cpu))
-    cpu_z, wakes_z = cpu_run.cpu, cpu_run.wakes
-    delivered = 100 * sum(r[0] for r in received) / max(1, sum(r[1] for r in received))
+    alt = vehicle.alt
+    published = sum(s.get("zenoh_published", 0) for s in stats.values())
+    payloads = sum(s.get("zenoh_payloads", 0) for s in stats.values())
+    publish_us = {k: s.get("zenoh_publish_us", 0.0) / max(1, steps_on) for k, s in stats.items()}
+    off = [p[0] for p in pairs]
+    on = [p[1] for p in pairs]
+    step_us, step_z = median([w.step_us for w in off]), median([w.step_us for w in on])
+    wall_pct = [100 * (b.step_us / a.step_us - 1) for a, b in pairs]
+    cpu_pct = [100 * (cpu_total(per_step(b.cpu, b.ticks, 1e-3)) / cpu_total(per_step(a.cpu, a.ticks, 1e-3)) - 1)
+               for a, b in pairs]
+    cpu, cpu_z = pooled_cpu(off), pooled_cpu(on)
+    wakes_z = per_step(summed([w.wakes for w in on]), sum(w.ticks for w in on))
     print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
-    print(f"lockstep hover at {alt:.2f} m for {args.seconds:g} s wall on {os.cpu_count()} cpus; "
-          f"best of {len(runs[False])} runs each, without and with zenoh")
-    print("step_us without zenoh: " + " ".join(f"{r.step_us:.1f}" for r in runs[False])
-          + "; with zenoh: " + " ".join(f"{r.step_us:.1f}" for r in runs[True]))
-    print(f"lockstep_rtf={rtf:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} "
+    print(f"lockstep hover at {alt:.2f} m on {os.cpu_count()} cpus, one set of processes with a zenoh session: "
+          f"{len(pairs)} pairs of {args.window_s:g} s windows, publishing off / on "
+          f"({'A/A check: both off' if args.null else f'{on_hz:g} Hz'}), alternating ABBA")
+    print("step_us off: " + " ".join(f"{w.step_us:.1f}" for w in off))
+    print("step_us on:  " + " ".join(f"{w.step_us:.1f}" for w in on))
+    print(f"lockstep_rtf={2000.0 / step_us:.2f} floor_us={floor_us:.1f} step_us={step_us:.1f} "
           f"ratio={step_us / floor_us:.2f}")
-    print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} "
-          f"zenoh_overhead_pct={100 * (step_z / step_us - 1):.1f} samples_per_wall_s={rate:.0f} "
-          f"delivered_pct={delivered:.1f} (subscriber: {args.subscriber})")
-    print(f"samples_per_step={zen.published / max(1, zen.steps):.3f} "
-          f"payloads_per_step={zen.payloads / max(1, zen.steps):.3f} (both nodes, put; the best zenoh run)")
-    print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(costs.items()))
-          + f" (of step_us={step_us:.1f}: {100 * sum(costs.values()) / step_us:.1f} %)")
-    for label, c in (("without zenoh", cpu), ("with zenoh", cpu_z)):
-        print(f"cpu_us_per_step {label}: " + " ".join(f"{k}={sum(v.values()):.1f}" for k, v in c.items())
-              + f" total={cpu_total(c):.1f}")
+    lo, hi = bootstrap_median(wall_pct)
+    print(f"step_us={step_us:.1f} step_us_zenoh={step_z:.1f} zenoh_overhead_pct={median(wall_pct):.1f} "
+          f"[{lo:.1f}, {hi:.1f}] (median of the pairs' overheads, 95 % bootstrap interval) "
+          f"samples_per_wall_s={received / wall:.0f} delivered_pct={100 * received / max(1, published):.1f} "
+          f"(subscriber: {args.subscriber})")
+    print(f"samples_per_step={published / max(1, steps_on):.3f} payloads_per_step={payloads / max(1, steps_on):.3f}"
+          " (both nodes, put, per step of publishing)")
+    print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(publish_us.items()))
+          + f" (of step_us={step_us:.1f}: {100 * sum(publish_us.values()) / step_us:.1f} %)")
+    for label, c in (("off", cpu), ("on", cpu_z)):
+        print(f"cpu_us_per_step publishing {label}: "
+              + " ".join(f"{k}={sum(v.values()):.1f}" for k, v in c.items()) + f" total={cpu_total(c):.1f}")
     for label, c in (("cpu_us_per_step", cpu_z), ("wakes_per_step", wakes_z)):
-        print(f"{label} by thread with zenoh: "
+        print(f"{label} by thread, publishing on: "
               + "; ".join(f"{k} " + " ".join(f"{g}={u:.2f}" for g, u in sorted(v.items(), key=lambda x: -x[1])
                                              if u >= 0.01) for k, v in c.items()))
+    print("cpu_us_per_step by thread, on - off: "
+          + "; ".join(f"{k} " + " ".join(f"{g}={u - cpu.get(k, {}).get(g, 0.0):+.2f}" for g, u in
+                                         sorted(v.items(), key=lambda x: -x[1]) if u >= 0.01)
+                      for k, v in cpu_z.items()))
+    lo, hi = bootstrap_median(cpu_pct)
     print(f"cpu_us_per_step={cpu_total(cpu):.1f} cpu_us_per_step_zenoh={cpu_total(cpu_z):.1f} "
-          f"zenoh_cpu_pct={100 * (cpu_total(cpu_z) / cpu_total(cpu) - 1):.1f} (spin_us={args.spin_us:g}; "
+          f"zenoh_cpu_pct={median(cpu_pct):.1f} [{lo:.1f}, {hi:.1f}] (spin_us={args.spin_us:g}; "
           f"load {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     return 0
+
+
+def median(xs) -> float:
+    s = sorted(xs)
+    n = len(s)
+    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
+
+
+def bootstrap_median(xs, n: int = 4000, level: float = 0.95, seed: int = 1) -> tuple[float, float]:
+    """The percentile interval (``level``) of the median of ``xs``, from ``n`` resamples."""
+    import random
+
+    rng = random.Random(seed)
+    meds = sorted(median(rng.choices(xs, k=len(xs))) for _ in range(n))
+    return meds[int((1 - level) / 2 * n)], meds[min(n - 1, int((1 + level) / 2 * n))]
+
+
+def summed(dicts) -> dict:
+    """{name: {group: sum}} of several {name: {group: count}}."""
+    out: dict = {}
+    for d in dicts:
+        for name, groups in d.items():
+            o = out.setdefault(name, {})
+            for g, v in groups.items():
+                o[g] = o.get(g, 0) + v
+    return out
+
+
+def pooled_cpu(windows) -> dict:
+    """CPU us per step of each process and thread group over ``windows`` together."""
+    return per_step(summed([w.cpu for w in windows]), sum(w.ticks for w in windows), 1e-3)
 
 
 def cpu_total(cpu: dict) -> float:
