@@ -44,11 +44,15 @@ class RateDivider:
         return 1e6 / iv if iv else 0.0
 
     def set_rate(self, name, rate_hz: float, now_us: int = 0) -> None:
-        """A new rate for ``name`` (KeyError for an unknown topic), due from ``now_us``."""
+        """A new rate for ``name`` (KeyError for an unknown topic), due from ``now_us`` on its
+        grid: at the first time at or after ``now_us`` that is its phase plus a whole number of
+        its intervals, so topics of equal rates set at different steps (one PARAM_SET each) still
+        go out together, as they start (see :class:`ftsitl.topics.bus.TopicSet`)."""
         s = self._slots[name]
         s[0] = interval_us(rate_hz)
-        s[1] = max(0, int(now_us))
         s[2] = s[2] % s[0] if s[0] else 0
+        now = max(0, int(now_us))
+        s[1] = now + (s[2] - now) % s[0] if s[0] else now
         self._update()
 
     def due(self, t_us: int) -> list:

@@ -57,3 +57,15 @@ def test_phases_spread_the_topics_over_the_ticks():
     assert max(len([n for n in d if n != "d"]) for d in per_tick) == 1
     div.restart(0)
     assert [k for k in range(12) if "b" in div.due(k * TICK)] == [1, 11]
+
+
+def test_set_rate_keeps_topics_of_equal_rates_together():
+    div = RateDivider({"a": 50.0, "b": 50.0, "c": 50.0})
+    for name, tick in (("a", 103), ("b", 104), ("c", 117)):   # switched on at three steps
+        div.set_rate(name, 50.0, tick * TICK)
+    due = [(k, div.due(k * TICK)) for k in range(100, 140)]
+    assert [(k, names) for k, names in due if names] == [(110, ["a", "b"]), (120, ["a", "b", "c"]),
+                                                          (130, ["a", "b", "c"])]
+    phased = RateDivider({"a": 50.0, "b": 50.0}, phase_us=TICK)   # b one tick behind a
+    phased.set_rate("b", 50.0, 3 * TICK)
+    assert [k for k in range(0, 30) if "b" in phased.due(k * TICK)] == [11, 21]
