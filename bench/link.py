@@ -27,9 +27,11 @@ resampling the pairs), ``samples_per_wall_s=... delivered_pct=...`` (the samples
 subscriber received per wall second of the whole run, and in % of those the nodes put:
 samples, a payload holding one or more), then ``samples_per_step=... payloads_per_step=...``
 (what both nodes put per step of publishing: a topic's waiting samples go out as one
-payload), then ``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent
+payload; counted from what the subscriber received after the start-up, every sample being
+delivered), then ``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent
 in its publish calls per step of publishing (the zenoh_publish_us of its exit counters,
-thread CPU time; the steps of the switches counted to the arm they lead into). Then the CPU
+thread CPU time, in the proportion of its samples sent in the windows' span; the steps of the
+switches counted half). Then the CPU
 time of the whole set-up per simulated step, off and on (over all the windows of each arm),
 per process (``plant``, ``autopilot``, and ``bench``: this script, with the router and its
 subscriber) and by thread group (``main`` the node's loop, zenoh's runtimes ``tx``, ``rx``,
@@ -370,6 +372,7 @@ class Router:
             self.endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
         self.session = open_session(ZenohSpec("router", listen=(self.endpoint,)))
         self.samples = self.payloads = 0
+        self.by_component: dict[str, int] = {}   # samples received per component (autopilot, plant)
         self._sizes = sample_sizes()
         self._stop = threading.Event()
         self._drainer = None
@@ -382,8 +385,11 @@ class Router:
 
     def _count(self, sample):
         self.payloads += 1
-        size = self._sizes.get(str(sample.key_expr), 1 << 30)
-        self.samples += max(1, len(sample.payload.to_bytes()) // size)
+        key = str(sample.key_expr)
+        n = max(1, len(sample.payload.to_bytes()) // self._sizes.get(key, 1 << 30))
+        self.samples += n
+        component = key.split("/")[2]
+        self.by_component[component] = self.by_component.get(component, 0) + n
 
     def _drain(self):
         try_recv = self.sub.try_recv
@@ -436,42 +442,50 @@ def main(argv=None):
     blocking_us = floor(args.round_trips // 2, 0.0)
     on_hz = 0.0 if args.null else args.rate_hz
     pairs = []        # (off window, on window)
-    steps_on = 0      # control steps with publishing on, the switches counted half
+    steps_on = 0.0    # control steps with publishing on, those of the switches counted half
     router = Router(args.subscriber)
     t_start = time.monotonic()
     try:
         vehicle = Vehicle(args.spin_us, router.endpoint, args.batch_ms, 0.0)
+        router.count()
+        start = dict(router.by_component), router.payloads   # what came before the windows (start-up)
         try:
             for i in range(max(1, args.pairs)):
                 pair = {}
                 for on in ((False, True) if i % 2 == 0 else (True, False)):   # ABBA: drifts cancel
                     before = vehicle.tick
                     vehicle.set_rates(on_hz if on else 0.0)
+                    switched = read_tick(vehicle.gcs, vehicle.plant_addr)[0]
                     vehicle.gcs.drain(args.settle_s)
                     pair[on] = vehicle.window(args.window_s)
-                    steps_on += (vehicle.tick - before) if on else 0
+                    # a switch publishes part of its steps (its topics one PARAM_SET at a time): half
+                    steps_on += (vehicle.tick - switched if on else 0) + (switched - before) / 2
                 pairs.append((pair[False], pair[True]))
             vehicle.set_rates(0.0)
         finally:
             stats = vehicle.close()
         received, wall = router.count(), time.monotonic() - t_start
+        span = {k: n - start[0].get(k, 0) for k, n in router.by_component.items()}
+        span_payloads = router.payloads - start[1]
     finally:
         router.close()
     alt = vehicle.alt
     published = sum(s.get("zenoh_published", 0) for s in stats.values())
-    payloads = sum(s.get("zenoh_payloads", 0) for s in stats.values())
-    publish_us = {k: s.get("zenoh_publish_us", 0.0) / max(1, steps_on) for k, s in stats.items()}
+    # the nodes' publish CPU of the windows' span: their whole run's, in the proportion of its samples
+    # (they publish at start-up too, before the first switch)
+    publish_us = {k: s.get("zenoh_publish_us", 0.0) * span.get(k, 0) / max(1, s.get("zenoh_published", 0))
+                  / max(1, steps_on) for k, s in stats.items()}
     off = [p[0] for p in pairs]
     on = [p[1] for p in pairs]
     step_us, step_z = median([w.step_us for w in off]), median([w.step_us for w in on])
     wall_pct = [100 * (b.step_us / a.step_us - 1) for a, b in pairs]
-    cpu_pct = [100 * (cpu_total(per_step(b.cpu, b.ticks, 1e-3)) / cpu_total(per_step(a.cpu, a.ticks, 1e-3)) - 1)
-               for a, b in pairs]
+    cpu_pct = [100 * (cpu_total(per_step(b.cpu, b.ticks, 1e-3))
+                      / cpu_total(per_step(a.cpu, a.ticks, 1e-3)) - 1) for a, b in pairs]
     cpu, cpu_z = pooled_cpu(off), pooled_cpu(on)
     wakes_z = per_step(summed([w.wakes for w in on]), sum(w.ticks for w in on))
     print(f"floor with blocking waits (no polling): {blocking_us:.1f} us per round trip")
-    print(f"lockstep hover at {alt:.2f} m on {os.cpu_count()} cpus, one set of processes with a zenoh session: "
-          f"{len(pairs)} pairs of {args.window_s:g} s windows, publishing off / on "
+    print(f"lockstep hover at {alt:.2f} m on {os.cpu_count()} cpus, one set of processes with a zenoh "
+          f"session: {len(pairs)} pairs of {args.window_s:g} s windows, publishing off / on "
           f"({'A/A check: both off' if args.null else f'{on_hz:g} Hz'}), alternating ABBA")
     print("step_us off: " + " ".join(f"{w.step_us:.1f}" for w in off))
     print("step_us on:  " + " ".join(f"{w.step_us:.1f}" for w in on))
@@ -482,8 +496,9 @@ def main(argv=None):
           f"[{lo:.1f}, {hi:.1f}] (median of the pairs' overheads, 95 % bootstrap interval) "
           f"samples_per_wall_s={received / wall:.0f} delivered_pct={100 * received / max(1, published):.1f} "
           f"(subscriber: {args.subscriber})")
-    print(f"samples_per_step={published / max(1, steps_on):.3f} payloads_per_step={payloads / max(1, steps_on):.3f}"
-          " (both nodes, put, per step of publishing)")
+    print(f"samples_per_step={sum(span.values()) / max(1, steps_on):.3f} "
+          f"payloads_per_step={span_payloads / max(1, steps_on):.3f} "
+          "(both nodes, received, per step of publishing)")
     print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(publish_us.items()))
           + f" (of step_us={step_us:.1f}: {100 * sum(publish_us.values()) / step_us:.1f} %)")
     for label, c in (("off", cpu), ("on", cpu_z)):
