@@ -44,7 +44,7 @@ from .saver import BackgroundSaver
 from .security import NodeSecurity
 from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, SpinWindow, starts_sensor_set
 from .telemetry import NodeTelemetry
-from .topics import AutopilotTopics
+from .topics import ZENOH_PARAM_PREFIX, AutopilotTopics
 
 HOUSEKEEPING_S = 0.002
 MAX_WAIT_S = 0.05
@@ -539,12 +539,15 @@ class AutopilotNode:
         return float(m[0]), float(m[1]), float(m[2])
 
     def _params_committed(self, changed: dict) -> float:
-        """New parameter values in force: gains re-read; returns how long that took (wall s)."""
+        """New parameter values in force: gains re-read (not for zenoh's ZEN_* alone, which only
+        the topics read: a rate switched costs no gain refresh, 15-100 ms of this loop, nor
+        the commit time credit that pays it); returns how long that took (wall s)."""
         t0 = time.perf_counter()
         self.say("param " + ", ".join(f"{name} = {value:g}" for name, value in changed.items()))
-        self.ap.refresh_params()
-        self.sim.w_max = self.params.get("MDL_W_MAX")
-        self._refresh_config()
+        if any(not name.startswith(ZENOH_PARAM_PREFIX) for name in changed):
+            self.ap.refresh_params()
+            self.sim.w_max = self.params.get("MDL_W_MAX")
+            self._refresh_config()
         if self.topics is not None:
             self.topics.refresh_params()
         took = time.perf_counter() - t0

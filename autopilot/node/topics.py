@@ -47,6 +47,9 @@ from ..wire import NED_SIGNS
 
 COMPONENT = "autopilot"
 BATCH_PARAM = "ZEN_BATCH_MS"
+ZENOH_PARAM_PREFIX = "ZEN_"
+"""The parameters read by the topics only (ZEN_RATE_*, ZEN_BATCH_MS): a change of them alone
+re-reads no gains (``autopilot/node/process.py``)."""
 _NAN3 = np.full(3, np.nan)
 F8, F4 = np.dtype("<f8"), np.dtype("<f4")   # the schemas' double and float, little-endian
 TEXT_BYTES = 127   # PX4 log_message.text
