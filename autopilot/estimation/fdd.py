@@ -287,14 +287,15 @@ def _revert_take_in(st, i, rot, reg, gain, inertia, f, l):
     lam = min(max(rot[r + R_LAMML], 1.0 - 1.0 / eff), 1.0) if k == j else min(max(rot[r + R_LAMML], 0.0), 1.0)
     _compensate(st, int(rot[r + R_OML]), k, lam / gain)
     # the slow residual of the rotor's axis may not read it beyond full or beyond lost (1 - eff
-    # + reading in [0, 1]): a jump fitted as one step over the switch's span (a partial loss,
-    # its end and a loss, while the fault-tolerant law moved the rotors) can overshoot and hide
-    # a real loss as the opposite rotor's regain
+    # + eff reading in [0, 1], of its nominal thrust; the reading is of the model's, f): a jump
+    # fitted as one step over the switch's span (a partial loss, its end and a loss, while the
+    # fault-tolerant law moved the rotors) can overshoot and hide a real loss as the opposite
+    # rotor's regain
     xo = F_X + 2 * AXIS_OF[k] + 1
     reading = _loss_reading(st[xo], k, inertia, f, l)
-    lo = eff - 1.0
-    if f[k] > 1e-6 and (reading < lo or reading > eff):
-        st[xo] *= min(max(reading, lo), eff) / reading
+    lo = 1.0 - 1.0 / eff
+    if f[k] > 1e-6 and (reading < lo or reading > 1.0):
+        st[xo] *= min(max(reading, lo), 1.0) / reading
 
 
 @njit(cache=True, inline="always")
