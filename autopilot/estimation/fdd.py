@@ -299,18 +299,19 @@ def _revert_take_in(st, i, rot, reg, gain, inertia, f, l):
 
 
 @njit(cache=True, inline="always")
-def _held_loss(st, i, inertia, f, l):
+def _held_loss(st, i, read_i, read_j):
     """The loss of rotor i (of its nominal thrust) that the model holds: 1 - eff plus the slow
-    residual's reading on its axis, which opposite rotors share. A reading of a regain goes to
-    the rotor's own held loss first (back to full at most); only the rest is read as the
-    opposite rotor's loss (else a rotor restored after a partial loss would hold its healthy
-    opposite partly lost, and that one's regain in the null would hide a real loss)."""
+    residual's reading on its axis (read_i, _loss_reading: of the model's thrust), which
+    opposite rotors share (read_j: the opposite rotor's reading of the same residual). A
+    reading of a regain goes to the rotor's own held loss first (back to full at most); only
+    the rest is read as the opposite rotor's loss (else a rotor restored after a partial loss
+    would hold its healthy opposite partly lost, and that one's regain in the null would hide
+    a real loss)."""
     j = (i + 2) % 4
-    d = st[F_X + 2 * AXIS_OF[i] + 1]
     h_i = 1.0 - st[F_EFF + i]
     h_j = 1.0 - st[F_EFF + j]
-    r_i = st[F_EFF + i] * _loss_reading(d, i, inertia, f, l)      # of the nominal thrusts
-    r_j = st[F_EFF + j] * _loss_reading(d, j, inertia, f, l)
+    r_i = st[F_EFF + i] * read_i      # of the nominal thrusts
+    r_j = st[F_EFF + j] * read_j
     if r_i < 0.0:
         return h_i + max(r_i, -h_i)
     if r_j < 0.0:
@@ -517,7 +518,6 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         _, st[F_LAM], _ = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
                                st[oe + 2 * ax + 1], p0, lam_gain, lam0, lam1, -math.inf, dlim)
         st[F_CAND] = i + 1
-        st[F_PRIOR] = 0.0
         st[F_LAMC] = 0.0
         st[F_APOST] = 0.0; st[F_BPOST] = 0.0; st[F_NPOST] = 0.0
         st[F_CPOST] = 0.0; st[F_EPOST] = 0.0; st[F_FPOST] = 0.0
@@ -540,12 +540,15 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
     # telemetry: torque residual, loss of effectiveness (the slow residual's reading)
     for ax in range(3):
         st[F_RES + ax] = inertia[ax] * st[F_X + 2 * ax + 1]
-    for i in range(4):
-        st[F_LOE + i] = 1.0 - st[F_EFF + i] + _loss_reading(st[F_X + 2 * AXIS_OF[i] + 1], i, inertia, f,
-                                                                     prm[md.I_L])
+    l = prm[md.I_L]
+    rd = (_loss_reading(st[F_X + 2 * AXIS_OF[0] + 1], 0, inertia, f, l),
+          _loss_reading(st[F_X + 2 * AXIS_OF[1] + 1], 1, inertia, f, l),
+          _loss_reading(st[F_X + 2 * AXIS_OF[2] + 1], 2, inertia, f, l),
+          _loss_reading(st[F_X + 2 * AXIS_OF[3] + 1], 3, inertia, f, l))
     fade = 1.0 - min(1.0, dt / prm[pp.I_FDD_HELD_T])
     for i in range(4):
-        st[F_HELD + i] = max(_held_loss(st, i, inertia, f, prm[md.I_L]), st[F_HELD + i] * fade)
+        st[F_LOE + i] = 1.0 - st[F_EFF + i] + rd[i]
+        st[F_HELD + i] = max(_held_loss(st, i, rd[i], rd[(i + 2) % 4]), st[F_HELD + i] * fade)
     if mode == CONFIRMED:
         st[F_LOE + int(st[F_LOST]) - 1] = 1.0
     return int(st[F_LOST])
