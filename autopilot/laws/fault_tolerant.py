@@ -245,6 +245,14 @@ def spin_fade(r_abs, r_min):
     return min(1.0, (r_abs - r_min) / r_min)
 
 
+@njit(cache=True, inline="always")
+def idle_torque_sign(axis, idle):
+    """(ua, sign): the axis the pair cannot torque (0: roll, the pair on pitch; 1: pitch) and
+    the sign of the idle rotor's torque on it (its mixer column, eq. 2): one-sided."""
+    ua = 1 - axis
+    return ua, (md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle])
+
+
 @njit(cache=True)
 def ft_idle_rotor(r, axis, idle, i_u, g_eq, l, prm):
     """Thrust [N] for the rotor opposite the lost one against the disturbance it can oppose.
@@ -265,8 +273,7 @@ def ft_idle_rotor(r, axis, idle, i_u, g_eq, l, prm):
     fade = min(spin_fade(ra, prm[pp.I_FT_R_MIN]), max(0.0, prm[pp.I_FT_IDLE_R_MAX] - ra))
     if fade <= 0.0:
         return 0.0
-    ua = 1 - axis                   # 0: roll unactuated (pair on pitch), 1: pitch
-    sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
+    ua, sgn = idle_torque_sign(axis, idle)
     tau_need = -i_u * g_eq[ua]
     if tau_need * sgn <= 0.0:
         return 0.0
@@ -292,8 +299,7 @@ def spin_governor(r, axis, idle, i_u, g_eq, l, prm):
     if cap <= 0.0 or abs(r) <= cap:
         return 0.0
     f_gov = min(prm[pp.I_FT_SPIN_K] * (abs(r) - cap), prm[pp.I_FT_SPIN_FMAX])
-    ua = 1 - axis
-    sgn = md.TP_SIGN[idle] if ua == 0 else md.TQ_SIGN[idle]
+    ua, sgn = idle_torque_sign(axis, idle)
     g_eq[ua] += sgn * l * f_gov / i_u
     return f_gov
 

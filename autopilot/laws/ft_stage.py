@@ -68,10 +68,9 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     if t_since_switch < prm[pp.I_FT_I_HOLD]:
         int_e[0] = 0.0; int_e[1] = 0.0
     law = int(prm[pp.I_CTL_FT_LAW])
-    if law == FT_LAW_NTSMC:
-        ft_outer(pos, vel, ref, int_e, f_hat, prm, prm[pp.I_FT_NT_ACC_MAX], prm[pp.I_FT_NT_TILT_MAX], t_vec)
-    else:
-        ft_outer(pos, vel, ref, int_e, f_hat, prm, prm[pp.I_FT_ACC_MAX], prm[pp.I_FT_TILT_MAX], t_vec)
+    nt = law == FT_LAW_NTSMC
+    ft_outer(pos, vel, ref, int_e, f_hat, prm, prm[pp.I_FT_NT_ACC_MAX if nt else pp.I_FT_ACC_MAX],
+             prm[pp.I_FT_NT_TILT_MAX if nt else pp.I_FT_TILT_MAX], t_vec)
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     if t_since_switch < 1.5 * dt:
         for k in range(3):
