@@ -63,6 +63,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from statistics import median
 
 os.environ["MAVLINK20"] = "1"
 ROOT = Path(__file__).resolve().parent.parent
@@ -517,12 +518,6 @@ def main(argv=None):
           f"zenoh_cpu_pct={median(cpu_pct):.1f} [{lo:.1f}, {hi:.1f}] (spin_us={args.spin_us:g}; "
           f"load {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
     return 0
-
-
-def median(xs) -> float:
-    s = sorted(xs)
-    n = len(s)
-    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
 
 
 def bootstrap_median(xs, n: int = 4000, level: float = 0.95, seed: int = 1) -> tuple[float, float]:
