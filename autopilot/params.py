@@ -294,6 +294,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_SPIN_CAP", FLOAT, 12.0, 0.0, 50.0, "rad/s", "FT: spin governor: above this |yaw rate| the rotor opposite the lost one adds thrust (its yaw torque opposes the pair's), FT_SPIN_K per rad/s of excess up to FT_SPIN_FMAX, so that a low-drag vehicle stays in the spin range the inner laws are designed for (0: off)"),
     _p("FT_SPIN_K", FLOAT, 1.0, 0.0, 100.0, "N s/rad", "FT spin governor: idle-rotor thrust per rad/s of spin above FT_SPIN_CAP"),
     _p("FT_SPIN_FMAX", FLOAT, 1.5, 0.0, 10.0, "N", "FT spin governor: largest idle-rotor thrust it adds"),
+    # FDD, sixth round (issue 12; appended: indices above are stable)
+    _p("FDD_TAKE_AGE", INT, 6, 0, 15, "samples", "Partial losses: the model takes a loss in only on the most likely onset of any rotor (largest A'^2 / B'), once it is at least this old, and then while no rotor's switch statistic is positive (a total loss switches within about 5 samples); an onset later than the loss reads it larger, and round 5's guard (0: any onset's L positive blocks the take-in, which then takes the most likely takeable onset of any age) waited until the loss's own onset had left the window"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -37,8 +37,9 @@ FDD_LOE_H0 (or the opposite rotor's regain), while the rotor's most likely onset
 at least FDD_LAM_ML (else that onset's L); D / FDD_H is reported (telemetry, log). States:
 
     MONITOR   D >= FDD_H while judged: switch for that rotor, lock the candidate, PENDING;
-              a candidate with A'^2 / B' >= FDD_H_TAKE and L <= -FDD_H (a partial loss, for
-              sure; no loss while the opposite rotor may regain) is taken in while no L >= 0:
+              the most likely onset of any rotor, once FDD_TAKE_AGE samples old, with A'^2 /
+              B' >= FDD_H_TAKE and L <= -FDD_H (a partial loss, for sure; no loss while the
+              opposite rotor may regain) is taken in while no rotor's statistic is positive:
               the filter takes its jump, eff_i drops by it (a regain only below full)
     PENDING   the fault-tolerant law flies; the locked candidate's sums over the ticks after
               the switch alone give L_c: L_c >= FDD_H (after FDD_CONF_MIN s): CONFIRMED
@@ -50,16 +51,15 @@ at least FDD_LAM_ML (else that onset's L); D / FDD_H is reported (telemetry, log
 """
 import math
 
-import numpy as np
 from numba import njit
 
 from .. import model as md
 from .. import params as pp
+from .fdd_gains import N_CH, kalman_gains  # noqa: F401  (kalman_gains: callers use fdd's)
 from .fdd_glr import beyond as _beyond
 from .fdd_glr import llr as _llr
 from .fdd_glr import regain_ll as _regain_ll
 
-N_CH = 4            # channels p, q, r [rad/s], v_z [m/s]
 CH_PER_ROTOR = 3    # a rotor's channels: its roll or pitch axis, yaw, vertical
 AXIS_OF = (1, 0, 1, 0)   # roll/pitch channel of rotors 1..4 (mixer of eq. 2: 1, 3 pitch; 2, 4 roll)
 WIN_MAX = 16        # onset window capacity (FDD_WIN <= WIN_MAX)
@@ -125,31 +125,6 @@ R_LMAX, R_OMAX, R_T0ML, R_LML, R_OML, R_LAMML = range(R_N)
 FDD_WORK_N = 57 + 4 * R_N
 
 
-def kalman_gains(dt, rate_sigma, vel_sigma, dist_sigma_nm, dist_sigma_n, inertia, mass):
-    """Steady-state Kalman gains and innovation variance per channel, an array (4, 3) of
-    (L_x, L_d, S): channels p, q, r (rate noise rate_sigma [rad/s], process noise of d
-    dist_sigma_nm / I [rad/s^2] per sample, inertia (3) [kg m^2]) and v_z (vel_sigma [m/s],
-    dist_sigma_n / mass [m/s^2] per sample, mass [kg]); the model of the module doc.
-    """
-    from scipy.linalg import solve_discrete_are
-
-    out = np.zeros((N_CH, 3))
-    A = np.array([[1.0, dt], [0.0, 1.0]])
-    C = np.array([[1.0, 0.0]])
-    for ch in range(N_CH):
-        if ch < 3:
-            qd, r = (dist_sigma_nm / inertia[ch]) ** 2, rate_sigma ** 2
-        else:
-            qd, r = (dist_sigma_n / mass) ** 2, vel_sigma ** 2
-        Q = np.diag([1e-14, qd])
-        R = np.array([[r]])
-        P = solve_discrete_are(A.T, C.T, Q, R)
-        S = float((C @ P @ C.T + R)[0, 0])
-        L = P @ C.T / S
-        out[ch] = (L[0, 0], L[1, 0], S)
-    return out
-
-
 @njit(cache=True)
 def fdd_reset(st):
     """Everything zero, the model's rotors fully effective; initialised on the next sample."""
@@ -157,6 +132,17 @@ def fdd_reset(st):
         st[i] = 0.0
     for i in range(4):
         st[F_EFF + i] = 1.0
+
+
+@njit(cache=True, inline="always")
+def model_full(st, prm):
+    """Whether the FDD's model holds every rotor at (about) full effectiveness (none taken in as
+    lost by FDD_TAKE_MIN or more). The roll/pitch inertia fit holds while it does not: a 50 %
+    loss's missing torque, read as inertia, ran that fit to its bound (3x) within 40-70 ms."""
+    for i in range(4):
+        if st[F_EFF + i] < 1.0 - prm[pp.I_FDD_TAKE_MIN] + 1e-9:
+            return False
+    return True
 
 
 @njit(cache=True, inline="always")
@@ -413,6 +399,13 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         rot[k * R_N + R_OML] = -1.0; rot[k * R_N + R_LAMML] = 0.0
     take_t0 = prm[pp.I_FDD_H_TAKE]      # a partial loss (or its end) the filter is to take in
     take_min = prm[pp.I_FDD_TAKE_MIN]
+    take_age = int(prm[pp.I_FDD_TAKE_AGE])
+    ml_t0 = -math.inf
+    ml_n = -1
+    ml_o = -1
+    ml_i = -1
+    ml_l = 0.0
+    ml_lam = 0.0
     take_o = -1
     take_i = -1
     take_lam = 0.0
@@ -445,9 +438,18 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                     rot[r + R_LMAX] = l_i; rot[r + R_OMAX] = o
                 # a loss is not taken in while the opposite rotor may be regaining (its regain
                 # reads the same on the axis): that one is taken in as a regain, or nothing
-                if l_i <= -h and t0_i > take_t0 and _takeable(lam_i, st[F_EFF + i], take_min) \
+                if take_age > 0:
+                    if t0_i > ml_t0:
+                        ml_t0 = t0_i; ml_n = n; ml_o = o; ml_i = i; ml_l = l_i; ml_lam = lam_i
+                elif l_i <= -h and t0_i > take_t0 and _takeable(lam_i, st[F_EFF + i], take_min) \
                         and (lam_i < 0.0 or reg[(i + 2) % 4] >= 0.0):
                     take_t0 = t0_i; take_o = o; take_i = i; take_lam = lam_i
+    # FDD_TAKE_AGE > 0: only the most likely onset of any rotor (largest A'^2 / B'), and only
+    # once it is that old (an older onset, before the loss, reads it smaller; a later one larger)
+    if take_age > 0 and ml_n >= take_age and ml_l <= -h and ml_t0 > take_t0 \
+            and _takeable(ml_lam, st[F_EFF + ml_i], take_min) \
+            and (ml_lam < 0.0 or reg[(ml_i + 2) % 4] >= 0.0):
+        take_t0 = ml_t0; take_o = ml_o; take_i = ml_i; take_lam = ml_lam
     # the decision statistic of a rotor: its largest L (the onset that reads the largest loss),
     # while its most likely onset (largest A'^2 / B') reads a loss of at least FDD_LAM_ML (an
     # onset estimated late reads a partial loss larger); else the most likely onset's L
@@ -526,7 +528,8 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         st[F_NSW] += 1.0
         st[F_TSW] = t
         mode = PENDING
-    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0 and any_l < 0.0:
+    elif mode == MONITOR and judge and take_o >= 0 and lam_gain == 1.0 \
+            and (best_l if take_age > 0 else any_l) < 0.0:
         # a partial loss of rotor take_i (lam <= FDD_LOE_H0 for sure, and no rotor's total
         # loss more likely than a tolerable one: the first ticks of a total loss read as a
         # regain of the opposite rotor): the filter takes the jump in, the model's

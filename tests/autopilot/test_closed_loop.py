@@ -305,3 +305,21 @@ def test_regression_seed_0_a_partial_loss_taken_in_after_its_restore_does_not_hi
             {"t": t0 + 0.05, "kind": "fail", "rotor": 3}]}).events))
     r = run_inproc(sc).report
     assert not r["crashed"] and r["fdd_motor"] == 3, r
+
+
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+def test_regression_seed_10_a_half_lost_rotor_in_hover_is_flown_on_by_the_fault_free_law(rotor):
+    """scenarios/hover.toml, seed 10, nominal vehicle: rotor at 50 % from 6 s (issue 12: "a rotor at
+    50 % effectiveness or more must not trigger the switch"). Round 5 switched on rotors 1 and 2
+    here (the partial loss read 0.6 on an onset later than the loss, and the roll/pitch inertia fit
+    read the missing torque as inertia, 3x within 70 ms). The FDD takes the loss into its model
+    (round 6: on the most likely onset once it is FDD_TAKE_AGE samples old) and the fit holds."""
+    hover = load_scenario(PAPER_WIND.parent / "hover.toml")
+    sc = dataclasses.replace(hover, seed=10, model_error=0.0, duration=6.5, events=tuple(
+        parse_scenario({"name": "e", "duration": 7.0, "events": [
+            {"t": 6.0, "kind": "fail", "rotor": rotor, "effectiveness": 0.5}]}).events))
+    res = run_inproc(sc)
+    r = res.report
+    assert not r["crashed"] and r["fdd_switches"] == 0 and r["fdd_motor"] is None, r
+    late = res.column("t") > 6.3
+    assert np.mean(res.column(f"loe{rotor}")[late]) == pytest.approx(0.5, abs=0.1)   # measured 0.48-0.52

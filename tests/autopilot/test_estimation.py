@@ -239,9 +239,11 @@ def test_fdd_names_a_rotor_lost_soon_after_lift_off_and_not_its_opposite(case):
 @pytest.mark.parametrize("case", [0, 1])
 def test_fdd_with_an_unbounded_model_error_names_the_opposite_rotor_on_the_recorded_lift_offs(case):
     """The same data with the model error's profile unbounded (FDD_MDL_LO/HI beyond +-1e3, the
-    round-3 test): the opposite rotor is named first. This is what the bounds fix, and shows the
-    data above hold the case."""
-    switches, _, _, rotor = _replay_switches(case, FDD_MDL_LO=-1e9, FDD_MDL_HI=1e9)
+    round-3 test) and round 5's take-in (FDD_TAKE_AGE 0): the opposite rotor is named first. This
+    is what the bounds fix, and shows the data above hold the case. (With round 6's take-in and
+    no bounds, case 0's loss is taken in as a partial one and never switched: the bounds are
+    what makes the take-in safe.)"""
+    switches, _, _, rotor = _replay_switches(case, FDD_MDL_LO=-1e9, FDD_MDL_HI=1e9, FDD_TAKE_AGE=0)
     assert switches and switches[0][1] == (rotor + 1) % 4 + 1, switches
 
 
