@@ -31,7 +31,8 @@ payload; counted from what the subscriber received after the start-up, every sam
 delivered), then ``publish_us_per_step plant=... autopilot=...``: the CPU time each node spent
 in its publish calls per step of publishing (the zenoh_publish_us of its exit counters,
 thread CPU time, in the proportion of its samples sent in the windows' span; the steps of the
-switches counted half). Then the CPU
+switches counted half), and ``put_us_per_payload``: of that, the CPU of the batches' puts per
+payload (zenoh_flush_us / zenoh_payloads, the whole run). Then the CPU
 time of the whole set-up per simulated step, off and on (over all the windows of each arm),
 per process (``plant``, ``autopilot``, and ``bench``: this script, with the router and its
 subscriber) and by thread group (``main`` the node's loop, zenoh's runtimes ``tx``, ``rx``,
@@ -502,6 +503,9 @@ def main(argv=None):
           "(both nodes, received, per step of publishing)")
     print("publish_us_per_step " + " ".join(f"{k}={v:.2f}" for k, v in sorted(publish_us.items()))
           + f" (of step_us={step_us:.1f}: {100 * sum(publish_us.values()) / step_us:.1f} %)")
+    put_us = {k: s.get("zenoh_flush_us", 0.0) / max(1, s.get("zenoh_payloads", 0)) for k, s in stats.items()}
+    print("put_us_per_payload " + " ".join(f"{k}={v:.2f}" for k, v in sorted(put_us.items()))
+          + " (the batches' puts: CPU of the node's loop per payload put, whole run)")
     for label, c in (("off", cpu), ("on", cpu_z)):
         print(f"cpu_us_per_step publishing {label}: "
               + " ".join(f"{k}={sum(v.values()):.1f}" for k, v in c.items()) + f" total={cpu_total(c):.1f}")

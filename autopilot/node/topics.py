@@ -69,6 +69,22 @@ def _tel_index(*names: str) -> list[int]:
     return [L.OFFSETS["T_" + n.upper()] + i for n in names for i in range(_TEL[n].size)]
 
 
+def _joined_views(arr: np.ndarray, idx: list[int]):
+    """A function returning the bytes of ``arr[idx]`` (a float64 array, read live): one view
+    made here per contiguous run of ``idx``, so a call is a ``tobytes`` per run."""
+    if arr.dtype != F8:
+        raise TypeError(f"the topics read float64 arrays, not {arr.dtype}")
+    runs, start = [], 0
+    for k in range(1, len(idx) + 1):
+        if k == len(idx) or idx[k] != idx[k - 1] + 1:
+            runs.append(arr[idx[start]:idx[k - 1] + 1])
+            start = k
+    if len(runs) == 1:
+        return runs[0].tobytes
+    tobytes = [r.tobytes for r in runs]
+    return lambda: b"".join([f() for f in tobytes])
+
+
 # the FDD's topic: its decision (lost: pending or confirmed), its statistic and state
 # (estimation/fdd.py, docs/fdd.md), the residual
 _FDD_TEL = ("lost", "t_switch", "loe", "res", "fdd_stat", "fdd_judge", "fdd_mode", "fdd_cand", "fdd_lam",
@@ -121,31 +137,46 @@ class AutopilotTopics:
         tel = ap.core.tel
         core = ap.core
 
-        # the values go as packed bytes (Schema.encode), taken from the arrays in one go
-        def tel_values(names):   # contiguous regions: a slice (0.15 us) rather than an index array (0.75)
-            idx = _tel_index(*names)
-            if idx == list(range(idx[0], idx[-1] + 1)):
-                a, b = idx[0], idx[-1] + 1
-                return lambda: tel[a:b].astype(F8, copy=False).tobytes()
-            idx = np.array(idx)
-            return lambda: tel[idx].astype(F8, copy=False).tobytes()
+        # the values go as packed bytes (Schema.encode), each topic's from views of the arrays
+        # made once here: a topic's sample costs a tobytes or two (docs/zenoh.md, "Cost")
+        def tel_values(names):   # a view's tobytes per contiguous run of the regions' entries
+            return _joined_views(tel, _tel_index(*names))
+
+        # the measurement topics' float32 values of a step, computed once for the three:
+        # [meas[:12] NED/FRD, meas[12:16] (ESC-reported speeds), w_cmd], b"" until computed
+        # (publish() clears it before each step's topics)
+        f4 = np.empty(20, F4)
+        ned, w_meas, w_cmd, signs = f4[:12], f4[12:16], f4[16:], NED_SIGNS.astype(F4)   # signs: +-1, exact
+        self._measured = cached = [b""]
+
+        def measured() -> bytes:
+            if not cached[0]:
+                m = meas()
+                ned[:] = m[:12]
+                np.multiply(ned, signs, out=ned)
+                w_meas[:] = m[12:16]
+                w_cmd[:] = core.w_cmd
+                cached[0] = f4.tobytes()
+            return cached[0]
 
         def odometry():
-            return (meas()[:12] * NED_SIGNS).astype(F4).tobytes()
+            return measured()[:48]
 
         def angular_velocity():
-            return (meas()[9:12] * NED_SIGNS[9:12]).astype(F4).tobytes()
+            return measured()[36:48]
 
         def motors():
-            return np.concatenate((core.w_cmd, meas()[12:16])).astype(F4).tobytes()
+            b = measured()
+            return b[64:80] + b[48:64]
 
         outer = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9]   # outer_loop's out[6:9]: S_O x, y, S_z
-        law_idx = np.array(_tel_index("att_d", "uf", "tau", "kr", "iscale"))
+        law_values = tel_values(("att_d", "uf", "tau", "kr", "iscale"))
+        no_surfaces = _NAN3.tobytes()
 
         def law():
             active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
-            surfaces = outer if core.armed and active != 1 else _NAN3
-            return bytes((active,)) + tel[law_idx].astype(F8, copy=False).tobytes() + surfaces.astype(F8).tobytes()
+            surfaces = outer.tobytes() if core.armed and active != 1 else no_surfaces
+            return bytes((active,)) + law_values() + surfaces
 
         special = {"vehicle_odometry": odometry, "actuator_motors": motors, "controller_status": law,
                    "vehicle_angular_velocity": angular_velocity}
@@ -168,6 +199,7 @@ class AutopilotTopics:
         """After the step of the sample at ``t_us``: the topics due."""
         self.last_us = t_us
         if t_us >= self.set.next_due:
+            self._measured[0] = b""   # this step's values
             self.set.publish_due(t_us)
 
     def restart(self, t_us: int) -> None:

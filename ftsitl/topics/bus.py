@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from time import thread_time
 
 from .rate import RateDivider
-from .schema import KEY_ROOT, Schema, SchemaError, schema_key, topic_key
+from .schema import KEY_ROOT, STAMP, Schema, SchemaError, schema_key, topic_key
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 CONFIG_ENV = "ZENOH_CONFIG"
@@ -135,6 +135,13 @@ def _close_quietly(session) -> None:
         pass
 
 
+def _packed(schema: Schema, values):
+    """``values`` (returning the field values of a sample) as a function returning them
+    packed: the schema's fields without the timestamp."""
+    fields = struct.Struct("<" + schema.format[len(STAMP.format):])
+    return lambda: fields.pack(*values())
+
+
 def _flatten(d: dict, prefix: str = ""):
     """("a/b/c", leaf) pairs of a nested dict (lists are leaves), as insert_json5 takes them."""
     for k, v in d.items():
@@ -157,8 +164,9 @@ class TopicSet:
     once, measured 12-14 against 28-34 CPU us per step for the autopilot's seven topics at
     50 Hz); ``stats``: the counter dict to add
     ``zenoh_published``, ``zenoh_payloads``, ``zenoh_put_errors``, ``zenoh_query_errors`` and
-    ``zenoh_publish_us`` (CPU us this thread spent publishing, from one call in TIME_EVERY) to
-    (the node's, printed at its exit);
+    ``zenoh_publish_us`` (CPU us this thread spent publishing, from one call in TIME_EVERY) and
+    ``zenoh_flush_us`` (of which in the batches' puts, every batch timed) to (the node's,
+    printed at its exit);
     ``batch_us``: the simulation time between sends (0: each sample as it is due, one sample
     a put). A sample is encoded at its own step, with its own ``timestamp_us``, whatever the
     batching; batching only delays its delivery, by at most ``batch_us`` (and one interval of
@@ -176,21 +184,26 @@ class TopicSet:
         self.sysid = int(sysid)
         self.component = component
         self.schemas: dict[str, Schema] = {s.name: s for s, _, _ in topics}
-        self._values = {s.name: fn for s, _, fn in topics}
         self.rates = RateDivider({s.name: hz for s, hz, _ in topics}, phase_us)
+        # topic -> [its samples waiting (timestamp and field bytes, alternately), the field bytes of
+        # one sample, the values as packed bytes]
+        self._topics: dict[str, list] = {}
         for s, _, fn in topics:   # once now: loads what the values need (numba caches) before the
-            if fn is not None:    # loop, and a declaration that does not match fails here, clearly
-                try:
-                    s.encode(0, fn())
-                except struct.error as e:
-                    raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
+            if fn is None:        # loop, and a declaration that does not match fails here, clearly
+                continue
+            try:
+                first = fn()
+                s.encode(0, first)
+            except struct.error as e:
+                raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
+            packed = fn if isinstance(first, bytes) else _packed(s, fn)
+            self._topics[s.name] = [[], s.size - STAMP.size, packed]
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_payloads=0, zenoh_put_errors=0, zenoh_query_errors=0,
-                          zenoh_publish_us=0.0)
+                          zenoh_publish_us=0.0, zenoh_flush_us=0.0)
         self._calls = 0   # calls of publish_due, one in TIME_EVERY timed (not the first: routes set up)
         self.batch_us = check_batch_us(batch_us)
-        self._pending = {name: [] for name in self.schemas}   # topic -> its samples encoded, not sent
-        self._waiting = 0            # samples in _pending
+        self._waiting = 0            # samples waiting, all topics
         self._last_send = NEVER      # simulation us of the last send
         self.next_due = self.rates.next_due
         drop = zenoh.CongestionControl.DROP
@@ -224,39 +237,51 @@ class TopicSet:
             t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
         self._encode(t_us, self.rates.due(t_us))
         if self._waiting and t_us >= self._last_send + self.batch_us:
+            f0 = thread_time()   # every batch's puts timed: a call in tens of steps
             self.flush()
+            self.stats["zenoh_flush_us"] += (thread_time() - f0) * 1e6
             self._last_send = t_us
         self._update_due()
         if timed:   # the sampled call stands for TIME_EVERY
             self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * TIME_EVERY
 
     def _encode(self, t_us: int, names) -> None:
-        """The samples of ``names`` at ``t_us``, encoded, to their topics' pending lists (a
-        value or encoding error loses only its sample, counted)."""
-        pending = self._pending
+        """The samples of ``names`` at ``t_us``, encoded, to their topics' waiting lists (a
+        value or encoding error loses only its sample, counted): the timestamp packed once for
+        all, each topic's field bytes as its value function returns them, checked by length."""
+        stamp = STAMP.pack(t_us)
+        topics = self._topics
         for name in names:
             try:
-                pending[name].append(self.schemas[name].encode(t_us, self._values[name]()))
-                self._waiting += 1
+                waiting, size, values = topics[name]   # KeyError: a topic of no value function
+                fields = values()
+                if len(fields) != size:
+                    raise struct.error(f"topic {name}: {len(fields)} bytes of fields, want {size}")
             except Exception:
                 self.stats["zenoh_put_errors"] += 1
+                continue
+            waiting.append(stamp)
+            waiting.append(fields)
+            self._waiting += 1
 
     def flush(self) -> None:
-        """Put every pending sample now: each topic's as one payload (its samples back to
+        """Put every waiting sample now: each topic's as one payload (its samples back to
         back, oldest first), all joined first, then the topics' puts back to back, so they
         come faster than zenoh's transmit thread wakes, leave in one write and wake the
         router's receiver once (docs/zenoh.md, "Cost"). Errors are counted (a failed put:
         each of its samples), never raised."""
         if self._waiting:
             sent = puts = 0
-            payloads = [(name, b"".join(samples), len(samples))
-                        for name, samples in self._pending.items() if samples]   # all joined first
-            for samples in self._pending.values():
-                samples.clear()
+            payloads = []
+            for name, (waiting, _, _) in self._topics.items():   # all joined first
+                if waiting:
+                    payloads.append((name, b"".join(waiting), len(waiting) // 2))
+                    waiting.clear()
             self._waiting = 0
+            pubs = self._pubs
             for name, payload, n in payloads:
                 try:
-                    self._pubs[name].put(payload)
+                    pubs[name].put(payload)
                     sent += n
                     puts += 1
                 except Exception:

@@ -58,13 +58,18 @@ class RateDivider:
     def due(self, t_us: int) -> list:
         """The topics due at ``t_us`` (in declaration order), each moved to its next time."""
         out = []
+        earliest = INF
         for name, s in self._slots.items():
-            if s[0] and t_us >= s[1]:
-                s[1] += s[0]
-                if s[1] <= t_us:
-                    s[1] = t_us + s[0]
-                out.append(name)
-        self._update()
+            iv = s[0]
+            if iv:
+                if t_us >= s[1]:
+                    s[1] += iv
+                    if s[1] <= t_us:
+                        s[1] = t_us + iv
+                    out.append(name)
+                if s[1] < earliest:
+                    earliest = s[1]
+        self.next_due = earliest
         return out
 
     def restart(self, t_us: int) -> None:

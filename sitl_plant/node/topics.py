@@ -78,12 +78,22 @@ class PlantTopics:
         self._dist = np.zeros(3)
         self._row_tick = -1
         self.tick = 0   # the last tick published at (or due)
+        row = self._row   # views of the state row made once: a sample is a tobytes or two
+        truth, rotors, dist = row[1:13].tobytes, row[13:17].tobytes, row[17:23].tobytes
+
+        def state(part):
+            def values() -> bytes:
+                self._state()
+                return part()
+            return values
+
+        rotor_state = state(rotors)
         values = {   # packed bytes (Schema.encode): the schemas' doubles, little-endian
-            "ground_truth": lambda: self._state()[1:13].astype(F8, copy=False).tobytes(),
-            "rotor_speeds": lambda: np.concatenate((self._state()[13:17], world.rotor_speed_cmd)).astype(F8).tobytes(),
-            "disturbances": lambda: self._state()[17:23].astype(F8, copy=False).tobytes(),
+            "ground_truth": state(truth),
+            "rotor_speeds": lambda: rotor_state() + world.rotor_speed_cmd.tobytes(),
+            "disturbances": state(dist),
             "plant_status": lambda: (bytes((int(world.crashed), int(world.on_ground)))
-                                     + np.asarray(world.rotor_effectiveness, F8).tobytes()),
+                                     + world.rotor_effectiveness.tobytes()),
         }
         rates = params.zenoh_rates if params is not None else {}
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]

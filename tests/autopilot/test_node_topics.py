@@ -82,6 +82,27 @@ def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
     assert decoded(fake_zenoh, "vehicle_angular_velocity")[0]["xyz_1"] == pytest.approx(0.02)
 
 
+
+def test_the_measurement_topics_take_each_steps_measurement(fake_zenoh, flying):
+    """vehicle_odometry, vehicle_angular_velocity and actuator_motors share one conversion a
+    step: each sample carries its own step's measurement and commands, also at other rates."""
+    meas = MEAS.copy()
+    flying.params.set("ZEN_RATE_ANGVEL", 25.0, save=False)   # every other sample of the odometry's
+    t = AutopilotTopics(fake_zenoh, 4, flying, lambda: meas)
+    for k in range(5):   # 50 Hz: a step in ten
+        meas[:] = MEAS + k
+        flying.core.w_cmd[:] = 500.0 + k
+        t.publish(k * 20_000)
+    t.set.flush()
+    odo = decoded(fake_zenoh, "vehicle_odometry")
+    assert [r["x"] for r in odo] == pytest.approx([MEAS[0] + k for k in range(5)], rel=1e-6)
+    assert [r["z"] for r in odo] == pytest.approx([-(MEAS[2] + k) for k in range(5)], rel=1e-6)   # NED
+    mot = decoded(fake_zenoh, "actuator_motors")
+    assert [(r["w_cmd_0"], r["w_meas_3"]) for r in mot] == [(500.0 + k, 630.0 + k) for k in range(5)]
+    rates = decoded(fake_zenoh, "vehicle_angular_velocity")
+    assert [r["timestamp_us"] for r in rates] == [0, 40_000, 80_000]
+    assert [r["xyz_1"] for r in rates] == pytest.approx([-(MEAS[10] + k) for k in (0, 2, 4)], rel=1e-6)
+
 def test_rates_follow_the_parameters(fake_zenoh, flying):
     t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
     assert t.set.batch_us == 100_000                            # ZEN_BATCH_MS default
