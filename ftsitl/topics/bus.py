@@ -173,7 +173,11 @@ class TopicSet:
     the fastest topic), and sends each topic's waiting samples as ONE payload, back to back
     (``len(payload) / size`` samples, oldest first): one put per topic and batch instead of
     one per sample, and one wake of zenoh's threads and of the router per batch (docs/zenoh.md,
-    "Cost"). ``zenoh_published`` counts samples, ``zenoh_payloads`` the puts that carried them.
+    "Cost"). A batch due at a step that encodes samples goes out at the next step (batch_us > 0;
+    held one step at most): the puts' first wake of zenoh's transmit thread costs the loop
+    30-90 us of CPU, the encoding of a group 20-25, and each alone fits better in the other
+    node's step than both in one. ``zenoh_published`` counts samples, ``zenoh_payloads`` the
+    puts that carried them.
     """
 
     def __init__(self, session, sysid: int, component: str, topics, documents: dict | None = None,
@@ -204,6 +208,7 @@ class TopicSet:
         self._calls = 0   # calls of publish_due, one in TIME_EVERY timed (not the first: routes set up)
         self.batch_us = check_batch_us(batch_us)
         self._waiting = 0            # samples waiting, all topics
+        self._held_us = None         # a batch held back from a step of samples: that step's time
         self._last_send = NEVER      # simulation us of the last send
         self.next_due = self.rates.next_due
         drop = zenoh.CongestionControl.DROP
@@ -235,17 +240,20 @@ class TopicSet:
         timed = self._calls % TIME_EVERY == 0
         if timed:
             t0 = thread_time()   # CPU of this thread: a shared machine's load does not inflate it
-        self._encode(t_us, self.rates.due(t_us))
+        encoded = self._encode(t_us, self.rates.due(t_us))
         if self._waiting and t_us >= self._last_send + self.batch_us:
-            f0 = thread_time()   # every batch's puts timed: a call in tens of steps
-            self.flush()
-            self.stats["zenoh_flush_us"] += (thread_time() - f0) * 1e6
-            self._last_send = t_us
+            if encoded and self.batch_us and self._held_us is None:
+                self._held_us = t_us   # a batch due at a step of samples goes out at the next step
+            else:
+                f0 = thread_time()   # every batch's puts timed: a call in tens of steps
+                self.flush()
+                self.stats["zenoh_flush_us"] += (thread_time() - f0) * 1e6
+                self._last_send = t_us
         self._update_due()
         if timed:   # the sampled call stands for TIME_EVERY
             self.stats["zenoh_publish_us"] += (thread_time() - t0) * 1e6 * TIME_EVERY
 
-    def _encode(self, t_us: int, names) -> None:
+    def _encode(self, t_us: int, names) -> int:
         """The samples of ``names`` at ``t_us``, encoded, to their topics' waiting lists (a
         value or encoding error loses only its sample, counted): the timestamp packed once for
         all, each topic's field bytes as its value function returns them, checked by length."""
@@ -263,6 +271,7 @@ class TopicSet:
             waiting.append(stamp)
             waiting.append(fields)
             self._waiting += 1
+        return len(names)
 
     def flush(self) -> None:
         """Put every waiting sample now: each topic's as one payload (its samples back to
@@ -288,6 +297,7 @@ class TopicSet:
                     self.stats["zenoh_put_errors"] += n
             self.stats["zenoh_published"] += sent
             self.stats["zenoh_payloads"] += puts
+        self._held_us = None
         self._update_due()
 
     def restart(self, t_us: int) -> None:
@@ -309,9 +319,14 @@ class TopicSet:
         self._update_due()
 
     def _update_due(self) -> None:
-        """next_due: the earliest of the next sample due and, with samples waiting, their send."""
+        """next_due: the earliest of the next sample due and, with samples waiting, their send
+        (the next step's time, after ``_held_us``, when held back)."""
         due = self.rates.next_due
-        self.next_due = min(due, self._last_send + self.batch_us) if self._waiting else due
+        if not self._waiting:
+            self.next_due = due
+        else:
+            send = self._last_send + self.batch_us if self._held_us is None else self._held_us + 1
+            self.next_due = min(due, send)
 
     def put(self, name: str, t_us: int, values) -> None:
         """One sample of ``name`` now, whatever its rate (non-blocking; errors are counted)."""

@@ -50,6 +50,7 @@ def test_tel_topics_declare_the_tel_regions_fields():
 def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
     t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
     t.publish(100_000)
+    t.set.flush()   # a batch due at a step of samples goes out at the next step: now
     tel = flying.core.tel
     fdd = decoded(fake_zenoh, "failure_detector_status")[0]
     assert fdd["timestamp_us"] == 100_000
@@ -60,6 +61,7 @@ def test_each_topic_carries_the_values_of_the_step(fake_zenoh, flying):
     for k, name in enumerate(fdd_state):   # distinct values: each field is its own region
         tel[L.OFFSETS["T_" + name.upper()]] = 0.5 + k
     t.publish(200_000)
+    t.set.flush()
     fdd = decoded(fake_zenoh, "failure_detector_status")[-1]
     assert [fdd[name] for name in fdd_state] == [0.5 + k for k in range(len(fdd_state))]
     est = decoded(fake_zenoh, "disturbance_estimates")[0]
@@ -108,8 +110,10 @@ def test_rates_follow_the_parameters(fake_zenoh, flying):
     assert t.set.batch_us == 100_000                            # ZEN_BATCH_MS default
     for k in range(50):
         t.publish(k * 2000)
-    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 1   # the first at once, the next 4 wait
-    t.publish(50 * 2000)                                        # ... for the batch after 100 ms:
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 1   # the first at the next step, the next 4
+    t.publish(50 * 2000)                                        # wait for the batch after 100 ms, due
+    assert len(decoded(fake_zenoh, "vehicle_odometry")) == 1   # at a step of samples: it goes out
+    t.publish(51 * 2000)                                        # at the next step
     times = [d["timestamp_us"] for d in decoded(fake_zenoh, "vehicle_odometry")]
     assert times == [0, 20_000, 40_000, 60_000, 80_000, 100_000]   # 50 Hz, each its own time
     odometry = fake_zenoh.puts["ftsitl/4/autopilot/vehicle_odometry"]
@@ -169,6 +173,8 @@ def test_a_failing_document_never_reaches_the_loop(fake_zenoh, flying):
 def test_surfaces_are_nan_while_the_outer_loop_does_not_run(fake_zenoh):
     ap = Autopilot(ParamStore())   # on the ground, disarmed
     ap.step(MEAS.copy())
-    AutopilotTopics(fake_zenoh, 4, ap, lambda: MEAS).publish(100_000)
+    topics = AutopilotTopics(fake_zenoh, 4, ap, lambda: MEAS)
+    topics.publish(100_000)
+    topics.set.flush()
     law = decoded(fake_zenoh, "controller_status")[0]
     assert all(np.isnan(law[k]) for k in ("s_o_0", "s_o_1", "s_z"))

@@ -177,8 +177,9 @@ def test_a_group_is_encoded_whole_before_its_first_put_and_errors_lose_only_thei
 
 def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
     """batch_us: a sample is encoded at its own step, with its own time and values; the waiting
-    ones go out together once batch_us has passed since the last send, at most batch_us late;
-    a restart and close() send what waits first."""
+    ones go out together once batch_us has passed since the last send, at most batch_us late
+    (and a step: a batch due at a step of samples goes out at the next step, so a node's puts
+    and its encoding do not add up in one step); a restart and close() send what waits first."""
     clock = {"v": 0.0}
     fast = Schema("fast", "plant", [Field("v")])
     slow = Schema("slow", "plant", [Field("v")])
@@ -202,10 +203,11 @@ def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
     fast_rows = got("fast", fast_dec)
     assert [r[0] for r in fast_rows] == list(range(0, 500_000, 20_000))[:len(fast_rows)]
     assert all(v == ts_us / 2000 for ts_us, v in fast_rows)             # the values of its own step
-    assert all(0 <= sent_at[ts_us] - ts_us <= 100_000 for ts_us in sent_at)
+    assert all(0 < sent_at[ts_us] - ts_us <= 100_000 + 2000 for ts_us in sent_at)
+    assert all(t % 20_000 == 2000 for t in sent_at.values())            # never at a step of samples
     assert len(set(sent_at.values())) == 5                               # five batches in 0.5 s, not 25
     # each batch is one payload per topic, its samples back to back: the first alone (sent at
-    # once), then the five of each 100 ms
+    # the next step), then the five of each 100 ms
     assert [len(p) // fast.size for p in fake_zenoh.puts["ftsitl/1/plant/fast"]] == [1, 5, 5, 5, 5]
     assert ts.stats["zenoh_payloads"] == 5 + len(fake_zenoh.puts["ftsitl/1/plant/slow"])
     assert got("slow", slow_dec) == [(0, -0.0), (200_000, -100.0), (400_000, -200.0)]
@@ -217,6 +219,8 @@ def test_batches_keep_each_sample_and_its_time_and_go_out_together(fake_zenoh):
     assert not ts._waiting and ts.stats["zenoh_put_errors"] == 0
     assert ts.stats["zenoh_published"] == len(got("fast", fast_dec)) + len(got("slow", slow_dec))
     ts.publish_due(0)                                                    # samples first, then anew
+    assert ts.next_due == 1                                              # sent at the next step
+    ts.publish_due(2000)
     assert got("fast", fast_dec)[-1] == (0, 249.0)
     for bad in (-1, 2_000_000, "x", None):
         with pytest.raises(ValueError, match="batch interval"):

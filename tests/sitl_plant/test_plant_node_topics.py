@@ -45,6 +45,7 @@ def test_each_topic_carries_the_world_before_the_step(fake_zenoh):
     world.advance(hover, 2 * 7)
     world.set_rotor_effectiveness(3, 0.25)
     topics.publish(7)
+    topics.set.flush()   # (a batch due at a step of samples goes out at the next step)
     gt = decoded(fake_zenoh, "ground_truth")[0]
     assert gt["timestamp_us"] == 7 * 2000
     assert [gt[c] for c in STATE_LOG_COLUMNS[1:13]] == world.state.tolist()
