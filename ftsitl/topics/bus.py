@@ -170,7 +170,7 @@ class TopicSet:
     ``batch_us``: the simulation time between sends (0: each sample as it is due, one sample
     a put). A sample is encoded at its own step, with its own ``timestamp_us``, whatever the
     batching; batching only delays its delivery, by at most ``batch_us`` (and one interval of
-    the fastest topic), and sends each topic's waiting samples as ONE payload, back to back
+    the fastest topic, and a step), and sends each topic's waiting samples as ONE payload, back to back
     (``len(payload) / size`` samples, oldest first): one put per topic and batch instead of
     one per sample, and one wake of zenoh's threads and of the router per batch (docs/zenoh.md,
     "Cost"). A batch due at a step that encodes samples goes out at the next step (batch_us > 0;
