@@ -9,7 +9,7 @@ sleep, or a busy wait that keeps this thread on its CPU), the median CPU us of t
 and of the second:
 
     python bench/zenoh_put_wake.py            # gaps 0, 0.1, 0.5, 2 (a node's batch: 100 ms
-                                              # of simulation, ~2-6 ms of the unpaced lockstep), 20 ms
+                                              # of simulation, ~3-6 ms of the unpaced lockstep), 20 ms
 
 The first put of a burst wakes zenoh's transmit thread (tokio's I/O driver, an eventfd write);
 what that costs the caller grows with the time the other thread slept.
