@@ -550,7 +550,7 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
           _loss_reading(st[F_X + 2 * AXIS_OF[3] + 1], 3, inertia, f, l))
     fade = 1.0 - min(1.0, dt / prm[pp.I_FDD_HELD_T])
     for i in range(4):
-        st[F_LOE + i] = 1.0 - st[F_EFF + i] + rd[i]
+        st[F_LOE + i] = 1.0 - st[F_EFF + i] + st[F_EFF + i] * rd[i]    # of the nominal thrust
         st[F_HELD + i] = max(_held_loss(st, i, rd[i], rd[(i + 2) % 4]), st[F_HELD + i] * fade)
     if mode == CONFIRMED:
         st[F_LOE + int(st[F_LOST]) - 1] = 1.0
