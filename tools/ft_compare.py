@@ -2,7 +2,7 @@
 
     python tools/ft_compare.py [--spec campaigns/envelope.toml] --seed N --runs N
         [--laws default,linear,paper] [--model-error 0.7] [--workers 2] [--set NAME=VALUE ...]
-        [--share N] [--worst N] [--by rotor,torque] [--cases nominal|issue]
+        [--share N] [--worst N] [--by rotor,torque,phase] [--dump CSV] [--cases nominal|issue]
 
 Flies the failure runs 0..N-1 of the campaign (its draws with ``fail_fraction = 1``; the
 spec's own controller) once per law, in process, and prints per law:
@@ -20,7 +20,9 @@ spec's own controller) once per law, in process, and prints per law:
   RMS(tau_cmd) (the NTSMC's telemetry ``ft_nt``; zero for the other laws).
 
 ``--by rotor,torque`` adds, per law, the correct detections split by those draw fields (survived,
-crashed, deviation > 3 m per group), to compare rotors and the extra torque.
+crashed, deviation > 3 m per group), to compare rotors and the extra torque; ``phase`` is the
+quarter of the extra torque's period at the failure (torque_phase_quarter).  ``--dump CSV``
+writes every flight's draw fields and outcome.
 
 ``--cases nominal`` flies instead the nominal vehicle (e = 0, seed 10, default noise), each
 rotor lost at 5 s, hover and a 2 m/s leg (26 s flights); ``--cases issue`` the issue-13
@@ -33,6 +35,7 @@ seeds (docs/evaluation.md), not the judging one.
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import sys
 from dataclasses import replace
@@ -101,6 +104,13 @@ def terminal_share(sc, switch_s) -> float | None:
     return float(np.sqrt(np.mean(a[:, 0] ** 2)) / np.sqrt(np.mean(a[:, 1] ** 2)))
 
 
+def torque_phase_quarter(fail_at: float) -> int:
+    """The quarter (0-3) of the period of the paper's extra torque (sin t on roll and yaw, cos t on
+    pitch, from t = 0) at the failure time fail_at [s]: 0 and 1 roll / yaw part positive, 2 and 3
+    negative; 0 and 3 the pitch part positive."""
+    return int(4.0 * (fail_at % (2.0 * math.pi)) / (2.0 * math.pi)) % 4
+
+
 def fly(job):
     spec, d, law, params = job
     sc = run_scenario(spec, d, spec.controllers[0])
@@ -111,6 +121,7 @@ def fly(job):
                and res.report["fdd_motor"] == d["rotor"])
     return {"index": d["index"], "law": law, "model_error": d["model_error"], "rotor": d["rotor"],
             "speed": d["speed"], "torque": d["torque"], "start": d["start"], "wind": d["wind"],
+            "fail_at": d["fail_at"], "phase": torque_phase_quarter(d["fail_at"]),
             "crashed": res.report["crashed"], "survived": j["survived"],
             "early": j["early_switch"], "wrong": j["wrong_rotor"], "correct": correct,
             "max_dev": j["max_dev_m"], "rmse": res.report["pos_rmse_5_20_m"],
@@ -193,6 +204,19 @@ def split_lines(rows, law, fields) -> list[str]:
     return out
 
 
+DUMP_FIELDS = ("index", "law", "model_error", "rotor", "speed", "torque", "start", "wind", "fail_at",
+               "phase", "correct", "crashed", "survived", "max_dev", "rmse", "chat", "switch")
+
+
+def dump_rows(rows, path) -> None:
+    """One CSV line per flight and law (``--dump``): the draw fields and the outcome."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(DUMP_FIELDS)
+        for x in rows:
+            w.writerow([x[k] for k in DUMP_FIELDS])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default=str(ROOT / "campaigns" / "envelope.toml"))
@@ -206,6 +230,7 @@ def main(argv=None) -> int:
     ap.add_argument("--by", default="", metavar="FIELDS", help="split correct detections, e.g. rotor,torque")
     ap.add_argument("--cases", choices=["nominal", "issue"], help="fixed cases instead of draws")
     ap.add_argument("--worst", type=int, default=0, metavar="N", help="list the N worst flights per law")
+    ap.add_argument("--dump", metavar="CSV", help="write one line per flight and law to this file")
     a = ap.parse_args(argv)
     params = [(k, float(v)) for k, v in (s.split("=", 1) for s in a.set)]
     laws = a.laws.split(",")
@@ -235,6 +260,8 @@ def main(argv=None) -> int:
         rows = pool.map(fly, jobs, chunksize=1)
     print(f"spec {a.spec} seed {a.seed} runs 0..{a.runs - 1} ({len(draws)} flights per law)"
           f" set {params}")
+    if a.dump:
+        dump_rows(rows, a.dump)
     for law in laws:
         for line in summary_lines(rows, law):
             print(line)
