@@ -294,6 +294,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_SPIN_CAP", FLOAT, 12.0, 0.0, 50.0, "rad/s", "FT: spin governor: above this |yaw rate| the rotor opposite the lost one adds thrust (its yaw torque opposes the pair's), FT_SPIN_K per rad/s of excess up to FT_SPIN_FMAX, so that a low-drag vehicle stays in the spin range the inner laws are designed for (0: off)"),
     _p("FT_SPIN_K", FLOAT, 1.0, 0.0, 100.0, "N s/rad", "FT spin governor: idle-rotor thrust per rad/s of spin above FT_SPIN_CAP"),
     _p("FT_SPIN_FMAX", FLOAT, 1.5, 0.0, 10.0, "N", "FT spin governor: largest idle-rotor thrust it adds"),
+    # FT, sixth round (issue 13; appended: indices above are stable)
+    _p("FT_R_SLOW", FLOAT, 0.5, 0.0, 1.0, "", "FT linear law: in the spin-up its schedule's floor FT_R_MIN is scaled by the spin-up rate expected with the estimators' yaw disturbance over the design model's, (d u_f / Izz + g_r) / (d u_f / Izz), clamped to [this, 1] (a yaw disturbance against the spin-up: the spin stays lower for longer than the design floor assumes; 0: off)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -23,7 +23,8 @@ which is controllable for any r != 0: the spin couples the two tilt axes and
 sweeps the single torque through every horizontal direction.  The feedback
 is S = K(r, kr) xi (a linear combination, not a terminal surface).  While the spin builds up (|r| < FT_TAB_R0) K
 is the pole-placement gain of this model (ft_gains) on the scheduled spin
-(|r| >= FT_R_MIN; with FT_R_AHEAD > 0 the spin predicted FT_R_AHEAD s ahead, spin_ahead, by
+(|r| >= FT_R_MIN, that floor scaled by slow_spin_up_ratio under a yaw disturbance against the
+spin-up, FT_R_SLOW; with FT_R_AHEAD > 0 the spin predicted FT_R_AHEAD s ahead, spin_ahead, by
 default from the spin-up beyond the design model's only, FT_R_AHEAD_G = 2) and the design
 drag: the nominal kr (FT_KR_EST = 0, the default) or its on-line estimate (yaw balance
 Izz r' = -kr r + tau_r, biased by -Delta_r / r under a yaw disturbance).  Pole placement
@@ -393,6 +394,22 @@ def spin_ahead(r_s, uf, kr, izz, g_r, horizon, r_end, d):
     return r_s + (1.0 - w) * (r_p - r_s)
 
 
+@njit(cache=True, inline="always")
+def slow_spin_up_ratio(uf, g_r, prm):
+    """The spin-up rate expected under the estimators' yaw disturbance g_r [rad/s^2] (positive in
+    the direction the pair drives the spin) over the design model's from rest, d uf / Izz (uf [N]
+    the collective), clamped to [FT_R_SLOW, 1]; 1 when FT_R_SLOW is 0.  A yaw torque against the
+    spin-up keeps the spin below the schedule's floor FT_R_MIN for longer; scaled by this ratio,
+    the floor stays nearer the spin the gyroscopic coupling actually has in that time."""
+    lo = prm[pp.I_FT_R_SLOW]
+    if lo <= 0.0:
+        return 1.0
+    acc_m = prm[md.I_D] * uf / prm[md.I_IZZ]
+    if acc_m <= 0.0:
+        return 1.0
+    return min(1.0, max(lo, (acc_m + g_r) / acc_m))
+
+
 @njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
              kff_scale, kcache, i_design, g_slow):
@@ -434,9 +451,10 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
         r = sgn * spin_ahead(sgn * r, uf if mode < 2.0 else 0.0, kr_est, prm[md.I_IZZ] * s_tab, sgn * g_r,
                              prm[pp.I_FT_R_AHEAD], prm[pp.I_FT_TAB_R0] + prm[pp.I_FT_TAB_DR],
                              prm[md.I_D] if mode < 2.0 else 0.0)
-    if abs(r) < rmin:
+    r_floor = rmin * slow_spin_up_ratio(uf, g_hat[2] if axis == 1 else -g_hat[2], prm)
+    if abs(r) < r_floor:
         # before the spin has built up: schedule as if spinning the way it will
-        r = rmin if axis == 1 else -rmin
+        r = r_floor if axis == 1 else -r_floor
     s_pp = iscale if i_design == 2 else 1.0
     ixx = prm[md.I_IXX] * s_pp; iyy = prm[md.I_IYY] * s_pp; izz = prm[md.I_IZZ] * s_pp
     tau_r = prm[md.I_TAU]

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from autopilot import params as pp
-from autopilot.laws.fault_tolerant import FT_INNER_WORK_N, K_CACHE_N, rate_guard, spin_ahead
+from autopilot.laws.fault_tolerant import (FT_INNER_WORK_N, K_CACHE_N, rate_guard, slow_spin_up_ratio,
+                                           spin_ahead)
 from autopilot.laws.ft_ism import ISM_N
 from autopilot.laws.ft_ntsmc import NTSMC_TEL_N, NTSMC_WORK_N
 from autopilot.laws.ft_stage import ft_step
@@ -145,8 +146,10 @@ def test_r_ahead_on_the_model_lowers_the_early_coupling_gain_and_leaves_a_spun_u
 
 @pytest.mark.parametrize("lost", [1, 2, 3, 4])
 def test_r_ahead_on_the_excess_moves_only_a_spin_up_faster_than_the_model(lost):
-    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD=1.0, FT_R_AHEAD_G=2)
-    off = coupling_gain(prm(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD=0.0), lost=lost)
+    """FT_R_AHEAD_G 2 alone (FT_R_SLOW off: a yaw disturbance against the spin-up also lowers the
+    schedule's floor, tested below)."""
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD=1.0, FT_R_AHEAD_G=2, FT_R_SLOW=0.0)
+    off = coupling_gain(prm(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_AHEAD=0.0, FT_R_SLOW=0.0), lost=lost)
     sgn = 1.0 if lost in (2, 4) else -1.0       # the spin the pair drives: r > 0 for rotors 2, 4
     assert coupling_gain(prm(**base), lost=lost) == pytest.approx(off, rel=1e-12)       # no excess
     assert coupling_gain(prm(**base), g_r=-2.0 * sgn, lost=lost) == pytest.approx(off, rel=1e-12)
@@ -175,3 +178,31 @@ def test_the_outer_loop_limits_are_the_laws_own(law):
     assert tv[0] < 0.0                                       # toward the reference
     tv = t_vec(**{own + "TILT_MAX": 1.3, own + "ACC_MAX": 4.0, other + "ACC_MAX": 9.0})
     assert abs(tv[0]) == pytest.approx(4.0)                  # no wind, no drag at rest: t_x = a_x
+
+
+def test_slow_spin_up_ratio_is_the_expected_spin_up_rate_over_the_models_clamped():
+    p = prm(FT_R_SLOW=0.5)
+    acc_m = p[pp.P["MDL_D"]] * 6.0 / p[pp.P["MDL_IZZ"]]     # the design model's spin-up at uf = 6 N
+    assert slow_spin_up_ratio(6.0, 0.0, p) == 1.0
+    assert slow_spin_up_ratio(6.0, 1.0, p) == 1.0               # a yaw disturbance with the spin-up
+    assert slow_spin_up_ratio(6.0, -0.3 * acc_m, p) == pytest.approx(0.7, rel=1e-12)
+    assert slow_spin_up_ratio(6.0, -0.9 * acc_m, p) == 0.5      # clamped to FT_R_SLOW
+    assert slow_spin_up_ratio(6.0, -0.9 * acc_m, prm(FT_R_SLOW=0.0)) == 1.0     # off
+
+
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_r_slow_lowers_the_schedule_floor_as_a_lower_r_min_would_under_a_yaw_torque_against_the_spin(lost):
+    """Below the floor, FT_R_SLOW schedules the gains on FT_R_MIN x the ratio: the same torque as
+    FT_R_MIN set to that product (the fades of the equilibrium and the idle rotor are 0 at this
+    spin either way); a yaw disturbance along the spin-up leaves the schedule alone."""
+    sgn = 1.0 if lost in (2, 4) else -1.0
+    rates = (0.4, -0.3, 0.2 * sgn)
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_SLOW=0.0)
+    uf = step(prm(**base), 0.5, lost, rates)[0]
+    acc_m = pp.ParamStore().get("MDL_D") * uf / pp.ParamStore().get("MDL_IZZ")
+    g_r = -0.3 * acc_m * sgn                                   # against the spin-up: ratio 0.7
+    slow = step(prm(**dict(base, FT_R_SLOW=0.5)), 0.5, lost, rates, g_r=g_r)[1]
+    assert slow == pytest.approx(step(prm(**base, FT_R_MIN=0.7), 0.5, lost, rates, g_r=g_r)[1], rel=1e-9)
+    assert slow != pytest.approx(step(prm(**base), 0.5, lost, rates, g_r=g_r)[1], rel=1e-3)
+    assert (step(prm(**dict(base, FT_R_SLOW=0.5)), 0.5, lost, rates, g_r=-g_r)[1]
+            == step(prm(**base), 0.5, lost, rates, g_r=-g_r)[1])
