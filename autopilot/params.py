@@ -296,6 +296,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_SPIN_FMAX", FLOAT, 1.5, 0.0, 10.0, "N", "FT spin governor: largest idle-rotor thrust it adds"),
     # FDD, sixth round (issue 12; appended: indices above are stable)
     _p("FDD_TAKE_AGE", INT, 6, 0, 15, "samples", "Partial losses: the model takes a loss in only on the most likely onset of any rotor (largest A'^2 / B'), once it is at least this old, and then while no rotor's switch statistic is positive (a total loss switches within about 5 samples); an onset later than the loss reads it larger, and round 5's guard (0: any onset's L positive blocks the take-in, which then takes the most likely takeable onset of any age) waited until the loss's own onset had left the window"),
+    # FT, sixth round (issue 13; appended: indices above are stable)
+    _p("FT_R_SLOW", FLOAT, 0.0, 0.0, 1.0, "", "FT linear law: in the spin-up its schedule's floor FT_R_MIN is scaled by the spin-up rate expected with the estimators' yaw disturbance over the design model's, (d u_f / Izz + g_r) / (d u_f / Izz), clamped to [this, 1] (a yaw disturbance against the spin-up: the spin stays lower for longer than the design floor assumes; 0: off, the default: 0.5 gained on its tuning seeds, not on the checks, docs/fault_tolerant_law.md, Sixth round)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}
