@@ -138,8 +138,8 @@ def _close_quietly(session) -> None:
 def _packed(schema: Schema, values):
     """``values`` (returning the field values of a sample) as a function returning them
     packed: the schema's fields without the timestamp."""
-    fields = struct.Struct("<" + schema.format[len(STAMP.format):])
-    return lambda: fields.pack(*values())
+    pack = schema.fields_struct.pack
+    return lambda: pack(*values())
 
 
 def _flatten(d: dict, prefix: str = ""):
@@ -201,7 +201,7 @@ class TopicSet:
             except struct.error as e:
                 raise SchemaError(f"topic {s.name}: its values do not match its fields: {e}") from None
             packed = fn if isinstance(first, bytes) else _packed(s, fn)
-            self._topics[s.name] = [[], s.size - STAMP.size, packed]
+            self._topics[s.name] = [[], s.fields_size, packed]
         self.stats = stats if stats is not None else {}
         self.stats.update(zenoh_published=0, zenoh_payloads=0, zenoh_put_errors=0, zenoh_query_errors=0,
                           zenoh_publish_us=0.0, zenoh_flush_us=0.0)

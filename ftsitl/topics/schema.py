@@ -117,9 +117,12 @@ class Schema:
         names = [f.name for f in self.fields]
         if TIMESTAMP in names or len(set(names)) != len(names):
             raise SchemaError(f"topic {name}: field names repeat or use {TIMESTAMP}: {names}")
-        self.format = "<Q" + "".join(struct_code(f.type) for f in self.fields)
+        codes = "".join(struct_code(f.type) for f in self.fields)
+        self.format = "<Q" + codes
         self.struct = struct.Struct(self.format)
         self.size = self.struct.size
+        self.fields_struct = struct.Struct("<" + codes)   # the fields alone, after the timestamp
+        self.fields_size = self.fields_struct.size
 
     def encode(self, t_us: int, values) -> bytes:
         """One sample: ``t_us`` (simulation us) and the field values in order, or ``values``
@@ -127,9 +130,9 @@ class Schema:
         float64 array's ``astype("<f8").tobytes()``), which skips a Python float per field;
         struct.error when they are not this schema's size."""
         if isinstance(values, bytes):
-            if len(values) != self.size - STAMP.size:
+            if len(values) != self.fields_size:
                 raise struct.error(f"topic {self.name}: {len(values)} bytes of fields, want "
-                                   f"{self.size - STAMP.size} ({self.format})")
+                                   f"{self.fields_size} ({self.format})")
             return STAMP.pack(t_us) + values
         return self.struct.pack(t_us, *values)
 
