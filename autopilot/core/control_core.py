@@ -7,6 +7,7 @@ import numpy as np
 from .. import model as md
 from .. import params as pp
 from ..estimation import fdd as fddm
+from ..estimation.fdd_gains import kalman_gains
 from ..estimation.nde import NDE_ROWS
 from ..estimation.smd import SMD_ROWS
 from . import layout as L
@@ -53,8 +54,8 @@ class ControlCore:
         self.prm = self.params.pack()
         dt = 1.0 / CONTROL_RATE_HZ
         inertia = (self.prm[md.I_IXX], self.prm[md.I_IYY], self.prm[md.I_IZZ])
-        self.kal = fddm.kalman_gains(dt, self.prm[pp.I_FDD_RW], self.prm[pp.I_FDD_RV], self.prm[pp.I_FDD_QD],
-                                     self.prm[pp.I_FDD_QF], inertia, self.prm[md.I_M])
+        self.kal = kalman_gains(dt, self.prm[pp.I_FDD_RW], self.prm[pp.I_FDD_RV], self.prm[pp.I_FDD_QD],
+                                self.prm[pp.I_FDD_QF], inertia, self.prm[md.I_M])
 
     @property
     def confirmed_rotor(self) -> int:

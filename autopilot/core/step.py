@@ -181,10 +181,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[L.S_KAPPA] = estimators_step(meas, thr, wr, lost, st[L.S_T] - st[L.S_T_SWITCH], prm, dt, ndeb,
                                         smdb, st[L.S_KAPPA], scratch[L.W_EST_ACC:L.W_EST_ACC_END],
                                         f_nde, f_smd, g_nde, g_smd)
-        # the fit holds while the FDD's model holds a rotor partly lost, once it has run FDD_EST_T
-        # (before that the model is not trusted: a take-in in the climb must not freeze it)
-        if lost == 0 and effm.eff_enabled(prm) and (st[L.S_EFF_T] < prm[pp.I_FDD_EST_T]
-                                                     or fddm.model_full(fst, prm)):
+        if lost == 0 and effm.eff_enabled(prm) and not fddm.holds_inertia_fit(fst, st[L.S_EFF_T], prm):
             st[L.S_EFF_T] = effm.eff_step(eff, st[L.S_EFF_T], ndeb, prm, dt)
     kappa = st[L.S_KAPPA]
     eff_t = st[L.S_EFF_T]

@@ -14,7 +14,7 @@ u_k the model acceleration of eq. 1 at the ESC-reported rotor speeds (trapezoid 
 ticks k-1 and k), with the inertia the fault-free law uses (the on-line estimate,
 estimation/effectiveness.py law_inertia) and the model's rotor effectiveness (1, or the
 estimate after a detected partial loss, 0 for a confirmed lost rotor); d the slowly
-varying unmodelled acceleration. Steady-state gains (kalman_gains); the innovation
+varying unmodelled acceleration. Steady-state gains (fdd_gains.kalman_gains); the innovation
 variance S_c is estimated on line (noise scale unknown to the autopilot).
 
 Signature: losing the fraction lam of rotor i's thrust f_i = eff_i b w_i^2 (eff_i the model's
@@ -55,7 +55,7 @@ from numba import njit
 
 from .. import model as md
 from .. import params as pp
-from .fdd_gains import N_CH, kalman_gains  # noqa: F401  (kalman_gains: callers use fdd's)
+from .fdd_gains import N_CH
 from .fdd_glr import beyond as _beyond
 from .fdd_glr import llr as _llr
 from .fdd_glr import regain_ll as _regain_ll
@@ -135,14 +135,16 @@ def fdd_reset(st):
 
 
 @njit(cache=True, inline="always")
-def model_full(st, prm):
-    """Whether the FDD's model holds every rotor at (about) full effectiveness (none taken in as
-    lost by FDD_TAKE_MIN or more). The roll/pitch inertia fit holds while it does not: a 50 %
-    loss's missing torque, read as inertia, ran that fit to its bound (3x) within 40-70 ms."""
+def holds_inertia_fit(st, fit_t, prm):
+    """Whether the roll/pitch inertia fit, run fit_t [s], holds: after FDD_EST_T, while the model
+    holds a rotor lost by FDD_TAKE_MIN or more (a 50 % loss read as inertia ran it to 3x in 40-70
+    ms); never before (a take-in in the climb must not freeze an unconverged fit)."""
+    if fit_t < prm[pp.I_FDD_EST_T]:
+        return False
     for i in range(4):
         if st[F_EFF + i] < 1.0 - prm[pp.I_FDD_TAKE_MIN] + 1e-9:
-            return False
-    return True
+            return True
+    return False
 
 
 @njit(cache=True, inline="always")
@@ -208,6 +210,13 @@ def _takeable(lam, eff, lam_min):
     if lam >= lam_min:
         return True
     return lam <= -lam_min and eff <= 1.0 - lam_min
+
+
+@njit(cache=True, inline="always")
+def _take_ok(l, lam, eff, reg_opp, h, lam_min):
+    """Whether a candidate (statistic l, loss lam, effectiveness eff) may be taken in: a tolerable
+    loss for sure, _takeable, and no loss while the opposite rotor may regain (reg_opp < 0)."""
+    return l <= -h and _takeable(lam, eff, lam_min) and (lam < 0.0 or reg_opp >= 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -309,7 +318,7 @@ def _held_loss(st, i, read_i, read_j):
 def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu, inv_s, g_mean, rho_u, rot):
     """One FDD sample on the channels' measurements y (4) [rad/s, m/s], model accelerations
     u (4) and signature accelerations g (4 x 3, per unit loss of each rotor) of this tick,
-    rotor thrusts f (4) [N]; gains (4, 3) from kalman_gains; inertia (3) [kg m^2] the law's;
+    rotor thrusts f (4) [N]; gains (4, 3) from fdd_gains.kalman_gains; inertia (3) [kg m^2] the law's;
     judge: decisions allowed (airborne); lam_gain: the loss estimates are multiplied by it
     (1 on the estimated inertia; FDD_I_HI before it is in use, so that a total loss of the
     heaviest plausible vehicle still reads as one); sd: prior 1 sigma of the model's relative
@@ -436,19 +445,15 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                 r = i * R_N
                 if l_i > rot[r + R_LMAX] and not _beyond(lam_i, t0_i, lam_max / max(st[F_EFF + i], 0.05), h):
                     rot[r + R_LMAX] = l_i; rot[r + R_OMAX] = o
-                # a loss is not taken in while the opposite rotor may be regaining (its regain
-                # reads the same on the axis): that one is taken in as a regain, or nothing
                 if take_age > 0:
                     if t0_i > ml_t0:
                         ml_t0 = t0_i; ml_n = n; ml_o = o; ml_i = i; ml_l = l_i; ml_lam = lam_i
-                elif l_i <= -h and t0_i > take_t0 and _takeable(lam_i, st[F_EFF + i], take_min) \
-                        and (lam_i < 0.0 or reg[(i + 2) % 4] >= 0.0):
+                elif t0_i > take_t0 and _take_ok(l_i, lam_i, st[F_EFF + i], reg[(i + 2) % 4], h, take_min):
                     take_t0 = t0_i; take_o = o; take_i = i; take_lam = lam_i
     # FDD_TAKE_AGE > 0: only the most likely onset of any rotor (largest A'^2 / B'), and only
     # once it is that old (an older onset, before the loss, reads it smaller; a later one larger)
-    if take_age > 0 and ml_n >= take_age and ml_l <= -h and ml_t0 > take_t0 \
-            and _takeable(ml_lam, st[F_EFF + ml_i], take_min) \
-            and (ml_lam < 0.0 or reg[(ml_i + 2) % 4] >= 0.0):
+    if take_age > 0 and ml_n >= take_age and ml_t0 > take_t0 \
+            and _take_ok(ml_l, ml_lam, st[F_EFF + ml_i], reg[(ml_i + 2) % 4], h, take_min):
         take_t0 = ml_t0; take_o = ml_o; take_i = ml_i; take_lam = ml_lam
     # the decision statistic of a rotor: its largest L (the onset that reads the largest loss),
     # while its most likely onset (largest A'^2 / B') reads a loss of at least FDD_LAM_ML (an
@@ -562,7 +567,7 @@ def detect(st, w_meas, meas, gains, kappa, inertia, judge, lam_gain, sd, t, prm,
     """One FDD sample (fdd_step) on the ESC-reported rotor speeds w_meas (4) [rad/s] and the
     measurement vector meas (16, paper frame: body rates meas[9:12], vertical velocity
     meas[5], roll and pitch meas[6:8]), the thrust scale kappa and the law's inertia (3)
-    [kg m^2]; gains (4, 3) from kalman_gains; judge, lam_gain, sd, t: as fdd_step.
+    [kg m^2]; gains (4, 3) from fdd_gains.kalman_gains; judge, lam_gain, sd, t: as fdd_step.
     Returns the rotor the FT law flies for (1..4), 0 none.
 
     The channels' model (eq. 1) takes the rotors at the model's effectiveness st[F_EFF:]

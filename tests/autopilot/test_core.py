@@ -12,6 +12,7 @@ from autopilot.core import layout as L
 from autopilot.core.borrowed import borrow
 from autopilot.core.step import CONTROL_RATE_HZ, switch_to_ft
 from autopilot.estimation import fdd as fddm
+from autopilot.estimation.fdd_gains import kalman_gains
 from autopilot.estimation.after_loss import drag_step, yaw_fit_step
 from autopilot.estimation.effectiveness import E_AX, E_N, E_TH, eff_step, yaw_fit_reset
 from autopilot.estimation.estimators import compensated_disturbance, estimators_start, estimators_step
@@ -335,8 +336,8 @@ def test_compensated_disturbance_is_the_selected_estimate_plus_the_thrust_scale_
 
 def test_detection_stage_is_quiet_on_the_model_and_names_a_dead_rotor():
     inertia = np.array([PRM[md.I_IXX], PRM[md.I_IYY], PRM[md.I_IZZ]])
-    gains = fddm.kalman_gains(DT, PRM[pp.I_FDD_RW], PRM[pp.I_FDD_RV], PRM[pp.I_FDD_QD], PRM[pp.I_FDD_QF],
-                              inertia, PRM[md.I_M])
+    gains = kalman_gains(DT, PRM[pp.I_FDD_RW], PRM[pp.I_FDD_RV], PRM[pp.I_FDD_QD], PRM[pp.I_FDD_QF],
+                         inertia, PRM[md.I_M])
     fst = np.zeros(fddm.F_N)
     fddm.fdd_reset(fst)
     work = guarded(fddm.FDD_WORK_N)

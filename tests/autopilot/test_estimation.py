@@ -9,7 +9,7 @@ import pytest
 
 from autopilot import model as md
 from autopilot import params as pp
-from autopilot.estimation import fdd, fdd_glr, nde, smd
+from autopilot.estimation import fdd, fdd_gains, fdd_glr, nde, smd
 from autopilot.estimation.thrust_scale import kappa_step
 
 DT = 0.002
@@ -72,8 +72,8 @@ def _fdd_run(lost_rotor, *, t_fail, n, noise, seed, inertia_scale=1.0, effective
     ixx, iyy, izz = prm[pp.I_MDL_IXX], prm[pp.I_MDL_IYY], prm[pp.I_MDL_IZZ]
     l, b, m, g, d = prm[pp.I_MDL_ARM], prm[pp.I_MDL_B], prm[pp.I_MDL_MASS], prm[pp.I_MDL_G], prm[pp.I_MDL_D]
     inertia = np.array([ixx, iyy, izz])
-    gains = fdd.kalman_gains(DT, prm[pp.I_FDD_RW], prm[pp.I_FDD_RV], prm[pp.I_FDD_QD], prm[pp.I_FDD_QF],
-                             inertia, m)
+    gains = fdd_gains.kalman_gains(DT, prm[pp.I_FDD_RW], prm[pp.I_FDD_RV], prm[pp.I_FDD_QD], prm[pp.I_FDD_QF],
+                                   inertia, m)
     st = np.zeros(fdd.F_N)
     fdd.fdd_reset(st)
     work = np.zeros(fdd.FDD_WORK_N)
