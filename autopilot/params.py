@@ -298,6 +298,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FDD_TAKE_AGE", INT, 6, 0, 15, "samples", "Partial losses: the model takes a loss in only on the most likely onset of any rotor (largest A'^2 / B'), once it is at least this old, and then while no rotor's switch statistic is positive (a total loss switches within about 5 samples); an onset later than the loss reads it larger, and round 5's guard (0: any onset's L positive blocks the take-in, which then takes the most likely takeable onset of any age) waited until the loss's own onset had left the window"),
     # FT, sixth round (issue 13; appended: indices above are stable)
     _p("FT_R_SLOW", FLOAT, 0.0, 0.0, 1.0, "", "FT linear law: in the spin-up its schedule's floor FT_R_MIN is scaled by the spin-up rate expected with the estimators' yaw disturbance over the design model's, (d u_f / Izz + g_r) / (d u_f / Izz), clamped to [this, 1] (a yaw disturbance against the spin-up: the spin stays lower for longer than the design floor assumes; 0: off, the default: 0.5 gained on its tuning seeds, not on the checks, docs/fault_tolerant_law.md, Sixth round)"),
+    # FDD, seventh round (issue 12; appended: indices above are stable)
+    _p("FDD_REPEAT_T", FLOAT, 0.2, 0.0, 10.0, "s", "A switch for the rotor whose switch was reverted less than this long before is a repeat: at FDD_CONF_T it is confirmed unless the data after the switch speak against it (L_c <= -FDD_H) or refuse it (a loss within a pending switch, or while the fault-tolerant law idles the rotor, leaves the confirmation's one-step fit ambiguous; reverting again loses the vehicle; 0: off)")
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

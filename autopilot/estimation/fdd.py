@@ -44,7 +44,8 @@ at least FDD_LAM_ML (else that onset's L); D / FDD_H is reported (telemetry, log
     PENDING   the fault-tolerant law flies; the locked candidate's sums over the ticks after
               the switch alone give L_c: L_c >= FDD_H (after FDD_CONF_MIN s): CONFIRMED
               (latched, the model drops the rotor); L_c <= -FDD_H, a loss beyond FDD_LAM_MAX,
-              or FDD_CONF_T s: revert (the filter takes the likely onset's jump in, MONITOR)
+              or FDD_CONF_T s: revert (the filter takes the likely onset's jump in, MONITOR);
+              a repeat (rotor reverted within FDD_REPEAT_T): FDD_CONF_T confirms, unless -FDD_H
 
 ``detect`` returns the rotor the fault-tolerant law is to fly for (pending or confirmed),
 0 for the fault-free law.
@@ -87,7 +88,7 @@ F_NB = 35                       # live onsets in the ring
 F_MODE = 36                     # MONITOR, PENDING, CONFIRMED
 F_LOST = 37                     # rotor the FT law flies for (1..4), 0 none
 F_CAND = 38                     # locked candidate rotor (1..4), 0 none
-F_PRIOR = 39                    # unused (always 0; the slot keeps the layout's offsets)
+F_REPEAT = 39                   # 1 while the pending switch repeats one of the same rotor reverted lately
 F_NPOST = 40                    # ticks since the switch
 F_APOST = 41                    # confirmation sums over the ticks after the switch
 F_BPOST = 42
@@ -497,18 +498,17 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
                                 lam_gain, lam0, lam1, ll_reg, dlim)
         st[F_LAMC] = lam_c
         refused = _beyond(lam_c, t0_c, lam_max / max(st[F_EFF + i], 0.05), h)
-        if l_c >= h and not refused and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9:
-            a = st[F_LOCK + C_A]
-            b = st[F_LOCK + C_B]
+        timeout = st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9
+        if not refused and st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_MIN] - 1e-9 \
+                and (l_c >= h or (timeout and st[F_REPEAT] > 0.0 and l_c > -h)):
+            a, b = st[F_LOCK + C_A], st[F_LOCK + C_B]
             _compensate(st, F_LOCK, i, a / b if b > 0.0 else 0.0)
             st[F_EFF + i] = 0.0
-            st[F_NCONF] += 1.0
-            st[F_TCONF] = t
+            st[F_NCONF] += 1.0; st[F_TCONF] = t
             mode = CONFIRMED
-        elif l_c <= -h or refused or st[F_NPOST] * dt >= prm[pp.I_FDD_CONF_T] - 1e-9:
+        elif l_c <= -h or refused or timeout:
             _revert_take_in(st, i, rot, reg, lam_gain, inertia, f, prm[md.I_L])
-            st[F_LOST] = 0.0
-            st[F_CAND] = 0.0
+            st[F_LOST] = 0.0; st[F_CAND] = 0.0
             st[F_NREV] += 1.0
             st[F_TREV] = t
             _ring_clear(st)
@@ -525,6 +525,8 @@ def fdd_step(st, y, u, g, f, gains, inertia, judge, lam_gain, sd, t, prm, dt, nu
         _, st[F_LAM], _ = _llr(st[F_LOCK + C_A], st[F_LOCK + C_B], st[F_LOCK + C_C], st[oe + 2 * ax],
                                st[oe + 2 * ax + 1], p0, lam_gain, lam0, lam1, -math.inf, dlim)
         st[F_CAND] = i + 1
+        st[F_REPEAT] = 1.0 if st[F_NREV] > 0.0 and st[F_ROTOR] == i + 1 \
+            and t - st[F_TREV] <= prm[pp.I_FDD_REPEAT_T] else 0.0
         st[F_LAMC] = 0.0
         st[F_APOST] = 0.0; st[F_BPOST] = 0.0; st[F_NPOST] = 0.0
         st[F_CPOST] = 0.0; st[F_EPOST] = 0.0; st[F_FPOST] = 0.0

@@ -307,6 +307,22 @@ def test_regression_seed_0_a_partial_loss_taken_in_after_its_restore_does_not_hi
     assert not r["crashed"] and r["fdd_motor"] == 3, r
 
 
+def test_regression_seed_0_a_loss_within_a_pending_switch_is_confirmed_when_it_is_detected_again():
+    """Airborne start, seed 0: rotor 3 at 60 % at 0.060 s, back to full at 0.072 s, lost at 0.076 s
+    (the timings of a fresh-clone CI run of the SITL test in test_harness_vehicle.py, round 6).
+    The partial loss switches (before FDD_EST_T it reads 0.6); the loss comes while the switch is
+    pending and the fault-tolerant law idles the rotor, so the confirmation reads 0.6 and the
+    switch is reverted; the loss is detected again, and round 6 reverted that switch too (0.67) and
+    the vehicle fell. A repeat detection of the rotor (FDD_REPEAT_T) is confirmed at FDD_CONF_T
+    unless the data after the switch speak against it (docs/fdd.md, Round 7)."""
+    sc = scenario(duration=1.2, seed=0, model_error=0.0, events=[
+        {"t": 0.060, "kind": "fail", "rotor": 3, "effectiveness": 0.6},
+        {"t": 0.072, "kind": "fail", "rotor": 3, "effectiveness": 1.0},
+        {"t": 0.076, "kind": "fail", "rotor": 3}])
+    r = run_inproc(sc).report
+    assert not r["crashed"] and r["fdd_motor"] == 3 and r["fdd_reverts"] == 1, r
+
+
 @pytest.mark.parametrize("rotor", [1, 2, 3, 4])
 def test_regression_seed_10_a_half_lost_rotor_in_hover_is_flown_on_by_the_fault_free_law(rotor):
     """scenarios/hover.toml, seed 10, nominal vehicle: rotor at 50 % from 6 s (issue 12: "a rotor at

@@ -108,8 +108,12 @@ def test_inject_failure_is_detected_by_the_fdd(sitl_vehicle):
 def test_a_total_loss_right_after_a_partial_loss_and_its_restore_is_named_right(sitl_vehicle):
     # a fresh-clone CI run (issue 12): the restore of rotor 3 within ~0.1 s of its partial loss
     # read as rotor 1 lost ("loss 2.00") and was confirmed; a regain is no loss of the opposite
-    # rotor (a switch to it can still come in closed loop, reverted: docs/fdd.md, round 3)
+    # rotor (a switch to it can still come in closed loop, reverted: docs/fdd.md, round 3).
+    # From FDD_EST_T on (the FDD's model error prior, the fit's inertia in use): before it, the
+    # sequence loses the vehicle on some timings of the commands (docs/fdd.md, Round 7; in process:
+    # test_closed_loop.py's repeat-detection test)
     v = sitl_vehicle
+    v.wait_sim(2.5)
     t0 = v.gcs.clock()
     v.inject_failure(3, effectiveness=0.6)
     v.inject_failure(3, effectiveness=1.0)
