@@ -6,7 +6,10 @@ named after the topic, ``<component>_<topic>`` when two components share a name;
 field ``timestamp_us`` becomes ULog's ``timestamp``), the parameters the components answer
 as ULog parameters, the ``log_message`` topics (STATUSTEXT) as logged strings. Samples are
 written as they arrive (a ULog data message is the sample's bytes), so a recording stopped
-by Ctrl-C is a valid file. ``--duration``: seconds of simulation time from the first sample.
+by Ctrl-C is a valid file. ``--duration``: seconds of simulation time from the first sample;
+the samples come in batches (each topic's, ZEN_BATCH_MS apart), so each periodic topic is
+recorded until its first sample past the end (DRAIN_S more at most), not only until the first
+sample of any topic past it.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from ftsitl.topics.schema import TIMESTAMP, parse_key
 
 from .topics import Samples, TopicsError, discover, open_client
 from .ulog import ULogWriter
+
+DRAIN_S = 1.0   # simulation s past --duration after which the recording ends whatever is missing
 
 LOG_TOPIC = "log_message"
 
@@ -65,8 +70,9 @@ def write_definitions(w: ULogWriter, vehicle, decoders: dict) -> dict:
 
 def record(session, out: str, sysid: int | None = None, duration_s: float | None = None,
            topics=(), log=print) -> dict:
-    """Record until ``duration_s`` of simulation time has passed (None: until SIGINT or
-    SIGTERM); returns counts {samples, texts, bad, topics}."""
+    """Record the samples of the first ``duration_s`` of simulation time (None: until SIGINT or
+    SIGTERM), each periodic topic until its first sample past the end, or DRAIN_S past it;
+    returns counts {samples, texts, bad, topics}."""
     vehicle = discover(session, sysid)
     decoders = vehicle.select(topics)
     stop = {"now": False}
@@ -82,6 +88,7 @@ def record(session, out: str, sysid: int | None = None, duration_s: float | None
             w = ULogWriter(f)
             ids = write_definitions(w, vehicle, decoders)
             t0 = None
+            live, done = set(), set()   # periodic topics seen; those past the end
             while not stop["now"]:
                 got = samples.get(0.2)
                 if got is None:
@@ -91,8 +98,12 @@ def record(session, out: str, sysid: int | None = None, duration_s: float | None
                 if t0 is None:
                     t0 = t_us
                 if duration_s is not None and t_us - t0 > duration_s * 1e6:
-                    break
+                    done.add(key)
+                    if live <= done or t_us - t0 > (duration_s + DRAIN_S) * 1e6:
+                        break
+                    continue
                 if key in ids:
+                    live.add(key)
                     w.data(ids[key], raw)
                     counts["samples"] += 1
                 else:   # a log_message: severity, text
