@@ -45,7 +45,7 @@ at least FDD_LAM_ML (else that onset's L); D / FDD_H is reported (telemetry, log
               the switch alone give L_c: L_c >= FDD_H (after FDD_CONF_MIN s): CONFIRMED
               (latched, the model drops the rotor); L_c <= -FDD_H, a loss beyond FDD_LAM_MAX,
               or FDD_CONF_T s: revert (the filter takes the likely onset's jump in, MONITOR);
-              a repeat (rotor reverted within FDD_REPEAT_T): FDD_CONF_T confirms, unless -FDD_H
+              a repeat (its rotor reverted < FDD_REPEAT_T before): CONFIRMED at FDD_CONF_T unless L_c <= -H
 
 ``detect`` returns the rotor the fault-tolerant law is to fly for (pending or confirmed),
 0 for the fault-free law.
