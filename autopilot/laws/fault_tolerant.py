@@ -442,19 +442,19 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     r = omega[2]
     rmin = prm[pp.I_FT_R_MIN]
     s_tab = iscale if i_design >= 1 else 1.0
+    sgn = 1.0 if axis == 1 else -1.0    # the sign of the spin the pair drives
     if prm[pp.I_FT_R_AHEAD] > 0.0:
         # the spin-up scheduled ahead: on the spin predicted FT_R_AHEAD s on (spin_ahead)
-        sgn = 1.0 if axis == 1 else -1.0
         mode = prm[pp.I_FT_R_AHEAD_G]
         g_r = g_hat[2] if mode > 0.0 else 0.0
         # mode 2: only the spin-up beyond the design model's moves the schedule (uf = 0: no model part)
         r = sgn * spin_ahead(sgn * r, uf if mode < 2.0 else 0.0, kr_est, prm[md.I_IZZ] * s_tab, sgn * g_r,
                              prm[pp.I_FT_R_AHEAD], prm[pp.I_FT_TAB_R0] + prm[pp.I_FT_TAB_DR],
                              prm[md.I_D] if mode < 2.0 else 0.0)
-    r_floor = rmin * slow_spin_up_ratio(uf, g_hat[2] if axis == 1 else -g_hat[2], prm)
+    r_floor = rmin * slow_spin_up_ratio(uf, sgn * g_hat[2], prm)
     if abs(r) < r_floor:
         # before the spin has built up: schedule as if spinning the way it will
-        r = r_floor if axis == 1 else -r_floor
+        r = sgn * r_floor
     s_pp = iscale if i_design == 2 else 1.0
     ixx = prm[md.I_IXX] * s_pp; iyy = prm[md.I_IYY] * s_pp; izz = prm[md.I_IZZ] * s_pp
     tau_r = prm[md.I_TAU]
