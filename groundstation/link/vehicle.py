@@ -82,13 +82,22 @@ class Link(Connection):
         raise LinkTimeout(f"SETUP_SIGNING: no answer from {ts}/1 at {self.url} after {tries} tries "
                           "(is it signing with another key?)")
 
-    def _reason(self, t0: float, src: tuple[int, int]) -> str | None:
-        """The vehicle's reason for a refusal: its last warning-or-worse STATUSTEXT since ``t0``
-        (from ``src``; compid 0: any component), waiting up to REASON_WAIT_S for one."""
+    def _reason(self, t0: float, src: tuple[int, int], command: int | None = None) -> str | None:
+        """The vehicle's reason for a refusal: of ``command``, its STATUSTEXT "Command <command>
+        denied: ..." since ``t0`` (this autopilot's form), waiting up to REASON_WAIT_S for it;
+        without one (or no command), its last warning-or-worse STATUSTEXT since ``t0`` (an
+        unrelated warning, e.g. "Sensor data back", may come between the ACK and the refusal's
+        text). From ``src``; compid 0: any component."""
         def from_src(st):
             return (st.sysid == src[0] and (src[1] == 0 or st.compid == src[1])
                     and st.severity <= mavlink2.MAV_SEVERITY_WARNING)
-        st = self.wait_statustext(from_src, REASON_WAIT_S, since=t0)
+        st = None
+        if command is not None:
+            prefix = f"Command {command} denied:"
+            st = self.wait_statustext(lambda s: from_src(s) and s.text.startswith(prefix), REASON_WAIT_S,
+                                      since=t0)
+        if st is None:
+            st = self.wait_statustext(from_src, REASON_WAIT_S if command is None else 0.0, since=t0)
         if st is None:
             return None
         return _DENIED_PREFIX.sub("", st.text) or st.text
@@ -136,7 +145,7 @@ class Link(Connection):
                 self.send(again, to)
         reason = None
         if tx.result is not None and tx.result != mavlink2.MAV_RESULT_ACCEPTED:
-            reason = self._reason(t0, target)
+            reason = self._reason(t0, target, tx.command)
         res = CommandResult(tx.command, tx.result, tx.tries, self.clock() - t0, tx.progress,
                             tx.result_param2, reason, target, timeout)
         if check and not res.ok:

@@ -99,8 +99,8 @@ class FakeVehicle(threading.Thread):
         mav = self.plant_mav if m.target_component == 25 else self.mav    # who was asked answers
         ack = mav.command_ack_encode(m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
         self.send(ack, mav)
-        if text:
-            self.send(mav.statustext_encode(4, text.encode()), mav)
+        for t in ([text] if isinstance(text, str) else text or ()):   # a text, or several in order
+            self.send(mav.statustext_encode(4, t.encode()), mav)
 
     def _param(self, m):
         t = m.get_type()

@@ -28,6 +28,19 @@ def test_command_denied_carries_the_statustext_reason(vehicle_link):
     assert str(err.value) == "COMPONENT_ARM_DISARM (400) denied by 1/1: not on the ground"
 
 
+def test_the_reason_is_the_commands_refusal_text_not_a_later_warning(vehicle_link):
+    # a fresh-clone CI run: "Sensor data back" came after the refusal's text and was shown as the reason
+    texts = ["Command 400 denied: crashed", "Sensor data back"]
+    link, _ = vehicle_link(answers={400: (mavlink2.MAV_RESULT_DENIED, texts),
+                                    176: (mavlink2.MAV_RESULT_DENIED, ["Sensor data back"])})
+    with pytest.raises(CommandDenied) as err:
+        link.command_long(400, [1])
+    assert err.value.reason == "crashed"
+    with pytest.raises(CommandDenied) as err:     # no refusal text of its own: the last warning
+        link.command_long(176, [1])
+    assert err.value.reason == "Sensor data back"
+
+
 def test_command_timeout_after_every_try_and_unsupported(vehicle_link):
     link, veh = vehicle_link(drop=100)
     with pytest.raises(CommandTimeout) as err:
