@@ -78,17 +78,34 @@ def spin(link: Link, seconds: float) -> None:
         link.poll(min(0.05, max(0.0, end - time.monotonic())))
 
 
-def start_missions(link: Link, sysids: list[int], items, timeout: float) -> None:
+def start_missions(link: Link, fleet: Fleet, items, timeout: float) -> None:
     """Upload ``items`` to each vehicle once it is ready (pre-arm health, as the pytest plugin's
-    vehicles), arm it, start the mission (through the one link)."""
+    vehicles), arm it, start the mission (through the one link). While it waits the fleet is
+    supervised (a process that died is restarted, or the reason it cannot be is raised), and a
+    vehicle not ready in time is reported with what was heard from it and its logs' last lines."""
     end = time.monotonic() + timeout
-    for sysid in sysids:
+    heard: dict[int, dict[str, int]] = {}
+
+    def hear(m) -> None:
+        kinds = heard.setdefault(m.get_srcSystem(), {})
+        kinds[m.get_type()] = kinds.get(m.get_type(), 0) + 1
+
+    link.add_listener(hear)
+    for sitl, sysid in zip(fleet.sitls, fleet.sysids):
         link.target_system = sysid
-        ready = link.wait_for(lambda m: m.get_type() == "SYS_STATUS" and m.get_srcSystem() == sysid
-                              and m.onboard_control_sensors_health & mavlink2.MAV_SYS_STATUS_PREARM_CHECK,
-                              max(0.0, end - time.monotonic()), raise_on_timeout=False)
+        ready = None
+        while ready is None and time.monotonic() < end:
+            for line in fleet.supervise():
+                print(f"  vehicle {sysid}: {line}", flush=True)
+            ready = link.wait_for(lambda m: m.get_type() == "SYS_STATUS" and m.get_srcSystem() == sysid
+                                  and m.onboard_control_sensors_health & mavlink2.MAV_SYS_STATUS_PREARM_CHECK,
+                                  min(1.0, max(0.0, end - time.monotonic())), raise_on_timeout=False)
         if ready is None:
-            raise SystemExit(f"vehicle {sysid} not ready (heartbeat, pre-arm health) within {timeout:g} s")
+            seen = heard.get(sysid, {})
+            said = ", ".join(f"{k} x{n}" for k, n in sorted(seen.items())) or "nothing"
+            raise SystemExit(f"vehicle {sysid} not ready (heartbeat, pre-arm health) within {timeout:g} s; "
+                             f"heard from it: {said}; plant log{sitl.log_tail('plant') or ': empty'}; "
+                             f"autopilot log{sitl.log_tail('autopilot') or ': empty'}")
         link.mission_upload(items)
         arm(link)
         mission_start(link)
@@ -129,7 +146,7 @@ def main(argv=None) -> int:
         try:
             t0 = time.monotonic()
             fleet.start()
-            start_missions(link, fleet.sysids, items, timeout=180.0)
+            start_missions(link, fleet, items, timeout=180.0)
             print(f"  {args.count} missions started {time.monotonic() - t0:.1f} s after the start",
                   flush=True)
             spin(link, args.settle)

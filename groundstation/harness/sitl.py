@@ -230,7 +230,7 @@ class Sitl:
             recent = [t for t in self.restarts[name] if now - t < RESTART_WINDOW_S]
             port_taken = p.returncode == EXIT_PORT_IN_USE
             if p.returncode == 0 or port_taken or len(recent) >= self.max_restarts:
-                tail = self._tail(name)
+                tail = self.log_tail(name)
                 self.stop()
                 more = ("" if p.returncode == 0 else ", its port is taken" if port_taken
                         else f", {len(recent)} restarts in {RESTART_WINDOW_S:g} s already")
@@ -260,9 +260,11 @@ class Sitl:
         """Raise SitlError if a process has exited (with the tail of its log when there is one)."""
         for name, p in (("plant", self.plant), ("autopilot", self.autopilot)):
             if p is not None and p.poll() is not None:
-                raise SitlError(f"the {name} {exit_reason(p.returncode)}" + self._tail(name))
+                raise SitlError(f"the {name} {exit_reason(p.returncode)}" + self.log_tail(name))
 
-    def _tail(self, name: str) -> str:
+    def log_tail(self, name: str) -> str:
+        """The last 3 lines of the log of the process ``name`` (plant, autopilot), as
+        ``": a | b | c"`` to append to a message; "" when there is no log or it is empty."""
         if self.log_dir is None:
             return ""
         path = Path(self.log_dir) / f"{self._log_names[name]}.log"
