@@ -266,7 +266,7 @@ SPECS: tuple[ParamSpec, ...] = (
     # Fault-free attitude law and FDD on the estimated inertia (issue 12; appended: indices above are stable)
     _p("FDD_MDL_ERR", FLOAT, 0.1, 0.0, 2.0, "", "Prior 1 sigma of the relative error of the FDD model's roll/pitch acceleration (inertia estimate, rotor constants), estimated jointly with the loss and profiled out of the test"),
     _p("FDD_MDL_ERR0", FLOAT, 1.5, 0.0, 10.0, "", "As FDD_MDL_ERR until the fit has run FDD_EST_T: the nominal inertia, or an early estimate, may be off by the model error"),
-    _p("FDD_EST_T", FLOAT, 2.0, 0.0, 60.0, "s", "The FDD's model-error prior is FDD_MDL_ERR once the roll/pitch fit has run this long in the air (FDD_MDL_ERR0 before); its model takes the fit's inertia from NT_EFF_T on (the nominal inertia and FDD_I_HI before)"),
+    _p("FDD_EST_T", FLOAT, 1.0, 0.0, 60.0, "s", "The FDD's model-error prior is FDD_MDL_ERR once the roll/pitch fit has run this long in the air (FDD_MDL_ERR0 before); its model takes the fit's inertia from NT_EFF_T on (the nominal inertia and FDD_I_HI before)"),
     _p("MPC_JERK_MAX", FLOAT, 3.0, 0.1, 1e4, "m/s^3", "Reference jerk limit: a growing reference acceleration grows by at most this per second (it may drop at once)"),
     _p("FDD_CONF_MIN", FLOAT, 0.01, 0.0, 1.0, "s", "A loss is confirmed on at least this much data after the switch (a shorter torque pulse is not a lost rotor)"),
     _p("FDD_H_TAKE", FLOAT, 30.0, 1.0, 1e4, "", "Partial losses: a candidate whose loss statistic against none (A'^2 / B') reaches this while the switch test rejects it (L <= -FDD_H) is taken into the model (the rotor's effectiveness lowered by it)"),
@@ -299,7 +299,9 @@ SPECS: tuple[ParamSpec, ...] = (
     # FT, sixth round (issue 13; appended: indices above are stable)
     _p("FT_R_SLOW", FLOAT, 0.0, 0.0, 1.0, "", "FT linear law: in the spin-up its schedule's floor FT_R_MIN is scaled by the spin-up rate expected with the estimators' yaw disturbance over the design model's, (d u_f / Izz + g_r) / (d u_f / Izz), clamped to [this, 1] (a yaw disturbance against the spin-up: the spin stays lower for longer than the design floor assumes; 0: off, the default: 0.5 gained on its tuning seeds, not on the checks, docs/fault_tolerant_law.md, Sixth round)"),
     # FDD, seventh round (issue 12; appended: indices above are stable)
-    _p("FDD_REPEAT_T", FLOAT, 0.2, 0.0, 10.0, "s", "A switch for the rotor whose switch was reverted less than this long before is a repeat: at FDD_CONF_T it is confirmed unless the data after the switch speak against it (L_c <= -FDD_H) or refuse it (a loss within a pending switch, or while the fault-tolerant law idles the rotor, leaves the confirmation's one-step fit ambiguous; reverting again loses the vehicle; 0: off)")
+    _p("FDD_REPEAT_T", FLOAT, 0.2, 0.0, 10.0, "s", "A switch for the rotor whose switch was reverted less than this long before is a repeat: at FDD_CONF_T it is confirmed unless the data after the switch speak against it (L_c <= -FDD_H) or refuse it (a loss within a pending switch, or while the fault-tolerant law idles the rotor, leaves the confirmation's one-step fit ambiguous; reverting again loses the vehicle; 0: off)"),
+    # fit, eighth round (issue 12; appended: indices above are stable)
+    _p("FT_EFF_Z", FLOAT, 0.6, 0.0, 100.0, "m", "The roll/pitch effectiveness (inertia) fit runs, and its time in the air counts, only with the measured height above this (the take-off: with the legs still on the ground a torque turns the vehicle less than in the air, and the fit read 2-12x the inertia in its first 40 ms; 0: from the lift-off, at 0.3 m)")
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -181,7 +181,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[L.S_KAPPA] = estimators_step(meas, thr, wr, lost, st[L.S_T] - st[L.S_T_SWITCH], prm, dt, ndeb,
                                         smdb, st[L.S_KAPPA], scratch[L.W_EST_ACC:L.W_EST_ACC_END],
                                         f_nde, f_smd, g_nde, g_smd)
-        if lost == 0 and effm.eff_enabled(prm) and not fddm.holds_inertia_fit(fst, st[L.S_EFF_T], prm):
+        if lost == 0 and effm.eff_enabled(prm) and pos[2] > prm[pp.I_FT_EFF_Z] \
+                and not fddm.holds_inertia_fit(fst, st[L.S_EFF_T], prm):
             st[L.S_EFF_T] = effm.eff_step(eff, st[L.S_EFF_T], ndeb, prm, dt)
     kappa = st[L.S_KAPPA]
     eff_t = st[L.S_EFF_T]

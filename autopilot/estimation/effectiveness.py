@@ -9,7 +9,8 @@ so a recursive least-squares fit per axis of
     omega'_hat = a tau_hat + c omega_hat          (a = 1 / I, c = -kr / I)
 
 on the NDE-filtered signals (same filter, same lag on both sides) gives
-a = 1 / I.  The estimate runs while airborne with all rotors healthy and is
+a = 1 / I.  The estimate runs while airborne (above FT_EFF_Z of measured height: the
+take-off's last ground contact reads as inertia) with all rotors healthy and is
 frozen when a rotor is declared lost; the FT law then uses
 I_est = I_nom * s with s the mean of I_nom * a_hat over the two axes
 (clamped), for all three axes (the paper's error draw scales them together).

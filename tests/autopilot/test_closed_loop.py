@@ -339,3 +339,20 @@ def test_regression_seed_10_a_half_lost_rotor_in_hover_is_flown_on_by_the_fault_
     assert not r["crashed"] and r["fdd_switches"] == 0 and r["fdd_motor"] is None, r
     late = res.column("t") > 6.3
     assert np.mean(res.column(f"loe{rotor}")[late]) == pytest.approx(0.5, abs=0.1)   # measured 0.48-0.52
+
+
+def test_regression_campaign_seed_1634_run_1682_a_ground_take_off_reads_no_loss():
+    """campaigns/judge/fdd_fault_free.toml, tuning seed 1634, run 1682 (fault-free; e = 0, noise
+    1.97x, a ground take-off, 2 m/s leg): the roll/pitch inertia fit started at the lift-off (0.3 m
+    of measured height, noise of +-0.06 m there) read the roll inertia 12x within 40 ms and 2.3x at
+    NT_EFF_T (the true inertia is the nominal one); as it came down the FDD took a 40 % loss of
+    healthy rotor 4 in, and 40 ms later switched for rotor 2 (reverted): a false alarm. The fit
+    now starts above FT_EFF_Z (docs/fdd.md, Round 8). Measured: 1 switch with FT_EFF_Z = 0."""
+    from groundstation.harness.campaign.spec import draw, load_campaign, run_scenario
+
+    spec = dataclasses.replace(load_campaign(PAPER_WIND.parents[1] / "campaigns/judge/fdd_fault_free.toml"),
+                               seed=1634)
+    d = draw(spec, 1682)
+    sc = dataclasses.replace(run_scenario(spec, d, spec.controllers[0]), duration=3.0)
+    r = run_inproc(sc).report
+    assert d["start"] == "ground" and not r["crashed"] and r["fdd_switches"] == 0, r

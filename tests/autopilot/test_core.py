@@ -159,6 +159,8 @@ def test_armed_on_the_ground_the_estimators_rest_until_airborne():
     assert np.all(c.st[L.S_INT:L.S_INT_END] == 0.0)          # no integral on the ground
     c.step(hover_meas(z=0.31))                               # lifted off
     assert c.st[L.S_INAIR] == 1.0 and c.st[L.S_INIT] == 1.0
+    assert c.st[L.S_EFF_T] == 0.0                            # the inertia fit waits for FT_EFF_Z
+    c.step(hover_meas(z=PRM[pp.I_FT_EFF_Z] + 0.01))
     assert c.st[L.S_EFF_T] == pytest.approx(DT)
 
 
