@@ -29,7 +29,7 @@ OFFBOARD_PORT_BASE = 14540
 GCS_LOCAL_PORT_BASE = 18570
 OFFBOARD_LOCAL_PORT_BASE = 14580
 
-MAX_INSTANCE = 254                # sysid = instance + 1 must fit a byte (255 is the GCS's)
+MAX_INSTANCE = 253                # sysid = instance + 1 in 1..254: 255 is the ground station's
 
 #: Home of the local frame for global coordinates (PX4 SITL's default location, Zurich):
 #: latitude and longitude in degrees, altitude AMSL in metres.
@@ -49,7 +49,7 @@ def check_instance(instance: int) -> int:
     i = int(instance)
     if not 0 <= i <= MAX_INSTANCE:
         raise ValueError(f"--instance {instance}: expected 0..{MAX_INSTANCE} "
-                         "(the sysid, instance + 1, must fit a byte and 255 is the ground station's)")
+                         "(the sysid, instance + 1, must be at most 254: 255 is the ground station's)")
     return i
 
 

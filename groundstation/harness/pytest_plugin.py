@@ -27,7 +27,7 @@ the test (any keyword of :class:`.vehicle.SitlVehicle`), then the factory's argu
 ``params`` of the marker and of the factory are merged into one dict.
 
 pytest-xdist: worker ``gwK`` of N gives its vehicles the instances K, K + N, K + 2N, ...
-(wrapping within 0..254 per worker), so sysids never collide between workers; ports are
+(wrapping within 0..253 per worker), so sysids never collide between workers; ports are
 picked free at run time. A failed test's report gets the tail of its vehicles' logs.
 """
 from __future__ import annotations
@@ -79,7 +79,7 @@ def worker_slot() -> tuple[int, int]:
 
 def instance_for(serial: int, index: int = 0, count: int = 1) -> int:
     """The instance of the ``serial``-th vehicle (0, 1, ...) of worker ``index`` of ``count``:
-    index + count * (serial mod slots), slots = 255 // count; distinct between workers."""
+    index + count * (serial mod slots), slots = 254 // count (MAX_INSTANCE + 1); distinct between workers."""
     slots = (MAX_INSTANCE + 1) // count
     if slots < 1 or not 0 <= index < count:
         raise ValueError(f"worker {index} of {count}: at most {MAX_INSTANCE + 1} workers can have vehicles")

@@ -139,8 +139,9 @@ class Sitl:
 
     def __post_init__(self):
         i = int(self.instance)
-        if not 0 <= i <= 254:
-            raise SitlError(f"instance {i}: expected 0..254 (the sysid is instance + 1)")
+        if not 0 <= i <= MAX_INSTANCE:
+            raise SitlError(f"instance {i}: expected 0..{MAX_INSTANCE} "
+                            "(the sysid, instance + 1, must be at most 254)")
         if self.plant_port is None:
             self.plant_port = PLANT_PORT_BASE + i
         if self.sim_port is None:
@@ -333,7 +334,7 @@ def check_count(count: int, first: int = 0) -> int:
     last = check_instance(first) + n - 1
     if last > MAX_INSTANCE:
         raise ValueError(f"--count {n} from --instance {first}: the last instance {last} is above "
-                         f"{MAX_INSTANCE} (its sysid must fit a byte)")
+                         f"{MAX_INSTANCE} (its sysid, instance + 1, must be at most 254)")
     return n
 
 

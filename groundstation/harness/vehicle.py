@@ -112,7 +112,7 @@ class SitlVehicle(UserPort):
     Args:
         workdir: the processes' logs (``plant.log``, ``autopilot.log``) and the autopilot's
             parameter file go here.
-        instance: vehicle instance i, sysid i + 1 (0..254).
+        instance: vehicle instance i, sysid i + 1 (0..253).
         speed: lockstep pacing, x real time; None = as fast as lockstep allows.
         airframe: airframe TOML for the plant and the autopilot's nominal model.
         seed: the plant's seed (model error, sensor noise, turbulence).

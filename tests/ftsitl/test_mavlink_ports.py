@@ -12,5 +12,5 @@ def test_instance_i_is_sysid_i_plus_1_with_its_ports_offset_by_i():
     assert sysid_of(2) == 3
     a, b = set(instance_ports(0)), set(instance_ports(1))
     assert not a & b                                                  # neighbours never share a port
-    with pytest.raises(ValueError, match="expected 0..254"):
-        gcs_links(255)
+    with pytest.raises(ValueError, match="expected 0..253"):
+        gcs_links(254)                                                # sysid 255 is the GCS's

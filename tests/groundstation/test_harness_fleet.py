@@ -31,7 +31,7 @@ def test_the_vehicles_get_px4s_instance_ports_and_share_the_gcs_port(tmp_path):
 def test_bad_counts_are_refused_saying_the_bound():
     assert check_count(8, 10) == 8
     for count, first, match in ((0, 0, "expected 1..64"), (65, 0, "expected 1..64"),
-                                (3, 253, "the last instance 255 is above 254")):
+                                (3, 252, "the last instance 254 is above 253")):
         with pytest.raises(ValueError, match=match):
             check_count(count, first)
     with pytest.raises(ValueError, match="--gcs-port 70000: expected a UDP port"):

@@ -15,20 +15,20 @@ from groundstation.harness.pytest_plugin import (
 pytest_plugins = ["pytester"]
 
 
-@pytest.mark.parametrize("count", [1, 2, 3, 8, 255])
+@pytest.mark.parametrize("count", [1, 2, 3, 8, 254])
 def test_instances_of_different_workers_never_collide(count):
     seen = {}
     for index in range(count):
         for serial in range(600):
             i = instance_for(serial, index, count)
-            assert 0 <= i <= 254
+            assert 0 <= i <= 253
             assert seen.setdefault(i, index) == index, (i, index, seen[i])
     if count == 1:
-        assert [instance_for(s) for s in range(3)] == [0, 1, 2] and instance_for(255) == 0
+        assert [instance_for(s) for s in range(3)] == [0, 1, 2] and instance_for(254) == 0
 
 
 def test_too_many_workers_is_an_error():
-    with pytest.raises(ValueError, match="at most 255 workers"):
+    with pytest.raises(ValueError, match="at most 254 workers"):
         instance_for(0, 300, 301)
 
 

@@ -417,9 +417,9 @@ def test_plant_announces_a_crash(vehicle):
 
 # ---------------------------------------------------------------------------- instances
 @pytest.mark.parametrize("module", ["autopilot.cli", "sitl_plant.cli"])
-def test_instance_above_254_is_refused(module):
+def test_instance_above_253_is_refused(module):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    r = subprocess.run([sys.executable, "-m", module, "run", "--instance", "255"], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", module, "run", "--instance", "254"], capture_output=True,
                        text=True, timeout=60, env=env)
     assert r.returncode == 2, r.stderr
-    assert "--instance 255: expected 0..254" in r.stderr and "Traceback" not in r.stderr
+    assert "--instance 254: expected 0..253" in r.stderr and "Traceback" not in r.stderr
