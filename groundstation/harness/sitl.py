@@ -138,10 +138,10 @@ class Sitl:
     zenoh: ZenohSpec | None = None
 
     def __post_init__(self):
-        i = int(self.instance)
-        if not 0 <= i <= MAX_INSTANCE:
-            raise SitlError(f"instance {i}: expected 0..{MAX_INSTANCE} "
-                            "(the sysid, instance + 1, must be at most 254)")
+        try:
+            i = check_instance(self.instance)    # the port table's bound, one check for all
+        except ValueError as e:
+            raise SitlError(str(e)) from None
         if self.plant_port is None:
             self.plant_port = PLANT_PORT_BASE + i
         if self.sim_port is None:
