@@ -183,9 +183,12 @@ class UserRun:
 
     def assert_nothing_left(self, records: list[dict], wait_s: float = 15.0) -> None:
         """No process of the run alive (waiting up to ``wait_s`` for those the kernel
-        signalled), every port of every vehicle free again."""
+        signalled), every port of every vehicle free again. The wait covers the vehicles' recorded
+        pids too: a process on its way out has released its memory (its environ reads empty, so
+        processes() no longer sees the mark) before it is a zombie."""
         end = time.monotonic() + wait_s
-        while self.processes() and time.monotonic() < end:
+        pids = [pid for rec in records for pid in rec["pids"]]
+        while (self.processes() or any(_alive(pid) for pid in pids)) and time.monotonic() < end:
             time.sleep(0.1)
         left = self.processes()
         if left:
