@@ -80,12 +80,16 @@ def watch(session, sysid=None, topics=(), every_s: float = 1.0, plot_path=None, 
     out(f"watching vehicle {vehicle.sysid}: {len(decoders)} topics (Ctrl-C stops)")
     t0, next_view = None, time.monotonic() + every_s
     try:
-        while not stop["now"]:
+        done = False
+        while not stop["now"] and not done:
+            # take every sample that has come before the next refresh: a refresh (a PNG takes
+            # 0.1-0.5 s) must not leave the view one sample further behind each time
             got = samples.get(0.05)
-            if got is not None:
+            while got is not None:
                 key, _, vals = got
                 t0 = vals[0] if t0 is None else t0
                 if duration_s is not None and vals[0] - t0 > duration_s * 1e6:
+                    done = True
                     break
                 if parse_key(key)[2] == LOG_TOPIC:
                     out(f"[{vals[0] * 1e-6:.3f} s] severity {vals[1]}: {vals[2]}")
@@ -94,12 +98,12 @@ def watch(session, sysid=None, topics=(), every_s: float = 1.0, plot_path=None, 
                 h.append(vals)
                 while h and vals[0] - h[0][0] > window_s * 1e6:
                     h.popleft()
-            now = time.monotonic()
-            if now >= next_view:
-                next_view = now + every_s
+                got = samples.get(0.0) if time.monotonic() < next_view else None
+            if not done and time.monotonic() >= next_view:
                 out(render(decoders, latest) + "\n")
                 if plot_path:
                     plot(plot_path, decoders, history)
+                next_view = time.monotonic() + every_s
         out(render(decoders, latest))
         if plot_path:
             plot(plot_path, decoders, history)
