@@ -301,7 +301,9 @@ SPECS: tuple[ParamSpec, ...] = (
     # FDD, seventh round (issue 12; appended: indices above are stable)
     _p("FDD_REPEAT_T", FLOAT, 0.2, 0.0, 10.0, "s", "A switch for the rotor whose switch was reverted less than this long before is a repeat: at FDD_CONF_T it is confirmed unless the data after the switch speak against it (L_c <= -FDD_H) or refuse it (a loss within a pending switch, or while the fault-tolerant law idles the rotor, leaves the confirmation's one-step fit ambiguous; reverting again loses the vehicle; 0: off)"),
     # fit, eighth round (issue 12; appended: indices above are stable)
-    _p("FT_EFF_Z", FLOAT, 0.6, 0.0, 100.0, "m", "The roll/pitch effectiveness (inertia) fit runs, and its time in the air counts, only with the measured height above this (the take-off: with the legs still on the ground a torque turns the vehicle less than in the air, and the fit read 2-12x the inertia in its first 40 ms; 0: from the lift-off, at 0.3 m)")
+    _p("FT_EFF_Z", FLOAT, 0.6, 0.0, 100.0, "m", "The roll/pitch effectiveness (inertia) fit runs, and its time in the air counts, only with the measured height above this (the take-off: with the legs still on the ground a torque turns the vehicle less than in the air, and the fit read 2-12x the inertia in its first 40 ms; 0: from the lift-off, at 0.3 m)"),
+    # the fit's instrument, ninth round (issue 12; appended)
+    _p("FT_EFF_IV", INT, 1, 0, 1, "", "The roll/pitch effectiveness fit regresses on the measured torques with the torques of the rotor model (eq. 4) on the commanded speeds as its instrument (1), or by plain least squares (0: the ESC speeds' noise reads as inertia, 1.3-1.4x on light draws)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

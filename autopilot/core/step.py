@@ -181,6 +181,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         st[L.S_KAPPA] = estimators_step(meas, thr, wr, lost, st[L.S_T] - st[L.S_T_SWITCH], prm, dt, ndeb,
                                         smdb, st[L.S_KAPPA], scratch[L.W_EST_ACC:L.W_EST_ACC_END],
                                         f_nde, f_smd, g_nde, g_smd)
+        if lost == 0:
+            effm.eff_iv_track(eff, prm, dt)   # the roll/pitch fit's instrument (frozen with the fit)
         if lost == 0 and effm.eff_enabled(prm) and pos[2] > prm[pp.I_FT_EFF_Z] \
                 and not fddm.holds_inertia_fit(fst, st[L.S_EFF_T], prm):
             st[L.S_EFF_T] = effm.eff_step(eff, st[L.S_EFF_T], ndeb, prm, dt)
@@ -264,6 +266,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         cmd[2] = tau_alloc if axis == 1 else 0.0
         cmd[3] = 0.0
     thrust_to_speed(f, b, wmin, wmax, w_cmd)
+    if lost == 0:
+        effm.eff_iv_command(eff, w_cmd)   # the roll/pitch fit's instrument: the rotor model's input
 
     # 8 integrators (anti-windup: clamped, zero on the ground)
     ff.integrate_error(st[L.S_INT:L.S_INT_END], pos, ref, inair, dt)

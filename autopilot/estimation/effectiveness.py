@@ -9,7 +9,11 @@ so a recursive least-squares fit per axis of
     omega'_hat = a tau_hat + c omega_hat          (a = 1 / I, c = -kr / I)
 
 on the NDE-filtered signals (same filter, same lag on both sides) gives
-a = 1 / I.  The estimate runs while airborne (above FT_EFF_Z of measured height: the
+a = 1 / I.  tau_hat comes from the ESC-reported speeds, whose noise biases plain least
+squares towards a = 0 (errors in variables: 1.3-1.4x the inertia on light draws); with
+FT_EFF_IV = 1 (default) the fit is an instrumental-variable RLS (rls2_update_iv) whose
+instrument is the same torque of the rotor model (eq. 4) on the autopilot's own commands,
+through the same filters (docs/fdd.md, Round 9).  The estimate runs while airborne (above FT_EFF_Z of measured height: the
 take-off's last ground contact reads as inertia) with all rotors healthy and is
 frozen when a rotor is declared lost; the FT law then uses
 I_est = I_nom * s with s the mean of I_nom * a_hat over the two axes
@@ -25,8 +29,9 @@ fault-tolerant table (yaw_scale).
 """
 from numba import njit
 
+from .. import model as md
 from .. import params as pp
-from .nde import NDE_OM, NDE_TAU
+from .nde import NDE_OM, NDE_TAU, filter_reset, filter_step
 
 SCALE_LO = 0.2      # plausible inertia scale I_true / I_nom of the fit, lower clamp
 SCALE_HI = 3.0      # and upper clamp (the 70 % model error draws 0.27-1.87)
@@ -37,7 +42,14 @@ E_TH = 0
 E_P = 2
 E_AX = 6
 E_HP = 2 * E_AX
-E_N = E_HP + 6
+# the instrument (FT_EFF_IV): the last rotor-speed command (4), the rotor model's speeds (4,
+# eq. 4 on the nominal MDL_TAU), the NDE inner filter of the model's roll and pitch torques
+# (2 x 3: the filter of the measured torques, nde.filter_step), their high-passes' low-pass (2)
+E_WCMD = E_HP + 6
+E_WM = E_WCMD + 4
+E_ZF = E_WM + 4
+E_ZHP = E_ZF + 6
+E_N = E_ZHP + 2
 
 
 @njit(cache=True)
@@ -86,6 +98,75 @@ def eff_reset(st, inertia_nom, kr_nom, p0):
 
 
 @njit(cache=True)
+def rls2_update_iv(st, o, f0, f1, z0, z1, y, lam):
+    """One instrumental-variable RLS step of y = theta . (f0, f1) with the instrument (z0, z1)
+    for the fit at st[o:o+6] (P is then not symmetric):
+
+        k = P z / (lam + f^T P z),  theta += k (y - f^T theta),  P = (P - k f^T P) / lam.
+
+    A regressor measured with noise (f0: the torque of the ESC-reported speeds) biases plain
+    least squares towards zero (errors in variables: the inertia read too large); an instrument
+    correlated with the true regressor and not with that noise does not."""
+    p00 = st[o + E_P]; p01 = st[o + E_P + 1]; p10 = st[o + E_P + 2]; p11 = st[o + E_P + 3]
+    pz0 = p00 * z0 + p01 * z1
+    pz1 = p10 * z0 + p11 * z1
+    den = lam + f0 * pz0 + f1 * pz1
+    if abs(den) < 1e-12:
+        return
+    k0 = pz0 / den; k1 = pz1 / den
+    err = y - (st[o + E_TH] * f0 + st[o + E_TH + 1] * f1)
+    st[o + E_TH] += k0 * err
+    st[o + E_TH + 1] += k1 * err
+    fp0 = f0 * p00 + f1 * p10
+    fp1 = f0 * p01 + f1 * p11
+    st[o + E_P] = (p00 - k0 * fp0) / lam
+    st[o + E_P + 1] = (p01 - k0 * fp1) / lam
+    st[o + E_P + 2] = (p10 - k1 * fp0) / lam
+    st[o + E_P + 3] = (p11 - k1 * fp1) / lam
+
+
+@njit(cache=True)
+def eff_iv_reset(st, w_meas, wrench):
+    """Start the instrument's state on the ESC-reported speeds w_meas (4) [rad/s] and the
+    applied wrench (4) [N, N m]: the last command and the rotor model at those speeds, the
+    filters at rest on the roll and pitch torques."""
+    for i in range(4):
+        st[E_WCMD + i] = w_meas[i]
+        st[E_WM + i] = w_meas[i]
+    zf = st[E_ZF:E_ZF + 6].reshape((2, 3))
+    for ax in range(2):
+        filter_reset(zf, ax, wrench[1 + ax])
+        st[E_ZHP + ax] = 0.0
+
+
+@njit(cache=True, inline="always")
+def eff_iv_command(st, w_cmd):
+    """Keep this tick's rotor-speed command w_cmd (4) [rad/s] for the rotor model's next tick."""
+    for i in range(4):
+        st[E_WCMD + i] = w_cmd[i]
+
+
+@njit(cache=True, inline="always")
+def eff_iv_track(st, prm, dt):
+    """One tick of dt [s] of the instrument: the rotor model (eq. 4, w' = (w_cmd - w) / MDL_TAU,
+    on the last command) and the NDE inner filter (NDE_IW1, NDE_IW2, NDE_ZETA) of its roll and
+    pitch torques (eq. 2-3, nominal b and l: the same map as the measured torques)."""
+    a = min(1.0, dt / prm[md.I_TAU])
+    b = prm[md.I_B]; l = prm[md.I_L]
+    tp = 0.0; tq = 0.0
+    for i in range(4):
+        w = st[E_WM + i] + a * (st[E_WCMD + i] - st[E_WM + i])
+        st[E_WM + i] = w
+        f = b * w * w
+        tp += md.TP_SIGN[i] * l * f
+        tq += md.TQ_SIGN[i] * l * f
+    zf = st[E_ZF:E_ZF + 6].reshape((2, 3))
+    iw1 = prm[pp.I_NDE_IW1]; iw2 = prm[pp.I_NDE_IW2]; ze = prm[pp.I_NDE_ZETA]
+    filter_step(zf, 0, tp, iw1, iw2, ze, dt)
+    filter_step(zf, 1, tq, iw1, iw2, ze, dt)
+
+
+@njit(cache=True)
 def eff_update(st, ax, tau, omega, omega_dot, lam):
     """One RLS step for axis ax (0 roll, 1 pitch) with forgetting factor lam."""
     rls2_update(st, ax * E_AX, tau, omega, omega_dot, lam)
@@ -126,16 +207,24 @@ def eff_step(eff, eff_t, bank, prm, dt):
     lam = 1.0 - dt / prm[pp.I_FT_EFF_TC]
     hp_tc = prm[pp.I_FT_EFF_HP]
     w = min(1.0, dt / hp_tc) if hp_tc > 0.0 else 0.0
+    iv = prm[pp.I_FT_EFF_IV] > 0.0
     for ax in range(2):
         tau = bank[NDE_TAU + ax, 0]; om = bank[NDE_OM + ax, 0]; om_dot = bank[NDE_OM + ax, 1]
+        z = eff[E_ZF + 3 * ax]
         if hp_tc > 0.0:
             o = E_HP + 3 * ax
             if eff_t == 0.0:
                 eff[o] = tau; eff[o + 1] = om; eff[o + 2] = om_dot
+                eff[E_ZHP + ax] = z
             eff[o] += w * (tau - eff[o]); eff[o + 1] += w * (om - eff[o + 1])
             eff[o + 2] += w * (om_dot - eff[o + 2])
             tau -= eff[o]; om -= eff[o + 1]; om_dot -= eff[o + 2]
-        eff_update(eff, ax, tau, om, om_dot, lam)
+            eff[E_ZHP + ax] += w * (z - eff[E_ZHP + ax])
+            z -= eff[E_ZHP + ax]
+        if iv:
+            rls2_update_iv(eff, ax * E_AX, tau, om, z, om, om_dot, lam)
+        else:
+            eff_update(eff, ax, tau, om, om_dot, lam)
     return eff_t + dt
 
 

@@ -29,6 +29,7 @@ def estimators_start(meas, thrust, wrench, bank_nde, bank_smd, eff, inertia_nom,
     nde.bank_reset(bank_nde, meas, thrust, wrench, vsrc)
     smd.bank_reset(bank_smd, meas)
     effm.eff_reset(eff, inertia_nom, prm[md.I_KR], 1e3)
+    effm.eff_iv_reset(eff, meas[12:16], wrench)
 
 
 @njit(cache=True, inline="always")

@@ -356,3 +356,35 @@ def test_regression_campaign_seed_1634_run_1682_a_ground_take_off_reads_no_loss(
     sc = dataclasses.replace(run_scenario(spec, d, spec.controllers[0]), duration=3.0)
     r = run_inproc(sc).report
     assert d["start"] == "ground" and not r["crashed"] and r["fdd_switches"] == 0, r
+
+
+def test_regression_hover_seed_57_the_inertia_fit_of_a_light_draw_is_not_read_too_large(monkeypatch):
+    """scenarios/hover.toml, seed 57 (e = 0.7; true inertia / b 0.33 of nominal): the roll/pitch
+    fit regressed the angular acceleration on the torque of the ESC-reported speeds, whose noise
+    read as inertia (errors in variables; 1.45x here, 1.3-1.4x on light draws; 1.00x with the
+    speeds' noise off). With the rotor model on the commands as its instrument (FT_EFF_IV,
+    docs/fdd.md, Round 9) it reads 1.11x. Both measured on the same draw at 12 s."""
+    from autopilot.core import layout as L
+    from groundstation.harness.scenario import inproc
+
+    made = []
+
+    class Recorded(inproc.Autopilot):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **k)
+            made.append(self)
+
+    monkeypatch.setattr(inproc, "Autopilot", Recorded)
+    sc = dataclasses.replace(load_scenario(PAPER_WIND.parent / "hover.toml"), seed=57, duration=12.0)
+    world = inproc.make_world(sc)
+    nom, true = world.nominal_airframe, world.true_airframe
+    truth = np.mean([(true.Ixx / true.b) / (nom.Ixx / nom.b), (true.Iyy / true.b) / (nom.Iyy / nom.b)])
+    ratios = {}
+    for iv in (0, 1):
+        r = run_inproc(dataclasses.replace(sc, params=(("FT_EFF_IV", iv),))).report
+        assert not r["crashed"] and r["fdd_switches"] == 0, r
+        fit = made[-1].core.scratch[L.W_INERTIA_LAW:L.W_INERTIA_LAW_END]
+        ratios[iv] = np.mean([fit[0] / nom.Ixx, fit[1] / nom.Iyy]) / truth
+    assert truth < 0.4
+    assert ratios[0] > 1.3, ratios          # measured 1.45
+    assert ratios[1] < 1.2, ratios          # measured 1.11

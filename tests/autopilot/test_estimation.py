@@ -275,3 +275,27 @@ def test_thrust_scale_converges_to_the_vertical_balance_and_waits_out_the_spin_u
     for _ in range(int(10 * tc / DT)):
         k = kappa_step(k, bank, prm, False, 0, 0.0, DT)
     assert k == 2.0
+
+
+def test_the_instrumental_variable_fit_is_not_biased_by_a_noisy_regressor():
+    """estimation/effectiveness.py rls2_update_iv: y = a x + c w with x measured with noise (the
+    torque of the ESC-reported speeds). Plain least squares reads a too small by var(x) /
+    (var(x) + var(noise)) (errors in variables: the inertia too large); the instrument z, the
+    true x seen through another filter (the rotor model on the commands), is not."""
+    from autopilot.estimation import effectiveness as effm
+
+    rng = np.random.default_rng(7)
+    n, a, c = 20000, 40.0, -1.0
+    x = np.convolve(rng.standard_normal(n + 20), np.ones(20) / 20, "valid")[:n]   # smooth excitation
+    w = np.cumsum(rng.standard_normal(n)) * 0.01
+    y = a * x + c * w + 0.5 * rng.standard_normal(n)
+    x_meas = x + x.std() * rng.standard_normal(n)           # var(noise) = var(x): plain reads a / 2
+    z = x + 0.3 * x.std() * rng.standard_normal(n)          # noise independent of x_meas's
+    plain = np.zeros(effm.E_N); iv = np.zeros(effm.E_N)
+    effm.rls2_reset(plain, 0, 1.0, 0.0, 1e3, 1e3); effm.rls2_reset(iv, 0, 1.0, 0.0, 1e3, 1e3)
+    for k in range(n):
+        effm.rls2_update(plain, 0, x_meas[k], w[k], y[k], 1.0)
+        effm.rls2_update_iv(iv, 0, x_meas[k], w[k], z[k], w[k], y[k], 1.0)
+    assert plain[effm.E_TH] == pytest.approx(a / 2, rel=0.1)     # measured 19.9
+    assert iv[effm.E_TH] == pytest.approx(a, rel=0.03)           # measured 39.7
+    assert iv[effm.E_TH + 1] == pytest.approx(c, abs=0.1)
