@@ -13,8 +13,9 @@ a = 1 / I.  tau_hat comes from the ESC-reported speeds, whose noise biases plain
 squares towards a = 0 (errors in variables: 1.3-1.4x the inertia on light draws); with
 FT_EFF_IV = 1 (default) the fit is an instrumental-variable RLS (rls2_update_iv) whose
 instrument is the same torque of the rotor model (eq. 4) on the autopilot's own commands,
-through the same filters (docs/fdd.md, Round 9).  The estimate runs while airborne (above FT_EFF_Z of measured height: the
-take-off's last ground contact reads as inertia) with all rotors healthy and is
+through the same filters (docs/fdd.md, Round 9).  The estimate runs while airborne (above
+FT_EFF_Z of measured height: the take-off's last ground contact reads as inertia) with all
+rotors healthy and is
 frozen when a rotor is declared lost; the FT law then uses
 I_est = I_nom * s with s the mean of I_nom * a_hat over the two axes
 (clamped), for all three axes (the paper's error draw scales them together).
