@@ -65,40 +65,6 @@ def rls2_reset(st, o, th0, th1, p0, p1):
 
 
 @njit(cache=True)
-def rls2_update(st, o, f0, f1, y, lam):
-    """One RLS step of y = theta . (f0, f1) for the fit at st[o:o+6], forgetting factor lam."""
-    p00 = st[o + E_P]; p01 = st[o + E_P + 1]; p10 = st[o + E_P + 2]; p11 = st[o + E_P + 3]
-    pf0 = p00 * f0 + p01 * f1
-    pf1 = p10 * f0 + p11 * f1
-    den = lam + f0 * pf0 + f1 * pf1
-    k0 = pf0 / den; k1 = pf1 / den
-    err = y - (st[o + E_TH] * f0 + st[o + E_TH + 1] * f1)
-    st[o + E_TH] += k0 * err
-    st[o + E_TH + 1] += k1 * err
-    # P = (P - k f^T P) / lam
-    fp0 = f0 * p00 + f1 * p10
-    fp1 = f0 * p01 + f1 * p11
-    st[o + E_P] = (p00 - k0 * fp0) / lam
-    st[o + E_P + 1] = (p01 - k0 * fp1) / lam
-    st[o + E_P + 2] = (p10 - k1 * fp0) / lam
-    st[o + E_P + 3] = (p11 - k1 * fp1) / lam
-
-
-@njit(cache=True)
-def _inertia_scale(a, inertia_nom, hi):
-    """I_true / I_nom from a fitted effectiveness a = 1 / I (hi when a is not positive)."""
-    return (1.0 / a) / inertia_nom if a > 1e-9 else hi
-
-
-@njit(cache=True)
-def eff_reset(st, inertia_nom, kr_nom, p0):
-    for ax in range(2):
-        rls2_reset(st, ax * E_AX, 1.0 / inertia_nom[ax], -kr_nom / inertia_nom[ax], p0, p0 * 1e-4)
-    for k in range(6):
-        st[E_HP + k] = 0.0
-
-
-@njit(cache=True)
 def rls2_update_iv(st, o, f0, f1, z0, z1, y, lam):
     """One instrumental-variable RLS step of y = theta . (f0, f1) with the instrument (z0, z1)
     for the fit at st[o:o+6] (P is then not symmetric):
@@ -124,6 +90,27 @@ def rls2_update_iv(st, o, f0, f1, z0, z1, y, lam):
     st[o + E_P + 1] = (p01 - k0 * fp1) / lam
     st[o + E_P + 2] = (p10 - k1 * fp0) / lam
     st[o + E_P + 3] = (p11 - k1 * fp1) / lam
+
+
+@njit(cache=True)
+def rls2_update(st, o, f0, f1, y, lam):
+    """One RLS step of y = theta . (f0, f1) for the fit at st[o:o+6], forgetting factor lam
+    (rls2_update_iv with the regressor as its own instrument: the same operations)."""
+    rls2_update_iv(st, o, f0, f1, f0, f1, y, lam)
+
+
+@njit(cache=True)
+def _inertia_scale(a, inertia_nom, hi):
+    """I_true / I_nom from a fitted effectiveness a = 1 / I (hi when a is not positive)."""
+    return (1.0 / a) / inertia_nom if a > 1e-9 else hi
+
+
+@njit(cache=True)
+def eff_reset(st, inertia_nom, kr_nom, p0):
+    for ax in range(2):
+        rls2_reset(st, ax * E_AX, 1.0 / inertia_nom[ax], -kr_nom / inertia_nom[ax], p0, p0 * 1e-4)
+    for k in range(6):
+        st[E_HP + k] = 0.0
 
 
 @njit(cache=True)
