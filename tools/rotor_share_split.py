@@ -56,13 +56,6 @@ def thrust_share(index: int) -> tuple[int, float]:
     return index, float(f[rotor - 1] / f.mean())
 
 
-def _band(v, edges):
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        if lo <= v < hi:
-            return lo, hi
-    return None
-
-
 def _name(lo, hi):
     return f"{lo:g}-{hi:g}" if np.isfinite(hi) else f">= {lo:g}"
 

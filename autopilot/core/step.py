@@ -182,10 +182,11 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
                                         smdb, st[L.S_KAPPA], scratch[L.W_EST_ACC:L.W_EST_ACC_END],
                                         f_nde, f_smd, g_nde, g_smd)
         if lost == 0:
-            effm.eff_iv_track(eff, prm, dt)   # the roll/pitch fit's instrument (frozen with the fit)
-        if lost == 0 and effm.eff_enabled(prm) and pos[2] > prm[pp.I_FT_EFF_Z] \
-                and not fddm.holds_inertia_fit(fst, st[L.S_EFF_T], prm):
-            st[L.S_EFF_T] = effm.eff_step(eff, st[L.S_EFF_T], ndeb, prm, dt)
+            if effm.eff_iv_on(prm):
+                effm.eff_iv_track(eff, prm, dt)   # the fit's instrument (frozen with the fit)
+            if effm.eff_enabled(prm) and pos[2] > prm[pp.I_FT_EFF_Z] \
+                    and not fddm.holds_inertia_fit(fst, st[L.S_EFF_T], prm):
+                st[L.S_EFF_T] = effm.eff_step(eff, st[L.S_EFF_T], ndeb, prm, dt)
     kappa = st[L.S_KAPPA]
     eff_t = st[L.S_EFF_T]
     fhat = tel[L.T_FHAT:L.T_FHAT_END]
@@ -266,7 +267,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
         cmd[2] = tau_alloc if axis == 1 else 0.0
         cmd[3] = 0.0
     thrust_to_speed(f, b, wmin, wmax, w_cmd)
-    if lost == 0:
+    if lost == 0 and effm.eff_iv_on(prm):
         effm.eff_iv_command(eff, w_cmd)   # the roll/pitch fit's instrument: the rotor model's input
 
     # 8 integrators (anti-windup: clamped, zero on the ground)

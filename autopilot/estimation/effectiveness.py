@@ -183,6 +183,13 @@ def eff_enabled(prm):
 
 
 @njit(cache=True, inline="always")
+def eff_iv_on(prm):
+    """The roll/pitch fit runs (eff_enabled) with its instrument (FT_EFF_IV): only then is the
+    instrument's state (eff_iv_track, eff_iv_command) kept."""
+    return eff_enabled(prm) and prm[pp.I_FT_EFF_IV] > 0.0
+
+
+@njit(cache=True, inline="always")
 def eff_step(eff, eff_t, bank, prm, dt):
     """One tick of dt [s] of the roll/pitch fit on the NDE bank (estimation/nde.py), forgetting
     time constant FT_EFF_TC; returns the time it has run [s].
@@ -198,7 +205,7 @@ def eff_step(eff, eff_t, bank, prm, dt):
     iv = prm[pp.I_FT_EFF_IV] > 0.0
     for ax in range(2):
         tau = bank[NDE_TAU + ax, 0]; om = bank[NDE_OM + ax, 0]; om_dot = bank[NDE_OM + ax, 1]
-        z = eff[E_ZF + 3 * ax]
+        z = eff[E_ZF + 3 * ax] if iv else 0.0
         if hp_tc > 0.0:
             o = E_HP + 3 * ax
             if eff_t == 0.0:
@@ -207,8 +214,9 @@ def eff_step(eff, eff_t, bank, prm, dt):
             eff[o] += w * (tau - eff[o]); eff[o + 1] += w * (om - eff[o + 1])
             eff[o + 2] += w * (om_dot - eff[o + 2])
             tau -= eff[o]; om -= eff[o + 1]; om_dot -= eff[o + 2]
-            eff[E_ZHP + ax] += w * (z - eff[E_ZHP + ax])
-            z -= eff[E_ZHP + ax]
+            if iv:
+                eff[E_ZHP + ax] += w * (z - eff[E_ZHP + ax])
+                z -= eff[E_ZHP + ax]
         if iv:
             rls2_update_iv(eff, ax * E_AX, tau, om, z, om, om_dot, lam)
         else:
