@@ -21,6 +21,8 @@ MAVLink 2 frames, checksums checked) in a few us instead of pymavlink's 100 us; 
 
 Actuator wire vector (float32, 4): HIL_ACTUATOR_CONTROLS ``controls[0..3]`` = rotor speed
 command / MDL_W_MAX, clipped to [0, 1]; the other 12 controls are 0.
+:func:`pack_actuator_datagram` writes that answer (one unsigned MAVLink 2 frame) itself, byte
+for byte what pymavlink's ``pack`` gives, in about 1 us instead of 12 (70 in the paced loop).
 
 The in-process transport calls the same functions as the UDP node (the plant's
 ``encode_sensors`` then :func:`decode_sensors`; :func:`encode_actuators` then the plant's
@@ -37,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ftsitl.x25 import x25, x25_byte
+from ftsitl.x25 import frame_v2, x25, x25_byte
 
 N_WIRE_SENSORS = 17
 (WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
@@ -182,6 +184,30 @@ def encode_actuators_into(w_cmd, w_max, out):
         elif c > 1.0:
             c = 1.0
         out[i] = c
+
+
+_MSG_ID_HIL_ACTUATOR_CONTROLS = 93   # common.xml; checked against pymavlink in the tests
+_CRC_EXTRA_HIL_ACTUATOR_CONTROLS = 47
+_HIL_ACTUATOR_CONTROLS_LEN = 81      # u64 time_usec, u64 flags, 16 floats, u8 mode
+ACTUATOR_DATAGRAM_MAX = 12 + _HIL_ACTUATOR_CONTROLS_LEN
+
+
+@njit(cache=True)
+def pack_actuator_datagram(controls, time_usec, flags, mode, seq, sysid, compid, out):
+    """HIL_ACTUATOR_CONTROLS (``controls[0..3]`` from ``controls``, float32; the other 12 zero;
+    ``flags``, ``mode`` as MAVLink's) as one unsigned MAVLink 2 frame with sequence ``seq`` into
+    ``out`` (uint8, >= ACTUATOR_DATAGRAM_MAX). Returns its length."""
+    payload = np.zeros(_HIL_ACTUATOR_CONTROLS_LEN, dtype=np.uint8)
+    head = np.empty(2, dtype=np.uint64)
+    head[0] = time_usec
+    head[1] = flags
+    payload[0:16] = head.view(np.uint8)
+    values = np.zeros(16, dtype=np.float32)
+    values[0:4] = controls[0:4]
+    payload[16:80] = values.view(np.uint8)
+    payload[80] = mode
+    return frame_v2(out, 0, payload, _HIL_ACTUATOR_CONTROLS_LEN, seq, sysid, compid,
+                    _MSG_ID_HIL_ACTUATOR_CONTROLS, _CRC_EXTRA_HIL_ACTUATOR_CONTROLS)
 
 
 def encode_actuators(w_cmd, w_max: float) -> np.ndarray:

@@ -31,7 +31,9 @@ give bit-identical trajectories. The UDP node packs the float32 values unchanged
 
 :func:`pack_sensor_datagram` writes the five MAVLink 2 frames (unsigned) itself, byte for
 byte what pymavlink's ``pack`` gives (tests check it), in about 1 us instead of pymavlink's
-30 us; everything else the plant sends goes through pymavlink.
+30 us; everything else the plant sends goes through pymavlink. :func:`unpack_actuator_datagram`
+reads the autopilot's usual answer (one unsigned HIL_ACTUATOR_CONTROLS frame) in about 1 us
+instead of pymavlink's 20 (70 in the paced loop); anything else goes to pymavlink.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import math
 import numba
 import numpy as np
 
-from ftsitl.x25 import x25, x25_byte
+from ftsitl.x25 import frame_v2, read_frame_v2
 
 N_WIRE_SENSORS = 17
 (WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
@@ -60,6 +62,9 @@ MAV_FRAME_LOCAL_NED = 1
 ODOMETRY_PAYLOAD_LEN = 233   # u64 + 55 floats + 5 bytes
 N_SENSOR_FRAMES = 5          # ODOMETRY + 4 x RAW_RPM
 SENSOR_DATAGRAM_MAX = 12 + ODOMETRY_PAYLOAD_LEN + 4 * (12 + 5)
+MSG_ID_HIL_ACTUATOR_CONTROLS = 93
+CRC_EXTRA_HIL_ACTUATOR_CONTROLS = 47
+HIL_ACTUATOR_CONTROLS_LEN = 81   # u64 time_usec, u64 flags, 16 floats, u8 mode
 
 
 # --------------------------------------------------------------------------- sensors
@@ -128,31 +133,6 @@ def actuators_from_message(msg) -> np.ndarray:
 
 # --------------------------------------------------------------------------- framing
 @numba.njit(cache=True)
-def _frame(out, pos, payload, plen, seq, sysid, compid, msgid, crc_extra):
-    """Write one unsigned MAVLink 2 frame at out[pos:]; MAVLink 2 trailing-zero truncation
-    of the payload (at least one byte kept), as pymavlink does. Returns the end position."""
-    while plen > 1 and payload[plen - 1] == 0:
-        plen -= 1
-    out[pos] = MAVLINK_STX_V2
-    out[pos + 1] = plen
-    out[pos + 2] = 0
-    out[pos + 3] = 0
-    out[pos + 4] = seq & 0xFF
-    out[pos + 5] = sysid
-    out[pos + 6] = compid
-    out[pos + 7] = msgid & 0xFF
-    out[pos + 8] = (msgid >> 8) & 0xFF
-    out[pos + 9] = (msgid >> 16) & 0xFF
-    for i in range(plen):
-        out[pos + 10 + i] = payload[i]
-    end = pos + 10 + plen
-    crc = x25_byte(x25(out, pos + 1, end, 0xFFFF), crc_extra)
-    out[end] = crc & 0xFF
-    out[end + 1] = crc >> 8
-    return end + 2
-
-
-@numba.njit(cache=True)
 def pack_sensor_datagram(wire, time_usec, seq, sysid, compid, out):
     """The sensor datagram of one control tick into out (uint8, >= SENSOR_DATAGRAM_MAX):
     ODOMETRY then RAW_RPM index 0..3, sequence numbers seq .. seq+4. Returns its length."""
@@ -167,7 +147,7 @@ def pack_sensor_datagram(wire, time_usec, seq, sysid, compid, out):
     payload[8:228] = floats.view(np.uint8)
     payload[228] = MAV_FRAME_LOCAL_NED   # frame_id
     payload[229] = MAV_FRAME_LOCAL_NED   # child_frame_id (velocity frame)
-    pos = _frame(out, 0, payload, ODOMETRY_PAYLOAD_LEN, seq, sysid, compid,
+    pos = frame_v2(out, 0, payload, ODOMETRY_PAYLOAD_LEN, seq, sysid, compid,
                  MSG_ID_ODOMETRY, CRC_EXTRA_ODOMETRY)
     rpm = np.empty(1, dtype=np.float32)
     small = np.zeros(5, dtype=np.uint8)
@@ -175,8 +155,30 @@ def pack_sensor_datagram(wire, time_usec, seq, sysid, compid, out):
         rpm[0] = wire[WS_RPM1 + i]
         small[0:4] = rpm.view(np.uint8)
         small[4] = i
-        pos = _frame(out, pos, small, 5, seq + 1 + i, sysid, compid, MSG_ID_RAW_RPM, CRC_EXTRA_RAW_RPM)
+        pos = frame_v2(out, pos, small, 5, seq + 1 + i, sysid, compid, MSG_ID_RAW_RPM, CRC_EXTRA_RAW_RPM)
     return pos
+
+
+@numba.njit(cache=True)
+def unpack_actuator_datagram(buf, sysid, controls, mode_flags):
+    """One datagram (uint8 array) -> the ``time_usec`` of its HIL_ACTUATOR_CONTROLS, its
+    ``controls[0..3]`` in ``controls`` (float32, 4) and [mode, flags] in ``mode_flags``
+    (int64, 2); -1 (the outputs untouched) unless ``buf`` is exactly one unsigned MAVLink 2
+    HIL_ACTUATOR_CONTROLS frame from system ``sysid`` (any component) with a good checksum.
+    The same values as pymavlink's parse (MAVLink 2 trailing zeros restored); what it refuses
+    is pymavlink's to read."""
+    payload = np.empty(HIL_ACTUATOR_CONTROLS_LEN, dtype=np.uint8)
+    end = read_frame_v2(buf, 0, buf.shape[0], MSG_ID_HIL_ACTUATOR_CONTROLS,
+                        CRC_EXTRA_HIL_ACTUATOR_CONTROLS, HIL_ACTUATOR_CONTROLS_LEN, payload)
+    if end != buf.shape[0] or buf[5] != sysid:
+        return -1
+    head = payload[0:16].copy().view(np.int64)
+    if head[0] < 0:
+        return -1
+    controls[:] = payload[16:32].copy().view(np.float32)
+    mode_flags[0] = payload[80]
+    mode_flags[1] = head[1]
+    return head[0]
 
 
 # --------------------------------------------------------------------------- ground truth, forces

@@ -6,11 +6,12 @@ Loop: read the simulator link first (after an answer poll it ``spin_us``, yieldi
 while samples come that fast: :class:`.sim_link.SpinWindow`; then sleep in ``select`` on
 every socket, at most 50 ms so signals and timers are seen);
 when several sensor sets are queued only the newest is stepped (the others are counted as
-``stale_samples``). Every 2 ms of wall time, and at once when a timer or a ground
+``stale_samples``). Every 10 ms of wall time, and at once when a timer or a ground
 station's datagram wakes the loop: drain the ground-station links (64 datagrams each at
 most), the sensor-loss and data-link checks, the 1 Hz wall-clock heartbeat, the command and
 mission protocol timers (not around every sample: at 500 Hz that would cost more than the
-step).
+step; every 2 ms, as before round 10, it was about a sixth of the paced 1x loop's time under
+cProfile).
 """
 
 from __future__ import annotations
@@ -46,7 +47,9 @@ from .sim_link import SENSOR_TIMEOUT_SIM_S, SensorWatch, SimLink, SpinWindow, st
 from .telemetry import NodeTelemetry
 from .topics import ZENOH_PARAM_PREFIX, AutopilotTopics
 
-HOUSEKEEPING_S = 0.002
+HOUSEKEEPING_S = 0.01
+"""Wall s between two housekeeping passes while the simulator link keeps the loop busy (a
+ground station's datagram or a timer due wakes one at once)."""
 MAX_WAIT_S = 0.05
 _PARAM_MSGS = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET")
 RESUME_MIN_Z = 0.15

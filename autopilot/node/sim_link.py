@@ -5,9 +5,10 @@ Each sensor datagram (ODOMETRY + 4 x RAW_RPM from the plant component (sysid, 25
 ``autopilot/wire.py``) is validated and decoded once (:meth:`SimLink.decode`); the node
 steps the vehicle once and answers with :meth:`SimLink.answer`: time_usec of the sample,
 ``mode`` with the armed bit 128 while the control core is armed, ``flags`` with the
-lockstep bit unless real time. A repeated sample (same time_usec) is answered again with
-the same bytes (:meth:`SimLink.repeat`), not stepped again. Datagrams from any address but
-the plant's are counted (``foreign``) and dropped; so are malformed sensor sets
+lockstep bit unless real time, packed by ``autopilot.wire.pack_actuator_datagram``. A
+repeated sample (same time_usec) is answered again with the same bytes
+(:meth:`SimLink.repeat`), not stepped again. Datagrams from any address but the plant's are
+counted (``foreign``) and dropped; so are malformed sensor sets
 (``bad_sensor_sets``). The link has its own MAVLink sequence (actuators, heartbeats and
 commands to the plant), so the 500 Hz actuator stream leaves no gaps on the ground links.
 
@@ -25,8 +26,15 @@ from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
 from ftsitl.mavlink.ports import PLANT_COMPID
 from ftsitl.node import udp_socket
 
-from ..wire import (N_WIRE_SENSORS, decode_sensors_into, encode_actuators_into, sensors_from_messages,
-                    unpack_sensor_datagram)
+from ..wire import (
+    ACTUATOR_DATAGRAM_MAX,
+    N_WIRE_SENSORS,
+    decode_sensors_into,
+    encode_actuators_into,
+    pack_actuator_datagram,
+    sensors_from_messages,
+    unpack_sensor_datagram,
+)
 
 SENSOR_TIMEOUT_SIM_S = 0.1
 """Sensor data are lost after this much simulation time without a sample."""
@@ -114,6 +122,7 @@ class SimLink:
         self.port = int(port)
         self.plant_addr = plant_addr
         self.sysid = sysid
+        self.compid = compid
         self.w_max = w_max        # MDL_W_MAX, rad/s: the actuator scale
         self.stats = stats
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)   # this link's sequence
@@ -121,6 +130,7 @@ class SimLink:
         self.last_usec = -1       # time_usec of the last stepped sample
         self.meas_wire = np.empty(N_WIRE_SENSORS, dtype=np.float32)
         self._controls = np.zeros(4, dtype=np.float32)
+        self._act_buf = np.zeros(ACTUATOR_DATAGRAM_MAX, dtype=np.uint8)
         self._last_act = None     # bytes of the last answer
         self.sock = None
 
@@ -129,6 +139,7 @@ class SimLink:
         decode_sensors_into(self.meas_wire, np.empty(16))
         unpack_sensor_datagram(np.zeros(1, dtype=np.uint8), self.sysid, PLANT_COMPID, self.meas_wire)
         encode_actuators_into(np.zeros(4), self.w_max, self._controls)
+        pack_actuator_datagram(self._controls, 0, self.flags, 0, 0, self.sysid, self.compid, self._act_buf)
 
     def open(self) -> None:
         self.sock = udp_socket(self.host, self.port, RCVBUF_BYTES)
@@ -201,9 +212,14 @@ class SimLink:
         controls = self._controls
         encode_actuators_into(w, self.w_max, controls)
         mav = self.mav
-        buf = mav.hil_actuator_controls_encode(t_usec, controls.tolist() + _ZEROS12,
-                                               mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0,
-                                               self.flags).pack(mav)
+        mode = mavlink2.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
+        if mav.signing.sign_outgoing:   # never set on this link today; pymavlink signs
+            buf = mav.hil_actuator_controls_encode(t_usec, controls.tolist() + _ZEROS12, mode,
+                                                   self.flags).pack(mav)
+        else:
+            n = pack_actuator_datagram(controls, t_usec, self.flags, mode, mav.seq, self.sysid,
+                                       self.compid, self._act_buf)
+            buf = self._act_buf[:n].tobytes()
         mav.seq = (mav.seq + 1) & 0xFF
         self.send(buf, addr)
         self._last_act = buf

@@ -6,8 +6,11 @@ state; send the sensor sample; in lockstep (and before the first answer in real 
 the socket until the answer to this tick comes (poll ``spin_us``, then ``select``; re-send
 every 0.1 s while the autopilot is silent); step the world two physics steps; then pace to
 the wall clock when ``speed`` > 0. The poll saves the wake-up latency only when there is no
-time to spare: it is done unpaced and when the last tick found the wall clock ahead of it
-(no pacing wait), not while the pacing sleeps anyway (1x: 2 ms a tick, the answer in 0.1 ms).
+time to spare: it is done unpaced, and paced when the last tick found the wall clock ahead of
+it (no pacing wait) and a tick's wall time is under :data:`POLL_PACED_TICKS` poll windows
+(above 1.7x at the defaults). Not while the pacing sleeps anyway, nor at 1x when behind: there
+a tick has 2 ms and the answer comes in 0.1-0.3 ms, so being behind means the cores are
+contended (a fleet), and polling would take the CPU from the processes it waits for.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ RCVBUF_BYTES = 1 << 20
 MAX_LINK_SEQUENCES = 64    # destinations with their own MAVLink sequence
 BUDGET_RATE = 400.0        # units per second per sender other than the autopilot (ftsitl.node.Budget)
 BUDGET_BURST = 800.0
+POLL_PACED_TICKS = 4.0     # paced and behind: poll only if a tick's wall time is under this many poll windows
 STALL_S = (0.1, 0.5)       # answer waits longer than these are counted (stalls_0_1s, stalls_0_5s)
 
 
@@ -221,7 +225,7 @@ class PlantNode:
         link = self.link
         sent = link.sent_at
         next_resend = sent + RESEND_S
-        spin_end = sent + self.spin_s if self._behind or not self.speed > 0 else sent
+        spin_end = sent + self.spin_s if self._poll_paced() else sent
         sock = self.sock
         while not self._stop:
             try:
@@ -267,6 +271,12 @@ class PlantNode:
             stats["stalls_0_1s"] += 1
             if wait > STALL_S[1]:
                 stats["stalls_0_5s"] += 1
+
+    def _poll_paced(self) -> bool:
+        """Whether to poll for the answer (see the module docstring)."""
+        if not self.speed > 0:
+            return True
+        return self._behind and 1.0 / (CONTROL_RATE_HZ * self.speed) < POLL_PACED_TICKS * self.spin_s
 
     def _pace(self):
         """Wait (serving the socket) until the wall time of the next tick."""
@@ -362,21 +372,30 @@ class PlantNode:
     def _on_datagram(self, data, addr):
         stats = self.stats
         stats["datagrams"] += 1
+        from_ap = addr == self.ap_addr
+        if from_ap:   # the usual answer, without pymavlink (70 us of the paced loop)
+            taken = self.link.on_actuator_datagram(data, time.monotonic())
+            if taken is not None:
+                if taken and self._ap_silent:
+                    self._autopilot_back()
+                return
         msgs = parse_datagram(self.parser, data, stats)
         if not msgs:
             return
-        from_ap = addr == self.ap_addr
         for m in msgs:
             if m.id == mavlink2.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
                 if self.link.on_actuators(m, from_ap, time.monotonic()) and self._ap_silent:
-                    self._ap_silent = False
-                    self._say(f"autopilot is back at t = {self.tick / CONTROL_RATE_HZ:.3f} s")
+                    self._autopilot_back()
             else:
                 try:
                     self._on_message(m, addr, from_ap)
                 except Exception as e:   # no datagram may stop the simulator
                     stats["handler_errors"] += 1
                     self._say(f"{m.get_type()} from {addr[0]}:{addr[1]} dropped: {type(e).__name__}: {e}")
+
+    def _autopilot_back(self):
+        self._ap_silent = False
+        self._say(f"autopilot is back at t = {self.tick / CONTROL_RATE_HZ:.3f} s")
 
     def _on_message(self, m, addr, from_ap):
         if not from_ap:

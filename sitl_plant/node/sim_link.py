@@ -6,7 +6,8 @@ Sensor datagram (``sitl_plant/wire.py``): ODOMETRY + 4 x RAW_RPM, ``time_usec`` 
 the link's own sequence (5 per datagram), so the other destinations see no gaps from the
 500 Hz stream.
 
-Actuators (:meth:`SensorLink.on_actuators`): only from the autopilot's address and sysid
+Actuators (:meth:`SensorLink.on_actuator_datagram`, the usual answer read without pymavlink;
+:meth:`SensorLink.on_actuators` for what pymavlink parsed): only from the autopilot's address and sysid
 (else ``foreign_actuators``); in lockstep only the answer to the tick being waited for
 (else ``stale_actuators``), in real time the latest one is in force. The controls are
 applied only with the armed bit (128) of ``mode`` set, else the rotors get 0
@@ -27,6 +28,7 @@ from ..wire import (
     decode_actuators_into,
     encode_sensors_into,
     pack_sensor_datagram,
+    unpack_actuator_datagram,
 )
 
 TICK_US = 2000
@@ -53,6 +55,8 @@ class SensorLink:
         self._dgram_len = 0
         self._seq = 0
         self._controls = np.zeros(4, dtype=np.float32)
+        self._wire_controls = np.zeros(4, dtype=np.float32)   # the fast reader's, before the checks
+        self._mode_flags = np.zeros(2, dtype=np.int64)
         self._cmd = np.zeros(4)
         self._zero = np.zeros(4)
         self.armed = False
@@ -71,6 +75,8 @@ class SensorLink:
         encode_sensors_into(meas, self._meas_wire)
         pack_sensor_datagram(self._meas_wire, 0, 0, self.sysid, self.compid, self._dgram)
         decode_actuators_into(self._controls, self.w_max, self._cmd)
+        unpack_actuator_datagram(np.zeros(1, dtype=np.uint8), self.sysid, self._wire_controls,
+                                 self._mode_flags)
 
     def send_sample(self, meas, tick: int) -> None:
         """Pack the measurements ``meas`` (paper frame, 16) of ``tick`` and send them."""
@@ -101,17 +107,30 @@ class SensorLink:
         if not from_ap or m.get_srcSystem() != self.sysid:
             self.stats["foreign_actuators"] += 1
             return False
-        if self.lockstep and (self.got or m.time_usec != self.want_usec):
+        return self._take(m.time_usec, m.controls, m.mode, now)
+
+    def on_actuator_datagram(self, data: bytes, now: float) -> bool | None:
+        """A datagram from the autopilot's address received at ``now``: if it is the usual
+        answer (one unsigned HIL_ACTUATOR_CONTROLS from this sysid, read by
+        :func:`~sitl_plant.wire.unpack_actuator_datagram` without pymavlink), whether it was
+        taken, as :meth:`on_actuators`; None if it is anything else (pymavlink's to parse)."""
+        t_usec = unpack_actuator_datagram(np.frombuffer(data, dtype=np.uint8), self.sysid,
+                                          self._wire_controls, self._mode_flags)
+        if t_usec < 0:
+            return None
+        return self._take(t_usec, self._wire_controls, self._mode_flags[0], now)
+
+    def _take(self, time_usec: int, c, mode: int, now: float) -> bool:
+        if self.lockstep and (self.got or time_usec != self.want_usec):
             self.stats["stale_actuators"] += 1
             return False
         self.got = True
-        c = m.controls
         controls = self._controls
         controls[0] = c[0]
         controls[1] = c[1]
         controls[2] = c[2]
         controls[3] = c[3]
         decode_actuators_into(controls, self.w_max, self._cmd)
-        self.armed = bool(m.mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+        self.armed = bool(mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
         self.last_answer = now
         return True

@@ -127,3 +127,23 @@ def test_the_sensor_datagram_unpacker_reads_what_pymavlink_reads_and_refuses_the
     odom, rpm = mavlink2.MAVLink_odometry_message, mavlink2.MAVLink_raw_rpm_message
     assert (wire._MSG_ID_ODOMETRY, wire._CRC_EXTRA_ODOMETRY) == (odom.id, odom.crc_extra)
     assert (wire._MSG_ID_RAW_RPM, wire._CRC_EXTRA_RAW_RPM) == (rpm.id, rpm.crc_extra)
+
+
+def test_the_actuator_datagram_is_pymavlinks_bytes():
+    rng = np.random.default_rng(13)
+    buf = np.empty(wire.ACTUATOR_DATAGRAM_MAX, np.uint8)
+    hil = mavlink2.MAVLink_hil_actuator_controls_message
+    assert (wire._MSG_ID_HIL_ACTUATOR_CONTROLS, wire._CRC_EXTRA_HIL_ACTUATOR_CONTROLS) == \
+        (hil.id, hil.crc_extra)
+    for k, seq in enumerate([0, 1, 200, 255] * 25):
+        w = rng.uniform(-50.0, 450.0, 4)
+        if k % 10 == 0:
+            w[:] = 0.0                                          # trailing zeros truncated
+        controls = wire.encode_actuators(w, 400.0)
+        mode, flags = [0, 128][k % 2], [0, 1][(k // 2) % 2]
+        n = wire.pack_actuator_datagram(controls, 2000 * k + 3, flags, mode, seq, 7, 1, buf)
+        mav = mavlink2.MAVLink(None, srcSystem=7, srcComponent=1)
+        mav.seq = seq
+        ref = mav.hil_actuator_controls_encode(2000 * k + 3, controls.tolist() + [0.0] * 12, mode,
+                                               flags).pack(mav)
+        assert bytes(buf[:n]) == ref

@@ -90,3 +90,38 @@ def test_real_time_takes_the_latest_answer(autopilot_sock):
         assert not ln.on_actuators(actuators(11 * TICK_US), from_ap=False, now=1.2)
     finally:
         ln.sock.close()
+
+
+def packed(t_usec, controls=(0.5, 0.25, 1.0, 0.0), armed=True, src=(1, 1), key=None):
+    """The bytes pymavlink sends for :func:`actuators` (signed with ``key`` if given)."""
+    mav = R.MAVLink(None, srcSystem=src[0], srcComponent=src[1])
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.timestamp = 1
+    return mav.hil_actuator_controls_encode(t_usec, list(controls) + [0.0] * 12,
+                                            R.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0, 1).pack(mav)
+
+
+def test_the_datagram_reader_takes_what_on_actuators_takes_and_leaves_the_rest_to_pymavlink(autopilot_sock):
+    ln = make_link(autopilot_sock)
+    try:
+        ln.expect(3)
+        assert ln.on_actuator_datagram(packed(3 * TICK_US, src=(2, 1)), now=1.0) is None   # another sysid
+        assert ln.on_actuator_datagram(packed(3 * TICK_US, key=bytes(range(32))), now=1.0) is None   # signed
+        two = packed(3 * TICK_US) + packed(3 * TICK_US)
+        assert ln.on_actuator_datagram(two, now=1.0) is None                   # more than the answer
+        assert ln.on_actuator_datagram(packed(3 * TICK_US)[:-1], now=1.0) is None
+        assert ln.on_actuator_datagram(b"", now=1.0) is None
+        assert ln.on_actuator_datagram(packed(2 * TICK_US), now=1.0) is False   # an older answer: refused
+        assert ln.stats["stale_actuators"] == 1 and ln.last_answer is None and not ln.armed
+        assert list(ln.command) == [0.0] * 4
+        assert ln.on_actuator_datagram(packed(3 * TICK_US, src=(1, 7)), now=1.5) is True   # any component
+        assert ln.got and ln.armed and ln.last_answer == 1.5
+        np.testing.assert_allclose(ln.command, [200.0, 100.0, 400.0, 0.0])
+        assert ln.on_actuator_datagram(packed(3 * TICK_US), now=1.6) is False   # a duplicate
+        ln.expect(4)
+        assert ln.on_actuator_datagram(packed(4 * TICK_US, armed=False), now=2.0) is True
+        assert list(ln.command) == [0.0] * 4                                   # disarmed: rotors off
+    finally:
+        ln.sock.close()

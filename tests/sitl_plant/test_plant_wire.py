@@ -83,6 +83,41 @@ def test_sensor_datagram_is_pymavlink_bytes_and_decodes_to_the_wire_values():
         assert n <= wire.SENSOR_DATAGRAM_MAX
 
 
+def test_the_actuator_datagram_reader_reads_what_pymavlink_reads_and_refuses_the_rest():
+    rng = np.random.default_rng(11)
+    parser = mavlink2.MAVLink(None)
+    controls, mode_flags = np.empty(4, np.float32), np.empty(2, np.int64)
+    hil = mavlink2.MAVLink_hil_actuator_controls_message
+    assert (wire.MSG_ID_HIL_ACTUATOR_CONTROLS, wire.CRC_EXTRA_HIL_ACTUATOR_CONTROLS) == \
+        (hil.id, hil.crc_extra)
+    for k in range(200):
+        mav = mavlink2.MAVLink(None, srcSystem=3, srcComponent=int(rng.integers(0, 256)))
+        mav.seq = int(rng.integers(0, 256))
+        c = [float(v) for v in np.float32(rng.uniform(-0.2, 1.2, 4))]
+        if k % 20 == 0:
+            c = [0.0] * 4                                        # trailing zeros truncated
+        mode, flags = [0, 128, 129][k % 3], [0, 1][k % 2]
+        data = mav.hil_actuator_controls_encode(2000 * k + 7, c + [0.0] * 12, mode, flags).pack(mav)
+        m = parser.parse_buffer(data)[0]
+        t = wire.unpack_actuator_datagram(np.frombuffer(data, np.uint8), 3, controls, mode_flags)
+        assert t == m.time_usec == 2000 * k + 7
+        assert controls.tolist() == m.controls[:4] and mode_flags.tolist() == [m.mode, m.flags]
+    good = np.frombuffer(data, np.uint8)
+    controls[:] = 5.0
+    mode_flags[:] = 5
+    flipped = good.copy()
+    flipped[20] ^= 1                                             # a checksum that fails
+    signed = good.copy()
+    signed[2] = 1                                                # MAVLINK_IFLAG_SIGNED: pymavlink's job
+    other = np.frombuffer(mavlink2.MAVLink(None, srcSystem=3).heartbeat_encode(2, 12, 0, 0, 4).pack(
+        mavlink2.MAVLink(None, srcSystem=3)), np.uint8)
+    for bad in (good[:-1], good[:12], np.zeros(0, np.uint8), np.concatenate([good, good]), flipped, signed,
+                other):
+        assert wire.unpack_actuator_datagram(bad, 3, controls, mode_flags) == -1
+    assert wire.unpack_actuator_datagram(good, 4, controls, mode_flags) == -1   # another sysid
+    assert (controls == 5.0).all() and (mode_flags == 5).all()  # untouched when refused
+
+
 def test_decode_actuators_scales_and_clips():
     c = np.float32([0.0, 0.5, 1.0, 0.25])
     np.testing.assert_array_equal(wire.decode_actuators(c, 400.0), [0.0, 200.0, 400.0, 100.0])
