@@ -15,6 +15,12 @@ each vehicle (``--side`` m, ``--alt`` m, ``--mission-speed`` m/s), arms it and s
   over the window / wall time / N, in % of one core; ``plant_pct`` and ``autopilot_pct`` are
   the means per process; ``gcs_pct``: this process (the ground station and the zenoh router).
 
+From the missions' start on, the bench's ground station decodes ATTITUDE only
+(``Link.decode_only``): the rest of the fleet's telemetry (about 1,400 messages/s from 8
+vehicles) is dropped unread, as an instrument should perturb what it measures as little as it
+can; decoded in pymavlink it took 8-10 % of a core (round 10). ``--decode-all`` decodes
+everything, as a Python ground station of the whole fleet would.
+
     python bench/fleet.py                       # the lead's run: 8 vehicles, 60 s, 1x
     python bench/fleet.py --count 3 --duration 10   # a short run on a shared machine
 
@@ -121,6 +127,8 @@ def main(argv=None) -> int:
     ap.add_argument("--alt", type=float, default=3.0, help="the missions' altitude, m (default 3)")
     ap.add_argument("--mission-speed", type=float, default=1.0, help="ground speed, m/s (default 1)")
     ap.add_argument("--no-zenoh", action="store_true", help="the vehicles publish no zenoh topics")
+    ap.add_argument("--decode-all", action="store_true",
+                    help="the bench decodes all the telemetry in the window (default: ATTITUDE only)")
     args = ap.parse_args(argv)
     if not (args.duration > 0 and args.speed > 0 and args.settle >= 0):
         ap.error("--duration and --speed must be > 0, --settle >= 0")
@@ -149,6 +157,8 @@ def main(argv=None) -> int:
             start_missions(link, fleet, items, timeout=180.0)
             print(f"  {args.count} missions started {time.monotonic() - t0:.1f} s after the start",
                   flush=True)
+            if not args.decode_all:
+                link.decode_only([mavlink2.MAVLINK_MSG_ID_ATTITUDE])
             spin(link, args.settle)
             fleet.supervise()
             procs = [(name, getattr(s, name).pid) for s in fleet.sitls for name in ("plant", "autopilot")]
@@ -182,7 +192,8 @@ def main(argv=None) -> int:
         print(f"  vehicle {sysid}: {f:.4f}x real time")
     load1 = os.getloadavg()
     print(f"  plant_pct={100 * by_kind['plant'] / wall / n:.1f} autopilot_pct="
-          f"{100 * by_kind['autopilot'] / wall / n:.1f} gcs_pct={100 * (own1 - own0) / wall:.1f}; "
+          f"{100 * by_kind['autopilot'] / wall / n:.1f} gcs_pct={100 * (own1 - own0) / wall:.1f} "
+          f"(decoding {'all' if args.decode_all else 'ATTITUDE only'}); "
           f"load average {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} after; target each >= "
           f"{TARGET_REALTIME}x")
     print(f"vehicles={n} cpu_per_vehicle_pct={100 * total / wall / n:.1f} "

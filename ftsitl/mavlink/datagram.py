@@ -58,6 +58,27 @@ def _good(msgs: list, stats: dict) -> list:
     return good
 
 
+def holds_message(data: bytes, msg_ids) -> bool:
+    """Whether the datagram ``data`` holds a frame of one of ``msg_ids`` (message ids), read from
+    the frames' headers alone (no checksum, no decoding: a few us against pymavlink's 20-70 us a
+    message). Bytes that do not frame as MAVLink 1 or 2 count as holding one, so that whatever is
+    odd still reaches the parser and its drop counters."""
+    pos, n = 0, len(data)
+    while pos < n:
+        stx = data[pos]
+        if stx == mavlink2.PROTOCOL_MARKER_V2 and pos + 10 <= n:
+            msgid = data[pos + 7] | (data[pos + 8] << 8) | (data[pos + 9] << 16)
+            size = 12 + data[pos + 1] + (13 if data[pos + 2] & mavlink2.MAVLINK_IFLAG_SIGNED else 0)
+        elif stx == mavlink2.PROTOCOL_MARKER_V1 and pos + 6 <= n:
+            msgid, size = data[pos + 5], 8 + data[pos + 1]
+        else:
+            return True
+        if msgid in msg_ids:
+            return True
+        pos += size
+    return False
+
+
 def pack_next(msg, mav) -> bytes:
     """Pack ``msg`` with ``mav``'s identity and sequence, then advance that sequence
     (one sequence per link, as PX4 keeps one per channel)."""

@@ -33,7 +33,14 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ftsitl.mavlink import mavlink2
-from ftsitl.mavlink.datagram import DROP_COUNTERS, new_parser, pack_next, parse_datagram, parse_stream
+from ftsitl.mavlink.datagram import (
+    DROP_COUNTERS,
+    holds_message,
+    new_parser,
+    pack_next,
+    parse_datagram,
+    parse_stream,
+)
 from ftsitl.mavlink.ports import AUTOPILOT_COMPID, GCS_COMPID, GCS_SYSID
 from ftsitl.mavlink.signing import advance_timestamp, sign_outgoing, signing_timestamp, stop_signing
 from ftsitl.mavlink.text import StatusText, StatusTextAssembler
@@ -102,6 +109,8 @@ class Connection:
         self.last: dict[str, object] = {}                     # last message per type (any source)
         self.addresses: dict[tuple[int, int], Address] = {}   # where each source was last heard from
         self._listeners: list[Callable] = []
+        self._decode_only: frozenset | None = None
+        self.skipped = 0   # datagrams dropped unread by decode_only
         self._next_hb = self.clock()
         self._closed = False
         if self.heartbeat_period is not None:
@@ -201,6 +210,14 @@ class Connection:
                                             0, 0, mavlink2.MAV_STATE_ACTIVE))
 
     # ------------------------------------------------------------ receiving
+    def decode_only(self, msg_ids) -> None:
+        """From now on decode only the UDP datagrams that hold a frame of one of ``msg_ids``
+        (message ids; None: every datagram, the default). The others are counted in
+        :attr:`skipped` and dropped unread (not in :attr:`stats`, the tlog or the listeners).
+        For a monitor of a few message types at a fleet's rates: 8 vehicles send about 1,400
+        messages/s, and decoding all of them in pymavlink takes a tenth of a core."""
+        self._decode_only = None if msg_ids is None else frozenset(int(i) for i in msg_ids)
+
     def poll(self, timeout: float = 0.0) -> list:
         """Wait up to ``timeout`` s for data, then read every datagram already queued.
 
@@ -233,6 +250,9 @@ class Connection:
             except (BlockingIOError, InterruptedError):
                 break
             except OSError:   # an ICMP error of an earlier send: the next datagram may be fine
+                continue
+            if self._decode_only is not None and not holds_message(data, self._decode_only):
+                self.skipped += 1
                 continue
             out.extend(self._on_bytes(data, addr))
         return out

@@ -192,6 +192,39 @@ def test_listeners_see_every_message_until_removed(peers):
         assert seen == ["HEARTBEAT"]
 
 
+def test_decode_only_drops_the_other_datagrams_unread_and_none_decodes_all_again(peers):
+    vehicle = peers(1, 1)
+    with Connection("udpin:127.0.0.1:0", heartbeat_hz=0) as conn:
+        me = conn.local_address
+        conn.decode_only([mavlink2.MAVLINK_MSG_ID_ATTITUDE])
+        vehicle.heartbeat(me)
+        vehicle.send(vehicle.mav.attitude_encode(1234, 0.1, 0.2, 0.3, 0, 0, 0), me)
+        got = conn.wait_for("ATTITUDE", 2.0)
+        assert got.time_boot_ms == 1234 and conn.skipped == 1 and conn.heartbeats == {}
+        conn.decode_only(None)
+        vehicle.heartbeat(me)
+        conn.wait_heartbeat(2.0)
+        assert conn.skipped == 1
+
+
+def test_holds_message_reads_the_frame_headers():
+    from ftsitl.mavlink.datagram import holds_message
+    v2 = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    v1 = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    v1.WIRE_PROTOCOL_VERSION = "1.0"
+    hb = v2.heartbeat_encode(2, 12, 0, 0, 3).pack(v2)
+    att = v2.attitude_encode(1, 0, 0, 0, 0, 0, 0).pack(v2)
+    signer = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    signer.signing.secret_key, signer.signing.sign_outgoing, signer.signing.timestamp = bytes(32), True, 1
+    signed_hb = signer.heartbeat_encode(2, 12, 0, 0, 3).pack(signer)
+    att_v1 = mavlink2.MAVLink_attitude_message(1, 0, 0, 0, 0, 0, 0).pack(v1, force_mavlink1=True)
+    ids = {mavlink2.MAVLINK_MSG_ID_ATTITUDE}
+    assert not holds_message(hb, ids) and holds_message(att, ids) and holds_message(att_v1, ids)
+    assert holds_message(hb + att, ids) and holds_message(signed_hb + att, ids)
+    assert not holds_message(signed_hb, ids)
+    assert not holds_message(b"", ids) and holds_message(b"\x00garbage", ids) and holds_message(hb[:5], ids)
+
+
 def test_the_tlog_records_both_directions(tmp_path, peers):
     vehicle = peers(1, 1)
     path = tmp_path / "gcs.tlog"
