@@ -6,6 +6,10 @@ and to 127.0.0.1:(14540 + i) from 14580 + i (``--gcs-port REMOTE[:LOCAL]`` repla
 LOCAL 0 = any free port). Every address that sends a valid MAVLink message on a link
 becomes a peer of that link (:class:`ftsitl.node.Peers`: at most 8, forgotten after 10 s of
 silence) and gets the telemetry too; the default remote gets it while it is not a peer.
+Messages due together go out in as few datagrams as fit (:meth:`GcsLink.broadcast_msgs`, at
+most :data:`BUNDLE_BYTES` each), as PX4's MAVLink module fills a datagram before it sends: the
+FDD state's 11 NAMED_VALUE messages are one datagram, not 11 (a loopback ``sendto`` costs the
+sender 30-45 us in this machine).
 """
 
 from __future__ import annotations
@@ -16,6 +20,9 @@ from ftsitl.node import Peers, send_to, udp_socket
 
 GCS_BATCH = 64
 """Datagrams read from one link per drain, so a flood on one link cannot starve the rest."""
+BUNDLE_BYTES = 1400
+"""Largest datagram of several messages: under the 1,472 bytes of a UDP payload in one Ethernet
+frame, so a bundle to another machine is not fragmented (one message alone may be longer)."""
 
 
 class GcsLink:
@@ -54,6 +61,22 @@ class GcsLink:
     def broadcast_msg(self, msg) -> None:
         """Pack ``msg`` once on this link's sequence and send it to every target."""
         self.broadcast(pack_next(msg, self.mav))
+
+    def broadcast_msgs(self, msgs) -> None:
+        """Pack ``msgs`` in order on this link's sequence and send them to every target, in as
+        few datagrams of at most :data:`BUNDLE_BYTES` as they fit in."""
+        bundles, cur = [], b""
+        for msg in msgs:
+            buf = pack_next(msg, self.mav)
+            if cur and len(cur) + len(buf) > BUNDLE_BYTES:
+                bundles.append(cur)
+                cur = b""
+            cur += buf
+        if cur:
+            bundles.append(cur)
+        for addr in self.targets():
+            for buf in bundles:
+                self.send(buf, addr)
 
     def close(self) -> None:
         self.sock.close()

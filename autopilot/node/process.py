@@ -514,6 +514,12 @@ class AutopilotNode:
         for ln in self.links:
             ln.broadcast_msg(msg)
 
+    def broadcast_all(self, msgs):
+        """Messages due together (telemetry streams) to every ground station, in as few
+        datagrams as they fit in on each link (:meth:`GcsLink.broadcast_msgs`)."""
+        for ln in self.links:
+            ln.broadcast_msgs(msgs)
+
     def text(self, severity, text):
         """STATUSTEXT to every ground station (chunked when longer than 50 bytes)."""
         for msg in tm.statustexts(self.mav, severity, text):

@@ -33,7 +33,7 @@ PAIRED_STREAMS = (R.MAVLINK_MSG_ID_LOCAL_POSITION_NED, R.MAVLINK_MSG_ID_GLOBAL_P
 class NodeTelemetry:
     """Telemetry of the :class:`~autopilot.node.process.AutopilotNode` ``node``: reads its
     ``ap``, ``mav``, ``sysid``, ``home``, ``last_meas``, ``sensors``, ``plant_crashed``,
-    ``stats`` and ``sim.last_usec``; sends with its ``broadcast``."""
+    ``stats`` and ``sim.last_usec``; sends with its ``broadcast_all`` (the messages due together at once)."""
 
     def __init__(self, node):
         self.node = node
@@ -88,10 +88,11 @@ class NodeTelemetry:
         """Broadcast the streams due at simulation time ``t_usec`` (and only those)."""
         if not self.node.sensors.have:
             return
-        broadcast = self.node.broadcast
+        msgs = []
         for mid in self.scheduler.due(t_usec):
-            for msg in self.builders[mid]():
-                broadcast(msg)
+            msgs.extend(self.builders[mid]())
+        if msgs:
+            self.node.broadcast_all(msgs)
 
     # ------------------------------------------------------------------ services
     def services(self) -> dict:

@@ -53,3 +53,29 @@ def test_recv_reads_what_a_ground_station_sends(gcs):
         assert data == b"hello" and addr == gcs[0].getsockname()
     finally:
         ln.close()
+
+
+def test_messages_due_together_go_in_as_few_datagrams_as_fit(gcs):
+    from autopilot.node.gcs_link import BUNDLE_BYTES
+    remote, _ = gcs
+    ln = GcsLink("127.0.0.1", 0, remote.getsockname(), sysid=2, compid=1)
+    try:
+        mav = R.MAVLink(None, 2, 1)
+        values = [mav.named_value_float_encode(k, b"FDD_L%d" % k, 0.5) for k in range(11)]
+        ln.broadcast_msgs(values)
+        parser = R.MAVLink(None)
+        got = parser.parse_buffer(remote.recvfrom(4096)[0])
+        assert [m.name for m in got] == ["FDD_L%d" % k for k in range(11)]   # one datagram, in order
+        assert [m.get_seq() for m in got] == list(range(11))
+        texts = [mav.statustext_encode(6, b"x" * 50) for _ in range(40)]   # 40 x 63 bytes: split
+        ln.broadcast_msgs(texts)
+        sizes, seqs = [], []
+        while len(seqs) < 40:
+            data = remote.recvfrom(4096)[0]
+            sizes.append(len(data))
+            seqs += [m.get_seq() for m in parser.parse_buffer(data)]
+        assert max(sizes) <= BUNDLE_BYTES and len(sizes) == 2 and seqs == list(range(11, 51))
+        ln.broadcast_msgs([])                                               # nothing due: nothing sent
+        assert not select.select([remote], [], [], 0.1)[0]
+    finally:
+        ln.close()

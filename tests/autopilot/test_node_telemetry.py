@@ -35,6 +35,9 @@ class StandInNode:
     def broadcast(self, msg):
         self.sent.append(msg)
 
+    def broadcast_all(self, msgs):
+        self.sent.extend(msgs)
+
     def say(self, text):
         self.said.append(text)
 
