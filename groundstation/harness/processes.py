@@ -38,6 +38,24 @@ def free_udp_port(host: str = "127.0.0.1") -> int:
         return s.getsockname()[1]
 
 
+def udp_port_bound(port: int, tables=("/proc/net/udp", "/proc/net/udp6")) -> bool:
+    """Whether a socket of this machine is bound to UDP ``port`` (any address), read from the
+    kernel's tables (Linux), without binding it ourselves: a probe that bound it would race the
+    process about to. False where the tables cannot be read."""
+    want = f":{int(port):04X}"
+    for table in tables:
+        try:
+            with open(table) as f:
+                next(f, None)                         # the header
+                for line in f:
+                    fields = line.split(None, 2)
+                    if len(fields) > 1 and fields[1].endswith(want):
+                        return True
+        except OSError:
+            continue
+    return False
+
+
 def child_env() -> dict[str, str]:
     """Our environment with this checkout first on PYTHONPATH, so that ``python -m
     sitl_plant.cli`` / ``autopilot.cli`` run this checkout's code."""

@@ -58,6 +58,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ftsitl import kernel_cache
 from ftsitl.cli import add_zenoh_options
 from ftsitl.mavlink.ports import (GCS_PORT, MAX_INSTANCE, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance,
                                   gcs_links)
@@ -67,7 +68,7 @@ from ftsitl.topics.bus import DEFAULT_ENDPOINT, ZenohSpec, open_session
 from ..link import LinkTimeout
 from . import lifecycle
 from .processes import REPO_ROOT as ROOT
-from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes
+from .processes import STOP_WAIT_S, free_udp_port, spawn, stop_processes, udp_port_bound
 
 # airframe attribute -> autopilot nominal-model parameter (as groundstation.harness.scenario.inproc)
 _MODEL_PARAMS = {"m": "MDL_MASS", "l": "MDL_ARM", "Ixx": "MDL_IXX", "Iyy": "MDL_IYY", "Izz": "MDL_IZZ",
@@ -322,6 +323,10 @@ class Sitl:
 
 
 MAX_COUNT = 64
+COMPILE_WAIT_S = 150.0
+"""Longest wait for the first pair's kernels before the rest of a fleet starts (Fleet.start);
+one pair compiles in 20-60 s on 2 cores."""
+COMPILE_POLL_S = 0.2
 """At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
 
 
@@ -376,15 +381,32 @@ class Fleet:
     def sysids(self) -> list[int]:
         return [s.sysid for s in self.sitls]
 
-    def start(self) -> "Fleet":
-        """Start every pair (autopilot, then plant); if one cannot start, stop those started."""
+    def start(self, compile_wait_s: float = COMPILE_WAIT_S) -> "Fleet":
+        """Start every pair (autopilot, then plant); if one cannot start, stop those started.
+
+        While this version's kernels are not compiled yet (:func:`ftsitl.kernel_cache.is_warm`)
+        a fleet of several starts its first pair alone, and the others once that autopilot has
+        bound its simulator port (which it does after compiling, ``AutopilotNode.run``), it is
+        gone, or ``compile_wait_s`` has passed: the kernels are compiled once, and the other
+        processes load them. Sixteen processes compiling at once on 2 cores left 8 vehicles
+        unready after 180 s (round 10: the fleet bench's unexplained start failures)."""
+        cold = len(self.sitls) > 1 and not kernel_cache.is_warm()
         try:
-            for s in self.sitls:
+            for k, s in enumerate(self.sitls):
                 s.start()
+                if k == 0 and cold:
+                    self._await_compiled(s, time.monotonic() + compile_wait_s)
         except BaseException:
             self.stop()
             raise
         return self
+
+    @staticmethod
+    def _await_compiled(s: Sitl, deadline: float) -> None:
+        while time.monotonic() < deadline and not udp_port_bound(s.sim_port):
+            if s.autopilot is None or s.autopilot.poll() is not None:
+                return                   # gone: supervision reports it
+            time.sleep(COMPILE_POLL_S)
 
     def supervise(self, now: float | None = None) -> list[str]:
         """Restart what died, drop a pair gone for good (module docstring); one line each."""

@@ -61,6 +61,44 @@ def test_a_pair_gone_for_good_does_not_take_the_others_down(tmp_path):
         fleet.supervise(now=4.0)
 
 
+def test_a_cold_kernel_cache_starts_the_first_pair_alone_until_its_autopilot_has_compiled(
+        tmp_path, monkeypatch):
+    import groundstation.harness.sitl as sitl_mod
+    order = []
+    fleet = Fleet([_sitl(tmp_path / str(k), instance=k) for k in range(3)])
+    for s in fleet.sitls:
+        s.start = (lambda s: lambda: order.append(s.sysid) or setattr(s, "autopilot", Proc()))(s)
+    polls = []
+
+    def port_bound(port):                     # the first autopilot binds its port at the third look
+        polls.append((port, list(order)))
+        return len(polls) >= 3
+    monkeypatch.setattr(sitl_mod, "udp_port_bound", port_bound)
+    monkeypatch.setattr(sitl_mod, "COMPILE_POLL_S", 0.0)
+    monkeypatch.setattr(sitl_mod.kernel_cache, "is_warm", lambda: False)
+    fleet.start()
+    assert order == [1, 2, 3] and polls == [(2, [1])] * 3       # the others only after the bind
+    monkeypatch.setattr(sitl_mod.kernel_cache, "is_warm", lambda: True)
+    order.clear(), polls.clear()
+    fleet.start()
+    assert order == [1, 2, 3] and polls == []                   # warm: no wait
+    monkeypatch.setattr(sitl_mod.kernel_cache, "is_warm", lambda: False)
+    monkeypatch.setattr(sitl_mod, "udp_port_bound", lambda port: False)
+    fleet.sitls[0].start = lambda: setattr(fleet.sitls[0], "autopilot", Proc(1)) or order.append(1)
+    order.clear()
+    t0 = time.monotonic()
+    fleet.start(compile_wait_s=30.0)
+    assert order == [1, 2, 3] and time.monotonic() - t0 < 5.0   # that autopilot died: no wait for it
+
+
+def test_udp_port_bound_reads_the_kernels_table(loopback_udp):
+    from groundstation.harness.processes import free_udp_port, udp_port_bound
+    sock = loopback_udp()
+    assert udp_port_bound(sock.getsockname()[1])
+    assert not udp_port_bound(free_udp_port())
+    assert not udp_port_bound(sock.getsockname()[1], tables=("/nonexistent",))
+
+
 def test_one_vehicle_fails_as_before(tmp_path):
     fleet = Fleet([_sitl(tmp_path)])
     fleet.sitls[0].plant, fleet.sitls[0].autopilot = Proc(0), Proc()
