@@ -381,7 +381,7 @@ class Fleet:
     def sysids(self) -> list[int]:
         return [s.sysid for s in self.sitls]
 
-    def start(self, compile_wait_s: float = COMPILE_WAIT_S) -> "Fleet":
+    def start(self, compile_wait_s: float = COMPILE_WAIT_S, stopping=lambda: False) -> "Fleet":
         """Start every pair (autopilot, then plant); if one cannot start, stop those started.
 
         While this version's kernels are not compiled yet (:func:`ftsitl.kernel_cache.is_warm`)
@@ -389,21 +389,28 @@ class Fleet:
         bound its simulator port (which it does after compiling, ``AutopilotNode.run``), it is
         gone, or ``compile_wait_s`` has passed: the kernels are compiled once, and the other
         processes load them. Sixteen processes compiling at once on 2 cores left 8 vehicles
-        unready after 180 s (round 10: the fleet bench's unexplained start failures)."""
-        cold = len(self.sitls) > 1 and not kernel_cache.is_warm()
+        unready after 180 s (round 10: the fleet bench's unexplained start failures).
+        ``stopping()`` true (a signal came) ends that wait at once, and no other pair starts."""
+        cold = self.compiles_first()
         try:
             for k, s in enumerate(self.sitls):
+                if k > 0 and cold and stopping():
+                    break                # a signal while the first pair compiled: start no more
                 s.start()
                 if k == 0 and cold:
-                    self._await_compiled(s, time.monotonic() + compile_wait_s)
+                    self._await_compiled(s, time.monotonic() + compile_wait_s, stopping)
         except BaseException:
             self.stop()
             raise
         return self
 
+    def compiles_first(self) -> bool:
+        """Whether :meth:`start` will start the first pair alone (cold kernels, several pairs)."""
+        return len(self.sitls) > 1 and not kernel_cache.is_warm()
+
     @staticmethod
-    def _await_compiled(s: Sitl, deadline: float) -> None:
-        while time.monotonic() < deadline and not udp_port_bound(s.sim_port):
+    def _await_compiled(s: Sitl, deadline: float, stopping) -> None:
+        while time.monotonic() < deadline and not udp_port_bound(s.sim_port) and not stopping():
             if s.autopilot is None or s.autopilot.poll() is not None:
                 return                   # gone: supervision reports it
             time.sleep(COMPILE_POLL_S)
@@ -482,7 +489,10 @@ def run_sitl(args) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     sysids = fleet.sysids
     try:
-        fleet.start()
+        if fleet.compiles_first():
+            print(f"groundstation sitl: first run of this version: vehicle {sysids[0]} compiles the "
+                  "flight kernels (numba, once, 20-60 s), then the others start", flush=True)
+        fleet.start(stopping=lambda: stop["now"])
         who = (f"instance {args.instance}" if count == 1 else
                f"{count} vehicles, instances {args.instance}..{args.instance + count - 1} "
                f"(sysids {sysids[0]}..{sysids[-1]})")

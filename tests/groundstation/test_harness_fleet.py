@@ -89,6 +89,12 @@ def test_a_cold_kernel_cache_starts_the_first_pair_alone_until_its_autopilot_has
     t0 = time.monotonic()
     fleet.start(compile_wait_s=30.0)
     assert order == [1, 2, 3] and time.monotonic() - t0 < 5.0   # that autopilot died: no wait for it
+    fleet.sitls[0].start = lambda: setattr(fleet.sitls[0], "autopilot", Proc()) or order.append(1)
+    order.clear()
+    t0 = time.monotonic()
+    fleet.start(compile_wait_s=30.0, stopping=lambda: True)       # a signal came: no wait, no more
+    assert order == [1] and time.monotonic() - t0 < 5.0
+    assert fleet.compiles_first() and not Fleet(fleet.sitls[:1]).compiles_first()
 
 
 def test_udp_port_bound_reads_the_kernels_table(loopback_udp):
