@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ftsitl.x25 import frame_v2, x25, x25_byte
+from ftsitl.x25 import frame_v2, read_frame_v2
 
 N_WIRE_SENSORS = 17
 (WS_X, WS_Y, WS_Z, WS_QW, WS_QX, WS_QY, WS_QZ, WS_VX, WS_VY, WS_VZ,
@@ -113,39 +113,30 @@ def unpack_sensor_datagram(buf, sysid, compid, out):
     as pymavlink then :func:`sensors_from_messages` (MAVLink 2 trailing zeros restored)."""
     n = buf.shape[0]
     wire = np.empty(17, dtype=np.float32)
+    odom = np.empty(_ODOMETRY_LEN, dtype=np.uint8)
+    rpm = np.empty(_RAW_RPM_LEN, dtype=np.uint8)
     time_usec = np.int64(-1)
     seen = 0
     pos = 0
     for k in range(5):
-        if pos + 12 > n or buf[pos] != 0xFD or buf[pos + 2] != 0:   # STX v2, no incompat flags
-            return -1
-        plen = np.int64(buf[pos + 1])
-        end = pos + 10 + plen
-        if end + 2 > n or buf[pos + 5] != sysid or buf[pos + 6] != compid:
-            return -1
-        msgid = np.int64(buf[pos + 7]) | (np.int64(buf[pos + 8]) << 8) | (np.int64(buf[pos + 9]) << 16)
-        full, want, extra = _RAW_RPM_LEN, _MSG_ID_RAW_RPM, _CRC_EXTRA_RAW_RPM
         if k == 0:
-            full, want, extra = _ODOMETRY_LEN, _MSG_ID_ODOMETRY, _CRC_EXTRA_ODOMETRY
-        if msgid != want or plen > full:
-            return -1
-        crc = x25_byte(x25(buf, pos + 1, end, 0xFFFF), extra)
-        if buf[end] != (crc & 0xFF) or buf[end + 1] != (crc >> 8):
-            return -1
-        payload = np.zeros(full, dtype=np.uint8)
-        payload[:plen] = buf[pos + 10:end]
-        if k == 0:
-            if payload[228] != 1 or payload[229] != 1:
-                return -1
-            time_usec = payload[0:8].copy().view(np.int64)[0]
-            wire[0:13] = payload[8:60].copy().view(np.float32)
+            end = read_frame_v2(buf, pos, n, _MSG_ID_ODOMETRY, _CRC_EXTRA_ODOMETRY, _ODOMETRY_LEN, odom)
         else:
-            i = payload[4]
+            end = read_frame_v2(buf, pos, n, _MSG_ID_RAW_RPM, _CRC_EXTRA_RAW_RPM, _RAW_RPM_LEN, rpm)
+        if end < 0 or buf[pos + 5] != sysid or buf[pos + 6] != compid:
+            return -1
+        if k == 0:
+            if odom[228] != 1 or odom[229] != 1:
+                return -1
+            time_usec = odom[0:8].copy().view(np.int64)[0]
+            wire[0:13] = odom[8:60].copy().view(np.float32)
+        else:
+            i = rpm[4]
             if i > 3 or seen & (1 << i):
                 return -1
             seen |= 1 << i
-            wire[WS_RPM1 + i] = payload[0:4].copy().view(np.float32)[0]
-        pos = end + 2
+            wire[WS_RPM1 + i] = rpm[0:4].copy().view(np.float32)[0]
+        pos = end
     if pos != n or seen != 0b1111 or time_usec < 0:
         return -1
     out[:] = wire

@@ -53,7 +53,6 @@ N_WIRE_ACTUATORS = 4
 RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
 
 # MAVLink constants used by the packer (common.xml; checked against pymavlink in the tests)
-MAVLINK_STX_V2 = 0xFD
 MSG_ID_ODOMETRY = 331
 CRC_EXTRA_ODOMETRY = 91
 MSG_ID_RAW_RPM = 339
@@ -148,7 +147,7 @@ def pack_sensor_datagram(wire, time_usec, seq, sysid, compid, out):
     payload[228] = MAV_FRAME_LOCAL_NED   # frame_id
     payload[229] = MAV_FRAME_LOCAL_NED   # child_frame_id (velocity frame)
     pos = frame_v2(out, 0, payload, ODOMETRY_PAYLOAD_LEN, seq, sysid, compid,
-                 MSG_ID_ODOMETRY, CRC_EXTRA_ODOMETRY)
+                   MSG_ID_ODOMETRY, CRC_EXTRA_ODOMETRY)
     rpm = np.empty(1, dtype=np.float32)
     small = np.zeros(5, dtype=np.uint8)
     for i in range(4):

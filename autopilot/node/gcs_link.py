@@ -60,7 +60,7 @@ class GcsLink:
 
     def broadcast_msg(self, msg) -> None:
         """Pack ``msg`` once on this link's sequence and send it to every target."""
-        self.broadcast(pack_next(msg, self.mav))
+        self.broadcast_msgs((msg,))
 
     def broadcast_msgs(self, msgs) -> None:
         """Pack ``msgs`` in order on this link's sequence and send them to every target, in as

@@ -61,8 +61,8 @@ def _good(msgs: list, stats: dict) -> list:
 def holds_message(data: bytes, msg_ids) -> bool:
     """Whether the datagram ``data`` holds a frame of one of ``msg_ids`` (message ids), read from
     the frames' headers alone (no checksum, no decoding: 0.4 us a frame here, against 20 us and
-    more for pymavlink to decode a message). Bytes that do not frame as MAVLink 1 or 2 count as holding one, so that whatever is
-    odd still reaches the parser and its drop counters."""
+    more for pymavlink to decode a message). Bytes that do not frame as MAVLink 1 or 2 count as
+    holding one, so that whatever is odd still reaches the parser and its drop counters."""
     pos, n = 0, len(data)
     while pos < n:
         stx = data[pos]

@@ -323,11 +323,12 @@ class Sitl:
 
 
 MAX_COUNT = 64
+"""At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
 COMPILE_WAIT_S = 150.0
 """Longest wait for the first pair's kernels before the rest of a fleet starts (Fleet.start);
 one pair compiles in 20-60 s on 2 cores."""
 COMPILE_POLL_S = 0.2
-"""At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
+"""s between two looks at the first autopilot's simulator port during that wait."""
 
 
 def check_count(count: int, first: int = 0) -> int:
