@@ -168,14 +168,39 @@ def cache_dir() -> Path:
     return cache_base() / source_hash()
 
 
-def is_warm() -> bool:
-    """Whether the kernels of this version of the sources were compiled before (the cache
-    directory of :func:`source_hash` holds numba index files): a process start then loads
-    machine code instead of compiling for 20-40 s."""
+# The kernels each SITL process calls first (the autopilot's control step, the plant's world
+# step): compiled, they pull in the kernels they call. Paths relative to the project root.
+WARM_PROBES = ("autopilot/core/step.py", "sitl_plant/world.py")
+
+
+def numba_subdir(source: Path) -> str:
+    """The subdirectory of the cache directory where numba keeps the kernels of ``source``.
+
+    numba keeps one per *directory path* of the source (``<dir name>_<sha1 of the path>``,
+    ``numba.core.caching.UserProvidedCacheLocator``), so two checkouts of the same sources
+    share the :func:`source_hash` directory but not these subdirectories."""
+    from numba.core.caching import UserProvidedCacheLocator
+
+    return UserProvidedCacheLocator.get_suitable_cache_subpath(os.path.abspath(source))
+
+
+def is_warm(root: Path | None = None) -> bool:
+    """Whether the kernels of this checkout's sources were compiled before: numba's index of
+    each of :data:`WARM_PROBES` is in this checkout's subdirectory of :func:`cache_dir`, so a
+    process start loads machine code instead of compiling for 20-60 s.
+
+    Another checkout of the same sources (a CI clone) does not count: numba compiles again
+    for each checkout's paths (round 10: the fleet read warm and 16 processes compiled)."""
     if os.environ.get("FTSITL_NUMBA_CACHE", "").lower() == "off":
         return False
+    root = root or project_root()
     try:
-        return any(cache_dir().rglob("*.nbi"))
+        base = cache_dir()
+        for probe in WARM_PROBES:
+            source = root / probe
+            if not any((base / numba_subdir(source)).glob(f"{source.stem}.*.nbi")):
+                return False
+        return True
     except OSError:
         return False
 

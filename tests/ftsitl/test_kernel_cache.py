@@ -95,15 +95,43 @@ def test_other_caches_are_pruned_only_when_old(tmp_path, monkeypatch):
     assert keep.exists() and fresh.exists() and not old.exists()
 
 
-def test_is_warm_once_this_versions_cache_holds_an_index(tmp_path, monkeypatch):
+def _index(directory, stem):
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / f"{stem}.kernel-10.py311.nbi").write_bytes(b"")
+
+
+def test_is_warm_once_this_checkouts_kernels_of_this_version_hold_their_indexes(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    root = kc.project_root()
+    probes = [root / p for p in kc.WARM_PROBES]
     assert not kc.is_warm()                                   # nothing compiled for this hash
-    (tmp_path / "0123456789abcdef" / "autopilot_x").mkdir(parents=True)
-    (tmp_path / "0123456789abcdef" / "autopilot_x" / "k.py311.nbi").write_bytes(b"")
-    assert not kc.is_warm()                                   # another version's cache
-    here = tmp_path / kc.source_hash() / "autopilot_x"
-    here.mkdir(parents=True)
-    (here / "k.py311.nbi").write_bytes(b"")
+    for probe in probes:                                      # another version's cache
+        _index(tmp_path / "0123456789abcdef" / kc.numba_subdir(probe), probe.stem)
+    assert not kc.is_warm()
+    here = tmp_path / kc.source_hash()
+    for probe in probes:                                      # another checkout of this version
+        other = tmp_path / "clone" / probe.relative_to(root)
+        _index(here / kc.numba_subdir(other), probe.stem)
+    assert not kc.is_warm()
+    _index(here / kc.numba_subdir(probes[0]), probes[0].stem)  # this checkout's autopilot only
+    assert not kc.is_warm()
+    _index(here / kc.numba_subdir(probes[1]), probes[1].stem)
     assert kc.is_warm()
     monkeypatch.setenv("FTSITL_NUMBA_CACHE", "off")
     assert not kc.is_warm()
+
+
+def test_numba_subdir_is_where_numba_caches_a_kernel_of_that_file(tmp_path):
+    """Compiles a tiny cached kernel in a fresh module and finds its index where
+    :func:`kc.numba_subdir` says (numba's own layout, not a copy of it)."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "pkg" / "tinykernel.py"
+    src.parent.mkdir()
+    src.write_text("import numba\n\n@numba.njit(cache=True)\ndef twice(x):\n    return 2 * x\n")
+    cache = tmp_path / "cache"
+    env = {**__import__("os").environ, "NUMBA_CACHE_DIR": str(cache)}
+    subprocess.run([sys.executable, "-c", "import tinykernel; assert tinykernel.twice(2) == 4"],
+                   cwd=src.parent, env=env, check=True, timeout=120)
+    assert list((cache / kc.numba_subdir(src)).glob("tinykernel.twice-*.nbi"))
