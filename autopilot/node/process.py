@@ -27,7 +27,7 @@ from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import parse_datagram
 from ftsitl.mavlink.ports import PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance, gcs_links
 from ftsitl.mavlink.text import c_string, statustexts
-from ftsitl.node import run_report
+from ftsitl.node import poller, run_report, wait_ms
 
 from ..flight.datalink import DatalinkFailsafe
 from ..flight.geofence import PositionLimits
@@ -184,34 +184,45 @@ class AutopilotNode:
         self._schedule = [[1.0, now, self._send_heartbeat]]   # wall clock; telemetry runs on sim time
         self._next_housekeeping = now
         sim = self.sim
-        socks = [sim.sock] + [ln.sock for ln in self.links]
+        poll = poller(sim.sock, *(ln.sock for ln in self.links))   # (fd, events) of the ready
+        sim_poll = poller(sim.sock)
+        sim_ready = [(sim.sock.fileno(), select.POLLIN)]
         spin_end = now
         spin = SpinWindow(self.spin_s)
+        queued = True   # whether the simulator socket may hold a datagram (False: a look found none)
         while not self._stop:
-            try:
-                data, addr = sim.recv()
-            except BlockingIOError:
+            if queued:
+                try:
+                    data, addr = sim.recv()
+                except BlockingIOError:
+                    queued = False
+                except OSError:
+                    continue
+            if not queued:   # look, do not read: an empty read raises (ftsitl.node.poller)
                 now = time.monotonic()
                 if now < spin_end:
                     os.sched_yield()   # let the other side run if it shares this core
+                    queued = bool(sim_poll(0))
                     continue
                 if now >= self._next_housekeeping:
                     self._housekeeping(now)
                 timeout = self._next_due(now) - now
                 try:
-                    ready = select.select(socks, [], [], max(0.0, min(timeout, MAX_WAIT_S)))[0]
+                    ready = poll(wait_ms(min(timeout, MAX_WAIT_S)))
                 except InterruptedError:
                     ready = ()
                 now = time.monotonic()
-                if ready != [sim.sock] or now >= self._next_housekeeping:
+                if ready != sim_ready or now >= self._next_housekeeping:
                     self._housekeeping(now)   # a timer or a ground station, or due
-                continue
-            except OSError:
+                queued = bool(ready) and (ready == sim_ready or bool(sim_poll(0)))
                 continue
             sample = starts_sensor_set(data)
             if sample:
                 spin.sample(time.monotonic())
             while starts_sensor_set(data):   # step only the newest of queued samples
+                if not sim_poll(0):
+                    queued = False
+                    break
                 try:
                     nxt, nxt_addr = sim.recv()
                 except (BlockingIOError, OSError):

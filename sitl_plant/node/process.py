@@ -25,7 +25,7 @@ from ftsitl.mavlink.datagram import new_parser, pack_next, parse_datagram
 from ftsitl.mavlink.ports import PLANT_COMPID, PLANT_PORT_BASE, SIM_PORT_BASE, check_instance
 from ftsitl.mavlink.signing import SIGNED, advance_timestamp, sign_outgoing, stop_signing
 from ftsitl.mavlink.text import statustexts
-from ftsitl.node import Budget, Peers, run_report, send_to, udp_socket
+from ftsitl.node import Budget, Peers, poller, run_report, send_to, udp_socket, wait_ms
 
 from ..sim_params import SimParams
 from ..wire import hil_state_quaternion_fields
@@ -124,6 +124,7 @@ class PlantNode:
         self.mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=self.compid)
         self.parser = new_parser()
         self.sock = self.link.sock = udp_socket(self.host, self.port, RCVBUF_BYTES)
+        self._look = poller(self.sock)   # (fd, events) if a datagram is queued (ftsitl.node.poller)
         self.port = self.sock.getsockname()[1]
         self.param_protocol = ParamProtocol(self.params, self.mav, self.stats)
         self._boot_snapshot = self.world.snapshot()     # what a reboot goes back to
@@ -225,15 +226,17 @@ class PlantNode:
         link = self.link
         sent = link.sent_at
         next_resend = sent + RESEND_S
-        spin_end = sent + self.spin_s if self._poll_paced() else sent
+        spin = self._poll_paced()
+        spin_end = sent + self.spin_s if spin else sent
         sock = self.sock
+        look = self._look
+        queued = spin and bool(look(0))   # paced, the answer is never back yet: wait at once
         while not self._stop:
-            try:
-                data, addr = sock.recvfrom(4096)
-            except BlockingIOError:
+            if not queued:   # look, do not read: an empty read raises (ftsitl.node.poller)
                 now = time.monotonic()
                 if now < spin_end:
                     os.sched_yield()   # let the other side run if it shares this core
+                    queued = bool(look(0))
                     continue
                 self._periodic(now)   # a hold set now applies from the next tick on
                 if not self._ap_silent and now - sent > self.ap_timeout:
@@ -251,7 +254,15 @@ class PlantNode:
                     link.sent_at = sent   # keep measuring silence from the first send
                     next_resend = now + RESEND_S
                 timeout = min(next_resend, self._next_hb) - now
-                select.select([sock], [], [], max(0.0, min(timeout, MAX_WAIT_S)))
+                try:
+                    queued = bool(look(wait_ms(min(timeout, MAX_WAIT_S))))
+                except InterruptedError:
+                    pass
+                continue
+            try:
+                data, addr = sock.recvfrom(4096)
+            except BlockingIOError:
+                queued = False
                 continue
             except OSError:
                 continue   # ICMP port unreachable from an earlier send: the peer is gone
@@ -260,6 +271,7 @@ class PlantNode:
                 if link.last_answer is not None and self.tick > 0:
                     self._count_wait(time.monotonic() - sent)
                 return True
+            queued = bool(look(0))
         return False
 
     def _count_wait(self, wait: float) -> None:
@@ -338,6 +350,7 @@ class PlantNode:
             return
         if not ready:
             return
+        look = self._look
         for _ in range(256):
             try:
                 data, addr = sock.recvfrom(4096)
@@ -346,6 +359,8 @@ class PlantNode:
             except OSError:
                 continue
             self._on_datagram(data, addr)
+            if not look(0):   # nothing more queued: no read that raises
+                return
 
     def set_speed(self, speed: float) -> None:
         """Change the pacing factor (SIM_SPEEDUP); 0 = unpaced, allowed in lockstep only."""

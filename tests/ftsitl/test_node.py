@@ -8,7 +8,7 @@ import socket
 
 import pytest
 
-from ftsitl.node import Budget, Peers, PortInUse, run_report, send_to, udp_socket
+from ftsitl.node import Budget, Peers, PortInUse, poller, run_report, send_to, udp_socket, wait_ms
 
 
 def test_peers_keep_first_heard_order_and_a_full_table_keeps_its_peers():
@@ -105,3 +105,26 @@ def test_budget_refills_at_its_rate_and_keeps_senders_apart():
     assert b.spend("a", 20.0, 10.0) and not b.spend("a", 0.5, 10.0)  # full again, no more than burst
     b.spend("c", 1.0, 11.0)                                 # a third sender: the idle one ("b") goes
     assert b.spend("b", 20.0, 11.0) and b.refused == 3
+
+
+def test_poller_looks_without_reading_and_waits_in_whole_milliseconds():
+    import time
+
+    a, b = udp_socket("127.0.0.1", 0), udp_socket("127.0.0.1", 0)
+    try:
+        look, look_a = poller(a, b), poller(a)
+        assert look(0) == [] and look_a(0) == []
+        t0 = time.monotonic()
+        assert look(wait_ms(0.002)) == []              # a wait that times out
+        assert time.monotonic() - t0 >= 0.0015
+        send_to(b, b"x", a.getsockname())
+        assert look(wait_ms(1.0)) == [(a.fileno(), select.POLLIN)]
+        assert look_a(0) == [(a.fileno(), select.POLLIN)]  # a look does not consume it
+        assert a.recvfrom(64)[0] == b"x"
+        assert look(0) == []
+        send_to(a, b"y", b.getsockname())
+        assert look_a(0) == [] and look(0) == [(b.fileno(), select.POLLIN)]
+    finally:
+        a.close()
+        b.close()
+    assert wait_ms(-1.0) == 0.0 and wait_ms(0.25) == 250.0
