@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.datagram import new_parser, pack_next
-from ftsitl.node import Peers, send_to, udp_socket
+from ftsitl.node import Peers, poller, send_to, udp_socket
 
 GCS_BATCH = 64
 """Datagrams read from one link per drain, so a flood on one link cannot starve the rest."""
@@ -31,6 +31,7 @@ class GcsLink:
     def __init__(self, host: str, local_port: int, remote: tuple | None, sysid: int = 1, compid: int = 1):
         self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)   # this link's sequence
         self.sock = udp_socket(host, local_port)
+        self.look = poller(self.sock)   # (fd, events) if a datagram is queued (ftsitl.node.poller)
         self.local = self.sock.getsockname()
         self.remote = remote
         self.peers = Peers()

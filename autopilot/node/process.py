@@ -384,6 +384,8 @@ class AutopilotNode:
     # ------------------------------------------------------------------ ground-station links
     def _drain_gcs(self, ln):
         for _ in range(GCS_BATCH):
+            if not ln.look(0):   # nothing queued: no read that raises (ftsitl.node.poller)
+                return
             try:
                 data, addr = ln.recv()
             except BlockingIOError:
