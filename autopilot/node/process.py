@@ -182,6 +182,7 @@ class AutopilotNode:
     def _loop(self):
         now = time.monotonic()
         self._schedule = [[1.0, now, self._send_heartbeat]]   # wall clock; telemetry runs on sim time
+        self._timers_due = now   # the earliest of the schedule's times (kept by _housekeeping)
         self._next_housekeeping = now
         sim = self.sim
         poll = poller(sim.sock, *(ln.sock for ln in self.links))   # (fd, events) of the ready
@@ -240,7 +241,7 @@ class AutopilotNode:
                 self._housekeeping(now)
 
     def _next_due(self, now):
-        return min(min(s[1] for s in self._schedule), self.sensors.deadline())
+        return min(self._timers_due, self.sensors.deadline())
 
     def _housekeeping(self, now):
         self._next_housekeeping = now + HOUSEKEEPING_S
@@ -262,6 +263,7 @@ class AutopilotNode:
             if now >= item[1]:
                 item[1] = max(item[1] + item[0], now)
                 item[2]()
+        self._timers_due = min(item[1] for item in self._schedule)
         for out in self.commands.tick(now):
             self._deliver(out, None)
         for out in self.missions.tick(now):

@@ -29,7 +29,7 @@ from ftsitl.node import Budget, Peers, poller, run_report, send_to, udp_socket, 
 
 from ..sim_params import SimParams
 from ..wire import hil_state_quaternion_fields
-from . import checkpoint
+from . import checkpoint as ckpt
 from .events import EventSchedule, injection
 from .params_protocol import PARAM_MESSAGES, ParamProtocol
 from .sim_link import TICK_US, SensorLink
@@ -103,6 +103,7 @@ class PlantNode:
         self.trust = PlantTrust(self.ap_addr)
         self.budget = Budget(BUDGET_RATE, BUDGET_BURST)
         self._checkpoint_path = checkpoint
+        self._checkpoint = ckpt.Checkpoint(checkpoint) if checkpoint else None
         self._checkpoint_failed = False
         self._reboot_pending = False
 
@@ -143,6 +144,8 @@ class PlantNode:
                     self._state_log.close()
                 if self.topics is not None:
                     self.topics.close()
+                if self._checkpoint is not None:
+                    self._checkpoint.close()
                 self.sock.close()
                 self.stats["ticks"] = self.tick
                 self.stats["crashed"] = self.world.crashed
@@ -151,7 +154,7 @@ class PlantNode:
 
     def _resume(self):
         """``--checkpoint``: go on from the saved world, if there is one."""
-        tick, why = checkpoint.load(self._checkpoint_path, self.world)
+        tick, why = ckpt.load(self._checkpoint_path, self.world)
         if why:
             self._say(why)
         if tick is not None:
@@ -163,7 +166,7 @@ class PlantNode:
 
     def _save_checkpoint(self):
         try:
-            checkpoint.save(self._checkpoint_path, self.world, self.tick)
+            self._checkpoint.save(self.world, self.tick)
         except OSError as e:
             if not self._checkpoint_failed:
                 self._checkpoint_failed = True
@@ -200,7 +203,7 @@ class PlantNode:
                 return   # stopped
             self.world.advance(link.command, self.steps_per_tick)
             self.tick += 1
-            if self._checkpoint_path and self.tick % checkpoint.EVERY_TICKS == 0:
+            if self._checkpoint_path and self.tick % ckpt.EVERY_TICKS == 0:
                 self._save_checkpoint()
             if self.world.crashed and not self._crash_logged:
                 self._crash_logged = True

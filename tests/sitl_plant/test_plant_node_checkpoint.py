@@ -47,3 +47,41 @@ def test_missing_or_bad_checkpoints(tmp_path):
         tick, why = checkpoint.load(bad, w)
         assert tick is None and "not usable" in why
     assert np.array_equal(w.state, before)               # nothing half restored
+
+
+def test_later_saves_write_the_two_slots_in_turn_and_a_torn_slot_falls_back_to_the_other(tmp_path):
+    w = _world()
+    hover = w.nominal_airframe.hover_rotor_speed
+    path = tmp_path / "plant.checkpoint"
+    ck = checkpoint.Checkpoint(path)
+    inode = None
+    try:
+        for tick in (50, 100, 150):
+            w.advance([hover] * 4, 2)
+            ck.save(w, tick)
+            if inode is None:
+                inode = path.stat().st_ino            # the first save replaced the file
+        assert path.stat().st_ino == inode            # the later ones wrote in place
+        assert sorted(os.listdir(tmp_path)) == ["plant.checkpoint"]
+        assert checkpoint.load(path, _world(seed=5)) == (150, None)   # slot 0 (saves 1 and 3)
+        raw = bytearray(path.read_bytes())
+        raw[checkpoint.HEADER.size + 10] ^= 0xFF      # slot 0 torn, as by a kill while writing
+        path.write_bytes(bytes(raw))
+        assert checkpoint.load(path, _world(seed=5)) == (100, None)   # slot 1, 0.1 s older
+        raw[checkpoint.SLOT_BYTES + checkpoint.HEADER.size + 3] ^= 0xFF
+        path.write_bytes(bytes(raw))
+        tick, why = checkpoint.load(path, _world(seed=5))
+        assert tick is None and "not usable" in why and "checksum" in why
+    finally:
+        ck.close()
+
+
+def test_a_file_of_the_first_format_still_loads_and_a_long_snapshot_is_saved_in_it(tmp_path, monkeypatch):
+    a = _world()
+    path = tmp_path / "plant.checkpoint"
+    path.write_text(json.dumps({"tick": 7, "world": a.snapshot()}))     # plain JSON, round 10
+    assert checkpoint.load(path, _world(seed=5)) == (7, None)
+    monkeypatch.setattr(checkpoint, "SLOT_BYTES", 64)                   # the snapshot does not fit
+    checkpoint.save(path, a, 9)
+    assert json.loads(path.read_text())["tick"] == 9
+    assert checkpoint.load(path, _world(seed=5)) == (9, None)
