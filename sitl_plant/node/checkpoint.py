@@ -12,9 +12,10 @@ The file holds two slots of :data:`SLOT_BYTES`, written in turn: each is a heade
 (:data:`MAGIC`, the CRC-32 and length of the JSON, the save's sequence number) then the JSON.
 A process's first save writes the whole file atomically (:func:`ftsitl.files.write_atomic`,
 slot 0 alone), so the file from before stays whole until then; the later saves ``pwrite`` one
-slot in place on the open file, a single system call (an atomic replace costs about 300 us of
-CPU on ext4, 10 times a second for every plant of a fleet). A kill during a slot's write
-leaves that slot failing its CRC, and :func:`load` takes the other one, 0.1 s older. Nothing
+slot in place on the open file: 25-30 us of CPU a save with the JSON, where an atomic replace
+costs about 300 us on ext4, 10 times a second for every plant of a fleet. A kill during a slot's write
+leaves that slot failing its CRC, and :func:`load` takes the other one, 0.1 s older. A FILE
+removed or replaced while the plant runs is written afresh at the next save. Nothing
 is fsynced: a process kill loses nothing the kernel has. A snapshot too long for a slot is
 saved as the plain JSON of the first format (which :func:`load` still reads: a file that
 begins with ``{``), atomically.
@@ -58,6 +59,8 @@ class Checkpoint:
             write_atomic(self.path, payload, fsync=False)   # the first format: plain JSON
             return
         slot = _slot(payload, self._seq)
+        if self._fd is not None and os.fstat(self._fd).st_nlink == 0:
+            self.close()                                     # FILE was removed or replaced
         if self._fd is None:
             write_atomic(self.path, slot, fsync=False)       # slot 0 alone, atomically
             self._fd = os.open(self.path, os.O_WRONLY)

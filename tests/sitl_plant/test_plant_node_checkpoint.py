@@ -72,6 +72,9 @@ def test_later_saves_write_the_two_slots_in_turn_and_a_torn_slot_falls_back_to_t
         path.write_bytes(bytes(raw))
         tick, why = checkpoint.load(path, _world(seed=5))
         assert tick is None and "not usable" in why and "checksum" in why
+        path.unlink()                                 # removed while the plant runs
+        ck.save(w, 200)
+        assert checkpoint.load(path, _world(seed=5)) == (200, None)
     finally:
         ck.close()
 
