@@ -382,7 +382,8 @@ class Fleet:
     def sysids(self) -> list[int]:
         return [s.sysid for s in self.sitls]
 
-    def start(self, compile_wait_s: float = COMPILE_WAIT_S, stopping=lambda: False) -> "Fleet":
+    def start(self, compile_wait_s: float = COMPILE_WAIT_S, stopping=lambda: False,
+              cold: bool | None = None) -> "Fleet":
         """Start every pair (autopilot, then plant); if one cannot start, stop those started.
 
         While this version's kernels are not compiled yet (:func:`ftsitl.kernel_cache.is_warm`)
@@ -391,8 +392,10 @@ class Fleet:
         gone, or ``compile_wait_s`` has passed: the kernels are compiled once, and the other
         processes load them. Sixteen processes compiling at once on 2 cores left 8 vehicles
         unready after 180 s (round 10: the fleet bench's unexplained start failures).
-        ``stopping()`` true (a signal came) ends that wait at once, and no other pair starts."""
-        cold = self.compiles_first()
+        ``stopping()`` true (a signal came) ends that wait at once, and no other pair starts.
+        ``cold``: the caller's :meth:`compiles_first` answer (None: asked here)."""
+        if cold is None:
+            cold = self.compiles_first()
         try:
             for k, s in enumerate(self.sitls):
                 if k > 0 and cold and stopping():
@@ -490,10 +493,11 @@ def run_sitl(args) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     sysids = fleet.sysids
     try:
-        if fleet.compiles_first():
+        cold = fleet.compiles_first()
+        if cold:
             print(f"groundstation sitl: first run of this version: vehicle {sysids[0]} compiles the "
                   "flight kernels (numba, once, 20-60 s), then the others start", flush=True)
-        fleet.start(stopping=lambda: stop["now"])
+        fleet.start(stopping=lambda: stop["now"], cold=cold)
         who = (f"instance {args.instance}" if count == 1 else
                f"{count} vehicles, instances {args.instance}..{args.instance + count - 1} "
                f"(sysids {sysids[0]}..{sysids[-1]})")
