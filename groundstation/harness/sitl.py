@@ -390,12 +390,10 @@ class Fleet:
         a fleet of several starts its first pair alone, and the others once that autopilot has
         bound its simulator port (which it does after compiling, ``AutopilotNode.run``), it is
         gone, or ``compile_wait_s`` has passed: the kernels are compiled once, and the other
-        processes load them. Sixteen processes compiling at once on 2 cores left 8 vehicles
-        unready after 180 s (round 10: the fleet bench's unexplained start failures).
-        ``stopping()`` true (a signal came) ends that wait at once, and no other pair starts.
-        ``cold``: the caller's :meth:`compiles_first` answer (None: asked here)."""
-        if cold is None:
-            cold = self.compiles_first()
+        processes load them (16 compiling at once on 2 cores: 8 vehicles unready after 180 s,
+        round 10). ``stopping()`` true (a signal came) ends that wait at once, and no other pair
+        starts. ``cold``: the caller's :meth:`compiles_first` answer (None: asked here)."""
+        cold = self.compiles_first() if cold is None else cold
         try:
             for k, s in enumerate(self.sitls):
                 if k > 0 and cold and stopping():

@@ -213,7 +213,7 @@ def test_every_command(vehicle):
                  and math.dist((m.x, m.y, m.z), (1.0, 0.0, -2.0)) < 0.3, 20, "the reposition point")
         sp = link.mav.set_position_target_local_ned_encode(0, 1, 1, R.MAV_FRAME_LOCAL_NED, 0b110111111000,
                                                            0.0, 0.5, -2.0, 0, 0, 0, 0, 0, 0, 0, 0)
-        end = time.monotonic() + 20                     # an offboard stream (5 Hz) until the point
+        end = time.monotonic() + 20                     # an offboard stream until the point
 
         def there():
             m = link.last.get("LOCAL_POSITION_NED")
@@ -221,7 +221,7 @@ def test_every_command(vehicle):
         while not there():
             assert time.monotonic() < end, "never reached the setpoint"
             link.send(sp)
-            link.spin(0.2)
+            link.spin(0.05)   # 20 Hz wall, 5 Hz of simulation time at 4x (COM_OF_LOSS_T 1 s sim)
         t_stop = time.monotonic()                       # the stream stops: PX4's offboard loss, Hold
         wait_text(link, lambda s: s.text == "Failsafe: offboard setpoints lost -> AUTO.LOITER", 10,
                   "offboard loss", since=t_stop)
