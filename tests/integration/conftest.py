@@ -64,10 +64,10 @@ class ProcessPair(SitlVehicle):
         except ParamNotFound as e:
             raise AssertionError(f"{e}\n{self.stderr()}") from None
 
-    def wait_text(self, match, timeout) -> StatusText:
-        """The next whole STATUSTEXT satisfying ``match(text)`` (AssertionError with the logs
-        when none came within ``timeout`` s)."""
-        st = self.gcs.wait_statustext(lambda s: match(s.text), timeout)
+    def wait_text(self, match, timeout, since=None) -> StatusText:
+        """The next whole STATUSTEXT satisfying ``match(text)``, received from ``since`` (link
+        clock; default now) on (AssertionError with the logs when none came within ``timeout`` s)."""
+        st = self.gcs.wait_statustext(lambda s: match(s.text), timeout, since=since)
         assert st is not None, "no such STATUSTEXT:\n" + self.stderr()
         return st
 

@@ -24,13 +24,17 @@ def _held_at(ln, tick):
 
 
 def _release(ln):
+    """Releases the held plant; returns the link clock before, from when the FDD's text counts
+    (unpaced, it can come with the PARAM_VALUE of the release, before _fdd_text looks)."""
+    t0 = ln.gcs.clock()
     pv = ln.gcs.param_set("SIM_HOLD_TICK", -1, target_component=PLANT_COMPID,
                           param_type=mavlink2.MAV_PARAM_TYPE_REAL32, tries=6)   # through the autopilot
     assert pv.value == -1.0
+    return t0
 
 
-def _fdd_text(ln, rotor, timeout=20.0):
-    m = ln.wait_text(lambda text: text.startswith(f"FDD: rotor {rotor} lost"), timeout)
+def _fdd_text(ln, rotor, since, timeout=20.0):
+    m = ln.wait_text(lambda text: text.startswith(f"FDD: rotor {rotor} lost"), timeout, since=since)
     assert re.match(rf"FDD: rotor {rotor} lost, FT control from t=1\.\d+s", m.text), m.text
     assert m.severity == mavlink2.MAV_SEVERITY_CRITICAL
     hb = ln.gcs.wait_heartbeat(3.0)
@@ -57,8 +61,7 @@ def test_failure_for_the_plant_passes_only_through_the_autopilot_with_failure_in
     ln.gcs.param_set("SYS_FAILURE_EN", 1, param_type=mavlink2.MAV_PARAM_TYPE_INT32)
     assert inject().result == mavlink2.MAV_RESULT_ACCEPTED
     assert ln.plant_param("SIM_ROT3_EFF").value == 0.0
-    _release(ln)
-    _fdd_text(ln, 3)
+    _fdd_text(ln, 3, since=_release(ln))
 
 
 def test_failure_sent_to_the_autopilot_is_forwarded_only_when_enabled(link_factory):
@@ -78,6 +81,5 @@ def test_failure_sent_to_the_autopilot_is_forwarded_only_when_enabled(link_facto
     # parameters of the plant through the autopilot's routing
     routed = ln.plant_param("SIM_ROT1_EFF", via_autopilot=True)
     assert routed.component == PLANT_COMPID and routed.value == 0.0
-    _release(ln)
-    _fdd_text(ln, 1)
+    _fdd_text(ln, 1, since=_release(ln))
     assert "injected: rotor(s) 1 effectiveness 0" in ln.log("plant")
