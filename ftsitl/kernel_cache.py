@@ -176,12 +176,14 @@ WARM_PROBES = ("autopilot/core/step.py", "sitl_plant/world.py")
 def numba_subdir(source: Path) -> str:
     """The subdirectory of the cache directory where numba keeps the kernels of ``source``.
 
-    numba keeps one per *directory path* of the source (``<dir name>_<sha1 of the path>``,
-    ``numba.core.caching.UserProvidedCacheLocator``), so two checkouts of the same sources
-    share the :func:`source_hash` directory but not these subdirectories."""
-    from numba.core.caching import UserProvidedCacheLocator
-
-    return UserProvidedCacheLocator.get_suitable_cache_subpath(os.path.abspath(source))
+    numba keeps one per *directory path* of the source: ``<dir name>_<sha1 of the path>``
+    (``numba.core.caching.UserProvidedCacheLocator.get_suitable_cache_subpath``), so two
+    checkouts of the same sources share the :func:`source_hash` directory but not these
+    subdirectories. Computed here as numba does, since importing numba to ask it would add
+    0.6 s to a ground station's start; ``tests/ftsitl/test_kernel_cache.py`` checks the two
+    agree and finds a real kernel's index there."""
+    directory = os.path.dirname(os.path.abspath(source))
+    return f"{os.path.basename(directory)}_{hashlib.sha1(directory.encode()).hexdigest()}"
 
 
 def is_warm(root: Path | None = None) -> bool:

@@ -135,3 +135,7 @@ def test_numba_subdir_is_where_numba_caches_a_kernel_of_that_file(tmp_path):
     subprocess.run([sys.executable, "-c", "import tinykernel; assert tinykernel.twice(2) == 4"],
                    cwd=src.parent, env=env, check=True, timeout=120)
     assert list((cache / kc.numba_subdir(src)).glob("tinykernel.twice-*.nbi"))
+    from numba.core.caching import UserProvidedCacheLocator
+
+    for probe in [src] + [kc.project_root() / p for p in kc.WARM_PROBES]:
+        assert kc.numba_subdir(probe) == UserProvidedCacheLocator.get_suitable_cache_subpath(str(probe))
