@@ -187,7 +187,8 @@ class AutopilotNode:
         sim = self.sim
         poll = poller(sim.sock, *(ln.sock for ln in self.links))   # (fd, events) of the ready
         sim_poll = poller(sim.sock)
-        sim_ready = [(sim.sock.fileno(), select.POLLIN)]
+        sim_fd = sim.sock.fileno()
+        sim_ready = [(sim_fd, select.POLLIN)]
         spin_end = now
         spin = SpinWindow(self.spin_s)
         queued = True   # whether the simulator socket may hold a datagram (False: a look found none)
@@ -215,7 +216,7 @@ class AutopilotNode:
                 now = time.monotonic()
                 if ready != sim_ready or now >= self._next_housekeeping:
                     self._housekeeping(now)   # a timer or a ground station, or due
-                queued = bool(ready) and (ready == sim_ready or bool(sim_poll(0)))
+                queued = any(fd == sim_fd for fd, _ in ready)
                 continue
             sample = starts_sensor_set(data)
             if sample:

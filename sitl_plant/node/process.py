@@ -102,7 +102,6 @@ class PlantNode:
         self._peers = Peers()
         self.trust = PlantTrust(self.ap_addr)
         self.budget = Budget(BUDGET_RATE, BUDGET_BURST)
-        self._checkpoint_path = checkpoint
         self._checkpoint = ckpt.Checkpoint(checkpoint) if checkpoint else None
         self._checkpoint_failed = False
         self._reboot_pending = False
@@ -129,7 +128,7 @@ class PlantNode:
         self.port = self.sock.getsockname()[1]
         self.param_protocol = ParamProtocol(self.params, self.mav, self.stats)
         self._boot_snapshot = self.world.snapshot()     # what a reboot goes back to
-        if self._checkpoint_path:
+        if self._checkpoint is not None:
             self._resume()
         mode = "lockstep" if self.lockstep else "real time"
         self._say(f"sysid {self.sysid} compid {self.compid} on udp {self.host}:{self.port}, "
@@ -154,14 +153,14 @@ class PlantNode:
 
     def _resume(self):
         """``--checkpoint``: go on from the saved world, if there is one."""
-        tick, why = ckpt.load(self._checkpoint_path, self.world)
+        tick, why = ckpt.load(self._checkpoint.path, self.world)
         if why:
             self._say(why)
         if tick is not None:
             self.tick = tick
             self.events.skip_to(tick)
             self.stats["resumed_at_tick"] = tick
-            self._say(f"resumed from {self._checkpoint_path} at tick {tick} "
+            self._say(f"resumed from {self._checkpoint.path} at tick {tick} "
                       f"(t = {tick / CONTROL_RATE_HZ:.3f} s)")
 
     def _save_checkpoint(self):
@@ -170,7 +169,7 @@ class PlantNode:
         except OSError as e:
             if not self._checkpoint_failed:
                 self._checkpoint_failed = True
-                self._say(f"cannot write the checkpoint {self._checkpoint_path}: {e}")
+                self._say(f"cannot write the checkpoint {self._checkpoint.path}: {e}")
 
     def _loop(self):
         now = time.monotonic()
@@ -203,7 +202,7 @@ class PlantNode:
                 return   # stopped
             self.world.advance(link.command, self.steps_per_tick)
             self.tick += 1
-            if self._checkpoint_path and self.tick % ckpt.EVERY_TICKS == 0:
+            if self._checkpoint is not None and self.tick % ckpt.EVERY_TICKS == 0:
                 self._save_checkpoint()
             if self.world.crashed and not self._crash_logged:
                 self._crash_logged = True
