@@ -12,7 +12,7 @@ def test_fuzzing_every_port_changes_nothing(tmp_path):
     assert r.nan_found == {"telemetry": 0, "params": 0, "flight_log": 0, "state_log": 0}
     assert r.params_changed == [] and r.mission_unchanged
     assert r.stalls_over_0_5s == 0
-    assert r.still_flying_after_fuzz and r.completed
+    assert r.still_flying_after_fuzz and r.completed, r
     for reason in ("unsigned", "bad_signature", "replayed", "too_old"):
         assert r.refused[f"auth_{reason}"] > 0 and r.plant_refused[f"refused_{reason}"] > 0
     assert r.refused["auth_accepted"] > 500            # the authorised ones reached the handlers

@@ -134,9 +134,21 @@ class MissionFlight:
 
     def flying_mission(self) -> bool:
         """Armed, in AUTO.MISSION, its last item not reached yet."""
+        return self.mission_state() == "flying the mission"
+
+    def mission_state(self) -> str:
+        """What the vehicle is doing, in words: "flying the mission" (armed, in AUTO.MISSION,
+        its last item not reached yet), or why not."""
         hb = self.obs.heartbeat_of()
-        return (hb is not None and is_armed(hb) and heartbeat_mode(hb) == "AUTO.MISSION"
-                and self.last_item not in self.reached)
+        if hb is None:
+            return "no heartbeat"
+        if self.last_item in self.reached:
+            return f"mission done (item {self.last_item} reached)"
+        if not is_armed(hb):
+            return "disarmed"
+        if heartbeat_mode(hb) != "AUTO.MISSION":
+            return f"in {heartbeat_mode(hb)}, item {self.reached[-1] if self.reached else None} reached"
+        return "flying the mission"
 
     def _wait(self, done: Callable[[], bool], timeout: float, what: str) -> None:
         end = time.monotonic() + timeout

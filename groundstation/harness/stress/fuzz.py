@@ -252,6 +252,8 @@ class FuzzReport:
     completed: bool
     still_flying_after_fuzz: bool
     wall_s: float
+    state_after_fuzz: str = ""   # MissionFlight.mission_state() when the last datagram went
+    fuzz_wall_s: float = 0.0     # wall time the datagrams took to send
     handler_errors: dict = field(default_factory=dict)
     refused: dict = field(default_factory=dict)
     plant_refused: dict = field(default_factory=dict)
@@ -327,9 +329,12 @@ def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, spee
         sender = threading.Thread(target=_send_all, args=(n, seed, flight.key, list(ports.values()), sockets,
                                                           rate, sent, stop), daemon=True)
         sender.start()
+        fuzz_t0 = time.monotonic()
         flight.until(lambda: sent["n"] >= n or flight.complete() or not sender.is_alive(), timeout,
                      "the fuzz")
-        still_flying = flight.flying_mission()
+        fuzz_wall_s = time.monotonic() - fuzz_t0
+        state_after = flight.mission_state()
+        still_flying = state_after == "flying the mission"
         stop.set()
         sender.join(timeout=60)
         completed = flight.fly(timeout)
@@ -355,7 +360,7 @@ def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, spee
         stalls_over_0_5s=sum(p.get("stalls_0_5s", 0) for p in plants),
         answer_wait_max_s=max([p.get("answer_wait_max_s", 0.0) for p in plants] or [0.0]),
         completed=report.completed and completed, still_flying_after_fuzz=still_flying,
-        wall_s=round(report.wall_s, 1),
+        wall_s=round(report.wall_s, 1), state_after_fuzz=state_after, fuzz_wall_s=round(fuzz_wall_s, 1),
         handler_errors={"autopilot": ap.get("handler_errors"), "plant": report.plant.get("handler_errors")},
         refused={k: v for k, v in ap.items() if k.startswith("auth_")},
         plant_refused={k: v for k, v in report.plant.items()
