@@ -216,6 +216,19 @@ roll/pitch/yaw and FRD rates, entry by entry: ``meas[:12] * NED_SIGNS`` is :func
 as one array (the zenoh topics' fast path)."""
 
 
+@njit(cache=True)
+def measured_f4_into(meas, w_cmd, out):
+    """The zenoh measurement topics' float32 values of a step in one call (numpy's slice copy
+    and cast cost 3-5 us of CPU here): ``out[0:12]`` ``meas[:12] * NED_SIGNS`` (NED position,
+    velocity, roll/pitch/yaw, FRD rates), ``out[12:16]`` the rotor speed commands ``w_cmd``
+    (rad/s), ``out[16:20]`` the ESC-reported speeds ``meas[12:16]`` (rad/s)."""
+    for i in range(12):
+        out[i] = meas[i] * NED_SIGNS[i]
+    for i in range(4):
+        out[12 + i] = w_cmd[i]
+        out[16 + i] = meas[12 + i]
+
+
 def ned_state(meas) -> dict:
     """Paper-frame state (the 16-vector) -> NED position/velocity, roll/pitch/yaw, FRD rates."""
     m = meas

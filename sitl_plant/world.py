@@ -522,7 +522,8 @@ class World:
         self._sensor_normals.index = int(sensor_index)
 
     def kernel_arrays(self) -> dict:
-        """The live arrays (not copies) for callers that run world_advance themselves."""
+        """The live arrays (not copies: the same for the world's life) for callers that run
+        world_advance themselves or read the state without a copy (the zenoh topics)."""
         return dict(state=self._state, rotor_w=self._rotor_w, eff=self._eff, params=self._params,
                     wind=self._wind, torque=self._torque, turb_force=self._turb_force,
-                    contact=self._contact)
+                    contact=self._contact, cmd=self._cmd)

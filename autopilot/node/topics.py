@@ -43,7 +43,7 @@ from ftsitl.topics.schema import Field, Schema, fields_from_regions
 
 from .. import params as pp
 from ..core import layout as L
-from ..wire import NED_SIGNS
+from ..wire import measured_f4_into
 
 COMPONENT = "autopilot"
 BATCH_PARAM = "ZEN_BATCH_MS"
@@ -134,28 +134,22 @@ class AutopilotTopics:
     def __init__(self, session, sysid: int, ap, meas, stats: dict | None = None):
         self.ap = ap
         self._meas = meas
-        tel = ap.core.tel
-        core = ap.core
-
-        # the values go as packed bytes (Schema.encode), each topic's from views of the arrays
-        # made once here: a topic's sample costs a tobytes or two (docs/zenoh.md, "Cost")
-        def tel_values(names):   # a view's tobytes per contiguous run of the regions' entries
-            return _joined_views(tel, _tel_index(*names))
+        # the values go as packed bytes (Schema.encode), each topic's from views of the core's
+        # arrays (_bind): a topic's sample costs a tobytes or two (docs/zenoh.md, "Cost")
+        self._core = None
+        self._views: dict = {}
+        self._bind(ap.core)
+        views = self._views
 
         # the measurement topics' float32 values of a step, computed once for the three:
-        # [meas[:12] NED/FRD, meas[12:16] (ESC-reported speeds), w_cmd], b"" until computed
+        # [meas[:12] NED/FRD, w_cmd, meas[12:16] (ESC-reported speeds)], b"" until computed
         # (publish() clears it before each step's topics)
         f4 = np.empty(20, F4)
-        ned, w_meas, w_cmd, signs = f4[:12], f4[12:16], f4[16:], NED_SIGNS.astype(F4)   # signs: +-1, exact
         self._measured = cached = [b""]
 
         def measured() -> bytes:
             if not cached[0]:
-                m = meas()
-                ned[:] = m[:12]
-                np.multiply(ned, signs, out=ned)
-                w_meas[:] = m[12:16]
-                w_cmd[:] = core.w_cmd
+                measured_f4_into(meas(), self._core.w_cmd, f4)
                 cached[0] = f4.tobytes()
             return cached[0]
 
@@ -166,28 +160,42 @@ class AutopilotTopics:
             return measured()[36:48]
 
         def motors():
-            b = measured()
-            return b[64:80] + b[48:64]
+            return measured()[48:80]
 
-        outer = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9]   # outer_loop's out[6:9]: S_O x, y, S_z
-        law_values = tel_values(("att_d", "uf", "tau", "kr", "iscale"))
         no_surfaces = _NAN3.tobytes()
 
         def law():
+            core = self._core
             active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
-            surfaces = outer.tobytes() if core.armed and active != 1 else no_surfaces
-            return bytes((active,)) + law_values() + surfaces
+            surfaces = views["outer"]() if core.armed and active != 1 else no_surfaces
+            return bytes((active,)) + views["law"]() + surfaces
+
+        def tel_topic(name):
+            return lambda: views[name]()
 
         special = {"vehicle_odometry": odometry, "actuator_motors": motors, "controller_status": law,
                    "vehicle_angular_velocity": angular_velocity}
-        topics = [(SCHEMAS[name], ap.params.get(rate), special.get(name) or tel_values(regions))
-                  for name, rate, _, _, regions in TOPICS]
+        topics = [(SCHEMAS[name], ap.params.get(rate), special.get(name) or tel_topic(name))
+                  for name, rate, *_ in TOPICS]
         topics.append((LOG_MESSAGE, 0.0, None))
         self.set = TopicSet(session, sysid, COMPONENT, topics,
                             {"parameters": lambda: param_values(ap.params)}, stats=stats,
                             batch_us=batch_us_from_ms(ap.params.get(BATCH_PARAM)))
         self.rates = self.set.rates
         self.last_us = 0
+
+    def _bind(self, core) -> None:
+        """Read the topics' values from ``core``'s arrays: views made here, once per core (a
+        reboot makes a new one, ``Autopilot.reboot``): each tel topic's regions (a tobytes per
+        contiguous run), the law's, and the outer loop's surfaces (its scratch out[6:9]: S_O x,
+        y, S_z)."""
+        self._core = core
+        views = self._views
+        for name, _, _, _, regions in TOPICS:
+            if regions is not None:
+                views[name] = _joined_views(core.tel, _tel_index(*regions))
+        views["law"] = _joined_views(core.tel, _tel_index("att_d", "uf", "tau", "kr", "iscale"))
+        views["outer"] = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9].tobytes
 
     @classmethod
     def open(cls, spec, sysid: int, ap, meas, stats: dict | None = None) -> "AutopilotTopics":
@@ -199,6 +207,8 @@ class AutopilotTopics:
         """After the step of the sample at ``t_us``: the topics due."""
         self.last_us = t_us
         if t_us >= self.set.next_due:
+            if self.ap.core is not self._core:   # rebooted
+                self._bind(self.ap.core)
             self._measured[0] = b""   # this step's values
             self.set.publish_due(t_us)
 

@@ -9,12 +9,14 @@ at the tick's nominal time before its sample, under the self-describing header o
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ftsitl.mavlink.logs import open_log
 
 from ..disturbances import disturbance_torque, wind_force
 from ..events import CONTROL_RATE_HZ
+from ..world import C_CRASHED
 
 STATE_LOG_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
                      "w1", "w2", "w3", "w4", "wind_x", "wind_y", "wind_z", "dist_p", "dist_q", "dist_r",
@@ -24,18 +26,25 @@ STATE_LOG_UNITS = ("s", "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad",
 """Unit of each column (paper frame, z up)."""
 
 
-def state_row(world, tick: int, row, wind, dist) -> None:
-    """The :data:`STATE_LOG_COLUMNS` row of ``tick`` into ``row`` (``wind``, ``dist``: work
-    arrays of 3)."""
+@numba.njit(cache=True)
+def fill_state_row(state, rotor_w, wind, torque, contact, t, row):
+    """The :data:`STATE_LOG_COLUMNS` row at time ``t`` (s) into ``row`` (24) from the world's
+    live arrays (``World.kernel_arrays``): one call, where numpy's slice copies and two kernel
+    calls cost about 20 us of CPU a row in the plant's loop."""
+    row[0] = t
+    row[1:13] = state
+    row[13:17] = rotor_w
+    wind_force(wind, t, row[17:20])
+    disturbance_torque(torque, t, row[20:23])
+    row[23] = 1.0 if contact[C_CRASHED] != 0.0 else 0.0
+
+
+def state_row(world, tick: int, row) -> None:
+    """The :data:`STATE_LOG_COLUMNS` row of ``tick`` into ``row`` (24 float64): at the tick's
+    nominal time (``world.t`` up to rounding), before its step."""
     arr = world.kernel_arrays()
-    row[0] = tick * (1.0 / CONTROL_RATE_HZ)   # the tick's nominal time (world.t up to rounding)
-    row[1:13] = arr["state"]
-    row[13:17] = arr["rotor_w"]
-    wind_force(arr["wind"], row[0], wind)
-    disturbance_torque(arr["torque"], row[0], dist)
-    row[17:20] = wind
-    row[20:23] = dist
-    row[23] = 1.0 if world.crashed else 0.0
+    fill_state_row(arr["state"], arr["rotor_w"], arr["wind"], arr["torque"], arr["contact"],
+                   tick * (1.0 / CONTROL_RATE_HZ), row)
 
 
 class StateLog:
@@ -45,8 +54,6 @@ class StateLog:
         self.every = max(1, int(every))
         self._file = open_log(path, "state", STATE_LOG_COLUMNS)
         self._row = np.empty(len(STATE_LOG_COLUMNS))
-        self._wind = np.zeros(3)
-        self._dist = np.zeros(3)
 
     def at_tick(self, world, tick: int) -> None:
         """Write the row of ``tick`` if it is one of every ``every``."""
@@ -54,7 +61,7 @@ class StateLog:
             self.write(world, tick)
 
     def write(self, world, tick: int) -> None:
-        state_row(world, tick, self._row, self._wind, self._dist)
+        state_row(world, tick, self._row)
         self._file.write(self._row.tobytes())
 
     def close(self) -> None:

@@ -20,13 +20,16 @@ The queryable ``ftsitl/<sysid>/plant/parameters`` answers the SIM_* parameters (
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ftsitl.topics.bus import TopicSet, batch_us_from_ms, open_session
 from ftsitl.topics.schema import Field, Schema
 
+from ..events import CONTROL_RATE_HZ
 from ..sim_params import ZENOH_BATCH_DEFAULT_MS, ZENOH_RATE_DEFAULT_HZ
-from .state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS, state_row
+from ..world import C_ON_GROUND
+from .state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS, fill_state_row
 
 COMPONENT = "plant"
 TICK_US = 2000
@@ -57,6 +60,23 @@ SCHEMAS = {
 }
 
 
+N_ROW = len(STATE_LOG_COLUMNS)
+N_SAMPLE = N_ROW + 8   # the state row, then the speed commands (4), then the effectiveness (4)
+
+
+@numba.njit(cache=True)
+def fill_sample(state, rotor_w, wind, torque, contact, cmd, eff, t, out, flags):
+    """The values of a tick's topics, in one call, from the world's live arrays
+    (``World.kernel_arrays``) at time ``t`` (s): ``out`` (N_SAMPLE float64) the state row
+    (:func:`~sitl_plant.node.state_log.fill_state_row`), then ``cmd`` and ``eff``; ``flags``
+    (2 uint8) crashed, on ground."""
+    fill_state_row(state, rotor_w, wind, torque, contact, t, out[:N_ROW])
+    out[N_ROW:N_ROW + 4] = cmd
+    out[N_ROW + 4:N_ROW + 8] = eff
+    flags[0] = 1 if out[N_ROW - 1] != 0.0 else 0
+    flags[1] = 1 if contact[C_ON_GROUND] != 0.0 else 0
+
+
 TEXT_BYTES = 127
 LOG_MESSAGE = Schema("log_message", COMPONENT,
                      [Field("severity", "uint8_t", "", "MAV_SEVERITY (0 emergency .. 7 debug)"),
@@ -73,27 +93,29 @@ class PlantTopics:
 
     def __init__(self, session, sysid: int, world, params=None, stats: dict | None = None):
         self.world = world
-        self._row = np.empty(len(STATE_LOG_COLUMNS))
-        self._wind = np.zeros(3)
-        self._dist = np.zeros(3)
-        self._row_tick = -1
+        self._sample = sample = np.empty(N_SAMPLE)   # the tick's values (fill_sample)
+        self._flags = flags = np.zeros(2, np.uint8)
+        self._sample_tick = -1
         self.tick = 0   # the last tick published at (or due)
-        row = self._row   # views of the state row made once: a sample is a tobytes or two
-        truth, rotors, dist = row[1:13].tobytes, row[13:17].tobytes, row[17:23].tobytes
+        arr = world.kernel_arrays()   # live for the world's life
+        self._arrays = (arr["state"], arr["rotor_w"], arr["wind"], arr["torque"], arr["contact"],
+                        arr["cmd"], arr["eff"])
+        # views made once: a topic's sample is a tobytes or two of the tick's values
+        truth, rotors, dist = sample[1:13].tobytes, sample[13:17].tobytes, sample[17:23].tobytes
+        cmd, eff, flag_bytes = sample[N_ROW:N_ROW + 4].tobytes, sample[N_ROW + 4:].tobytes, flags.tobytes
 
-        def state(part):
+        def of_tick(part):
             def values() -> bytes:
-                self._state()
+                if self._sample_tick != self.tick:
+                    self._fill()
                 return part()
             return values
 
-        rotor_state = state(rotors)
-        values = {   # packed bytes (Schema.encode): the schemas' doubles, little-endian
-            "ground_truth": state(truth),
-            "rotor_speeds": lambda: rotor_state() + world.rotor_speed_cmd.tobytes(),
-            "disturbances": state(dist),
-            "plant_status": lambda: (bytes((int(world.crashed), int(world.on_ground)))
-                                     + world.rotor_effectiveness.tobytes()),
+        values = {   # packed bytes (Schema.encode): the schemas' fields, little-endian
+            "ground_truth": of_tick(truth),
+            "rotor_speeds": of_tick(lambda: rotors() + cmd()),
+            "disturbances": of_tick(dist),
+            "plant_status": of_tick(lambda: flag_bytes() + eff()),
         }
         rates = params.zenoh_rates if params is not None else {}
         topics = [(s, rates.get(name, ZENOH_RATE_DEFAULT_HZ), values[name]) for name, s in SCHEMAS.items()]
@@ -110,11 +132,10 @@ class PlantTopics:
         the node's counters (the zenoh_* ones are added)."""
         return cls(open_session(spec), sysid, world, params, stats)
 
-    def _state(self):
-        if self._row_tick != self.tick:
-            state_row(self.world, self.tick, self._row, self._wind, self._dist)
-            self._row_tick = self.tick
-        return self._row
+    def _fill(self) -> None:
+        """The values of the tick's topics (the state before its step), once a tick."""
+        fill_sample(*self._arrays, self.tick * (1.0 / CONTROL_RATE_HZ), self._sample, self._flags)
+        self._sample_tick = self.tick
 
     def publish(self, tick: int) -> None:
         """The topics due at control tick ``tick`` (before its step)."""

@@ -1,6 +1,7 @@
 """autopilot.node.topics: the autopilot's zenoh topics, their schemas from the core's tel
 declaration, their rates (ZEN_RATE_*), the values they carry (a fake session records them)."""
 import json
+import math
 
 import numpy as np
 import pytest
@@ -104,6 +105,32 @@ def test_the_measurement_topics_take_each_steps_measurement(fake_zenoh, flying):
     rates = decoded(fake_zenoh, "vehicle_angular_velocity")
     assert [r["timestamp_us"] for r in rates] == [0, 40_000, 80_000]
     assert [r["xyz_1"] for r in rates] == pytest.approx([-(MEAS[10] + k) for k in (0, 2, 4)], rel=1e-6)
+
+def test_after_a_reboot_the_topics_read_the_new_core(fake_zenoh, flying):
+    """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN makes a new control core (Autopilot.reboot): the topics
+    then carry its values (its FDD cleared, its commands), not those the old one had last."""
+    t = AutopilotTopics(fake_zenoh, 4, flying, lambda: FLOWN)
+    old = flying.core
+    old.tel[L.T_LOST] = 3.0                   # the old core's FDD had latched rotor 3
+    old.tel[L.T_FNDE:L.T_FNDE + 3] = 7.0
+    old.w_cmd[:] = 600.0
+    flying.core.arm(False)
+    flying.reboot()
+    assert flying.core is not old
+    for _ in range(3):
+        flying.step(FLOWN.copy())
+    new = flying.core
+    t.publish(100_000)
+    t.set.flush()
+    fdd = decoded(fake_zenoh, "failure_detector_status")[-1]
+    assert fdd["lost"] == new.tel[L.T_LOST] != 3.0
+    est = decoded(fake_zenoh, "disturbance_estimates")[-1]
+    assert [est[f"fnde_{i}"] for i in range(3)] == new.tel[L.T_FNDE:L.T_FNDE + 3].tolist()
+    mot = decoded(fake_zenoh, "actuator_motors")[-1]
+    assert [mot[f"w_cmd_{i}"] for i in range(4)] == new.w_cmd.tolist() != [600.0] * 4
+    law = decoded(fake_zenoh, "controller_status")[-1]
+    assert law["uf"] == new.tel[L.T_UF] or (math.isnan(law["uf"]) and math.isnan(new.tel[L.T_UF]))
+
 
 def test_rates_follow_the_parameters(fake_zenoh, flying):
     t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)

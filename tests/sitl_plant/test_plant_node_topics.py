@@ -7,6 +7,7 @@ import numpy as np
 
 from ftsitl.topics.schema import Decoder
 from sitl_plant.airframe import default_airframe
+from sitl_plant.disturbances import disturbance_torque, wind_force
 from sitl_plant.node.state_log import STATE_LOG_COLUMNS, STATE_LOG_UNITS
 from sitl_plant.node.topics import LOG_MESSAGE, SCHEMAS, TEXT_BYTES, PlantTopics
 from sitl_plant.sim_params import ZENOH_RATE_PARAMS, SimParams
@@ -56,6 +57,23 @@ def test_each_topic_carries_the_world_before_the_step(fake_zenoh):
     assert st["eff3"] == 0.25 and st["eff1"] == 1.0 and st["crashed"] == 0 and st["on_ground"] == 0
     dist = decoded(fake_zenoh, "disturbances")[0]
     assert any(dist[k] != 0.0 for k in ("wind_x", "wind_y", "wind_z"))   # the paper's wind is on
+
+
+def test_the_status_flags_and_the_disturbances_are_the_worlds(fake_zenoh):
+    world, _, topics = make(fake_zenoh)
+    world.advance([0.0] * 4, 2 * 500)        # rotors stopped 2 m up: it falls and crashes
+    assert world.crashed and world.on_ground
+    topics.publish(500)
+    topics.set.flush()
+    st = decoded(fake_zenoh, "plant_status")[-1]
+    assert st["crashed"] == 1 and st["on_ground"] == 1
+    arr, t = world.kernel_arrays(), 500 * 0.002
+    wind, torque = np.empty(3), np.empty(3)
+    wind_force(arr["wind"], t, wind)
+    disturbance_torque(arr["torque"], t, torque)
+    dist = decoded(fake_zenoh, "disturbances")[-1]
+    assert [dist[k] for k in ("wind_x", "wind_y", "wind_z")] == wind.tolist() and wind[0] != 0.0
+    assert [dist[k] for k in ("dist_p", "dist_q", "dist_r")] == torque.tolist()
 
 
 def test_rates_are_sim_params(fake_zenoh):
