@@ -53,7 +53,7 @@ ZENOH_RATE_PARAMS = {"SIM_ZEN_TRUTH": "ground_truth", "SIM_ZEN_ROTORS": "rotor_s
                      "SIM_ZEN_DIST": "disturbances", "SIM_ZEN_STATUS": "plant_status"}
 """Parameter -> the zenoh topic whose rate (Hz of simulation time) it sets."""
 ZENOH_RATE_DEFAULT_HZ = 50.0
-ZENOH_BATCH_DEFAULT_MS = 100.0
+ZENOH_BATCH_DEFAULT_MS = 200.0
 
 
 @dataclass(frozen=True)

@@ -133,8 +133,10 @@ def test_after_a_reboot_the_topics_read_the_new_core(fake_zenoh, flying):
 
 
 def test_rates_follow_the_parameters(fake_zenoh, flying):
+    assert flying.params.get("ZEN_BATCH_MS") == 200.0            # the default (docs/zenoh.md, "Cost")
+    flying.params.set("ZEN_BATCH_MS", 100.0, save=False)
     t = AutopilotTopics(fake_zenoh, 4, flying, lambda: MEAS)
-    assert t.set.batch_us == 100_000                            # ZEN_BATCH_MS default
+    assert t.set.batch_us == 100_000
     for k in range(50):
         t.publish(k * 2000)
     assert len(decoded(fake_zenoh, "vehicle_odometry")) == 1   # the first at the next step, the next 4

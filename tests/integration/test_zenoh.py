@@ -157,8 +157,9 @@ def test_record_matches_the_tlog_of_the_same_span(router, vehicles, tmp_path):
     assert "SIM_ZEN_TRUTH" in u.initial_parameters
     at = {int(t): i for i, t in enumerate(odo["timestamp"])}
     t0, t1 = min(at), max(at)
-    # 4 s of wall clock: at least a second of simulation even on a loaded machine (the span in
-    # simulation time depends on how fast the vehicle ran, so it is not compared with 4 s)
+    # --duration 4 is 4 s of simulation time from the first sample of any topic; the odometry's
+    # own span was 2.62 s once on a loaded CI machine (cause not found: its first samples late, or
+    # dropped under DROP), so at least a second of it is asked, and the tlog comparison below
     assert t1 - t0 >= 1_000_000, (t0, t1)
     msgs = [m for _, m in read_tlog(tlog)]
     pos = [m for m in msgs if m.get_type() == "LOCAL_POSITION_NED" and m.get_srcSystem() == 1

@@ -78,7 +78,7 @@ def test_the_status_flags_and_the_disturbances_are_the_worlds(fake_zenoh):
 
 def test_rates_are_sim_params(fake_zenoh):
     _, params, topics = make(fake_zenoh)
-    assert params.get("SIM_ZEN_BATCH") == 100.0
+    assert params.get("SIM_ZEN_BATCH") == 200.0                 # the default (docs/zenoh.md, "Cost")
     params.set("SIM_ZEN_BATCH", 0.0)                           # each sample as it is due
     assert topics.set.batch_us == 0
     for tick in range(50):
