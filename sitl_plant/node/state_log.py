@@ -29,8 +29,8 @@ STATE_LOG_UNITS = ("s", "m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad",
 @numba.njit(cache=True)
 def fill_state_row(state, rotor_w, wind, torque, contact, t, row):
     """The :data:`STATE_LOG_COLUMNS` row at time ``t`` (s) into ``row`` (24) from the world's
-    live arrays (``World.kernel_arrays``): one call, where numpy's slice copies and two kernel
-    calls cost about 20 us of CPU a row in the plant's loop."""
+    live arrays (``World.kernel_arrays``): one call (1.3 us hot, where numpy's slice copies and
+    two kernel calls took 3.4-5.4)."""
     row[0] = t
     row[1:13] = state
     row[13:17] = rotor_w
