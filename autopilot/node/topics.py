@@ -168,7 +168,7 @@ class AutopilotTopics:
             core = self._core
             active = 0 if not core.lost_rotor else 1 + int(ap.params.get("CTL_FT_LAW"))
             surfaces = views["outer"]() if core.armed and active != 1 else no_surfaces
-            return bytes((active,)) + views["law"]() + surfaces
+            return bytes((active,)) + views["controller_status"]() + surfaces   # its tel regions
 
         def tel_topic(name):
             return lambda: views[name]()
@@ -186,15 +186,14 @@ class AutopilotTopics:
 
     def _bind(self, core) -> None:
         """Read the topics' values from ``core``'s arrays: views made here, once per core (a
-        reboot makes a new one, ``Autopilot.reboot``): each tel topic's regions (a tobytes per
-        contiguous run), the law's, and the outer loop's surfaces (its scratch out[6:9]: S_O x,
-        y, S_z)."""
+        reboot makes a new one, ``Autopilot.reboot``): each topic's tel regions (a tobytes per
+        contiguous run; controller_status's are the law's), and the outer loop's surfaces (its
+        scratch out[6:9]: S_O x, y, S_z)."""
         self._core = core
         views = self._views
         for name, _, _, _, regions in TOPICS:
             if regions is not None:
                 views[name] = _joined_views(core.tel, _tel_index(*regions))
-        views["law"] = _joined_views(core.tel, _tel_index("att_d", "uf", "tau", "kr", "iscale"))
         views["outer"] = core.scratch[L.W_OUTER + 6:L.W_OUTER + 9].tobytes
 
     @classmethod

@@ -36,6 +36,7 @@ from ..sitl import Sitl
 
 ALT_M = 2.5
 STARTUP_S = 60.0
+FLYING_MISSION = "flying the mission"   # MissionFlight.mission_state() while the mission flies
 _STATE_TYPES = ("LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT")
 
 
@@ -134,10 +135,10 @@ class MissionFlight:
 
     def flying_mission(self) -> bool:
         """Armed, in AUTO.MISSION, its last item not reached yet."""
-        return self.mission_state() == "flying the mission"
+        return self.mission_state() == FLYING_MISSION
 
     def mission_state(self) -> str:
-        """What the vehicle is doing, in words: "flying the mission" (armed, in AUTO.MISSION,
+        """What the vehicle is doing, in words: :data:`FLYING_MISSION` (armed, in AUTO.MISSION,
         its last item not reached yet), or why not."""
         hb = self.obs.heartbeat_of()
         if hb is None:
@@ -148,7 +149,7 @@ class MissionFlight:
             return "disarmed"
         if heartbeat_mode(hb) != "AUTO.MISSION":
             return f"in {heartbeat_mode(hb)}, item {self.reached[-1] if self.reached else None} reached"
-        return "flying the mission"
+        return FLYING_MISSION
 
     def _wait(self, done: Callable[[], bool], timeout: float, what: str) -> None:
         end = time.monotonic() + timeout

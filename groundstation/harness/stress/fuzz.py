@@ -50,7 +50,7 @@ from ftsitl.mavlink import mavlink2 as R
 from ftsitl.mavlink.logs import read_log
 from ftsitl.mavlink.signing import advance_timestamp, passphrase_to_key, sign_outgoing, signing_timestamp
 
-from .flight import MissionFlight, all_counters
+from .flight import FLYING_MISSION, MissionFlight, all_counters
 
 FLT_MAX = 3.4028234663852886e38
 NAN, INF = math.nan, math.inf
@@ -334,7 +334,7 @@ def run(n: int = 100_000, *, seed: int = 14, tmp: str | Path | None = None, spee
                      "the fuzz")
         fuzz_wall_s = time.monotonic() - fuzz_t0
         state_after = flight.mission_state()
-        still_flying = state_after == "flying the mission"
+        still_flying = state_after == FLYING_MISSION
         stop.set()
         sender.join(timeout=60)
         completed = flight.fly(timeout)
