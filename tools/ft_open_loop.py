@@ -52,7 +52,10 @@ class Problem:
 
     Attributes: ``draw`` (the campaign's draw fields), ``law_max_dev`` [m] (the law's flight),
     ``work`` (0-based indices of the three working rotors), ``n_knots``, ``ticks_per_knot``,
-    ``w_max`` [rad/s], ``law_x`` (the law's commands per knot over w_max, n_knots x 3, flattened).
+    ``w_max`` [rad/s], ``law_x`` (the law's commands per knot over w_max, n_knots x 3, flattened),
+    ``law_cmd`` (the same per tick [rad/s]), ``ref`` (the reference position [m] at each tick from
+    the loss on, world frame), ``law_dev`` [m] and ``law_log`` (the law's deviation and log rows
+    there), ``t_fail`` [s], ``world`` and ``snap`` (the plant and its state at the loss).
     """
 
     def __init__(self, spec_path, seed: int, index: int, horizon_s: float, knot_s: float):
@@ -174,7 +177,7 @@ def least_bound(pb: Problem, h: float = 0.01, end_speed: float = 0.5, end_tilt_d
     when the targets are replayed on it (pb.world), which checks the model."""
     import casadi as ca
 
-    from sitl_plant.airframe import P_B, P_TAU, P_WMAX, P_WMIN
+    from sitl_plant.airframe import P_B, P_K, P_TAU, P_WMAX, P_WMIN
     from sitl_plant.disturbances import disturbance_torque, wind_force
 
     hz = inproc.CONTROL_RATE_HZ
@@ -248,13 +251,13 @@ def least_bound(pb: Problem, h: float = 0.01, end_speed: float = 0.5, end_tilt_d
         status, get = "not solved: " + opti.stats()["return_status"], opti.debug.value
     u = np.array(get(U)).T.reshape(n, 3)
     d_val = float(get(D))
-    # the targets replayed on the real plant (K = 1 for this airframe, so command = target)
+    # the targets replayed on the real plant (its rotors aim at K x the command, eq. 4)
     w.restore(pb.snap)
     w.set_turbulence(0.0)
     cmd = np.zeros(4)
     dev = np.zeros(n)
     for k in range(n):
-        cmd[pb.work] = u[k]
+        cmd[pb.work] = u[k] / prm[P_K]
         w.advance(cmd, inproc.STEPS_PER_TICK * ticks_h)
         dev[k] = float(np.linalg.norm(w.state[0:3] - ref[k + 1]))
     return {"status": status, "D": d_val, "targets": u, "plant_dev": dev, "h": h,
@@ -281,6 +284,14 @@ def _fly_keeping_the_loss(sc, cmds: list, held: dict):
         return inproc.run_inproc(sc, step_by_step=True)
     finally:
         inproc.Autopilot, inproc.apply_event = base, real_apply
+
+
+def _state_line(t, label, dev, s, w) -> str:
+    """One printed line: time [s], a deviation [m], the plant state s (12) and rotor speeds w [rad/s]."""
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(s[6]) * math.cos(s[7])))))
+    speeds = " ".join(f"{v:4.0f}" for v in w)
+    return (f"  {t:4.2f} s  {label} {dev:5.2f} m  tilt {tilt:5.1f} deg  p q r {s[9]:6.2f} {s[10]:6.2f} "
+            f"{s[11]:5.2f} rad/s  v {s[3]:5.2f} {s[4]:5.2f} {s[5]:5.2f} m/s  w {speeds}")
 
 
 def main(argv=None) -> int:
@@ -320,12 +331,8 @@ def main(argv=None) -> int:
               f"targets replayed on the plant: max {r['plant_dev'].max():.2f} m")
         every = max(1, int(round(0.1 / r["h"])))
         for k in range(every - 1, len(r["targets"]), every):
-            s = x[k + 1]   # the model's state at the end of interval k, where plant_dev[k] is read
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(s[6]) * math.cos(s[7])))))
-            print(f"  {(k + 1) * r['h']:4.2f} s  plant dev {r['plant_dev'][k]:5.2f} m  "
-                  f"tilt {tilt:5.1f} deg  p q r "
-                  f"{s[9]:6.2f} {s[10]:6.2f} {s[11]:5.2f} rad/s  v {s[3]:5.2f} {s[4]:5.2f} {s[5]:5.2f} m/s  "
-                  f"w {' '.join(f'{v:4.0f}' for v in r['targets'][k])}")
+            # the model's state at the end of interval k, where plant_dev[k] is read
+            print(_state_line((k + 1) * r["h"], "plant dev", r["plant_dev"][k], x[k + 1], r["targets"][k]))
         return 0
     dev0, st0 = pb.rollout(pb.law_x)
     print(f"the law's commands replayed open loop: max {dev0.max():.2f} m, speed at the end "
@@ -339,12 +346,8 @@ def main(argv=None) -> int:
     xs = np.clip(r.x, 0.0, 1.0).reshape(pb.n_knots, 3) * pb.w_max
     every = max(1, int(round(0.1 * inproc.CONTROL_RATE_HZ / pb.ticks_per_knot)))
     for j in range(0, len(states), every):
-        s = states[j]
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(s[6]) * math.cos(s[7])))))
-        print(f"  {(j + 1) * pb.ticks_per_knot / inproc.CONTROL_RATE_HZ:4.2f} s  dev {dev[j]:5.2f} m  tilt "
-              f"{tilt:5.1f} deg  p q r {s[9]:6.2f} {s[10]:6.2f} {s[11]:5.2f} rad/s  "
-              f"v {s[3]:5.2f} {s[4]:5.2f} "
-              f"{s[5]:5.2f} m/s  w_cmd {' '.join(f'{v:4.0f}' for v in xs[j])}")
+        t = (j + 1) * pb.ticks_per_knot / inproc.CONTROL_RATE_HZ
+        print(_state_line(t, "dev", dev[j], states[j], xs[j]))
     return 0
 
 
