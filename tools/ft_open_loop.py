@@ -169,7 +169,7 @@ def least_bound(pb: Problem, h: float = 0.01, end_speed: float = 0.5, end_tilt_d
     sitl_plant/world.py integrates it; intervals of h s, the targets held over each), ending with
     at most end_speed [m/s] and end_tilt_deg of tilt, |pitch| <= theta_max_deg (the Euler
     angles' singularity), height >= 0.1 m.  The plant's own draw (mass, inertia, drag, thrust and
-    yaw coefficients), wind and torque at the interval starts; no turbulence, no noise, no delay.
+    yaw coefficients), wind and torque at the interval starts; no turbulence and no sensor noise.
     guess: "law" (the law's flight) or "hover" (the state at the loss held).  For the first
     hold_s s (at least one interval) the targets are the law's own commands, averaged over each
     interval: what the autopilot flew while the FDD decided (2-14 ms) and at the switch.  -> dict: status,
