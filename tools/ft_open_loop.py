@@ -83,9 +83,8 @@ class Problem:
         lost = self.draw["rotor"] - 1
         self.work = [i for i in range(4) if i != lost]
         self.w_max = self.world.nominal_airframe.w_max
-        c = np.array(cmds)[k_fail:k_fail + n_tick]
-        self.law_cmd = np.clip(c[:, self.work], 0.0, None)   # the law's commands per tick [rad/s]
-        self.law_x = (c.reshape(self.n_knots, self.ticks_per_knot, 4).mean(axis=1)[:, self.work]
+        self.law_cmd = np.array(cmds)[k_fail:k_fail + n_tick, self.work]   # per tick [rad/s]
+        self.law_x = (self.law_cmd.reshape(self.n_knots, self.ticks_per_knot, 3).mean(axis=1)
                       / self.w_max).ravel()
 
     def rollout(self, x):
@@ -161,7 +160,7 @@ def _body_rhs(ca, x, f3, work, prm, wind, tq):
 
 
 def least_bound(pb: Problem, h: float = 0.01, end_speed: float = 0.5, end_tilt_deg: float = 30.0,
-                theta_max_deg: float = 80.0, max_iter: int = 3000, guess: str = "law",
+                theta_max_deg: float = 80.0, max_iter: int = 3000,
                 tilt_max_deg: float | None = None, rate_max: float | None = None, hold_s: float = 0.01):
     """The smallest D such that some rotor speed targets keep |position - reference| <= D at
     every interval end from the loss to the horizon, on the plant's model written again in casadi
@@ -170,7 +169,7 @@ def least_bound(pb: Problem, h: float = 0.01, end_speed: float = 0.5, end_tilt_d
     at most end_speed [m/s] and end_tilt_deg of tilt, |pitch| <= theta_max_deg (the Euler
     angles' singularity), height >= 0.1 m.  The plant's own draw (mass, inertia, drag, thrust and
     yaw coefficients), wind and torque at the interval starts; no turbulence and no sensor noise.
-    guess: "law" (the law's flight) or "hover" (the state at the loss held).  For the first
+    IPOPT starts from the law's own flight.  For the first
     hold_s s (at least one interval) the targets are the law's own commands, averaged over each
     interval: what the autopilot flew while the FDD decided (2-14 ms) and at the switch.  -> dict: status,
     D [m], the targets [rad/s] (N x 3), and the real plant's deviation [m] at the interval ends
@@ -231,18 +230,13 @@ def least_bound(pb: Problem, h: float = 0.01, end_speed: float = 0.5, end_tilt_d
     opti.subject_to(ca.cos(X[6, n]) * ca.cos(X[7, n]) >= math.cos(math.radians(end_tilt_deg)))
     opti.subject_to(D >= 0.0)
     col = inproc.COL
-    if guess == "law":
-        lg = pb.law_log[::ticks_h][:n + 1]
-        xs = np.column_stack([lg[:, col[c]] for c in ("true_x", "true_y", "true_z", "true_vx", "true_vy",
-                              "true_vz", "true_phi", "true_theta", "true_psi", "true_p", "true_q", "true_r")]
-                             + [lg[:, col[f"w{i + 1}"]] for i in pb.work])
-        opti.set_initial(X, xs.T)
-        opti.set_initial(U, xs[1:, 12:15].T)
-        opti.set_initial(D, float(np.max(np.linalg.norm(xs[:, 0:3] - ref, axis=1))) + 0.1)
-    else:
-        opti.set_initial(X, np.tile(x0[:, None], (1, n + 1)))
-        opti.set_initial(U, np.tile(x0[12:15, None], (1, n)))
-        opti.set_initial(D, 3.0)
+    lg = pb.law_log[::ticks_h][:n + 1]
+    xs = np.column_stack([lg[:, col[c]] for c in ("true_x", "true_y", "true_z", "true_vx", "true_vy",
+                          "true_vz", "true_phi", "true_theta", "true_psi", "true_p", "true_q", "true_r")]
+                         + [lg[:, col[f"w{i + 1}"]] for i in pb.work])
+    opti.set_initial(X, xs.T)
+    opti.set_initial(U, xs[1:, 12:15].T)
+    opti.set_initial(D, float(np.max(np.linalg.norm(xs[:, 0:3] - ref, axis=1))) + 0.1)
     opti.solver("ipopt", {"print_time": False}, {"max_iter": max_iter, "print_level": 0, "sb": "yes"})
     try:
         sol = opti.solve()
@@ -324,11 +318,9 @@ def main(argv=None) -> int:
                         hold_s=a.hold)
         x = r["x"]
         print(f"least bound ({r['status']}, {time.time() - t0:.0f} s; the law's commands for {a.hold} s, "
-              f"then tilt "
-              f"<= {a.tilt_max} deg, |p|, |q| <= {a.rate_max} rad/s, end speed <= "
-              f"{a.end_speed_bound} m/s): D "
-              f"{r['D']:.2f} m on the model; the "
-              f"targets replayed on the plant: max {r['plant_dev'].max():.2f} m")
+              f"then tilt <= {a.tilt_max} deg, |p|, |q| <= {a.rate_max} rad/s, end speed <= "
+              f"{a.end_speed_bound} m/s): D {r['D']:.2f} m on the model; the targets replayed on the "
+              f"plant: max {r['plant_dev'].max():.2f} m")
         every = max(1, int(round(0.1 / r["h"])))
         for k in range(every - 1, len(r["targets"]), every):
             # the model's state at the end of interval k, where plant_dev[k] is read
