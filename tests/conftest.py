@@ -1,16 +1,36 @@
 """Fixtures every test folder may use; the ftsitl pytest plugin (``sitl_vehicle``...)."""
+import importlib.util
 import os
 import socket
 from importlib.metadata import entry_points
+from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = "groundstation.harness.pytest_plugin"
 # An install made before the plugin's entry point existed (or with plugin autoload off) does
 # not load it: then this conftest does, once (twice would be an error).
 if os.environ.get("PYTEST_DISABLE_PLUGIN_AUTOLOAD") or not any(
         ep.value == PLUGIN for ep in entry_points(group="pytest11")):
     pytest_plugins = [PLUGIN]
+
+
+@pytest.fixture(scope="session")
+def tool():
+    """Loads a script of tools/ as a module by its name (``tool("ft_open_loop")``), once a
+    session: the tools are scripts run from a checkout, not part of the installed package."""
+    loaded = {}
+
+    def load(name):
+        if name not in loaded:
+            spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+            mod = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mod)
+            loaded[name] = mod
+        return loaded[name]
+
+    return load
 
 
 @pytest.fixture

@@ -1,6 +1,5 @@
 """NDE filter (eq. 63), SMD observer (eq. 64/67), the thrust scale and the FDD (docs/fdd.md) on
 synthetic signals."""
-import importlib.util
 import math
 from pathlib import Path
 
@@ -193,19 +192,11 @@ ROOT = Path(__file__).resolve().parents[2]
 TAKEOFF_LOSSES = ROOT / "tests" / "data" / "fdd_takeoff_losses.npz"
 
 
-def _recorded_replay():
-    """tools/record_fdd_inputs.py (its replay and column layout)."""
-    spec = importlib.util.spec_from_file_location("record_fdd_inputs", ROOT / "tools" / "record_fdd_inputs.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def _replay_switches(case, **params):
-    """Replay recorded case ``case`` of TAKEOFF_LOSSES through fdd.detect with the shipped
+def _replay_switches(rec, case, **params):
+    """Replay recorded case ``case`` of TAKEOFF_LOSSES through fdd.detect (``rec``:
+    tools/record_fdd_inputs.py, its replay and column layout) with the shipped
     parameters (``params`` overriding some): the (time, rotor) of each switch, the final state,
     the failure time and the lost rotor."""
-    rec = _recorded_replay()
     data = np.load(TAKEOFF_LOSSES)
     inputs = data[f"inputs_{case}"]
     store = pp.ParamStore()
@@ -222,14 +213,14 @@ def _replay_switches(case, **params):
 
 
 @pytest.mark.parametrize("case", [0, 1])
-def test_fdd_names_a_rotor_lost_soon_after_lift_off_and_not_its_opposite(case):
+def test_fdd_names_a_rotor_lost_soon_after_lift_off_and_not_its_opposite(case, tool):
     """Regression data (tests/data/fdd_takeoff_losses.npz, tools/record_fdd_inputs.py): two ground
     take-offs of scenarios/hover.toml, seed 0, a rotor lost 1.2 s (rotor 2, model error 0) and
     0.6 s (rotor 4, model error 0.7) after lift-off, before the FDD's model-error prior narrows
     (FDD_MDL_ERR0 = 1.5 until FDD_EST_T). The shipped pymavlink example met the same case (a
     loss right after the take-off; 1 of 3 fresh-clone CI runs): rotor 4 named for a lost rotor 2,
     reverted, rotor 2 named 52 ms late. The right rotor first, within 8 ms, confirmed."""
-    switches, st, t_fail, rotor = _replay_switches(case)
+    switches, st, t_fail, rotor = _replay_switches(tool("record_fdd_inputs"), case)
     assert switches and switches[0][1] == rotor, switches
     assert switches[0][0] - t_fail <= 0.008 + 1e-9
     assert len(switches) == 1 and st[fdd.F_NREV] == 0
@@ -237,13 +228,15 @@ def test_fdd_names_a_rotor_lost_soon_after_lift_off_and_not_its_opposite(case):
 
 
 @pytest.mark.parametrize("case", [0, 1])
-def test_fdd_with_an_unbounded_model_error_names_the_opposite_rotor_on_the_recorded_lift_offs(case):
+def test_fdd_with_an_unbounded_model_error_names_the_opposite_rotor_on_the_recorded_lift_offs(
+        case, tool):
     """The same data with the model error's profile unbounded (FDD_MDL_LO/HI beyond +-1e3, the
     round-3 test) and round 5's take-in (FDD_TAKE_AGE 0): the opposite rotor is named first. This
     is what the bounds fix, and shows the data above hold the case. (With round 6's take-in and
     no bounds, case 0's loss is taken in as a partial one and never switched: the bounds are
     what makes the take-in safe.)"""
-    switches, _, _, rotor = _replay_switches(case, FDD_MDL_LO=-1e9, FDD_MDL_HI=1e9, FDD_TAKE_AGE=0)
+    switches, _, _, rotor = _replay_switches(tool("record_fdd_inputs"), case, FDD_MDL_LO=-1e9, FDD_MDL_HI=1e9,
+                                             FDD_TAKE_AGE=0)
     assert switches and switches[0][1] == (rotor + 1) % 4 + 1, switches
 
 

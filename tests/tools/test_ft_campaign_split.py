@@ -1,21 +1,18 @@
 """tools/ft_campaign_split.py: the fault-tolerant law's share of a campaign, from runs.csv."""
 import csv
-import importlib.util
-from pathlib import Path
+
+import pytest
 
 from groundstation.harness.campaign.store import encode
 
-ROOT = Path(__file__).resolve().parents[2]
 FIELDS = ["index", "failure", "rotor", "model_error", "survived", "crashed", "early_switch", "wrong_rotor",
           "fdd_switch_s", "fdd_motor", "max_dev_m", "pos_rmse_5_20_m"]
 
 
-def load_tool():
-    spec = importlib.util.spec_from_file_location("ft_campaign_split",
-                                                  ROOT / "tools" / "ft_campaign_split.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+@pytest.fixture(scope="module")
+def split(tool):
+    """tools/ft_campaign_split.py, as a module (tests/conftest.py ``tool``)."""
+    return tool("ft_campaign_split")
 
 
 def row(i, survived=False, crashed=False, early=False, wrong=False, switch=5.1, motor=2, dev=1.0, e=0.0,
@@ -33,7 +30,7 @@ def write(tmp_path, rows):
             w.writerow({k: encode(v) for k, v in r.items()})
 
 
-def test_the_split_counts_what_the_law_controls(tmp_path, capsys):
+def test_the_split_counts_what_the_law_controls(tmp_path, capsys, split):
     write(tmp_path, [
         row(0, survived=True, dev=1.0),                                   # survivor, e = 0
         row(1, crashed=True, dev=None, rmse=None, e=0.7),                 # crash after a correct detection
@@ -45,7 +42,7 @@ def test_the_split_counts_what_the_law_controls(tmp_path, capsys):
         row(7, switch=None, motor=None, dev=0.7),                         # missed
         row(8, survived=True, failure=False, dev=0.2),                    # fault-free: not counted
     ])
-    assert load_tool().main([str(tmp_path)]) == 0
+    assert split.main([str(tmp_path)]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("failure flights 8  survived 1 = 12.5 %")
     assert out[1] == "crashed 2  false alarms 1  wrong rotor 1  missed 1"
@@ -56,6 +53,6 @@ def test_the_split_counts_what_the_law_controls(tmp_path, capsys):
     assert "RMSE5-20 mean 2.000 m" in out[4]                           # only the flights that have one
 
 
-def test_no_directory_argument_is_a_usage_error(capsys):
-    assert load_tool().main([]) == 2
+def test_no_directory_argument_is_a_usage_error(capsys, split):
+    assert split.main([]) == 2
     assert "ft_campaign_split.py DIR" in capsys.readouterr().err

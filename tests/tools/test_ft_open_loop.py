@@ -1,5 +1,4 @@
 """tools/ft_open_loop.py: the plant kept at the loss, rollouts of rotor commands, the search."""
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -9,17 +8,16 @@ ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "campaigns" / "judge" / "ft_law.toml"
 
 
-def load_tool():
-    spec = importlib.util.spec_from_file_location("ft_open_loop", ROOT / "tools" / "ft_open_loop.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+@pytest.fixture(scope="module")
+def ol(tool):
+    """tools/ft_open_loop.py, as a module (tests/conftest.py ``tool``)."""
+    return tool("ft_open_loop")
 
 
 @pytest.fixture(scope="module")
-def problem():
+def problem(ol):
     # a tuning seed's draw (docs/evaluation.md), never a judging one: rotor 4, e = 0, the torque
-    return load_tool().Problem(SPEC, 2006, 131, 0.4, 0.05)
+    return ol.Problem(SPEC, 2006, 131, 0.4, 0.05)
 
 
 def test_the_problem_starts_at_the_loss_of_the_drawn_rotor(problem):
@@ -50,7 +48,7 @@ def test_the_search_never_returns_worse_than_the_laws_commands(problem):
     assert np.all((r.x >= 0.0) & (r.x <= 1.0))
 
 
-def test_the_bounds_copy_of_the_model_is_the_plants_equation_1():
+def test_the_bounds_copy_of_the_model_is_the_plants_equation_1(ol):
     """least_bound's casadi copy of eq. 1-3 against sitl_plant.dynamics on random states."""
     import casadi as ca
 
@@ -58,7 +56,6 @@ def test_the_bounds_copy_of_the_model_is_the_plants_equation_1():
     from groundstation.harness.scenario.spec import parse_scenario
     from sitl_plant.airframe import P_B
     from sitl_plant.dynamics import body_derivative, rotor_wrench
-    tool = load_tool()
     rng = np.random.default_rng(5)
     world = inproc.make_world(parse_scenario({"name": "m", "duration": 1.0, "seed": 3, "model_error": 0.7}))
     prm = world.params
@@ -69,7 +66,7 @@ def test_the_bounds_copy_of_the_model_is_the_plants_equation_1():
         w[1] = 0.0
         wind, tq = rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.01
         f3 = [prm[P_B] * w[i] ** 2 for i in work]
-        got = np.array(tool._body_rhs(ca, ca.DM(x), f3, work, prm, wind, tq)).ravel()
+        got = np.array(ol._body_rhs(ca, ca.DM(x), f3, work, prm, wind, tq)).ravel()
         wrench = np.zeros(4)
         rotor_wrench(w, np.array([1.0, 0.0, 1.0, 1.0]), prm, wrench)
         want = np.zeros(12)
@@ -78,8 +75,8 @@ def test_the_bounds_copy_of_the_model_is_the_plants_equation_1():
 
 
 @pytest.fixture(scope="module")
-def free_bound(problem):
-    return load_tool().least_bound(problem, h=0.02, end_speed=10.0, end_tilt_deg=89.0)
+def free_bound(problem, ol):
+    return ol.least_bound(problem, h=0.02, end_speed=10.0, end_tilt_deg=89.0)
 
 
 def test_the_least_bound_holds_on_the_plant_and_is_no_worse_than_the_law(problem, free_bound):
@@ -91,11 +88,11 @@ def test_the_least_bound_holds_on_the_plant_and_is_no_worse_than_the_law(problem
     assert r["plant_dev"].max() <= r["D"] + 0.05
 
 
-def test_a_tilt_limit_holds_throughout_and_cannot_lower_the_bound(problem, free_bound):
+def test_a_tilt_limit_holds_throughout_and_cannot_lower_the_bound(problem, free_bound, ol):
     def max_tilt(r):
         x = r["x"]
         return float(np.degrees(np.arccos(np.cos(x[:, 6]) * np.cos(x[:, 7]))).max())
     assert max_tilt(free_bound) > 30.0   # so that the limit below binds
-    r = load_tool().least_bound(problem, h=0.02, end_speed=10.0, end_tilt_deg=89.0, tilt_max_deg=20.0)
+    r = ol.least_bound(problem, h=0.02, end_speed=10.0, end_tilt_deg=89.0, tilt_max_deg=20.0)
     assert r["status"] == "solved" and max_tilt(r) <= 20.0 + 1e-3
     assert r["D"] >= free_bound["D"] - 1e-3   # to within the solver's tolerance [m]
