@@ -1,7 +1,8 @@
 """The fault-tolerant stage of the control core: one tick of the reduced-attitude laws.
 
 :func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, its limits
-FT_ACC_MAX / FT_TILT_MAX, for the NTSMC FT_NT_ACC_MAX / FT_NT_TILT_MAX; the
+FT_ACC_MAX / FT_TILT_MAX, FT_SU_ACC / FT_SU_TILT for FT_SU_T s after the switch, for the NTSMC
+FT_NT_ACC_MAX / FT_NT_TILT_MAX; the
 horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
@@ -69,8 +70,15 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         int_e[0] = 0.0; int_e[1] = 0.0
     law = int(prm[pp.I_CTL_FT_LAW])
     nt = law == FT_LAW_NTSMC
-    ft_outer(pos, vel, ref, int_e, f_hat, prm, prm[pp.I_FT_NT_ACC_MAX if nt else pp.I_FT_ACC_MAX],
-             prm[pp.I_FT_NT_TILT_MAX if nt else pp.I_FT_TILT_MAX], t_vec)
+    tilt_max = prm[pp.I_FT_NT_TILT_MAX if nt else pp.I_FT_TILT_MAX]
+    acc_max = prm[pp.I_FT_NT_ACC_MAX if nt else pp.I_FT_ACC_MAX]
+    if prm[pp.I_FT_SU_T] > 0.0 and not nt:
+        # laws 0 and 2: the spin-up's limits (FT_SU_TILT, FT_SU_ACC) for FT_SU_T s after the
+        # switch, back to FT_TILT_MAX, FT_ACC_MAX over the next 0.5 s
+        w_su = min(1.0, max(0.0, (prm[pp.I_FT_SU_T] + 0.5 - t_since_switch) / 0.5))
+        tilt_max += w_su * (prm[pp.I_FT_SU_TILT] - tilt_max)
+        acc_max += w_su * (prm[pp.I_FT_SU_ACC] - acc_max)
+    ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     if t_since_switch < 1.5 * dt:
         for k in range(3):

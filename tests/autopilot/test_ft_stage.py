@@ -3,7 +3,8 @@ linear law (FT_NT_UNTIL, FT_NT_LIN_DT), the integral sliding mode restarted wher
 takes over, the rate guard on the actuated axis, the linear law's unactuated-axis gains
 faded in with the measured spin (FT_K_FADE), its design drag (FT_KR_EST, FT_KR_T) and its spin-up
 scheduled on the predicted spin (FT_R_AHEAD, laws/fault_tolerant.py spin_ahead), and the outer
-loop's limits of each law (FT_ACC_MAX, FT_TILT_MAX; FT_NT_ACC_MAX, FT_NT_TILT_MAX)."""
+loop's limits of each law (FT_ACC_MAX, FT_TILT_MAX; FT_NT_ACC_MAX, FT_NT_TILT_MAX) and the spin-up's
+(FT_SU_T, FT_SU_TILT, FT_SU_ACC)."""
 import math
 
 import numpy as np
@@ -156,28 +157,56 @@ def test_r_ahead_on_the_excess_moves_only_a_spin_up_faster_than_the_model(lost):
     assert coupling_gain(prm(**base), g_r=3.0 * sgn, lost=lost) < 0.7 * off  # a light or low-drag draw
 
 
+def outer_t_vec(law, t_since_switch=5.0, **kw):
+    """ft_step's required thrust per unit mass (world) for a 20 m position error, at rest."""
+    p = prm(CTL_FT_LAW=law, **kw)
+    pos = np.array([20.0, 0.0, 2.5]); vel = np.zeros(3)
+    ref = np.zeros(9); ref[2] = 2.5
+    out = np.zeros(3)
+    kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
+    ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3), np.zeros(3),
+            2, t_since_switch, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2), p[pp.P["MDL_KR"]],
+            1.0, kcache, p, DT, out, np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
+            np.zeros(ISM_N), np.zeros(NTSMC_TEL_N))
+    return out
+
+
+def tilt_of(tv):
+    return math.atan2(math.hypot(tv[0], tv[1]), tv[2])
+
+
 @pytest.mark.parametrize("law", [0, 2, 3])
 def test_the_outer_loop_limits_are_the_laws_own(law):
     """A 20 m position error saturates the FT position loop: the thrust direction's tilt is
     FT_TILT_MAX for the linear law and the default (FT_NT_TILT_MAX for the NTSMC), and with the
     tilt out of the way the horizontal acceleration is FT_ACC_MAX (FT_NT_ACC_MAX)."""
-    def t_vec(**kw):
-        p = prm(CTL_FT_LAW=law, **kw)
-        pos = np.array([20.0, 0.0, 2.5]); vel = np.zeros(3)
-        ref = np.zeros(9); ref[2] = 2.5
-        out = np.zeros(3)
-        kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
-        ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3), np.zeros(3),
-                2, 5.0, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2), p[pp.P["MDL_KR"]], 1.0,
-                kcache, p, DT, out, np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
-                np.zeros(ISM_N), np.zeros(NTSMC_TEL_N))
-        return out
     own, other = ("FT_NT_", "FT_") if law == 3 else ("FT_", "FT_NT_")
-    tv = t_vec(**{own + "TILT_MAX": 0.3, other + "TILT_MAX": 0.9})
-    assert math.atan2(math.hypot(tv[0], tv[1]), tv[2]) == pytest.approx(0.3)
+    tv = outer_t_vec(law, **{own + "TILT_MAX": 0.3, other + "TILT_MAX": 0.9})
+    assert tilt_of(tv) == pytest.approx(0.3)
     assert tv[0] < 0.0                                       # toward the reference
-    tv = t_vec(**{own + "TILT_MAX": 1.3, own + "ACC_MAX": 4.0, other + "ACC_MAX": 9.0})
+    tv = outer_t_vec(law, **{own + "TILT_MAX": 1.3, own + "ACC_MAX": 4.0, other + "ACC_MAX": 9.0})
     assert abs(tv[0]) == pytest.approx(4.0)                  # no wind, no drag at rest: t_x = a_x
+
+
+@pytest.mark.parametrize("law", [0, 2])
+def test_the_spin_up_has_its_own_outer_loop_limits_then_hands_back_over_half_a_second(law):
+    """FT_SU_TILT for FT_SU_T s after the switch, then linearly back to FT_TILT_MAX over 0.5 s;
+    likewise FT_SU_ACC against FT_ACC_MAX; 0 s turns the spin-up's limits off."""
+    lim = dict(FT_TILT_MAX=0.4, FT_SU_TILT=1.0, FT_SU_T=1.25, FT_ACC_MAX=20.0, FT_SU_ACC=20.0)
+    assert tilt_of(outer_t_vec(law, 0.01, **lim)) == pytest.approx(1.0)
+    assert tilt_of(outer_t_vec(law, 1.25, **lim)) == pytest.approx(1.0)
+    assert tilt_of(outer_t_vec(law, 1.5, **lim)) == pytest.approx(0.7)
+    assert tilt_of(outer_t_vec(law, 1.75, **lim)) == pytest.approx(0.4)
+    assert tilt_of(outer_t_vec(law, 0.5, **dict(lim, FT_SU_T=0.0))) == pytest.approx(0.4)
+    acc = dict(FT_TILT_MAX=1.3, FT_SU_TILT=1.3, FT_SU_T=1.25, FT_ACC_MAX=4.0, FT_SU_ACC=12.0)
+    assert abs(outer_t_vec(law, 0.5, **acc)[0]) == pytest.approx(12.0)
+    assert abs(outer_t_vec(law, 1.5, **acc)[0]) == pytest.approx(8.0)
+    assert abs(outer_t_vec(law, 3.0, **acc)[0]) == pytest.approx(4.0)
+
+
+def test_the_ntsmc_keeps_its_own_limits_in_the_spin_up():
+    tv = outer_t_vec(3, 0.5, FT_NT_TILT_MAX=0.3, FT_SU_TILT=1.0, FT_SU_T=1.25)
+    assert tilt_of(tv) == pytest.approx(0.3)
 
 
 def test_slow_spin_up_ratio_is_the_expected_spin_up_rate_over_the_models_clamped():
