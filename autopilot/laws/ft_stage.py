@@ -48,6 +48,16 @@ def design_drag(kr_est, t_since_switch, prm):
 
 
 @njit(cache=True, inline="always")
+def held_then_handed_back(t_since_switch, until, over):
+    """Weight [0, 1] of a spin-up part of the FT stage: 1 for ``until`` s after the switch, then
+    linearly down to 0 over the next ``over`` s (FT_SU_T, FT_NT_UNTIL, FT_NT_LIN_T); 0 throughout
+    for ``until`` <= 0 (off)."""
+    if until <= 0.0:
+        return 0.0
+    return min(1.0, max(0.0, (until + over - t_since_switch) / over))
+
+
+@njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
             ft_tel):
@@ -72,10 +82,10 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     nt = law == FT_LAW_NTSMC
     tilt_max = prm[pp.I_FT_NT_TILT_MAX if nt else pp.I_FT_TILT_MAX]
     acc_max = prm[pp.I_FT_NT_ACC_MAX if nt else pp.I_FT_ACC_MAX]
-    if prm[pp.I_FT_SU_T] > 0.0 and not nt:
+    if not nt:
         # laws 0 and 2: the spin-up's limits (FT_SU_TILT, FT_SU_ACC) for FT_SU_T s after the
         # switch, back to FT_TILT_MAX, FT_ACC_MAX over the next 0.5 s
-        w_su = min(1.0, max(0.0, (prm[pp.I_FT_SU_T] + 0.5 - t_since_switch) / 0.5))
+        w_su = held_then_handed_back(t_since_switch, prm[pp.I_FT_SU_T], 0.5)
         tilt_max += w_su * (prm[pp.I_FT_SU_TILT] - tilt_max)
         acc_max += w_su * (prm[pp.I_FT_SU_ACC] - acc_max)
     ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
@@ -115,10 +125,7 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
                                kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
         # the NTSMC's spin-up (FT_NT_UNTIL s after the switch), handed over linearly over FT_NT_LIN_DT s
         t_nt = prm[pp.I_FT_NT_UNTIL]
-        w_nt = 0.0
-        if t_nt > 0.0:
-            dt_h = prm[pp.I_FT_NT_LIN_DT]
-            w_nt = min(1.0, max(0.0, (t_nt + dt_h - t_since_switch) / dt_h))
+        w_nt = held_then_handed_back(t_since_switch, t_nt, prm[pp.I_FT_NT_LIN_DT])
         term = 0.0
         if w_nt > 0.0:
             uf_n, tau_n = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale,
@@ -139,10 +146,7 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     else:
         # the NTSMC; for FT_NT_LIN_T s after the switch the linear law's spin-up (pole
         # placement) flies instead, handed over to the NTSMC linearly over FT_NT_LIN_DT s
-        w_lin = 0.0
-        if prm[pp.I_FT_NT_LIN_T] > 0.0:
-            w_lin = min(1.0, max(0.0, (prm[pp.I_FT_NT_LIN_T] + prm[pp.I_FT_NT_LIN_DT] - t_since_switch)
-                                 / prm[pp.I_FT_NT_LIN_DT]))
+        w_lin = held_then_handed_back(t_since_switch, prm[pp.I_FT_NT_LIN_T], prm[pp.I_FT_NT_LIN_DT])
         uf, tau_cmd = ntsmc_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, g_eq, lost, kr_est, iscale, prm,
                                   work_nt, kffs, ft_tel)
         if w_lin > 0.0:
