@@ -308,6 +308,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_SU_T", FLOAT, 1.25, 0.0, 10.0, "s", "FT laws 0 and 2, outer loop: for this long after the switch (the spin-up) its limits are FT_SU_TILT and FT_SU_ACC instead of FT_TILT_MAX and FT_ACC_MAX, back to those over the next 0.5 s (the spin-up needs a large tilt, tools/ft_open_loop.py --bound; later a slow spin does not hold one; 0: off, as before issue 13's eleventh round)"),
     _p("FT_SU_TILT", FLOAT, 1.05, 0.05, 1.4, "rad", "FT laws 0 and 2: largest thrust-direction tilt the outer loop asks for in the spin-up (FT_SU_T)"),
     _p("FT_SU_ACC", FLOAT, 15.0, 0.1, 50.0, "m/s^2", "FT laws 0 and 2: largest horizontal acceleration the outer loop asks for in the spin-up (FT_SU_T)"),
+    # FT, twelfth round (issue 13; appended)
+    _p("FT_SU_AZ", FLOAT, 3.0, 0.0, 10.0, "m/s^2", "FT laws 0 and 2, spin-up (FT_SU_T, handed back with it): against a yaw disturbance g_r that slows the spin-up (the estimators'), the outer loop asks for the upward acceleration Izz |g_r| / (d m) whose collective's yaw torque makes up for it, at most this (0: off)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

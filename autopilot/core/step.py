@@ -48,7 +48,7 @@ from ..estimation.estimators import (compensated_disturbance, estimators_start, 
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
-from ..laws.ft_stage import ft_step
+from ..laws.ft_stage import ft_step, spin_up_collective
 from ..laws.paper_ft import paper_ft_step
 from ..laws.reference import reference_step
 from . import layout as L
@@ -234,6 +234,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     fmin = b * wmin * wmin; fmax = b * wmax * wmax
     f = scratch[L.W_F:L.W_F_END]
     cmd = scratch[L.W_CMD:L.W_CMD_END]
+    hold_ft_z = False
     if lost == 0 or int(prm[pp.I_CTL_FT_LAW]) == 1:
         outv = scratch[L.W_OUTER:L.W_OUTER_END]
         eul_cmd = scratch[L.W_EUL_CMD:L.W_EUL_CMD_END]
@@ -258,6 +259,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
             scratch[L.W_FT_INNER:L.W_FT_INNER_END], scratch[L.W_FT_NTSMC:L.W_FT_NTSMC_END],
             st[L.S_FTISM:L.S_FTISM_END], tel[L.T_FT_NT:L.T_FT_NT_END])
+        hold_ft_z = spin_up_collective(ghat[2], lost, st[L.S_T] - st[L.S_T_SWITCH], prm) > 0.0
         axis, pa, pb, idle = ft.pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
         st[L.S_TAU_ACT] = ft.pair_torque_model(st[L.S_TAU_ACT], tau_alloc, prm, dt)
@@ -270,9 +272,13 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     if lost == 0 and effm.eff_iv_on(prm):
         effm.eff_iv_command(eff, w_cmd)   # the roll/pitch fit's instrument: the rotor model's input
 
-    # 8 integrators (anti-windup: clamped, zero on the ground)
+    # 8 integrators (anti-windup: clamped, zero on the ground); the FT height integral is held
+    # while the spin-up asks for a climb (laws/ft_stage.py spin_up_collective)
     ff.integrate_error(st[L.S_INT:L.S_INT_END], pos, ref, inair, dt)
+    int_z = st[L.S_FTINT + 2]
     ff.integrate_error(st[L.S_FTINT:L.S_FTINT_END], pos, ref, inair, dt)
+    if hold_ft_z and inair:
+        st[L.S_FTINT + 2] = int_z
 
     tel[L.T_ATT_D] = att_d0; tel[L.T_ATT_D + 1] = att_d1
     tel[L.T_UF] = cmd[0]

@@ -2,8 +2,8 @@
 
 :func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, its limits
 FT_ACC_MAX / FT_TILT_MAX, FT_SU_ACC / FT_SU_TILT for FT_SU_T s after the switch, for the NTSMC
-FT_NT_ACC_MAX / FT_NT_TILT_MAX; the
-horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
+FT_NT_ACC_MAX / FT_NT_TILT_MAX; in the same window, against a yaw disturbance that slows the
+spin-up, more collective up to FT_SU_AZ; the horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
 from FT_IDLE_T s after the switch) and its spin governor (spin_governor, FT_SPIN_CAP), and
@@ -58,6 +58,25 @@ def held_then_handed_back(t_since_switch, until, over):
 
 
 @njit(cache=True, inline="always")
+def spin_up_collective(g_r, lost, t_since_switch, prm):
+    """Upward acceleration [m/s^2] added to the FT outer loop's command of laws 0 and 2 (none for
+    the NTSMC, CTL_FT_LAW 3) in the
+    spin-up (FT_SU_T, handed back with its limits over 0.5 s): against a yaw disturbance g_r
+    [rad/s^2] (the estimators') that slows the spin the pair drives, the collective whose yaw
+    torque d m a makes up for it, Izz |g_r| = d m a (eq. 1 yaw row, eq. 2), at most FT_SU_AZ;
+    0 for a disturbance along the spin-up.  While it is > 0 the core holds the FT height
+    integral (core/step.py), so that the climb it asks for is not integrated as an error."""
+    if prm[pp.I_FT_SU_AZ] <= 0.0 or int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_NTSMC:
+        return 0.0
+    w_su = held_then_handed_back(t_since_switch, prm[pp.I_FT_SU_T], 0.5)
+    if w_su <= 0.0:
+        return 0.0
+    sgn_r = 1.0 if pair_layout(lost)[0] == 1 else -1.0    # the sign of the spin the pair drives
+    g_against = max(0.0, -sgn_r * g_r)
+    return w_su * min(prm[pp.I_FT_SU_AZ], g_against * prm[md.I_IZZ] / (prm[md.I_D] * prm[md.I_M]))
+
+
+@njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
             ft_tel):
@@ -89,6 +108,7 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         tilt_max += w_su * (prm[pp.I_FT_SU_TILT] - tilt_max)
         acc_max += w_su * (prm[pp.I_FT_SU_ACC] - acc_max)
     ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
+    t_vec[2] += spin_up_collective(g_hat[2], lost, t_since_switch, prm)
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     if t_since_switch < 1.5 * dt:
         for k in range(3):

@@ -23,7 +23,7 @@ from autopilot.laws import fault_tolerant as ftl
 from autopilot.laws import ft_ism as fti
 from autopilot.laws import ft_ntsmc as ftn
 from autopilot.laws.allocation import ALLOC4_WORK_N, allocate4
-from autopilot.laws.ft_stage import ft_step
+from autopilot.laws.ft_stage import ft_step, spin_up_collective
 from autopilot.laws.paper_ft import paper_ft_step
 from autopilot.laws.reference import reference_step
 
@@ -195,6 +195,28 @@ def test_switch_before_the_fault_free_fit_is_ready_uses_the_yaw_fit():
     st[L.S_EFF_T] = 0.5 * PRM[pp.I_FT_EFF_TC]
     switch_to_ft(st, 2, 0.0, np.zeros(3), 1.0, PRM)
     assert st[L.S_ISC_FF] == 0.0
+
+
+def test_the_ft_height_integral_is_held_while_the_spin_up_asks_for_a_climb():
+    """A rotor stopped in a hover 0.2 m below the reference: the FDD switches, the estimators see
+    the yaw torque the pair's spin-up loses, and with FT_SU_AZ the spin-up asks for a climb
+    (spin_up_collective > 0); while it does, the FT height integral does not grow (the climb is
+    asked for, not an error). With FT_SU_AZ 0 the same ticks integrate the 0.2 m."""
+    held = {}
+    for az in (0.0, 3.0):
+        c = flying(200, FT_SU_AZ=az)
+        meas = hover_meas(z=2.3)
+        meas[13] = 0.0                                   # one rotor stopped
+        for _ in range(100):
+            c.step(meas)
+        lost = int(c.st[L.S_LOST])
+        assert lost != 0
+        boost = spin_up_collective(c.scratch[L.W_GHAT + 2], lost, c.st[L.S_T] - c.st[L.S_T_SWITCH],
+                                   c.params.pack())
+        held[az] = (c.st[L.S_FTINT + 2], boost)
+    assert held[0.0][1] == 0.0 and held[3.0][1] > 0.5
+    assert held[0.0][0] == pytest.approx(-0.2 * 100 * DT, rel=0.05)     # -0.2 m over 100 ticks
+    assert abs(held[3.0][0]) < 0.1 * abs(held[0.0][0])
 
 
 def test_a_detection_switches_once_stamped_with_the_tick_time():

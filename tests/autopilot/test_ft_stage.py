@@ -157,15 +157,16 @@ def test_r_ahead_on_the_excess_moves_only_a_spin_up_faster_than_the_model(lost):
     assert coupling_gain(prm(**base), g_r=3.0 * sgn, lost=lost) < 0.7 * off  # a light or low-drag draw
 
 
-def outer_t_vec(law, t_since_switch=5.0, **kw):
-    """ft_step's required thrust per unit mass (world) for a 20 m position error, at rest."""
+def outer_t_vec(law, t_since_switch=5.0, g_r=0.0, lost=2, **kw):
+    """ft_step's required thrust per unit mass (world) for a 20 m position error, at rest; g_r
+    [rad/s^2] the estimators' yaw disturbance."""
     p = prm(CTL_FT_LAW=law, **kw)
     pos = np.array([20.0, 0.0, 2.5]); vel = np.zeros(3)
     ref = np.zeros(9); ref[2] = 2.5
     out = np.zeros(3)
     kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
-    ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3), np.zeros(3),
-            2, t_since_switch, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2), p[pp.P["MDL_KR"]],
+    ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3),
+            np.array([0.0, 0.0, g_r]), lost, t_since_switch, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2), p[pp.P["MDL_KR"]],
             1.0, kcache, p, DT, out, np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
             np.zeros(ISM_N), np.zeros(NTSMC_TEL_N))
     return out
@@ -204,6 +205,34 @@ def test_the_spin_up_has_its_own_outer_loop_limits_then_hands_back_over_half_a_s
     assert abs(outer_t_vec(law, 3.0, **acc)[0]) == pytest.approx(4.0)
 
 
+@pytest.mark.parametrize("law", [0, 2])
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_a_yaw_disturbance_against_the_spin_up_gets_more_collective_in_the_spin_up_window(law, lost):
+    """FT_SU_AZ: in the spin-up window (FT_SU_T, handed back over 0.5 s) the outer loop asks for
+    the upward acceleration whose yaw torque d m a makes up for a yaw disturbance g_r against
+    the spin the pair drives (Izz |g_r|), capped at FT_SU_AZ; none for a disturbance along the
+    spin-up, after the window, or with FT_SU_AZ 0."""
+    base = dict(FT_SU_T=1.25, FT_SU_AZ=3.0)
+    ps = pp.ParamStore()
+    g = ps.get("MDL_G")
+    a_per_g = ps.get("MDL_IZZ") / (ps.get("MDL_D") * ps.get("MDL_MASS"))   # [m/s^2 per rad/s^2]
+    against = -1.0 if lost in (2, 4) else 1.0                            # the pair spins r > 0 for 2, 4
+    up = lambda t, g_r, **kw: outer_t_vec(law, t, g_r, lost, **dict(base, **kw))[2] - g  # noqa: E731
+    assert up(0.5, 0.0) == pytest.approx(0.0, abs=1e-12)
+    assert up(0.5, 0.4 * against) == pytest.approx(0.4 * a_per_g)
+    assert up(0.5, 5.0 * against) == pytest.approx(3.0)                  # capped
+    assert up(1.5, 5.0 * against) == pytest.approx(1.5)                  # handed back ...
+    assert up(1.75, 5.0 * against) == pytest.approx(0.0, abs=1e-12)      # ... over 0.5 s
+    assert up(0.5, -5.0 * against) == pytest.approx(0.0, abs=1e-12)      # along the spin-up
+    assert up(0.5, 5.0 * against, FT_SU_AZ=0.0) == pytest.approx(0.0, abs=1e-12)
+    assert up(0.5, 5.0 * against, FT_SU_T=0.0) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_ntsmc_gets_no_spin_up_collective():
+    g = pp.ParamStore().get("MDL_G")
+    assert outer_t_vec(3, 0.5, -5.0, 2, FT_SU_T=1.25, FT_SU_AZ=3.0)[2] == pytest.approx(g)
+
+
 def test_the_ntsmc_keeps_its_own_limits_in_the_spin_up():
     tv = outer_t_vec(3, 0.5, FT_NT_TILT_MAX=0.3, FT_SU_TILT=1.0, FT_SU_T=1.25)
     assert tilt_of(tv) == pytest.approx(0.3)
@@ -226,7 +255,7 @@ def test_r_slow_lowers_the_schedule_floor_as_a_lower_r_min_would_under_a_yaw_tor
     spin either way); a yaw disturbance along the spin-up leaves the schedule alone."""
     sgn = 1.0 if lost in (2, 4) else -1.0
     rates = (0.4, -0.3, 0.2 * sgn)
-    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_SLOW=0.0)
+    base = dict(CTL_FT_LAW=2, FT_W_MAX=50.0, FT_R_SLOW=0.0, FT_SU_AZ=0.0)   # no spin-up collective here
     uf = step(prm(**base), 0.5, lost, rates)[0]
     acc_m = pp.ParamStore().get("MDL_D") * uf / pp.ParamStore().get("MDL_IZZ")
     g_r = -0.3 * acc_m * sgn                                   # against the spin-up: ratio 0.7
