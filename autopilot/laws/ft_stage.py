@@ -3,7 +3,8 @@
 :func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, its limits
 FT_ACC_MAX / FT_TILT_MAX, FT_SU_ACC / FT_SU_TILT for FT_SU_T s after the switch, for the NTSMC
 FT_NT_ACC_MAX / FT_NT_TILT_MAX; in the same window, against a yaw disturbance that slows the
-spin-up, more collective up to FT_SU_AZ; the horizontal integrator held FT_I_HOLD s after the switch), the filtered rate of the desired
+spin-up, more collective up to FT_SU_AZ, spin_up_collective; the horizontal integrator held
+FT_I_HOLD s after the switch), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
 from FT_IDLE_T s after the switch) and its spin governor (spin_governor, FT_SPIN_CAP), and
@@ -60,11 +61,12 @@ def held_then_handed_back(t_since_switch, until, over):
 @njit(cache=True, inline="always")
 def spin_up_collective(g_r, lost, t_since_switch, prm):
     """Upward acceleration [m/s^2] added to the FT outer loop's command of laws 0 and 2 (none for
-    the NTSMC, CTL_FT_LAW 3) in the
-    spin-up (FT_SU_T, handed back with its limits over 0.5 s): against a yaw disturbance g_r
-    [rad/s^2] (the estimators') that slows the spin the pair drives, the collective whose yaw
-    torque d m a makes up for it, Izz |g_r| = d m a (eq. 1 yaw row, eq. 2), at most FT_SU_AZ;
-    0 for a disturbance along the spin-up.  While it is > 0 the core holds the FT height
+    the NTSMC, CTL_FT_LAW 3) in the spin-up (FT_SU_T, handed back with its limits over 0.5 s).
+
+    Against a yaw disturbance g_r [rad/s^2] (the estimators', body z) that slows the spin the
+    pair drives, the collective whose yaw torque d m a makes up for it, Izz |g_r| = d m a (eq. 1
+    yaw row, eq. 2; nominal Izz, d, m), at most FT_SU_AZ; 0 for a disturbance along the spin-up.
+    lost: the lost rotor 1..4; t_since_switch [s].  While it is > 0 the core holds the FT height
     integral (core/step.py), so that the climb it asks for is not integrated as an error."""
     if prm[pp.I_FT_SU_AZ] <= 0.0 or int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_NTSMC:
         return 0.0

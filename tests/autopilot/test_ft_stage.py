@@ -166,7 +166,8 @@ def outer_t_vec(law, t_since_switch=5.0, g_r=0.0, lost=2, **kw):
     out = np.zeros(3)
     kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
     ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3),
-            np.array([0.0, 0.0, g_r]), lost, t_since_switch, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3), np.zeros(2), p[pp.P["MDL_KR"]],
+            np.array([0.0, 0.0, g_r]), lost, t_since_switch, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3),
+            np.zeros(2), p[pp.P["MDL_KR"]],
             1.0, kcache, p, DT, out, np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
             np.zeros(ISM_N), np.zeros(NTSMC_TEL_N))
     return out
