@@ -26,19 +26,21 @@ def prm(**kw):
     return ps.pack()
 
 
-def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, g_r=0.0):
+def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, g_r=0.0,
+         pos=(0.3, -0.2, 2.4), vel=(0.2, 0.1, 0.0), t_vec=None):
     """One ft_step from a fixed state (fresh internal states) -> (uf, tau_cmd, ism, ft_tel);
-    kr: the on-line drag estimate handed in (default the nominal), g_r the yaw disturbance."""
-    pos = np.array([0.3, -0.2, 2.4]); vel = np.array([0.2, 0.1, 0.0])
+    kr: the on-line drag estimate handed in (default the nominal), g_r the yaw disturbance;
+    pos [m], vel [m/s] against the reference (0, 0, 2.5); t_vec (3): filled with ft_outer's
+    required thrust per unit mass (world) when given."""
     ref = np.zeros(9); ref[2] = 2.5
     ism = np.zeros(ISM_N); tel = np.zeros(NTSMC_TEL_N)
     kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
-    uf, tau, f_idle = ft_step(pos, vel, np.array(eul), np.array(omega), ref, np.zeros(3), np.zeros(3),
+    uf, tau, f_idle = ft_step(np.array(pos, dtype=float), np.array(vel, dtype=float), np.array(eul),
+                              np.array(omega), ref, np.zeros(3), np.zeros(3),
                               np.array([0.3, -0.2, g_r]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
                               np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]] if kr is None else kr,
-                              1.0, kcache, p, DT,
-                              np.zeros(3), np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
-                              ism, tel)
+                              1.0, kcache, p, DT, np.zeros(3) if t_vec is None else t_vec, np.zeros(2),
+                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel)
     return uf, tau, ism, tel
 
 
@@ -160,16 +162,9 @@ def test_r_ahead_on_the_excess_moves_only_a_spin_up_faster_than_the_model(lost):
 def outer_t_vec(law, t_since_switch=5.0, g_r=0.0, lost=2, **kw):
     """ft_step's required thrust per unit mass (world) for a 20 m position error, at rest; g_r
     [rad/s^2] the estimators' yaw disturbance."""
-    p = prm(CTL_FT_LAW=law, **kw)
-    pos = np.array([20.0, 0.0, 2.5]); vel = np.zeros(3)
-    ref = np.zeros(9); ref[2] = 2.5
     out = np.zeros(3)
-    kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
-    ft_step(pos, vel, np.zeros(3), np.array([0.0, 0.0, 2.5]), ref, np.zeros(3), np.zeros(3),
-            np.array([0.0, 0.0, g_r]), lost, t_since_switch, 0.0, np.array([0.0, 0.0, 1.0]), np.zeros(3),
-            np.zeros(2), p[pp.P["MDL_KR"]],
-            1.0, kcache, p, DT, out, np.zeros(2), np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N),
-            np.zeros(ISM_N), np.zeros(NTSMC_TEL_N))
+    step(prm(CTL_FT_LAW=law, **kw), t_since_switch, lost, g_r=g_r, pos=(20.0, 0.0, 2.5), vel=(0.0, 0.0, 0.0),
+         t_vec=out)
     return out
 
 
