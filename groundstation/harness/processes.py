@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import IO, Iterable
@@ -31,10 +32,59 @@ DIE_WITH_PARENT = (
     "os.execvp(sys.argv[2], sys.argv[2:])\n")
 
 
+EPHEMERAL_RANGE_FILE = "/proc/sys/net/ipv4/ip_local_port_range"
+POOL_SPAN = 16384          # ports below the kernel's ephemeral range that free_udp_port hands out
+_pool_next: list[int] = []     # this process's next candidate in its slice (a cursor, not a cache)
+_pool_lock = threading.Lock()
+
+
+def _port_pool(range_file: str = EPHEMERAL_RANGE_FILE, env=os.environ) -> tuple[int, int] | None:
+    """The ports ``free_udp_port`` picks from, as [lo, hi): this process's slice of the
+    ``POOL_SPAN`` ports just below the kernel's ephemeral range (Linux), one slice per
+    pytest-xdist worker (``PYTEST_XDIST_WORKER`` gwN of ``PYTEST_XDIST_WORKER_COUNT``).
+    None where the range cannot be read or leaves no room above 1024."""
+    try:
+        with open(range_file) as f:
+            ephemeral_lo = int(f.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+    lo, hi = max(1024, ephemeral_lo - POOL_SPAN), ephemeral_lo
+    worker, count = env.get("PYTEST_XDIST_WORKER", ""), env.get("PYTEST_XDIST_WORKER_COUNT", "")
+    if worker.startswith("gw") and worker[2:].isdigit() and count.isdigit() and int(count) > int(worker[2:]):
+        size = (hi - lo) // int(count)
+        lo, hi = lo + int(worker[2:]) * size, lo + (int(worker[2:]) + 1) * size
+    return (lo, hi) if hi - lo >= 64 else None
+
+
 def free_udp_port(host: str = "127.0.0.1") -> int:
-    """A UDP port nobody uses right now on ``host`` (bind to 0, read it, release it)."""
+    """A UDP port nobody uses right now on ``host``: bound, read and released.
+
+    Where the kernel's ephemeral range is known (Linux), the port comes from below it, so
+    that no ``bind(0)`` (a link on port 0, a client socket) can be handed it while a process
+    is already told to stream there, and from a slice of its own per pytest-xdist worker.
+    The slice is walked in turn from a start drawn from the pid, so a port given out and
+    released is not given out again by this process until the slice wraps. Elsewhere:
+    ``bind(0)``."""
+    pool = _port_pool()
+    if pool is None:
+        return _bind_and_release(host, 0)
+    lo, hi = pool
+    with _pool_lock:
+        if not _pool_next or not lo <= _pool_next[0] < hi:
+            _pool_next[:] = [lo + (os.getpid() * 7919) % (hi - lo)]
+        for _ in range(hi - lo):
+            port = _pool_next[0]
+            _pool_next[0] = lo + (port + 1 - lo) % (hi - lo)
+            try:
+                return _bind_and_release(host, port)
+            except OSError:
+                continue
+    return _bind_and_release(host, 0)
+
+
+def _bind_and_release(host: str, port: int) -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind((host, 0))
+        s.bind((host, port))
         return s.getsockname()[1]
 
 

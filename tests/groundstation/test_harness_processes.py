@@ -8,6 +8,9 @@ import socket
 import subprocess
 import sys
 
+import pytest
+
+from groundstation.harness import processes
 from groundstation.harness.processes import REPO_ROOT, child_env, free_udp_port, spawn, stop_processes
 
 # a child that says it is ready, then ignores the signals named in argv[1:] and sleeps
@@ -26,6 +29,40 @@ def test_a_free_port_can_be_bound():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", port))
         assert s.getsockname()[1] == port
+
+
+def test_port_pool_lies_below_the_ephemeral_range_one_slice_per_xdist_worker(tmp_path):
+    # a port the kernel could hand to a bind(0) (a link on port 0) while another test's
+    # process streams to it once made a vehicle hear a stranger; the pool is below that range
+    ranges = tmp_path / "ip_local_port_range"
+    ranges.write_text("32768\t60999\n")
+    alone = processes._port_pool(str(ranges), env={})
+    assert alone == (32768 - processes.POOL_SPAN, 32768)
+    w0, w1 = (processes._port_pool(str(ranges), env={"PYTEST_XDIST_WORKER": f"gw{i}",
+                                                       "PYTEST_XDIST_WORKER_COUNT": "2"}) for i in (0, 1))
+    assert w0[0] == alone[0] and w0[1] == w1[0] and w1[1] == alone[1]
+    ranges.write_text("1050 60999\n")                          # no room above 1024: bind(0)
+    assert processes._port_pool(str(ranges), env={}) is None
+    ranges.write_text("garbage\n")
+    assert processes._port_pool(str(ranges), env={}) is None
+    assert processes._port_pool(str(tmp_path / "missing"), env={}) is None
+
+
+def test_free_ports_come_from_the_pool_skip_bound_ones_and_do_not_repeat_soon(monkeypatch):
+    pool = processes._port_pool()
+    if pool is None:
+        pytest.skip("no ephemeral range to read here (not Linux): free_udp_port is bind(0)")
+    lo, hi = pool
+    got = [free_udp_port() for _ in range(40)]
+    assert all(lo <= p < hi for p in got) and len(set(got)) == len(got)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as held:   # the next candidate, taken
+        nxt = processes._pool_next[0]
+        held.bind(("127.0.0.1", nxt))
+        assert free_udp_port() != nxt
+    monkeypatch.setattr(processes, "_port_pool", lambda: None)     # the fallback: bind(0)
+    port = free_udp_port()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", port))
 
 
 def test_children_run_this_checkout(monkeypatch, tmp_path):

@@ -51,7 +51,10 @@ def test_kill_9_during_param_set_bursts_loses_no_acknowledged_value(tmp_path):
         finally:
             stop_processes([proc])
             link.close()
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["autopilot.err", "params.json"], kill
+        left = sorted(p.name for p in tmp_path.iterdir())
+        if not acked and left == ["autopilot.err"]:
+            continue            # killed before it handled a PARAM_SET (a loaded machine): nothing to lose
+        assert left == ["autopilot.err", "params.json"], (kill, left)
         saved = json.loads(params.read_text())              # valid JSON, every kill
         for name, value in acked.items():   # the file holds the values that are not the default
             got = round(saved.get(name, SPEC_BY_NAME[name].default), 3)
