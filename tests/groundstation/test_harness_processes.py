@@ -85,7 +85,8 @@ def _stubborn(*ignored):
 
 def test_stop_escalates_to_what_ends_each_process():
     polite, deaf_to_int, deaf = _stubborn(), _stubborn("SIGINT"), _stubborn("SIGINT", "SIGTERM")
-    stop_processes([polite, None, deaf_to_int, deaf], timeout=5.0)   # each step's wait: room for a loaded machine
+    # each step's wait: room for a loaded machine
+    stop_processes([polite, None, deaf_to_int, deaf], timeout=5.0)
     assert polite.returncode != 0 and polite.returncode != -signal.SIGTERM     # SIGINT: KeyboardInterrupt
     assert deaf_to_int.returncode == -signal.SIGTERM
     assert deaf.returncode == -signal.SIGKILL
