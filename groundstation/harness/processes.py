@@ -34,7 +34,7 @@ DIE_WITH_PARENT = (
 
 EPHEMERAL_RANGE_FILE = "/proc/sys/net/ipv4/ip_local_port_range"
 POOL_SPAN = 16384          # ports below the kernel's ephemeral range that free_udp_port hands out
-_pool_next: list[int] = []     # this process's next candidate in its slice (a cursor, not a cache)
+_pool_next: list[int] = []     # [next candidate in this process's slice, the pid it is for]
 _pool_lock = threading.Lock()
 
 
@@ -70,8 +70,10 @@ def free_udp_port(host: str = "127.0.0.1") -> int:
         return _bind_and_release(host, 0)
     lo, hi = pool
     with _pool_lock:
-        if not _pool_next or not lo <= _pool_next[0] < hi:
-            _pool_next[:] = [lo + (os.getpid() * 7919) % (hi - lo)]
+        pid = os.getpid()
+        if not _pool_next or not lo <= _pool_next[0] < hi or _pool_next[1] != pid:
+            # a fresh start for each process (a forked child does not walk its parent's ports)
+            _pool_next[:] = [lo + (pid * 7919) % (hi - lo), pid]
         for _ in range(hi - lo):
             port = _pool_next[0]
             _pool_next[0] = lo + (port + 1 - lo) % (hi - lo)

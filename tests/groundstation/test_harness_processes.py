@@ -2,6 +2,7 @@
 and the stop that escalates from SIGINT to SIGTERM to SIGKILL."""
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import socket
@@ -48,6 +49,10 @@ def test_port_pool_lies_below_the_ephemeral_range_one_slice_per_xdist_worker(tmp
     assert processes._port_pool(str(tmp_path / "missing"), env={}) is None
 
 
+def _pid_and_port():
+    return os.getpid(), free_udp_port()
+
+
 def test_free_ports_come_from_the_pool_skip_bound_ones_and_do_not_repeat_soon(monkeypatch):
     pool = processes._port_pool()
     if pool is None:
@@ -59,6 +64,12 @@ def test_free_ports_come_from_the_pool_skip_bound_ones_and_do_not_repeat_soon(mo
         nxt = processes._pool_next[0]
         held.bind(("127.0.0.1", nxt))
         assert free_udp_port() != nxt
+    # a forked child (a campaign's worker) starts its own walk instead of repeating ours
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as child:
+        child_pid, theirs = child.apply(_pid_and_port)
+    start = lo + (child_pid * 7919) % (hi - lo)
+    assert (theirs - start) % (hi - lo) < 8       # its own start (or just after, if that was bound)
     monkeypatch.setattr(processes, "_port_pool", lambda: None)     # the fallback: bind(0)
     port = free_udp_port()
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
