@@ -48,7 +48,7 @@ from ..estimation.estimators import (compensated_disturbance, estimators_start, 
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
-from ..laws.ft_stage import ft_step, spin_up_collective
+from ..laws.ft_stage import ft_step
 from ..laws.paper_ft import paper_ft_step
 from ..laws.reference import reference_step
 from . import layout as L
@@ -252,14 +252,14 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             allocate3(cmd, lost, l, d, fmin, fmax, f)
     else:
         t_vec = scratch[L.W_FT_T:L.W_FT_T_END]
-        uf, tau_cmd, f_idle = ft_step(
+        uf, tau_cmd, f_idle, a_su = ft_step(
             pos, vel, eul, om, ref, st[L.S_FTINT:L.S_FTINT_END], fhat, ghat, lost,
             st[L.S_T] - st[L.S_T_SWITCH], st[L.S_TAU_ACT], st[L.S_NPREV:L.S_NPREV_END],
             st[L.S_NDOT:L.S_NDOT_END], st[L.S_GSLOW:L.S_GSLOW_END], st[L.S_KR], st[L.S_ISCALE_EST],
             st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
             scratch[L.W_FT_INNER:L.W_FT_INNER_END], scratch[L.W_FT_NTSMC:L.W_FT_NTSMC_END],
             st[L.S_FTISM:L.S_FTISM_END], tel[L.T_FT_NT:L.T_FT_NT_END])
-        hold_ft_z = spin_up_collective(ghat[2], lost, st[L.S_T] - st[L.S_T_SWITCH], prm) > 0.0
+        hold_ft_z = a_su > 0.0
         axis, pa, pb, idle = ft.pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle)
         st[L.S_TAU_ACT] = ft.pair_torque_model(st[L.S_TAU_ACT], tau_alloc, prm, dt)

@@ -66,8 +66,9 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
     Against a yaw disturbance g_r [rad/s^2] (the estimators', body z) that slows the spin the
     pair drives, the collective whose yaw torque d m a makes up for it, Izz |g_r| = d m a (eq. 1
     yaw row, eq. 2; nominal Izz, d, m), at most FT_SU_AZ; 0 for a disturbance along the spin-up.
-    lost: the lost rotor 1..4; t_since_switch [s].  While it is > 0 the core holds the FT height
-    integral (core/step.py), so that the climb it asks for is not integrated as an error."""
+    lost: the lost rotor 1..4; t_since_switch [s].  ft_step returns it; while it is > 0 the core
+    holds the FT height integral (core/step.py), so that the climb it asks for is not integrated
+    as an error."""
     if prm[pp.I_FT_SU_AZ] <= 0.0 or int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_NTSMC:
         return 0.0
     w_su = held_then_handed_back(t_since_switch, prm[pp.I_FT_SU_T], 0.5)
@@ -82,7 +83,7 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
             ft_tel):
-    """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N]).
+    """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N], a_su [m/s^2]).
 
     pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
     integral [m s] (its horizontal part held at zero for FT_I_HOLD s after the switch);
@@ -95,7 +96,9 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     inner law after the idle rotor's share); work: FT_INNER_WORK_N (linear law), work_nt:
     NTSMC_WORK_N; ism (ISM_N): the integral sliding mode's state; ft_tel (NTSMC_TEL_N): the
     NTSMC's s, y or the ISM's sigma, tau_s, then the terminal terms' torque and tau_cmd
-    [N m] (zeros for the linear law).  f_idle: the thrust asked of the idle rotor on top of its floor.
+    [N m] (zeros for the linear law).  f_idle: the thrust asked of the idle rotor on top of its floor;
+    a_su: the spin-up collective added to t_vec (spin_up_collective; > 0: the core holds the FT
+    height integral).
     """
     if t_since_switch < prm[pp.I_FT_I_HOLD]:
         int_e[0] = 0.0; int_e[1] = 0.0
@@ -110,7 +113,8 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         tilt_max += w_su * (prm[pp.I_FT_SU_TILT] - tilt_max)
         acc_max += w_su * (prm[pp.I_FT_SU_ACC] - acc_max)
     ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
-    t_vec[2] += spin_up_collective(g_hat[2], lost, t_since_switch, prm)
+    a_su = spin_up_collective(g_hat[2], lost, t_since_switch, prm)
+    t_vec[2] += a_su
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)
     if t_since_switch < 1.5 * dt:
         for k in range(3):
@@ -178,4 +182,4 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
             tau_cmd = w_lin * tau_l + (1.0 - w_lin) * tau_cmd
             ft_tel[2] *= 1.0 - w_lin
             ft_tel[3] = tau_cmd
-    return uf, tau_cmd, f_idle
+    return uf, tau_cmd, f_idle, a_su

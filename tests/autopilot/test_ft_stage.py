@@ -35,7 +35,7 @@ def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, 
     ref = np.zeros(9); ref[2] = 2.5
     ism = np.zeros(ISM_N); tel = np.zeros(NTSMC_TEL_N)
     kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
-    uf, tau, f_idle = ft_step(np.array(pos, dtype=float), np.array(vel, dtype=float), np.array(eul),
+    uf, tau, f_idle, _ = ft_step(np.array(pos, dtype=float), np.array(vel, dtype=float), np.array(eul),
                               np.array(omega), ref, np.zeros(3), np.zeros(3),
                               np.array([0.3, -0.2, g_r]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
                               np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]] if kr is None else kr,
