@@ -49,6 +49,9 @@ from sitl_plant.events import apply_event  # noqa: E402
 # tau_r = d (f1 - f2 + f3 - f4). Per lost rotor: the sign of the spin its pair drives, the
 # unactuated axis (0 roll, 1 pitch) and the sign of the idle (opposite) rotor's torque on it.
 LAYOUT = {1: (-1.0, 1, +1.0), 2: (+1.0, 0, +1.0), 3: (-1.0, 1, -1.0), 4: (+1.0, 0, -1.0)}
+WIDE_M = 3.0            # m: the campaigns' success bound; the indicator's "wide" circles
+OUT_FIELDS = ["index", "rotor", "model_error", "torque", "cone_m", "r_min", "survived", "max_dev",
+              "tumble_cone_m"]
 
 
 def coning_indicator(airframe, rotor: int, torque_params, t_loss: float, *, horizon_s: float = 15.0,
@@ -147,12 +150,6 @@ def flight_world(spec, index: int):
     return d, world.true_airframe, world.torque_params
 
 
-def flight_indicator(spec, index: int, t_loss: float) -> tuple[float, float]:
-    """The indicator of failure run ``index`` of the campaign ``spec`` (fail_fraction 1)."""
-    d, airframe, torque = flight_world(spec, index)
-    return coning_indicator(airframe, int(d["rotor"]), torque, t_loss)
-
-
 def table(rows, bins) -> list[str]:
     """Lines: flights and losses per indicator bin, then the losses below 3 m."""
     out = []
@@ -160,8 +157,9 @@ def table(rows, bins) -> list[str]:
         sel = [x for x in rows if lo <= x["cone_m"] < hi]
         lost = sum(not x["survived"] for x in sel)
         out.append(f"indicator [{lo:g}, {hi:g}) m: {len(sel):4d} flights, lost {lost:3d}")
-    low = [x for x in rows if not x["survived"] and x["cone_m"] < 3.0]
-    out.append(f"lost with an indicator below 3 m: {len(low)} of {sum(not x['survived'] for x in rows)}")
+    low = [x for x in rows if not x["survived"] and x["cone_m"] < WIDE_M]
+    out.append(f"lost with an indicator below {WIDE_M:g} m: {len(low)} of "
+               f"{sum(not x['survived'] for x in rows)}")
     return out
 
 
@@ -173,7 +171,7 @@ def main(argv=None) -> int:
     ap.add_argument("--bins", default="0,1,2,3,4,6", help="m, comma-separated; the last bin is open")
     ap.add_argument("--tumble", type=float, metavar="DEG",
                     help="the tilted tumble's equilibrium at this tilt, for the flights at 3 m or more")
-    ap.add_argument("--out", help="CSV: index, rotor, model_error, torque, cone_m, r_min, survived, max_dev")
+    ap.add_argument("--out", help="CSV: " + ", ".join(OUT_FIELDS))
     a = ap.parse_args(argv)
     try:
         bins = [float(b) for b in a.bins.split(",")] + [math.inf]
@@ -188,23 +186,25 @@ def main(argv=None) -> int:
         print(f"ft_coning: {a.dump}: want the columns {sorted(need)} (tools/ft_compare.py --dump)",
               file=sys.stderr)
         return 2
-    rows = []
+    rows, worlds = [], {}
     for r in dumped:
         if r["correct"] != "True":
             continue
-        cone, r_min = flight_indicator(spec, int(r["index"]), float(r["switch"]))
+        _, airframe, torque = worlds[int(r["index"])] = flight_world(spec, int(r["index"]))
+        cone, r_min = coning_indicator(airframe, int(r["rotor"]), torque, float(r["switch"]))
         rows.append({"index": int(r["index"]), "rotor": int(r["rotor"]), "model_error": r["model_error"],
                      "torque": r["torque"], "cone_m": cone, "r_min": r_min,
-                     "survived": r["survived"] == "True", "max_dev": float(r["max_dev"])})
+                     "survived": r["survived"] == "True", "max_dev": float(r["max_dev"]),
+                     "tumble_cone_m": ""})
     print(f"spec {a.spec} seed {a.seed}: {len(rows)} correct detections, "
           f"{sum(not x['survived'] for x in rows)} lost")
     for line in table(rows, bins):
         print(line)
     if a.tumble is not None:
-        wide = [x for x in rows if x["cone_m"] >= 3.0]
+        wide = [x for x in rows if x["cone_m"] >= WIDE_M]
         cones = []
         for x in wide:
-            _, airframe, torque = flight_world(spec, x["index"])
+            _, airframe, torque = worlds[x["index"]]
             eq = tumble_equilibrium(airframe, x["rotor"], *torque_extremes(torque, x["rotor"]),
                                     math.radians(a.tumble))
             x["tumble_cone_m"] = eq["cone_m"] if eq["feasible"] else math.nan
@@ -219,13 +219,11 @@ def main(argv=None) -> int:
         if wide:
             med = float(np.median(cones)) if cones else math.nan
             print(f"tilted tumble at {a.tumble:g} deg: within the rotors' range for {len(cones)} of the "
-                  f"{len(wide)} flights at 3 m or more; its cone median {med:.2f} m, largest "
+                  f"{len(wide)} flights at {WIDE_M:g} m or more; its cone median {med:.2f} m, largest "
                   f"{max(cones) if cones else math.nan:.2f} m")
-        for x in rows:
-            x.setdefault("tumble_cone_m", "")
     if a.out:
         with open(a.out, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w = csv.DictWriter(fh, fieldnames=OUT_FIELDS)
             w.writeheader()
             w.writerows(rows)
     return 0

@@ -3,10 +3,12 @@ import csv
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sitl_plant.airframe import load_airframe
 from sitl_plant.disturbances import paper_failure_torque_params, torque_params
+from sitl_plant.dynamics import mix
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "campaigns" / "judge" / "ft_law.toml"
@@ -17,6 +19,24 @@ QUAD = load_airframe(ROOT / "airframes" / "paper_quad.toml")
 def cn(tool):
     """tools/ft_coning.py, as a module (tests/conftest.py ``tool``)."""
     return tool("ft_coning")
+
+
+def test_the_layout_table_is_the_plants_mixer(cn):
+    """LAYOUT (spin sign, unactuated axis, idle rotor's torque sign) from eq. 2 as the plant mixes it."""
+    def wrench(thrusts):
+        out = np.zeros(4)
+        mix(np.array(thrusts, dtype=float), QUAD.l, QUAD.d, out)
+        return out
+    for lost in (1, 2, 3, 4):
+        idle = (lost + 1) % 4                                  # 0-based: the rotor opposite the lost one
+        pair = [i for i in range(4) if i not in (lost - 1, idle)]
+        spin, ua, idle_sign = cn.LAYOUT[lost]
+        both = wrench([1.0 if i in pair else 0.0 for i in range(4)])
+        assert np.sign(both[3]) == spin                        # the pair's yaw torque drives the spin
+        diff = wrench([(1.0 if i == pair[1] else -1.0) if i in pair else 0.0 for i in range(4)])
+        assert diff[1 + ua] == 0.0 and diff[2 - ua] != 0.0     # the pair torques the other axis only
+        alone = wrench([1.0 if i == idle else 0.0 for i in range(4)])
+        assert np.sign(alone[1 + ua]) == idle_sign
 
 
 def test_no_torque_no_cone_and_the_spin_of_the_yaw_balance(cn):
@@ -91,6 +111,12 @@ def test_a_dump_without_its_columns_is_refused(cn, tmp_path, capsys):
     bad.write_text("index,rotor\n1,2\n")
     assert cn.main([str(bad), "--spec", str(SPEC), "--seed", "2006"]) == 2
     assert "want the columns" in capsys.readouterr().err
+    no_correct = tmp_path / "none.csv"                       # no correct detection: an empty table
+    no_correct.write_text("index,law,model_error,rotor,torque,correct,survived,max_dev,switch\n"
+                          "0,default,0.3,1,0.01,False,True,0.9,4.0\n")
+    out = tmp_path / "o.csv"
+    assert cn.main([str(no_correct), "--spec", str(SPEC), "--seed", "2006", "--out", str(out)]) == 0
+    assert out.read_text().startswith("index,rotor,")
     assert cn.main([str(tmp_path / "missing.csv"), "--spec", str(SPEC), "--seed", "2006"]) == 2
 
 
