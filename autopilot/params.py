@@ -310,6 +310,9 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_SU_ACC", FLOAT, 15.0, 0.1, 50.0, "m/s^2", "FT laws 0 and 2: largest horizontal acceleration the outer loop asks for in the spin-up (FT_SU_T)"),
     # FT, twelfth round (issue 13; appended)
     _p("FT_SU_AZ", FLOAT, 3.0, 0.0, 10.0, "m/s^2", "FT laws 0 and 2, spin-up (FT_SU_T, handed back with it): against a yaw disturbance g_r that slows the spin-up (the estimators'), the outer loop asks for the upward acceleration Izz |g_r| / (d m) whose collective's yaw torque makes up for it, at most this (0: off)"),
+    # FT, fourteenth round (issue 13; appended)
+    _p("FT_ALLOC_TQ", FLOAT, 0.5, 0.0, 1.0, "", "FT laws 0 and 2 (not the NTSMC, whose altitude loss it raised), three-rotor allocation: share of the pair's torque asked that has priority over the collective (PX4's roll/pitch-over-thrust desaturation): the collective is moved down (or up) so that this share of the differential fits inside [MDL_W_MIN, MDL_W_MAX]; 0: the collective first, as before"),
+    _p("FT_ERR_ANG_MAX", FLOAT, 3.0, 1.0, 10.0, "", "FT linear reduced-attitude feedback (laws 0 and 2, and the spin-ups that use it): the tilt error (n_Bx, n_By), whose length is the sine of the tilt from the desired thrust direction, is scaled to the angle itself, theta / sin(theta), at most this factor (past 90 deg the sine falls and the feedback weakens as the vehicle flips; 1: the sine, as before)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -8,8 +8,11 @@ thrust (each rotor clipped).
 Three rotors (one judged lost, the reduced-attitude fault-tolerant law): the
 two rotors of the two-sided pair share the collective thrust and set the one
 torque about their axis; the rotor opposite the lost one idles at its
-minimum.  The collective (vertical force) has priority: the differential is
-clipped so both pair rotors stay inside [f_min, f_max].
+minimum.  Both pair rotors stay inside [f_min, f_max].  A share of the
+differential (tq_share: FT_ALLOC_TQ, 0.5 by default, for FT laws 0 and 2) has priority over the collective: when
+the collective leaves no room for it, the pair's mean thrust is moved (down at the
+top, up at the bottom), as PX4's mixer keeps roll and pitch before thrust; the rest
+of the differential is clipped (FT_ALLOC_TQ = 0: the collective first).
 
 Three rotors, the paper's law (laws/paper_ft.py): the exact three-rotor inverse of eq. 2
 for its full wrench (allocate3).
@@ -61,11 +64,14 @@ def allocate4(uf, tp, tq, tr, l, d, fmin, fmax, f_out, tmp):
 
 
 @njit(cache=True)
-def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out, f_idle=0.0):
+def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out, f_idle=0.0, tq_share=0.0):
     """Three-rotor allocation: tau_axis = l (f_b - f_a), f_a + f_b = uf - f_idle.
 
     f_idle: thrust asked of the rotor opposite the lost one [N], clipped to
-    [fmin, fmax] (fmin: it idles).  Returns the pair torque actually allocated [N m].
+    [fmin, fmax] (fmin: it idles).  tq_share [0, 1] (FT_ALLOC_TQ): the share of the
+    differential that has priority over the collective; the pair's mean thrust is moved
+    so that it fits (0: the collective first).  Returns the pair torque actually
+    allocated [N m].
     """
     f_idle = min(max(f_idle, fmin), fmax)
     total = uf - f_idle
@@ -75,6 +81,12 @@ def allocate_pair(uf, tau_axis, pair_a, pair_b, idle, l, fmin, fmax, f_out, f_id
         total = 2.0 * fmax
     half = 0.5 * total
     diff = tau_axis / (2.0 * l)
+    if tq_share > 0.0:
+        keep = min(tq_share * abs(diff), 0.5 * (fmax - fmin))
+        if half + keep > fmax:
+            half = fmax - keep
+        if half - keep < fmin:
+            half = fmin + keep
     lim = min(half - fmin, fmax - half)
     if diff > lim:
         diff = lim

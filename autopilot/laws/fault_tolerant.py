@@ -10,7 +10,9 @@ Only the two-sided rotor pair is used (rotors 1 and 3 when 2 or 4 is lost,
 minimum.  The pair sets the collective thrust and ONE body torque tau_a
 (tq = l (f3 - f1) or tp = l (f4 - f2)).
 
-Let n be the desired thrust direction (world) and n_B = R^T n in body axes.
+Let n be the desired thrust direction (world) and n_B = R^T n in body axes
+(the law's tilt error is (n_Bx, n_By) scaled to the tilt angle, tilt_error_scale,
+FT_ERR_ANG_MAX: the same to first order, and still growing past 90 deg).
 Linearised about the spinning level hover omega = (0, 0, r) the states
 xi = (n_Bx, n_By, p, q, tau_act) obey (n fixed in the world)
 
@@ -410,6 +412,21 @@ def slow_spin_up_ratio(uf, g_r, prm):
     return min(1.0, max(lo, (acc_m + g_r) / acc_m))
 
 
+@njit(cache=True, inline="always")
+def tilt_error_scale(nbx, nby, nbz, fac_max):
+    """Factor on the tilt error (n_Bx, n_By) that makes its length the tilt angle.
+
+    n_B (unit, body axes) is the desired thrust direction; its horizontal part has the
+    length sin(theta), theta = atan2(|n_Bxy|, n_Bz) [rad] the angle between it and body z.
+    The factor theta / sin(theta) (1 at theta = 0, pi / 2 at 90 deg, growing beyond) keeps
+    the error growing with the angle past 90 deg, where the sine falls; at most fac_max
+    (FT_ERR_ANG_MAX; 1: the sine itself)."""
+    sxy = math.sqrt(nbx * nbx + nby * nby)
+    if fac_max <= 1.0 or sxy < 1e-9:
+        return 1.0
+    return min(math.atan2(sxy, nbz) / sxy, fac_max)
+
+
 @njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
              kff_scale, kcache, i_design, g_slow):
@@ -485,6 +502,8 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     md.world_to_body(eul[0], eul[1], eul[2], n_dot, mb)
     kff = prm[pp.I_FT_NDOT_K] * kff_scale
     xi[0] = nbx; xi[1] = nby; xi[2] = omega[0] + kff * mb[1]; xi[3] = omega[1] - kff * mb[0]
+    fac = tilt_error_scale(nbx, nby, nbz, prm[pp.I_FT_ERR_ANG_MAX])
+    xi[0] = nbx * fac; xi[1] = nby * fac
     xi[4] = tau_act
     kr = kr_est
     # disturbance equilibrium (FT_G_EQ): the steady state xi* that balances a slowly

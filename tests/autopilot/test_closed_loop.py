@@ -119,7 +119,7 @@ def test_regression_seed_1_ntsmc_law_survives_the_sudden_loss_of_any_rotor(rotor
 def test_regression_seeds_1_9_ntsmc_law_sudden_loss_with_70_percent_model_error():
     """The terminal-surface law, seeds 1-9 x rotors 1-4, hover, loss at 5 s, 70 % error: none
     crashes and the right rotor is named, but many fly poorly.  Measured: 0 crashes, altitude
-    loss <= 1.37 m, 10 of 36 with an RMSE 5-20 s above 1 m (the worst 12.3 m, seed 4 rotor 4)."""
+    loss <= 1.44 m, 10 of 36 with an RMSE 5-20 s above 1 m (the worst 12.3 m, seed 4 rotor 4)."""
     poor = []
     for seed in range(1, 10):
         for rotor in (1, 2, 3, 4):

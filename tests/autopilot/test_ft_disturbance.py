@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from autopilot.estimation import effectiveness as effm
-from autopilot.laws.fault_tolerant import NX, ft_disturbance_equilibrium, ft_linear_model
+from autopilot.laws.fault_tolerant import NX, ft_disturbance_equilibrium, ft_linear_model, tilt_error_scale
 
 IXX, IYY, IZZ, KR, TAU = 6.4e-3, 6.9e-3, 1.3e-2, 8e-3, 0.02
 
@@ -140,3 +140,18 @@ def test_actuated_axis_disturbance_weight_fades_out_over_the_last_rad_s_below_th
         [1.0, 1.0, 1.0, 0.5, 0.25, 0.0, 0.0])
     ps.update({"FT_GA_R_MAX": 0.0})
     assert actuated_g_weight(40.0, ps.pack()) == 1.0
+
+
+def test_tilt_error_scale_makes_the_error_the_angle_and_keeps_it_growing_past_90_deg():
+    def err(theta, fac_max=10.0):
+        nb = (np.sin(theta) * 0.6, np.sin(theta) * -0.8, np.cos(theta))   # unit, any azimuth
+        return np.sin(theta) * tilt_error_scale(nb[0], nb[1], nb[2], fac_max)
+    for theta in (0.01, 0.3, 1.0, np.pi / 2, 2.0, 2.8):
+        assert err(theta) == pytest.approx(theta, rel=1e-9)
+    assert err(0.1) == pytest.approx(np.sin(0.1), rel=2e-3)      # small angles: the sine, as before
+    errs = [err(t) for t in np.linspace(0.1, 2.8, 28)]
+    assert np.all(np.diff(errs) > 0)                              # the sine falls past 90 deg; this does not
+    assert tilt_error_scale(0.0, 0.0, 1.0, 3.0) == 1.0            # on target
+    assert tilt_error_scale(0.0, 0.0, -1.0, 3.0) == 1.0           # upside down exactly: no direction to scale
+    assert err(2.8, 3.0) == pytest.approx(3.0 * np.sin(2.8))      # capped
+    assert err(2.0, 1.0) == pytest.approx(np.sin(2.0))            # 1: the sine itself

@@ -98,6 +98,37 @@ def test_three_rotor_allocation_gives_the_idle_rotor_what_it_is_asked_and_keeps_
     assert f[3] == pytest.approx(0.05) and f.sum() == pytest.approx(5.0)
 
 
+@pytest.mark.parametrize("pair_a,pair_b,idle", [(0, 2, 3), (1, 3, 0)])
+def test_three_rotor_allocation_moves_the_collective_for_its_torque_share(pair_a, pair_b, idle):
+    fmin, fmax = 0.0, 4.0
+    f = np.zeros(4)
+    tau = 0.4                                       # N m: a differential of tau / (2 L) = 0.78 N
+    diff = tau / (2 * L)
+    # the differential fits: the share changes nothing
+    for share in (0.0, 0.5, 1.0):
+        assert allocate_pair(5.0, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, share) == pytest.approx(tau)
+        assert f.sum() == pytest.approx(5.0)
+    # the collective at the top (7.6 N of 8): the collective first leaves 0.2 N of differential ...
+    got0 = allocate_pair(7.6, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, 0.0)
+    assert got0 == pytest.approx(2 * L * 0.2) and f.sum() == pytest.approx(7.6)
+    # ... half of it first: the mean moves down to make room for half the differential ...
+    got = allocate_pair(7.6, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, 0.5)
+    assert got == pytest.approx(0.5 * tau)
+    assert f.sum() == pytest.approx(2 * (fmax - 0.5 * diff))
+    # ... all of it first: the whole torque, the collective gives way
+    got = allocate_pair(7.6, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, 1.0)
+    assert got == pytest.approx(tau) and f.sum() == pytest.approx(2 * (fmax - diff))
+    assert max(f) <= fmax + 1e-12 and min(f) >= fmin - 1e-12
+    # at the bottom the mean moves up; the sign of the torque is kept
+    got = allocate_pair(0.2, -tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, 1.0)
+    assert got == pytest.approx(-tau) and f.sum() == pytest.approx(2 * diff)
+    assert min(f) >= fmin - 1e-12
+    # more than the rotors can give: the largest differential, mean at mid-range
+    got = allocate_pair(7.6, 50.0, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, 1.0)
+    assert got == pytest.approx(2 * L * 0.5 * (fmax - fmin)) and f.sum() == pytest.approx(fmax + fmin)
+    assert f[idle] == 0.0
+
+
 @pytest.mark.parametrize("lost", [1, 2, 3, 4])
 def test_exact_three_rotor_allocation_inverts_eq2_without_the_lost_rotor(lost):
     """The paper's law asks for (uf, tp, tq, tr) with one torque coupled to the others
