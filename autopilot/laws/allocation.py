@@ -9,10 +9,11 @@ Three rotors (one judged lost, the reduced-attitude fault-tolerant law): the
 two rotors of the two-sided pair share the collective thrust and set the one
 torque about their axis; the rotor opposite the lost one idles at its
 minimum.  Both pair rotors stay inside [f_min, f_max].  A share of the
-differential (tq_share: FT_ALLOC_TQ, 0.5 by default, for FT laws 0 and 2) has priority over the collective: when
-the collective leaves no room for it, the pair's mean thrust is moved (down at the
-top, up at the bottom), as PX4's mixer keeps roll and pitch before thrust; the rest
-of the differential is clipped (FT_ALLOC_TQ = 0: the collective first).
+differential (tq_share: FT_ALLOC_TQ, 0.5 by default, for FT laws 0 and 2) has
+priority over the collective: when the collective leaves no room for it, the pair's
+mean thrust is moved (down at the top, up at the bottom), as PX4's mixer keeps roll
+and pitch before thrust; the rest of the differential is clipped (FT_ALLOC_TQ = 0:
+the collective first).
 
 Three rotors, the paper's law (laws/paper_ft.py): the exact three-rotor inverse of eq. 2
 for its full wrench (allocate3).

@@ -106,7 +106,8 @@ def test_three_rotor_allocation_moves_the_collective_for_its_torque_share(pair_a
     diff = tau / (2 * L)
     # the differential fits: the share changes nothing
     for share in (0.0, 0.5, 1.0):
-        assert allocate_pair(5.0, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, share) == pytest.approx(tau)
+        got = allocate_pair(5.0, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, share)
+        assert got == pytest.approx(tau)
         assert f.sum() == pytest.approx(5.0)
     # the collective at the top (7.6 N of 8): the collective first leaves 0.2 N of differential ...
     got0 = allocate_pair(7.6, tau, pair_a, pair_b, idle, L, fmin, fmax, f, 0.0, 0.0)
