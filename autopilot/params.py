@@ -313,6 +313,11 @@ SPECS: tuple[ParamSpec, ...] = (
     # FT, fourteenth round (issue 13; appended)
     _p("FT_ALLOC_TQ", FLOAT, 0.5, 0.0, 1.0, "", "FT laws 0 and 2 (not the NTSMC, whose altitude loss it raised), three-rotor allocation: share of the pair's torque asked that has priority over the collective (PX4's roll/pitch-over-thrust desaturation): the collective is moved down (or up) so that this share of the differential fits inside [MDL_W_MIN, MDL_W_MAX]; 0: the collective first, as before"),
     _p("FT_ERR_ANG_MAX", FLOAT, 3.0, 1.0, 10.0, "", "FT linear reduced-attitude feedback (laws 0 and 2, and the spin-ups that use it): the tilt error (n_Bx, n_By), whose length is the sine of the tilt from the desired thrust direction, is scaled to the angle itself, theta / sin(theta), at most this factor (past 90 deg the sine falls and the feedback weakens as the vehicle flips; 1: the sine, as before)"),
+    _p("FT_ROT_R", FLOAT, 6.0, 0.0, 50.0, "rad/s", "FT laws 0 and 2: from this spin (faded in over the rad/s below) the position loop's horizontal command is turned back by the turn the inner loop gives it, fitted on line (laws/ft_rotation.py; 0: off)"),
+    _p("FT_ROT_TC", FLOAT, 0.5, 0.01, 10.0, "s", "FT_ROT_R: time constant of the low-pass on the command and on the direction reached"),
+    _p("FT_ROT_TW", FLOAT, 1.0, 0.05, 30.0, "s", "FT_ROT_R: window (exponential) of the fit of the turn"),
+    _p("FT_ROT_MAX", FLOAT, 1.2, 0.0, 3.1, "rad", "FT_ROT_R: largest turn applied"),
+    _p("FT_ROT_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT_ROT_R: the turn is applied from this long after the switch (the fit runs from the switch; the spin-up's transient is no steady turn)"),
 )
 
 P: dict[str, int] = {s.name: i for i, s in enumerate(SPECS)}

@@ -26,6 +26,7 @@ from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws import ft_ism as fti
 from ..laws import ft_ntsmc as ftn
+from ..laws import ft_rotation as ftr
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,7 @@ SIZES: dict[str, int] = {
     "FDD_WORK_N": fddm.FDD_WORK_N, "OUTER_N": ff.OUTER_N, "ATT_WORK_N": ff.ATT_WORK_N,
     "FT_INNER_WORK_N": ft.FT_INNER_WORK_N, "ALLOC4_WORK_N": alloc.ALLOC4_WORK_N,
     "NTSMC_WORK_N": ftn.NTSMC_WORK_N, "NTSMC_TEL_N": ftn.NTSMC_TEL_N, "ISM_N": fti.ISM_N,
+    "ROT_N": ftr.ROT_N,
 }
 
 
@@ -109,6 +111,7 @@ STATE = table("""
     gslow      | 2         | rad/s^2       | FT: filtered inner-loop disturbance (p, q), equilibrium
     ftk        | K_CACHE_N |               | FT gain cache: K and the spin r, kr, inertia scale of K
     ftism      | ISM_N     | rad/s, N m    | FT ISM (laws/ft_ism.py): integral, w_a0, tau_s,act
+    ftrot      | ROT_N     |               | FT command turn fit (laws/ft_rotation.py): command, reached, fit
 """)
 
 TELEMETRY = table("""

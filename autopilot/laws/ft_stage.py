@@ -4,7 +4,8 @@
 FT_ACC_MAX / FT_TILT_MAX, FT_SU_ACC / FT_SU_TILT for FT_SU_T s after the switch, for the NTSMC
 FT_NT_ACC_MAX / FT_NT_TILT_MAX; in the same window, against a yaw disturbance that slows the
 spin-up, more collective up to FT_SU_AZ, spin_up_collective; the horizontal integrator held
-FT_I_HOLD s after the switch), the filtered rate of the desired
+FT_I_HOLD s after the switch; for laws 0 and 2 at a fast spin its command turned back by the
+inner loop's fitted turn, laws/ft_rotation.py, FT_ROT_*), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
 filtered inner-loop disturbance (FT_G_TC), the idle rotor's share of it (ft_idle_rotor,
 from FT_IDLE_T s after the switch) and its spin governor (spin_governor, FT_SPIN_CAP), and
@@ -27,6 +28,7 @@ from .. import params as pp
 from .fault_tolerant import ft_idle_rotor, ft_inner, ft_outer, pair_layout, spin_governor
 from .ft_ism import ism_step
 from .ft_ntsmc import NTSMC_TEL_N, ntsmc_inner
+from .ft_rotation import command_rotation
 
 FT_LAW_ISM = 0              # CTL_FT_LAW values run by ft_step (1 is the paper's, laws/paper_ft.py)
 FT_LAW_LINEAR = 2
@@ -82,7 +84,7 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
 @njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
-            ft_tel):
+            ft_tel, rot):
     """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N], a_su [m/s^2]).
 
     pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
@@ -96,7 +98,8 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     inner law after the idle rotor's share); work: FT_INNER_WORK_N (linear law), work_nt:
     NTSMC_WORK_N; ism (ISM_N): the integral sliding mode's state; ft_tel (NTSMC_TEL_N): the
     NTSMC's s, y or the ISM's sigma, tau_s, then the terminal terms' torque and tau_cmd
-    [N m] (zeros for the linear law).  f_idle: the thrust asked of the idle rotor on top of its floor;
+    [N m] (zeros for the linear law); rot (ROT_N): the fit of the inner loop's turn
+    (laws/ft_rotation.py), updated here.  f_idle: the thrust asked of the idle rotor on top of its floor;
     a_su: the spin-up collective added to t_vec (spin_up_collective; > 0: the core holds the FT
     height integral).
     """
@@ -113,6 +116,9 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         tilt_max += w_su * (prm[pp.I_FT_SU_TILT] - tilt_max)
         acc_max += w_su * (prm[pp.I_FT_SU_ACC] - acc_max)
     ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
+    if not nt:
+        # laws 0 and 2: the command turned back by the inner loop's turn at a fast spin (FT_ROT_R)
+        command_rotation(t_vec, eul, omega[2], t_since_switch, rot, prm, dt)
     a_su = spin_up_collective(g_hat[2], lost, t_since_switch, prm)
     t_vec[2] += a_su
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)

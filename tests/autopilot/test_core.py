@@ -23,6 +23,7 @@ from autopilot.laws import fault_tolerant as ftl
 from autopilot.laws import ft_ism as fti
 from autopilot.laws import ft_ntsmc as ftn
 from autopilot.laws.allocation import ALLOC4_WORK_N, allocate4
+from autopilot.laws.ft_rotation import ROT_N
 from autopilot.laws.ft_stage import ft_step, spin_up_collective
 from autopilot.laws.paper_ft import paper_ft_step
 from autopilot.laws.reference import reference_step
@@ -264,7 +265,7 @@ def test_a_tick_after_a_loss_advances_only_the_stages_state():
                if np.any(c.st[getattr(L, "S_" + r.name.upper()):][:r.size]
                          != before[getattr(L, "S_" + r.name.upper()):][:r.size])}
     assert changed <= {"t", "ref", "int", "ftint", "kappa", "kr", "iscale_est", "yeff", "tau_act",
-                       "nprev", "ndot", "gslow", "ftk", "ftism"}
+                       "nprev", "ndot", "gslow", "ftk", "ftism", "ftrot"}
     assert {"t", "tau_act", "gslow"} <= changed
     assert ftl.K_CACHE_N == L.S_FTK_END - L.S_FTK
 
@@ -464,7 +465,7 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
     for k in range(50):
         uf, tau, f_idle, a_su = ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
                                   np.zeros(3), lost, 5.0 + k * DT, 0.0, n_prev, n_dot, g_slow, KR, 1.0,
-                                  kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel)
+                                  kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel, np.zeros(ROT_N))
         assert all(math.isfinite(v) for v in (uf, tau, f_idle, a_su))
     assert uf == pytest.approx(PRM[md.I_M] * PRM[md.I_G], rel=0.05)      # hover thrust
     if law != 3:

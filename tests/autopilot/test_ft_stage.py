@@ -15,6 +15,7 @@ from autopilot.laws.fault_tolerant import (FT_INNER_WORK_N, K_CACHE_N, rate_guar
                                            spin_ahead)
 from autopilot.laws.ft_ism import ISM_N
 from autopilot.laws.ft_ntsmc import NTSMC_TEL_N, NTSMC_WORK_N
+from autopilot.laws.ft_rotation import ROT_N
 from autopilot.laws.ft_stage import ft_step
 
 DT = 0.002
@@ -40,7 +41,7 @@ def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, 
                               np.array([0.3, -0.2, g_r]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
                               np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]] if kr is None else kr,
                               1.0, kcache, p, DT, np.zeros(3) if t_vec is None else t_vec, np.zeros(2),
-                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel)
+                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel, np.zeros(ROT_N))
     return uf, tau, ism, tel
 
 
