@@ -501,9 +501,8 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     mb = scratch[16:19]
     md.world_to_body(eul[0], eul[1], eul[2], n_dot, mb)
     kff = prm[pp.I_FT_NDOT_K] * kff_scale
-    xi[0] = nbx; xi[1] = nby; xi[2] = omega[0] + kff * mb[1]; xi[3] = omega[1] - kff * mb[0]
     fac = tilt_error_scale(nbx, nby, nbz, prm[pp.I_FT_ERR_ANG_MAX])
-    xi[0] = nbx * fac; xi[1] = nby * fac
+    xi[0] = nbx * fac; xi[1] = nby * fac; xi[2] = omega[0] + kff * mb[1]; xi[3] = omega[1] - kff * mb[0]
     xi[4] = tau_act
     kr = kr_est
     # disturbance equilibrium (FT_G_EQ): the steady state xi* that balances a slowly

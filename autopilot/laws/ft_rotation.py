@@ -21,11 +21,13 @@ import math
 
 from numba import njit
 
+from .. import model as md
 from .. import params as pp
 
 # the state: rot[0:2] the command given, filtered (re, im); rot[2:4] the direction reached,
-# filtered; rot[4:6] <a conj(c)> (re, im); rot[6] <|c|^2>
-ROT_N = 7
+# filtered; rot[4:6] <a conj(c)> (re, im); rot[6] <|c|^2>; rot[7:10] body z in the world (eq. 1,
+# md.thrust_dir), written each tick
+ROT_N = 10
 ROT_C2_MIN = 0.03 ** 2     # least <|c|^2> (a command of 0.03, 1.7 deg) for a fit to be used
 
 
@@ -64,12 +66,11 @@ def command_rotation(t_vec, eul, r, t_since_switch, rot, prm, dt):
     # the fit: the command given (after the turn) against the direction reached
     tz = max(t_vec[2], 1e-6)
     cx = t_vec[0] / tz; cy = t_vec[1] / tz
-    cphi = math.cos(eul[0]); sphi = math.sin(eul[0])
-    cth = math.cos(eul[1]); sth = math.sin(eul[1])
-    cpsi = math.cos(eul[2]); spsi = math.sin(eul[2])
-    bz = max(cth * cphi, 0.3)
-    ax = (cphi * cpsi * sth + sphi * spsi) / bz
-    ay = (cphi * sth * spsi - cpsi * sphi) / bz
+    b3 = rot[7:10]
+    md.thrust_dir(eul[0], eul[1], eul[2], b3)
+    bz = max(b3[2], 0.3)
+    ax = b3[0] / bz
+    ay = b3[1] / bz
     kf = min(1.0, dt / prm[pp.I_FT_ROT_TC])
     rot[0] += kf * (cx - rot[0]); rot[1] += kf * (cy - rot[1])
     rot[2] += kf * (ax - rot[2]); rot[3] += kf * (ay - rot[3])
