@@ -169,6 +169,7 @@ SCRATCH = table("""
     z_ref      | 3               | m, m/s, m/s^2 | height reference of the paper's FT law
     ft_t       | 3               | m/s^2         | FT required thrust per unit mass t, world frame
     g_eq       | 2               | rad/s^2       | disturbance left to the FT equilibrium
+    ft_rot_b3  | 3               |               | work of laws/ft_rotation.py: body z in the world
     ft_inner   | FT_INNER_WORK_N |               | work of laws/fault_tolerant.py ft_inner
     ft_ntsmc   | NTSMC_WORK_N    |               | work of laws/ft_ntsmc.py ntsmc_inner
     cmd        | 4               | N, N m        | wrench the law asks for (uf, tp, tq, tr)

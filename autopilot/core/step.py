@@ -258,7 +258,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[L.S_NDOT:L.S_NDOT_END], st[L.S_GSLOW:L.S_GSLOW_END], st[L.S_KR], st[L.S_ISCALE_EST],
             st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
             scratch[L.W_FT_INNER:L.W_FT_INNER_END], scratch[L.W_FT_NTSMC:L.W_FT_NTSMC_END],
-            st[L.S_FTISM:L.S_FTISM_END], tel[L.T_FT_NT:L.T_FT_NT_END], st[L.S_FTROT:L.S_FTROT_END])
+            st[L.S_FTISM:L.S_FTISM_END], tel[L.T_FT_NT:L.T_FT_NT_END], st[L.S_FTROT:L.S_FTROT_END],
+            scratch[L.W_FT_ROT_B3:L.W_FT_ROT_B3_END])
         hold_ft_z = a_su > 0.0
         axis, pa, pb, idle = ft.pair_layout(lost)
         # laws 0 and 2: a share of the pair's torque before the collective (FT_ALLOC_TQ)

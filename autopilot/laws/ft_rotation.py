@@ -15,7 +15,7 @@ exponentially weighted least-squares fit over FT_ROT_TW: G = <a conj(c)> / <|c|^
 the command by -arg G (at most FT_ROT_MAX), faded in over the spin FT_ROT_R - 1 to FT_ROT_R.
 The fit is of the inner loop (the command given to it, after the turn, against what it
 reached), so the turn applied does not feed back into the estimate.  Pure: values in,
-values out; the state is ROT_N floats the caller keeps.
+values out; the state is ROT_N floats the caller keeps, b3 (3) its work.
 """
 import math
 
@@ -25,9 +25,8 @@ from .. import model as md
 from .. import params as pp
 
 # the state: rot[0:2] the command given, filtered (re, im); rot[2:4] the direction reached,
-# filtered; rot[4:6] <a conj(c)> (re, im); rot[6] <|c|^2>; rot[7:10] body z in the world (eq. 1,
-# md.thrust_dir), written each tick
-ROT_N = 10
+# filtered; rot[4:6] <a conj(c)> (re, im); rot[6] <|c|^2>
+ROT_N = 7
 ROT_C2_MIN = 0.03 ** 2     # least <|c|^2> (a command of 0.03, 1.7 deg) for a fit to be used
 
 
@@ -41,13 +40,14 @@ def rotation_weight(r_abs, r_on):
 
 
 @njit(cache=True)
-def command_rotation(t_vec, eul, r, t_since_switch, rot, prm, dt):
+def command_rotation(t_vec, eul, r, t_since_switch, rot, b3, prm, dt):
     """Turn the horizontal part of t_vec (3, required thrust per unit mass, world, in place)
     by -arg G, the fitted turn of the inner loop; update the fit.  Returns the angle turned
     [rad] (0 off or before the fit has a command to go by).
 
     eul (3) measured roll, pitch, yaw [rad]; r the measured spin [rad/s]; rot (ROT_N) the
-    state, zeroed here at the switch (t_since_switch < 1.5 dt); dt [s]."""
+    state, zeroed here at the switch (t_since_switch < 1.5 dt); b3 (3) work: body z in the
+    world (eq. 1, md.thrust_dir); dt [s]."""
     if t_since_switch < 1.5 * dt:
         for k in range(ROT_N):
             rot[k] = 0.0
@@ -66,7 +66,6 @@ def command_rotation(t_vec, eul, r, t_since_switch, rot, prm, dt):
     # the fit: the command given (after the turn) against the direction reached
     tz = max(t_vec[2], 1e-6)
     cx = t_vec[0] / tz; cy = t_vec[1] / tz
-    b3 = rot[7:10]
     md.thrust_dir(eul[0], eul[1], eul[2], b3)
     bz = max(b3[2], 0.3)
     ax = b3[0] / bz

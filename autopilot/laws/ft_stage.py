@@ -84,7 +84,7 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
 @njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
-            ft_tel, rot):
+            ft_tel, rot, rot_b3):
     """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N], a_su [m/s^2]).
 
     pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
@@ -99,9 +99,9 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     NTSMC_WORK_N; ism (ISM_N): the integral sliding mode's state; ft_tel (NTSMC_TEL_N): the
     NTSMC's s, y or the ISM's sigma, tau_s, then the terminal terms' torque and tau_cmd
     [N m] (zeros for the linear law); rot (ROT_N): the fit of the inner loop's turn
-    (laws/ft_rotation.py), updated here.  f_idle: the thrust asked of the idle rotor on top of its floor;
-    a_su: the spin-up collective added to t_vec (spin_up_collective; > 0: the core holds the FT
-    height integral).
+    (laws/ft_rotation.py), updated here, rot_b3 (3) its work.  f_idle: the thrust asked of the
+    idle rotor on top of its floor; a_su: the spin-up collective added to t_vec
+    (spin_up_collective; > 0: the core holds the FT height integral).
     """
     if t_since_switch < prm[pp.I_FT_I_HOLD]:
         int_e[0] = 0.0; int_e[1] = 0.0
@@ -118,7 +118,7 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
     if not nt:
         # laws 0 and 2: the command turned back by the inner loop's turn at a fast spin (FT_ROT_R)
-        command_rotation(t_vec, eul, omega[2], t_since_switch, rot, prm, dt)
+        command_rotation(t_vec, eul, omega[2], t_since_switch, rot, rot_b3, prm, dt)
     a_su = spin_up_collective(g_hat[2], lost, t_since_switch, prm)
     t_vec[2] += a_su
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)

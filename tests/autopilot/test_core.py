@@ -465,7 +465,8 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
     for k in range(50):
         uf, tau, f_idle, a_su = ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
                                   np.zeros(3), lost, 5.0 + k * DT, 0.0, n_prev, n_dot, g_slow, KR, 1.0,
-                                  kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel, np.zeros(ROT_N))
+                                  kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel, np.zeros(ROT_N),
+                                  np.zeros(3))
         assert all(math.isfinite(v) for v in (uf, tau, f_idle, a_su))
     assert uf == pytest.approx(PRM[md.I_M] * PRM[md.I_G], rel=0.05)      # hover thrust
     if law != 3:

@@ -30,11 +30,12 @@ def fly(p, gain, c0, r=10.0, seconds=8.0, t0=0.0):
     """An inner loop that reaches a = gain * (the command given); c0 the command asked, as
     (t_x + j t_y) / t_z.  Returns the angles turned, the last command given, the state."""
     rot = np.zeros(ROT_N)
+    b3 = np.zeros(3)
     eul = np.zeros(3)
     angles = []
     for k in range(int(seconds / DT)):
         t_vec = np.array([c0.real * G0, c0.imag * G0, G0])
-        angles.append(command_rotation(t_vec, eul, r, t0 + k * DT, rot, p, DT))
+        angles.append(command_rotation(t_vec, eul, r, t0 + k * DT, rot, b3, p, DT))
         given = complex(t_vec[0], t_vec[1]) / t_vec[2]
         assert abs(given) == pytest.approx(abs(c0))          # a turn: the tilt asked is kept
         eul = eul_reaching(gain * given)
@@ -72,6 +73,6 @@ def test_no_command_no_turn_and_the_fit_restarts_at_the_switch():
     assert np.all(angles == 0.0)                                 # nothing asked: nothing to fit
     rot = np.full(ROT_N, 5.0)
     t_vec = np.array([0.5, 0.5, G0])
-    assert command_rotation(t_vec, np.zeros(3), 10.0, 0.0, rot, prm(FT_ROT_T=0.0), DT) == 0.0
+    assert command_rotation(t_vec, np.zeros(3), 10.0, 0.0, rot, np.zeros(3), prm(FT_ROT_T=0.0), DT) == 0.0
     assert t_vec[0] == 0.5 and t_vec[1] == 0.5                   # the old fit was dropped
     assert np.all(np.isfinite(rot)) and abs(rot[4]) < 1.0

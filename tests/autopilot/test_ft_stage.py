@@ -41,7 +41,8 @@ def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, 
                               np.array([0.3, -0.2, g_r]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
                               np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]] if kr is None else kr,
                               1.0, kcache, p, DT, np.zeros(3) if t_vec is None else t_vec, np.zeros(2),
-                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel, np.zeros(ROT_N))
+                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel, np.zeros(ROT_N),
+                              np.zeros(3))
     return uf, tau, ism, tel
 
 
