@@ -305,7 +305,7 @@ SPECS: tuple[ParamSpec, ...] = (
     # the fit's instrument, ninth round (issue 12; appended)
     _p("FT_EFF_IV", INT, 1, 0, 1, "", "The roll/pitch effectiveness fit regresses on the measured torques with the torques of the rotor model (eq. 4) on the commanded speeds as its instrument (1), or by plain least squares (0: the ESC speeds' noise reads as inertia, 1.3-1.4x on light draws)"),
     # FT, eleventh round (issue 13; appended: indices above are stable)
-    _p("FT_SU_T", FLOAT, 1.6, 0.0, 10.0, "s", "FT laws 0 and 2, outer loop: for this long after the switch (the spin-up) its limits are FT_SU_TILT and FT_SU_ACC instead of FT_TILT_MAX and FT_ACC_MAX, back to those over the next 0.5 s (the spin-up needs a large tilt, tools/ft_open_loop.py --bound; later a slow spin does not hold one; 0: off, as before issue 13's eleventh round; 1.25 s before its fifteenth)"),
+    _p("FT_SU_T", FLOAT, 1.25, 0.0, 10.0, "s", "FT laws 0 and 2, outer loop: for this long after the switch (the spin-up) its limits are FT_SU_TILT and FT_SU_ACC instead of FT_TILT_MAX and FT_ACC_MAX, back to those over the next 0.5 s (the spin-up needs a large tilt, tools/ft_open_loop.py --bound; later a slow spin does not hold one; 0: off, as before issue 13's eleventh round)"),
     _p("FT_SU_TILT", FLOAT, 1.05, 0.05, 1.4, "rad", "FT laws 0 and 2: largest thrust-direction tilt the outer loop asks for in the spin-up (FT_SU_T)"),
     _p("FT_SU_ACC", FLOAT, 15.0, 0.1, 50.0, "m/s^2", "FT laws 0 and 2: largest horizontal acceleration the outer loop asks for in the spin-up (FT_SU_T)"),
     # FT, twelfth round (issue 13; appended)
