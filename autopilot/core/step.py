@@ -48,7 +48,7 @@ from ..estimation.estimators import (compensated_disturbance, estimators_start, 
 from ..laws import fault_free as ff
 from ..laws import fault_tolerant as ft
 from ..laws.allocation import allocate3, allocate4, allocate_pair, thrust_to_speed
-from ..laws.ft_stage import FT_LAW_NTSMC, ft_step
+from ..laws.ft_stage import ft_step, pair_torque_share
 from ..laws.paper_ft import paper_ft_step
 from ..laws.reference import reference_step
 from . import layout as L
@@ -262,9 +262,8 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             scratch[L.W_FT_ROT_B3:L.W_FT_ROT_B3_END])
         hold_ft_z = a_su > 0.0
         axis, pa, pb, idle = ft.pair_layout(lost)
-        # laws 0 and 2: a share of the pair's torque before the collective (FT_ALLOC_TQ)
-        tq_share = 0.0 if int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_NTSMC else prm[pp.I_FT_ALLOC_TQ]
-        tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle, tq_share)
+        tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle,
+                                  pair_torque_share(prm))
         st[L.S_TAU_ACT] = ft.pair_torque_model(st[L.S_TAU_ACT], tau_alloc, prm, dt)
         att_d0, att_d1 = ft.thrust_tilt(t_vec)
         cmd[0] = uf

@@ -23,6 +23,7 @@ from numba import njit
 
 from .. import model as md
 from .. import params as pp
+from .odd import clip
 
 # the state: rot[0:2] the command given, filtered (re, im); rot[2:4] the direction reached,
 # filtered; rot[4:6] <a conj(c)> (re, im); rot[6] <|c|^2>
@@ -36,7 +37,7 @@ def rotation_weight(r_abs, r_on):
     (FT_ROT_R; r_on <= 0: off)."""
     if r_on <= 0.0:
         return 0.0
-    return min(1.0, max(0.0, r_abs - (r_on - 1.0)))
+    return clip(r_abs - (r_on - 1.0), 0.0, 1.0)
 
 
 @njit(cache=True)

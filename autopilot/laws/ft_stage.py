@@ -17,7 +17,8 @@ For laws 0 and 2, FT_NT_UNTIL > 0 lets the NTSMC fly the first FT_NT_UNTIL s aft
 (the spin-up), handed over to the linear law linearly over FT_NT_LIN_DT s; the integral
 sliding mode then starts at the hand-over (off by default: measured, not better, see
 docs/fault_tolerant_law.md).  The paper's law (CTL_FT_LAW = 1) is not run here
-(laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair).
+(laws/paper_ft.py).  The three-rotor allocation follows in the core (allocate_pair), with the
+share of the pair's torque before the collective that :func:`pair_torque_share` gives per law.
 """
 import math
 
@@ -79,6 +80,17 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
     sgn_r = 1.0 if pair_layout(lost)[0] == 1 else -1.0    # the sign of the spin the pair drives
     g_against = max(0.0, -sgn_r * g_r)
     return w_su * min(prm[pp.I_FT_SU_AZ], g_against * prm[md.I_IZZ] / (prm[md.I_D] * prm[md.I_M]))
+
+
+@njit(cache=True, inline="always")
+def pair_torque_share(prm):
+    """Share [0, 1] of the pair's torque command that has priority over the collective in the
+    three-rotor allocation (laws/allocation.py allocate_pair, its tq_share): FT_ALLOC_TQ for laws
+    0 and 2; 0 for the NTSMC (CTL_FT_LAW 3), whose altitude loss on the seeds 1-9 regression set
+    it raised to 2.47 m (docs/fault_tolerant_law.md, "Fourteenth round")."""
+    if int(prm[pp.I_CTL_FT_LAW]) == FT_LAW_NTSMC:
+        return 0.0
+    return prm[pp.I_FT_ALLOC_TQ]
 
 
 @njit(cache=True, inline="always")

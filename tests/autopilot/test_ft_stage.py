@@ -16,7 +16,7 @@ from autopilot.laws.fault_tolerant import (FT_INNER_WORK_N, K_CACHE_N, rate_guar
 from autopilot.laws.ft_ism import ISM_N
 from autopilot.laws.ft_ntsmc import NTSMC_TEL_N, NTSMC_WORK_N
 from autopilot.laws.ft_rotation import ROT_N
-from autopilot.laws.ft_stage import ft_step
+from autopilot.laws.ft_stage import ft_step, pair_torque_share
 
 DT = 0.002
 
@@ -262,3 +262,12 @@ def test_r_slow_lowers_the_schedule_floor_as_a_lower_r_min_would_under_a_yaw_tor
     assert slow != pytest.approx(step(prm(**base), 0.5, lost, rates, g_r=g_r)[1], rel=1e-3)
     assert (step(prm(**dict(base, FT_R_SLOW=0.5)), 0.5, lost, rates, g_r=-g_r)[1]
             == step(prm(**base), 0.5, lost, rates, g_r=-g_r)[1])
+
+
+def test_the_pair_torque_share_is_ft_alloc_tq_for_laws_0_and_2_and_none_for_the_ntsmc():
+    """FT_ALLOC_TQ: the share of the pair's torque before the collective in the three-rotor
+    allocation; the NTSMC (law 3) keeps the collective first."""
+    for law in (0, 2):
+        assert pair_torque_share(prm(CTL_FT_LAW=law)) == pytest.approx(0.5)
+        assert pair_torque_share(prm(CTL_FT_LAW=law, FT_ALLOC_TQ=0.8)) == pytest.approx(0.8)
+    assert pair_torque_share(prm(CTL_FT_LAW=3, FT_ALLOC_TQ=0.8)) == 0.0
