@@ -132,6 +132,7 @@ TELEMETRY = table("""
     kr         | 1         | N m s         | rotational drag in use (the estimate after a loss)
     iscale     | 1         |               | inertia scale estimate (the FT law's after a loss)
     ft_nt      | NTSMC_TEL_N | rad, rad, N m | NTSMC s, y / ISM sigma, tau_s; terminal torque; tau_cmd
+    ft_rot     | 1         | rad           | FT position command's turn (laws/ft_rotation.py); 0: none
     fdd_stat   | 1         |               | FDD decision statistic over its threshold D / FDD_H; 0 not judged
     fdd_judge  | 1         |               | 1 while the FDD judges (airborne, inertia estimate in use)
     fdd_mode   | 1         |               | FDD state: 0 monitoring, 2 pending confirmation, 3 confirmed

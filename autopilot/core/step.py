@@ -259,7 +259,7 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
             st[L.S_FTK:L.S_FTK_END], prm, dt, t_vec, scratch[L.W_G_EQ:L.W_G_EQ_END],
             scratch[L.W_FT_INNER:L.W_FT_INNER_END], scratch[L.W_FT_NTSMC:L.W_FT_NTSMC_END],
             st[L.S_FTISM:L.S_FTISM_END], tel[L.T_FT_NT:L.T_FT_NT_END], st[L.S_FTROT:L.S_FTROT_END],
-            scratch[L.W_FT_ROT_B3:L.W_FT_ROT_B3_END])
+            scratch[L.W_FT_ROT_B3:L.W_FT_ROT_B3_END], tel[L.T_FT_ROT:L.T_FT_ROT + 1])
         hold_ft_z = a_su > 0.0
         axis, pa, pb, idle = ft.pair_layout(lost)
         tau_alloc = allocate_pair(uf, tau_cmd, pa, pb, idle, l, fmin, fmax, f, fmin + f_idle,

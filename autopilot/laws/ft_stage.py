@@ -96,7 +96,7 @@ def pair_torque_share(prm):
 @njit(cache=True, inline="always")
 def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch, tau_act,
             n_prev, n_dot, g_slow, kr_est, iscale, kcache, prm, dt, t_vec, g_eq, work, work_nt, ism,
-            ft_tel, rot, rot_b3):
+            ft_tel, rot, rot_b3, rot_tel):
     """One tick of the fault-tolerant law -> (u_f [N], tau_cmd [N m], f_idle [N], a_su [m/s^2]).
 
     pos, vel, eul, omega measured; ref (9) the reference; int_e (3) the FT position
@@ -111,7 +111,8 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
     NTSMC_WORK_N; ism (ISM_N): the integral sliding mode's state; ft_tel (NTSMC_TEL_N): the
     NTSMC's s, y or the ISM's sigma, tau_s, then the terminal terms' torque and tau_cmd
     [N m] (zeros for the linear law); rot (ROT_N): the fit of the inner loop's turn
-    (laws/ft_rotation.py), updated here, rot_b3 (3) its work.  f_idle: the thrust asked of the
+    (laws/ft_rotation.py), updated here, rot_b3 (3) its work, rot_tel (1) the turn it gave the
+    command [rad] (0 for the NTSMC and with FT_ROT_R 0).  f_idle: the thrust asked of the
     idle rotor on top of its floor; a_su: the spin-up collective added to t_vec
     (spin_up_collective; > 0: the core holds the FT height integral).
     """
@@ -128,9 +129,10 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         tilt_max += w_su * (prm[pp.I_FT_SU_TILT] - tilt_max)
         acc_max += w_su * (prm[pp.I_FT_SU_ACC] - acc_max)
     ft_outer(pos, vel, ref, int_e, f_hat, prm, acc_max, tilt_max, t_vec)
+    rot_tel[0] = 0.0
     if not nt:
         # laws 0 and 2: the command turned back by the inner loop's turn at a fast spin (FT_ROT_R)
-        command_rotation(t_vec, eul, omega[2], t_since_switch, rot, rot_b3, prm, dt)
+        rot_tel[0] = command_rotation(t_vec, eul, omega[2], t_since_switch, rot, rot_b3, prm, dt)
     a_su = spin_up_collective(g_hat[2], lost, t_since_switch, prm)
     t_vec[2] += a_su
     tn = math.sqrt(t_vec[0] ** 2 + t_vec[1] ** 2 + t_vec[2] ** 2)

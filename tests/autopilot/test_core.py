@@ -460,20 +460,22 @@ def test_fault_tolerant_law_stages_give_finite_commands(lost, law):
     ftl.kcache_clear(kcache)
     t_vec, g_eq, work = guarded(3), guarded(2), guarded(ftl.FT_INNER_WORK_N)
     work_nt, ism, tel = guarded(ftn.NTSMC_WORK_N), guarded(fti.ISM_N), guarded(ftn.NTSMC_TEL_N)
+    rot_tel = guarded(1)
     ism[:fti.ISM_N] = 0.0                              # the state as the switch leaves it
     int_e = np.zeros(3)
     for k in range(50):
         uf, tau, f_idle, a_su = ft_step(meas[0:3], meas[3:6], meas[6:9], meas[9:12], ref, int_e, np.zeros(3),
                                   np.zeros(3), lost, 5.0 + k * DT, 0.0, n_prev, n_dot, g_slow, KR, 1.0,
                                   kcache, prm, DT, t_vec, g_eq, work, work_nt, ism, tel, np.zeros(ROT_N),
-                                  np.zeros(3))
+                                  np.zeros(3), rot_tel)
         assert all(math.isfinite(v) for v in (uf, tau, f_idle, a_su))
     assert uf == pytest.approx(PRM[md.I_M] * PRM[md.I_G], rel=0.05)      # hover thrust
     if law != 3:
         assert np.all(np.isfinite(kcache[:ftl.K_CACHE_N])) and kcache[6] == KR
     assert np.all(np.isfinite(tel[:ftn.NTSMC_TEL_N]))
+    assert rot_tel[0] == 0.0        # a spin of 4 rad/s is below the fade of the turn (FT_ROT_R)
     for a, n in ((kcache, ftl.K_CACHE_N), (t_vec, 3), (g_eq, 2), (work, ftl.FT_INNER_WORK_N),
-                 (work_nt, ftn.NTSMC_WORK_N), (tel, ftn.NTSMC_TEL_N)):
+                 (work_nt, ftn.NTSMC_WORK_N), (tel, ftn.NTSMC_TEL_N), (rot_tel, 1)):
         assert untouched(a, n)
     assert untouched(ism, fti.ISM_N) and (law == 0 or np.all(ism[:fti.ISM_N] == 0.0))
     # the paper's law on the same state

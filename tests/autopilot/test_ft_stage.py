@@ -28,11 +28,12 @@ def prm(**kw):
 
 
 def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, g_r=0.0,
-         pos=(0.3, -0.2, 2.4), vel=(0.2, 0.1, 0.0), t_vec=None):
+         pos=(0.3, -0.2, 2.4), vel=(0.2, 0.1, 0.0), t_vec=None, rot=None, rot_tel=None):
     """One ft_step from a fixed state (fresh internal states) -> (uf, tau_cmd, ism, ft_tel);
     kr: the on-line drag estimate handed in (default the nominal), g_r the yaw disturbance;
     pos [m], vel [m/s] against the reference (0, 0, 2.5); t_vec (3): filled with ft_outer's
-    required thrust per unit mass (world) when given."""
+    required thrust per unit mass (world) when given; rot (ROT_N): the turn's fit to start from
+    (zeros if not given), rot_tel (1): filled with the turn given to the command."""
     ref = np.zeros(9); ref[2] = 2.5
     ism = np.zeros(ISM_N); tel = np.zeros(NTSMC_TEL_N)
     kcache = np.zeros(K_CACHE_N); kcache[6] = -1.0
@@ -41,8 +42,9 @@ def step(p, t, lost=2, omega=(0.4, -0.3, 2.5), eul=(0.08, -0.05, 0.3), kr=None, 
                               np.array([0.3, -0.2, g_r]), lost, t, 0.01, np.array([0.0, 0.0, 1.0]),
                               np.zeros(3), np.array([0.3, -0.2]), p[pp.P["MDL_KR"]] if kr is None else kr,
                               1.0, kcache, p, DT, np.zeros(3) if t_vec is None else t_vec, np.zeros(2),
-                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel, np.zeros(ROT_N),
-                              np.zeros(3))
+                              np.zeros(FT_INNER_WORK_N), np.zeros(NTSMC_WORK_N), ism, tel,
+                              np.zeros(ROT_N) if rot is None else rot, np.zeros(3),
+                              np.zeros(1) if rot_tel is None else rot_tel)
     return uf, tau, ism, tel
 
 
@@ -271,3 +273,23 @@ def test_the_pair_torque_share_is_ft_alloc_tq_for_laws_0_and_2_and_none_for_the_
         assert pair_torque_share(prm(CTL_FT_LAW=law)) == pytest.approx(0.5)
         assert pair_torque_share(prm(CTL_FT_LAW=law, FT_ALLOC_TQ=0.8)) == pytest.approx(0.8)
     assert pair_torque_share(prm(CTL_FT_LAW=3, FT_ALLOC_TQ=0.8)) == 0.0
+
+
+@pytest.mark.parametrize("lost", [2, 3])
+def test_the_turn_given_to_the_position_command_is_reported_and_only_for_laws_0_and_2(lost):
+    """FT_ROT_R: at a fast spin, with a fitted turn of the inner loop of 0.5 rad, the horizontal
+    command is turned back by 0.5 rad, and that angle is the stage's telemetry (ft_rot); the
+    NTSMC (law 3) and FT_ROT_R 0 turn nothing and report 0."""
+    spin = 10.0 if lost == 2 else -10.0
+    c2 = 0.04                                 # <|c|^2> of the fit: a command of 0.2, 11 deg
+    fit = np.zeros(ROT_N); fit[4] = c2 * math.cos(0.5); fit[5] = c2 * math.sin(0.5); fit[6] = c2
+    angle = {}
+    for name, p in (("on", prm(CTL_FT_LAW=2)), ("off", prm(CTL_FT_LAW=2, FT_ROT_R=0.0)),
+                    ("ntsmc", prm(CTL_FT_LAW=3))):
+        t_vec, rot_tel = np.zeros(3), np.full(1, np.nan)
+        step(p, 5.0, lost, (0.4, -0.3, spin), t_vec=t_vec, rot=fit.copy(), rot_tel=rot_tel)
+        angle[name] = (math.atan2(t_vec[1], t_vec[0]), rot_tel[0])
+    assert angle["on"][1] == pytest.approx(0.5)
+    turned = (angle["on"][0] - angle["off"][0] + math.pi) % (2.0 * math.pi) - math.pi
+    assert turned == pytest.approx(-0.5, abs=1e-9)
+    assert angle["off"][1] == 0.0 and angle["ntsmc"][1] == 0.0
