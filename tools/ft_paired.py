@@ -106,27 +106,23 @@ def pair_flights(base: dict[int, dict], new: dict[int, dict], base_name: str = "
     return pairs
 
 
-def _p90_e07(rows):
-    d = [r["max_dev"] for r in rows if abs(r["model_error"] - 0.7) < 1e-9]
-    return float(np.percentile(d, 90)) if d else None
+def _outcomes(rows):
+    """(survived, crashed, fly-aways, e = 0.7 p90 of the max deviation or None) of one setting."""
+    crashed = [r["crashed"] == "True" for r in rows]
+    e07 = [r["max_dev"] for r in rows if abs(r["model_error"] - 0.7) < 1e-9]
+    return (sum(r["survived"] == "True" for r in rows), sum(crashed),
+            sum(not c and r["max_dev"] > FLY_AWAY_M for r, c in zip(rows, crashed)),
+            float(np.percentile(e07, 90)) if e07 else None)
 
 
 def compare(pairs: list[tuple[dict, dict]]) -> Paired:
     """Counts of the pairs (see Paired) and the exact sign test on the flipped flights."""
-    surv = [(b["survived"] == "True", n["survived"] == "True") for b, n in pairs]
-    saved = sum(1 for b, n in surv if n and not b)
-    lost = sum(1 for b, n in surv if b and not n)
+    saved = sum(b["survived"] == "False" and n["survived"] == "True" for b, n in pairs)
+    lost = sum(b["survived"] == "True" and n["survived"] == "False" for b, n in pairs)
     p = binomtest(saved, saved + lost, 0.5).pvalue if saved + lost else 1.0
-
-    def count(k, pred):
-        return sum(1 for r in (x[k] for x in pairs) if pred(r))
-
-    crashed = lambda r: r["crashed"] == "True"                                   # noqa: E731
-    fly = lambda r: r["crashed"] != "True" and r["max_dev"] > FLY_AWAY_M         # noqa: E731
-    return Paired(n=len(pairs), survived=(sum(b for b, _ in surv), sum(n for _, n in surv)),
-                  saved=saved, lost=lost, p=float(p), crashed=(count(0, crashed), count(1, crashed)),
-                  fly_aways=(count(0, fly), count(1, fly)),
-                  p90_e07=(_p90_e07([b for b, _ in pairs]), _p90_e07([n for _, n in pairs])))
+    ob, on = _outcomes([b for b, _ in pairs]), _outcomes([n for _, n in pairs])
+    return Paired(n=len(pairs), survived=(ob[0], on[0]), saved=saved, lost=lost, p=float(p),
+                  crashed=(ob[1], on[1]), fly_aways=(ob[2], on[2]), p90_e07=(ob[3], on[3]))
 
 
 def line(label: str, r: Paired) -> str:

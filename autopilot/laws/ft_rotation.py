@@ -59,7 +59,7 @@ def command_rotation(t_vec, eul, r, t_since_switch, rot, b3, prm, dt):
     if w > 0.0 and rot[6] > ROT_C2_MIN:
         g = math.atan2(rot[5], rot[4])
         lim = prm[pp.I_FT_ROT_MAX]
-        ang = w * min(lim, max(-lim, g))
+        ang = w * clip(g, -lim, lim)
         ca = math.cos(ang); sa = math.sin(ang)
         tx = t_vec[0]; ty = t_vec[1]
         t_vec[0] = ca * tx + sa * ty          # c e^{-j ang}

@@ -1,6 +1,4 @@
 """tools/ft_paired.py: two settings compared flight by flight, and the files it refuses."""
-import csv
-
 import pytest
 from scipy.stats import binomtest
 
@@ -11,8 +9,15 @@ def paired(tool):
     return tool("ft_paired")
 
 
-FIELDS = ("index", "law", "model_error", "rotor", "speed", "torque", "start", "wind", "fail_at",
-          "phase", "correct", "crashed", "survived", "max_dev", "rmse", "chat", "switch")
+@pytest.fixture(scope="module")
+def write(tool):
+    """Writes rows as ``tools/ft_compare.py --dump`` does (its dump_rows), returns the path."""
+    dump_rows = tool("ft_compare").dump_rows
+
+    def write(path, rows):
+        dump_rows(rows, path)
+        return str(path)
+    return write
 
 
 def flight(i, survived, max_dev, crashed=False, e=0.7, law="default", **kw):
@@ -23,16 +28,7 @@ def flight(i, survived, max_dev, crashed=False, e=0.7, law="default", **kw):
     return row
 
 
-def write(path, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=FIELDS)
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
-    return str(path)
-
-
-def test_the_flips_both_ways_and_the_sign_test_on_them(tmp_path, paired):
+def test_the_flips_both_ways_and_the_sign_test_on_them(tmp_path, paired, write):
     # base: flights 0-9 survive, 10-12 are lost; new: 10, 11 saved, 3 lost, 12 still lost (a crash)
     base = [flight(i, True, 1.0) for i in range(10)] + [flight(10, False, 3.5), flight(11, False, 12.0),
                                                         flight(12, False, 2.0, crashed=True)]
@@ -46,7 +42,7 @@ def test_the_flips_both_ways_and_the_sign_test_on_them(tmp_path, paired):
     assert r.p90_e07 == (pytest.approx(3.2), pytest.approx(2.82))
 
 
-def test_a_lopsided_split_is_told_apart_from_noise(tmp_path, paired):
+def test_a_lopsided_split_is_told_apart_from_noise(tmp_path, paired, write):
     # 12 flights saved, 1 lost, 7 unchanged: p = 2 * 14 / 2^13 = 0.0034
     base = [flight(i, i >= 12, 1.0 if i >= 12 else 3.4) for i in range(20)]
     new = [flight(i, i != 12, 3.1 if i == 12 else 1.2) for i in range(20)]
@@ -55,14 +51,14 @@ def test_a_lopsided_split_is_told_apart_from_noise(tmp_path, paired):
     assert (r.saved, r.lost) == (12, 1) and r.p == pytest.approx(28 / 2 ** 13) and r.p < 0.01
 
 
-def test_no_flip_no_evidence(tmp_path, paired):
+def test_no_flip_no_evidence(tmp_path, paired, write):
     rows = [flight(i, i % 5 != 0, 1.0 + 0.1 * i) for i in range(20)]
     b, n = write(tmp_path / "b.csv", rows), write(tmp_path / "n.csv", rows)
     r = paired.compare(paired.pair_flights(paired.read_dump(b, "default"), paired.read_dump(n, "default")))
     assert (r.saved, r.lost, r.p) == (0, 0, 1.0) and r.survived == (16, 16)
 
 
-def test_only_the_law_asked_is_paired_and_several_pairs_are_summed(tmp_path, paired, capsys):
+def test_only_the_law_asked_is_paired_and_several_pairs_are_summed(tmp_path, paired, write, capsys):
     base = [flight(i, False, 3.2) for i in range(4)] + [flight(i, True, 1.0, law="linear") for i in range(4)]
     new = [flight(i, True, 2.0) for i in range(4)] + [flight(i, False, 3.3, law="linear") for i in range(4)]
     files = [write(tmp_path / f"{k}.csv", rows) for k, rows in (("b1", base), ("n1", new), ("b2", base),
@@ -75,7 +71,7 @@ def test_only_the_law_asked_is_paired_and_several_pairs_are_summed(tmp_path, pai
     assert "saved 0 lost 4" in capsys.readouterr().out
 
 
-def test_other_draws_are_refused_naming_the_flight_and_the_field(tmp_path, paired, capsys):
+def test_other_draws_are_refused_naming_the_flight_and_the_field(tmp_path, paired, write, capsys):
     base = [flight(i, True, 1.0) for i in range(3)]
     moved = [flight(0, True, 1.0), flight(1, True, 1.0, rotor=3), flight(2, True, 1.0)]
     b, n = write(tmp_path / "b.csv", base), write(tmp_path / "n.csv", moved)
@@ -88,7 +84,7 @@ def test_other_draws_are_refused_naming_the_flight_and_the_field(tmp_path, paire
     assert "flight 1 has rotor" in capsys.readouterr().err
 
 
-def test_bad_files_get_a_clear_error(tmp_path, paired, capsys):
+def test_bad_files_get_a_clear_error(tmp_path, paired, write, capsys):
     good = write(tmp_path / "g.csv", [flight(0, True, 1.0)])
     not_a_dump = tmp_path / "x.csv"
     not_a_dump.write_text("a,b\n1,2\n")
