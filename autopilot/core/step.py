@@ -236,6 +236,11 @@ def _control_step(meas, prm, st, ndeb, smdb, fst, kal, scratch, w_cmd, tel):
     cmd = scratch[L.W_CMD:L.W_CMD_END]
     hold_ft_z = False
     if lost == 0 or int(prm[pp.I_CTL_FT_LAW]) == 1:
+        # ft_step's telemetry (the terminal terms, the command's turn) is its own: zero when it
+        # does not run (fault-free, after a revert, or the paper's FT law)
+        for k in range(L.T_FT_NT, L.T_FT_NT_END):
+            tel[k] = 0.0
+        tel[L.T_FT_ROT] = 0.0
         outv = scratch[L.W_OUTER:L.W_OUTER_END]
         eul_cmd = scratch[L.W_EUL_CMD:L.W_EUL_CMD_END]
         ff.outer_loop(pos, vel, ref, st[L.S_INT:L.S_INT_END], fhat, eul[2], prm, outv)

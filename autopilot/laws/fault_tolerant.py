@@ -72,7 +72,7 @@ NX = 5
 K_CACHE_DR = 0.02
 K_CACHE_DKR = 0.01
 K_CACHE_N = NX + 3          # the cache: K (NX), then the scheduled r, kr and inertia scale
-FT_INNER_WORK_N = 30        # work of ft_inner
+FT_INNER_WORK_N = 35        # work of ft_inner
 
 
 def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
@@ -371,6 +371,44 @@ def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min,
 
 
 @njit(cache=True)
+def wobble_reference(r, axis, ixx, iyy, izz, kr, tau_rotor, amp, phase, om, xw):
+    """The spin-up wobble: a solution of the reduced-attitude model (module docstring; A at the
+    spin r [rad/s], inertias [kg m^2], drag kr [N m s], rotor time constant tau_rotor [s]) whose
+    actuated tilt (n_Bx with the pair on pitch, axis 1; n_By on roll, axis 0) is amp sin(phase)
+    [rad], phase = om t, om [rad/s].
+
+    The steady sinusoidal one: with the torque command u = Re(U e^{j phase}) the state is
+    Re(X U e^{j phase}), (j om I - A) X = B, U fixed by the actuated tilt.  Writes that state now
+    into xw (5: n_Bx, n_By, p, q, tau_act) and returns u [N m].  Followed as a reference (the
+    state and the torque both), the wobble is a trajectory of the design model, so the feedback
+    only corrects what the vehicle does besides it, the unactuated axis' part included."""
+    A = np.empty((NX, NX))
+    ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)
+    # (j om I - A)(xr + j xi) = B as a real system of twice the size
+    M = np.zeros((2 * NX, 2 * NX))
+    rhs = np.zeros(2 * NX)
+    for i in range(NX):
+        for j in range(NX):
+            M[i, j] = -A[i, j]
+            M[NX + i, NX + j] = -A[i, j]
+        M[i, NX + i] = -om
+        M[NX + i, i] = om
+    rhs[4] = 1.0 / tau_rotor
+    X = np.linalg.solve(M, rhs)
+    ja = 0 if axis == 1 else 1
+    xr = X[ja]; xim = X[NX + ja]
+    den = xr * xr + xim * xim
+    # the actuated tilt Re(X_ja U e^{j phase}) = amp sin(phase): X_ja U = -j amp
+    ur = -amp * xim / den; ui = -amp * xr / den
+    c = math.cos(phase); sn = math.sin(phase)
+    for k in range(NX):
+        zr = X[k] * ur - X[NX + k] * ui
+        zi = X[k] * ui + X[NX + k] * ur
+        xw[k] = zr * c - zi * sn
+    return ur * c - ui * sn
+
+
+@njit(cache=True)
 def spin_ahead(r_s, uf, kr, izz, g_r, horizon, r_end, d):
     """The spin [rad/s] the gains are scheduled on during the spin-up: the yaw rate predicted
     horizon [s] ahead, faded back to the measured one as it reaches r_end [rad/s].
@@ -429,7 +467,7 @@ def tilt_error_scale(nbx, nby, nbz, fac_max):
 
 @njit(cache=True)
 def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, scratch,
-             kff_scale, kcache, i_design, g_slow):
+             kff_scale, kcache, i_design, g_slow, wob_amp=0.0, wob_phase=0.0, wob_om=0.0):
     """Reduced-attitude law -> (u_f [N], tau_cmd [N m] about the pair's axis).
 
     t_vec: required thrust per unit mass (world) from ft_outer; n_dot: rate
@@ -441,7 +479,10 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
     says where it is used: 0 nowhere (nominal inertia), 1 the robust table and the
     disturbance equilibrium, 2 also the spin-up pole placement and the rate terms.
     g_slow (2): filtered disturbance estimate for the equilibrium (FT_G_EQ).
-    scratch: float array >= 30.  kff_scale: factor on FT_NDOT_K (0 during the
+    wob_amp [rad], wob_phase [rad], wob_om [rad/s]: the spin-up wobble (FT_WOB_A,
+    laws/ft_stage.py spin_up_wobble): with wob_amp > 0, wobble_reference's state and torque
+    are added to the equilibrium, and the rate guard acts on the actuated rate beyond the
+    reference's.  scratch: float array >= 35.  kff_scale: factor on FT_NDOT_K (0 during the
     spin-up).  kcache (8): K and the (scheduled r, kr, iscale) it was computed for;
     K is recomputed only when r moved by more than K_CACHE_DR or kr by more
     than K_CACHE_DKR (relative), or kcache[6] < 0 (empty).
@@ -518,6 +559,14 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
                                             prm[md.I_IZZ] * s_tab, kr_est, g_slow[0], g_slow[1],
                                             prm[pp.I_FT_G_NMAX], prm[pp.I_FT_R_MIN], xs)
         xs[4] -= ia * ga
+    w_ref = 0.0
+    if wob_amp > 0.0:
+        # the spin-up wobble (FT_WOB_A) on the design model of the gains, at the scheduled spin
+        xw = scratch[30:35]
+        tau_ff += wobble_reference(r, axis, ixx, iyy, izz, kr_est, tau_r, wob_amp, wob_phase, wob_om, xw)
+        for k in range(NX):
+            xs[k] += xw[k]
+        w_ref = xs[2] if axis == 0 else xs[3]
     s = 0.0
     for k in range(NX):
         s += K[k] * (xi[k] - xs[k])
@@ -551,7 +600,7 @@ def ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm
         tau_cmd = -(kax + reach) / kb
     # rate guard on the actuated axis: the law may not spin the vehicle up about
     # its own tilt axis beyond FT_W_MAX (it would trade a bounded drift for a flip)
-    wa = omega[0] if axis == 0 else omega[1]
+    wa = (omega[0] if axis == 0 else omega[1]) - w_ref
     tau_cmd += rate_guard(wa, prm[pp.I_FT_W_MAX], prm[pp.I_FT_W_GUARD], ia)
     return uf, tau_cmd
 

@@ -3,7 +3,8 @@
 :func:`ft_step` runs, in order: the FT position loop (laws/fault_tolerant.py ft_outer, its limits
 FT_ACC_MAX / FT_TILT_MAX, FT_SU_ACC / FT_SU_TILT for FT_SU_T s after the switch, for the NTSMC
 FT_NT_ACC_MAX / FT_NT_TILT_MAX; in the same window, against a yaw disturbance that slows the
-spin-up, more collective up to FT_SU_AZ, spin_up_collective; the horizontal integrator held
+spin-up, more collective up to FT_SU_AZ, spin_up_collective, and with it the tilt wobble of
+spin_up_wobble, FT_WOB_A; the horizontal integrator held
 FT_I_HOLD s after the switch; for laws 0 and 2 at a fast spin its command turned back by the
 inner loop's fitted turn, laws/ft_rotation.py, FT_ROT_*), the filtered rate of the desired
 thrust direction (FT_NDOT_TC, its feedforward off for FT_NDOT_T s, the spin-up), the
@@ -80,6 +81,26 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
     sgn_r = 1.0 if pair_layout(lost)[0] == 1 else -1.0    # the sign of the spin the pair drives
     g_against = max(0.0, -sgn_r * g_r)
     return w_su * min(prm[pp.I_FT_SU_AZ], g_against * prm[md.I_IZZ] / (prm[md.I_D] * prm[md.I_M]))
+
+
+@njit(cache=True, inline="always")
+def spin_up_wobble(a_su, prm):
+    """Amplitude [rad] of the spin-up wobble of laws 0 and 2 (laws/fault_tolerant.py
+    wobble_reference): FT_WOB_A scaled by the share of FT_SU_AZ the spin-up collective a_su
+    [m/s^2] (spin_up_collective) asks, so on only against a yaw disturbance that slows the
+    spin-up, for FT_SU_T s after the switch, handed back with it; 0 with FT_WOB_A or FT_SU_AZ 0
+    and for the NTSMC (whose a_su is 0).
+
+    Why: the pair's yaw torque d u_f is all that spins the vehicle up, and a yaw disturbance
+    against it slows the spin-up while the unactuated roll tumbles the thrust away.  Tilted, the
+    vertical-first collective u_f = m t_z / cos(tilt) is larger for the same vertical thrust, so
+    a fast tilt wobble about the actuated axis, whose horizontal thrust averages out, gives the
+    pair more yaw torque without the climb that more collective alone gives (the height loop
+    takes FT_SU_AZ's back within about 0.3 s)."""
+    a_max = prm[pp.I_FT_SU_AZ]
+    if prm[pp.I_FT_WOB_A] <= 0.0 or a_max <= 0.0 or a_su <= 0.0:
+        return 0.0
+    return prm[pp.I_FT_WOB_A] * min(1.0, a_su / a_max)
 
 
 @njit(cache=True, inline="always")
@@ -166,9 +187,11 @@ def ft_step(pos, vel, eul, omega, ref, int_e, f_hat, g_hat, lost, t_since_switch
         kr_est = design_drag(kr_est, t_since_switch, prm)
         for k in range(NTSMC_TEL_N):
             ft_tel[k] = 0.0
+        wob_om = 2.0 * math.pi * prm[pp.I_FT_WOB_F]
         # design model: rotational drag as estimated on line, inertia as FT_I_DESIGN says
         uf, tau_cmd = ft_inner(t_vec, n_dot, eul, omega, tau_act, g_hat, lost, kr_est, iscale, prm, work,
-                               kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq)
+                               kffs, kcache, int(prm[pp.I_FT_I_DESIGN]), g_eq, spin_up_wobble(a_su, prm),
+                               wob_om * t_since_switch, wob_om)
         # the NTSMC's spin-up (FT_NT_UNTIL s after the switch), handed over linearly over FT_NT_LIN_DT s
         t_nt = prm[pp.I_FT_NT_UNTIL]
         w_nt = held_then_handed_back(t_since_switch, t_nt, prm[pp.I_FT_NT_LIN_DT])

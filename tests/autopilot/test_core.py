@@ -251,6 +251,24 @@ def test_every_branch_of_the_kernel_gives_finite_commands_and_telemetry(ft_law):
     assert c.tel[L.T_KR] > 0.0 and c.tel[L.T_ISCALE] > 0.0
 
 
+def test_the_ft_stages_telemetry_is_zero_once_the_fault_free_law_flies_again():
+    """The terminal terms (ft_nt) and the command's turn (ft_rot) are the FT stage's: after a
+    revert to the fault-free law they read zero, not the FT stage's last values."""
+    c = flying(ticks=100)
+    c.fdd[fddm.F_LOST] = 2
+    meas = hover_meas()
+    meas[0] = 0.3; meas[11] = 4.0                            # off the target, spinning
+    for _ in range(200):
+        c.step(meas)
+    assert c.lost_rotor == 2
+    assert np.all(c.tel[L.T_FT_NT:L.T_FT_NT_END] != 0.0)     # the ISM's sigma, tau_s, terms
+    c.tel[L.T_FT_ROT] = 0.4                                  # as a turn of the command leaves it
+    c.fdd[fddm.F_LOST] = 0                                   # the FDD withdraws its decision
+    c.step(hover_meas())
+    assert c.lost_rotor == 0
+    assert np.all(c.tel[L.T_FT_NT:L.T_FT_NT_END] == 0.0) and c.tel[L.T_FT_ROT] == 0.0
+
+
 def test_a_tick_after_a_loss_advances_only_the_stages_state():
     """Targets, limits and flags stay as they were; the FT law's and the after-loss
     estimates' state moves."""

@@ -4,7 +4,7 @@ takes over, the rate guard on the actuated axis, the linear law's unactuated-axi
 faded in with the measured spin (FT_K_FADE), its design drag (FT_KR_EST, FT_KR_T) and its spin-up
 scheduled on the predicted spin (FT_R_AHEAD, laws/fault_tolerant.py spin_ahead), and the outer
 loop's limits of each law (FT_ACC_MAX, FT_TILT_MAX; FT_NT_ACC_MAX, FT_NT_TILT_MAX) and the spin-up's
-(FT_SU_T, FT_SU_TILT, FT_SU_ACC)."""
+(FT_SU_T, FT_SU_TILT, FT_SU_ACC), its collective (FT_SU_AZ) and its wobble (FT_WOB_A, FT_WOB_F)."""
 import math
 
 import numpy as np
@@ -16,7 +16,7 @@ from autopilot.laws.fault_tolerant import (FT_INNER_WORK_N, K_CACHE_N, rate_guar
 from autopilot.laws.ft_ism import ISM_N
 from autopilot.laws.ft_ntsmc import NTSMC_TEL_N, NTSMC_WORK_N
 from autopilot.laws.ft_rotation import ROT_N
-from autopilot.laws.ft_stage import ft_step, pair_torque_share
+from autopilot.laws.ft_stage import ft_step, pair_torque_share, spin_up_wobble
 
 DT = 0.002
 
@@ -293,3 +293,33 @@ def test_the_turn_given_to_the_position_command_is_reported_and_only_for_laws_0_
     turned = (angle["on"][0] - angle["off"][0] + math.pi) % (2.0 * math.pi) - math.pi
     assert turned == pytest.approx(-0.5, abs=1e-9)
     assert angle["off"][1] == 0.0 and angle["ntsmc"][1] == 0.0
+
+
+def test_the_spin_up_wobble_is_ft_wob_a_scaled_by_the_spin_up_collectives_share():
+    p = prm(FT_WOB_A=0.5, FT_SU_AZ=3.0)
+    assert spin_up_wobble(0.0, p) == 0.0
+    assert spin_up_wobble(1.2, p) == pytest.approx(0.5 * 1.2 / 3.0)
+    assert spin_up_wobble(3.0, p) == pytest.approx(0.5)
+    assert spin_up_wobble(1.2, prm(FT_WOB_A=0.0, FT_SU_AZ=3.0)) == 0.0
+    assert spin_up_wobble(1.2, prm(FT_WOB_A=0.5, FT_SU_AZ=0.0)) == 0.0
+
+
+@pytest.mark.parametrize("lost", [1, 2, 3, 4])
+def test_the_wobble_moves_the_torque_only_against_a_yaw_disturbance_in_the_spin_up(lost):
+    """Laws 0 and 2 in the spin-up window with a yaw disturbance against the spin-up: the torque
+    command follows the wobble (it differs with FT_WOB_A 0, and over a period it swings both
+    ways about the one without); along the spin-up, after the window, or for the NTSMC, the
+    wobble changes nothing."""
+    omega = (0.4, -0.3, 0.8 if lost in (2, 4) else -0.8)
+    against = -5.0 if lost in (2, 4) else 5.0                     # rad/s^2, yaw, against the spin
+    on, off = dict(FT_WOB_A=0.5, FT_WOB_F=2.0), dict(FT_WOB_A=0.0)
+    for law in (0, 2):
+        d = [step(prm(CTL_FT_LAW=law, **on), t, lost, omega, g_r=against)[1]
+             - step(prm(CTL_FT_LAW=law, **off), t, lost, omega, g_r=against)[1]
+             for t in np.arange(0.3, 0.8, 0.05)]
+        assert max(d) > 1e-3 and min(d) < -1e-3
+        for t, g_r in ((0.5, -against), (2.0, against)):
+            assert (step(prm(CTL_FT_LAW=law, **on), t, lost, omega, g_r=g_r)[1]
+                    == step(prm(CTL_FT_LAW=law, **off), t, lost, omega, g_r=g_r)[1])
+    assert (step(prm(CTL_FT_LAW=3, **on), 0.5, lost, omega, g_r=against)[1]
+            == step(prm(CTL_FT_LAW=3, **off), 0.5, lost, omega, g_r=against)[1])
