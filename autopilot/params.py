@@ -319,7 +319,7 @@ SPECS: tuple[ParamSpec, ...] = (
     _p("FT_ROT_MAX", FLOAT, 1.2, 0.0, 3.1, "rad", "FT_ROT_R: largest turn applied"),
     _p("FT_ROT_T", FLOAT, 3.0, 0.0, 60.0, "s", "FT_ROT_R: the turn is applied from this long after the switch (the fit runs from the switch; the spin-up's transient is no steady turn)"),
     # FT, sixteenth round (issue 13; appended)
-    _p("FT_WOB_A", FLOAT, 0.5, 0.0, 1.0, "rad", "FT laws 0 and 2, spin-up: against a yaw disturbance that slows the spin-up (while FT_SU_AZ's collective is on, scaled by its share of FT_SU_AZ) the actuated tilt axis follows a wobble of this amplitude, the steady sinusoidal solution of the reduced-attitude model (laws/fault_tolerant.py wobble_reference): the vertical-first collective grows with the tilt, so the pair's yaw torque spins the vehicle up faster without a climb (0: off)"),
+    _p("FT_WOB_A", FLOAT, 0.5, 0.0, 1.0, "rad", "FT laws 0 and 2, spin-up: against a yaw disturbance that slows the spin-up (while FT_SU_AZ's collective is on, scaled by its share of FT_SU_AZ) the actuated tilt axis follows a wobble of this amplitude, the steady sinusoidal solution of the reduced-attitude model (laws/ft_model.py wobble_reference): the vertical-first collective grows with the tilt, so the pair's yaw torque spins the vehicle up faster without a climb (0: off)"),
     _p("FT_WOB_F", FLOAT, 2.0, 0.1, 10.0, "Hz", "FT_WOB_A: frequency of the spin-up wobble"),
 )
 

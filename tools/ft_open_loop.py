@@ -56,12 +56,15 @@ class Problem:
     ``law_cmd`` (the same per tick [rad/s]), ``ref`` (the reference position [m] at each tick from
     the loss on, world frame), ``law_dev`` [m] and ``law_log`` (the law's deviation and log rows
     there), ``t_fail`` [s], ``world`` and ``snap`` (the plant and its state at the loss).
+    ``params``: autopilot parameter overrides, (NAME, value) pairs, for the law flown to the loss
+    and in its first commands after it.
     """
 
-    def __init__(self, spec_path, seed: int, index: int, horizon_s: float, knot_s: float):
+    def __init__(self, spec_path, seed: int, index: int, horizon_s: float, knot_s: float, params=()):
         spec = replace(load_campaign(spec_path), seed=seed, fail_fraction=1.0)
         self.draw = draw(spec, index)
         sc = run_scenario(spec, self.draw, spec.controllers[0])
+        sc = replace(sc, params=sc.params + tuple(params))
         hz = inproc.CONTROL_RATE_HZ
         self.ticks_per_knot = max(1, int(round(knot_s * hz)))
         self.n_knots = max(1, int(round(horizon_s * hz / self.ticks_per_knot)))

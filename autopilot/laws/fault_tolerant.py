@@ -46,9 +46,13 @@ or, with a reaching law (FT_REACH_K > 0), S driven to zero by
     tau_cmd = -(K B)^-1 [K A xi + K E g_hat + k S + M |S|^gam sgmf(S)]
 (S in N m, so eq. 68's smoothing sized for radians makes that term weaker than the
 linear one near S = 0; the integral sliding mode of laws/ft_ism.py is the sized form).
+The model's matrices are in laws/ft_model.py (ft_model_matrix, ft_linear_model).
 The desired-direction rate feedforward is off for the first FT_NDOT_T s (the
-spin-up).  K is cached in the kernel state and recomputed only when the scheduled
-r or kr moved (K_CACHE_DR, K_CACHE_DKR).
+spin-up).  In the spin-up, against a yaw disturbance that slows it, a tilt wobble of the
+actuated axis (laws/ft_model.py wobble_reference: a solution of the model above; FT_WOB_A,
+FT_WOB_F) is added to (xi*, tau*): the vertical-first collective grows with the tilt, so the
+pair's yaw torque spins the vehicle up faster without a climb.  K is cached in the kernel
+state and recomputed only when the scheduled r or kr moved (K_CACHE_DR, K_CACHE_DKR).
 The outer loop is a PID on position with the wind estimate, the position
 integrator held for FT_I_HOLD s after the switch, vertical force first:
     u_f = m t_z / (n_B . e_z),   t = a_cmd + g e_z + (kt v - F_hat)/m.
@@ -64,41 +68,15 @@ from numba import njit
 
 from .. import model as md
 from .. import params as pp
+from .ft_model import NX, ft_model_matrix, wobble_reference
 from .odd import clip, sgmf
 
-NX = 5
 # gain cache of ft_inner: K is recomputed when the scheduled spin moved by more than
 # K_CACHE_DR [rad/s] or the kr estimate by more than K_CACHE_DKR (relative)
 K_CACHE_DR = 0.02
 K_CACHE_DKR = 0.01
 K_CACHE_N = NX + 3          # the cache: K (NX), then the scheduled r, kr and inertia scale
 FT_INNER_WORK_N = 35        # work of ft_inner
-
-
-def ft_linear_model(r, axis, ixx, iyy, izz, kr, tau_rotor):
-    """(A, B, E) of the reduced-attitude model above; axis 0: pair acts on roll, 1: on pitch."""
-    A = np.zeros((NX, NX))
-    ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)
-    B = np.zeros((NX, 1)); B[4, 0] = 1.0 / tau_rotor
-    E = np.zeros((NX, 2)); E[2, 0] = 1.0; E[3, 1] = 1.0
-    return A, B, E
-
-
-@njit(cache=True)
-def ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A):
-    """A (5x5) of the reduced-attitude model (see the module docstring), in place."""
-    for i in range(NX):
-        for j in range(NX):
-            A[i, j] = 0.0
-    A[0, 1] = r; A[0, 3] = -1.0
-    A[1, 0] = -r; A[1, 2] = 1.0
-    A[2, 2] = -kr / ixx; A[2, 3] = -(izz - iyy) * r / ixx
-    A[3, 2] = -(ixx - izz) * r / iyy; A[3, 3] = -kr / iyy
-    if axis == 0:
-        A[2, 4] = 1.0 / ixx
-    else:
-        A[3, 4] = 1.0 / iyy
-    A[4, 4] = -1.0 / tau_rotor
 
 
 @njit(cache=True)
@@ -368,44 +346,6 @@ def ft_disturbance_equilibrium(r, axis, ixx, iyy, izz, kr, gp, gq, n_max, r_min,
         tau = kr * p + (izz - iyy) * r * q
     xs[4] = tau
     return tau
-
-
-@njit(cache=True)
-def wobble_reference(r, axis, ixx, iyy, izz, kr, tau_rotor, amp, phase, om, xw):
-    """The spin-up wobble: a solution of the reduced-attitude model (module docstring; A at the
-    spin r [rad/s], inertias [kg m^2], drag kr [N m s], rotor time constant tau_rotor [s]) whose
-    actuated tilt (n_Bx with the pair on pitch, axis 1; n_By on roll, axis 0) is amp sin(phase)
-    [rad], phase = om t, om [rad/s].
-
-    The steady sinusoidal one: with the torque command u = Re(U e^{j phase}) the state is
-    Re(X U e^{j phase}), (j om I - A) X = B, U fixed by the actuated tilt.  Writes that state now
-    into xw (5: n_Bx, n_By, p, q, tau_act) and returns u [N m].  Followed as a reference (the
-    state and the torque both), the wobble is a trajectory of the design model, so the feedback
-    only corrects what the vehicle does besides it, the unactuated axis' part included."""
-    A = np.empty((NX, NX))
-    ft_model_matrix(r, axis, ixx, iyy, izz, kr, tau_rotor, A)
-    # (j om I - A)(xr + j xi) = B as a real system of twice the size
-    M = np.zeros((2 * NX, 2 * NX))
-    rhs = np.zeros(2 * NX)
-    for i in range(NX):
-        for j in range(NX):
-            M[i, j] = -A[i, j]
-            M[NX + i, NX + j] = -A[i, j]
-        M[i, NX + i] = -om
-        M[NX + i, i] = om
-    rhs[4] = 1.0 / tau_rotor
-    X = np.linalg.solve(M, rhs)
-    ja = 0 if axis == 1 else 1
-    xr = X[ja]; xim = X[NX + ja]
-    den = xr * xr + xim * xim
-    # the actuated tilt Re(X_ja U e^{j phase}) = amp sin(phase): X_ja U = -j amp
-    ur = -amp * xim / den; ui = -amp * xr / den
-    c = math.cos(phase); sn = math.sin(phase)
-    for k in range(NX):
-        zr = X[k] * ur - X[NX + k] * ui
-        zi = X[k] * ui + X[NX + k] * ur
-        xw[k] = zr * c - zi * sn
-    return ur * c - ui * sn
 
 
 @njit(cache=True)

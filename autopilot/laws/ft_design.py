@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import params as pp
-from .fault_tolerant import NX, ft_gains, ft_model_matrix
+from .fault_tolerant import ft_gains
+from .ft_model import NX, ft_model_matrix
 
 # nominal airframe (airframes/paper_quad.toml, the paper's section 4)
 I0 = np.array([5.9e-3, 5.9e-3, 1.16e-2])

@@ -85,11 +85,11 @@ def spin_up_collective(g_r, lost, t_since_switch, prm):
 
 @njit(cache=True, inline="always")
 def spin_up_wobble(a_su, prm):
-    """Amplitude [rad] of the spin-up wobble of laws 0 and 2 (laws/fault_tolerant.py
-    wobble_reference): FT_WOB_A scaled by the share of FT_SU_AZ the spin-up collective a_su
-    [m/s^2] (spin_up_collective) asks, so on only against a yaw disturbance that slows the
-    spin-up, for FT_SU_T s after the switch, handed back with it; 0 with FT_WOB_A or FT_SU_AZ 0
-    and for the NTSMC (whose a_su is 0).
+    """Amplitude [rad] of the spin-up wobble of laws 0 and 2 (laws/ft_model.py wobble_reference,
+    followed by laws/fault_tolerant.py ft_inner): FT_WOB_A scaled by the share of FT_SU_AZ the
+    spin-up collective a_su [m/s^2] (spin_up_collective) asks: so on only against a yaw
+    disturbance that slows the spin-up, for FT_SU_T s after the switch, handed back with it; 0
+    with FT_WOB_A or FT_SU_AZ 0 and for the NTSMC (whose a_su is 0).
 
     Why: the pair's yaw torque d u_f is all that spins the vehicle up, and a yaw disturbance
     against it slows the spin-up while the unactuated roll tumbles the thrust away.  Tilted, the

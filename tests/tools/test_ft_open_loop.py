@@ -16,8 +16,11 @@ def ol(tool):
 
 @pytest.fixture(scope="module")
 def problem(ol):
-    # a tuning seed's draw (docs/evaluation.md), never a judging one: rotor 4, e = 0, the torque
-    return ol.Problem(SPEC, 2006, 131, 0.4, 0.05)
+    # a tuning seed's draw (docs/evaluation.md), never a judging one: rotor 4, e = 0, the torque;
+    # the law as these tests were written for (no spin-up wobble, FT_WOB_A 0): the wobble changes
+    # the law's first commands after the loss, the search's start, and so the local optimum it
+    # finds (with it the free bound keeps under 20 deg and the tilt-limit test has nothing to bind)
+    return ol.Problem(SPEC, 2006, 131, 0.4, 0.05, params=(("FT_WOB_A", 0.0),))
 
 
 def test_the_problem_starts_at_the_loss_of_the_drawn_rotor(problem):
