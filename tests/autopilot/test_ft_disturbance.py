@@ -156,4 +156,3 @@ def test_tilt_error_scale_makes_the_error_the_angle_and_keeps_it_growing_past_90
     assert tilt_error_scale(0.0, 0.0, -1.0, 3.0) == 1.0           # upside down exactly: no direction to scale
     assert err(2.8, 3.0) == pytest.approx(3.0 * np.sin(2.8))      # capped
     assert err(2.0, 1.0) == pytest.approx(np.sin(2.0))            # 1: the sine itself
-
