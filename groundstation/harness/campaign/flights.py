@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..scenario.inproc import COL, run_inproc
+from ..scenario.metrics import position_error
 from ..scenario.spec import Scenario
 from .spec import CampaignSpec, draw, run_scenario
 from .summary import HIST_BIN, HIST_LO
@@ -64,8 +65,7 @@ def judge(spec: CampaignSpec, d: dict, report: dict, log: np.ndarray) -> dict:
     t = log[:, COL["t"]]
     lost = np.flatnonzero(log[:, COL["lost"]] != 0)
     switch = float(t[lost[0]]) if len(lost) else None
-    err = np.linalg.norm(log[:, [COL["true_x"], COL["true_y"], COL["true_z"]]]
-                         - log[:, [COL["ref_x"], COL["ref_y"], COL["ref_z"]]], axis=1)
+    err = position_error(log, COL)
     after = t >= d["fail_at"] - 1e-9
     max_dev = float(err[after].max()) if after.any() else None
     t_inj = report["injected_at_s"]

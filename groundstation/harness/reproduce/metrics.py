@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ..scenario.metrics import position_error
 from ..scenario.spec import Scenario
 from .definitions import CHATTER_HP_HZ, CHATTER_SETTLE_S, CONTROLLER_ORDER, EST_START_S, WIND
 
@@ -121,7 +122,7 @@ def analyse_run(sc: Scenario, res) -> tuple[dict, np.ndarray]:
              wall_time_s=rep.get("wall_time_s"), realtime_factor=rep.get("realtime_factor"))
     lost = c("lost")
     m["fdd_switch_s"] = float(t[np.argmax(lost > 0)]) if np.any(lost > 0) else None
-    err = np.linalg.norm(np.column_stack([c(f"true_{k}") - c(f"ref_{k}") for k in "xyz"]), axis=1)
+    err = position_error(log, COL)
     m["pos_rmse_m"] = _rmse(err)
     m["max_pos_err_m"] = float(err.max()) if len(err) else None
     ww = wind_window(sc)

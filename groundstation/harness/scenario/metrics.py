@@ -34,6 +34,14 @@ def _rmse(x):
     return float(np.sqrt(np.mean(x * x))) if len(x) else None
 
 
+def position_error(log, col) -> np.ndarray:
+    """The 3-D distance [m] between the true position and the autopilot's reference at each row
+    of a flight log (columns ``true_x..z`` and ``ref_x..z`` named by ``col``, world frame)."""
+    pos = log[:, [col["true_x"], col["true_y"], col["true_z"]]]
+    ref = log[:, [col["ref_x"], col["ref_y"], col["ref_z"]]]
+    return np.linalg.norm(pos - ref, axis=1)
+
+
 def switch_episodes(t, lost) -> list[tuple[int, float, bool]]:
     """(rotor, start time [s], reverted) of each run of ticks with ``lost`` != 0 (the rotor the
     FT law flies for); reverted: it ended before the log did (the FDD went back to the
