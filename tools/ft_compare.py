@@ -111,12 +111,18 @@ def torque_phase_quarter(fail_at: float) -> int:
     return int(4.0 * (fail_at % (2.0 * math.pi)) / (2.0 * math.pi)) % 4
 
 
-def fly(job):
-    spec, d, law, params = job
+def fly_draw(spec, d, law, params):
+    """(scenario, in-process result, campaign judgement) of the campaign draw d flown with the
+    FT law ``law`` and the autopilot overrides ``params`` ((NAME, value) pairs)."""
     sc = run_scenario(spec, d, spec.controllers[0])
     sc = replace(sc, ft_law=law, params=sc.params + tuple(params))
     res = inproc.run_inproc(sc)
-    j = judge(spec, d, res.report, res.log)
+    return sc, res, judge(spec, d, res.report, res.log)
+
+
+def fly(job):
+    spec, d, law, params = job
+    sc, res, j = fly_draw(spec, d, law, params)
     correct = (j["fdd_switch_s"] is not None and not j["early_switch"]
                and res.report["fdd_motor"] == d["rotor"])
     return {"index": d["index"], "law": law, "model_error": d["model_error"], "rotor": d["rotor"],

@@ -32,11 +32,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
+from ft_compare import fly_draw  # noqa: E402
 from ft_paired import DumpError, read_dump  # noqa: E402
 
-from groundstation.harness.campaign.flights import judge  # noqa: E402
-from groundstation.harness.campaign.spec import CampaignError, draw, load_campaign, run_scenario  # noqa: E402
+from groundstation.harness.campaign.spec import CampaignError, draw, load_campaign  # noqa: E402
 from groundstation.harness.scenario import inproc  # noqa: E402
+from groundstation.harness.scenario.metrics import position_error  # noqa: E402
 
 THRESHOLDS_M = (1.0, 2.0, 3.0)
 TILT_WINDOW_S = 2.0
@@ -71,13 +72,12 @@ def timeline(t, dev, r, tilt_deg) -> Timeline:
     w = t < TILT_WINDOW_S
     kt = int(np.argmax(np.where(w, tilt_deg, -np.inf)))
 
-    def at(ts):
+    def at(x, ts):
         k = int(np.searchsorted(t, ts))
-        return None if k >= t.size else k
-    ke = at(SPIN_UP_END_S)
-    r_at = tuple(None if at(ts) is None else float(r[at(ts)]) for ts in R_AT_S)
+        return None if k >= t.size else float(x[k])
+    r_at = tuple(at(r, ts) for ts in R_AT_S)
     return Timeline(passes=tuple(passes), tilt_max=float(tilt_deg[kt]), tilt_max_t=float(t[kt]),
-                    dev_spin_up_end=None if ke is None else float(dev[ke]), r_at=r_at)
+                    dev_spin_up_end=at(dev, SPIN_UP_END_S), r_at=r_at)
 
 
 def kind(tl: Timeline, early_s: float) -> str:
@@ -92,17 +92,13 @@ def kind(tl: Timeline, early_s: float) -> str:
 def fly_again(job):
     """(index, max deviation [m] as judged now, Timeline or None without a switch)."""
     spec, index, law, params = job
-    d = draw(spec, index)
-    sc = run_scenario(spec, d, spec.controllers[0])
-    sc = replace(sc, ft_law=law, params=sc.params + tuple(params))
-    res = inproc.run_inproc(sc)
-    j = judge(spec, d, res.report, res.log)
+    _, res, j = fly_draw(spec, draw(spec, index), law, params)
     sw = j["fdd_switch_s"]
     if sw is None:
         return index, j["max_dev_m"], None
     log, col = res.log, inproc.COL
     m = log[:, col["t"]] >= sw
-    dev = np.sqrt(sum((log[m, col[f"true_{k}"]] - log[m, col[f"ref_{k}"]]) ** 2 for k in "xyz"))
+    dev = position_error(log[m], col)
     tilt = np.degrees(np.arccos(np.clip(np.cos(log[m, col["true_phi"]]) * np.cos(log[m, col["true_theta"]]),
                                         -1.0, 1.0)))
     return index, j["max_dev_m"], timeline(log[m, col["t"]] - sw, dev, log[m, col["true_r"]], tilt)
