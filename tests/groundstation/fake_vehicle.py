@@ -1,9 +1,11 @@
 """A small scripted vehicle for the ground-station tests: one loopback UDP socket in a thread.
 
-The autopilot (1/1) sends a HEARTBEAT at 20 Hz (``custom_mode``, ``armed``) to the GCS port,
-or, without one, to whoever talked to it last; it records every COMMAND_LONG and
+The autopilot (1/1) sends a HEARTBEAT every ``hb_period`` s (20 Hz; ``custom_mode``, ``armed``)
+to the GCS port, or, without one, to whoever talked to it last, and with ``attitude`` an
+ATTITUDE every 10 ms between them; it records every COMMAND_LONG and
 COMMAND_INT and answers them, as the component addressed, from ``answers`` (command ->
-(MAV_RESULT, STATUSTEXT or None); UNSUPPORTED otherwise), ignoring the first ``drop``; it
+(MAV_RESULT, STATUSTEXT or None); UNSUPPORTED otherwise; an accepted MAV_CMD_REQUEST_MESSAGE
+of HEARTBEAT sends one after the ack), ignoring the first ``drop``; it
 has a bytewise INT32 and a REAL32 parameter with bounds (a STATUSTEXT says why it refuses a
 value). The plant (1/25, the same
 socket) has REAL32 SIM_* parameters and reports SIM_HELD = SIM_HOLD_TICK at once. ``stream``
@@ -36,7 +38,8 @@ def packed(msg, mav):
 
 
 class FakeVehicle(threading.Thread):
-    def __init__(self, gcs_port=None, answers=None, drop=0, stream=False, sysid=1):
+    def __init__(self, gcs_port=None, answers=None, drop=0, stream=False, sysid=1, hb_period=0.05,
+                 attitude=False):
         super().__init__(daemon=True)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", 0))
@@ -50,6 +53,9 @@ class FakeVehicle(threading.Thread):
         self.answers = answers or {}
         self.drop = drop
         self.stream = stream
+        self.hb_period = hb_period
+        self.heartbeats_sent = 0
+        self.attitude = attitude
         self.custom_mode = 0
         self.armed = False
         self.commands = []
@@ -84,6 +90,7 @@ class FakeVehicle(threading.Thread):
         if self.armed:
             base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
         self.send(self.mav.heartbeat_encode(2, 12, base, self.custom_mode, 3))
+        self.heartbeats_sent += 1
         if self.stream:
             lat = HOME[0] + math.degrees(LOCAL_NE[0] / EARTH_RADIUS_M)
             lon = HOME[1] + math.degrees(LOCAL_NE[1] / (EARTH_RADIUS_M * math.cos(math.radians(HOME[0]))))
@@ -101,6 +108,9 @@ class FakeVehicle(threading.Thread):
         self.send(ack, mav)
         for t in ([text] if isinstance(text, str) else text or ()):   # a text, or several in order
             self.send(mav.statustext_encode(4, t.encode()), mav)
+        if (m.command == mavlink2.MAV_CMD_REQUEST_MESSAGE and result == mavlink2.MAV_RESULT_ACCEPTED
+                and m.param1 == mavlink2.MAVLINK_MSG_ID_HEARTBEAT):
+            self._heartbeat()
 
     def _param(self, m):
         t = m.get_type()
@@ -126,12 +136,15 @@ class FakeVehicle(threading.Thread):
             self._value(m.param_id)
 
     def run(self):
-        next_hb = 0.0
+        next_hb = next_att = 0.0
         while not self.stop:
             now = time.monotonic()
             if now >= next_hb:
-                next_hb = now + 0.05
+                next_hb = now + self.hb_period
                 self._heartbeat()
+            if self.attitude and now >= next_att:
+                next_att = now + 0.01
+                self.send(self.mav.attitude_encode(int(now * 1000) & 0xFFFFFFFF, 0, 0, 0, 0, 0, 0))
             try:
                 data, addr = self.sock.recvfrom(4096)
             except (socket.timeout, OSError):

@@ -57,7 +57,8 @@ def wait(pred, what: str, timeout: float = 60.0):
 
 
 def test_a_logger_and_two_command_clients_lose_nothing(capsys, tmp_path, monkeypatch):
-    """Answers (COMMAND_ACK, PARAM_VALUE) go to the client that asked, telemetry to every peer,
+    """Answers (COMMAND_ACK, PARAM_VALUE, the HEARTBEAT a client asks for on opening) go to the client
+    that asked, telemetry to every peer,
     all from one MAVLink sequence per link: so every sequence number the autopilot used must
     have reached the logger or the client it answered (each CLI run's link records a tlog)."""
     client_tlogs = []
@@ -102,7 +103,7 @@ def test_a_logger_and_two_command_clients_lose_nothing(capsys, tmp_path, monkeyp
     # missing between two logged messages was used by an answer a client received between them
     answers = [(t, m.get_seq()) for path in client_tlogs for t, m in read_tlog(path)
                if (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)
-               and m.get_type() in ("COMMAND_ACK", "PARAM_VALUE")]
+               and m.get_type() in ("COMMAND_ACK", "PARAM_VALUE", "HEARTBEAT")]
     missing, unexplained = 0, []
     for (ta, a), (tb, b) in zip(logged, logged[1:]):
         for k in range(1, (b.get_seq() - a.get_seq()) & 0xFF):
