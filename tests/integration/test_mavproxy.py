@@ -99,12 +99,13 @@ def _unsigned_mavproxy_changes_nothing(url: str, obs: Link, tmp: Path):
     """A MAVProxy without the key: its arm and param set are refused, the vehicle stays put."""
     stranger = MavProxy(url, tmp)
     try:
-        end = time.monotonic() + 6
-        while time.monotonic() < end:
+        end = time.monotonic() + 30           # connected: it heard the vehicle's heartbeat
+        while "Detected vehicle" not in stranger.text() and time.monotonic() < end:
             obs.poll(0.1)
+        assert "Detected vehicle" in stranger.text(), stranger.text()[-3000:]
         stranger.send("param set MIS_ACC_RAD 0.45")
         stranger.send("arm throttle")
-        end = time.monotonic() + 3
+        end = time.monotonic() + 2            # two heartbeats at least after it sent them
         while time.monotonic() < end:
             obs.poll(0.1)
         hb = obs.heartbeat_of()

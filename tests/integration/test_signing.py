@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import socket
+import time
 
 import pytest
 
@@ -61,9 +62,36 @@ def _spin(link, s=SETTLE_S):
     link.spin(s)
 
 
+def _fresh(link, name, msg_id):
+    """The vehicle's ``name`` message as it is now: asked for with MAV_CMD_REQUEST_MESSAGE on
+    the (signed) ground-station link, which the autopilot handles after every datagram sent
+    to it before (one socket, in order); None if none came within 2 s."""
+    got = []
+    listener = link.add_listener(lambda m: m.get_type() == name and got.append(m))
+    try:
+        link.command_long(R.MAV_CMD_REQUEST_MESSAGE, [msg_id])
+        end = link.clock() + 2.0
+        while not got and link.clock() < end:
+            link.poll(0.02)
+    finally:
+        link.remove_listener(listener)
+    return got[-1] if got else None
+
+
 def _armed(link):
-    _spin(link, 1.2)                     # a heartbeat (1 Hz) after it acted
-    return is_armed(link.heartbeat_of())
+    hb = _fresh(link, "HEARTBEAT", R.MAVLINK_MSG_ID_HEARTBEAT)
+    return hb is not None and is_armed(hb)
+
+
+def _until(effect, timeout=5.0):
+    """Whether ``effect()`` became true within ``timeout`` s (asked every 0.05 s)."""
+    end = time.monotonic() + timeout
+    while True:
+        if effect():
+            return True
+        if time.monotonic() >= end:
+            return False
+        time.sleep(0.05)
 
 
 def _counters(path, key):
@@ -84,14 +112,19 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
     checked = []
 
     def each_way(name, build, effect, undo, to=None):
-        """unsigned, wrong key: no effect; signed: the effect; undone; the replay: no effect."""
-        for how in ("unsigned", "bad_signature", "signed", "replayed"):
-            s.send(build, how, to)
-            _spin(gcs)
-            assert effect() is (how == "signed"), (name, how)
-            if how == "signed":
-                undo()
-                assert not effect(), name
+        """unsigned and with a wrong key: no effect once the vehicle had SETTLE_S to act; signed:
+        the effect (waited for); undone; the signed bytes replayed: no effect."""
+        s.send(build, "unsigned", to)
+        s.send(build, "bad_signature", to)
+        _spin(gcs)
+        assert not effect(), (name, "unsigned or bad_signature")
+        s.send(build, "signed", to)
+        assert _until(effect), (name, "signed")
+        undo()
+        assert not effect(), (name, "undone")
+        s.send(build, "replayed", to)
+        _spin(gcs)
+        assert not effect(), (name, "replayed")
         checked.append(name)
 
     try:
@@ -131,13 +164,9 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
         each_way("MISSION_COUNT", lambda m: m.mission_count_encode(1, 1, 0, 0), count,
                  lambda: gcs.mission_upload(MISSION))
 
-        current = []
-        gcs.add_listener(lambda m: m.get_type() == "MISSION_CURRENT" and current.append(m.seq))
-
         def at_item_2():
-            current.clear()
-            gcs.spin(1.2)
-            return bool(current) and current[-1] == 2
+            current = _fresh(gcs, "MISSION_CURRENT", R.MAVLINK_MSG_ID_MISSION_CURRENT)
+            return current is not None and current.seq == 2
 
         def item_0():
             gcs.send(gcs.mav.mission_set_current_encode(1, 1, 0))
@@ -175,7 +204,7 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
         switches = [mode_offboard_texts()]
 
         def offboard():                  # a switch to OFFBOARD since the last look (one setpoint only:
-            _spin(gcs, 1.2)              # after COM_OF_LOSS_T the vehicle holds again, as PX4)
+            _spin(gcs, 0.1)              # after COM_OF_LOSS_T the vehicle holds again, as PX4)
             switches.append(mode_offboard_texts())
             return switches[-1] > switches[-2]
         hold = lambda: gcs.command_long(R.MAV_CMD_DO_SET_MODE, [1, 4, 3])  # noqa: E731
