@@ -207,6 +207,28 @@ def is_warm(root: Path | None = None) -> bool:
         return False
 
 
+COLD_COMPILE_S = 135.0
+"""Measured (2026-12-18): an autopilot process compiling its kernels from an empty cache, alone on
+the project's 2-core reference machine, heard its first heartbeat after 134 s; the harness's
+in-process loop (plant and autopilot in one kernel) compiles in 137 s. What a first run of a
+version costs; said to the user by the commands that start one (demo, sitl)."""
+COLD_STARTUP_S = 600.0
+"""How long a start waits for a process that is compiling (a slower or busier machine, or
+several compiling at once), instead of a warm start's timeout; a process that exits ends
+the wait at once (``Sitl.wait_heartbeat``)."""
+
+
+def startup_timeout(warm_s: float) -> float:
+    """``warm_s`` [s] when this checkout's kernels are compiled (:func:`is_warm`), else at least
+    :data:`COLD_STARTUP_S`: a first run compiles for about :data:`COLD_COMPILE_S`."""
+    return float(warm_s) if is_warm() else max(float(warm_s), COLD_STARTUP_S)
+
+
+def cold_note() -> str:
+    """How long a first run compiles, for the user (e.g. "about 2-3 min on 2 cores")."""
+    return f"about {COLD_COMPILE_S / 60:.0f}-{COLD_COMPILE_S / 60 + 1:.0f} min on 2 cores"
+
+
 def configure() -> None:
     """Point numba's cache at :func:`cache_dir` (once per process; before kernels are defined)."""
     global _configured

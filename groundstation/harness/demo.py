@@ -51,7 +51,7 @@ CRUISE_M_S = 1.0
 FAIL_ROTOR = 2
 FAST_SPEED = 5.0          # lockstep pace of the default (fast) run, x real time
 STATE_RATE_HZ = 25.0      # plant ground truth to the ground station, Hz of sim time
-STARTUP_S = 90.0          # first run from a fresh clone compiles the numba kernels
+STARTUP_S = 90.0          # kernels compiled; a first run waits COLD_STARTUP_S (ftsitl.kernel_cache)
 CONTROLLERS = {0: "ntsmc", 1: "ntsmc-smd", 2: "ntsmc-nde"}
 FT_LAWS = {0: "default", 1: "paper", 2: "linear", 3: "ntsmc"}
 _FDD_RE = re.compile(r"FDD: rotor (\d+) lost.*t=([-+0-9.eE]+)s")
@@ -218,8 +218,9 @@ def run_demo(out_dir: str | Path = "demo_out", *, realtime: bool = False, speed:
         say(f"demo: starting the plant and the autopilot (lockstep, {pace:g}x real time); "
             f"logs in {out}/")
         if not kernel_cache.is_warm():
-            say("demo: first run of this version: compiling the flight kernels (numba, once, "
-                "about 40 s)")
+            say(f"demo: first run of this version: compiling the flight kernels (numba, once, "
+                f"{kernel_cache.cold_note()})")
+            startup_s = max(startup_s, kernel_cache.COLD_STARTUP_S)
         d.sitl.start()
         _connect(d, startup_s)
         report = _fly(d, side, alt, cruise, rotor)

@@ -324,9 +324,9 @@ class Sitl:
 
 MAX_COUNT = 64
 """At most this many vehicles in one ``groundstation sitl`` (a sanity bound, not the port table's)."""
-COMPILE_WAIT_S = 150.0
+COMPILE_WAIT_S = 400.0
 """Longest wait for the first pair's kernels before the rest of a fleet starts (Fleet.start);
-one pair compiles in 20-60 s on 2 cores."""
+one pair compiles in about ``kernel_cache.COLD_COMPILE_S`` (134 s) on 2 cores."""
 COMPILE_POLL_S = 0.2
 """s between two looks at the first autopilot's simulator port during that wait."""
 
@@ -494,7 +494,8 @@ def run_sitl(args) -> int:
         cold = fleet.compiles_first()
         if cold:
             print(f"groundstation sitl: first run of this version: vehicle {sysids[0]} compiles the "
-                  "flight kernels (numba, once, 20-60 s), then the others start", flush=True)
+                  f"flight kernels (numba, once, {kernel_cache.cold_note()}), then the others start",
+                  flush=True)
         fleet.start(stopping=lambda: stop["now"], cold=cold)
         who = (f"instance {args.instance}" if count == 1 else
                f"{count} vehicles, instances {args.instance}..{args.instance + count - 1} "

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Sequence
 
 from autopilot.node.router import FAILURE_PARAMS
+from ftsitl import kernel_cache
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.ports import EARTH_RADIUS_M, HOME_ALT_M, HOME_LAT_DEG, HOME_LON_DEG, PLANT_COMPID
 
@@ -45,7 +46,7 @@ from ..link import Link, LinkTimeout, ParamNotFound
 from .processes import free_udp_port
 from .sitl import Sitl, SitlError
 
-STARTUP_S = 120.0        # a first run compiles the numba kernels (tens of s, longer with others)
+STARTUP_S = 120.0        # kernels compiled; a first run waits kernel_cache.COLD_STARTUP_S
 TRUTH_RATE_HZ = 50.0     # the plant's HIL_STATE_QUATERNION rate (sim time) to its peers
 TICK_S = 0.002           # the plant's control tick (500 Hz of sim time)
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
@@ -189,10 +190,11 @@ class SitlVehicle(UserPort):
         return [p.pid for p in (self.sitl.plant, self.sitl.autopilot) if p is not None]
 
     # ------------------------------------------------------------ start, stop
-    def start(self, timeout: float = STARTUP_S) -> "SitlVehicle":
+    def start(self, timeout: float | None = None) -> "SitlVehicle":
         """Start both processes, apply the SIM_* ``params``, return once ready (both stopped
-        again if that fails)."""
-        self._boot(timeout)
+        again if that fails). ``timeout`` [s]: None = STARTUP_S, or while this version's
+        kernels are not compiled yet, ``kernel_cache.COLD_STARTUP_S``."""
+        self._boot(kernel_cache.startup_timeout(STARTUP_S) if timeout is None else timeout)
         return self
 
     def _boot(self, timeout: float) -> None:
@@ -234,9 +236,12 @@ class SitlVehicle(UserPort):
                 self.set_sim_param(name, value)
         self.set_sim_param("SIM_HOLD_TICK", release)
 
-    def wait_ready(self, timeout: float = STARTUP_S) -> None:
+    def wait_ready(self, timeout: float | None = None) -> None:
         """Until the autopilot's HEARTBEAT and its pre-arm health (SYS_STATUS) are heard;
-        SitlError (with the logs) if a process exits or ``timeout`` s pass."""
+        SitlError (with the logs) if a process exits or ``timeout`` s pass (None: as
+        :meth:`start`)."""
+        if timeout is None:
+            timeout = kernel_cache.startup_timeout(STARTUP_S)
         end = time.monotonic() + timeout
         try:
             self.sitl.wait_heartbeat(self.gcs, timeout)
@@ -266,10 +271,11 @@ class SitlVehicle(UserPort):
         finally:
             self.gcs.close()
 
-    def reboot(self, timeout: float = STARTUP_S) -> "SitlVehicle":
-        """Restart both processes on the same ports and wait until ready (module docstring)."""
+    def reboot(self, timeout: float | None = None) -> "SitlVehicle":
+        """Restart both processes on the same ports and wait until ready (module docstring;
+        ``timeout`` as :meth:`start`)."""
         self.sitl.stop()
-        self._boot(timeout)
+        self._boot(kernel_cache.startup_timeout(STARTUP_S) if timeout is None else timeout)
         return self
 
     def __enter__(self) -> "SitlVehicle":

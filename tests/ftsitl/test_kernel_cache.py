@@ -121,6 +121,19 @@ def test_is_warm_once_this_checkouts_kernels_of_this_version_hold_their_indexes(
     assert not kc.is_warm()
 
 
+def test_a_start_waits_for_a_compile_only_while_the_kernels_are_cold(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))      # empty: cold
+    assert not kc.is_warm()
+    assert kc.startup_timeout(120.0) == kc.COLD_STARTUP_S > 4 * kc.COLD_COMPILE_S
+    assert kc.startup_timeout(900.0) == 900.0                 # a longer wait asked for is kept
+    here = tmp_path / kc.source_hash()
+    root = kc.project_root()
+    for probe in (root / p for p in kc.WARM_PROBES):
+        _index(here / kc.numba_subdir(probe), probe.stem)
+    assert kc.is_warm() and kc.startup_timeout(120.0) == 120.0
+    assert kc.cold_note() == "about 2-3 min on 2 cores"
+
+
 def test_numba_subdir_is_where_numba_caches_a_kernel_of_that_file(tmp_path):
     """Compiles a tiny cached kernel in a fresh module and finds its index where
     :func:`kc.numba_subdir` says (numba's own layout, not a copy of it)."""

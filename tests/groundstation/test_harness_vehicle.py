@@ -161,3 +161,23 @@ def test_a_bad_parameter_is_a_clear_error_and_nothing_stays_running(tmp_path):
         v.start(timeout=60)
     assert not any(p.poll() is None for p in (v.sitl.plant, v.sitl.autopilot) if p is not None)
     v.stop()
+
+
+def test_a_start_while_the_kernels_are_cold_waits_for_their_compile(tmp_path, monkeypatch):
+    """start / reboot wait STARTUP_S, or kernel_cache.COLD_STARTUP_S while this version's
+    kernels are not compiled yet (a first run compiles for 2-3 minutes); a timeout given wins."""
+    from ftsitl import kernel_cache
+    from groundstation.harness import vehicle as vm
+    v = vm.SitlVehicle(tmp_path)
+    boots = []
+    monkeypatch.setattr(v, "_boot", boots.append)
+    try:
+        monkeypatch.setattr(kernel_cache, "is_warm", lambda: False)
+        v.start()
+        v.reboot()
+        v.start(timeout=5.0)
+        monkeypatch.setattr(kernel_cache, "is_warm", lambda: True)
+        v.start()
+    finally:
+        v.stop()
+    assert boots == [kernel_cache.COLD_STARTUP_S, kernel_cache.COLD_STARTUP_S, 5.0, vm.STARTUP_S]

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from ftsitl import kernel_cache
 from ftsitl.mavlink import mavlink2
 from ftsitl.mavlink.mission import MissionItem
 from ftsitl.mavlink.signing import passphrase_to_key
@@ -35,7 +36,7 @@ from ..processes import free_udp_port
 from ..sitl import Sitl
 
 ALT_M = 2.5
-STARTUP_S = 60.0
+STARTUP_S = 60.0          # kernels compiled; a first run waits kernel_cache.COLD_STARTUP_S
 FLYING_MISSION = "flying the mission"   # MissionFlight.mission_state() while the mission flies
 _STATE_TYPES = ("LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT")
 
@@ -98,7 +99,8 @@ class MissionFlight:
             self.sitl.start()
             self.obs = Link(f"udpin:127.0.0.1:{self.obs_port}")
             self.obs.add_listener(self._watch)
-            self._wait(lambda: self._ready(), STARTUP_S, "the vehicle to be ready")
+            self._wait(lambda: self._ready(), kernel_cache.startup_timeout(STARTUP_S),
+                       "the vehicle to be ready")
             if self.key is not None:
                 from ... import signing
                 signing.setup(self.obs, self.passphrase)
