@@ -493,9 +493,8 @@ def run_sitl(args) -> int:
     try:
         cold = fleet.compiles_first()
         if cold:
-            print(f"groundstation sitl: first run of this version: vehicle {sysids[0]} compiles the "
-                  f"flight kernels (numba, once, {kernel_cache.cold_note()}), then the others start",
-                  flush=True)
+            print(f"groundstation sitl: first run of this version: vehicle {sysids[0]} compiles the flight "
+                  f"kernels (numba, once, {kernel_cache.cold_note()}), then the others start", flush=True)
         fleet.start(stopping=lambda: stop["now"], cold=cold)
         who = (f"instance {args.instance}" if count == 1 else
                f"{count} vehicles, instances {args.instance}..{args.instance + count - 1} "

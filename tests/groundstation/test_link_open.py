@@ -47,8 +47,7 @@ def test_a_vehicle_streaming_telemetry_is_asked_for_its_heartbeat_once():
 
 def test_a_vehicle_that_refuses_the_request_is_heard_at_its_next_heartbeat():
     port = free_udp_port()
-    v = FakeVehicle(port, hb_period=0.5, attitude=True)          # UNSUPPORTED, no heartbeat sent
-    v.start()
+    v = _started(FakeVehicle(port, hb_period=0.5, attitude=True))   # UNSUPPORTED, no heartbeat sent
     try:
         with open_link(f"udpin:127.0.0.1:{port}", timeout=3.0) as link:
             assert link.target_system == 1
@@ -71,7 +70,7 @@ def test_no_request_when_the_heartbeat_comes_first():
 def test_a_listening_url_still_names_a_second_vehicle_heard_only_by_its_heartbeat():
     port = free_udp_port()
     fast = _started(FakeVehicle(port, answers=ANSWERS, hb_period=30.0, attitude=True, sysid=2))
-    slow = _started(FakeVehicle(port, hb_period=0.9, sysid=3))    # no telemetry, no answer
+    slow = _started(FakeVehicle(port, hb_period=0.6, sysid=3))    # no telemetry, no answer
     try:
         with pytest.raises(LinkError, match="2 vehicles at udpin:127.0.0.1:.*: 2, 3; say which"):
             open_link(f"udpin:127.0.0.1:{port}", timeout=3.0)
