@@ -120,7 +120,8 @@ def test_each_state_changing_message_is_refused_unless_signed_with_the_key(link_
         assert not effect(), (name, "unsigned or bad_signature")
         s.send(build, "signed", to)
         assert _until(effect), (name, "signed")
-        undo()
+        _spin(gcs)       # what the signed message sent back to every peer (a PARAM_VALUE echo) is in
+        undo()           # before the undo, whose own echo it would otherwise be taken for
         assert not effect(), (name, "undone")
         s.send(build, "replayed", to)
         _spin(gcs)
