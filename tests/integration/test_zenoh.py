@@ -121,7 +121,9 @@ def test_a_subscriber_in_another_process_decodes_every_topic_from_its_schema(rou
         missing = [t for t in DOCUMENTED if t not in topics]
         assert not missing, f"vehicle {sysid}: no samples of {missing}"
         for name, t in topics.items():
-            assert t["whole"] == t["payloads"] and t["decoded"] >= 5, (sysid, name, t)
+            # the log topic carries what the vehicle says when it says it: at least one sample
+            enough = 1 if name.endswith("log_message") else 5
+            assert t["whole"] == t["payloads"] and t["decoded"] >= enough, (sysid, name, t)
             assert t["most"] > 1 or name.endswith("log_message"), (sysid, name, t)   # batches: several a put
             assert all(b > a for a, b in zip(t["t"], t["t"][1:])), (sysid, name, t["t"])   # increasing
             assert t["schema_sysid"] == sysid
