@@ -220,7 +220,7 @@ def run_demo(out_dir: str | Path = "demo_out", *, realtime: bool = False, speed:
         if not kernel_cache.is_warm():
             say(f"demo: first run of this version: compiling the flight kernels (numba, once, "
                 f"{kernel_cache.cold_note()})")
-            startup_s = max(startup_s, kernel_cache.COLD_STARTUP_S)
+            startup_s = kernel_cache.startup_timeout(startup_s)
         d.sitl.start()
         _connect(d, startup_s)
         report = _fly(d, side, alt, cruise, rotor)

@@ -107,6 +107,11 @@ class UserPort:
         return f"udpin://0.0.0.0:{self.port}"
 
 
+def _startup_timeout(timeout: float | None) -> float:
+    """``timeout``, or for None STARTUP_S (COLD_STARTUP_S while the kernels are not compiled)."""
+    return kernel_cache.startup_timeout(STARTUP_S) if timeout is None else timeout
+
+
 class SitlVehicle(UserPort):
     """One plant + autopilot pair (see the module docstring).
 
@@ -194,7 +199,7 @@ class SitlVehicle(UserPort):
         """Start both processes, apply the SIM_* ``params``, return once ready (both stopped
         again if that fails). ``timeout`` [s]: None = STARTUP_S, or while this version's
         kernels are not compiled yet, ``kernel_cache.COLD_STARTUP_S``."""
-        self._boot(kernel_cache.startup_timeout(STARTUP_S) if timeout is None else timeout)
+        self._boot(_startup_timeout(timeout))
         return self
 
     def _boot(self, timeout: float) -> None:
@@ -240,8 +245,7 @@ class SitlVehicle(UserPort):
         """Until the autopilot's HEARTBEAT and its pre-arm health (SYS_STATUS) are heard;
         SitlError (with the logs) if a process exits or ``timeout`` s pass (None: as
         :meth:`start`)."""
-        if timeout is None:
-            timeout = kernel_cache.startup_timeout(STARTUP_S)
+        timeout = _startup_timeout(timeout)
         end = time.monotonic() + timeout
         try:
             self.sitl.wait_heartbeat(self.gcs, timeout)
@@ -275,7 +279,7 @@ class SitlVehicle(UserPort):
         """Restart both processes on the same ports and wait until ready (module docstring;
         ``timeout`` as :meth:`start`)."""
         self.sitl.stop()
-        self._boot(kernel_cache.startup_timeout(STARTUP_S) if timeout is None else timeout)
+        self._boot(_startup_timeout(timeout))
         return self
 
     def __enter__(self) -> "SitlVehicle":

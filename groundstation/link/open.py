@@ -45,9 +45,7 @@ def open_link(url: str = PEER_URL, timeout: float = 5.0, sysid: int | None = Non
         else:
             _wait_heartbeat(link, timeout)
             if parse_url(link.url)[0] == "udpin":        # a listening URL: several may stream here
-                end = opened + HEARTBEAT_PERIOD_S + WINDOW_MARGIN_S
-                while link.clock() < end:
-                    link.poll(min(0.05, max(0.0, end - link.clock())))
+                link.spin(opened + HEARTBEAT_PERIOD_S + WINDOW_MARGIN_S - link.clock())
                 seen = vehicles_heard(link)
                 if len(seen) > 1:
                     raise LinkError(f"{len(seen)} vehicles at {url}: {', '.join(map(str, seen))}; "
