@@ -175,6 +175,12 @@ class Link(Connection):
         def is_answer(m):
             return (m.get_type() == "PARAM_VALUE" and m.get_srcSystem() == ts
                     and m.get_srcComponent() == component and param_name(m.param_id) == name)
+        # read what is already queued first: PARAM_VALUE has no request id, so an older
+        # answer of the same name (a read, a list, another client's set) left in the socket
+        # would be taken for this exchange's echo
+        for _ in range(16):
+            if not self.poll(0.0):
+                break
         for _ in range(max(1, tries)):
             self.send(msg, to)
             m = self.wait_for(is_answer, timeout, raise_on_timeout=False)

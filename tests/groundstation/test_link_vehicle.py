@@ -3,11 +3,20 @@ the vehicle's reason, timeouts), parameters (bytewise ints, refusals, unknown na
 a plant parameter at the plant's own address."""
 from __future__ import annotations
 
+import select
+
 import pytest
 from fake_vehicle import F32, FakeVehicle
 
-from groundstation.link import (CommandDenied, CommandTimeout, CommandUnsupported, Link, ParamNotFound,
-                                ParamRejected, mavlink2)
+from groundstation.link import (
+    CommandDenied,
+    CommandTimeout,
+    CommandUnsupported,
+    Link,
+    ParamNotFound,
+    ParamRejected,
+    mavlink2,
+)
 
 
 def test_command_accepted_after_lost_tries(vehicle_link):
@@ -79,6 +88,17 @@ def test_params_bytewise_set_rejected_and_missing(vehicle_link):
         link.param_get("NO_SUCH", timeout=0.1, tries=2)
     with pytest.raises(ValueError):
         link.param_set("SYS_FAILURE_EN", 1.5)          # not an integer: refused before sending
+
+
+def test_an_older_param_value_queued_before_the_set_is_not_taken_for_its_echo(vehicle_link):
+    # found by the signing test: a late PARAM_VALUE of an earlier read was read as the echo
+    # ("kept 0.5 instead of 0") although the vehicle took the value
+    link, veh = vehicle_link()
+    assert link.param_get("MIS_TAKEOFF_ALT").value == 2.5
+    veh._value("MIS_TAKEOFF_ALT")                  # an answer to nothing this client is doing now
+    assert select.select([link._sock], [], [], 2.0)[0], "the old answer never reached the link"
+    assert link.param_set("MIS_TAKEOFF_ALT", 3.0).value == 3.0
+    assert veh.params["MIS_TAKEOFF_ALT"][1] == 3.0
 
 
 def test_a_plant_parameter_at_the_plants_own_address():
