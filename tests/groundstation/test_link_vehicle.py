@@ -91,8 +91,10 @@ def test_params_bytewise_set_rejected_and_missing(vehicle_link):
 
 
 def test_an_older_param_value_queued_before_the_set_is_not_taken_for_its_echo(vehicle_link):
-    # found by the signing test: a late PARAM_VALUE of an earlier read was read as the echo
-    # ("kept 0.5 instead of 0") although the vehicle took the value
+    # PARAM_VALUE has no request id: an answer left queued from before the set was read as its
+    # echo, a false "kept 2.5 instead of 3" (the signing test's one "kept 0.5 instead of 0" was
+    # most likely that; not verified). Only what is queued is read first: one still in flight
+    # can still be taken
     link, veh = vehicle_link()
     assert link.param_get("MIS_TAKEOFF_ALT").value == 2.5
     veh._value("MIS_TAKEOFF_ALT")                  # an answer to nothing this client is doing now

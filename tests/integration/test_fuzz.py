@@ -6,9 +6,9 @@ from groundstation.harness.stress.fuzz import run
 
 
 def test_fuzzing_every_port_changes_nothing(tmp_path):
-    # five loops of the mission: a loaded machine slows the hypothesis sender (4,000 datagrams
-    # took 9.9-10.5 s of wall time beside a 2-worker campaign, against ~15 s of mission after
-    # the takeoff with three loops), and the storm has to end while the vehicle still flies
+    # five loops of the mission: the storm has to end while the vehicle still flies, and a
+    # loaded machine slows the hypothesis sender. Beside a 2-worker campaign the 4,000 datagrams
+    # took 9.9 s of a 19.4 s run with three loops, 10.5 s of 26.8 s with five
     r = run(4000, seed=7, tmp=tmp_path, loops=5, rate=2000.0, timeout=300.0)
     assert r.datagrams == 4000 and all(n > 500 for n in r.per_port.values())
     assert r.deaths == 0 and r.handler_errors == {"autopilot": 0, "plant": 0}
