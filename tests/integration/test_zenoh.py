@@ -121,10 +121,11 @@ def test_a_subscriber_in_another_process_decodes_every_topic_from_its_schema(rou
         missing = [t for t in DOCUMENTED if t not in topics]
         assert not missing, f"vehicle {sysid}: no samples of {missing}"
         for name, t in topics.items():
-            # the log topic carries what the vehicle says when it says it: at least one sample
-            enough = 1 if name.endswith("log_message") else 5
-            assert t["whole"] == t["payloads"] and t["decoded"] >= enough, (sysid, name, t)
-            assert t["most"] > 1 or name.endswith("log_message"), (sysid, name, t)   # batches: several a put
+            # the log topic carries what the vehicle says when it says it: at least one sample,
+            # and not in batches
+            is_log = name.endswith("log_message")
+            assert t["whole"] == t["payloads"] and t["decoded"] >= (1 if is_log else 5), (sysid, name, t)
+            assert t["most"] > 1 or is_log, (sysid, name, t)   # batches: several a put
             assert all(b > a for a, b in zip(t["t"], t["t"][1:])), (sysid, name, t["t"])   # increasing
             assert t["schema_sysid"] == sysid
         # the two vehicles do not mix: vehicle 1 stands on the ground, vehicle 2 hovers at 3 m
